@@ -17,10 +17,12 @@ from tlkit.errors import (
     BudgetExceededError,
     DependencyNotInstalled,
     InvalidAutomatonError,
+    LabellingError,
     ParseError,
     PolicyError,
     ScenarioError,
     ShapeError,
+    SpaceError,
     TlkitError,
     TraceError,
     TranslationError,
@@ -58,7 +60,7 @@ __all__ = [
     # errors
     "TlkitError", "ParseError", "TraceError", "ShapeError", "TranslationError",
     "InvalidAutomatonError", "AutomatonTooLargeError", "DependencyNotInstalled",
-    "ScenarioError", "PolicyError", "BudgetExceededError",
+    "ScenarioError", "PolicyError", "BudgetExceededError", "LabellingError", "SpaceError",
     # syntax
     "Formula", "Const", "TRUE", "FALSE", "Prop", "Predicate", "Not", "Next", "WeakNext",
     "Eventually", "Always", "And", "Or", "Implies", "Iff", "Until", "Release", "Then",

@@ -18,6 +18,8 @@ __all__ = [
     "ScenarioError",
     "PolicyError",
     "BudgetExceededError",
+    "LabellingError",
+    "SpaceError",
 ]
 
 
@@ -82,3 +84,11 @@ class PolicyError(TlkitError, ValueError):
 
 class BudgetExceededError(TlkitError, MemoryError):
     """A table that would exceed the configured memory budget (the message gives bytes)."""
+
+
+class LabellingError(TlkitError, ValueError):
+    """A labelling function whose output is not a mapping of the spec's signals to finite numbers."""
+
+
+class SpaceError(TlkitError, ValueError):
+    """A Gymnasium space an operation cannot handle (e.g. a Box where a table needs a finite index)."""
