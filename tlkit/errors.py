@@ -92,3 +92,7 @@ class LabellingError(TlkitError, ValueError):
 
 class SpaceError(TlkitError, ValueError):
     """A Gymnasium space an operation cannot handle (e.g. a Box where a table needs a finite index)."""
+
+
+class OutputExistsError(TlkitError, FileExistsError):
+    """An output path that already holds something and would be replaced without ``--force``."""

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_write", "ensure_directory"]
+from tlkit.errors import OutputExistsError
+
+__all__ = ["atomic_write", "ensure_directory", "staged_directory"]
 
 
 def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
@@ -46,3 +51,56 @@ def ensure_directory(path: str | os.PathLike[str]) -> Path:
     if not os.access(folder, os.W_OK):
         raise PermissionError(13, "folder is not writable", str(folder))
     return folder
+
+
+@contextmanager
+def staged_directory(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
+    """Build an output folder aside and move it into place in one step when the block ends.
+
+    The block writes into a hidden sibling folder; on success it is renamed to ``path``. On any
+    exception, Ctrl-C included, the staged folder is removed and ``path`` is left as it was: a
+    reader finds either the complete new folder or none (or the old one, untouched).
+
+    Args:
+        path: the folder to produce.
+        force: replace an existing non-empty ``path`` as a whole (never merge into it).
+
+    Raises:
+        OutputExistsError: ``path`` exists, is not an empty folder, and ``force`` is false
+            (checked before the block runs).
+    """
+    target = Path(path)
+    occupied = target.exists() and (not target.is_dir() or any(target.iterdir()))
+    if occupied and not force:
+        what = "folder" if target.is_dir() else "file"
+        raise OutputExistsError(f"{target} already exists (a non-empty {what}); choose another output or pass "
+                                "--force to replace it whole")
+    parent = target.parent
+    parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".partial"))
+    try:
+        os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it private; give it a plain mkdir's mode
+        yield stage
+        _replace(stage, target)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+
+
+def _replace(stage: Path, target: Path) -> None:
+    """Rename ``stage`` to ``target``, putting an existing ``target`` aside first and removing it after."""
+    if not target.exists():
+        os.rename(stage, target)
+        return
+    if target.is_dir() and not any(target.iterdir()):
+        target.rmdir()
+        os.rename(stage, target)
+        return
+    old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".old"))
+    old.rmdir()
+    os.rename(target, old)
+    os.rename(stage, target)
+    if old.is_dir():
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        old.unlink(missing_ok=True)
