@@ -215,3 +215,29 @@ def test_usage_errors(run, argv, message):
 
 def test_unknown_option_is_a_usage_error_of_the_subcommand(run):
     assert_one_line_error(run("x", "--trace", "run.csv", "--bogus"), "unrecognized arguments: --bogus")
+
+
+@pytest.mark.parametrize(
+    ("formula", "found"),
+    [("F(1e308*x + 1e308*x >= 0)", "its left side is inf"), ("G(1e308*x - 1e308*y >= 0)", "its left side is nan")],
+)
+def test_overflowing_predicates_are_one_error_never_non_json(run, tmp_path, formula, found):
+    trace = write(tmp_path, "big.csv", "x,y\n2,2\n")
+    for extra in ((), ("--json",), ("--every-step", "--json")):
+        err = assert_one_line_error(run(formula, "--trace", trace, *extra), found)
+        assert "'1e+308*x" in err and "p0" not in err  # the predicate as written, not Spot's name for it
+
+
+def test_non_numeric_npz_arrays_are_refused_without_numpy_warnings(tmp_path):
+    """In a fresh interpreter with every warning an error: numpy's ComplexWarning must not leak."""
+    import subprocess
+    import sys
+
+    for kind, array in (("complex", np.array([1.0 + 1.0j])), ("string", np.array(["1"]))):
+        path = tmp_path / f"{kind}.npz"
+        np.savez(path, x=array)
+        done = subprocess.run([sys.executable, "-W", "error", "-m", "tlkit", "robustness", "x", "--trace", str(path)],
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and done.stdout == ""
+        assert done.stderr == f"tlkit robustness: error: signal 'x' in {str(path)!r} holds {kind} " \
+                              f"({array.dtype}) values, not real numbers\n"

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tlkit import DEFAULT_RHO_MAX, parse, robustness, satisfies
+from tlkit import DEFAULT_RHO_MAX, PredicateOverflowError, TraceError, parse, robustness, satisfies
 
 R = 1e9
 
@@ -282,3 +282,36 @@ def test_formula_must_be_parsed_first():
         robustness("F a", {"a": arr(1)})  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="satisfies takes a Formula, found int"):
         satisfies(3, {"a": arr(1)})  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------------------------
+# Predicates whose arithmetic leaves float64: refused, naming the predicate as written
+
+
+@pytest.mark.parametrize(
+    ("text", "trace", "message"),
+    [
+        # 1e308 + 1e308 = inf: the left side overflows
+        ("F(1e308*x + 1e308*x >= 0)", {"x": arr(0.0, 1.0)}, r"'1e\+308\*x \+ 1e\+308\*x >= 0' .* at step 1: its left side is inf"),
+        # 2e308 - 2e308 = inf - inf = NaN
+        ("G(1e308*x - 1e308*y >= 0)", {"x": arr(2.0), "y": arr(2.0)}, r"at step 0: its left side is nan"),
+        # the left side is finite, but the bound minus it is not
+        ("x <= -1.5e308", {"x": arr(1e308)}, r"'x <= -1.5e\+308' .* at step 0: its robustness is -inf"),
+        ("a & X(1e300*x > 0)", {"a": np.ones((2, 2)), "x": np.array([[1.0, 1.0], [1.0, 1e10]])},
+         r"at step 1 of trace 1: its left side is inf"),
+    ],
+)
+def test_overflowing_predicates_are_refused_by_both_semantics(text, trace, message):
+    f = parse(text)
+    for evaluate in (robustness, lambda f, trace: robustness(f, trace, every_step=True)):
+        with pytest.raises(PredicateOverflowError, match=message):
+            evaluate(f, trace)
+    if "robustness is" not in message:  # the comparison itself is well defined on a finite left side
+        with pytest.raises(PredicateOverflowError, match=message):
+            satisfies(f, trace)
+
+
+def test_an_overflow_error_is_a_trace_error_and_large_finite_values_still_evaluate():
+    assert issubclass(PredicateOverflowError, TraceError)
+    # 1e308 + 0.7e308 = 1.7e308 < max float: finite, so fine
+    assert robustness(parse("x + y >= 0"), {"x": arr(1e308), "y": arr(0.7e308)}) == 1.7e308

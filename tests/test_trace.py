@@ -189,7 +189,17 @@ def test_json_with_a_byte_order_mark(tmp_path):
     [
         ('{"a": [1, 2]', r"is not valid JSON: .* at line 1"),
         ("[1, 2]", r'must hold a JSON object \{"signal": \[values\], \.\.\.\}, found list'),
-        ('{"a": [1, "x"]}', r"signal 'a' in .* is not a list of numbers"),
+        ('{"a": [1, "x"]}', r"signal 'a' in .* has a string \(.x.\) at step 1, expected a number"),
+        ('{"a": [1, "2"]}', r"has a string \(.2.\) at step 1"),  # numpy would read "2" as 2.0
+        ('{"a": [0, true]}', r"has a boolean \(true\) at step 1"),
+        ('{"a": [null]}', r"has null \(null\) at step 0"),
+        ('{"a": [[1, 2], [3, false]]}', r"has a boolean \(false\) at step 1 of trace 1"),
+        ('{"a": [1, {"k": 2}]}', r"has an object \(\{.k.: 2\}\) at step 1"),
+        ('{"a": "123"}', r"signal 'a' in .* must be a list of numbers \(or of equal-length lists\), found a string"),
+        ('{"a": 3}', r"must be a list of numbers .*, found a single number"),
+        ('{"a": {"b": [1]}}', r"must be a list of numbers .*, found an object"),
+        ('{"a": [1], "b": [2], "a": [3]}', r"gives JSON key 'a' more than once"),
+        ('{"a": [1], "b": {"c": [1], "c": [2]}}', r"gives JSON key 'c' more than once"),
         ('{"a": [[1, 2], [3]]}', r"signal 'a' in .* is not a list of numbers \(or of equal-length lists\)"),
         ('{"a": [1' + "0" * 400 + "]}", r"signal 'a' in .* is not a list of numbers"),
         ("[" * 100_000 + "]" * 100_000, r"nests JSON lists too deeply"),
@@ -221,6 +231,39 @@ def test_npz_errors(tmp_path, content, message):
         load_trace(write(tmp_path, "run.npz", content))
 
 
+@pytest.mark.parametrize(
+    ("array", "message"),
+    [
+        (np.array([1.0 + 2.0j]), r"signal 'a' in .* holds complex \(complex128\) values, not real numbers"),
+        (np.array(["1", "2"]), r"holds string \(<U1\) values"),
+        (np.array([b"1"]), r"holds bytes \(\|S1\) values"),
+        (np.zeros(2, dtype=[("x", float)]), r"holds structured"),
+        (np.array(["2020-01-01"], dtype="datetime64[D]"), r"holds datetime"),
+    ],
+)
+def test_npz_arrays_that_are_not_real_numbers_are_refused(tmp_path, array, message):
+    path = tmp_path / "run.npz"
+    np.savez(path, a=array)
+    with pytest.raises(TraceError, match=message):
+        load_trace(path)
+
+
+def test_npz_booleans_and_integers_are_numbers(tmp_path):
+    path = tmp_path / "run.npz"
+    np.savez(path, a=np.array([False, True]), b=np.array([1, -2], dtype=np.int8))
+    trace = load_trace(path)
+    assert robustness(parse("F a & b"), trace) == 1.0
+
+
+@pytest.mark.parametrize(
+    ("values", "kind"),
+    [(np.array([1j]), "complex"), (["1", "2"], "string"), ([1, None], "object"), (np.array([b"x"]), "bytes")],
+)
+def test_in_memory_signals_that_are_not_real_numbers_are_refused_before_any_cast(values, kind):
+    with pytest.raises(TraceError, match=f"signal 'a' is not numeric: found {kind}"):
+        as_signals({"a": values}, ["a"])
+
+
 def test_npz_holding_a_bare_array_or_objects(tmp_path):
     bare = tmp_path / "bare.npz"
     with open(bare, "wb") as handle:
@@ -229,7 +272,7 @@ def test_npz_holding_a_bare_array_or_objects(tmp_path):
         load_trace(bare)
     objects = tmp_path / "objects.npz"
     np.savez(objects, a=np.array([{"x": 1}], dtype=object))
-    with pytest.raises(TraceError, match="not a readable NPZ file"):
+    with pytest.raises(TraceError, match="signal 'a' in .* cannot be read as numbers: Object arrays cannot be loaded"):
         load_trace(objects)
 
 

@@ -20,6 +20,7 @@ from tlkit.errors import (
     LabellingError,
     ParseError,
     PolicyError,
+    PredicateOverflowError,
     ScenarioError,
     ShapeError,
     SpaceError,
@@ -61,6 +62,7 @@ __all__ = [
     "TlkitError", "ParseError", "TraceError", "ShapeError", "TranslationError",
     "InvalidAutomatonError", "AutomatonTooLargeError", "DependencyNotInstalled",
     "ScenarioError", "PolicyError", "BudgetExceededError", "LabellingError", "SpaceError",
+    "PredicateOverflowError",
     # syntax
     "Formula", "Const", "TRUE", "FALSE", "Prop", "Predicate", "Not", "Next", "WeakNext",
     "Eventually", "Always", "And", "Or", "Implies", "Iff", "Until", "Release", "Then",

@@ -10,6 +10,7 @@ __all__ = [
     "TlkitError",
     "ParseError",
     "TraceError",
+    "PredicateOverflowError",
     "ShapeError",
     "TranslationError",
     "InvalidAutomatonError",
@@ -52,6 +53,15 @@ class ParseError(TlkitError, ValueError):
 
 class TraceError(TlkitError, ValueError):
     """A trace that cannot be evaluated: missing signal, ragged lengths, NaN, empty."""
+
+
+class PredicateOverflowError(TraceError):
+    """A predicate whose left side ``sum(coef * signal)`` is not finite in float64 on a trace.
+
+    Robustness is then undefined (``inf`` would print as non-JSON ``Infinity``, and
+    ``inf - inf`` is NaN), so tlkit refuses rather than saturating; the message names the
+    predicate as written and the first step where it overflows.
+    """
 
 
 class ShapeError(TlkitError, ValueError):

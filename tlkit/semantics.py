@@ -39,6 +39,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from tlkit.errors import PredicateOverflowError
 from tlkit.formula import (
     Always,
     And,
@@ -91,6 +92,8 @@ def robustness(
     Raises:
         TraceError: a needed signal is missing, shapes differ, values are not finite, or
             the trace is empty.
+        PredicateOverflowError: (a TraceError) a predicate's left side overflows float64 on
+            this trace (``1e308*x + 1e308*x``), so it has no robustness; see the README.
         TypeError: ``formula`` is not a parsed formula.
 
     Example:
@@ -123,6 +126,26 @@ def satisfies(formula: Formula, trace: Mapping[str, object], *, every_step: bool
     values, owned = _evaluate(formula, data, _BooleanRules(), every_step)
     result = _shape_result(values, owned, data, every_step)
     return result if isinstance(result, np.ndarray) else bool(result)
+
+
+def _check_finite(f: Predicate, what: str, values: np.ndarray, batched: bool) -> np.ndarray:
+    """``values``, unless the predicate's left side or robustness left float64 somewhere.
+
+    Signals are finite, so only a predicate's arithmetic (``1e308*x + 1e308*x``, or
+    ``c - lhs``) can overflow, to ``inf`` or to NaN (``inf - inf``); min, max and negation
+    never do. A finite sum proves every value finite in one pass.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(values.sum()) or np.isfinite(values).all():
+            return values
+    from tlkit.printer import predicate_text
+
+    trace, step = np.argwhere(~np.isfinite(values))[0]
+    where = f"step {step}" + (f" of trace {trace}" if batched else "")
+    raise PredicateOverflowError(
+        f"predicate {predicate_text(f)!r} has no robustness at {where}: its {what} is {values[trace, step]} "
+        "in float64 (signals times coefficients, summed, minus the bound, overflow); rescale the signals or coefficients"
+    )
 
 
 def _check_formula(formula: object, caller: str) -> None:
@@ -243,7 +266,10 @@ class _Rules:
             values = data.values[f.name]
             return self.prop(values[:, :1] if first else values)
         if isinstance(f, Predicate):
-            return self.predicate(f, self.lhs(f, data, first))
+            lhs = _check_finite(f, "left side", self.lhs(f, data, first), data.batched)
+            with np.errstate(over="ignore"):
+                result = self.predicate(f, lhs)
+            return _check_finite(f, "robustness", result, data.batched) if result.dtype.kind == "f" else result
         handler: Callable[..., np.ndarray] = getattr(self, _METHOD[type(f)])
         return handler(*args, out=out)
 
@@ -252,9 +278,10 @@ class _Rules:
         steps = slice(0, 1) if first else slice(None)
         (coef, name), *rest = f.terms
         signal = data.values[name][:, steps]
-        total = np.multiply(signal, coef, out=self.ws.like(signal))
-        for coef, name in rest:
-            total += coef * data.values[name][:, steps]
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by _check_finite
+            total = np.multiply(signal, coef, out=self.ws.like(signal))
+            for coef, name in rest:
+                total += coef * data.values[name][:, steps]
         return total
 
     def release(self, p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:

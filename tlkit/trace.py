@@ -8,6 +8,7 @@ same shape, at least one time step, and finite values.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import zipfile
@@ -38,11 +39,18 @@ class Signals:
     batched: bool
 
 
+#: numpy dtype kinds that are numbers a signal may hold: bool, signed and unsigned int, float.
+_NUMERIC_KINDS = "biuf"
+
+
 def _as_array(name: str, raw: object) -> np.ndarray:
     try:
-        array = np.asarray(raw, dtype=np.float64)
+        array = np.asarray(raw)
     except (TypeError, ValueError, OverflowError) as error:
         raise TraceError(f"signal {name!r} is not numeric: {error}") from error
+    if array.dtype.kind not in _NUMERIC_KINDS:  # checked before the cast, which would warn or parse text
+        raise TraceError(f"signal {name!r} is not numeric: found {_kind_name(array.dtype)} values")
+    array = array.astype(np.float64, copy=False)
     if array.ndim not in (1, 2):
         raise TraceError(f"signal {name!r} must be 1-D (T,) or 2-D (batch, T), found shape {array.shape}")
     if array.shape[-1] == 0 or array.size == 0:
@@ -56,6 +64,12 @@ def _as_array(name: str, raw: object) -> np.ndarray:
         where = f"step {bad[-1]}" + (f" of trace {bad[0]}" if array.ndim == 2 else "")
         raise TraceError(f"signal {name!r} has a non-finite value ({array[tuple(bad)]}) at {where}")
     return array
+
+
+def _kind_name(dtype: np.dtype) -> str:
+    names = {"c": "complex", "U": "string", "S": "bytes", "O": "object", "V": "structured", "M": "datetime",
+             "m": "timedelta"}
+    return f"{names.get(dtype.kind, 'non-numeric')} ({dtype})"
 
 
 def as_signals(trace: Mapping[str, object], needed: Iterable[str]) -> Signals:
@@ -117,24 +131,34 @@ def load_trace(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def _load_npz(path: Path) -> dict[str, np.ndarray]:
-    try:
-        loaded = np.load(path, allow_pickle=False)
-    except (FileNotFoundError, IsADirectoryError, PermissionError):
-        raise
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
-        raise TraceError(f"{str(path)!r} is not a readable NPZ file: {error or type(error).__name__}") from error
-    if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy saved under an .npz name
-        raise TraceError(f"{str(path)!r} holds a single array, not an NPZ archive of named signals (np.savez)")
-    try:
+    # Opened here, not by np.load, so that the file is closed on every path (np.load leaks
+    # its handle when the archive is damaged).
+    with open(path, "rb") as handle:
+        try:
+            loaded = np.load(handle, allow_pickle=False)
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+            raise TraceError(f"{str(path)!r} is not a readable NPZ file: {error or type(error).__name__}") from error
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy saved under an .npz name
+            raise TraceError(f"{str(path)!r} holds a single array, not an NPZ archive of named signals (np.savez)")
         with loaded as data:
-            return {name: np.asarray(data[name]) for name in data.files}
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+            return {name: _npz_member(path, data, name) for name in data.files}
+
+
+def _npz_member(path: Path, data: np.lib.npyio.NpzFile, name: str) -> np.ndarray:
+    try:
+        array = np.asarray(data[name])
+    except ValueError as error:  # object arrays among them: allow_pickle=False refuses those
+        raise TraceError(f"signal {name!r} in {str(path)!r} cannot be read as numbers: {error}") from error
+    except (OSError, EOFError, zipfile.BadZipFile) as error:
         raise TraceError(f"{str(path)!r} is not a readable NPZ file: {error or type(error).__name__}") from error
+    if array.dtype.kind not in _NUMERIC_KINDS:
+        raise TraceError(f"signal {name!r} in {str(path)!r} holds {_kind_name(array.dtype)} values, not real numbers")
+    return array
 
 
 def _load_json(path: Path, text: str) -> dict[str, np.ndarray]:
     try:
-        data = json.loads(text)
+        data = json.loads(text, object_pairs_hook=functools.partial(_unique_keys, path))
     except json.JSONDecodeError as error:
         raise TraceError(f"{str(path)!r} is not valid JSON: {error.msg} at line {error.lineno}") from error
     except RecursionError as error:
@@ -143,11 +167,42 @@ def _load_json(path: Path, text: str) -> dict[str, np.ndarray]:
         raise TraceError(f'{str(path)!r} must hold a JSON object {{"signal": [values], ...}}, found {type(data).__name__}')
     out = {}
     for name, values in data.items():
+        _check_json_numbers(path, name, values)
         try:
             out[name] = np.asarray(values, dtype=np.float64)
         except (TypeError, ValueError, OverflowError) as error:
             raise TraceError(f"signal {name!r} in {str(path)!r} is not a list of numbers (or of equal-length lists)") from error
     return out
+
+
+def _unique_keys(path: Path, pairs: list[tuple[str, object]]) -> dict[str, object]:
+    """``json.loads``'s object hook: a key given twice is an error (json keeps the last)."""
+    result: dict[str, object] = {}
+    for key, value in pairs:
+        if key in result:
+            raise TraceError(f"{str(path)!r} gives JSON key {key!r} more than once; each signal must appear once")
+        result[key] = value
+    return result
+
+
+_JSON_NAMES = {str: "a string", bool: "a boolean", type(None): "null", dict: "an object"}
+
+
+def _check_json_numbers(path: Path, name: str, values: object) -> None:
+    """Refuse strings, booleans, null and objects where numbers belong (numpy would convert
+    ``"3"`` and ``true`` silently), naming the first one's position."""
+    if not isinstance(values, list):
+        what = _JSON_NAMES.get(type(values), "a single number")
+        raise TraceError(f"signal {name!r} in {str(path)!r} must be a list of numbers (or of equal-length lists), "
+                         f"found {what}")
+    rows = values if values and all(isinstance(v, list) for v in values) else None
+    for row_index, row in enumerate(rows if rows is not None else [values]):
+        for step, value in enumerate(row):
+            if type(value) is not float and type(value) is not int and not isinstance(value, list):
+                what = _JSON_NAMES.get(type(value), type(value).__name__)
+                where = f"step {step}" + (f" of trace {row_index}" if rows is not None else "")
+                raise TraceError(f"signal {name!r} in {str(path)!r} has {what} ({json.dumps(value)[:40]}) at {where}, "
+                                 "expected a number")
 
 
 def _load_csv(path: Path, text: str) -> dict[str, np.ndarray]:

@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
             "robustness": rho.tolist(),
             "satisfied": holds.tolist(),
             "rho_max": rho_max,
-        }))
+        }, allow_nan=False))  # semantics refuses overflowing predicates, so every value is finite
     elif rho.ndim == 0:
         print(f"{float(rho):.6g}  ({'satisfied' if holds else 'violated'})")
     else:
