@@ -10,6 +10,7 @@ the transition function is a table (or a product of small tables, see
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+import dataclasses
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -111,16 +112,71 @@ class FSA:
     sinks: frozenset[int]
     delta: DenseDelta | ProductDelta = field(repr=False)
     given_edges: tuple[Edge, ...] | None = field(default=None, repr=False)
-    _cache: dict = field(default_factory=dict, repr=False)
+    # Derived tables and texts, private to this instance: never passed in, copied,
+    # compared, hashed or shown (``dataclasses.replace`` and :meth:`evolve` start afresh).
+    _cache: dict = field(init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "_cache", {})
         object.__setattr__(self, "propositions", MappingProxyType(dict(self.propositions)))
+        object.__setattr__(self, "states", tuple(self.states))
+        object.__setattr__(self, "sinks", frozenset(self.sinks))
+        if self.given_edges is not None:
+            object.__setattr__(self, "given_edges", tuple(self.given_edges))
         from automata.validation import check_fsa
 
         check_fsa(self)
         self._cache["initial"] = next(s.id for s in self.states if s.initial)
         self._cache["accepting"] = frozenset(s.id for s in self.states if s.accepting)
         self._cache["trap"] = next((s.id for s in self.states if s.trap), None)
+
+    def evolve(self, **changes: Any) -> FSA:
+        """A new FSA with some fields changed, validated like any other.
+
+        A new ``delta`` drops the edges read from a file (they described the old one) and
+        recomputes ``sinks`` unless given; a new ``formula`` recomputes ``cosafe``
+        unless given. Nothing derived from ``self`` is carried over.
+
+        Example:
+            >>> from automata import translate
+            >>> fsa = translate("F a")
+            >>> named = fsa.evolve(formula="F(a)")
+            >>> named.formula, named.cosafe, fsa.formula
+            ('F(a)', True, 'F a')
+        """
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self) if f.init})
+        if unknown:
+            raise TypeError(f"FSA has no field {unknown[0]!r}")
+        if "delta" in changes:
+            changes.setdefault("given_edges", None)
+            changes.setdefault("sinks", _sink_states(changes["delta"]))
+        if "formula" in changes and "cosafe" not in changes:
+            changes["cosafe"] = _formula_cosafe(changes["formula"])
+        return dataclasses.replace(self, **changes)
+
+    def __copy__(self) -> FSA:
+        return self  # an immutable value
+
+    def __deepcopy__(self, memo: dict) -> FSA:
+        return self
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init} | {
+            "propositions": dict(self.propositions)
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for name, value in state.items():
+            object.__setattr__(self, name, value)
+        self.__post_init__()
+
+    def _memo(self, key: Any, compute: Any) -> Any:
+        """``compute()`` once per instance, kept in its private cache."""
+        try:
+            return self._cache[key]
+        except KeyError:
+            value = self._cache[key] = compute()
+            return value
 
     # -- structure ---------------------------------------------------------------------
     @property
@@ -390,9 +446,9 @@ class FSA:
     @property
     def content_hash(self) -> str:
         """Hex SHA-256 of the canonical JSON content (what :meth:`to_json` writes, minus provenance)."""
-        from automata.json_format import content_hash
+        from automata.json_format import compute_content_hash
 
-        return content_hash(self)
+        return self._memo("content_hash", lambda: compute_content_hash(self))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, FSA):
@@ -442,6 +498,27 @@ class FSA:
         for e in self.edges:
             graph.add_edge(e.source, e.target, guard=e.guard, label=e.text)
         return graph
+
+
+def _sink_states(delta: DenseDelta | ProductDelta) -> frozenset[int]:
+    """The states whose every valuation loops back (computed in bounded chunks of rows)."""
+    width = 1 << delta.n_props if isinstance(delta, ProductDelta) else delta.table.shape[1]
+    chunk = max(1, (1 << 22) // width)
+    found: list[int] = []
+    for start in range(0, delta.n_states, chunk):
+        states = np.arange(start, min(start + chunk, delta.n_states))
+        rows = delta.rows(states)
+        found += states[(rows == states[:, None]).all(axis=1)].tolist()
+    return frozenset(found)
+
+
+def _formula_cosafe(formula: str | None) -> bool | None:
+    if formula is None:
+        return None
+    from tlkit.normal import is_cosafe
+    from tlkit.parser import parse
+
+    return is_cosafe(parse(formula))
 
 
 def _count_edges(delta: DenseDelta | ProductDelta) -> int:

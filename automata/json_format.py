@@ -85,21 +85,23 @@ def _hash(content: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+def compute_content_hash(fsa: FSA) -> str:
+    """SHA-256 (hex) of the FSA's content as the file stores it (:attr:`FSA.content_hash`
+    keeps it once computed)."""
+    return _hash(_content(fsa))
+
+
 def content_hash(fsa: FSA) -> str:
     """SHA-256 (hex) of the FSA's content as the file stores it."""
-    cached = fsa._cache.get("content_hash")
-    if cached is None:
-        cached = fsa._cache["content_hash"] = _hash(_content(fsa))
-    return cached
+    return fsa.content_hash
 
 
 def document(fsa: FSA) -> dict[str, Any]:
     """The FSA file as a dictionary (what :func:`to_json` serializes)."""
     doc = _content(fsa)
-    fsa._cache.setdefault("content_hash", _hash(doc))
     doc["spot_version"] = fsa.spot_version
     doc["tlkit_version"] = TLKIT_VERSION
-    doc["content_hash"] = fsa._cache["content_hash"]
+    doc["content_hash"] = fsa.content_hash
     return doc
 
 
