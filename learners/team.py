@@ -17,6 +17,10 @@ Conventions, used everywhere in tlkit:
   successor whose cumulative probability exceeds ``u`` (:attr:`AgentMDP.cumulative`; the last
   cumulative entry of a row is exactly 1). The compiled kernels and the vectorized rollouts
   apply the same rule, so the same draws give the same moves.
+* **Nominal move**: each state-action pair also names one of its successors, the move made
+  without noise (:attr:`AgentMDP.nominal`: the grid's intended move; by default the most
+  likely successor, the lowest state among ties). Greedy evaluations and the breadth-first
+  optimal makespan run on these deterministic moves.
 * **Joint index**: joint state ``(s_0, ..., s_{n-1})`` is
   ``numpy.ravel_multi_index(states, (S_0, ..., S_{n-1}))`` — agent 0 most significant, mixed
   radix when agents differ; joint actions likewise over ``(A_0, ..., A_{n-1})``.
@@ -52,8 +56,34 @@ _BYTES_PER_TRANSITION = 24
 
 
 def transition_bytes(rows: int, transitions: int) -> int:
-    """Bytes an :class:`AgentMDP` with ``rows`` state-action pairs and ``transitions`` entries holds."""
-    return 8 * (rows + 1) + _BYTES_PER_TRANSITION * transitions
+    """Bytes an :class:`AgentMDP` with ``rows`` state-action pairs and ``transitions`` entries holds.
+
+    A row pointer and a nominal successor per state-action pair (int64 each), and
+    :data:`_BYTES_PER_TRANSITION` per transition.
+    """
+    return 8 * (rows + 1) + 8 * rows + _BYTES_PER_TRANSITION * transitions
+
+
+def _most_likely(indptr: np.ndarray, successors: np.ndarray, probabilities: np.ndarray, rows: int) -> np.ndarray:
+    """Per row, the successor of largest probability (the first, so the lowest state, among ties)."""
+    counts = np.diff(indptr)
+    best = np.maximum.reduceat(probabilities, indptr[:-1]) if rows else np.zeros(0)
+    top = np.flatnonzero(probabilities == np.repeat(best, counts))
+    rows_of_top = np.repeat(np.arange(rows), counts)[top]
+    first = np.unique(rows_of_top, return_index=True)[1]
+    return successors[top[first]]
+
+
+def _running_sums(probabilities: np.ndarray, indptr: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Cumulative probabilities within each row, summed left to right (exactly as a loop over the row would).
+
+    One array step per position in a row (the largest out-degree), not per row.
+    """
+    out = probabilities.copy()
+    for k in range(1, int(counts.max()) if counts.size else 0):
+        at = indptr[:-1][counts > k] + k
+        out[at] = out[at - 1] + probabilities[at]
+    return out
 
 
 def _frozen(array: Any, dtype: Any) -> np.ndarray:
@@ -74,7 +104,10 @@ class AgentMDP:
         successors: ``(nnz,)`` int64 successor states, distinct and increasing within a row.
         probabilities: ``(nnz,)`` float64, positive, each row summing to 1 (within 1e-9).
         action_names: one name per action (default ``a0, a1, ...``).
-        cumulative: ``(nnz,)`` float64 cumulative probabilities within each row, the last exactly 1.
+        nominal: ``(n_states, n_actions)`` int64, the move made without noise: a successor of each
+            pair (default: its most likely successor, the lowest state among ties).
+        cumulative: ``(nnz,)`` float64 cumulative probabilities within each row (running sums, left
+            to right), the last exactly 1.
     """
 
     name: str
@@ -85,6 +118,7 @@ class AgentMDP:
     successors: np.ndarray = field(repr=False)
     probabilities: np.ndarray = field(repr=False)
     action_names: tuple[str, ...] = ()
+    nominal: np.ndarray | None = field(default=None, repr=False)
     cumulative: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -128,14 +162,28 @@ class AgentMDP:
             s, a = divmod(int(bad[0]), self.n_actions)
             raise ShapeError(f"agent {self.name!r}: the probabilities of state {s}, action {a} sum to "
                              f"{sums[bad[0]]!r}, not 1")
-        cumulative = np.cumsum(probabilities)
-        cumulative -= np.repeat(np.concatenate([[0.0], cumulative[indptr[1:-1] - 1]]), counts)
+        cumulative = _running_sums(probabilities, indptr, counts)
         cumulative[indptr[1:] - 1] = 1.0
         names = tuple(str(n) for n in self.action_names) or tuple(f"a{k}" for k in range(self.n_actions))
         if len(names) != self.n_actions:
             raise ShapeError(f"agent {self.name!r}: {len(names)} action names for {self.n_actions} actions")
+        nominal = (_most_likely(indptr, successors, probabilities, rows).reshape(self.n_states, self.n_actions)
+                   if self.nominal is None else self.nominal)
+        nominal = _frozen(nominal, np.int64)
+        if nominal.shape != (self.n_states, self.n_actions):
+            raise ShapeError(f"agent {self.name!r}: nominal moves must have shape ({self.n_states}, "
+                             f"{self.n_actions}), found {nominal.shape}")
+        keys = row_of * self.n_states + successors  # increasing: rows in order, successors within each
+        wanted = np.arange(rows, dtype=np.int64) * self.n_states + nominal.ravel()
+        at = np.minimum(np.searchsorted(keys, wanted), max(keys.size - 1, 0))
+        missing = np.flatnonzero(keys[at] != wanted)
+        if missing.size:
+            s, a = divmod(int(missing[0]), self.n_actions)
+            raise ShapeError(f"agent {self.name!r}: the nominal move {int(nominal.ravel()[missing[0]])} of state {s}, "
+                             f"action {a} is not one of its successors")
         for key, value in (("indptr", indptr), ("successors", successors), ("probabilities", probabilities),
-                           ("cumulative", _frozen(cumulative, np.float64)), ("action_names", names)):
+                           ("cumulative", _frozen(cumulative, np.float64)), ("action_names", names),
+                           ("nominal", nominal)):
             put(self, key, value)
 
     # -- makers ---------------------------------------------------------------------------------
@@ -149,14 +197,15 @@ class AgentMDP:
             raise ShapeError(f"agent {name!r}: moves must be (n_states, n_actions), found {moves.shape}")
         rows = moves.size
         return cls(name, moves.shape[0], moves.shape[1], start, np.arange(rows + 1), moves.ravel(),
-                   np.ones(rows), tuple(action_names))
+                   np.ones(rows), tuple(action_names), moves)
 
     @classmethod
     def from_entries(cls, name: str, n_states: int, n_actions: int, rows: np.ndarray, successors: np.ndarray,
-                     probabilities: np.ndarray, *, start: int, action_names: Sequence[str] = ()) -> AgentMDP:
+                     probabilities: np.ndarray, *, start: int, action_names: Sequence[str] = (),
+                     nominal: np.ndarray | None = None) -> AgentMDP:
         """From unordered ``(row, successor, probability)`` entries; duplicates are summed, zeros dropped.
 
-        ``row = state * n_actions + action``.
+        ``row = state * n_actions + action``; ``nominal`` as in :class:`AgentMDP`.
         """
         rows, successors = np.asarray(rows, dtype=np.int64), np.asarray(successors, dtype=np.int64)
         probabilities = np.asarray(probabilities, dtype=np.float64)
@@ -174,11 +223,11 @@ class AgentMDP:
         unique, summed = unique[keep], summed[keep]
         row_of, succ = np.divmod(unique, int(n_states))
         indptr = np.concatenate([[0], np.cumsum(np.bincount(row_of, minlength=n_rows))])
-        return cls(name, int(n_states), int(n_actions), start, indptr, succ, summed, tuple(action_names))
+        return cls(name, int(n_states), int(n_actions), start, indptr, succ, summed, tuple(action_names), nominal)
 
     @classmethod
-    def from_dense(cls, name: str, transition: np.ndarray, *, start: int,
-                   action_names: Sequence[str] = ()) -> AgentMDP:
+    def from_dense(cls, name: str, transition: np.ndarray, *, start: int, action_names: Sequence[str] = (),
+                   nominal: np.ndarray | None = None) -> AgentMDP:
         """From ``transition (n_states, n_actions, n_states)`` (for small hand-written models)."""
         transition = np.asarray(transition, dtype=np.float64)
         if transition.ndim != 3 or transition.shape[0] != transition.shape[2]:
@@ -186,12 +235,12 @@ class AgentMDP:
                              f"found {transition.shape}")
         s, a, t = np.nonzero(transition)
         return cls.from_entries(name, transition.shape[0], transition.shape[1], s * transition.shape[1] + a, t,
-                                transition[s, a, t], start=start, action_names=action_names)
+                                transition[s, a, t], start=start, action_names=action_names, nominal=nominal)
 
-    def renamed(self, name: str) -> AgentMDP:
-        """The same MDP under another agent name."""
-        return AgentMDP(name, self.n_states, self.n_actions, self.start, self.indptr, self.successors,
-                        self.probabilities, self.action_names)
+    def renamed(self, name: str, *, start: int | None = None) -> AgentMDP:
+        """The same MDP under another agent name (and, if given, from another start state)."""
+        return AgentMDP(name, self.n_states, self.n_actions, self.start if start is None else start, self.indptr,
+                        self.successors, self.probabilities, self.action_names, self.nominal)
 
     # -- reading --------------------------------------------------------------------------------
 
@@ -254,8 +303,8 @@ class FlatTeam:
     """A team's arrays concatenated over agents, for compiled code.
 
     Agent ``i``'s row ``s * n_actions[i] + a`` is global row ``row_offset[i] + s * n_actions[i] + a``
-    of ``indptr``/``successors``/``cumulative``; ``robustness`` is ``(n_agents, n_props, max_states)``
-    padded with ``-inf``.
+    of ``indptr``/``successors``/``cumulative`` and of ``nominal`` (the nominal successors);
+    ``robustness`` is ``(n_agents, n_props, max_states)`` padded with ``-inf``.
     """
 
     n_states: np.ndarray
@@ -266,6 +315,7 @@ class FlatTeam:
     successors: np.ndarray
     cumulative: np.ndarray
     robustness: np.ndarray
+    nominal: np.ndarray
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -491,4 +541,5 @@ class Team:
             n_states=np.array(self.state_shape, dtype=np.int64), n_actions=np.array(self.action_shape, dtype=np.int64),
             start=self.start, row_offset=offsets.astype(np.int64), indptr=indptr,
             successors=np.concatenate([a.successors for a in self.agents]),
-            cumulative=np.concatenate([a.cumulative for a in self.agents]), robustness=robustness)
+            cumulative=np.concatenate([a.cumulative for a in self.agents]), robustness=robustness,
+            nominal=np.concatenate([a.nominal.ravel() for a in self.agents]))
