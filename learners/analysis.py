@@ -2,7 +2,7 @@
 when each seed's greedy policy started to satisfy the spec (or be optimal) for good.
 
 The makespan of a joint trajectory is the number of steps until the automaton first reaches an
-accepting state; all of it is judged with deterministic moves (no slip).
+accepting state; all of it is judged with the team's nominal moves (deterministic: no slip).
 
 Example:
     >>> from learners import GridGame, Product, load_scenario
@@ -41,22 +41,25 @@ class Rollout:
 
 
 def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> int | None:
-    """Fewest steps from the start to an accepting state, breadth-first over joint cells x automaton states.
+    """Fewest steps from the start to an accepting state, breadth-first over joint states x automaton states.
 
-    Deterministic moves, every joint action at each step. Returns None when no accepting state is
-    reachable, or when the search space exceeds ``max_states`` (then it is not attempted).
+    Nominal moves (no slip; :attr:`learners.team.AgentMDP.nominal`), every joint action at each
+    step. Returns None when no accepting state is reachable, or when the search space exceeds
+    ``max_states`` (then it is not attempted). Joint states are indexed as
+    :meth:`learners.team.Team.joint_index` (agent 0 most significant).
     """
-    game = product.game
-    n, n_cells, n_states = game.n_agents, game.n_cells, product.n_states
-    if n_cells ** n * n_states > max_states:
+    team = product.team
+    n_states = product.n_states
+    size = team.n_joint_states * n_states
+    if size > max_states:
         return None
-    bits = _agent_bits(product)
-    seen = np.zeros(n_cells ** n * n_states, dtype=bool)
-    start = int(np.ravel_multi_index(tuple(game.start), (n_cells,) * n)) * n_states + product.q_start
+    bits = team.agent_bits()
+    seen = np.zeros(size, dtype=bool)
+    start = int(team.joint_index(team.start[None, :])[0]) * n_states + product.q_start
     seen[start] = True
     frontier = np.array([start], dtype=np.int64)
-    for depth in range(1, n_cells ** n * n_states + 1):
-        nxt = _successors(frontier, game, product, bits)
+    for depth in range(1, size + 1):
+        nxt = _successors(frontier, team, product, bits)
         nxt = np.unique(nxt[~seen[nxt]])
         if nxt.size == 0:
             return None
@@ -67,27 +70,21 @@ def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> in
     return None  # pragma: no cover - the loop returns once every state is seen
 
 
-def _agent_bits(product) -> np.ndarray:
-    """``(n, n_cells)`` int64: the valuation bits agent i makes true on each cell."""
-    weights = (1 << np.arange(product.n_props, dtype=np.int64))
-    holds = product.capable[:, :, None] & product.on_site[None, :, :]  # (n, P, C)
-    return (holds * weights[None, :, None]).sum(axis=1)
-
-
-def _successors(frontier: np.ndarray, game, product, bits: np.ndarray, block: int = 1 << 15) -> np.ndarray:
-    n, n_cells, n_states = game.n_agents, game.n_cells, product.n_states
+def _successors(frontier: np.ndarray, team, product, bits: tuple[np.ndarray, ...], block: int = 1 << 15) -> np.ndarray:
+    n, n_states = team.n_agents, product.n_states
     out = []
-    for lo in range(0, frontier.size, block):  # blocks bound memory at block * 4**n entries
+    block = max(1, block * 4 ** n // max(1, team.n_joint_actions))  # bound memory at ~block * 4**n entries
+    for lo in range(0, frontier.size, block):
         part = frontier[lo:lo + block]
         joint, q = np.divmod(part, n_states)
-        cells = np.stack(np.unravel_index(joint, (n_cells,) * n), axis=1)
-        index = np.zeros((part.size,) + (4,) * n, dtype=np.int64)
+        cells = team.joint_states(joint)
+        index = np.zeros((part.size,) + (1,) * n, dtype=np.int64)
         valuation = np.zeros_like(index)
-        for i in range(n):  # per agent: its four moves along its own axis
+        for i, agent in enumerate(team.agents):  # per agent: its moves along its own axis
             shape = [part.size] + [1] * n
-            shape[1 + i] = 4
-            moved = game.moves[cells[:, i]].reshape(shape)
-            index = index * n_cells + moved
+            shape[1 + i] = agent.n_actions
+            moved = agent.nominal[cells[:, i]].reshape(shape)
+            index = index * agent.n_states + moved
             valuation = valuation | bits[i][moved]
         q_next = product.delta[q.reshape([-1] + [1] * n), valuation]
         out.append((index * n_states + q_next).ravel())
@@ -95,13 +92,13 @@ def _successors(frontier: np.ndarray, game, product, bits: np.ndarray, block: in
 
 
 def greedy_rollout(policy, product, horizon: int | None = None) -> Rollout:
-    """Roll ``policy`` (anything with ``act(cells, q)``) out from the start without slip."""
+    """Roll ``policy`` (anything with ``act(states, q)``) out from the start on nominal moves (no slip)."""
     horizon = product.game.scenario.horizon if horizon is None else int(horizon)
     cells, q = product.initial(1)
     path, states = [cells[0]], [int(q[0])]
     for t in range(1, horizon + 1):  # one joint step per iteration (a single trajectory)
         actions = policy.act(cells, q)
-        cells = product.game.moves[cells, actions]
+        cells = product.nominal_step(cells, actions)
         q = product.advance(q, cells)
         path.append(cells[0])
         states.append(int(q[0]))
@@ -116,10 +113,10 @@ def automaton_trajectory(product, rollout: Rollout) -> str:
     """``q0 -c/A1-> q3 -b/A2-> q6 -a/A1-> qf``: each automaton move with who did what.
 
     A label lists the propositions of the taken edge's guard that hold at that step, each with
-    the capable agents standing on it (``-`` when the guard mentions none that hold).
+    the agents whose own robustness makes it hold (``-`` when the guard mentions none that hold).
     """
-    fsa, names = product.fsa, product.proposition_names
-    agents = product.game.scenario.agent_names
+    fsa, names, team = product.fsa, product.proposition_names, product.team
+    agents = team.agent_names
     parts = [fsa.states[int(rollout.q[0])].name]
     for t in range(1, len(rollout.q)):
         source, target = int(rollout.q[t - 1]), int(rollout.q[t])
@@ -130,7 +127,7 @@ def automaton_trajectory(product, rollout: Rollout) -> str:
         cells = rollout.cells[t]
         labels = []
         for p, name in enumerate(names):
-            doers = [agents[i] for i in range(len(agents)) if product.capable[i, p] and product.on_site[p, cells[i]]]
+            doers = [agents[i] for i in range(len(agents)) if team.robustness[i][p, cells[i]] > 0]
             if doers and name in mentioned:
                 labels.append(f"{name}/{'+'.join(doers)}")
         parts.append(f"-{','.join(labels) or '-'}-> {fsa.states[target].name}")

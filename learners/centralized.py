@@ -2,13 +2,14 @@
 
 One pseudo agent whose state is the joint cell tuple and the automaton state and whose action
 is the joint action, learning from the global reward (3.10). Its table grows as
-``(n_cells * n_actions) ** n_agents``, so it is checked against a memory budget before it is
-allocated and refused with a :class:`~tlkit.errors.BudgetExceededError` giving the bytes.
+``prod_i (S_i * A_i)``, so it is checked against a memory budget before it is allocated and
+refused with a :class:`~tlkit.errors.BudgetExceededError` giving the bytes.
 
-Table axis order, per run: ``(joint cell, automaton state, joint action)``. The joint cell of
-cells ``(s_1, ..., s_n)`` is ``sum s_i * n_cells ** (n - i)`` (agent 1 most significant, as
-``numpy.ravel_multi_index``), the joint action likewise in base 4. For the paper's scenario:
-625 x 8 x 16 = 80,000 entries, as §V states.
+Table axis order, per run: ``(joint state, automaton state, joint action)``. The joint state
+of ``(s_0, ..., s_{n-1})`` is ``numpy.ravel_multi_index(states, (S_0, ..., S_{n-1}))`` (agent 0
+most significant, mixed radix when agents differ: :meth:`learners.team.Team.joint_index`), the
+joint action likewise over ``(A_0, ..., A_{n-1})``. For the paper's scenario: 625 x 8 x 16 =
+80,000 entries, as §V states.
 
 Example:
     >>> from learners import GridGame, load_scenario
@@ -29,7 +30,8 @@ class CentralizedQ(TabularQ):
     """Eq. 4.13 over joint states and actions, many independent runs at once (see :meth:`TabularQ.train`).
 
     Args:
-        game_or_product: a :class:`~learners.GridGame` or its :class:`~learners.Product`.
+        game_or_product: a game (:class:`~learners.GridGame`, :func:`learners.game.make_game`) or its
+            :class:`~learners.Product`.
         hyperparameters: learning settings (default: the scenario's ``[learning]``).
         memory_budget: largest total table size in bytes (default: the hyper-parameters').
     """
@@ -39,6 +41,6 @@ class CentralizedQ(TabularQ):
 
     @property
     def table_shape(self) -> tuple[int, ...]:
-        """``(n_cells ** n_agents, n_automaton_states, n_actions ** n_agents)``."""
-        game = self.product.game
-        return (game.n_cells ** game.n_agents, self.product.n_states, game.n_actions ** game.n_agents)
+        """``(prod S_i, n_automaton_states, prod A_i)``."""
+        team = self.product.team
+        return (team.n_joint_states, self.product.n_states, team.n_joint_actions)

@@ -1,9 +1,10 @@
-"""The FSA-augmented grid game as a PettingZoo ``ParallelEnv``.
+"""The FSA-augmented game of a scenario (grid or env team) as a PettingZoo ``ParallelEnv``.
 
-Observations, per agent: ``joint`` (default) is every agent's cell and the automaton state,
-``MultiDiscrete([n_cells] * n + [n_states])``, the full Markov state; ``local`` is the agent's
-own cell and the automaton state, ``MultiDiscrete([n_cells, n_states])``, what a
-semi-decentralized agent sees (Algorithm 1). Actions: ``Discrete(4)`` (up, down, left, right).
+Observations, per agent: ``joint`` (default) is every agent's state and the automaton state,
+``MultiDiscrete([S_0, ..., S_{n-1}, n_states])``, the full Markov state; ``local`` is the agent's
+own state and the automaton state, ``MultiDiscrete([S_i, n_states])``, what a
+semi-decentralized agent sees (Algorithm 1). Actions: ``Discrete(A_i)`` (on a grid 4: up, down,
+left, right). Moves are sampled by the team's rule (:mod:`learners.team`).
 Rewards are the per-agent rewards of eq. 4.14; ``infos`` carry the automaton state, the
 valuation index and the global reward. All agents terminate together on acceptance or the trap
 and are truncated together at the step cap.
@@ -24,7 +25,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from learners.grid import GridGame
+from learners.game import make_game
 from learners.product import Product
 from learners.scenario import Scenario, load_scenario
 
@@ -50,32 +51,33 @@ class GridEnv(ParallelEnv):
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode must be None or 'ansi', found {render_mode!r}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        self.game = GridGame(self.scenario)
+        self.game = make_game(self.scenario)
         self.product = Product(self.game)
+        self.team = self.product.team
         self.observation_kind = observation
         self.max_cycles = int(max_cycles if max_cycles is not None else self.scenario.horizon)
         self.render_mode = render_mode
         self.possible_agents = list(self.scenario.agent_names)
         self.agents: list[str] = []
         self._rng = np.random.default_rng()
-        self._cells = self.game.start.copy()
+        self._cells = self.team.start.copy()
         self._q = self.product.q_start
         self._t = 0
 
     @functools.cache  # noqa: B019 - PettingZoo requires the same space object per agent
     def observation_space(self, agent: str) -> spaces.MultiDiscrete:
-        n_cells, n_states = self.game.n_cells, self.product.n_states
         if self.observation_kind == "joint":
-            return spaces.MultiDiscrete([n_cells] * self.game.n_agents + [n_states])
-        return spaces.MultiDiscrete([n_cells, n_states])
+            return self.state_space
+        index = self.possible_agents.index(agent)
+        return spaces.MultiDiscrete([self.team.state_shape[index], self.product.n_states])
 
     @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Discrete:
-        return spaces.Discrete(self.game.n_actions)
+        return spaces.Discrete(self.team.action_shape[self.possible_agents.index(agent)])
 
-    @property
+    @functools.cached_property
     def state_space(self) -> spaces.MultiDiscrete:
-        return spaces.MultiDiscrete([self.game.n_cells] * self.game.n_agents + [self.product.n_states])
+        return spaces.MultiDiscrete(list(self.team.state_shape) + [self.product.n_states])
 
     def state(self) -> np.ndarray:
         """The Markov state: every cell, then the automaton state."""
@@ -123,14 +125,17 @@ class GridEnv(ParallelEnv):
     def render(self) -> str | None:
         if self.render_mode != "ansi":
             return None
-        s = self.scenario
-        grid = [["." for _ in range(s.width)] for _ in range(s.height)]
-        for name, cells in list(s.obstacles.items()) + list(s.sites.items()):
-            for c in cells:
-                grid[c // s.width][c % s.width] = name[0]
-        for i, c in enumerate(self._cells):
-            grid[int(c) // s.width][int(c) % s.width] = str(i + 1)
         state = self.product.fsa.states[self._q].name
+        layout = self.team.layout
+        if not hasattr(layout, "width"):  # not a grid: the agents' states
+            where = ", ".join(f"{a} in {int(c)}" for a, c in zip(self.possible_agents, self._cells, strict=True))
+            return f"{where}\nstep {self._t}, automaton {state}\n"
+        grid = [["." for _ in range(layout.width)] for _ in range(layout.height)]
+        for name, cells in list(layout.obstacles.items()) + list(layout.sites.items()):
+            for c in cells:
+                grid[c // layout.width][c % layout.width] = name[0]
+        for i, c in enumerate(self._cells):
+            grid[int(c) // layout.width][int(c) % layout.width] = str(i + 1)
         return "\n".join(" ".join(row) for row in grid) + f"\nstep {self._t}, automaton {state}\n"
 
     def close(self) -> None:

@@ -4,16 +4,23 @@ Each run (seed) has its own random stream: SplitMix64 over a 64-bit state seeded
 ``numpy.random.SeedSequence(seed)``, so a run's tables depend on its seed only, not on the
 other seeds trained beside it, the number of threads, or how training is split into chunks.
 
+The kernels read the team model (:class:`learners.team.FlatTeam`): per agent, sparse
+transitions sampled by the team's rule (one uniform ``w`` per agent and step; the first
+successor whose cumulative probability exceeds ``w``), its own numbers of states and actions
+(agents may differ), and its robustness table. Joint indices put agent 0 first (most
+significant), mixed radix over the agents' own sizes, as :meth:`Team.joint_index`.
+
 Random draws, in order, per step of an episode (the test suite replays them in plain Python):
 
 * semi-decentralized: for each agent ``i``: ``u_i`` then ``v_i`` (explore iff ``u_i < epsilon``;
-  the action is ``floor(4 v_i)`` when exploring, else the ``floor(m v_i)``-th of the ``m``
-  maximizing actions); then for each agent one slip draw ``w_i`` (:mod:`learners.grid`).
-* centralized: one ``u``, one ``v`` for the joint action (over ``4**n``), then one ``w_i`` per agent.
+  the action is ``floor(A_i v_i)`` when exploring, else the ``floor(m v_i)``-th of the ``m``
+  maximizing actions among the agent's ``A_i``); then for each agent one transition draw ``w_i``.
+* centralized: one ``u``, one ``v`` for the joint action (over ``A_0 ... A_{n-1}``), then one
+  ``w_i`` per agent.
 
-The greedy policy (lowest-index argmax, no slip) is rolled out after every episode; its
-makespan is the first step at which the automaton is accepting (``-1``: not within the step
-cap). Those rollouts are not counted as environment steps.
+The greedy policy (lowest-index argmax, nominal moves: no slip) is rolled out after every
+episode; its makespan is the first step at which the automaton is accepting (``-1``: not within
+the step cap). Those rollouts are not counted as environment steps.
 """
 
 from __future__ import annotations
@@ -28,7 +35,8 @@ __all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centrali
 
 #: Arrays and scalars the kernels read (built from a :class:`~learners.Product` by :func:`kernel_model`).
 KernelModel = namedtuple("KernelModel", [
-    "moves", "slip", "agent_rho", "delta", "ops", "args", "offsets", "depth", "terminal", "accepting",
+    "n_states", "n_actions", "row_offset", "indptr", "successors", "cumulative", "nominal",
+    "agent_rho", "delta", "ops", "args", "offsets", "depth", "terminal", "accepting",
     "trap", "weights", "start", "q_start", "rho_max", "dense", "horizon",
 ])
 
@@ -40,14 +48,14 @@ _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 
 
 def kernel_model(product, horizon: int) -> KernelModel:
-    """Bundle a product's arrays for the kernels."""
-    g = product.guards
+    """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels."""
+    g, f = product.guards, product.flat
     return KernelModel(
-        np.ascontiguousarray(product.game.moves), float(product.game.slip),
+        f.n_states, f.n_actions, f.row_offset, f.indptr, f.successors, f.cumulative, f.nominal,
         np.ascontiguousarray(product.agent_robustness), np.ascontiguousarray(product.delta),
         g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(product.terminal_states),
         np.ascontiguousarray(product.accepting), np.ascontiguousarray(product.trap),
-        np.ascontiguousarray(product.weights, dtype=np.float64), np.ascontiguousarray(product.game.start),
+        np.ascontiguousarray(product.weights, dtype=np.float64), np.ascontiguousarray(f.start),
         int(product.q_start), float(product.rho_max), bool(product.dense), int(horizon),
     )
 
@@ -110,14 +118,22 @@ def _rowmax(row):
     return best
 
 
+@njit(cache=True, inline="always")
+def _row(m, i, state, action):
+    return m.row_offset[i] + state * m.n_actions[i] + action
+
+
 @njit(cache=True)
 def _move(m, cells, actions, out, rng, s):
+    """The team's sampling rule: the first successor whose cumulative probability exceeds ``w``."""
     for i in range(cells.shape[0]):
         w = _uniform(rng, s)
-        a = actions[i]
-        if w < m.slip:
-            a = min(int(w * (4.0 / m.slip)), 3)
-        out[i] = m.moves[cells[i], a]
+        row = _row(m, i, cells[i], actions[i])
+        k = m.indptr[row]
+        last = m.indptr[row + 1] - 1
+        while k < last and m.cumulative[k] <= w:
+            k += 1
+        out[i] = m.successors[k]
 
 
 @njit(cache=True)
@@ -181,8 +197,8 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     totals[:] = 0.0
     steps = 0
     for _ in range(m.horizon):
-        for i in range(n):
-            act[i] = _choose(Q[s, i, cells[i], q], eps, rng, s)
+        for i in range(n):  # padded actions (past A_i) are never chosen
+            act[i] = _choose(Q[s, i, cells[i], q, :m.n_actions[i]], eps, rng, s)
         _move(m, cells, act, new, rng, s)
         for j in range(n):  # local rewards (3.11): only agent j moved
             mixed[:] = cells
@@ -192,7 +208,7 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         done = m.terminal[q2]
         for i in range(n):  # eq. 4.17 with the reward of eq. 4.14
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * loc[i]
-            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2])
+            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2, :m.n_actions[i]])
             Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
             totals[i] += r
         cells[:] = new
@@ -204,35 +220,35 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
 
 
 @njit(cache=True)
-def _joint_index(cells, n_cells):
+def _joint_index(cells, sizes):
+    """Agent 0 most significant, mixed radix over ``sizes`` (``numpy.ravel_multi_index``)."""
     k = 0
     for i in range(cells.shape[0]):
-        k = k * n_cells + cells[i]
+        k = k * sizes[i] + cells[i]
     return k
 
 
 @njit(cache=True)
-def _decode(joint, out):
+def _decode(joint, sizes, out):
     for i in range(out.shape[0] - 1, -1, -1):
-        out[i] = joint % 4
-        joint //= 4
+        out[i] = joint % sizes[i]
+        joint //= sizes[i]
 
 
 @njit(cache=True)
 def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     cells, new, mixed, act, loc, rho, stack = ws
-    n_cells = m.moves.shape[0]
     cells[:] = m.start
     q = m.q_start
     totals[:] = 0.0
     steps = 0
-    here = _joint_index(cells, n_cells)
+    here = _joint_index(cells, m.n_states)
     for _ in range(m.horizon):
         joint = _choose(Q[s, here, q], eps, rng, s)
-        _decode(joint, act)
+        _decode(joint, m.n_actions, act)
         _move(m, cells, act, new, rng, s)
         r, q2 = _reward(m, q, new, rho, stack)
-        there = _joint_index(new, n_cells)
+        there = _joint_index(new, m.n_states)
         done = m.terminal[q2]
         target = r if done else r + gamma * _rowmax(Q[s, there, q2])
         Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
@@ -254,14 +270,14 @@ def _workspace(m, n):
 
 @njit(cache=True)
 def greedy_semi(Q, s, m):
-    """Makespan of run ``s``'s greedy joint policy without slip (-1: no acceptance within the cap)."""
+    """Makespan of run ``s``'s greedy joint policy on nominal moves (-1: no acceptance within the cap)."""
     n = m.start.shape[0]
     cells = m.start.copy()
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
         for i in range(n):
-            cells[i] = m.moves[cells[i], _argmax(Q[s, i, cells[i], q])]
+            cells[i] = m.nominal[_row(m, i, cells[i], _argmax(Q[s, i, cells[i], q, :m.n_actions[i]]))]
         _prop_rho(m, cells, rho)
         q = m.delta[q, _valuation(rho)]
         if m.accepting[q]:
@@ -275,15 +291,14 @@ def greedy_semi(Q, s, m):
 def greedy_centralized(Q, s, m):
     """As :func:`greedy_semi` for a centralized table."""
     n = m.start.shape[0]
-    n_cells = m.moves.shape[0]
     cells = m.start.copy()
     act = np.empty(n, np.int64)
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
-        _decode(_argmax(Q[s, _joint_index(cells, n_cells), q]), act)
+        _decode(_argmax(Q[s, _joint_index(cells, m.n_states), q]), m.n_actions, act)
         for i in range(n):
-            cells[i] = m.moves[cells[i], act[i]]
+            cells[i] = m.nominal[_row(m, i, cells[i], act[i])]
         _prop_rho(m, cells, rho)
         q = m.delta[q, _valuation(rho)]
         if m.accepting[q]:
@@ -295,7 +310,7 @@ def greedy_centralized(Q, s, m):
 
 @njit(cache=True, parallel=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
-    """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(S, n, C, |Q|, 4)``."""
+    """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``."""
     n = m.start.shape[0]
     for s in prange(Q.shape[0]):
         ws = _workspace(m, n)
@@ -308,7 +323,7 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
 
 @njit(cache=True, parallel=True)
 def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
-    """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(S, C**n, |Q|, 4**n)``."""
+    """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``."""
     n = m.start.shape[0]
     for s in prange(Q.shape[0]):
         ws = _workspace(m, n)

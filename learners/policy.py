@@ -11,8 +11,8 @@ Example:
     >>> from learners import GridGame, SemiDecentralizedQ, load_scenario
     >>> result = SemiDecentralizedQ(GridGame(load_scenario("paper"))).train(seeds=[0], episodes=3)
     >>> policy = result.policy(0)
-    >>> policy.act(np.array([[20, 4]]), np.array([0])).shape
-    (1, 2)
+    >>> policy.act(np.array([[20, 4]]), np.array([0])).shape, policy.team.state_shape
+    ((1, 2), (25, 25))
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ __all__ = ["Policy", "save_policy", "load_policy", "POLICY_FORMAT", "POLICY_VERS
 
 POLICY_FORMAT = "tlkit-policy"
 POLICY_VERSION = 1
-#: Axis order of one seed's table, by algorithm.
+#: Axis order of one seed's table, by algorithm (semi: padded to the largest agent's states and
+#: actions; joint indices: agent 0 most significant, mixed radix, :meth:`learners.team.Team.joint_index`).
 AXES = {
     "semi": ["agent", "cell", "automaton_state", "action"],
     "centralized": ["joint_cell", "automaton_state", "joint_action"],
@@ -54,6 +55,8 @@ class Policy:
         seed: this policy's seed; ``seeds``: every seed of the run it comes from.
         seed_index: position of ``seed`` in ``seeds``.
         metadata: the policy file's metadata (empty for a policy not read from a file).
+        team: the :class:`~learners.team.Team` it acts in (built from ``scenario`` if not given);
+            its states and actions index the table.
     """
 
     algo: str
@@ -64,6 +67,19 @@ class Policy:
     seeds: tuple[int, ...]
     seed_index: int = 0
     metadata: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}), repr=False)
+    team: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.team is None:
+            from learners.game import scenario_team
+
+            try:
+                object.__setattr__(self, "team", scenario_team(self.scenario))
+            except ScenarioError as error:
+                raise PolicyError(str(error)) from error
+        expected = _table_shape(self.algo, self.team, self.table.shape[-2] if self.table.ndim >= 2 else 0)
+        if self.table.shape != expected:
+            raise PolicyError(f"a {self.algo} table for this team has shape {expected}, found {self.table.shape}")
 
     @property
     def n_seeds(self) -> int:
@@ -79,25 +95,25 @@ class Policy:
         if not 0 <= seed_index < len(result.seeds):
             raise PolicyError(f"seed_index {seed_index} is outside [0, {len(result.seeds)})")
         return cls(result.algo, result.tables[seed_index], result.product.game.scenario,
-                   result.product.fsa.content_hash, result.seeds[seed_index], tuple(result.seeds), seed_index)
+                   result.product.fsa.content_hash, result.seeds[seed_index], tuple(result.seeds), seed_index,
+                   team=result.product.team)
 
     def act(self, cells: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Greedy actions ``(B, n)`` int64 for joint cells ``(B, n)`` and automaton states ``(B,)``.
+        """Greedy actions ``(B, n)`` int64 for joint states ``(B, n)`` and automaton states ``(B,)``.
 
         Raises:
             ShapeError: shapes that do not match ``(B, n_agents)`` and ``(B,)``.
-            ValueError: a cell or automaton state outside the table.
+            ValueError: a state or automaton state outside the table.
         """
         cells, q = self._check(cells, q)
+        team = self.team
         if self.algo == "semi":
             agents = np.arange(cells.shape[1])
-            values = self.table[agents[None, :], cells, q[:, None]]  # (B, n, 4)
-            return np.argmax(values, axis=-1).astype(np.int64)
-        n = cells.shape[1]
-        n_cells = round(self.table.shape[0] ** (1.0 / n))
-        joint = np.ravel_multi_index(tuple(cells.T), (n_cells,) * n)
-        best = np.argmax(self.table[joint, q], axis=-1)
-        return np.stack(np.unravel_index(best, (4,) * n), axis=1).astype(np.int64)
+            values = self.table[agents[None, :], cells, q[:, None]]  # (B, n, max A_i)
+            padded = np.arange(values.shape[-1])[None, :] >= np.array(team.action_shape)[:, None]  # (n, max A_i)
+            return np.argmax(np.where(padded[None], -np.inf, values), axis=-1).astype(np.int64)
+        best = np.argmax(self.table[team.joint_index(cells), q], axis=-1)
+        return team.joint_actions(best)
 
     def _check(self, cells: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cells, q = np.asarray(cells), np.asarray(q)
@@ -106,10 +122,8 @@ class Policy:
             raise ShapeError(f"cells must have shape (B, {n}), found {cells.shape}")
         if q.shape != (cells.shape[0],):
             raise ShapeError(f"q must have shape ({cells.shape[0]},) to match cells {cells.shape}, found {q.shape}")
-        n_cells = self.scenario.width * self.scenario.height
+        cells = self.team.check_states(cells)
         n_states = self.table.shape[-2]
-        if cells.size and (cells.min() < 0 or cells.max() >= n_cells):
-            raise ValueError(f"cells must be in [0, {n_cells}), found {cells.min()}..{cells.max()}")
         if q.size and (q.min() < 0 or q.max() >= n_states):
             raise ValueError(f"automaton states must be in [0, {n_states}), found {q.min()}..{q.max()}")
         return cells.astype(np.int64, copy=False), q.astype(np.int64, copy=False)
@@ -180,6 +194,12 @@ def load_policy(path: str | Path, seed_index: int = 0) -> Policy:
                           f"{meta.get('table_shape')} for {len(seeds)} seeds")
     return Policy(meta["algo"], tables[seed_index], scenario, str(meta["fsa_hash"]), seeds[seed_index], seeds,
                   seed_index, MappingProxyType(meta))
+
+
+def _table_shape(algo: str, team: Any, n_q: int) -> tuple[int, ...]:
+    if algo == "semi":
+        return (team.n_agents, max(team.state_shape), n_q, max(team.action_shape))
+    return (team.n_joint_states, n_q, team.n_joint_actions)
 
 
 def _read_metadata(npz: Path) -> dict[str, Any]:

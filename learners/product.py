@@ -1,17 +1,18 @@
 """The FSA-augmented Markov game (paper Definition 6) and its rewards (eqs. 3.10, 3.11, 4.14).
 
-The product state is the agents' cells and one automaton state shared by all agents. The
-automaton reads the valuation of each joint state, the start included: the episode begins in
-``delta(q0, L(start))``, and a step from ``(cells, q)`` to ``cells'`` moves it to
-``delta(q, L(cells'))``.
+The product state is the agents' states (grid cells, or a model's states) and one automaton
+state shared by all agents. The automaton reads the valuation of each joint state, the start
+included: the episode begins in ``delta(q0, L(start))``, and a step from ``(states, q)`` to
+``states'`` moves it to ``delta(q, L(states'))``.
 
-Labels (paper Problem 5): a site proposition holds iff an agent capable of that site stands on
-one of its cells; its robustness is ``c - distance``, maxed over the capable agents, with the
-threshold ``c`` in (0, 1] (so robustness > 0 exactly when the proposition holds).
+Labels (paper Problem 5) come from the team (:class:`learners.team.Team`): a proposition's
+robustness at a joint state is the max over the agents of their own robustness tables
+(``-inf`` for an agent that cannot serve it), and it holds iff that is > 0. On a grid
+(:mod:`learners.grid`) that is ``c - distance`` to the site, with the threshold ``c`` in (0, 1].
 
-Rewards, for a step from ``(cells, q)`` to ``cells'``:
+Rewards, for a step from ``(states, q)`` to ``states'``:
 
-* global (3.10): ``r_g = rho(cells', D_phi^q)``, the robustness of the progress guard of ``q``
+* global (3.10): ``r_g = rho(states', D_phi^q)``, the robustness of the progress guard of ``q``
   (disjunction of the guards of the edges to the non-trap states other than ``q``) at the new
   joint state (``dense``); or ``1`` if the automaton advances to such a state, else ``0`` (``sparse``);
 * local (3.11) of agent j: the same at the joint state where only agent j has moved;
@@ -29,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from learners.guard import GuardProgram, compile_guards, evaluate
-from learners.labels import proposition_servers
-from tlkit.errors import ScenarioError, ShapeError
+from learners.team import FlatTeam, Team
+from tlkit.errors import BudgetExceededError, ScenarioError, ShapeError
 
 __all__ = ["Product", "ProductStep"]
 
@@ -56,26 +57,29 @@ class ProductStep:
 
 @dataclass(frozen=True, slots=True)
 class Product:
-    """The FSA-augmented product of a :class:`~learners.GridGame`.
+    """The FSA-augmented product of a game (:class:`~learners.GridGame` or :class:`~learners.game.TeamGame`).
 
     Attributes:
-        game: the grid game; ``fsa`` its automaton.
+        game: the game; ``fsa`` its automaton.
+        team: the game's team with its robustness rows in the automaton's proposition order.
+        flat: the team's arrays concatenated for the compiled kernels (:class:`~learners.team.FlatTeam`).
         proposition_names: the automaton's propositions (bit i of a valuation index = name i holds).
         capable: ``(n_agents, n_props)`` bool, agent i can make proposition p true.
-        on_site: ``(n_props, n_cells)`` bool, the cell is one of the proposition's site cells.
-        agent_robustness: ``(n_agents, n_props, n_cells)``: ``c - distance`` where capable, ``-inf`` elsewhere.
+        agent_robustness: ``(n_agents, n_props, max_states)`` per-agent robustness, ``-inf`` where
+            not capable and past an agent's states.
         delta: ``(n_states, 2**n_props)`` automaton transition table.
         guards: compiled progress guards, one per automaton state.
         accepting, trap: ``(n_states,)`` bool masks; ``terminal_states``: where an episode ends.
         weights: ``(n_agents,)`` ``w_i``.
-        q_start: the automaton state after reading the start cells.
+        q_start: the automaton state after reading the start states.
     """
 
     game: Any
     fsa: Any = field(init=False, repr=False)
+    team: Team = field(init=False, repr=False)
+    flat: FlatTeam = field(init=False, repr=False)
     proposition_names: tuple[str, ...] = field(init=False)
     capable: np.ndarray = field(init=False, repr=False)
-    on_site: np.ndarray = field(init=False, repr=False)
     agent_robustness: np.ndarray = field(init=False, repr=False)
     delta: np.ndarray = field(init=False, repr=False)
     guards: GuardProgram = field(init=False, repr=False)
@@ -92,15 +96,12 @@ class Product:
         scenario = game.scenario
         put = object.__setattr__
         names = tuple(fsa.proposition_names)
-        servers = [proposition_servers(scenario, name) for name in names]
-        capable = np.zeros((game.n_agents, len(names)), dtype=bool)
-        on_site = np.zeros((len(names), game.n_cells), dtype=bool)
-        robust = np.empty((len(names), game.n_cells))
-        for p, server in enumerate(servers):  # once per proposition, at construction
-            capable[list(server.agents), p] = True
-            on_site[p, list(server.cells)] = True
-            robust[p] = scenario.reward.threshold - game.distances(server.cells, scenario.reward.metric)
-        agent_rho = np.where(capable[:, :, None], robust[None, :, :], -np.inf)
+        try:
+            team = game.team.with_propositions(names)
+        except ShapeError as error:
+            raise ScenarioError(f"spec: {error}") from error
+        _check_budget(team, fsa, int(getattr(game, "memory_budget", None) or scenario.learning.memory_budget))
+        flat = team.flat()
         n_states = fsa.n_states
         accepting = np.zeros(n_states, dtype=bool)
         accepting[list(fsa.accepting)] = True
@@ -108,8 +109,8 @@ class Product:
         if fsa.trap is not None:
             trap[fsa.trap] = True
         terminal = trap | (accepting if fsa.properties.terminal else False)
-        for name, value in (("fsa", fsa), ("proposition_names", names), ("capable", capable),
-                            ("on_site", on_site), ("agent_robustness", agent_rho),
+        for name, value in (("fsa", fsa), ("team", team), ("flat", flat), ("proposition_names", names),
+                            ("capable", team.capable), ("agent_robustness", flat.robustness),
                             ("delta", np.asarray(fsa.transition_table(), dtype=np.int64)),
                             ("guards", compile_guards([fsa.progress_guard(q) for q in range(n_states)], names)),
                             ("accepting", accepting), ("trap", trap), ("terminal_states", terminal),
@@ -119,11 +120,16 @@ class Product:
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             put(self, name, value)
-        q_start = int(self.delta[fsa.initial, self.valuation(game.start[None, :])[0]])
+        q_start = int(self.delta[fsa.initial, self.valuation(team.start[None, :])[0]])
         if terminal[q_start]:
             what = "the trap" if trap[q_start] else "an accepting state"
-            raise ScenarioError(f"spec: the automaton is in {what} already at the start cells; nothing to learn")
+            raise ScenarioError(f"spec: the automaton is in {what} already at the start states; nothing to learn")
         put(self, "q_start", q_start)
+
+    @property
+    def model_bytes(self) -> int:
+        """Bytes of the model the learners read: the team, its flat copy, the automaton tables."""
+        return 2 * self.team.nbytes + self.delta.nbytes
 
     @property
     def n_props(self) -> int:
@@ -135,16 +141,17 @@ class Product:
 
     def valuation(self, cells: np.ndarray) -> np.ndarray:
         """``(B,)`` int64 valuation index of joint states ``cells (B, n)`` (bit i: proposition i holds)."""
-        cells = self.game.check_cells(cells)
-        holds = self.on_site[:, cells] & self.capable.T[:, None, :]  # (P, B, n)
-        bits = holds.any(axis=2).astype(np.int64)
-        return (bits << np.arange(self.n_props, dtype=np.int64)[:, None]).sum(axis=0)
+        return self.team.valuation(self.game.check_cells(cells))
 
     def proposition_robustness(self, cells: np.ndarray) -> np.ndarray:
-        """``(B, n_props)`` robustness ``c - distance``, maxed over the capable agents (Problem 5)."""
+        """``(B, n_props)`` robustness, maxed over the capable agents (Problem 5; on a grid ``c - distance``)."""
+        return self.team.proposition_robustness(self.game.check_cells(cells))
+
+    def nominal_step(self, cells: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``(B, n)`` next states by every agent's nominal (noise-free) move (:attr:`AgentMDP.nominal`)."""
         cells = self.game.check_cells(cells)
-        agents = np.arange(self.game.n_agents)
-        return self.agent_robustness[agents[None, :], :, cells].max(axis=1)
+        actions = self.team.check_actions(actions, cells.shape[0])
+        return np.stack([a.nominal[cells[:, i], actions[:, i]] for i, a in enumerate(self.team.agents)], axis=1)
 
     def advance(self, q: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """``(B,)`` next automaton state after reading the valuation of ``cells``."""
@@ -187,8 +194,8 @@ class Product:
         return ProductStep(new_cells, q_next, rewards, r_global, self.terminal_states[q_next])
 
     def initial(self, batch: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Start cells ``(batch, n)`` and automaton states ``(batch,)``."""
-        cells = np.repeat(self.game.start[None, :], batch, axis=0)
+        """Start states ``(batch, n)`` and automaton states ``(batch,)``."""
+        cells = np.repeat(self.team.start[None, :], batch, axis=0)
         return cells, np.full(batch, self.q_start, dtype=np.int64)
 
     def _check_q(self, q: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -199,3 +206,15 @@ class Product:
         if q.size and (q.min() < 0 or q.max() >= self.n_states):
             raise ValueError(f"automaton states must be in [0, {self.n_states}), found {q.min()}..{q.max()}")
         return q.astype(np.int64, copy=False)
+
+
+def _check_budget(team: Team, fsa: Any, budget: int) -> None:
+    """The product's tables (the team's flat copy, the automaton's table) within ``budget``, before building them."""
+    need = 2 * team.nbytes + 8 * int(fsa.n_states) * 2 ** len(fsa.proposition_names)
+    if need > budget:
+        from learners.training import format_bytes
+
+        raise BudgetExceededError(
+            f"the product needs about {need:,} bytes ({format_bytes(need)}: the model and the automaton's "
+            f"{fsa.n_states} x 2^{len(fsa.proposition_names)} table), over the memory budget of {budget:,} bytes "
+            f"({format_bytes(budget)}); raise the budget (--memory-budget, learning.memory_budget)")

@@ -4,6 +4,13 @@ A scenario file is read with the standard library's :mod:`tomllib` and validated
 every :class:`~tlkit.errors.ScenarioError` names the key at fault. Cells are written
 ``[row, col]`` with row 0 at the top and stored as indices ``row * width + col``.
 
+Instead of ``[grid]`` and ``[sites]``, a scenario may build its team from a Gymnasium
+environment that exposes an explicit model (``env.unwrapped.P``, as ``toy_text`` does): an
+``[env]`` table (``id``, optional ``args``), agents with a name, an optional start state and a
+weight (each agent is one copy of the environment's MDP), and a ``[labels]`` table as in
+:mod:`learners.labelling` (``goal_a = { states = [15], agents = ["a"] }``). Distances and metrics
+are grid notions; there the robustness comes from the labels.
+
 Built-in scenarios ship as TOML files in ``learners/scenarios`` (:func:`builtin_names`).
 
 Example:
@@ -26,9 +33,11 @@ from learners.settings import Hyperparameters, RewardSettings, parse_learning, p
 from learners.tomlcheck import Table, check_keys, integer, number, text
 from tlkit.errors import ScenarioError
 
-__all__ = ["Agent", "Scenario", "load_scenario", "parse_scenario", "builtin_names"]
+__all__ = ["Agent", "EnvSettings", "Scenario", "load_scenario", "parse_scenario", "builtin_names",
+           "spec_propositions"]
 
-_TOP_KEYS = ("name", "description", "seeds", "grid", "sites", "agents", "spec", "reward", "learning")
+_TOP_KEYS = ("name", "description", "seeds", "grid", "sites", "env", "labels", "agents", "spec", "reward",
+             "learning")
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,15 +46,29 @@ class Agent:
 
     Attributes:
         name: unique name (``A1``).
-        start: start cell index.
-        capabilities: the sites it can serve (paper §V, ``T_i``), sorted.
+        start: start cell index (grid), or start state (env; None: the environment's initial state).
+        capabilities: the sites it can serve (paper §V, ``T_i``), sorted (grid only; env
+            scenarios say who serves what in their labels).
         weight: weight ``w_i`` of the global reward in its own reward (eq. 4.14), in (0, 1].
     """
 
     name: str
-    start: int
+    start: int | None
     capabilities: tuple[str, ...]
     weight: float
+
+
+@dataclass(frozen=True, slots=True)
+class EnvSettings:
+    """The Gymnasium environment an env scenario's team is read from (its ``[env]`` table).
+
+    Attributes:
+        id: the registered id (``FrozenLake-v1``).
+        args: keyword arguments of ``gymnasium.make``.
+    """
+
+    id: str
+    args: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +91,9 @@ class Scenario:
         learning_by_algo: per learner (``centralized``, ``semi``), the settings with its
             ``[learning.ALGO]`` overrides applied; :meth:`learning_for` picks one.
         source: where the scenario came from (a path, or ``builtin:NAME``).
+        env: for a scenario built from an environment, its settings (then ``width``, ``height``,
+            ``slip`` are 0 and ``obstacles``, ``sites`` empty); None for a grid scenario.
+        labels: an env scenario's ``[labels]`` table, as written (:mod:`learners.labelling`).
     """
 
     name: str
@@ -85,6 +111,8 @@ class Scenario:
     seeds: tuple[int, ...]
     learning_by_algo: Mapping[str, Hyperparameters] = field(default_factory=lambda: MappingProxyType({}))
     source: str = "<dict>"
+    env: EnvSettings | None = None
+    labels: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def horizon(self) -> int:
@@ -125,8 +153,15 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario in the TOML file's structure (JSON-able); :func:`parse_scenario` reads it back."""
-        cell = self.rowcol
         spec: dict[str, Any] = {"file": self.spec_file} if self.spec_file else {"formula": self.spec}
+        if self.env is not None:
+            agents = [{"name": a.name, "weight": a.weight, **({} if a.start is None else {"start": a.start})}
+                      for a in self.agents]
+            return {"name": self.name, "description": self.description, "seeds": list(self.seeds),
+                    "env": {"id": self.env.id, "args": dict(self.env.args)}, "labels": _plain(self.labels),
+                    "agents": agents, "spec": spec, "reward": self.reward.to_dict(),
+                    "learning": self._learning_dict()}
+        cell = self.rowcol
         return {
             "name": self.name, "description": self.description, "seeds": list(self.seeds),
             "grid": {"width": self.width, "height": self.height, "slip": self.slip,
@@ -199,7 +234,12 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<dict>", base: Pat
 
 
 def _build(top: Table, source: str, base: Path | None) -> Scenario:
+    if "env" in top:
+        return _build_env(top, source, base)
     check_keys(top, _TOP_KEYS, required=("name", "grid", "sites", "agents", "spec"))
+    for key in ("labels",):
+        if key in top:
+            raise ScenarioError(f"{key}: a grid scenario labels its sites in [sites]; [labels] goes with [env]")
     grid = top.table("grid")
     check_keys(grid, ("width", "height", "slip", "obstacles"), required=("width", "height"))
     width, height = integer(grid, "width", low=1), integer(grid, "height", low=1)
@@ -221,6 +261,53 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
     )
     _check_spec_servable(scenario)
     return scenario
+
+
+def _build_env(top: Table, source: str, base: Path | None) -> Scenario:
+    check_keys(top, _TOP_KEYS, required=("name", "env", "labels", "agents", "spec"))
+    for key in ("grid", "sites"):
+        if key in top:
+            raise ScenarioError(f"{key}: a scenario built from [env] has no [{key}] (its states and labels come "
+                                "from the environment and [labels])")
+    table = top.table("env")
+    check_keys(table, ("id", "args"), required=("id",))
+    args = table.table("args").data if "args" in table else {}
+    env = EnvSettings(text(table, "id"), MappingProxyType(dict(args)))
+    agents = []
+    for entry in top.array_of_tables("agents"):
+        check_keys(entry, ("name", "start", "weight"), required=("name",))
+        name = text(entry, "name")
+        _check_name(entry.path("name"), name)
+        if name in {a.name for a in agents}:
+            raise ScenarioError(f"{entry.path('name')}: agent name {name!r} is used twice")
+        start = integer(entry, "start", low=0) if "start" in entry else None
+        agents.append(Agent(name, start, (), number(entry, "weight", default=1.0, low=0.0, high=1.0, low_open=True)))
+    if not agents:
+        raise ScenarioError("agents: at least one agent is needed")
+    spec, spec_file = _spec(top.table("spec"), base)
+    reward = parse_reward(top.sub("reward") if "reward" in top else Table({}, "reward"))
+    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"))
+    scenario = Scenario(
+        name=text(top, "name"), description=text(top, "description", default=""), width=0, height=0,
+        obstacles=MappingProxyType({}), sites=MappingProxyType({}), agents=tuple(agents), slip=0.0, spec=spec,
+        spec_file=spec_file, reward=reward, learning=learning, seeds=_seeds(top),
+        learning_by_algo=MappingProxyType(by_algo), source=source, env=env,
+        labels=MappingProxyType(dict(top.table("labels").data)))
+    from learners.game import env_team
+
+    team = env_team(scenario)  # reads the environment once: labels, starts and the model checked here
+    missing = [p for p in spec_propositions(scenario) if p not in team.propositions]
+    if missing:
+        raise ScenarioError(f"spec: proposition {missing[0]!r} is not labelled (labels: {', '.join(team.propositions)})")
+    return scenario
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
 
 
 def _cell(table: Table, key: str, value: Any, width: int, height: int) -> int:
@@ -329,12 +416,17 @@ def _check_spec_servable(scenario: Scenario) -> None:
     """Every proposition of the spec names a site some agent can serve (or ``site.agent``)."""
     from learners.labels import proposition_servers
 
-    names = _spec_propositions(scenario)
+    names = spec_propositions(scenario)
     for name in names:
         proposition_servers(scenario, name)
 
 
-def _spec_propositions(scenario: Scenario) -> tuple[str, ...]:
+def spec_propositions(scenario: Scenario) -> tuple[str, ...]:
+    """The propositions of a scenario's spec, in order of first appearance (or its FSA file's).
+
+    Raises:
+        ScenarioError: the formula does not parse, or uses predicates over signals.
+    """
     if scenario.spec_file is not None:
         import automata
 
@@ -350,8 +442,9 @@ def _spec_propositions(scenario: Scenario) -> tuple[str, ...]:
     names = []
     for atom in atoms(formula):
         if isinstance(atom, Predicate):
-            raise ScenarioError("spec.formula: predicates over signals are not supported in a grid scenario; "
-                                "use site propositions (a site name, or SITE.AGENT)")
+            what = "labelled propositions" if scenario.env is not None else \
+                "site propositions (a site name, or SITE.AGENT)"
+            raise ScenarioError(f"spec.formula: predicates over signals are not supported in a scenario; use {what}")
         if isinstance(atom, Prop):
             names.append(atom.name)
     return tuple(names)

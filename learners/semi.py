@@ -6,9 +6,12 @@ agents choose epsilon-greedy actions at the same time and share the automaton st
 coordinator advances on the joint new state. Actions maximize Q (Algorithm 1 writes ``argmin``
 in lines 7 and 16; the text around it, eq. 4.15 aside, maximizes the return, so this is read as a typo).
 
-Table axis order, per run: ``(agent, cell, automaton state, action)``: ``table[i, s_i, q, a_i]``;
-one table per agent stacked on the first axis. For the paper's scenario that is 2 x 25 x 8 x 4 =
-1,600 entries, as §V states.
+Table axis order, per run: ``(agent, state, automaton state, action)``: ``table[i, s_i, q, a_i]``;
+one table per agent stacked on the first axis. Agents may differ in their numbers of states
+``S_i`` and actions ``A_i`` (:class:`learners.team.Team`): the stack is padded to ``max S_i``
+states and ``max A_i`` actions, and the padding (``table[i, s, :, a]`` with ``s >= S_i`` or
+``a >= A_i``) keeps its initial value and is never chosen, read or updated. For the paper's
+scenario that is 2 x 25 x 8 x 4 = 1,600 entries, as §V states.
 
 Example:
     >>> from learners import GridGame, load_scenario
@@ -29,7 +32,8 @@ class SemiDecentralizedQ(TabularQ):
     """Algorithm 1, many independent runs at once (see :meth:`TabularQ.train`).
 
     Args:
-        game_or_product: a :class:`~learners.GridGame` or its :class:`~learners.Product`.
+        game_or_product: a game (:class:`~learners.GridGame`, :func:`learners.game.make_game`) or its
+            :class:`~learners.Product`.
         hyperparameters: learning settings (default: the scenario's ``[learning]``).
         memory_budget: largest total table size in bytes (default: the hyper-parameters').
     """
@@ -39,6 +43,6 @@ class SemiDecentralizedQ(TabularQ):
 
     @property
     def table_shape(self) -> tuple[int, ...]:
-        """``(n_agents, n_cells, n_automaton_states, n_actions)``."""
-        game = self.product.game
-        return (game.n_agents, game.n_cells, self.product.n_states, game.n_actions)
+        """``(n_agents, max S_i, n_automaton_states, max A_i)``."""
+        team = self.product.team
+        return (team.n_agents, max(team.state_shape), self.product.n_states, max(team.action_shape))

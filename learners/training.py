@@ -39,7 +39,8 @@ class TrainingResult:
 
     Attributes:
         algo: ``centralized`` or ``semi``.
-        product: the product the runs learned on (``product.game.scenario`` is the scenario).
+        product: the product the runs learned on (``product.game.scenario`` is the scenario,
+            ``product.team`` the team, also :attr:`team`).
         seeds: one per run.
         tables: ``(n_seeds, *table_shape)`` float64 (axis order: see the learner).
         episode_rewards: ``(n_seeds, episodes, k)`` undiscounted episode return; ``k`` is the number
@@ -64,6 +65,11 @@ class TrainingResult:
     episodes_planned: int
     seconds: float
     interrupted: bool
+
+    @property
+    def team(self) -> Any:
+        """The :class:`~learners.team.Team` the runs learned on."""
+        return self.product.team
 
     @property
     def episodes(self) -> int:
@@ -101,6 +107,7 @@ class TabularQ:
                  memory_budget: int | None = None) -> None:
         self.product = game_or_product if isinstance(game_or_product, Product) else Product(game_or_product)
         self.scenario = self.product.game.scenario
+        self.team = self.product.team
         self.hyperparameters = hyperparameters or self.scenario.learning_for(self.algo)
         self.memory_budget = int(memory_budget if memory_budget is not None else self.hyperparameters.memory_budget)
 
@@ -117,14 +124,15 @@ class TabularQ:
         return self.table_entries * 8 * int(n_seeds)
 
     def check_budget(self, n_seeds: int = 1) -> None:
-        """Raise :class:`BudgetExceededError` if ``n_seeds`` tables exceed the memory budget."""
+        """Raise :class:`BudgetExceededError` if ``n_seeds`` tables and the model exceed the memory budget."""
         need = self.table_bytes(n_seeds)
-        if need > self.memory_budget:
+        model = self.product.model_bytes
+        if need + model > self.memory_budget:
             raise BudgetExceededError(
                 f"{self.algo} Q-tables need {need:,} bytes ({format_bytes(need)}: {self.table_entries:,} float64 "
-                f"entries x {n_seeds} seed(s)), over the memory budget of {self.memory_budget:,} bytes "
-                f"({format_bytes(self.memory_budget)}); use fewer seeds, the semi-decentralized learner, or a "
-                f"larger budget (--memory-budget, learning.memory_budget)")
+                f"entries x {n_seeds} seed(s)) beside the model's {model:,}, over the memory budget of "
+                f"{self.memory_budget:,} bytes ({format_bytes(self.memory_budget)}); use fewer seeds, the "
+                f"semi-decentralized learner, or a larger budget (--memory-budget, learning.memory_budget)")
 
     def initial_tables(self, seeds: Sequence[int]) -> np.ndarray:
         """``(n_seeds, *table_shape)`` tables: ``q_init``, plus the seeded noise if configured."""
@@ -178,7 +186,7 @@ class _RunState:
         self.model = kernel_model(learner.product, hp.horizon)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.epsilons(episodes))
-        width = learner.product.game.n_agents if learner.algo == "semi" else 1
+        width = learner.team.n_agents if learner.algo == "semi" else 1
         self.rewards = np.zeros((len(seeds), episodes, width))
         self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
         self.greedy = np.full((len(seeds), episodes), -1, dtype=np.int64)

@@ -38,42 +38,48 @@ class SplitMix:
         best = np.flatnonzero(row == row.max())
         return int(best[min(int(v * len(best)), len(best) - 1)])
 
-    def move(self, game, cells, actions):
+    def move(self, team, cells, actions):
+        """The team's sampling rule: the first successor whose cumulative probability exceeds w."""
         out = []
-        for c, a in zip(cells, actions, strict=True):
+        for agent, c, a in zip(team.agents, cells, actions, strict=True):
             w = self.uniform()
-            if w < game.slip:
-                a = min(int(w * (4.0 / game.slip)), 3)
-            out.append(game.moves[c, a])
+            succ, prob = agent.distribution(c, a)
+            cumulative = 0.0
+            for k, (t, p) in enumerate(zip(succ, prob, strict=True)):
+                cumulative = 1.0 if k == len(succ) - 1 else cumulative + p
+                if cumulative > w:
+                    out.append(int(t))
+                    break
         return np.array(out)
 
 
 def reference(product, algo, seed, episodes):
     """Algorithm 1 (semi) or eq. 4.13 (centralized), one step at a time, with the product's numpy rewards."""
-    game, hp = product.game, product.game.scenario.learning_for(algo)
-    n, n_cells = game.n_agents, game.n_cells
-    shape = (n, n_cells, product.n_states, 4) if algo == "semi" else (n_cells ** n, product.n_states, 4 ** n)
+    team, hp = product.team, product.game.scenario.learning_for(algo)
+    n, sizes, actions = team.n_agents, team.state_shape, team.action_shape
+    shape = ((n, max(sizes), product.n_states, max(actions)) if algo == "semi"
+             else (team.n_joint_states, product.n_states, team.n_joint_actions))
     Q, rng, returns = np.zeros(shape), SplitMix(seed), []
     for eps in hp.epsilons(episodes):
-        cells, q, total = game.start.copy(), product.q_start, np.zeros(n if algo == "semi" else 1)
+        cells, q, total = team.start.copy(), product.q_start, np.zeros(n if algo == "semi" else 1)
         for _ in range(hp.horizon):
             if algo == "semi":
-                acts = [rng.choose(Q[i, cells[i], q], eps) for i in range(n)]
+                acts = [rng.choose(Q[i, cells[i], q, :actions[i]], eps) for i in range(n)]
             else:
-                here = np.ravel_multi_index(tuple(cells), (n_cells,) * n)
+                here = np.ravel_multi_index(tuple(cells), sizes)
                 joint = rng.choose(Q[here, q], eps)
-                acts = list(np.unravel_index(joint, (4,) * n))
-            new = rng.move(game, cells, acts)
+                acts = list(np.unravel_index(joint, actions))
+            new = rng.move(team, cells, acts)
             r_agents, r_global = product.rewards(np.array([q]), cells[None], new[None])
             q2 = int(product.advance(np.array([q]), new[None])[0])
             done = product.terminal_states[q2]
             if algo == "semi":
                 for i in range(n):
-                    target = r_agents[0, i] + (0.0 if done else hp.gamma * Q[i, new[i], q2].max())
+                    target = r_agents[0, i] + (0.0 if done else hp.gamma * Q[i, new[i], q2, :actions[i]].max())
                     Q[i, cells[i], q, acts[i]] += hp.alpha * (target - Q[i, cells[i], q, acts[i]])
                 total += r_agents[0]
             else:
-                there = np.ravel_multi_index(tuple(new), (n_cells,) * n)
+                there = np.ravel_multi_index(tuple(new), sizes)
                 target = r_global[0] + (0.0 if done else hp.gamma * Q[there, q2].max())
                 Q[here, q, joint] += hp.alpha * (target - Q[here, q, joint])
                 total += r_global[0]
@@ -242,3 +248,32 @@ def test_policy_files_round_trip_and_refuse_bad_input(tmp_path):
         learners.load_policy(tmp_path)
     with pytest.raises(ShapeError):
         policy.act(cells[:, :1], q)
+
+
+REFERENCE = np.load(__import__("pathlib").Path(__file__).parent / "data" / "learners-before-team.npz")
+
+
+@pytest.mark.parametrize(("algo", "mode"), [(a, m) for a in LEARNERS for m in ("sparse", "dense")])
+def test_paper_tables_unchanged_by_the_team_model(algo, mode):
+    """Same seeds, same tables, bit for bit, as the learners before they read the team model (slip 0).
+
+    ``tests/data/learners-before-team.npz`` was written by the grid-only code (dense transition,
+    slip drawn as ``floor(4 w / slip)``) before the move; with slip 0 the team's sampling rule
+    draws as many uniforms and picks the only successor, so nothing may change. With slip the
+    rule maps the same draws to other (equally distributed) moves: paper-slip tables differ.
+    """
+    key = f"{algo}_{mode}"
+    scenario = load_scenario("paper").with_changes(reward=learners.RewardSettings(mode))
+    result = LEARNERS[algo](learners.GridGame(scenario)).train(
+        seeds=REFERENCE[f"{key}_seeds"].tolist(), episodes=REFERENCE[f"{key}_steps"].shape[1])
+    assert_array_equal(result.tables, REFERENCE[f"{key}_tables"])
+    assert_array_equal(result.episode_rewards, REFERENCE[f"{key}_rewards"])
+    assert_array_equal(result.episode_steps, REFERENCE[f"{key}_steps"])
+    assert_array_equal(result.greedy_makespan, REFERENCE[f"{key}_greedy"])
+
+
+def test_three_agent_tables_unchanged_by_the_team_model():
+    result = learners.SemiDecentralizedQ(learners.GridGame(load_scenario("three-agents"))).train(seeds=[5], episodes=100)
+    assert_array_equal(result.tables, REFERENCE["three_semi_tables"])
+    assert_array_equal(result.episode_steps, REFERENCE["three_semi_steps"])
+    assert_array_equal(result.greedy_makespan, REFERENCE["three_semi_greedy"])

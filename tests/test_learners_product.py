@@ -74,7 +74,7 @@ def test_step_checks_shapes():
         GAME.step(np.zeros(3, dtype=int), np.zeros(3, dtype=int), rng)
     with pytest.raises(ShapeError, match="actions must have the shape of cells"):
         GAME.step(np.zeros((1, 2), dtype=int), np.zeros((2, 2), dtype=int), rng)
-    with pytest.raises(ValueError, match=r"actions must be in \[0, 4\)"):
+    with pytest.raises(ValueError, match=r"actions of agent .A1. must be in \[0, 4\)"):
         GAME.step(np.zeros((1, 2), dtype=int), np.full((1, 2), 4), rng)
 
 
