@@ -19,7 +19,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from tlkit.files import atomic_write  # noqa: E402
 
-__all__ = ["draw_learning_curves", "draw_trajectory", "save_figure"]
+__all__ = ["draw_learning_curves", "draw_trajectory", "draw_states", "draw_rollout", "save_figure"]
 
 _COLORS = plt.get_cmap("tab10").colors
 
@@ -95,6 +95,41 @@ def draw_trajectory(width: int, height: int, cells: np.ndarray, *, sites: Mappin
     ax.set_title(title)
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
     return ax
+
+
+def draw_states(states: np.ndarray, *, agent_names: Sequence[str], title: str = "", ax=None):
+    """Each agent's state index by step (for teams that are not grids).
+
+    Args:
+        states: ``(T + 1, n)`` joint states along the trajectory.
+        agent_names: ``n`` names.
+        title: axes title.
+        ax: axes to draw on (a new figure if None).
+
+    Returns:
+        The axes.
+    """
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.4, 4.0))
+    states = np.asarray(states, dtype=np.int64)
+    steps = np.arange(states.shape[0])
+    for i, name in enumerate(agent_names):
+        ax.step(steps, states[:, i], where="post", color=_COLORS[i % len(_COLORS)], marker="o", markersize=3,
+                label=f"{name} ({len(states) - 1} steps)")
+    ax.set_xlabel("step")
+    ax.set_ylabel("state")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
+    return ax
+
+
+def draw_rollout(layout, states: np.ndarray, *, agent_names: Sequence[str], title: str = "", ax=None):
+    """:func:`draw_trajectory` on a grid team's layout (:class:`learners.grid.GridLayout`), else :func:`draw_states`."""
+    if all(hasattr(layout, key) for key in ("width", "height", "sites", "obstacles")):
+        return draw_trajectory(layout.width, layout.height, states, sites=layout.sites, obstacles=layout.obstacles,
+                               agent_names=agent_names, title=title, ax=ax)
+    return draw_states(states, agent_names=agent_names, title=title, ax=ax)
 
 
 def _square(ax, cell: int, width: int, face: str, label: str, text_color: str) -> None:

@@ -8,9 +8,11 @@ gets a :class:`TeamGame` over the team read from the Gymnasium environment's exp
 
 Example:
     >>> from learners.scenario import load_scenario
-    >>> game = make_game(load_scenario("paper"))
-    >>> type(game).__name__, game.team.agent_names, game.team.state_shape
-    ('GridGame', ('A1', 'A2'), (25, 25))
+    >>> game = make_game(load_scenario("frozenlake-two"))
+    >>> type(game).__name__, game.team.agent_names, game.team.state_shape, game.team.propositions
+    ('TeamGame', ('a', 'b'), (16, 16), ('goal_a', 'goal_b', 'hole'))
+    >>> game.team.agents[0].distribution(14, 2), int(game.team.agents[0].nominal[14, 2])  # right, next to the goal
+    ((array([10, 14, 15]), array([0.33333333, 0.33333333, 0.33333333])), 15)
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from learners.scenario import Scenario
-from learners.team import Team
+from learners.team import AgentMDP, Team
 from tlkit.errors import ScenarioError, ShapeError
 
 __all__ = ["TeamGame", "make_game", "env_team", "scenario_team"]
@@ -66,12 +68,35 @@ def env_team(scenario: Scenario, *, memory_budget: int | None = None) -> Team:
         if any(a.start is not None for a in scenario.agents):
             default = _initial_state(env)
             starts = [default if a.start is None else a.start for a in scenario.agents]
-        team = team_from_env(env, labels, agents=scenario.agent_names, starts=starts)
+        team = _with_nominal(team_from_env(env, labels, agents=scenario.agent_names, starts=starts), scenario)
     finally:
         env.close()
     budget = scenario.learning.memory_budget if memory_budget is None else int(memory_budget)
     check_model_budget(2 * team.nbytes, budget, f"the model of {scenario.env.id} for {scenario.n_agents} agents")
     return team
+
+
+def _with_nominal(team: Team, scenario: Scenario) -> Team:
+    """A slippery environment's nominal moves are those of the same environment without slip.
+
+    ``is_slippery = true`` (FrozenLake) makes every move go the intended way or to either side;
+    the greedy evaluations and the optimal makespan read the intended way, as on a grid
+    without slip. Other environments keep the most likely successor.
+    """
+    if scenario.env is None or scenario.env.args.get("is_slippery") is not True:
+        return team
+    from learners.toytext import agent_from_env, make_env
+
+    env = make_env(scenario.env.id, **{**dict(scenario.env.args), "is_slippery": False})
+    try:
+        plain, _ = agent_from_env(env)
+    finally:
+        env.close()
+    if plain.n_states != team.agents[0].n_states or plain.n_actions != team.agents[0].n_actions:
+        return team
+    agents = tuple(AgentMDP(a.name, a.n_states, a.n_actions, a.start, a.indptr, a.successors, a.probabilities,
+                            a.action_names, plain.nominal) for a in team.agents)
+    return Team(agents, team.propositions, team.robustness, team.layout)
 
 
 def _initial_state(env: Any) -> int:

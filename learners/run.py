@@ -12,7 +12,7 @@ Layout of ``RUNDIR`` (every file written atomically):
 ``history.npz``     per seed and episode: ``episode_rewards``, ``episode_steps``, ``greedy_makespan``
 ``curves.csv``      per episode: median / quartiles over seeds of each reward curve, share satisfied / optimal
 ``curves.png``      the learning curves (paper Figs. 5, 6)
-``trajectory.png``  the greedy trajectory of the first seed on the grid (Figs. 3b, 3c)
+``trajectory.png``  the greedy trajectory of the first seed on the grid (Figs. 3b, 3c), or its states by step
 ==================  ==================================================================
 """
 
@@ -29,7 +29,7 @@ import numpy as np
 
 from learners.analysis import automaton_trajectory, curve_bands, greedy_rollout, optimal_makespan, run_metrics
 from learners.centralized import CentralizedQ
-from learners.grid import GridGame
+from learners.game import make_game
 from learners.policy import save_policy, versions
 from learners.scenario import Scenario
 from learners.semi import SemiDecentralizedQ
@@ -57,7 +57,7 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
         scenario = scenario.with_changes(episodes=int(episodes))
     if seeds is not None:
         scenario = scenario.with_changes(seeds=seeds)
-    learner = LEARNERS[algo](GridGame(scenario), memory_budget=memory_budget)
+    learner = LEARNERS[algo](make_game(scenario, memory_budget=memory_budget), memory_budget=memory_budget)
     learner.check_budget(len(scenario.seeds))
     folder = ensure_directory(out_dir)
     bar = progress(learner.hyperparameters.episodes, f"train {algo} ({len(scenario.seeds)} seeds)") \
@@ -117,10 +117,9 @@ def write_run(result: TrainingResult, folder: Path) -> dict[str, Any]:
     figures.save_figure(figures.draw_learning_curves(
         bands, labels, title=f"{scenario.name}: {result.algo} Q-learning, {len(result.seeds)} seeds "
                              f"(moving average over {window})"), folder / "curves.png")
-    figures.save_figure(figures.draw_trajectory(
-        scenario.width, scenario.height, rollout.cells, sites=scenario.sites, obstacles=scenario.obstacles,
-        agent_names=scenario.agent_names, title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"),
-        folder / "trajectory.png")
+    figures.save_figure(figures.draw_rollout(
+        product.team.layout, rollout.cells, agent_names=scenario.agent_names,
+        title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"), folder / "trajectory.png")
     summary = summarize(result, optimal, trajectory)
     summary["write_seconds"] = round(time.perf_counter() - began, 3)
     atomic_write(folder / "summary.json", json.dumps(summary, indent=2) + "\n")

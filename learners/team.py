@@ -161,7 +161,7 @@ class AgentMDP:
         if bad.size:
             s, a = divmod(int(bad[0]), self.n_actions)
             raise ShapeError(f"agent {self.name!r}: the probabilities of state {s}, action {a} sum to "
-                             f"{sums[bad[0]]!r}, not 1")
+                             f"{float(sums[bad[0]])!r}, not 1")
         cumulative = _running_sums(probabilities, indptr, counts)
         cumulative[indptr[1:] - 1] = 1.0
         names = tuple(str(n) for n in self.action_names) or tuple(f"a{k}" for k in range(self.n_actions))

@@ -1,7 +1,8 @@
 """Train centralized or semi-decentralized Q-learning on a scenario and write a run directory.
 
 SCENARIO is a scenario TOML file or a built-in name: paper, paper-slip, three-agents,
-four-agents, eight-agents. Every seed is an independent run; all of them train together in
+four-agents, eight-agents, frozenlake-two (two agents on Gymnasium's slippery FrozenLake,
+a team read from its explicit model). Every seed is an independent run; all of them train together in
 one compiled computation. Ctrl-C stops training and still writes the run directory with what
 was learned so far.
 
