@@ -219,8 +219,8 @@ def test_state_and_action_checks():
         team.sample(np.zeros((1, 2), int), np.array([[0, 1]]), np.random.default_rng(0))
     with pytest.raises(ShapeError, match=r"actions must have shape \(2, 2\), found \(1, 2\)"):
         team.check_actions(np.zeros((1, 2), int), 2)
-    huge = Team(tuple(line(f"a{i}", n=2**20) for i in range(4)), (), (np.zeros((0, 2**20)),) * 4)
-    assert huge.n_joint_states == 2**80
+    huge = Team(tuple(line(f"a{i}", n=2**16) for i in range(4)), (), (np.zeros((0, 2**16)),) * 4)
+    assert huge.n_joint_states == 2**64
     with pytest.raises(BudgetExceededError, match="beyond 64-bit indices"):
         huge.joint_index(np.zeros((1, 4), int))
 
