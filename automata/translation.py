@@ -20,7 +20,7 @@ from automata.delta import DenseDelta, Factor
 from automata.fsa import FSA
 from automata.product import CodeOverflow, minimal_product
 from tlkit.errors import AutomatonTooLargeError
-from tlkit.formula import Const, Formula, Predicate, Prop, atoms, conjoin, conjuncts
+from tlkit.formula import Const, Formula, Predicate, Prop, atoms, children, conjoin, conjuncts, rebuild
 from tlkit.normal import is_cosafe
 from tlkit.parser import parse
 from tlkit.printer import SpotFormula, predicate_text, to_spot, to_text
@@ -160,6 +160,4 @@ def _rename(f: Formula, name_of: Mapping[Prop | Predicate, str]) -> Formula:
         return Prop(name_of[f])
     if isinstance(f, Const):
         return f
-    if hasattr(f, "arg"):
-        return type(f)(_rename(f.arg, name_of))
-    return type(f)(_rename(f.left, name_of), _rename(f.right, name_of))
+    return rebuild(f, (_rename(child, name_of) for child in children(f)))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tlkit import ParseError, TlkitError, parse, to_text
+from tlkit import And, Or, ParseError, TlkitError, parse, to_text
 from tlkit.parser import MAX_DEPTH
 
 
@@ -108,7 +108,7 @@ def test_parse_takes_only_text():
         (lambda n: "X " * n + "a", lambda n: 2 * n - 1),
         (lambda n: " U ".join(["a"] * (n + 1)), lambda n: 4 * n - 1),  # right-nested chain
         (lambda n: " -> ".join(["a"] * (n + 1)), lambda n: 5 * n - 2),
-        (lambda n: " & ".join(["a"] * (n + 1)), lambda n: 4 * n - 1),  # left-nested chain
+        (lambda n: "a | " * (n - 1) + "!" * (n - 1) + "a", lambda n: 5 * n - 5),  # a chain is one of the levels
     ],
 )
 def test_nesting_up_to_the_limit_parses_and_one_more_level_is_a_parse_error(build, column_of):
@@ -120,7 +120,21 @@ def test_nesting_up_to_the_limit_parses_and_one_more_level_is_a_parse_error(buil
     assert error.column == column_of(MAX_DEPTH + 1)
 
 
-@pytest.mark.parametrize("text", ["(" * 5000 + "a", "!" * 5000 + "a", "a -> " * 5000 + "a", "a & " * 5000 + "a",
+@pytest.mark.parametrize("operator", ["&", "|"])
+def test_a_flat_chain_is_one_level_however_long(operator):
+    """SYNTCOMP's LTLf benchmarks hold conjunctions of hundreds of clauses; 10,000 operands
+    parse, print, compare and hash without recursing per operand."""
+    text = f" {operator} ".join(f"(c{i} | !d{i})" if operator == "&" else f"c{i} & X d{i}" for i in range(10_000))
+    chain = parse(text)
+    assert len(chain.operands) == 10_000 and isinstance(chain, And if operator == "&" else Or)
+    assert to_text(chain) == text and parse(to_text(chain)) == chain and hash(parse(text)) == hash(chain)
+    atoms = f" {operator} ".join(f"c{i}" for i in range(10_000))
+    # the parenthesis and the chain are two of the 200 levels
+    assert parse("!" * (MAX_DEPTH - 2) + f"({atoms})").arg.arg == parse("!" * (MAX_DEPTH - 4) + f"({atoms})")
+    assert error_of("!" * MAX_DEPTH + f"({atoms})").reason == f"formula nested deeper than {MAX_DEPTH} levels"
+
+
+@pytest.mark.parametrize("text", ["(" * 5000 + "a", "!" * 5000 + "a", "a -> " * 5000 + "a", "a & (" * 5000 + "a",
                                   "[" * 5000, '"' * 5001])
 def test_huge_inputs_fail_cleanly(text):
     error_of(text)

@@ -28,7 +28,8 @@ from tlkit.printer import format_number, predicate_text
         ("(a -> b) -> c", "(a -> b) -> c"),
         ("a -> (b -> c)", "a -> b -> c"),
         ("(a & b) & c", "a & b & c"),
-        ("a & (b & c)", "a & (b & c)"),
+        ("a & (b & c)", "a & b & c"),  # one flat chain: the grouping of an associative chain is no part of it
+        ("(a | b) | (c | d & e)", "a | b | c | d & e"),
         ("a | b & c", "a | b & c"),
         ("(a | b) & c", "(a | b) & c"),
         ("!(a & b)", "!(a & b)"),
@@ -132,7 +133,7 @@ def test_to_spot_names_predicates_and_keeps_the_table():
         "p1": Prop("p1"),
         "p3": Predicate(((2.0, "y"),), ">", 1.0),
     }
-    assert s.text == '((F "p2") & (G ("p2" | "p0"))) & ("p1" U "p3")'
+    assert s.text == '(F "p2") & (G ("p2" | "p0")) & ("p1" U "p3")'
     assert spot_names(s.text) == ["p0", "p1", "p2", "p3"]
     with pytest.raises(TypeError):
         s.atoms["p9"] = Prop("z")  # type: ignore[index]

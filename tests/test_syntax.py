@@ -284,5 +284,5 @@ def test_structure_helpers():
     assert atoms(f) == (a, b, c, Predicate(((1.0, "x"), (1.0, "y")), "<=", 2.0))
     assert signals(f) == ("a", "b", "c", "x", "y")
     assert signals(parse("true U X false")) == ()
-    assert size(f) == 10
+    assert size(f) == 8  # the chain is one node: a, b, c, b | c, the predicate, F, a, the chain
     assert list(subformulas(parse("!a U b"))) == [a, Not(a), b, Until(Not(a), b)]

@@ -5,16 +5,18 @@ Nodes carry structure only; printing (:mod:`tlkit.printer`), normal forms
 Every node is a frozen, slotted dataclass: equal structure means equal value, and nodes
 hash, so they can be dictionary keys and set members.
 
-Binary connectives are binary (``a & b & c`` is ``And(And(a, b), c)``);
-:func:`conjuncts` and :func:`disjuncts` flatten them.
+``&`` and ``|`` are n-ary and flat: ``a & b & c`` is one node ``And(a, b, c)`` whatever
+the grouping it was built with (``And(And(a, b), c)`` is the same value), so a chain of
+10,000 conjuncts is one level deep and nothing recurses per operand. The other connectives
+are binary. :func:`children` and :func:`rebuild` walk and rebuild any node.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator
+from dataclasses import FrozenInstanceError, dataclass
 
 __all__ = [
     "Formula",
@@ -38,7 +40,10 @@ __all__ = [
     "Then",
     "UNARY",
     "BINARY",
+    "CHAINS",
     "COMPARISONS",
+    "children",
+    "rebuild",
     "conjuncts",
     "disjuncts",
     "conjoin",
@@ -181,14 +186,73 @@ class Always(_Unary):
     __slots__ = ()
 
 
-class And(_Binary):
-    """``p & q``."""
+class _Chain:
+    """An associative connective over two or more operands, kept flat.
+
+    ``And(a, And(b, c))``, ``And(And(a, b), c)`` and ``And(a, b, c)`` are one value with
+    ``operands == (a, b, c)``; operands of another type (``Or`` under ``And``) stay nodes.
+    ``left`` and ``right`` read it as the left-nested binary tree it abbreviates. Immutable,
+    equal and hashed by type and operands, like the dataclass nodes (a plain class, since
+    the dataclass machinery has no place for a variadic constructor).
+    """
+
+    __slots__ = ("operands", "_hash")
+    operands: tuple[Formula, ...]
+
+    def __init__(self, *operands: Formula) -> None:
+        flat: list[Formula] = []
+        for operand in operands:
+            if type(operand) is type(self):
+                flat.extend(operand.operands)  # type: ignore[attr-defined]
+            elif isinstance(operand, _NODE_TYPES):
+                flat.append(operand)
+            else:
+                raise TypeError(f"{type(self).__name__} takes formulas, found {operand!r}")
+        if len(flat) < 2:
+            raise TypeError(f"{type(self).__name__} takes at least two formulas, found {len(flat)}")
+        object.__setattr__(self, "operands", tuple(flat))
+        object.__setattr__(self, "_hash", hash((type(self).__name__, self.operands)))
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return self._hash == other._hash and self.operands == other.operands  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(map(repr, self.operands))})"
+
+    def __reduce__(self) -> tuple[type, tuple[Formula, ...]]:
+        return type(self), self.operands
+
+    @property
+    def left(self) -> Formula:
+        """All operands but the last (one operand alone, or a chain of them)."""
+        rest = self.operands[:-1]
+        return rest[0] if len(rest) == 1 else type(self)(*rest)
+
+    @property
+    def right(self) -> Formula:
+        """The last operand."""
+        return self.operands[-1]
+
+
+class And(_Chain):
+    """``p & q & ...``."""
 
     __slots__ = ()
 
 
-class Or(_Binary):
-    """``p | q``."""
+class Or(_Chain):
+    """``p | q | ...``."""
 
     __slots__ = ()
 
@@ -229,47 +293,52 @@ Formula = (
     | And | Or | Implies | Iff | Until | Release | Then
 )
 UNARY = (Not, Next, WeakNext, Eventually, Always)
+#: The connectives of the grammar's binary operators; And and Or are n-ary chains among them.
 BINARY = (And, Or, Implies, Iff, Until, Release, Then)
+CHAINS = (And, Or)
 _NODE_TYPES = (Const, Prop, Predicate, *UNARY, *BINARY)
 
 
-def _flatten(f: Formula, kind: type) -> list[Formula]:
-    out: list[Formula] = []
-    stack = [f]
-    while stack:
-        node = stack.pop()
-        if isinstance(node, kind):
-            stack.append(node.right)
-            stack.append(node.left)
-        else:
-            out.append(node)
-    return out
+def children(f: Formula) -> tuple[Formula, ...]:
+    """The direct subformulas of ``f``: none for an atom, ``(arg,)``, ``(left, right)``,
+    or every operand of an ``&``/``|`` chain."""
+    if isinstance(f, (Const, Prop, Predicate)):
+        return ()
+    if isinstance(f, _Chain):
+        return f.operands
+    if isinstance(f, _Binary):
+        return (f.left, f.right)
+    return (f.arg,)  # type: ignore[union-attr]
+
+
+def rebuild(f: Formula, new_children: Iterable[Formula]) -> Formula:
+    """A node of ``f``'s type over ``new_children`` (as many as :func:`children` gives);
+    an atom is returned as it is."""
+    if isinstance(f, (Const, Prop, Predicate)):
+        return f
+    return type(f)(*new_children)
 
 
 def conjuncts(f: Formula) -> tuple[Formula, ...]:
     """The top-level conjuncts of ``f``, left to right (``(f,)`` if it is no conjunction)."""
-    return tuple(_flatten(f, And))
+    return f.operands if isinstance(f, And) else (f,)
 
 
 def disjuncts(f: Formula) -> tuple[Formula, ...]:
     """The top-level disjuncts of ``f``, left to right."""
-    return tuple(_flatten(f, Or))
+    return f.operands if isinstance(f, Or) else (f,)
 
 
-def conjoin(parts: list[Formula] | tuple[Formula, ...]) -> Formula:
-    """``parts[0] & parts[1] & ...`` (left-nested); ``true`` for no parts."""
-    result: Formula | None = None
-    for part in parts:
-        result = part if result is None else And(result, part)
-    return TRUE if result is None else result
+def conjoin(parts: Iterable[Formula]) -> Formula:
+    """``parts[0] & parts[1] & ...`` (one flat chain); ``true`` for no parts."""
+    parts = tuple(parts)
+    return TRUE if not parts else parts[0] if len(parts) == 1 else And(*parts)
 
 
-def disjoin(parts: list[Formula] | tuple[Formula, ...]) -> Formula:
-    """``parts[0] | parts[1] | ...`` (left-nested); ``false`` for no parts."""
-    result: Formula | None = None
-    for part in parts:
-        result = part if result is None else Or(result, part)
-    return FALSE if result is None else result
+def disjoin(parts: Iterable[Formula]) -> Formula:
+    """``parts[0] | parts[1] | ...`` (one flat chain); ``false`` for no parts."""
+    parts = tuple(parts)
+    return FALSE if not parts else parts[0] if len(parts) == 1 else Or(*parts)
 
 
 def subformulas(f: Formula) -> Iterator[Formula]:
@@ -281,11 +350,7 @@ def subformulas(f: Formula) -> Iterator[Formula]:
             yield node
             continue
         stack.append((node, True))
-        if isinstance(node, _Binary):
-            stack.append((node.right, False))
-            stack.append((node.left, False))
-        else:
-            stack.append((node.arg, False))
+        stack.extend((child, False) for child in reversed(children(node)))
 
 
 def atoms(f: Formula) -> tuple[Prop | Predicate, ...]:
@@ -307,7 +372,7 @@ def signals(f: Formula) -> tuple[str, ...]:
 
 
 def size(f: Formula) -> int:
-    """The number of nodes of ``f``."""
+    """The number of nodes of ``f`` (a chain ``a & b & c`` is one node with three operands)."""
     return sum(1 for _ in subformulas(f))
 
 

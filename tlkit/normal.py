@@ -62,7 +62,7 @@ def _nnf(f: Formula, negate: bool, keep_iff: bool = False) -> Formula:
         return dual(_nnf(f.arg, negate, keep_iff))
     if isinstance(f, (And, Or)):
         dual = {And: Or, Or: And}[type(f)] if negate else type(f)
-        return dual(_nnf(f.left, negate, keep_iff), _nnf(f.right, negate, keep_iff))
+        return dual(*(_nnf(operand, negate, keep_iff) for operand in f.operands))
     if isinstance(f, (Until, Release)):
         dual = {Until: Release, Release: Until}[type(f)] if negate else type(f)
         return dual(_nnf(f.left, negate, keep_iff), _nnf(f.right, negate, keep_iff))
@@ -132,7 +132,7 @@ def _cosafe_node(f: Formula, negate: bool, seen: dict[tuple[Formula, bool], bool
         children = (f.arg,) if isinstance(f, (Next, WeakNext, Eventually, Always)) else (f.left, f.right)
         return all(_cosafe(child, negate, seen) for child in children)
     if isinstance(f, (And, Or)):
-        return _cosafe(f.left, negate, seen) and _cosafe(f.right, negate, seen)
+        return all(_cosafe(operand, negate, seen) for operand in f.operands)
     if isinstance(f, Implies):
         return _cosafe(f.left, not negate, seen) and _cosafe(f.right, negate, seen)
     if isinstance(f, Iff):  # (p & q) | (!p & !q), either polarity: every operand both ways

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from tlkit.errors import ParseError
-from tlkit.formula import COMPARISONS, FALSE, TRUE, Formula, Predicate, Prop
+from tlkit.formula import CHAINS, COMPARISONS, FALSE, TRUE, Formula, Predicate, Prop
 from tlkit.syntax import ALIASES, BINARY_OPERATORS, KEYWORDS, TOKEN, UNARY_OPERATORS
 
 __all__ = ["parse"]
@@ -19,8 +19,9 @@ __all__ = ["parse"]
 #: Most operators on one root-to-atom path of a parsed formula, and most parentheses,
 #: prefix operators and right operands open at once. Formulas are nested dataclasses, so
 #: equality, hashing, ``repr`` and the printers recurse: 200 levels stay well inside
-#: Python's recursion limit even when the caller is itself deep in a stack. A chain like
-#: ``a & b & c`` nests one level per operator, so one chain holds at most 201 operands.
+#: Python's recursion limit even when the caller is itself deep in a stack. A chain of
+#: ``&`` or ``|`` (``a & b & c``) is one node and one level, however many operands it
+#: has; the other binary operators nest one level per operator (``a -> b -> c`` is two).
 MAX_DEPTH = 200
 
 
@@ -133,6 +134,10 @@ class _Parser:
             if level < min_level:
                 break
             operator = self.advance()
+            if node in CHAINS:  # a & b & c: one node, its operands parsed in a loop, not nested
+                operands, depth = self.chain(operator, left, depth, level)
+                left = node(*operands)
+                continue
             self.enter(operator)
             right, right_depth = self.binary(level if right_assoc else level + 1)
             self.nesting -= 1
@@ -140,6 +145,24 @@ class _Parser:
             if depth > MAX_DEPTH:
                 raise self.too_deep(operator)
         return left, depth
+
+    def chain(self, operator: _Token, first: Formula, first_depth: int, level: int) -> tuple[list[Formula], int]:
+        """The operands of a chain of ``operator`` after ``first`` (its operator just read).
+
+        The chain is one level however long: its depth is one more than its deepest operand.
+        """
+        operands, deepest = [first], first_depth
+        while True:
+            self.enter(operator)
+            operand, operand_depth = self.binary(level + 1)
+            self.nesting -= 1
+            operands.append(operand)
+            deepest = max(deepest, operand_depth)
+            if deepest + 1 > MAX_DEPTH:
+                raise self.too_deep(operator)
+            if not (self.token.kind == "op" and self.token.text == operator.text):
+                return operands, deepest + 1
+            operator = self.advance()
 
     def unary(self) -> tuple[Formula, int]:
         token = self.token
@@ -261,7 +284,7 @@ def parse(text: str) -> Formula:
     Example:
         >>> from tlkit import parse
         >>> parse("F goal & G(speed <= 2)")
-        And(left=Eventually(arg=Prop(name='goal')), right=Always(arg=Predicate(terms=((1.0, 'speed'),), op='<=', bound=2.0)))
+        And(Eventually(arg=Prop(name='goal')), Always(arg=Predicate(terms=((1.0, 'speed'),), op='<=', bound=2.0)))
     """
     if not isinstance(text, str):
         raise TypeError(f"parse takes a string, found {type(text).__name__}")

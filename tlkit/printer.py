@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from tlkit.formula import (
+    CHAINS,
     Always,
     And,
     Const,
@@ -97,6 +98,9 @@ def to_text(f: Formula) -> str:
             inner = f"({inner})"
         return _UNARY_TEXT[kind] + inner
     spelling, level, right_assoc = PRECEDENCE[kind]
+    if isinstance(f, CHAINS):  # flat: no operand is a chain of its own kind
+        texts = (_operand_text(operand, level, same_level_ok=False) for operand in f.operands)
+        return f" {spelling} ".join(texts)
     left, right = f.left, f.right  # type: ignore[union-attr]
     left_text, right_text = to_text(left), to_text(right)
     if _needs_parens(left, level, same_level_ok=not right_assoc):
@@ -104,6 +108,11 @@ def to_text(f: Formula) -> str:
     if _needs_parens(right, level, same_level_ok=right_assoc):
         right_text = f"({right_text})"
     return f"{left_text} {spelling} {right_text}"
+
+
+def _operand_text(child: Formula, level: int, same_level_ok: bool) -> str:
+    text = to_text(child)
+    return f"({text})" if _needs_parens(child, level, same_level_ok) else text
 
 
 def _needs_parens(child: Formula, level: int, same_level_ok: bool) -> bool:
@@ -184,6 +193,8 @@ def _spot(f: Formula, names: Mapping[Prop | Predicate, str]) -> str:
     if isinstance(f, Then):
         return f"F ({_group(f.left, names)} & X[!] F {_group(f.right, names)})"
     spelling = {And: "&", Or: "|", Iff: "<->", Until: "U", Release: "R"}[type(f)]
+    if isinstance(f, CHAINS):  # one flat chain for Spot too: its parser builds n-ary nodes
+        return f" {spelling} ".join(_group(operand, names) for operand in f.operands)
     return f"{_group(f.left, names)} {spelling} {_group(f.right, names)}"
 
 

@@ -57,6 +57,7 @@ from tlkit.formula import (
     Then,
     Until,
     WeakNext,
+    children,
     signals,
     subformulas,
 )
@@ -163,14 +164,6 @@ def _shape_result(values: np.ndarray, owned: bool, data: Signals, every_step: bo
     return values if data.batched else values[0]
 
 
-def _children(f: Formula) -> tuple[Formula, ...]:
-    if isinstance(f, (Const, Prop, Predicate)):
-        return ()
-    if isinstance(f, _UNARY):
-        return (f.arg,)
-    return (f.left, f.right)  # type: ignore[union-attr]
-
-
 def _evaluate(formula: Formula, data: Signals, rules: _Rules, every_step: bool) -> tuple[np.ndarray, bool]:
     """Evaluate bottom-up, each distinct subformula once.
 
@@ -184,22 +177,24 @@ def _evaluate(formula: Formula, data: Signals, rules: _Rules, every_step: bool) 
     nodes, kids = _plan(formula)
     full = _steps_needed(nodes, kids, every_step)
     readers = [0] * len(nodes)
-    for children in kids:
-        for child in children:
+    for below in kids:
+        for child in below:
             readers[child] += 1
     done: list[np.ndarray | None] = [None] * len(nodes)
     owned = [not isinstance(node, Prop) for node in nodes]
-    for i, (node, children) in enumerate(zip(nodes, kids, strict=True)):
-        args = [done[c] for c in children]
+    for i, (node, below) in enumerate(zip(nodes, kids, strict=True)):
+        args = [done[c] for c in below]
         if not full[i] and isinstance(node, _TEMPORAL):
             result = getattr(rules, _METHOD[type(node)] + "_first")(*args)
         elif not full[i]:
             result = rules.node(node, data, [arg[:, :1] for arg in args], None, first=True)
         else:
-            spare = next((done[c] for c in children if owned[c] and readers[c] == 1 and children.count(c) == 1), None)
+            distinct = len(set(below)) == len(below)  # a child read twice here cannot be overwritten
+            spare = next((done[c] for c in below if owned[c] and readers[c] == 1 and
+                          (distinct or below.count(c) == 1)), None)
             result = rules.node(node, data, args, spare, first=False)
         done[i] = result
-        for c in children:
+        for c in below:
             readers[c] -= 1
             if readers[c] == 0:
                 dead, done[c] = done[c], None
@@ -218,7 +213,7 @@ def _plan(formula: Formula) -> tuple[list[Formula], list[tuple[int, ...]]]:
     for node in subformulas(formula):
         index.setdefault(node, len(index))
     nodes = list(index)
-    return nodes, [tuple(index[child] for child in _children(node)) for node in nodes]
+    return nodes, [tuple(index[child] for child in children(node)) for node in nodes]
 
 
 def _steps_needed(nodes: list[Formula], kids: list[tuple[int, ...]], every_step: bool) -> list[bool]:
@@ -284,6 +279,16 @@ class _Rules:
                 total += coef * data.values[name][:, steps]
         return total
 
+    def fold(self, ufunc: np.ufunc, args: tuple[np.ndarray, ...], out: Out) -> np.ndarray:
+        """``ufunc`` over a chain's operands, pairwise into one buffer (min, max, and, or
+        are associative and commutative, so the operand ``out`` may be taken first)."""
+        if out is not None and any(arg is out for arg in args):
+            args = (out, *(arg for arg in args if arg is not out))
+        result = ufunc(args[0], args[1], out=self.fresh(out, args[0]))
+        for arg in args[2:]:
+            ufunc(result, arg, out=result)
+        return result
+
     def release(self, p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:
         not_p = self.negation(p)
         not_q = self.negation(q, out=out)
@@ -321,11 +326,11 @@ class _RobustnessRules(_Rules):
     def negation(self, p: np.ndarray, out: Out = None) -> np.ndarray:
         return np.negative(p, out=self.fresh(out, p))
 
-    def conjunction(self, p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:
-        return np.minimum(p, q, out=self.fresh(out, p))
+    def conjunction(self, *args: np.ndarray, out: Out = None) -> np.ndarray:
+        return self.fold(np.minimum, args, out)
 
-    def disjunction(self, p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:
-        return np.maximum(p, q, out=self.fresh(out, p))
+    def disjunction(self, *args: np.ndarray, out: Out = None) -> np.ndarray:
+        return self.fold(np.maximum, args, out)
 
     def implication(self, p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:
         not_p = np.negative(p, out=self.fresh(None if out is q else out, p))
@@ -421,13 +426,11 @@ class _BooleanRules(_Rules):
     def negation(p: np.ndarray, out: Out = None) -> np.ndarray:
         return np.logical_not(p, out=out)
 
-    @staticmethod
-    def conjunction(p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:
-        return np.logical_and(p, q, out=out)
+    def conjunction(self, *args: np.ndarray, out: Out = None) -> np.ndarray:
+        return self.fold(np.logical_and, args, out)
 
-    @staticmethod
-    def disjunction(p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:
-        return np.logical_or(p, q, out=out)
+    def disjunction(self, *args: np.ndarray, out: Out = None) -> np.ndarray:
+        return self.fold(np.logical_or, args, out)
 
     @staticmethod
     def implication(p: np.ndarray, q: np.ndarray, out: Out = None) -> np.ndarray:

@@ -6,8 +6,8 @@ Precedence, loosest first (Spot's where the two languages overlap):
 level   operators               associativity
 ======  ======================  =============
 1       ``->`` ``<->``          right
-2       ``|``                   left
-3       ``&``                   left
+2       ``|``                   n-ary (flat)
+3       ``&``                   n-ary (flat)
 4       ``U`` ``R`` ``T``       right
 5       ``!`` ``X`` ``WX``      prefix
         ``F`` ``G``

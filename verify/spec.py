@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from tlkit.errors import InvalidAutomatonError, TraceError
-from tlkit.formula import BINARY, Const, Formula, Predicate, Prop, subformulas
+from tlkit.formula import Const, Formula, Predicate, Prop, children, rebuild, subformulas
 from tlkit.parser import parse
 from tlkit.semantics import robustness
 
@@ -51,10 +51,8 @@ def over_propositions(spec: Formula, fsa) -> Formula:
             if node not in by_atom:
                 raise InvalidAutomatonError(f"the spec's atom {node!r} is none of the automaton's propositions")
             built[node] = by_atom[node]
-        elif isinstance(node, BINARY):
-            built[node] = type(node)(built[node.left], built[node.right])
         else:
-            built[node] = type(node)(built[node.arg])
+            built[node] = rebuild(node, (built[child] for child in children(node)))
     return built[spec]
 
 
