@@ -5,7 +5,8 @@ Prints two tables; not a timed test. Run: ``.venv/bin/python benchmarks/verify.p
 
 1. ``P=? [F<=H "accept"]`` on the chains ``tlkit verify --exact`` analyses: the chain a
    policy induces on a multi-agent grid product, built by :func:`verify.chain.induced_chain`
-   from a :class:`verify.grid.GridModel`. Two agents on an ``n x n`` grid with slip 0.2;
+   from a :class:`verify.model.TeamModel` over a grid team (sparse per-agent transitions).
+   Two agents on an ``n x n`` grid with slip 0.2;
    sites ``a`` (top right), ``b`` (bottom left), ``c`` (centre); about 4% of the other
    cells are hazards ``h``; the spec ``(!h U a) & (!h U b) & (!h U c)``, visit every site
    before anyone steps on a hazard (co-safe: a 9-state automaton, the subsets of {a, b,
@@ -50,29 +51,33 @@ sys.path.insert(0, str(_HERE.parent))
 
 import numpy as np  # noqa: E402
 
-from verify.grid import ACTION_DELTAS  # noqa: E402
+from tests.grid_policies import ACTION_DELTAS, grid_model  # noqa: E402
 
 SPEC = "(!h U a) & (!h U b) & (!h U c)"
 GOALS = ("a", "b", "c")
 #: Grid sides whose induced chains have about 10^4, 10^5 and 10^6 states.
 SIDES = (6, 11, 20)
+#: Grid sides of the scale table.
+SCALE_SIDES = (50, 100, 150, 200)
+#: Which agents serve which proposition.
+CAPABLE = {"a": (0,), "b": (1,), "c": (0, 1), "h": (0, 1)}
 
 
-def scene(n: int, slip: float = 0.2, hazards: float = 0.04, seed: int = 0):
-    """The :class:`~verify.grid.GridModel` of the benchmark on an ``n x n`` grid."""
+def scene(n: int, slip: float = 0.2, hazards: float = 0.04, seed: int = 0, horizon: int | None = None,
+          agents: int = 2):
+    """The :class:`~verify.model.TeamModel` of the benchmark on an ``n x n`` grid (one agent: it serves all)."""
     import automata
     from tlkit import parse
-    from verify.grid import GridModel, grid_transition
 
     cell = lambda col, row: row * n + col  # noqa: E731
     sites = {"a": (cell(n - 1, 0),), "b": (cell(0, n - 1),), "c": (cell(n // 2, n // 2),)}
-    start = [cell(0, 0), cell(n - 1, n - 1)]
+    start = [cell(0, 0), cell(n - 1, n - 1)][:agents]
     free = np.setdiff1d(np.arange(n * n), [s for v in sites.values() for s in v] + start)
     rng = np.random.default_rng(seed)
     sites["h"] = tuple(sorted(rng.choice(free, max(1, round(hazards * n * n)), replace=False).tolist()))
-    return GridModel(width=n, height=n, start=start, transition=grid_transition(n, n, slip=slip),
-                     horizon=3 * 2 * (n - 1), fsa=automata.translate(SPEC), spec=parse(SPEC), sites=sites,
-                     capable={"a": (0,), "b": (1,), "c": (0, 1), "h": (0, 1)})
+    capable = CAPABLE if agents == 2 else {p: (0,) for p in CAPABLE}
+    return grid_model(n, n, start, sites, capable, slip=slip, fsa=automata.translate(SPEC), spec=parse(SPEC),
+                      horizon=3 * 2 * (n - 1) if horizon is None else horizon)
 
 
 def _distances(n: int, goals, blocked: np.ndarray) -> np.ndarray:
@@ -100,11 +105,11 @@ class Courier:
     """
 
     def __init__(self, model) -> None:
-        n, fsa = model.width, model.fsa
+        n, fsa, sites = model.layout.width, model.fsa, model.layout.sites
         table = np.asarray(fsa.transition_table())
         names = list(fsa.proposition_names)
         blocked = np.zeros(n * n, dtype=bool)
-        blocked[list(model.sites["h"])] = True
+        blocked[list(sites["h"])] = True
         col, row = np.arange(n * n) % n, np.arange(n * n) // n
         nxt = np.stack([np.where((col + dc >= 0) & (col + dc < n) & (row + dr >= 0) & (row + dr < n),
                                  (row + dr) * n + col + dc, np.arange(n * n)) for dr, dc in ACTION_DELTAS], axis=1)
@@ -112,10 +117,10 @@ class Courier:
         self.table = np.zeros((agents, table.shape[0], n * n), dtype=np.int64)
         for agent in range(agents):
             for q in range(table.shape[0]):
-                mine = [p for p in GOALS if agent in model.capable[p]]
+                mine = [p for p in GOALS if model.team.capable[agent, names.index(p)]]
                 # a goal is unserved in q when seeing it alone moves the automaton on
                 todo = [p for p in mine if table[q, 1 << names.index(p)] != q] or mine
-                dist = _distances(n, [s for p in todo for s in model.sites[p]], blocked)
+                dist = _distances(n, [s for p in todo for s in sites[p]], blocked)
                 ahead = np.where(blocked[nxt], np.inf, dist[nxt])
                 self.table[agent, q] = np.argmin(ahead, axis=1)
 
@@ -242,6 +247,52 @@ def _train_paper(scratch: str) -> str | None:
     return folder
 
 
+def scale_row(n: int, agents: int, episodes: int, max_states: int = 200_000) -> str:
+    """One row of the scale table, measured in this process (its peak RSS is the row's)."""
+    import resource
+
+    from verify.verifier import Settings, exact_analysis, verify_policy
+
+    small = scene(4, agents=agents)  # compile the kernels outside the timings
+    exact_analysis(small, Courier(small), verify_policy(small, Courier(small), np.random.default_rng(0),
+                                                        Settings(episodes=10)))
+    start = time.perf_counter()
+    model = scene(n, agents=agents)
+    t_model = time.perf_counter() - start
+    policy = Courier(model)
+    start = time.perf_counter()
+    verdict = verify_policy(model, policy, np.random.default_rng(0), Settings(episodes=episodes))
+    t_roll = time.perf_counter() - start
+    start = time.perf_counter()
+    exact = exact_analysis(model, policy, verdict, Settings(max_states=max_states))
+    t_exact = time.perf_counter() - start
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    value = "-" if exact.exact_probability is None else f"{exact.exact_probability:.6f}"
+    states = "refused" if exact.chain_states is None else f"{exact.chain_states:,}"
+    note = (exact.exact_note or "").replace("exact analysis skipped: ", "").replace("optimal probability skipped: ", "")
+    return (f"| {n}x{n} | {agents} | {model.horizon} | {model.team.nbytes / 2**20:.1f} MB | {t_model:.2f} | "
+            f"{t_roll:.2f} | {verdict.probability:.4f} | {states} | {value} | {t_exact:.2f} | {rss:,.0f} MB | {note} |")
+
+
+def scale_table(sides, episodes: int) -> None:
+    import subprocess
+
+    print()
+    print(f"Sparse model at scale: {episodes:,} rollouts and the exact check (induced chain + bounded reachability; "
+          "the optimum where its arrays fit) of the courier policy, slip 0.2, H = 3x the diameter; "
+          "one process per row (peak RSS)")
+    print()
+    print("| grid | agents | H | model | model s | rollouts s | P (rollouts) | chain states | exact P | exact s "
+          "| peak RSS | note |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    for n in sides:
+        for agents in (1, 2):
+            out = subprocess.run([sys.executable, __file__, "--scale-row", str(n), str(agents), str(episodes)],
+                                 capture_output=True, text=True, check=False)
+            print(out.stdout.strip() or f"| {n}x{n} | {agents} | failed: {out.stderr.strip().splitlines()[-1:]} |",
+                  flush=True)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="only the 10^4 and 10^5 chains")
@@ -249,7 +300,16 @@ def main(argv=None) -> None:
     parser.add_argument("--episodes", type=int, default=100_000)
     parser.add_argument("--run", metavar="DIR", help="a run directory of the paper scenario (default: train one)")
     parser.add_argument("--no-rollouts", action="store_true", help="skip the rollout table")
+    parser.add_argument("--scale", type=int, nargs="*", metavar="N",
+                        help="only the scale table, on N x N grids (default 50 100 150 200)")
+    parser.add_argument("--scale-row", type=int, nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.scale_row:
+        print(scale_row(*args.scale_row))
+        return
+    if args.scale is not None:
+        scale_table(args.scale or SCALE_SIDES, 10_000)
+        return
     chain_table(SIDES[:2] if args.quick else SIDES, args.repeats)
     if not args.no_rollouts:
         rollout_table(args.episodes, args.run)

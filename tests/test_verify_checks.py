@@ -6,11 +6,12 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import automata
 import verify
-from tests.grid_policies import DOWN, RIGHT
+from learners.team import AgentMDP, Team
+from tests.grid_policies import DOWN, RIGHT, grid_agent, grid_model, grid_team
 from tlkit import parse, robustness, satisfies
 from tlkit.errors import PolicyError, ShapeError, TraceError
 from verify.checks import spec_robustness
-from verify.grid import GridModel, grid_transition
+from verify.model import TeamModel
 from verify.report import format_markdown, format_table
 from verify.rollout import Sampler, simulate
 from verify.verifier import Settings, make_report, verify_policy, verify_traces
@@ -22,8 +23,8 @@ class Right:
 
 
 def corridor(slip=0.0, horizon=5, spec="F a"):
-    return GridModel(width=4, height=1, start=[0], transition=grid_transition(4, 1, slip=slip), horizon=horizon,
-                     fsa=automata.translate(spec), spec=parse(spec), sites={"a": (2,)}, capable={"a": (0,)})
+    return grid_model(4, 1, [0], {"a": (2,)}, {"a": (0,)}, slip=slip, horizon=horizon, fsa=automata.translate(spec),
+                      spec=parse(spec))
 
 
 def test_every_public_name_imports():
@@ -54,48 +55,73 @@ def test_same_seed_same_rollouts_and_different_seed_differs():
     assert not np.array_equal(a.cells, c.cells)
 
 
-def test_rollouts_without_label_tables_are_the_same(monkeypatch):
-    # the model asked for labels at every step (joint cells too many to tabulate) gives the same rollouts
-    import verify.rollout
-
+def test_rollout_labels_are_the_teams():
     fsa = automata.translate("F a & F b")
-    model = GridModel(width=4, height=3, start=[0, 3], transition=grid_transition(4, 3, slip=0.3), horizon=9,
-                      fsa=fsa, spec=parse("F a & F b"), sites={"a": (11,), "b": (8,)}, capable={"a": (0,), "b": (1,)})
-    tabulated = simulate(model, Right(), 400, np.random.default_rng(7))
-    monkeypatch.setattr(verify.rollout, "_TABLE_JOINT", 0)
-    asked = simulate(model, Right(), 400, np.random.default_rng(7))
-    for name in ("cells", "automaton", "valuations", "robustness", "lengths"):
-        assert_array_equal(getattr(tabulated, name), getattr(asked, name))
-    assert 1 < tabulated.lengths.min() and tabulated.lengths.max() == 10  # some finish, some run out of moves
-    # every position's labels are the model's own
-    flat = tabulated.cells.reshape(-1, 2)
-    assert_array_equal(tabulated.valuations.ravel(), model.valuation(flat))
-    assert_allclose(tabulated.robustness.reshape(-1, 2), model.proposition_robustness(flat))
+    model = grid_model(4, 3, [0, 3], {"a": (11,), "b": (8,)}, {"a": (0,), "b": (1,)}, slip=0.3, horizon=9, fsa=fsa,
+                       spec=parse("F a & F b"))
+    rollouts = simulate(model, Right(), 400, np.random.default_rng(7))
+    assert 1 < rollouts.lengths.min() and rollouts.lengths.max() == 10  # some finish, some run out of moves
+    flat = rollouts.cells.reshape(-1, 2)
+    assert_array_equal(rollouts.valuations.ravel(), model.team.valuation(flat))
+    assert_allclose(rollouts.robustness.reshape(-1, 2), model.team.proposition_robustness(flat))
 
 
-def test_model_labels_of_the_wrong_shape():
-    class Flat(GridModel):
-        def valuation(self, cells):
-            return (np.asarray(cells)[:, 0] == 2).astype(np.int64)
+def test_model_takes_the_automatons_proposition_order():
+    fsa = automata.translate("F a & F b")
+    team = grid_team(4, 3, [0, 3], {"b": (8,), "zz": (1,), "a": (11,)}, {"a": (0,), "b": (1,), "zz": (0,)})
+    model = TeamModel(team, 5, fsa, parse("F a & F b"))
+    assert model.team.propositions == fsa.proposition_names
+    states = np.array([[11, 8], [11, 0], [0, 0]])
+    expected = [(1 << fsa.proposition_names.index("a")) | (1 << fsa.proposition_names.index("b")),
+                1 << fsa.proposition_names.index("a"), 0]
+    assert model.valuation(states).tolist() == expected
+    with pytest.raises(ShapeError, match="labels no proposition 'b'"):
+        TeamModel(grid_team(4, 3, [0], {"a": (11,)}, {"a": (0,)}), 5, fsa, parse("F a & F b"))
+    with pytest.raises(ShapeError, match="horizon"):
+        TeamModel(team, -1, fsa, parse("F a & F b"))
 
-        def proposition_robustness(self, cells):
-            return np.zeros(len(cells))
 
+def test_model_errors_name_the_problem():
     model = corridor()
-    flat = Flat(width=4, height=1, start=[0], transition=model.transition, horizon=5, fsa=model.fsa,
-                spec=model.spec, sites={"a": (2,)}, capable={"a": (0,)})
-    with pytest.raises(ShapeError, match="proposition_robustness returned shape"):
-        simulate(flat, Right(), 2, np.random.default_rng(0))
+
+    class NoTeam:
+        fsa, spec, horizon, team = model.fsa, model.spec, 3, None
+
+    with pytest.raises(ShapeError, match="needs a team"):
+        simulate(NoTeam(), Right(), 2, np.random.default_rng(0))
+
+    class Unordered(NoTeam):
+        team = grid_team(4, 1, [0], {"x": (1,), "a": (2,)}, {"a": (0,), "x": (0,)})
+
+    with pytest.raises(ShapeError, match="automaton's, in its order"):
+        simulate(Unordered(), Right(), 2, np.random.default_rng(0))
 
 
 def test_sampler_draws_the_transition_probabilities():
-    t = grid_transition(3, 3, slip=0.4, obstacles=[4])
-    sampler = Sampler.from_transition(t)
+    agent = grid_agent("A", 3, 3, 0, slip=0.4, obstacles=[4])
+    team = Team((agent,), (), (np.zeros((0, 9)),))
+    sampler = Sampler.from_team(team)
     n = 200_000
     cells = np.full((n, 1), 1)
     actions = np.full((n, 1), DOWN)  # into the obstacle
     drawn = np.bincount(sampler.sample(cells, actions, np.random.default_rng(1)).ravel(), minlength=9) / n
-    assert_allclose(drawn, t[1, DOWN], atol=4 * np.sqrt(0.25 / n))
+    expected = np.zeros(9)
+    succ, prob = agent.distribution(1, DOWN)
+    expected[succ] = prob
+    assert_allclose(drawn, expected, atol=4 * np.sqrt(0.25 / n))
+
+
+def test_sampler_follows_the_teams_rule_on_heterogeneous_agents():
+    # same draws, same moves as Team.sample: one uniform per agent and step, first cumulative above it
+    rng = np.random.default_rng(5)
+    dense = rng.random((3, 2, 3)) * (rng.random((3, 2, 3)) < 0.7) + np.eye(3)[:, None, :]
+    small = AgentMDP.from_dense("s", dense / dense.sum(axis=2, keepdims=True), start=0)
+    big = grid_agent("g", 3, 2, 5, slip=0.3)
+    team = Team((small, big), (), (np.zeros((0, 3)), np.zeros((0, 6))))
+    states = np.column_stack([rng.integers(0, 3, 5000), rng.integers(0, 6, 5000)])
+    actions = np.column_stack([rng.integers(0, 2, 5000), rng.integers(0, 4, 5000)])
+    ours = Sampler.from_team(team).sample(states, actions, np.random.default_rng(9))
+    assert_array_equal(ours, team.sample(states, actions, np.random.default_rng(9)))
 
 
 def test_robustness_per_length_matches_one_by_one():
@@ -109,9 +135,8 @@ def test_robustness_per_length_matches_one_by_one():
 
 
 def test_checks_agree_with_the_semantics_on_random_models():
-    model = GridModel(width=3, height=3, start=[0, 8], transition=grid_transition(3, 3, slip=0.5), horizon=6,
-                      fsa=automata.translate("!b U a"), spec=parse("!b U a"), sites={"a": (2,), "b": (6,)},
-                      capable={"a": (0, 1), "b": (0, 1)})
+    model = grid_model(3, 3, [0, 8], {"a": (2,), "b": (6,)}, {"a": (0, 1), "b": (0, 1)}, slip=0.5, horizon=6,
+                       fsa=automata.translate("!b U a"), spec=parse("!b U a"))
 
     class Wander:
         def act(self, cells, q):
@@ -125,15 +150,14 @@ def test_checks_agree_with_the_semantics_on_random_models():
 
 
 def test_disagreement_is_detected_and_decides():
-    class Liar(GridModel):
+    class Liar(Team):
         """Claims ``a`` holds everywhere while its robustness says it holds only on the site."""
 
-        def valuation(self, cells):
-            return np.ones(cells.shape[0], dtype=np.int64)
+        def agent_bits(self):
+            return tuple(np.ones(a.n_states, dtype=np.int64) for a in self.agents)
 
     base = corridor(horizon=1)
-    liar = Liar(**{f: getattr(base, f) for f in ("width", "height", "start", "transition", "horizon", "fsa", "spec",
-                                                  "sites", "capable")})
+    liar = TeamModel(Liar(base.team.agents, base.team.propositions, base.team.robustness), 1, base.fsa, base.spec)
     verdict = verify_policy(liar, Right(), np.random.default_rng(0), Settings(episodes=50))
     assert verdict.disagreements == 50 and verdict.satisfied == 50
     assert verdict.failures[0].kind == "disagreement" and verdict.failures[0].robustness < 0
@@ -175,9 +199,10 @@ def test_model_and_policy_shape_errors():
 
     with pytest.raises(PolicyError, match="shape"):
         simulate(corridor(), Wrong(), 4, np.random.default_rng(0))
-    with pytest.raises(ShapeError, match="sums to"):
-        GridModel(width=2, height=1, start=[0], transition=np.zeros((2, 4, 2)), horizon=2,
-                  fsa=automata.translate("F a"), spec=parse("F a"), sites={"a": (1,)}, capable={"a": (0,)})
+    with pytest.raises(PolicyError, match="action 3 for agent 1, outside \\[0, 2\\)"):
+        two = Team((grid_agent("A", 2, 1, 0), AgentMDP.deterministic("B", np.array([[0, 1], [0, 1]]), start=0)),
+                   ("a",), (np.array([[-0.5, 0.5]]), np.array([[-np.inf, -np.inf]])))
+        simulate(TeamModel(two, 2, automata.translate("F a"), parse("F a")), Right(), 4, np.random.default_rng(0))
 
 
 def test_sprt_extends_the_rollouts_until_decided():
@@ -206,7 +231,7 @@ def test_figure_of_a_trace_is_drawn_headless():
 
     model = corridor(slip=0.0)
     verdict = verify_policy(model, Right(), np.random.default_rng(0), Settings(episodes=5))
-    ax = draw_trace(verdict.worst, model.width, model.height, sites=model.sites)
+    ax = draw_trace(verdict.worst, model.layout.width, model.layout.height, sites=model.layout.sites)
     assert ax.get_xlabel() == "column" and ax.get_ylabel() == "row"
     assert [t.get_text() for t in ax.texts] == ["a"]
     assert "accepted" in ax.get_title()

@@ -8,27 +8,34 @@ import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
 import automata
-from tests.grid_policies import LEFT, RIGHT, Constant, Toward
+from tests.grid_policies import LEFT, RIGHT, Constant, Toward, grid_model
 from tlkit import parse
 from tlkit.errors import AutomatonTooLargeError, PolicyError
 from verify import storm
 from verify.chain import induced_chain
-from verify.grid import GridModel, grid_transition
 from verify.optimal import optimal_probability
 from verify.reach import bounded_reachability
 from verify.verifier import Settings, verify_policy
 
 
 def corridor(horizon=4, slip=0.2):
-    return GridModel(width=3, height=1, start=[0], transition=grid_transition(3, 1, slip=slip), horizon=horizon,
-                     fsa=automata.translate("F a"), spec=parse("F a"), sites={"a": (2,)}, capable={"a": (0,)})
+    return grid_model(3, 1, [0], {"a": (2,)}, {"a": (0,)}, slip=slip, horizon=horizon, fsa=automata.translate("F a"),
+                      spec=parse("F a"))
 
 
 def two_agents(slip=0.1, horizon=10, spec="F a & F b"):
-    fsa = automata.translate(spec)
-    return GridModel(width=4, height=4, start=[0, 3], transition=grid_transition(4, 4, slip=slip, obstacles=[5]),
-                     horizon=horizon, fsa=fsa, spec=parse(spec), sites={"a": (15,), "b": (12,)},
-                     capable={"a": (0,), "b": (1,)}, obstacles=(5,))
+    return grid_model(4, 4, [0, 3], {"a": (15,), "b": (12,)}, {"a": (0,), "b": (1,)}, slip=slip, obstacles=(5,),
+                      horizon=horizon, fsa=automata.translate(spec), spec=parse(spec))
+
+
+def dense(agent):
+    """``(S, A, S)`` of one agent, for the obvious checks written out by hand."""
+    out = np.zeros((agent.n_states, agent.n_actions, agent.n_states))
+    for s in range(agent.n_states):
+        for a in range(agent.n_actions):
+            succ, prob = agent.distribution(s, a)
+            out[s, a, succ] = prob
+    return out
 
 
 def test_corridor_exact_probability_by_hand():
@@ -100,7 +107,7 @@ def test_induced_chain_structure():
     state = 0
     successors = rows.indices[rows.indptr[state]:rows.indptr[state + 1]]
     probs = rows.data[rows.indptr[state]:rows.indptr[state + 1]]
-    t = model.transition
+    t = dense(model.team.agents[0])
     for s, pr in zip(successors, probs, strict=True):
         c0, c1 = chain.cells[s]
         assert pr == pytest.approx(t[0, RIGHT, c0] * t[3, LEFT, c1], abs=1e-15)  # agent 0 goes right, agent 1 left
@@ -139,7 +146,7 @@ def test_storm_environment_precision_is_raised():
 
 def _product_mdp(model):
     """The full product MDP, row per (state, joint action), written out the slow, obvious way."""
-    fsa, t = model.fsa, model.transition
+    fsa, t = model.fsa, dense(model.team.agents[0])
     table = fsa.transition_table()
     n_cells, n_actions = t.shape[:2]
     joint = list(itertools.product(range(n_cells), repeat=2))
@@ -165,8 +172,8 @@ def _product_mdp(model):
 
 def test_optimal_probability_matches_storm_pmax():
     fsa = automata.translate("F a & F b")
-    model = GridModel(width=3, height=2, start=[0, 2], transition=grid_transition(3, 2, slip=0.25), horizon=5,
-                      fsa=fsa, spec=parse("F a & F b"), sites={"a": (5,), "b": (3,)}, capable={"a": (0, 1), "b": (1,)})
+    model = grid_model(3, 2, [0, 2], {"a": (5,), "b": (3,)}, {"a": (0, 1), "b": (1,)}, slip=0.25, horizon=5,
+                       fsa=fsa, spec=parse("F a & F b"))
     matrix, groups, target, start = _product_mdp(model)
     mdp = storm.build_mdp(matrix, groups, target, start)
     expected = storm.check_bounded(mdp, model.horizon, maximize=True)

@@ -5,20 +5,19 @@ import pytest
 import scipy.sparse as sp
 
 import automata
-from tests.grid_policies import Toward
+from tests.grid_policies import Toward, grid_model
 from tlkit import parse
 from verify import storm
 from verify.chain import ProductChain, induced_chain
 from verify.export import export_drn, export_prism, read_drn, read_prism
-from verify.grid import GridModel, grid_transition
 from verify.reach import bounded_reachability
 
 
 @pytest.fixture(scope="module")
 def chain():
     fsa = automata.translate("F a & F b")
-    model = GridModel(width=4, height=3, start=[0, 3], transition=grid_transition(4, 3, slip=0.3), horizon=8,
-                      fsa=fsa, spec=parse("F a & F b"), sites={"a": (11,), "b": (8,)}, capable={"a": (0,), "b": (1,)})
+    model = grid_model(4, 3, [0, 3], {"a": (11,), "b": (8,)}, {"a": (0,), "b": (1,)}, slip=0.3, horizon=8, fsa=fsa,
+                       spec=parse("F a & F b"))
     return induced_chain(model, Toward(4, [11, 8]))
 
 

@@ -188,13 +188,30 @@ def test_unreadable_policy(run, capsys, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["paper", "paper-slip"])
-def test_hand_grid_models_move_like_the_learners_grid(name):
-    # A policy trained by learners and checked on verify's own GridModel must mean the same moves.
-    from verify.grid import ACTIONS, grid_transition
+def test_verify_reads_the_scenarios_team(name):
+    # the team verify checks a run in moves as training did (the game's transitions), and the test
+    # grid teams mean the same moves, so hand-written grid policies mean what a trained one does
+    from tests.grid_policies import ACTIONS, grid_team
+    from verify.sources import scenario_model
 
     scenario = learners.load_scenario(name)
     game = learners.GridGame(scenario)
-    assert ACTIONS == tuple(learners.ACTIONS)
+    model = scenario_model(scenario)
+    assert ACTIONS == tuple(learners.ACTIONS) and model.horizon == scenario.horizon
+    assert model.team.start.tolist() == game.start.tolist() and model.team.propositions == game.fsa.proposition_names
     blocked = [cell for cells in scenario.obstacles.values() for cell in cells]
-    expected = grid_transition(scenario.width, scenario.height, slip=scenario.slip, obstacles=blocked)
-    np.testing.assert_allclose(game.transition, expected, atol=1e-15)
+    hand = grid_team(scenario.width, scenario.height, game.start, {"x": (0,)}, {"x": ()}, slip=scenario.slip,
+                     obstacles=blocked)
+    for agent, mine in zip(model.team.agents, hand.agents, strict=True):
+        for cell in range(game.n_cells):
+            for action in range(4):
+                succ, prob = agent.distribution(cell, action)
+                np.testing.assert_allclose(game.transition[cell, action, succ], prob, atol=1e-15)
+                assert np.isclose(prob.sum(), 1.0)
+                other = mine.distribution(cell, action)
+                assert succ.tolist() == other[0].tolist()
+                np.testing.assert_allclose(prob, other[1], atol=1e-15)
+    states = np.array([[c, (c * 7) % game.n_cells] for c in range(game.n_cells)])
+    product = learners.Product(game)
+    assert model.valuation(states).tolist() == product.valuation(states).tolist()
+    np.testing.assert_array_equal(model.proposition_robustness(states), product.proposition_robustness(states))

@@ -6,13 +6,18 @@ exact probability on the induced product chain and the best achievable one, expo
 PRISM and Storm, and reports. Names load on first use, so ``tlkit verify --help`` stays
 fast.
 
+A model is a team (:class:`learners.team.Team`: per-agent sparse MDPs and the robustness
+of each proposition), a horizon, the automaton and the spec: :class:`TeamModel`.
+
 Example:
     >>> import numpy as np, automata, verify
+    >>> from learners.team import AgentMDP, Team
     >>> from tlkit import parse
-    >>> from verify.grid import GridModel, grid_transition
-    >>> model = GridModel(width=3, height=1, start=[0], transition=grid_transition(3, 1, slip=0.2),
-    ...                   horizon=4, fsa=automata.translate("F a"), spec=parse("F a"),
-    ...                   sites={"a": (2,)}, capable={"a": (0,)})
+    >>> moves = np.array([[0, 0, 0, 1], [1, 1, 0, 2], [2, 2, 1, 2]])  # up, down, left, right on a 3-cell row
+    >>> effect = np.eye(3)[moves]  # (cell, action, next cell)
+    >>> row = AgentMDP.from_dense("A", 0.8 * effect + 0.2 * effect.mean(axis=1, keepdims=True), start=0)  # slip 0.2
+    >>> team = Team((row,), ("a",), (np.array([[-1.5, -0.5, 0.5]]),))  # a holds on cell 2
+    >>> model = verify.TeamModel(team, 4, automata.translate("F a"), parse("F a"))
     >>> class Right:
     ...     def act(self, cells, q):
     ...         return np.full_like(cells, 3)  # action 3 moves right
@@ -28,7 +33,7 @@ from typing import Any
 
 __all__ = [
     # protocols
-    "Policy", "Model", "Automaton",
+    "Policy", "Model", "Automaton", "TeamModel",
     # verification
     "Settings", "verify_policy", "verify_traces", "make_report", "Verdict", "Report", "TraceRecord",
     # pieces
@@ -41,7 +46,7 @@ __all__ = [
 ]
 
 _HOME = {
-    "Policy": "verify.model", "Model": "verify.model", "Automaton": "verify.model",
+    "Policy": "verify.model", "Model": "verify.model", "Automaton": "verify.model", "TeamModel": "verify.model",
     "Settings": "verify.verifier", "verify_policy": "verify.verifier", "verify_traces": "verify.verifier",
     "make_report": "verify.verifier",
     "Verdict": "verify.results", "Report": "verify.results", "TraceRecord": "verify.results",

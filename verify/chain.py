@@ -1,4 +1,4 @@
-"""The Markov chain a deterministic policy induces on (joint cell × automaton state).
+"""The Markov chain a deterministic policy induces on (joint state × automaton state).
 
 Built breadth-first from the start with array operations only: the Python loop runs once
 per breadth-first layer, each layer one batched ``policy.act`` call and a few array
@@ -7,12 +7,17 @@ whose automaton state is an accepting sink collapse into one ``accept`` state, t
 a rejecting sink (the trap) into one ``trap`` state: nothing after them changes the
 verdict, and the chain shrinks by a factor of the number of joint cells for each.
 
+The successors of a layer come from each agent's padded sparse transitions
+(``AgentMDP.padded()``), combined agent by agent (a Kronecker product batched over the
+layer): never a dense transition tensor. Joint indices follow the team's convention, agent
+0 most significant (:func:`verify.model.joint_weights`).
+
 Two tables keep the layers cheap when they fit in memory (they do for the products that
-exact analysis can afford): the automaton state that entering each joint cell leads to
-from each automaton state (the model's valuation asked once per joint cell), and a dense
+exact analysis can afford): the automaton state that entering each joint state leads to
+from each automaton state (the valuation computed once per joint state), and a dense
 key -> state index table, so that finding the new states of a layer costs a gather rather
 than a sort of everything seen so far. Larger key spaces fall back to sorted
-arrays and to asking the model for the valuations of each layer's successors.
+arrays and to computing the valuations of each layer's successors.
 
 State numbering: 0 is the initial state; then breadth-first order (within a layer by
 increasing key); then ``accept`` and ``trap`` when reachable. Rows come out in that
@@ -21,14 +26,15 @@ order, so the CSR matrix is written directly, without a COO detour.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from tlkit.errors import AutomatonTooLargeError
-from verify.model import check_automaton, check_model, checked_actions, sink_states
-from verify.rollout import Sampler
+from verify.model import check_automaton, check_model, checked_actions, joint_weights, sink_states
+from verify.rollout import Labels, Sampler
 
 __all__ = ["DEFAULT_MAX_STATES", "ProductChain", "induced_chain"]
 
@@ -52,7 +58,7 @@ class ProductChain:
     Attributes:
         matrix: ``(S, S)`` CSR float64, row-stochastic, column indices sorted within each
             row; sinks carry a self-loop.
-        cells: ``(S, n_agents)`` int64 joint cell of each state, ``-1`` for the collapsed sinks.
+        cells: ``(S, n_agents)`` int64 joint state of each state, ``-1`` for the collapsed sinks.
         automaton: ``(S,)`` int64 automaton state (for ``accept``/``trap``, the sink's state).
         accepting: ``(S,)`` bool, the states labelled ``accept``.
         absorbing: ``(S,)`` bool, the collapsed sinks.
@@ -77,21 +83,28 @@ class ProductChain:
 
 @dataclass(frozen=True, slots=True)
 class _Layout:
-    """How product states are encoded as int64 keys: ``joint * n_q + q``."""
+    """How product states are encoded as int64 keys: ``joint * n_q + q``, the joint index agent 0 first."""
 
-    n_cells: int
-    n_agents: int
+    shape: tuple[int, ...]
     n_q: int
 
     @property
+    def n_agents(self) -> int:
+        return len(self.shape)
+
+    @property
     def n_joint(self) -> int:
-        return self.n_cells**self.n_agents
+        return math.prod(self.shape)
+
+    @property
+    def weights(self) -> np.ndarray:
+        return joint_weights(self.shape)
 
     def joint(self, cells: np.ndarray) -> np.ndarray:
-        return cells @ (self.n_cells ** np.arange(self.n_agents, dtype=np.int64))
+        return cells @ self.weights
 
     def cells_of(self, joint: np.ndarray) -> np.ndarray:
-        return (joint[:, None] // (self.n_cells ** np.arange(self.n_agents, dtype=np.int64))) % self.n_cells
+        return (joint[:, None] // self.weights) % np.asarray(self.shape, dtype=np.int64)
 
 
 class _DenseIndex:
@@ -146,39 +159,38 @@ def _sink_codes(fsa, table: np.ndarray) -> np.ndarray:
     return np.where(sinks & accepting, _ACCEPT, np.where(sinks, _TRAP, 0))
 
 
-def _successors(sampler: Sampler, transition: np.ndarray, cells: np.ndarray, actions: np.ndarray, n_cells: int):
-    """Joint successor indices and probabilities ``(F, K ** n)`` of ``F`` joint cells.
+def _successors(sampler: Sampler, weights: np.ndarray, cells: np.ndarray, actions: np.ndarray):
+    """Joint successor indices and probabilities ``(F, K_0 * ... * K_{n-1})`` of ``F`` joint states.
 
-    The last agent varies slowest, so a row's joint indices increase (padding aside).
+    Agent 0 varies slowest, so a row's joint indices increase (padding aside).
     """
     count = cells.shape[0]
     joint = np.zeros((count, 1), dtype=np.int64)
     prob = np.ones((count, 1))
-    for agent in reversed(range(cells.shape[1])):  # a Kronecker product over agents, batched over states
+    for agent in range(cells.shape[1]):  # a Kronecker product over agents, batched over states
         c, a = cells[:, agent], actions[:, agent]
-        succ = sampler.successors[c, a]
-        p = np.where(sampler.cumulative[c, a] <= 1.0, transition[c[:, None], a[:, None], succ], 0.0)
-        joint = (joint[:, :, None] + succ[:, None, :] * n_cells**agent).reshape(count, -1)
+        succ, p = sampler.successors[agent][c, a], sampler.probabilities[agent][c, a]
+        joint = (joint[:, :, None] + succ[:, None, :] * weights[agent]).reshape(count, -1)
         prob = (prob[:, :, None] * p[:, None, :]).reshape(count, -1)
     return joint, prob
 
 
 class _Encoder:
-    """Product keys (or sink codes) of joint cells entered from automaton states.
+    """Product keys (or sink codes) of joint states entered from automaton states.
 
-    With few joint cells, the automaton state (or sink code) reached by entering each
-    joint cell from each automaton state is tabulated once: one gather per successor.
+    With few joint states, the automaton state (or sink code) reached by entering each
+    joint state from each automaton state is tabulated once: one gather per successor.
     """
 
-    def __init__(self, model, layout: _Layout, table: np.ndarray, codes: np.ndarray) -> None:
-        self.model, self.layout, self.table, self.codes = model, layout, table, codes
+    def __init__(self, labels: Labels, layout: _Layout, table: np.ndarray, codes: np.ndarray) -> None:
+        self.labels, self.layout, self.table, self.codes = labels, layout, table, codes
         self.entered = None
         if layout.n_joint <= _DENSE_JOINT and layout.n_joint * layout.n_q <= _DENSE_KEYS:
             q = table[:, self._valuation(np.arange(layout.n_joint, dtype=np.int64))]
             self.entered = np.where(codes[q] < 0, codes[q], q).astype(np.int32)
 
     def _valuation(self, joint: np.ndarray) -> np.ndarray:
-        parts = [np.asarray(self.model.valuation(self.layout.cells_of(chunk)), dtype=np.int64)
+        parts = [self.labels.valuation(self.layout.cells_of(chunk))
                  for chunk in np.array_split(joint, max(1, joint.size // (1 << 20)))]
         return np.concatenate(parts) if parts else np.empty(0, dtype=np.int64)
 
@@ -205,23 +217,24 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES) -> Pro
     """
     check_model(model)
     table = check_automaton(model.fsa)
-    transition = np.asarray(model.transition, dtype=np.float64)
-    layout = _Layout(transition.shape[0], int(np.asarray(model.start).size), table.shape[0])
-    if float(layout.n_cells) ** layout.n_agents * layout.n_q >= 2.0**62:
+    team = model.team
+    layout = _Layout(tuple(int(n) for n in team.state_shape), table.shape[0])
+    if layout.n_joint * layout.n_q >= 2**62:
         raise AutomatonTooLargeError("the product state space does not fit 64-bit keys")
     codes = _sink_codes(model.fsa, table)
-    encoder = _Encoder(model, layout, table, codes)
+    encoder = _Encoder(Labels(team), layout, table, codes)
     n_keys = layout.n_joint * layout.n_q
     index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _SortedIndex()
-    sampler = Sampler.from_transition(transition)
-    start = np.asarray(model.start, dtype=np.int64)[None, :]
+    sampler = Sampler.from_team(team)
+    action_shape = tuple(int(n) for n in team.action_shape)
+    start = np.asarray(team.start, dtype=np.int64)[None, :]
     first = int(encoder.keys(layout.joint(start), np.array([int(model.fsa.initial)]))[0])
     frontier = index.add_new(np.array([first])) if first >= 0 else np.empty(0, dtype=np.int64)
     layers, rows = [frontier], _Rows()
     while frontier.size:
         cells, q = layout.cells_of(frontier // layout.n_q), frontier % layout.n_q
-        actions = checked_actions(policy, cells, q, transition.shape[1])
-        joint, prob = _successors(sampler, transition, cells, actions, layout.n_cells)
+        actions = checked_actions(policy, cells, q, action_shape)
+        joint, prob = _successors(sampler, layout.weights, cells, actions)
         keys = encoder.keys(joint, q[:, None])
         frontier = index.add_new(keys[keys >= 0])
         if index.size > max_states:

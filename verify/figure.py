@@ -89,10 +89,10 @@ def _square(x, y, color):
     return Rectangle((float(x) - 0.5, float(y) - 0.5), 1.0, 1.0, color=color, zorder=0)
 
 
-def save_trace_figure(record: TraceRecord, model, path: str | Path) -> Path:
-    """Render ``record`` on ``model``'s grid (``width``, ``height``, ``sites``, ``obstacles``) to PNG."""
-    ax = draw_trace(record, int(model.width), int(model.height), sites=getattr(model, "sites", None),
-                    obstacles=getattr(model, "obstacles", ()))
+def save_trace_figure(record: TraceRecord, layout, path: str | Path) -> Path:
+    """Render ``record`` on a grid ``layout`` (``width``, ``height``, ``sites``, ``obstacles``) to PNG."""
+    ax = draw_trace(record, int(layout.width), int(layout.height), sites=getattr(layout, "sites", None),
+                    obstacles=getattr(layout, "obstacles", ()))
     buffer = io.BytesIO()
     ax.figure.savefig(buffer, format="png", dpi=100, bbox_inches="tight")
     return atomic_write(path, buffer.getvalue())

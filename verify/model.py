@@ -1,15 +1,22 @@
 """What verify needs from a policy, an automaton and a multi-agent model.
 
 verify depends on these small structural protocols, not on learner internals, so that
-anything shaped like them can be checked: the learners' grid game and policies, a
-hand-written chain in a test, or a user's own simulator.
+anything shaped like them can be checked: a :class:`learners.team.Team` from the grid maker
+or from a Gymnasium environment's explicit model, a hand-written team in a test, or a user's
+own.
 
-Conventions (the product of paper Definition 6):
+Conventions (the product of paper Definition 6; the team's own conventions are those of
+:mod:`learners.team`):
 
-* A *joint cell* is ``cells (n_agents,)``, one cell index per agent; batches are
-  ``(B, n_agents)`` int64. Agents move independently: agent ``i`` in cell ``c`` taking action
-  ``a`` lands in ``c'`` with probability ``transition[c, a, c']``.
-* A *valuation* is an int: bit ``i`` is proposition ``fsa.proposition_names[i]``.
+* A model is a team, a horizon, an automaton and the spec: :class:`TeamModel`.
+* A *joint state* is ``states (n_agents,)``, one state index per agent; batches are
+  ``(B, n_agents)`` int64. Agents move independently, each by its own sparse transitions;
+  agents may differ in their numbers of states and actions.
+* The *joint index* of ``(s_0, ..., s_{n-1})`` is ``numpy.ravel_multi_index(states,
+  team.state_shape)``: agent 0 most significant, mixed radix (:func:`joint_weights`).
+  Rollouts, the induced chain and the optimum all number joint states this way.
+* A *valuation* is an int: bit ``i`` is proposition ``fsa.proposition_names[i]``
+  (:class:`TeamModel` puts the team's propositions in that order).
 * The automaton reads the valuation of every position of the trace, the start included:
   after position ``t`` it is in ``q_t = δ(q_{t-1}, L(s_t))`` with ``q_{-1} = fsa.initial``.
   The policy acts on ``(s_t, q_t)``. A horizon ``H`` means ``H`` moves, so ``H + 1``
@@ -18,6 +25,7 @@ Conventions (the product of paper Definition 6):
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -29,9 +37,11 @@ __all__ = [
     "Automaton",
     "Policy",
     "Model",
+    "TeamModel",
     "check_automaton",
     "check_model",
     "checked_actions",
+    "joint_weights",
     "sink_states",
     "state_names",
 ]
@@ -41,8 +51,8 @@ __all__ = [
 class Policy(Protocol):
     """A deterministic joint policy.
 
-    ``act(cells (B, n_agents) int64, q (B,) int64) -> actions (B, n_agents) int64``, one
-    action index in ``[0, n_actions)`` per agent.
+    ``act(states (B, n_agents) int64, q (B,) int64) -> actions (B, n_agents) int64``, agent
+    ``i``'s action in ``[0, team.action_shape[i])``.
     """
 
     def act(self, cells: np.ndarray, q: np.ndarray) -> np.ndarray: ...
@@ -76,27 +86,82 @@ class Model(Protocol):
     """A multi-agent model with its specification, as rollouts and exact analysis need it.
 
     Attributes:
-        start: ``(n_agents,)`` int64 start cells.
-        transition: ``(n_cells, n_actions, n_cells)`` float64, each row a distribution.
+        team: a :class:`learners.team.Team` (or anything with its ``agents`` — each with
+            ``n_states``, ``n_actions``, ``start`` and ``padded()`` — ``state_shape``,
+            ``action_shape``, ``start``, ``propositions``, ``robustness`` and
+            ``agent_bits()``), its propositions in ``fsa.proposition_names`` order.
         horizon: the number of moves ``H`` of an episode (the step cap).
         fsa: the automaton of the specification.
         spec: the specification as a formula over ``fsa.proposition_names``; its robustness
             is evaluated on the proposition-robustness signals.
-
-    ``valuation(cells (B, n)) -> (B,)`` int64 valuation indices and
-    ``proposition_robustness(cells (B, n)) -> (B, n_props)`` float64, columns in
-    ``fsa.proposition_names`` order.
     """
 
-    start: np.ndarray
-    transition: np.ndarray
+    team: Any
     horizon: int
     fsa: Automaton
     spec: Formula
 
-    def valuation(self, cells: np.ndarray) -> np.ndarray: ...
 
-    def proposition_robustness(self, cells: np.ndarray) -> np.ndarray: ...
+@dataclass(frozen=True, slots=True, eq=False)
+class TeamModel:
+    """A :class:`Model`: a team, a horizon, an automaton and the spec (validated on construction).
+
+    The team's propositions are put in the automaton's order (``team.with_propositions``),
+    so that valuation bit ``i`` is ``fsa.proposition_names[i]``.
+
+    Attributes:
+        team: the team (start, per-agent sparse transitions, robustness of each proposition).
+        horizon: moves per episode.
+        fsa: the automaton.
+        spec: the formula over ``fsa.proposition_names``.
+        layout: facts for figures and reports (a grid's ``width``, ``height``, ``sites``,
+            ``obstacles``); the team's own ``layout`` when not given.
+
+    Raises:
+        ShapeError: a horizon that is not a non-negative integer; a proposition of the
+            automaton the team does not label.
+        InvalidAutomatonError: see :func:`check_automaton`.
+    """
+
+    team: Any
+    horizon: int
+    fsa: Any
+    spec: Formula
+    layout: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        check_automaton(self.fsa)
+        names = tuple(self.fsa.proposition_names)
+        if tuple(self.team.propositions) != names:
+            object.__setattr__(self, "team", self.team.with_propositions(names))
+        if self.layout is None:
+            object.__setattr__(self, "layout", getattr(self.team, "layout", None))
+        check_model(self)
+        object.__setattr__(self, "horizon", int(self.horizon))
+
+    @property
+    def start(self) -> np.ndarray:
+        """``(n_agents,)`` int64 start states."""
+        return np.asarray(self.team.start, dtype=np.int64)
+
+    def valuation(self, states: np.ndarray) -> np.ndarray:
+        """``(B,)`` int64 valuations of joint states ``(B, n)``."""
+        return np.asarray(self.team.valuation(states), dtype=np.int64)
+
+    def proposition_robustness(self, states: np.ndarray) -> np.ndarray:
+        """``(B, n_props)`` robustness of each proposition, in ``fsa.proposition_names`` order."""
+        return np.asarray(self.team.proposition_robustness(states), dtype=np.float64)
+
+
+def joint_weights(shape: tuple[int, ...]) -> np.ndarray:
+    """``(n,)`` int64 place values of the joint index: ``states @ joint_weights(shape)``, agent 0 most significant.
+
+    Example:
+        >>> joint_weights((3, 4, 5)).tolist()
+        [20, 5, 1]
+    """
+    sizes = np.asarray(shape, dtype=np.int64)
+    return np.concatenate([np.cumprod(sizes[:0:-1])[::-1], [1]]).astype(np.int64)
 
 
 def state_names(fsa: Any) -> tuple[str, ...]:
@@ -136,36 +201,34 @@ def check_automaton(fsa: Any) -> np.ndarray:
 
 
 def check_model(model: Any) -> None:
-    """Validate the shapes and ranges of a :class:`Model`.
+    """Validate a :class:`Model`: a team whose propositions are the automaton's, a horizon, an automaton.
 
     Raises:
-        ShapeError: a start, transition or horizon of the wrong shape, range or type.
+        ShapeError: no team, propositions out of the automaton's order, a horizon of the wrong type.
         InvalidAutomatonError: see :func:`check_automaton`.
     """
-    transition = np.asarray(model.transition)
-    if transition.ndim != 3 or transition.shape[0] != transition.shape[2] or transition.shape[1] < 1:
-        raise ShapeError(f"transition must have shape (n_cells, n_actions, n_cells), found {transition.shape}")
-    if not np.isfinite(transition).all() or transition.min() < 0:
-        raise ShapeError("transition probabilities must be finite and non-negative")
-    sums = transition.sum(axis=2)
-    if not np.allclose(sums, 1.0, rtol=0, atol=1e-9):
-        c, a = np.argwhere(~np.isclose(sums, 1.0, rtol=0, atol=1e-9))[0]
-        raise ShapeError(f"transition[{c}, {a}] sums to {sums[c, a]!r}, not 1")
-    start = np.asarray(model.start)
-    if start.ndim != 1 or start.size < 1 or start.min() < 0 or start.max() >= transition.shape[0]:
-        raise ShapeError(f"start must be (n_agents,) cells in [0, {transition.shape[0]}), found {start.tolist()}")
+    team = getattr(model, "team", None)
+    if team is None or not hasattr(team, "agents") or not hasattr(team, "state_shape"):
+        raise ShapeError(f"a model needs a team (learners.team.Team), found {type(team).__name__}")
+    check_automaton(model.fsa)
+    names = tuple(model.fsa.proposition_names)
+    if tuple(team.propositions) != names:
+        raise ShapeError(f"the team's propositions {list(team.propositions)} must be the automaton's, in its "
+                         f"order {list(names)} (TeamModel reorders them)")
     horizon = model.horizon
     if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 0:
         raise ShapeError(f"horizon must be a non-negative integer, found {horizon!r}")
-    check_automaton(model.fsa)
 
 
-def checked_actions(policy: Any, cells: np.ndarray, q: np.ndarray, n_actions: int) -> np.ndarray:
-    """``policy.act(cells, q)`` checked for shape and range.
+def checked_actions(policy: Any, cells: np.ndarray, q: np.ndarray, action_shape: tuple[int, ...]) -> np.ndarray:
+    """``policy.act(cells, q)`` checked for shape and per-agent range.
+
+    Args:
+        action_shape: ``(A_0, ..., A_{n-1})``, agent ``i``'s actions are ``0..A_i-1``.
 
     Raises:
-        PolicyError: the policy has no ``act``, or returns the wrong shape or an action
-            outside ``[0, n_actions)``.
+        PolicyError: the policy has no ``act``, or returns the wrong shape, non-integers or
+            an action outside its agent's range.
     """
     act = getattr(policy, "act", None)
     if not callable(act):
@@ -175,6 +238,10 @@ def checked_actions(policy: Any, cells: np.ndarray, q: np.ndarray, n_actions: in
         raise PolicyError(f"policy.act returned shape {actions.shape}, expected {cells.shape} (batch, n_agents)")
     if actions.dtype.kind not in "iu":
         raise PolicyError(f"policy.act must return integer actions, found dtype {actions.dtype}")
-    if actions.size and (actions.min() < 0 or actions.max() >= n_actions):
-        raise PolicyError(f"policy.act returned an action outside [0, {n_actions})")
+    if actions.size:
+        low, high = actions.min(axis=0), actions.max(axis=0)
+        for i, size in enumerate(action_shape):
+            if low[i] < 0 or high[i] >= size:
+                bad = int(low[i] if low[i] < 0 else high[i])
+                raise PolicyError(f"policy.act returned action {bad} for agent {i}, outside [0, {size})")
     return actions.astype(np.int64, copy=False)

@@ -8,66 +8,86 @@ Value iteration on the product MDP (paper Definition 6) over joint actions:
 the optimum over all (history-dependent, centralized) joint policies of the probability
 that the trace is accepted after ``k`` more moves. Agents move independently, so
 ``P(s' | s, a) = prod_i P_i(s'_i | s_i, a_i)`` and the sum is a sequence of one-agent
-tensor contractions — never the dense joint matrix.
+contractions, each a sparse ``(S_i * A_i, S_i)`` matrix (agent ``i``'s CSR transitions)
+times the values reshaped along agent ``i``'s axis — never a dense transition tensor and
+never the joint matrix. Joint states are numbered agent 0 first (:mod:`verify.model`);
+agents may differ in their numbers of states and actions.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import scipy.sparse as sp
 
 from tlkit.errors import AutomatonTooLargeError
-from verify.model import check_automaton, check_model, sink_states
+from verify.model import check_automaton, check_model, joint_weights, sink_states
+from verify.rollout import Labels
 
-__all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability"]
+__all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "product_entries"]
 
-#: Limit on the entries of the largest intermediate array, ``n_q * (n_cells * n_actions) ** n``.
+#: Limit on the entries of the largest intermediate array, ``n_q * prod_i(S_i * A_i)``.
 DEFAULT_MAX_ENTRIES = 30_000_000
 
 
-def _joint_cells(n_cells: int, n_agents: int) -> np.ndarray:
-    """All joint cells ``(n_cells ** n, n)``, agent 0 the most significant digit."""
-    grids = np.indices((n_cells,) * n_agents).reshape(n_agents, -1)
-    return grids.T.astype(np.int64)
+def product_entries(team, n_q: int) -> int:
+    """Entries of the largest array of one backup: ``n_q * prod_i(S_i * A_i)`` (exact)."""
+    return int(n_q) * math.prod(int(s) * int(a) for s, a in zip(team.state_shape, team.action_shape, strict=True))
 
 
-def _backup(values: np.ndarray, next_q: np.ndarray, transition: np.ndarray, n_agents: int) -> np.ndarray:
+def _matrices(team) -> list[sp.csr_matrix]:
+    """Per agent the CSR ``(S_i * A_i, S_i)``: row ``s * A_i + a`` is ``P_i(. | s, a)``."""
+    out = []
+    for agent in team.agents:
+        rows = agent.n_states * agent.n_actions
+        out.append(sp.csr_matrix((np.asarray(agent.probabilities), np.asarray(agent.successors),
+                                  np.asarray(agent.indptr)), shape=(rows, agent.n_states)))
+    return out
+
+
+def _backup(values: np.ndarray, next_q: np.ndarray, matrices: list[sp.csr_matrix], team) -> np.ndarray:
     """One Bellman step: ``values (n_q, J)`` -> ``(n_q, J)``."""
     n_q, joint = next_q.shape
-    n_cells, n_actions = transition.shape[:2]
-    w = values[next_q, np.arange(joint)[None, :]].reshape((n_q,) + (n_cells,) * n_agents)
-    for _ in range(n_agents):  # contract agent i's next cell, append its (cell, action)
-        w = np.tensordot(w, transition, axes=([1], [2]))
-    w = w.reshape((n_q,) + (n_cells, n_actions) * n_agents)
-    return w.max(axis=tuple(range(2, 2 + 2 * n_agents, 2))).reshape(n_q, joint)
+    states, actions = tuple(team.state_shape), tuple(team.action_shape)
+    w = values[next_q, np.arange(joint)[None, :]].reshape((n_q,) + states)
+    for i, matrix in enumerate(matrices):  # contract agent i's next state into its (state, action) pair
+        front = np.moveaxis(w, 1 + i, 0)
+        rest = front.shape[1:]
+        w = np.moveaxis(np.asarray(matrix @ front.reshape(front.shape[0], -1)).reshape((-1,) + rest), 0, 1 + i)
+    w = w.reshape((n_q,) + tuple(x for pair in zip(states, actions, strict=True) for x in pair))
+    return w.max(axis=tuple(range(2, 2 + 2 * len(states), 2))).reshape(n_q, joint)
 
 
 def optimal_probability(model, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> float:
     """Maximal ``P(accepted within model.horizon)`` over joint policies, from the start.
 
     Raises:
-        AutomatonTooLargeError: the product MDP's arrays would exceed ``max_entries``.
+        AutomatonTooLargeError: one backup's arrays would exceed ``max_entries`` entries
+            (checked before anything is allocated).
     """
     check_model(model)
     table = check_automaton(model.fsa)
-    transition = np.asarray(model.transition, dtype=np.float64)
-    n_cells, n_actions = transition.shape[:2]
-    start = np.asarray(model.start, dtype=np.int64)
-    n_agents = start.size
-    size = table.shape[0] * float(n_cells * n_actions) ** n_agents
+    team = model.team
+    size = product_entries(team, table.shape[0])
     if size > max_entries:
         raise AutomatonTooLargeError(
-            f"the product MDP needs {size:,.0f} entries per iteration, over the limit of {max_entries:,}"
+            f"the product MDP needs {size:,} entries per iteration, over the limit of {max_entries:,}"
         )
-    cells = _joint_cells(n_cells, n_agents)
-    valuation = np.asarray(model.valuation(cells), dtype=np.int64)
+    shape = tuple(int(n) for n in team.state_shape)
+    joint = np.arange(math.prod(shape), dtype=np.int64)
+    states = (joint[:, None] // joint_weights(shape)) % np.asarray(shape, dtype=np.int64)
+    valuation = Labels(team).valuation(states)
     next_q = table[:, valuation]
     final = np.zeros(table.shape[0], dtype=bool)
     final[list(model.fsa.accepting)] = True
     sinks = sink_states(table)
-    values = np.repeat(final.astype(np.float64)[:, None], cells.shape[0], axis=1)
+    values = np.repeat(final.astype(np.float64)[:, None], joint.size, axis=1)
+    matrices = _matrices(team)
     for _ in range(int(model.horizon)):
-        values = _backup(values, next_q, transition, n_agents)
+        values = _backup(values, next_q, matrices, team)
         values[sinks] = final[sinks, None]  # keep sinks exact (no 0.9999999999999999)
-    first = int(np.ravel_multi_index(tuple(start), (n_cells,) * n_agents))
+    start = np.asarray(team.start, dtype=np.int64)
+    first = int(start @ joint_weights(shape))
     q = int(table[int(model.fsa.initial), valuation[first]])
     return float(min(1.0, values[q, first]))

@@ -126,11 +126,13 @@ def write_report(report: Report, folder: str | Path, model=None) -> list[Path]:
                atomic_write(folder / "report.json", json.dumps(report.to_dict(), indent=1, sort_keys=True) + "\n")]
     figure = None
     worst = report.aggregate.worst
-    if worst is not None and worst.positions is not None and model is not None and hasattr(model, "width"):
+    layout = getattr(model, "layout", None) if model is not None else None
+    grid = layout is not None and hasattr(layout, "width") and hasattr(layout, "height")
+    if worst is not None and worst.positions is not None and grid:
         from verify.figure import save_trace_figure
 
-        written.append(save_trace_figure(worst, model, folder / "worst.png"))
+        written.append(save_trace_figure(worst, layout, folder / "worst.png"))
         figure = "worst.png"
-    width = getattr(model, "width", None) if model is not None else None
+    width = int(layout.width) if grid else None
     written.append(atomic_write(folder / "report.md", format_markdown(report, figure, width)))
     return written

@@ -1,11 +1,14 @@
-"""Seeded, vectorized rollouts of a deterministic policy in a stochastic model.
+"""Seeded, vectorized rollouts of a deterministic policy in a team's stochastic model.
 
 All episodes of a batch advance together: the only Python loop runs over time steps (up
-to the horizon), each step a handful of array operations over the whole batch. The
-automaton advances through its dense transition table on the valuation of each new joint
-cell (:mod:`verify.model` states the conventions). An episode ends when its automaton
-state is a sink (the accepting sink or the trap: nothing can change its verdict any
-more) or after ``horizon`` moves.
+to the horizon), each step a handful of array operations over the whole batch (and one
+gather per agent). Agents move by the team's sampling rule (:mod:`learners.team`): one
+uniform ``u`` per agent and step, drawn as ``rng.random((B, n_agents))``, and the first
+successor whose cumulative probability exceeds ``u``. The automaton advances through its
+dense transition table on the valuation of each new joint state (:mod:`verify.model`
+states the conventions). An episode ends when its automaton state is a sink (the
+accepting sink or the trap: nothing can change its verdict any more) or after ``horizon``
+moves.
 """
 
 from __future__ import annotations
@@ -21,39 +24,38 @@ __all__ = ["Labels", "Rollouts", "Sampler", "simulate"]
 
 @dataclass(frozen=True, slots=True)
 class Sampler:
-    """Per (cell, action) the successor cells and their cumulative probabilities.
+    """Per agent and (state, action) the successors, probabilities and cumulative probabilities.
 
     Attributes:
-        successors: ``(n_cells, n_actions, K)`` int64, padded with the last real successor.
-        cumulative: ``(n_cells, n_actions, K)`` float64; the last real entry is exactly 1 and
-            padding is 2, so ``(cumulative < u).sum(-1)`` for ``u in [0, 1)`` picks a real one.
+        successors: per agent ``(S_i, A_i, K_i)`` int64, padded with the last real successor.
+        probabilities: per agent ``(S_i, A_i, K_i)`` float64, 0 on the padding.
+        cumulative: per agent ``(S_i, A_i, K_i)`` float64; the last real entry is exactly 1 and
+            padding is 2, so ``(cumulative <= u).sum(-1)`` for ``u in [0, 1)`` picks a real one.
     """
 
-    successors: np.ndarray
-    cumulative: np.ndarray
+    successors: tuple[np.ndarray, ...]
+    probabilities: tuple[np.ndarray, ...]
+    cumulative: tuple[np.ndarray, ...]
 
     @classmethod
-    def from_transition(cls, transition: np.ndarray) -> Sampler:
-        """Build from ``transition (n_cells, n_actions, n_cells)``."""
-        positive = transition > 0
-        width = max(1, int(positive.sum(axis=2).max()))
-        # Stable sort puts the successors (True) first, in cell order.
-        order = np.argsort(~positive, axis=2, kind="stable")[..., :width]
-        probs = np.take_along_axis(transition, order, axis=2)
-        real = np.take_along_axis(positive, order, axis=2)
-        cumulative = np.cumsum(np.where(real, probs, 0.0), axis=2)
-        last = real.sum(axis=2, keepdims=True) - 1
-        np.put_along_axis(cumulative, last, 1.0, axis=2)
-        cumulative = np.where(real, cumulative, 2.0)
-        successors = np.where(real, order, np.take_along_axis(order, last, axis=2))
-        return cls(successors.astype(np.int64), cumulative)
+    def from_team(cls, team) -> Sampler:
+        """The padded arrays of every agent (``AgentMDP.padded()``); no dense ``(S, A, S)`` tensor."""
+        padded = [agent.padded() for agent in team.agents]
+        return cls(*(tuple(np.asarray(p[k]) for p in padded) for k in range(3)))
 
-    def sample(self, cells: np.ndarray, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Next cells ``(B, n)`` for ``cells`` and ``actions`` ``(B, n)``."""
-        u = rng.random(cells.shape)
-        cumulative = self.cumulative[cells, actions]
-        pick = (cumulative <= u[..., None]).sum(axis=-1)
-        return np.take_along_axis(self.successors[cells, actions], pick[..., None], axis=-1)[..., 0]
+    @property
+    def n_agents(self) -> int:
+        return len(self.successors)
+
+    def sample(self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Next states ``(B, n)`` for ``states`` and ``actions`` ``(B, n)``: one ``rng.random((B, n))`` draw."""
+        u = rng.random(states.shape)
+        out = np.empty_like(states)
+        for i in range(self.n_agents):  # agents move independently; one gather each
+            s, a = states[:, i], actions[:, i]
+            pick = (self.cumulative[i][s, a] <= u[:, i, None]).sum(axis=-1)
+            out[:, i] = np.take_along_axis(self.successors[i][s, a], pick[:, None], axis=-1)[:, 0]
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,39 +82,33 @@ class Rollouts:
         return int(self.lengths.size)
 
 
-#: Largest joint-cell space whose labels (valuation and robustness) are tabulated up front.
-_TABLE_JOINT = 1 << 20
-
-
 class Labels:
-    """A model's valuation and proposition robustness of joint cells.
+    """A team's valuation and proposition robustness of joint states, agent by agent.
 
-    When the joint cells are few (the paper's 625), both are computed once for all of them
-    and looked up afterwards, so that rollouts never call the model in their step loop.
+    The valuation of a joint state is the bitwise or of its agents' bits
+    (``team.agent_bits()``) and a proposition's robustness the max of its agents'
+    (``team.robustness``), so labelling costs one gather per agent and never a table over
+    joint states.
     """
 
-    def __init__(self, model, n_cells: int) -> None:
-        self.model = model
-        self.n_agents = int(np.asarray(model.start).size)
-        self.weights = n_cells ** np.arange(self.n_agents, dtype=np.int64)
-        self.valuation_table = self.robustness_table = None
-        if float(n_cells) ** self.n_agents <= _TABLE_JOINT:
-            joint = np.arange(n_cells**self.n_agents, dtype=np.int64)
-            cells = (joint[:, None] // self.weights) % n_cells
-            self.valuation_table = _valuation(model, cells)
-            self.robustness_table = _robustness(model, cells)
+    def __init__(self, team) -> None:
+        self.bits = tuple(np.asarray(b, dtype=np.int64) for b in team.agent_bits())
+        self.tables = tuple(np.ascontiguousarray(np.asarray(t, dtype=np.float64).T) for t in team.robustness)
+        self.n_props = len(team.propositions)
 
-    def valuation(self, cells: np.ndarray) -> np.ndarray:
-        if self.valuation_table is None:
-            return _valuation(self.model, cells)
-        return self.valuation_table[cells @ self.weights]
+    def valuation(self, states: np.ndarray) -> np.ndarray:
+        """``(...)`` int64 for states ``(..., n_agents)``."""
+        out = self.bits[0][states[..., 0]]
+        for i in range(1, len(self.bits)):
+            out = out | self.bits[i][states[..., i]]
+        return out
 
-    def robustness(self, cells: np.ndarray) -> np.ndarray:
-        """``(..., n_props)`` for cells ``(..., n_agents)``."""
-        if self.robustness_table is None:
-            flat = cells.reshape(-1, self.n_agents)
-            return _robustness(self.model, flat).reshape(cells.shape[:-1] + (-1,))
-        return self.robustness_table[cells @ self.weights]
+    def robustness(self, states: np.ndarray) -> np.ndarray:
+        """``(..., n_props)`` for states ``(..., n_agents)``."""
+        out = self.tables[0][states[..., 0]]
+        for i in range(1, len(self.tables)):
+            np.maximum(out, self.tables[i][states[..., i]], out=out)
+        return out
 
 
 def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler: Sampler | None = None,
@@ -124,8 +120,8 @@ def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler:
         policy: a :class:`verify.model.Policy`.
         episodes: batch size ``N >= 1``.
         rng: the source of randomness (``numpy.random.default_rng(seed)``).
-        sampler: a precomputed :class:`Sampler` for ``model.transition`` (built if None).
-        labels: precomputed :class:`Labels` of ``model`` (built if None).
+        sampler: a precomputed :class:`Sampler` of ``model.team`` (built if None).
+        labels: precomputed :class:`Labels` of ``model.team`` (built if None).
 
     Raises:
         PolicyError: the policy returns actions of the wrong shape or range.
@@ -135,16 +131,17 @@ def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler:
         raise ValueError(f"episodes must be a positive integer, found {episodes!r}")
     check_model(model)
     table = check_automaton(model.fsa)
-    transition = np.asarray(model.transition)
-    sampler = sampler if sampler is not None else Sampler.from_transition(transition)
-    labels = labels if labels is not None else Labels(model, transition.shape[0])
+    team = model.team
+    sampler = sampler if sampler is not None else Sampler.from_team(team)
+    labels = labels if labels is not None else Labels(team)
+    start = np.asarray(team.start, dtype=np.int64)
     sink = sink_states(table)
     horizon = int(model.horizon)
     # time-major while stepping (each step writes one contiguous slab), batch-major when returned
-    cells = np.empty((horizon + 1, episodes, np.asarray(model.start).size), dtype=np.int64)
+    cells = np.empty((horizon + 1, episodes, start.size), dtype=np.int64)
     automaton = np.empty((horizon + 1, episodes), dtype=np.int64)
     valuations = np.empty((horizon + 1, episodes), dtype=np.int64)
-    cells[0] = model.start
+    cells[0] = start
     valuations[0] = labels.valuation(cells[0])
     automaton[0] = table[int(model.fsa.initial), valuations[0]]
     lengths = np.full(episodes, horizon + 1, dtype=np.int64)
@@ -153,7 +150,7 @@ def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler:
     t = 0
     while t < horizon and live.size:  # episodes in a sink are over; the others move
         now, q = cells[t, live], automaton[t, live]
-        actions = checked_actions(policy, now, q, transition.shape[1])
+        actions = checked_actions(policy, now, q, tuple(team.action_shape))
         nxt = sampler.sample(now, actions, rng)
         cells[t + 1], automaton[t + 1], valuations[t + 1] = cells[t], automaton[t], valuations[t]
         cells[t + 1, live] = nxt
@@ -171,22 +168,3 @@ def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler:
     robustness[:, t + 1:] = robustness[:, t:t + 1]
     return Rollouts(np.ascontiguousarray(cells.transpose(1, 0, 2)), np.ascontiguousarray(automaton.T),
                     np.ascontiguousarray(valuations.T), robustness, lengths)
-
-
-def _valuation(model, cells: np.ndarray) -> np.ndarray:
-    values = np.asarray(model.valuation(cells))
-    if values.shape != (cells.shape[0],):
-        from tlkit.errors import ShapeError
-
-        raise ShapeError(f"model.valuation returned shape {values.shape}, expected ({cells.shape[0]},)")
-    return values.astype(np.int64, copy=False)
-
-
-def _robustness(model, cells: np.ndarray) -> np.ndarray:
-    values = np.asarray(model.proposition_robustness(cells), dtype=np.float64)
-    expected = (cells.shape[0], len(model.fsa.proposition_names))
-    if values.shape != expected:
-        from tlkit.errors import ShapeError
-
-        raise ShapeError(f"model.proposition_robustness returned shape {values.shape}, expected {expected}")
-    return values

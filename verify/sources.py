@@ -1,13 +1,15 @@
 """Where the policies and the model of ``tlkit verify RUNDIR|POLICY`` come from: the learners package.
 
 This is the only module of verify that imports learners, and it uses only the public
-names (``load_policy``, ``load_scenario``, ``GridGame``, ``Product``); everything else in
-verify sees the :class:`~verify.model.Model` and :class:`~verify.model.Policy` protocols.
+names (``load_policy``, ``load_scenario``, ``GridGame``, ``Product`` and the team of
+:mod:`learners.team`); everything else in verify sees the :class:`~verify.model.Model`
+and :class:`~verify.model.Policy` protocols. The model is a
+:class:`~verify.model.TeamModel` over the scenario's team.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,37 +19,26 @@ from tlkit.errors import InvalidAutomatonError, PolicyError, TlkitError
 from tlkit.formula import Formula
 from tlkit.parser import parse
 from tlkit.printer import to_text
+from verify.model import TeamModel
 from verify.spec import over_propositions, spec_of
 
-__all__ = ["ProductModel", "Run", "load_run"]
+__all__ = ["GridView", "Run", "load_run", "scenario_model"]
 
 
 @dataclass(frozen=True, slots=True)
-class ProductModel:
-    """A :class:`~verify.model.Model` over a learners ``GridGame`` and its ``Product``.
+class GridView:
+    """Where a grid team lives, for figures and reports (not part of the dynamics).
 
     Attributes:
-        start, transition, horizon, fsa, spec: as in :class:`verify.model.Model`.
-        width, height, sites, obstacles: the grid, for figures.
-        product: the learners product (valuation and robustness come from it).
+        width, height: the grid; cell ``c`` is at row ``c // width``, column ``c % width``.
+        sites: proposition -> its site cells.
+        obstacles: obstacle cells.
     """
 
-    start: np.ndarray
-    transition: np.ndarray
-    horizon: int
-    fsa: Any
-    spec: Formula
     width: int
     height: int
     sites: dict
-    obstacles: tuple[int, ...]
-    product: Any = field(repr=False)
-
-    def valuation(self, cells: np.ndarray) -> np.ndarray:
-        return np.asarray(self.product.valuation(cells), dtype=np.int64)
-
-    def proposition_robustness(self, cells: np.ndarray) -> np.ndarray:
-        return np.asarray(self.product.proposition_robustness(cells), dtype=np.float64)
+    obstacles: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,7 +52,7 @@ class Run:
         info: facts recorded in the report (scenario, automaton hash, algorithm, ...).
     """
 
-    model: ProductModel
+    model: TeamModel
     policies: tuple[tuple[str, Any], ...]
     spec_text: str
     info: dict
@@ -87,29 +78,43 @@ def _spec(scenario, fsa) -> Formula:
     return over_propositions(spec, fsa)
 
 
-def _model(learners, scenario, horizon: int | None) -> ProductModel:
-    game = learners.GridGame(scenario)
+def _grid_team(learners, game):
+    """The team of a grid game: the game's own (``game.team``), else one read from its transitions."""
+    team = getattr(game, "team", None)
+    if team is not None:
+        return team
+    from learners.team import AgentMDP, Team
+
     product = learners.Product(game)
-    fsa = game.fsa
+    names = tuple(game.scenario.agent_names)
+    agents = tuple(AgentMDP.from_dense(name, game.transition, start=int(start), action_names=learners.ACTIONS)
+                   for name, start in zip(names, game.start, strict=True))
+    return Team(agents, product.proposition_names, tuple(product.agent_robustness))
+
+
+def scenario_model(scenario, horizon: int | None = None) -> TeamModel:
+    """The model of a learners scenario: its team, its step cap (or ``horizon``), its automaton and spec."""
+    learners = _learners()
+    game = learners.GridGame(scenario)
     sites = dict(getattr(scenario, "sites", {}) or {})
-    return ProductModel(
-        start=np.asarray(game.start, dtype=np.int64), transition=np.asarray(game.transition, dtype=np.float64),
-        horizon=int(scenario.horizon if horizon is None else horizon), fsa=fsa, spec=_spec(scenario, fsa),
-        width=int(game.width), height=int(game.height), sites=sites,
-        obstacles=tuple(int(c) for c in getattr(game, "obstacles", ()) or ()), product=product,
-    )
+    view = GridView(int(game.width), int(game.height), sites,
+                    tuple(int(c) for c in getattr(game, "obstacles", ()) or ()))
+    return TeamModel(_grid_team(learners, game), int(scenario.horizon if horizon is None else horizon), game.fsa,
+                     _spec(scenario, game.fsa), layout=view)
 
 
-def _check_match(policy, model: ProductModel, where: str) -> None:
+def _check_match(policy, model: TeamModel, where: str) -> None:
     expected = getattr(model.fsa, "content_hash", None)
     found = getattr(policy, "fsa_hash", None)
     if expected is not None and found is not None and found != expected:
         raise PolicyError(f"{where} was trained for automaton {str(found)[:12]}, but the scenario's is {str(expected)[:12]}")
-    # Every cell (all agents on it at once) in every automaton state: a policy made for a
-    # smaller grid or automaton fails here, with a message, rather than halfway through.
-    n_cells, n_q, n_agents = model.transition.shape[0], int(model.fsa.n_states), model.start.size
-    cells = np.repeat(np.arange(n_cells, dtype=np.int64), n_q)[:, None].repeat(n_agents, axis=1)
-    q = np.tile(np.arange(n_q, dtype=np.int64), n_cells)
+    # Every state (all agents in their k-th at once) in every automaton state: a policy made for
+    # a smaller grid or automaton fails here, with a message, rather than halfway through.
+    shape, n_q = np.asarray(model.team.state_shape, dtype=np.int64), int(model.fsa.n_states)
+    n_agents = shape.size
+    k = np.repeat(np.arange(int(shape.max()), dtype=np.int64), n_q)
+    cells = np.minimum(k[:, None], shape[None, :] - 1)
+    q = np.tile(np.arange(n_q, dtype=np.int64), int(shape.max()))
     try:
         actions = np.asarray(policy.act(cells, q))
     except (IndexError, ValueError) as error:  # the policy's own complaint about a cell or state it lacks
@@ -143,7 +148,7 @@ def load_run(target: str | Path, *, scenario: str | None = None, horizon: int | 
         raise PolicyError(f"no run directory or policy file at {str(target)!r}")
     first = learners.load_policy(target, seed_index=0)
     chosen = learners.load_scenario(scenario) if scenario is not None else first.scenario
-    model = _model(learners, chosen, horizon)
+    model = scenario_model(chosen, horizon)
     policies = [first] + [learners.load_policy(target, seed_index=i) for i in range(1, _seed_count(first))]
     seeds = getattr(first, "seeds", None)
     labels = [f"seed {s}" for s in seeds] if isinstance(seeds, list | tuple) and len(seeds) == len(policies) else \

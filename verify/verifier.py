@@ -147,8 +147,8 @@ def verify_policy(model, policy, rng: np.random.Generator, settings: Settings = 
     """
     table = check_automaton(model.fsa)
     names = state_names(model.fsa)
-    sampler = Sampler.from_transition(np.asarray(model.transition))
-    labels = Labels(model, np.asarray(model.transition).shape[0])
+    sampler = Sampler.from_team(model.team)
+    labels = Labels(model.team)
     collector = _Collector(settings.keep)
     cap = settings.max_episodes or 10 * settings.episodes
     done, test = 0, None
