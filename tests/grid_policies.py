@@ -68,10 +68,12 @@ def grid_team(width: int, height: int, start: Iterable[int], sites: Mapping[str,
 
 
 def grid_model(width, height, start, sites, capable, *, fsa, spec, horizon, slip=0.0, obstacles=()) -> TeamModel:
-    from verify.sources import GridView
+    from learners.grid import GridLayout
 
     team = grid_team(width, height, start, sites, capable, slip=slip, obstacles=obstacles)
-    return TeamModel(team, horizon, fsa, spec, layout=GridView(width, height, dict(sites), tuple(obstacles)))
+    layout = GridLayout(width, height, {"o": tuple(obstacles)} if obstacles else {},
+                        {k: tuple(v) for k, v in sites.items()}, slip)
+    return TeamModel(team, horizon, fsa, spec, layout=layout)
 
 
 class Constant:

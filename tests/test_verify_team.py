@@ -260,5 +260,6 @@ def test_size_limits_are_checked_before_allocating():
 
     with pytest.raises(AutomatonTooLargeError, match="more than 1,000 states"):
         induced_chain(model, Wander(), max_states=1000)
-    # the model itself: proportional to its transitions (2 x 4 * 10^5 entries), not to the joint space
-    assert team.nbytes == 2 * (8 * (2 * n + 1) + 24 * line.n_transitions + 8 * n) and line.n_transitions <= 4 * n
+    # the model itself: proportional to its transitions (2 x 4 * 10^5 entries, under 30 MB), where one
+    # agent's dense (S, A, S) tensor would take 160 GB
+    assert line.n_transitions == 4 * n and team.nbytes < 30 * 2**20

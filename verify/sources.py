@@ -1,7 +1,7 @@
 """Where the policies and the model of ``tlkit verify RUNDIR|POLICY`` come from: the learners package.
 
 This is the only module of verify that imports learners, and it uses only the public
-names (``load_policy``, ``load_scenario``, ``GridGame``, ``Product`` and the team of
+names (``load_policy``, ``load_scenario``, ``learners.game.make_game`` and the team of
 :mod:`learners.team`); everything else in verify sees the :class:`~verify.model.Model`
 and :class:`~verify.model.Policy` protocols. The model is a
 :class:`~verify.model.TeamModel` over the scenario's team.
@@ -22,23 +22,7 @@ from tlkit.printer import to_text
 from verify.model import TeamModel
 from verify.spec import over_propositions, spec_of
 
-__all__ = ["GridView", "Run", "load_run", "scenario_model"]
-
-
-@dataclass(frozen=True, slots=True)
-class GridView:
-    """Where a grid team lives, for figures and reports (not part of the dynamics).
-
-    Attributes:
-        width, height: the grid; cell ``c`` is at row ``c // width``, column ``c % width``.
-        sites: proposition -> its site cells.
-        obstacles: obstacle cells.
-    """
-
-    width: int
-    height: int
-    sites: dict
-    obstacles: tuple[int, ...] = ()
+__all__ = ["Run", "load_run", "scenario_model"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,29 +62,17 @@ def _spec(scenario, fsa) -> Formula:
     return over_propositions(spec, fsa)
 
 
-def _grid_team(learners, game):
-    """The team of a grid game: the game's own (``game.team``), else one read from its transitions."""
-    team = getattr(game, "team", None)
-    if team is not None:
-        return team
-    from learners.team import AgentMDP, Team
-
-    product = learners.Product(game)
-    names = tuple(game.scenario.agent_names)
-    agents = tuple(AgentMDP.from_dense(name, game.transition, start=int(start), action_names=learners.ACTIONS)
-                   for name, start in zip(names, game.start, strict=True))
-    return Team(agents, product.proposition_names, tuple(product.agent_robustness))
-
-
 def scenario_model(scenario, horizon: int | None = None) -> TeamModel:
-    """The model of a learners scenario: its team, its step cap (or ``horizon``), its automaton and spec."""
-    learners = _learners()
-    game = learners.GridGame(scenario)
-    sites = dict(getattr(scenario, "sites", {}) or {})
-    view = GridView(int(game.width), int(game.height), sites,
-                    tuple(int(c) for c in getattr(game, "obstacles", ()) or ()))
-    return TeamModel(_grid_team(learners, game), int(scenario.horizon if horizon is None else horizon), game.fsa,
-                     _spec(scenario, game.fsa), layout=view)
+    """The model of a learners scenario (grid or env): its team, its step cap (or ``horizon``), its automaton and spec.
+
+    The team's ``layout`` (a grid's geometry and sites) goes to the figures and reports.
+    """
+    from learners.game import make_game
+
+    _learners()
+    game = make_game(scenario)
+    return TeamModel(game.team, int(scenario.horizon if horizon is None else horizon), game.fsa,
+                     _spec(scenario, game.fsa))
 
 
 def _check_match(policy, model: TeamModel, where: str) -> None:
