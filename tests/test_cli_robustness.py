@@ -198,7 +198,7 @@ def test_malformed_trace_files(run, tmp_path, name, content, message):
 
 @pytest.mark.parametrize("value", ["0", "-1", "inf", "nan"])
 def test_bad_rho_max(run, csv_trace, value):
-    assert_one_line_error(run("x", "--trace", str(csv_trace), "--rho-max", value), "--rho-max must be a finite number > 0")
+    assert_one_line_error(run("x", "--trace", str(csv_trace), "--rho-max", value), f"argument --rho-max: expected a finite number > 0, found {value!r}")
 
 
 @pytest.mark.parametrize(
@@ -206,7 +206,7 @@ def test_bad_rho_max(run, csv_trace, value):
     [
         (("x",), "the following arguments are required: --trace"),
         (("--trace", "run.csv"), "the following arguments are required: FORMULA"),
-        (("x", "--trace", "run.csv", "--rho-max", "big"), "argument --rho-max: invalid float value: 'big'"),
+        (("x", "--trace", "run.csv", "--rho-max", "big"), "argument --rho-max: expected a finite number, found 'big'"),
     ],
 )
 def test_usage_errors(run, argv, message):

@@ -46,7 +46,6 @@ def test_centralized_run_and_the_table_size(tmp_path):
 @pytest.mark.parametrize(("argv", "message"), [
     (["train", "nowhere.toml", "-o", "X"], "no scenario file 'nowhere.toml'"),
     (["train", "four-agents", "--algo", "centralized", "-o", "X"], "bytes"),
-    (["train", "paper", "--memory-budget", "lots", "-o", "X"], "--memory-budget: a memory budget is"),
 ])
 def test_errors_are_one_line_and_exit_2(tmp_path, capsys, argv, message):
     argv = [a if a != "X" else str(tmp_path / "run") for a in argv]
@@ -60,6 +59,9 @@ def test_usage_errors_exit_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["train", "paper", "--seeds", "0", "-o", str(tmp_path / "run")])
     assert exit_.value.code == 2 and "--seeds: expected a positive integer, found '0'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "paper", "--memory-budget", "lots", "-o", str(tmp_path / "run")])
+    assert exit_.value.code == 2 and "--memory-budget: expected a size in bytes" in capsys.readouterr().err
 
 
 def test_bad_scenario_file_names_the_key(tmp_path, capsys):

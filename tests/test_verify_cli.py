@@ -26,7 +26,11 @@ def bad(tmp_path):
 
 
 def _error_line(capsys, argv):
-    assert main(argv) == 2
+    try:
+        code = main(argv)
+    except SystemExit as exit_:  # argparse: an option's type refused its value
+        code = exit_.code
+    assert code == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err
     lines = [line for line in err.splitlines() if line.strip()]
@@ -106,26 +110,31 @@ def test_usage_errors(capsys, argv, needle):
 @pytest.mark.parametrize(
     ("option", "value", "message"),
     [
-        ("--episodes", "0", "--episodes must be at least 1, found 0"),
-        ("--episodes", "-5", "--episodes must be at least 1, found -5"),
-        ("--epsilon", "0", "--epsilon must be strictly between 0 and 1, found 0"),
-        ("--epsilon", "1", "--epsilon must be strictly between 0 and 1, found 1"),
-        ("--epsilon", "nan", "--epsilon must be strictly between 0 and 1, found nan"),
-        ("--confidence", "0", "--confidence must be strictly between 0 and 1, found 0"),
-        ("--confidence", "1.5", "--confidence must be strictly between 0 and 1, found 1.5"),
-        ("--confidence", "inf", "--confidence must be strictly between 0 and 1, found inf"),
-        ("--min-probability", "1", "--min-probability must be strictly between 0 and 1, found 1"),
-        ("--min-probability", "-0.2", "--min-probability must be strictly between 0 and 1, found -0.2"),
-        ("--min-probability", "nan", "--min-probability must be strictly between 0 and 1, found nan"),
-        ("--alpha", "0", "--alpha must be strictly between 0 and 1, found 0"),
-        ("--beta", "1.2", "--beta must be strictly between 0 and 1, found 1.2"),
+        ("--episodes", "0", "argument --episodes: expected a positive integer, found '0'"),
+        ("--episodes", "-5", "argument --episodes: expected a positive integer, found '-5'"),
+        ("--episodes", "1e6", "argument --episodes: expected a positive integer, found '1e6'"),
+        ("--epsilon", "0", "argument --epsilon: expected a probability strictly between 0 and 1, found '0'"),
+        ("--epsilon", "1", "argument --epsilon: expected a probability strictly between 0 and 1, found '1'"),
+        ("--epsilon", "nan", "argument --epsilon: expected a probability strictly between 0 and 1, found 'nan'"),
+        ("--confidence", "0", "argument --confidence: expected a probability strictly between 0 and 1, found '0'"),
+        ("--confidence", "1.5", "argument --confidence: expected a probability strictly between 0 and 1, found '1.5'"),
+        ("--confidence", "inf", "argument --confidence: expected a probability strictly between 0 and 1, found 'inf'"),
+        ("--min-probability", "1", "argument --min-probability: expected a probability strictly between 0 and 1, found '1'"),
+        ("--min-probability", "-0.2", "argument --min-probability: expected a probability strictly between 0 and 1, found '-0.2'"),
+        ("--min-probability", "nan", "argument --min-probability: expected a probability strictly between 0 and 1, found 'nan'"),
+        ("--alpha", "0", "argument --alpha: expected a probability strictly between 0 and 1, found '0'"),
+        ("--beta", "1.2", "argument --beta: expected a probability strictly between 0 and 1, found '1.2'"),
         ("--alpha", "0.995", "--alpha + --beta must be below 1, found 0.995 + 0.01"),
-        ("--indifference", "0", "--indifference must be strictly between 0 and 0.5, found 0"),
-        ("--indifference", "0.5", "--indifference must be strictly between 0 and 0.5, found 0.5"),
-        ("--indifference", "nan", "--indifference must be strictly between 0 and 0.5, found nan"),
-        ("--max-episodes", "0", "--max-episodes must be at least 1, found 0"),
-        ("--horizon", "0", "--horizon must be at least 1, found 0"),
-        ("--seed", "-1", "--seed must be at least 0, found -1"),
+        ("--min-probability", "0.995", "--min-probability ± --indifference must stay within [0, 1] (the SPRT tests "
+         "P + d against P - d), found 0.995 ± 0.01; use --indifference 0.005 or less"),
+        ("--min-probability", "0.004", "--min-probability ± --indifference must stay within [0, 1] (the SPRT tests "
+         "P + d against P - d), found 0.004 ± 0.01; use --indifference 0.004 or less"),
+        ("--indifference", "0", "argument --indifference: expected a half-width strictly between 0 and 0.5, found '0'"),
+        ("--indifference", "0.5", "argument --indifference: expected a half-width strictly between 0 and 0.5, found '0.5'"),
+        ("--indifference", "nan", "argument --indifference: expected a half-width strictly between 0 and 0.5, found 'nan'"),
+        ("--max-episodes", "0", "argument --max-episodes: expected a positive integer, found '0'"),
+        ("--horizon", "0", "argument --horizon: expected a positive integer, found '0'"),
+        ("--seed", "-1", "argument --seed: expected a non-negative integer, found '-1'"),
     ],
 )
 def test_bad_numbers(capsys, good, tmp_path, option, value, message):

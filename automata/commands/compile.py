@@ -18,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-from tlkit.commands.arguments import positive_int
+from tlkit.commands.arguments import positive_int, seconds
 
 FORMATS = ("json", "dot", "hoa", "svg", "png", "pdf")
 DEFAULT_FORMATS = ("json", "dot", "hoa", "svg")
@@ -53,7 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--labels", choices=("auto", "always", "never"), default="auto",
         help="edge labels in figures: auto draws them up to 64 states (default auto)",
     )
-    parser.add_argument("--timeout", type=float, default=60.0, metavar="S", help="seconds Graphviz may take")
+    parser.add_argument("--timeout", type=seconds, default=60.0, metavar="S", help="seconds Graphviz may take")
 
 
 def run(args: argparse.Namespace) -> int:

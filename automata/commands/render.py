@@ -16,6 +16,8 @@ import sys
 import warnings
 from pathlib import Path
 
+from tlkit.commands.arguments import seconds
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("fsa", type=Path, metavar="FSA.json", help="an FSA file written by 'tlkit compile'")
@@ -24,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--labels", choices=("auto", "always", "never"), default="auto",
         help="edge labels: auto draws them up to 64 states (default auto)",
     )
-    parser.add_argument("--timeout", type=float, default=60.0, metavar="S", help="seconds Graphviz may take")
+    parser.add_argument("--timeout", type=seconds, default=60.0, metavar="S", help="seconds Graphviz may take")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 
-from tlkit.commands.arguments import positive_int
+from tlkit.commands.arguments import byte_size, positive_int
 
 __all__ = ["add_arguments", "run"]
 
@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="learner: centralized (eq. 4.13) or semi-decentralized (Algorithm 1); default semi")
     parser.add_argument("--seeds", type=positive_int, metavar="N", help="train seeds 0..N-1 (default: the scenario's)")
     parser.add_argument("--episodes", type=positive_int, metavar="N", help="episodes per seed (default: the scenario's)")
-    parser.add_argument("--memory-budget", metavar="BYTES",
+    parser.add_argument("--memory-budget", type=byte_size, metavar="BYTES",
                         help="largest total Q-table size, e.g. 2GiB or 500MB (default: the scenario's, 1 GiB)")
     parser.add_argument("-o", "--output", required=True, metavar="RUNDIR", help="run directory to write")
 

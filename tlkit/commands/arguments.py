@@ -1,18 +1,120 @@
-"""Argument types shared by the subcommands (standard library only, so --help stays fast)."""
+"""Argument types shared by the subcommands: every numeric option is range-checked here.
+
+Each type is an argparse ``type=`` callable: it turns the text into a number or raises
+:class:`argparse.ArgumentTypeError`, which argparse reports as one line naming the option
+(``tlkit compile: error: argument --timeout: expected a number of seconds > 0, found 'nan'``)
+with exit code 2, before any work starts. NaN and infinities are refused wherever a finite
+number is meant; integers have a maximum, so a huge value never reaches numpy as an
+overflow. Checks that involve two options (``--alpha`` with ``--beta``) stay with the
+command that has both. Standard library only, so ``--help`` stays fast.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import re
+from dataclasses import dataclass
 
-__all__ = ["positive_int"]
+__all__ = [
+    "MAX_COUNT",
+    "IntRange",
+    "FloatRange",
+    "positive_int",
+    "non_negative_int",
+    "positive_float",
+    "seconds",
+    "probability",
+    "half_width",
+    "byte_size",
+]
+
+#: The largest count any option takes by default: past it, int64 arithmetic on it (episodes
+#: times steps, seeds times tables) could overflow.
+MAX_COUNT = 10**12
 
 
-def positive_int(text: str) -> int:
-    """An argparse type: a whole number >= 1, or a usage error naming what was found."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, found {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, found {text!r}")
-    return value
+def _fail(expected: str, text: str) -> argparse.ArgumentTypeError:
+    return argparse.ArgumentTypeError(f"expected {expected}, found {text!r}")
+
+
+@dataclass(frozen=True)
+class IntRange:
+    """A whole number in ``[low, high]``; ``what`` names it in messages ("a positive integer")."""
+
+    low: int
+    high: int
+    what: str
+
+    def __call__(self, text: str) -> int:
+        try:
+            value = int(text.strip().replace("_", ""), 10)
+        except ValueError:
+            raise _fail(self.what, text) from None
+        if value < self.low:
+            raise _fail(self.what, text)
+        if value > self.high:
+            raise _fail(f"{self.what} of at most {self.high:,}", text)
+        return value
+
+
+@dataclass(frozen=True)
+class FloatRange:
+    """A finite number between ``low`` and ``high`` (``open`` bounds excluded)."""
+
+    low: float
+    high: float
+    what: str
+    open_low: bool = True
+    open_high: bool = False
+
+    def __call__(self, text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise _fail(self.what, text) from None
+        above = value > self.low if self.open_low else value >= self.low
+        below = value < self.high if self.open_high else value <= self.high
+        if not (math.isfinite(value) and above and below):
+            raise _fail(f"{self.what} {self.interval()}", text)
+        return value
+
+    def interval(self) -> str:
+        low = f"{'>' if self.open_low else '>='} {self.low:g}"
+        if math.isinf(self.high):
+            return low
+        if self.open_low and self.open_high:
+            return f"strictly between {self.low:g} and {self.high:g}"
+        return f"{low} and {'below' if self.open_high else 'at most'} {self.high:g}"
+
+
+#: A count: episodes, seeds, states, steps.
+positive_int = IntRange(1, MAX_COUNT, "a positive integer")
+#: A seed or an index.
+non_negative_int = IntRange(0, 2**63 - 1, "a non-negative integer")
+#: A finite number > 0 (a scale such as rho_max).
+positive_float = FloatRange(0.0, math.inf, "a finite number")
+#: A time limit: more than nothing, at most a week (Python's timers refuse far larger values).
+seconds = FloatRange(0.0, 7 * 24 * 3600.0, "a number of seconds")
+#: A probability strictly between 0 and 1 (confidence, error bounds, thresholds).
+probability = FloatRange(0.0, 1.0, "a probability", open_high=True)
+#: The half-width of an interval of probabilities around a threshold.
+half_width = FloatRange(0.0, 0.5, "a half-width", open_high=True)
+
+_UNITS = {"": 1, "b": 1, "kb": 10**3, "mb": 10**6, "gb": 10**9, "tb": 10**12,
+          "kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
+_BYTES = re.compile(r"\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*")
+#: The largest memory budget: 1 PiB, far past any machine, well inside int64.
+MAX_BYTES = 1 << 50
+
+
+def byte_size(text: str) -> int:
+    """A number of bytes: ``4096``, ``512MB``, ``1.5 GiB`` (units B, kB, MB, GB, TB, KiB, MiB, GiB, TiB)."""
+    expected = "a size in bytes such as 4096, 512MB or 2GiB"
+    match = _BYTES.fullmatch(text)
+    if not match or match.group(2).lower() not in _UNITS:
+        raise _fail(expected, text)
+    value = float(match.group(1)) * _UNITS[match.group(2).lower()]
+    if not (math.isfinite(value) and 1 <= value <= MAX_BYTES):
+        raise _fail(f"{expected}, from 1 byte to 1 PiB", text)
+    return int(value)

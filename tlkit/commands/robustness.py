@@ -14,13 +14,15 @@ from __future__ import annotations
 import argparse
 import json
 
+from tlkit.commands.arguments import positive_float
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("formula", metavar="FORMULA", help="the formula, e.g. 'F a & G(x <= 2)'")
     parser.add_argument("--trace", required=True, metavar="FILE", help="trace file (.csv, .json or .npz)")
     parser.add_argument("--every-step", action="store_true", help="print the robustness at every step")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--rho-max", type=float, default=None, metavar="R", help="robustness of true (default 1e9)")
+    parser.add_argument("--rho-max", type=positive_float, default=None, metavar="R", help="robustness of true (default 1e9)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,11 +35,7 @@ def run(args: argparse.Namespace) -> int:
 
     formula = parse(args.formula)
     trace = load_trace(args.trace)
-    rho_max = DEFAULT_RHO_MAX if args.rho_max is None else args.rho_max
-    if not (np.isfinite(rho_max) and rho_max > 0):
-        from tlkit.errors import TlkitError
-
-        raise TlkitError(f"--rho-max must be a finite number > 0, found {rho_max}")
+    rho_max = DEFAULT_RHO_MAX if args.rho_max is None else args.rho_max  # checked by its type
     rho = np.asarray(robustness(formula, trace, every_step=args.every_step, rho_max=rho_max)) + 0.0  # no "-0"
     holds = np.asarray(satisfies(formula, trace, every_step=args.every_step))
     if args.json:

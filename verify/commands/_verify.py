@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np
@@ -18,32 +17,18 @@ class OptionError(TlkitError, ValueError):
     """A command-line option whose value is out of range; the message names the option and the value."""
 
 
-def _between(option: str, value: float | None, low: float, high: float) -> None:
-    """``low < value < high`` (open bounds), when the option is given."""
-    if value is not None and not (math.isfinite(value) and low < value < high):
-        raise OptionError(f"{option} must be strictly between {low:g} and {high:g}, found {value:g}")
-
-
-def _at_least(option: str, value: int | None, low: int) -> None:
-    if value is not None and value < low:
-        raise OptionError(f"{option} must be at least {low}, found {value}")
-
-
 def check_options(args: argparse.Namespace) -> None:
-    """Every numeric option in range, or an :class:`OptionError` naming it (the one place they are checked).
+    """The checks that involve two options, or an :class:`OptionError` naming them.
 
-    argparse has already made them numbers; this checks what a number can still get wrong
-    (NaN and infinity included).
+    Each option's own range is checked by its argparse type (``tlkit.commands.arguments``),
+    so by now every number is finite and in range on its own.
     """
-    for option in ("confidence", "epsilon", "min_probability", "alpha", "beta"):
-        _between("--" + option.replace("_", "-"), getattr(args, option), 0.0, 1.0)
     if not args.alpha + args.beta < 1.0:  # otherwise Wald's two boundaries cross at the start
         raise OptionError(f"--alpha + --beta must be below 1, found {args.alpha:g} + {args.beta:g}")
-    _between("--indifference", args.indifference, 0.0, 0.5)
-    _at_least("--episodes", args.episodes, 1)
-    _at_least("--max-episodes", args.max_episodes, 1)
-    _at_least("--horizon", args.horizon, 1)
-    _at_least("--seed", args.seed, 0)
+    p, d = args.min_probability, args.indifference
+    if p is not None and not (p - d >= -1e-12 and p + d <= 1.0 + 1e-12):  # rounding of 0.99 + 0.01 aside
+        raise OptionError(f"--min-probability ± --indifference must stay within [0, 1] (the SPRT tests P + d against "
+                          f"P - d), found {p:g} ± {d:g}; use --indifference {min(p, 1.0 - p):g} or less")
 
 
 def settings_from(args: argparse.Namespace) -> Settings:

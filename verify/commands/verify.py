@@ -28,26 +28,28 @@ import argparse
 import json
 import sys
 
+from tlkit.commands.arguments import half_width, non_negative_int, positive_int, probability
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("target", nargs="?", metavar="RUNDIR|POLICY", help="a run directory or policy file from tlkit train")
     parser.add_argument("--traces", metavar="FILE", help="verify traces from a file (.csv, .json, .npz) instead")
     parser.add_argument("--spec", metavar="FORMULA|FSA.json", help="the spec for --traces: a formula or an FSA file")
     parser.add_argument("--scenario", metavar="NAME|FILE", help="verify in this scenario instead of the policy's own")
-    parser.add_argument("--episodes", type=int, metavar="N", help="episodes per seed (default: the Okamoto bound)")
-    parser.add_argument("--epsilon", type=float, default=0.01, metavar="E", help="half-width for the default episodes")
-    parser.add_argument("--confidence", type=float, default=0.95, metavar="C", help="interval confidence (default 0.95)")
-    parser.add_argument("--min-probability", type=float, metavar="P", help="test p >= P with Wald's SPRT")
-    parser.add_argument("--indifference", type=float, default=0.01, metavar="D", help="SPRT indifference half-width")
-    parser.add_argument("--alpha", type=float, default=0.01, help="SPRT type I error (default 0.01)")
-    parser.add_argument("--beta", type=float, default=0.01, help="SPRT type II error (default 0.01)")
-    parser.add_argument("--max-episodes", type=int, metavar="N", help="cap on episodes while the SPRT is undecided")
-    parser.add_argument("--horizon", type=int, metavar="H", help="moves per episode (default: the scenario's step cap)")
+    parser.add_argument("--episodes", type=positive_int, metavar="N", help="episodes per seed (default: the Okamoto bound)")
+    parser.add_argument("--epsilon", type=probability, default=0.01, metavar="E", help="half-width for the default episodes")
+    parser.add_argument("--confidence", type=probability, default=0.95, metavar="C", help="interval confidence (default 0.95)")
+    parser.add_argument("--min-probability", type=probability, metavar="P", help="test p >= P with Wald's SPRT")
+    parser.add_argument("--indifference", type=half_width, default=0.01, metavar="D", help="SPRT indifference half-width")
+    parser.add_argument("--alpha", type=probability, default=0.01, help="SPRT type I error (default 0.01)")
+    parser.add_argument("--beta", type=probability, default=0.01, help="SPRT type II error (default 0.01)")
+    parser.add_argument("--max-episodes", type=positive_int, metavar="N", help="cap on episodes while the SPRT is undecided")
+    parser.add_argument("--horizon", type=positive_int, metavar="H", help="moves per episode (default: the scenario's step cap)")
     parser.add_argument("--exact", action="store_true", help="exact and optimal probability on the induced chain")
     parser.add_argument("--export-prism", metavar="DIR", help="write the induced chain (PRISM explicit and DRN) to DIR")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("-o", "--output", metavar="DIR", help="write report.md, report.json, failures.json, worst.png")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the rollouts (default 0)")
+    parser.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help="seed of the rollouts (default 0)")
 
 
 def run(args: argparse.Namespace) -> int:
