@@ -26,6 +26,9 @@ from learners.product import Product, ProductStep
 from learners.scenario import Agent, Scenario, builtin_names, load_scenario, parse_scenario
 from learners.semi import SemiDecentralizedQ
 from learners.settings import Hyperparameters, RewardSettings
+from learners.spec_env import SpecEnv
+from learners.spec_monitor import SpecMonitor
+from learners.spec_parallel import SpecParallelEnv
 from learners.training import TrainingResult
 
 __all__ = [
@@ -35,6 +38,7 @@ __all__ = [
     "Policy", "save_policy", "load_policy",
     "Rollout", "optimal_makespan", "greedy_rollout", "automaton_trajectory", "stable_from", "run_metrics",
     "train_run",
+    "SpecMonitor", "SpecEnv", "SpecParallelEnv",
 ]
 
 
