@@ -70,6 +70,9 @@ class Atom:
         lhs = signals[name] * coef
         for coef, name in rest:
             lhs += coef * signals[name]
+        if not math.isfinite(lhs):
+            raise LabellingError(f"{self.text!r}: its left side is not finite in float64 ({lhs}) on signals "
+                                 + ", ".join(f"{n} = {signals[n]!r}" for n in self.signals))
         if self.kind == "prop":
             return lhs, lhs > 0
         rho = self.bound - lhs if self.kind == "upper" else lhs - self.bound

@@ -200,6 +200,12 @@ def test_bad_labelling_output_is_one_named_error(labelling, message):
     assert "\n" not in str(error.value)
 
 
+def test_a_predicate_that_overflows_is_named():
+    env = SpecEnv(gym.make("MountainCar-v0"), "F(2 * x + y > 0)", lambda o, i: {"x": 1e308, "y": 0.0})
+    with pytest.raises(LabellingError, match=r"^'2\*x \+ y > 0': its left side is not finite in float64 \(inf\)"):
+        env.reset(seed=0)
+
+
 def test_the_labelling_must_be_callable():
     with pytest.raises(LabellingError, match=r"must be a function \(observation, info\) -> \{signal: value\}, found dict"):
         lake(labelling={"goal": 1.0})
