@@ -121,7 +121,7 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         observation, info = self.env.reset(seed=seed, options=options)
-        rho, holds = self.monitor.read(self.labelling(observation, info))
+        rho, holds = self.monitor.read_one(self.labelling(observation, info))
         self._q = self.monitor.start(holds)
         info = {**info, **spec_info(self.monitor, self.fsa_initial, self._q, rho, holds)}
         return spec_observation(observation, self._q, self.observation_kind), info
@@ -134,10 +134,9 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self._q is None:
             raise ResetNeeded("call reset() before step()")
         observation, env_reward, terminated, truncated, info = self.env.step(action)
-        rho, holds = self.monitor.read(self.labelling(observation, info))
+        rho, holds = self.monitor.read_one(self.labelling(observation, info))
         q = self._q
-        reward = self.monitor.global_reward(q, rho, holds)
-        self._q = q if self.monitor.terminal[q] else self.monitor.advance(q, holds)
+        reward, self._q = self.monitor.transition(q, rho, holds)
         info = {**info, **spec_info(self.monitor, q, self._q, rho, holds), "env_reward": float(env_reward)}
-        terminated = bool(terminated) or bool(self.monitor.terminal[self._q])
+        terminated = bool(terminated) or self.monitor.is_terminal(self._q)
         return spec_observation(observation, self._q, self.observation_kind), reward, terminated, bool(truncated), info

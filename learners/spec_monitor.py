@@ -23,7 +23,7 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from numbers import Real
 
@@ -121,6 +121,7 @@ class SpecMonitor:
         rho_max: robustness of ``true`` in a guard.
         atoms: one per proposition, in the automaton's bit order.
         signals: every signal the atoms read, in order of first use.
+        texts: what each proposition stands for (``goal``, ``d1 < 0.1``), in bit order.
         delta: ``(n_states, 2**n_props)`` transition table.
         accepting, trap, terminal: ``(n_states,)`` bool masks; an episode ends in a ``terminal``
             state (the trap, or an accepting state of an automaton whose accepting states are absorbing).
@@ -131,11 +132,15 @@ class SpecMonitor:
     rho_max: float = 1.0
     atoms: tuple[Atom, ...] = field(init=False)
     signals: tuple[str, ...] = field(init=False)
+    texts: tuple[str, ...] = field(init=False)
     delta: np.ndarray = field(init=False, repr=False)
     accepting: np.ndarray = field(init=False, repr=False)
     trap: np.ndarray = field(init=False, repr=False)
     terminal: np.ndarray = field(init=False, repr=False)
     _guards: tuple = field(init=False, repr=False)
+    _next: list = field(init=False, repr=False)  # delta, trap and terminal as Python lists: one step at a time
+    _trap: list = field(init=False, repr=False)
+    _terminal: list = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.reward not in REWARD_MODES:
@@ -154,12 +159,15 @@ class SpecMonitor:
         terminal = trap | (accepting if fsa.properties.terminal else False)
         index = {a.name: i for i, a in enumerate(atoms)}
         guards = tuple(_compile(fsa.progress_guard(q), index, float(self.rho_max)) for q in range(n))
-        for name, value in (("atoms", atoms), ("signals", tuple(dict.fromkeys(s for a in atoms for s in a.signals))),
+        signals = tuple(dict.fromkeys(s for a in atoms for s in a.signals))
+        for name, value in (("atoms", atoms), ("texts", tuple(a.text for a in atoms)), ("signals", signals),
                             ("delta", fsa.transition_table()), ("accepting", accepting), ("trap", trap),
-                            ("terminal", terminal), ("_guards", guards)):
+                            ("terminal", terminal), ("_guards", guards), ("_trap", trap.tolist()),
+                            ("_terminal", terminal.tolist())):
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             put(self, name, value)
+        put(self, "_next", self.delta.tolist())
 
     @classmethod
     def of(cls, spec: object, *, reward: str = "dense", rho_max: float = 1.0) -> SpecMonitor:
@@ -177,10 +185,6 @@ class SpecMonitor:
     def n_states(self) -> int:
         return int(self.delta.shape[0])
 
-    @property
-    def texts(self) -> tuple[str, ...]:
-        """What each proposition stands for, in bit order."""
-        return tuple(a.text for a in self.atoms)
 
     # -- reading signals ----------------------------------------------------------------
     def read(self, values: object) -> tuple[np.ndarray, np.ndarray]:
@@ -192,6 +196,12 @@ class SpecMonitor:
         values = self._check(values, "the labelling", require=True)
         pairs = [a.evaluate(values) for a in self.atoms]
         return np.array([p[0] for p in pairs], dtype=np.float64), np.array([p[1] for p in pairs], dtype=bool)
+
+    def read_one(self, values: object) -> tuple[list[float], list[bool]]:
+        """:meth:`read` as Python lists (cheaper for one step of one environment)."""
+        values = self._check(values, "the labelling", require=True)
+        pairs = [a.evaluate(values) for a in self.atoms]
+        return [p[0] for p in pairs], [bool(p[1]) for p in pairs]
 
     def read_rows(self, rows: Mapping[str, object]) -> tuple[np.ndarray, np.ndarray]:
         """``(k, n_props)`` robustness (``-inf`` where a row lacks an atom's signals) and truth of
@@ -231,6 +241,9 @@ class SpecMonitor:
             if name not in values:
                 continue
             value = values[name]
+            if type(value) is float and math.isfinite(value):  # the common case, kept cheap
+                out[name] = value
+                continue
             if isinstance(value, bool | np.bool_):
                 raise LabellingError(f"{who} gave signal {name!r} as a bool ({value}); give a number, "
                                      "e.g. 1.0 where it holds and -1.0 where not")
@@ -244,13 +257,21 @@ class SpecMonitor:
         return out
 
     # -- the automaton and its rewards ----------------------------------------------------
-    def valuation(self, holds: np.ndarray) -> int:
+    def valuation(self, holds: Sequence[bool]) -> int:
         """The valuation index of a truth row (bit i: proposition i holds)."""
-        return int(np.dot(holds, 1 << np.arange(len(self.atoms), dtype=np.int64))) if len(self.atoms) else 0
+        index = 0
+        for bit, holding in enumerate(holds):
+            if holding:
+                index |= 1 << bit
+        return index
 
     def start(self, holds: np.ndarray) -> int:
         """``delta(q0, L(s0))``: the automaton state once the reset observation is read."""
         return int(self.delta[self.fsa.initial, self.valuation(holds)])
+
+    def is_terminal(self, q: int) -> bool:
+        """Whether an episode ends in automaton state ``q``."""
+        return self._terminal[q]
 
     def advance(self, q: int, holds: np.ndarray) -> int:
         return int(self.delta[q, self.valuation(holds)])
@@ -261,9 +282,16 @@ class SpecMonitor:
 
     def global_reward(self, q: int, rho: np.ndarray, holds: np.ndarray) -> float:
         """Eq. 3.10 for a step out of automaton state ``q`` onto atoms ``(rho, holds)``."""
-        if self.terminal[q]:
-            return 0.0  # only after a reset into a terminal state: nothing left to reward
+        return self.transition(q, rho, holds)[0]
+
+    def transition(self, q: int, rho: Sequence[float], holds: Sequence[bool]) -> tuple[float, int]:
+        """The reward (eq. 3.10) and the next automaton state of a step out of ``q`` onto ``(rho, holds)``.
+
+        A terminal state (reached only by a reset that lands in it) stays put and rewards 0.
+        """
+        if self._terminal[q]:
+            return 0.0, q
+        nxt = self._next[q][self.valuation(holds)]
         if self.reward == "dense":
-            return self.guard_robustness(q, rho)
-        nxt = self.advance(q, holds)
-        return float(nxt != q and not self.trap[nxt])
+            return float(self._guards[q](rho)), nxt
+        return float(nxt != q and not self._trap[nxt]), nxt

@@ -135,11 +135,10 @@ class SpecParallelEnv(ParallelEnv):
         observations, env_rewards, terminations, truncations, infos = self.env.step(actions)
         rho, holds, rows = self._read(observations, infos)
         q = self._q
-        r_global = self.monitor.global_reward(q, rho, holds)
+        r_global, self._q = self.monitor.transition(q, rho, holds)
         local = self._local_rewards(q, rows, observations) if self.per_agent else {}
-        self._q = q if self.monitor.terminal[q] else self.monitor.advance(q, holds)
         self._rows = rows
-        over = bool(self.monitor.terminal[self._q])
+        over = self.monitor.is_terminal(self._q)
         extra = {**spec_info(self.monitor, q, self._q, rho, holds), "global_reward": r_global}
         agents = list(observations)
         index = {a: i for i, a in enumerate(self.possible_agents)}
