@@ -20,7 +20,17 @@ from learners.analysis import (
 )
 from learners.centralized import CentralizedQ
 from learners.env import GridEnv
+from learners.envlearning import (
+    EnvTrainingResult,
+    Evaluation,
+    TablePolicy,
+    evaluate_policy,
+    train_centralized,
+    train_q,
+    train_semi,
+)
 from learners.grid import ACTIONS, GridGame
+from learners.indexing import SpaceIndex, space_index
 from learners.policy import Policy, load_policy, save_policy
 from learners.product import Product, ProductStep
 from learners.scenario import Agent, Scenario, builtin_names, load_scenario, parse_scenario
@@ -39,6 +49,8 @@ __all__ = [
     "Rollout", "optimal_makespan", "greedy_rollout", "automaton_trajectory", "stable_from", "run_metrics",
     "train_run",
     "SpecMonitor", "SpecEnv", "SpecParallelEnv",
+    "train_q", "train_semi", "train_centralized", "evaluate_policy", "EnvTrainingResult", "TablePolicy", "Evaluation",
+    "SpaceIndex", "space_index",
 ]
 
 
