@@ -41,12 +41,12 @@ def test_non_slippery_frozen_lake_is_learned_to_the_optimal_six_moves():
 
 def test_slippery_frozen_lake_learns_a_sensible_success_rate():
     env = lake(slippery=True)
-    hp = Hyperparameters(episodes=2500, horizon=100, gamma=0.99, epsilon_end=0.05)
+    hp = Hyperparameters(episodes=1000, horizon=100, gamma=0.99)
     result = train_q(env, seed=1, hyperparameters=hp)
     run = evaluate_policy(env, result.policy(), episodes=400, seed=2, horizon=100)
     # The optimal policy of the slippery 4x4 lake reaches the goal about 74% of the time within 100 steps;
-    # a uniformly random one about 1.5%.
-    assert run.success_rate > 0.45
+    # a uniformly random one about 1% (1.2% measured over 4,000 episodes).
+    assert run.success_rate > 0.6
 
 
 def test_a_seed_reproduces_a_run_and_another_seed_does_not():
