@@ -29,7 +29,7 @@ from numbers import Real
 
 import numpy as np
 
-from tlkit.errors import LabellingError
+from tlkit.errors import InvalidAutomatonError, LabellingError
 from tlkit.formula import And, Const, Formula, Iff, Implies, Not, Or, Predicate, Prop
 from tlkit.parser import parse
 
@@ -105,10 +105,14 @@ def _compile(f: Formula, index: Mapping[str, int], rho_max: float) -> Callable[[
         return _compile(Or(Not(f.left), f.right), index, rho_max)
     if isinstance(f, Iff):
         return _compile(Or(And(f.left, f.right), And(Not(f.left), Not(f.right))), index, rho_max)
-    left, right = _compile(f.left, index, rho_max), _compile(f.right, index, rho_max)
-    if isinstance(f, And):
-        return lambda rho: min(left(rho), right(rho))
-    return lambda rho: max(left(rho), right(rho))
+    if not isinstance(f, And | Or):
+        raise InvalidAutomatonError(f"a progress guard must be Boolean over propositions, found {type(f).__name__}")
+    parts = tuple(_compile(g, index, rho_max) for g in f.operands)
+    pick = min if isinstance(f, And) else max
+    if len(parts) == 2:
+        left, right = parts
+        return lambda rho: pick(left(rho), right(rho))
+    return lambda rho: pick([p(rho) for p in parts])
 
 
 @dataclass(frozen=True, slots=True)
