@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from tlkit.errors import AutomatonTooLargeError, DependencyNotInstalled, TlkitError
+from tlkit.errors import AutomatonTooLargeError, DependencyNotInstalled, RenderError
 from tlkit.files import atomic_write
 
 if TYPE_CHECKING:
@@ -31,10 +31,6 @@ MAX_LABELED_STATES = 64
 #: Figures with more edges are refused (the drawing would be unreadable and huge).
 MAX_DRAWN_EDGES = 100_000
 DEFAULT_TIMEOUT = 60.0
-
-
-class RenderError(TlkitError):
-    """Graphviz failed or ran out of time."""
 
 
 class RenderWarning(UserWarning):

@@ -19,6 +19,9 @@ __all__ = [
     "ScenarioError",
     "PolicyError",
     "BudgetExceededError",
+    "RenderError",
+    "CommandError",
+    "OptionError",
     "LabellingError",
     "SpaceError",
 ]
@@ -106,3 +109,17 @@ class SpaceError(TlkitError, ValueError):
 
 class OutputExistsError(TlkitError, FileExistsError):
     """An output path that already holds something and would be replaced without ``--force``."""
+
+
+class RenderError(TlkitError):
+    """Graphviz failed or ran out of time (``automata.render``; also ``automata.figures.RenderError``)."""
+
+
+class CommandError(TlkitError, ValueError):
+    """Bad command-line input that is not a formula or file error (a name, a line, a limit);
+    also ``automata.commands.CommandError``."""
+
+
+class OptionError(TlkitError, ValueError):
+    """Command-line options whose values do not fit together (``--alpha`` with ``--beta``); the
+    message names the options and the values. A single option's range is its argparse type's."""

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-from tlkit.errors import TlkitError
+from tlkit.errors import CommandError  # defined with every other tlkit error; importable from here too
 
 __all__ = ["CommandError"]
-
-
-class CommandError(TlkitError, ValueError):
-    """Bad command-line input that is not a formula or file error (a name, a line, a limit)."""

@@ -37,17 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from learners.run import train_run
     from learners.scenario import load_scenario
-    from learners.settings import parse_bytes
-    from tlkit.errors import ScenarioError
     from tlkit.progress import Progress
 
     scenario = load_scenario(args.scenario)
-    budget = None
-    if args.memory_budget is not None:
-        try:
-            budget = parse_bytes(args.memory_budget)
-        except ValueError as error:
-            raise ScenarioError(f"--memory-budget: {error}") from None
+    budget = args.memory_budget  # bytes already: the option's type (tlkit.commands.arguments.byte_size)
     seeds = list(range(args.seeds)) if args.seeds is not None else None
     summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
                         memory_budget=budget, progress=Progress)

@@ -7,14 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tlkit.errors import TlkitError
+from tlkit.errors import OptionError, TlkitError
 from tlkit.printer import to_text
 from verify.stats import okamoto_sample_size
 from verify.verifier import Settings, make_report, verify_policy, verify_traces
-
-
-class OptionError(TlkitError, ValueError):
-    """A command-line option whose value is out of range; the message names the option and the value."""
 
 
 def check_options(args: argparse.Namespace) -> None:
