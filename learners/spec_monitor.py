@@ -189,7 +189,6 @@ class SpecMonitor:
     def n_states(self) -> int:
         return int(self.delta.shape[0])
 
-
     # -- reading signals ----------------------------------------------------------------
     def read(self, values: object) -> tuple[np.ndarray, np.ndarray]:
         """``(n_props,)`` robustness and truth of every atom on one labelling output.
