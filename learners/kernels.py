@@ -76,11 +76,10 @@ def _uniform(rng, s):
 
 
 @njit(cache=True)
-def _choose(row, eps, rng, s):
-    """epsilon-greedy with uniform tie-breaking; always two draws."""
+def _choose(row, n, eps, rng, s):
+    """epsilon-greedy over ``row[:n]`` with uniform tie-breaking; always two draws."""
     u = _uniform(rng, s)
     v = _uniform(rng, s)
-    n = row.shape[0]
     if u < eps:
         return min(int(v * n), n - 1)
     best = row[0]
@@ -101,18 +100,18 @@ def _choose(row, eps, rng, s):
 
 
 @njit(cache=True)
-def _argmax(row):
+def _argmax(row, n):
     best = 0
-    for k in range(1, row.shape[0]):
+    for k in range(1, n):
         if row[k] > row[best]:
             best = k
     return best
 
 
 @njit(cache=True)
-def _rowmax(row):
+def _rowmax(row, n):
     best = row[0]
-    for k in range(1, row.shape[0]):
+    for k in range(1, n):
         if row[k] > best:
             best = row[k]
     return best
@@ -198,7 +197,7 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     steps = 0
     for _ in range(m.horizon):
         for i in range(n):  # padded actions (past A_i) are never chosen
-            act[i] = _choose(Q[s, i, cells[i], q, :m.n_actions[i]], eps, rng, s)
+            act[i] = _choose(Q[s, i, cells[i], q], m.n_actions[i], eps, rng, s)
         _move(m, cells, act, new, rng, s)
         for j in range(n):  # local rewards (3.11): only agent j moved
             mixed[:] = cells
@@ -208,7 +207,7 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         done = m.terminal[q2]
         for i in range(n):  # eq. 4.17 with the reward of eq. 4.14
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * loc[i]
-            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2, :m.n_actions[i]])
+            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.n_actions[i])
             Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
             totals[i] += r
         cells[:] = new
@@ -244,13 +243,13 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     steps = 0
     here = _joint_index(cells, m.n_states)
     for _ in range(m.horizon):
-        joint = _choose(Q[s, here, q], eps, rng, s)
+        joint = _choose(Q[s, here, q], Q.shape[3], eps, rng, s)
         _decode(joint, m.n_actions, act)
         _move(m, cells, act, new, rng, s)
         r, q2 = _reward(m, q, new, rho, stack)
         there = _joint_index(new, m.n_states)
         done = m.terminal[q2]
-        target = r if done else r + gamma * _rowmax(Q[s, there, q2])
+        target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
         Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
         totals[0] += r
         cells[:] = new
@@ -277,7 +276,7 @@ def greedy_semi(Q, s, m):
     q = m.q_start
     for t in range(1, m.horizon + 1):
         for i in range(n):
-            cells[i] = m.nominal[_row(m, i, cells[i], _argmax(Q[s, i, cells[i], q, :m.n_actions[i]]))]
+            cells[i] = m.nominal[_row(m, i, cells[i], _argmax(Q[s, i, cells[i], q], m.n_actions[i]))]
         _prop_rho(m, cells, rho)
         q = m.delta[q, _valuation(rho)]
         if m.accepting[q]:
@@ -296,7 +295,7 @@ def greedy_centralized(Q, s, m):
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
-        _decode(_argmax(Q[s, _joint_index(cells, m.n_states), q]), m.n_actions, act)
+        _decode(_argmax(Q[s, _joint_index(cells, m.n_states), q], Q.shape[3]), m.n_actions, act)
         for i in range(n):
             cells[i] = m.nominal[_row(m, i, cells[i], act[i])]
         _prop_rho(m, cells, rho)
