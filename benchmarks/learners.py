@@ -14,12 +14,22 @@ Prints tables; not a timed test. Run from the repository root:
    stable optimality) with a bootstrap 95% interval over seeds.
 3. Scaling: table size and time to a satisfying policy for 2, 3, 4 and 8 agents; the
    centralized learner is refused where its tables exceed the memory budget.
+
+``--compare TREE`` measures the compiled kernels' throughput on ``paper`` (1 and 100 seeds,
+both learners) in another checkout of the repository and in this one, alternating rounds in
+fresh processes (so both see the same machine load), and prints the medians side by side:
+
+    git archive 13b5713 | tar -x -C /tmp/before     # the code before the team model
+    .venv/bin/python benchmarks/learners.py --compare /tmp/before
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import statistics
+import subprocess
 import sys
 import time
 
@@ -196,11 +206,52 @@ def scaling(quick: bool) -> None:
     print()
 
 
+#: Measured in a child process with only the public API both trees share.
+_KERNEL_RATES = """
+import json, statistics, learners
+from learners.scenario import load_scenario
+product = learners.Product(learners.GridGame(load_scenario("paper")))
+classes = {"centralized": learners.CentralizedQ, "semi": learners.SemiDecentralizedQ}
+for cls in classes.values():
+    cls(product).train(seeds=[0], episodes=2)
+out = {}
+for algo, cls in classes.items():
+    for seeds, episodes in ((1, 3000), (100, 200)):
+        rates = [cls(product).train(seeds=range(seeds), episodes=episodes).env_steps_per_second for _ in range(5)]
+        out[f"{algo} {seeds}"] = statistics.median(rates)
+print(json.dumps(out))
+"""
+
+
+def compare(other: str, rounds: int) -> None:
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    rates: dict[str, dict[str, list[float]]] = {"other": {}, "this": {}}
+    for _ in range(rounds):  # alternate, so that both trees see the same load
+        for name, tree in (("other", other), ("this", here)):
+            child = subprocess.run([sys.executable, "-c", _KERNEL_RATES], cwd=tree, capture_output=True, text=True,
+                                   check=True, env={**os.environ, "PYTHONPATH": tree})
+            for key, value in json.loads(child.stdout.strip().splitlines()[-1]).items():
+                rates[name].setdefault(key, []).append(value)
+    rows = []
+    for key in rates["this"]:
+        a, b = statistics.median(rates["other"][key]), statistics.median(rates["this"][key])
+        rows.append(key.split() + [f"{a:,.0f}", f"{b:,.0f}", f"{b / a:.2f}"])
+    print(f"## Compiled kernels on paper, env steps/s: {other} vs this tree (median of {rounds} alternating rounds "
+          f"x 5 repeats; {os.cpu_count()} cores)\n")
+    print(table(rows, ["learner", "seeds", "other tree", "this tree", "this / other"]))
+    print()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer seeds and episodes")
     parser.add_argument("--only", choices=("throughput", "reproduction", "scaling"))
+    parser.add_argument("--compare", metavar="TREE", help="kernel throughput of another checkout beside this one")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds of --compare (default 3)")
     args = parser.parse_args()
+    if args.compare:
+        compare(args.compare, args.rounds)
+        return 0
     for name, part in (("throughput", throughput), ("reproduction", reproduction), ("scaling", scaling)):
         if args.only in (None, name):
             part(args.quick)

@@ -34,11 +34,15 @@ __all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centrali
            "greedy_semi", "greedy_centralized"]
 
 #: Arrays and scalars the kernels read (built from a :class:`~learners.Product` by :func:`kernel_model`).
+#: ``agents`` is ``(4, n)`` int64: per agent its number of states, of actions, its first global
+#: transition row and its start state; ``flags`` is ``(3, |Q|)`` bool: terminal, accepting, trap.
+#: (Few arrays: the tuple is passed to every helper, and each array field costs a copy per call.)
 KernelModel = namedtuple("KernelModel", [
-    "n_states", "n_actions", "row_offset", "indptr", "successors", "cumulative", "nominal",
-    "agent_rho", "delta", "ops", "args", "offsets", "depth", "terminal", "accepting",
-    "trap", "weights", "start", "q_start", "rho_max", "dense", "horizon",
+    "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
+    "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic",
 ])
+_N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
+_TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
 
 _INC = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -50,13 +54,13 @@ _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 def kernel_model(product, horizon: int) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels."""
     g, f = product.guards, product.flat
+    flags = np.stack([product.terminal_states, product.accepting, product.trap])
     return KernelModel(
-        f.n_states, f.n_actions, f.row_offset, f.indptr, f.successors, f.cumulative, f.nominal,
-        np.ascontiguousarray(product.agent_robustness), np.ascontiguousarray(product.delta),
-        g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(product.terminal_states),
-        np.ascontiguousarray(product.accepting), np.ascontiguousarray(product.trap),
-        np.ascontiguousarray(product.weights, dtype=np.float64), np.ascontiguousarray(f.start),
-        int(product.q_start), float(product.rho_max), bool(product.dense), int(horizon),
+        np.stack([f.n_states, f.n_actions, f.row_offset, f.start]).astype(np.int64), f.indptr, f.successors,
+        f.cumulative, f.nominal, np.ascontiguousarray(product.agent_robustness), np.ascontiguousarray(product.delta),
+        g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(flags),
+        np.ascontiguousarray(product.weights, dtype=np.float64), int(product.q_start), float(product.rho_max),
+        bool(product.dense), int(horizon), bool(f.indptr.size == f.successors.size + 1),
     )
 
 
@@ -119,7 +123,7 @@ def _rowmax(row, n):
 
 @njit(cache=True, inline="always")
 def _row(m, i, state, action):
-    return m.row_offset[i] + state * m.n_actions[i] + action
+    return m.agents[_ROW_OFFSET, i] + state * m.agents[_N_ACTIONS, i] + action
 
 
 @njit(cache=True)
@@ -128,6 +132,9 @@ def _move(m, cells, actions, out, rng, s):
     for i in range(cells.shape[0]):
         w = _uniform(rng, s)
         row = _row(m, i, cells[i], actions[i])
+        if m.deterministic:  # one successor per row: row r holds entry r
+            out[i] = m.successors[row]
+            continue
         k = m.indptr[row]
         last = m.indptr[row + 1] - 1
         while k < last and m.cumulative[k] <= w:
@@ -184,30 +191,30 @@ def _reward(m, q, cells, rho, stack):
     nxt = m.delta[q, _valuation(rho)]
     if m.dense:
         return _guard(m, q, rho, stack), nxt
-    return (1.0 if (nxt != q and not m.trap[nxt]) else 0.0), nxt
+    return (1.0 if (nxt != q and not m.flags[_TRAP, nxt]) else 0.0), nxt
 
 
 @njit(cache=True)
 def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     cells, new, mixed, act, loc, rho, stack = ws
     n = cells.shape[0]
-    cells[:] = m.start
+    cells[:] = m.agents[_START]
     q = m.q_start
     totals[:] = 0.0
     steps = 0
     for _ in range(m.horizon):
         for i in range(n):  # padded actions (past A_i) are never chosen
-            act[i] = _choose(Q[s, i, cells[i], q], m.n_actions[i], eps, rng, s)
+            act[i] = _choose(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i], eps, rng, s)
         _move(m, cells, act, new, rng, s)
         for j in range(n):  # local rewards (3.11): only agent j moved
             mixed[:] = cells
             mixed[j] = new[j]
             loc[j] = _reward(m, q, mixed, rho, stack)[0]
         r_global, q2 = _reward(m, q, new, rho, stack)
-        done = m.terminal[q2]
+        done = m.flags[_TERMINAL, q2]
         for i in range(n):  # eq. 4.17 with the reward of eq. 4.14
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * loc[i]
-            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.n_actions[i])
+            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
             Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
             totals[i] += r
         cells[:] = new
@@ -237,18 +244,18 @@ def _decode(joint, sizes, out):
 @njit(cache=True)
 def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     cells, new, mixed, act, loc, rho, stack = ws
-    cells[:] = m.start
+    cells[:] = m.agents[_START]
     q = m.q_start
     totals[:] = 0.0
     steps = 0
-    here = _joint_index(cells, m.n_states)
+    here = _joint_index(cells, m.agents[_N_STATES])
     for _ in range(m.horizon):
         joint = _choose(Q[s, here, q], Q.shape[3], eps, rng, s)
-        _decode(joint, m.n_actions, act)
+        _decode(joint, m.agents[_N_ACTIONS], act)
         _move(m, cells, act, new, rng, s)
         r, q2 = _reward(m, q, new, rho, stack)
-        there = _joint_index(new, m.n_states)
-        done = m.terminal[q2]
+        there = _joint_index(new, m.agents[_N_STATES])
+        done = m.flags[_TERMINAL, q2]
         target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
         Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
         totals[0] += r
@@ -270,18 +277,18 @@ def _workspace(m, n):
 @njit(cache=True)
 def greedy_semi(Q, s, m):
     """Makespan of run ``s``'s greedy joint policy on nominal moves (-1: no acceptance within the cap)."""
-    n = m.start.shape[0]
-    cells = m.start.copy()
+    n = m.agents.shape[1]
+    cells = m.agents[_START].copy()
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
         for i in range(n):
-            cells[i] = m.nominal[_row(m, i, cells[i], _argmax(Q[s, i, cells[i], q], m.n_actions[i]))]
+            cells[i] = m.nominal[_row(m, i, cells[i], _argmax(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i]))]
         _prop_rho(m, cells, rho)
         q = m.delta[q, _valuation(rho)]
-        if m.accepting[q]:
+        if m.flags[_ACCEPTING, q]:
             return t
-        if m.trap[q]:
+        if m.flags[_TRAP, q]:
             return -1
     return -1
 
@@ -289,20 +296,20 @@ def greedy_semi(Q, s, m):
 @njit(cache=True)
 def greedy_centralized(Q, s, m):
     """As :func:`greedy_semi` for a centralized table."""
-    n = m.start.shape[0]
-    cells = m.start.copy()
+    n = m.agents.shape[1]
+    cells = m.agents[_START].copy()
     act = np.empty(n, np.int64)
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
-        _decode(_argmax(Q[s, _joint_index(cells, m.n_states), q], Q.shape[3]), m.n_actions, act)
+        _decode(_argmax(Q[s, _joint_index(cells, m.agents[_N_STATES]), q], Q.shape[3]), m.agents[_N_ACTIONS], act)
         for i in range(n):
             cells[i] = m.nominal[_row(m, i, cells[i], act[i])]
         _prop_rho(m, cells, rho)
         q = m.delta[q, _valuation(rho)]
-        if m.accepting[q]:
+        if m.flags[_ACCEPTING, q]:
             return t
-        if m.trap[q]:
+        if m.flags[_TRAP, q]:
             return -1
     return -1
 
@@ -310,7 +317,7 @@ def greedy_centralized(Q, s, m):
 @njit(cache=True, parallel=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
     """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``."""
-    n = m.start.shape[0]
+    n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
         ws = _workspace(m, n)
         totals = np.empty(n)
@@ -323,7 +330,7 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
 @njit(cache=True, parallel=True)
 def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
     """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``."""
-    n = m.start.shape[0]
+    n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
         ws = _workspace(m, n)
         totals = np.empty(1)
