@@ -226,19 +226,21 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
 
 
 @njit(cache=True)
-def _joint_index(cells, sizes):
-    """Agent 0 most significant, mixed radix over ``sizes`` (``numpy.ravel_multi_index``)."""
+def _joint_index(cells, m):
+    """Agent 0 most significant, mixed radix over the agents' state counts (``numpy.ravel_multi_index``)."""
     k = 0
     for i in range(cells.shape[0]):
-        k = k * sizes[i] + cells[i]
+        k = k * m.agents[_N_STATES, i] + cells[i]
     return k
 
 
 @njit(cache=True)
-def _decode(joint, sizes, out):
+def _decode(joint, m, out):
+    """Joint action -> per-agent actions (agent 0 most significant, mixed radix over the action counts)."""
     for i in range(out.shape[0] - 1, -1, -1):
-        out[i] = joint % sizes[i]
-        joint //= sizes[i]
+        size = m.agents[_N_ACTIONS, i]
+        out[i] = joint % size
+        joint //= size
 
 
 @njit(cache=True)
@@ -248,13 +250,13 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     q = m.q_start
     totals[:] = 0.0
     steps = 0
-    here = _joint_index(cells, m.agents[_N_STATES])
+    here = _joint_index(cells, m)
     for _ in range(m.horizon):
         joint = _choose(Q[s, here, q], Q.shape[3], eps, rng, s)
-        _decode(joint, m.agents[_N_ACTIONS], act)
+        _decode(joint, m, act)
         _move(m, cells, act, new, rng, s)
         r, q2 = _reward(m, q, new, rho, stack)
-        there = _joint_index(new, m.agents[_N_STATES])
+        there = _joint_index(new, m)
         done = m.flags[_TERMINAL, q2]
         target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
         Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
@@ -302,7 +304,7 @@ def greedy_centralized(Q, s, m):
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
-        _decode(_argmax(Q[s, _joint_index(cells, m.agents[_N_STATES]), q], Q.shape[3]), m.agents[_N_ACTIONS], act)
+        _decode(_argmax(Q[s, _joint_index(cells, m), q], Q.shape[3]), m, act)
         for i in range(n):
             cells[i] = m.nominal[_row(m, i, cells[i], act[i])]
         _prop_rho(m, cells, rho)
