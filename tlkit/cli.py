@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "render": ("automata.commands.render", "draw an FSA file as SVG, PNG or PDF"),
     "robustness": ("tlkit.commands.robustness", "robustness degree of a formula on a trace"),
     "train": ("learners.commands.train", "train centralized or semi-decentralized Q-learning"),
+    "sweep": ("learners.commands.sweep", "a study over scenarios, learners, settings and seeds"),
     "verify": ("verify.commands.verify", "check a policy or traces against a specification"),
     "demo": ("tlkit.commands.demo", "the paper's experiment end to end, with a report"),
 }

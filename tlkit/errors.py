@@ -24,6 +24,8 @@ __all__ = [
     "OptionError",
     "LabellingError",
     "SpaceError",
+    "SweepError",
+    "ClusterError",
 ]
 
 
@@ -123,3 +125,11 @@ class CommandError(TlkitError, ValueError):
 class OptionError(TlkitError, ValueError):
     """Command-line options whose values do not fit together (``--alpha`` with ``--beta``); the
     message names the options and the values. A single option's range is its argparse type's."""
+
+
+class SweepError(TlkitError, ValueError):
+    """A sweep file with a missing or wrong key, or a sweep that cannot run; the message names the key."""
+
+
+class ClusterError(TlkitError):
+    """A Dask cluster that cannot be reached or whose workers do not run this tlkit version."""
