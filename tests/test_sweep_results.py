@@ -110,3 +110,19 @@ def test_seed_groups_merge_to_the_tables_of_training_them_together():
     np.testing.assert_array_equal(merged.episode_rewards, together.episode_rewards)
     np.testing.assert_array_equal(merged.greedy_makespan, together.greedy_makespan)
     assert merged.episode_steps.shape == (3, 30) and merged.product is product
+
+
+def test_a_worker_of_another_tlkit_version_refuses_the_cell():
+    import dataclasses
+    import json
+
+    from learners.sweep.tasks import finish_cell
+    from tlkit.errors import ClusterError
+
+    cell = expand(parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": 1, "episodes": 5}}))[0]
+    settings = {**cell.settings, "tlkit": "0.0.0-other"}
+    other = dataclasses.replace(cell, settings_json=json.dumps(settings))
+    with pytest.raises(ClusterError, match="is for tlkit 0.0.0-other, but worker .* runs tlkit"):
+        train_seeds(other, [0])
+    with pytest.raises(ClusterError, match="install the same version on every worker"):
+        finish_cell(other)

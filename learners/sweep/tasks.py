@@ -26,7 +26,7 @@ import numpy as np
 
 from learners.sweep.cells import Cell
 
-__all__ = ["CellOutput", "train_seeds", "finish_cell", "merge"]
+__all__ = ["CellOutput", "train_seeds", "finish_cell", "merge", "check_version"]
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -50,11 +50,27 @@ class CellOutput:
     seconds: float
 
 
+def check_version(cell: Cell) -> None:
+    """Refuse a cell made by another tlkit version: its results would not be the same.
+
+    Raises:
+        ClusterError: the versions differ (this worker runs another tlkit).
+    """
+    from tlkit import __version__
+    from tlkit.errors import ClusterError
+
+    wanted = cell.settings.get("tlkit")
+    if wanted != __version__:
+        raise ClusterError(f"cell {cell.id} is for tlkit {wanted}, but worker {socket.gethostname()}:{os.getpid()} "
+                           f"runs tlkit {__version__}: install the same version on every worker")
+
+
 def train_seeds(cell: Cell, seeds: Sequence[int]):
     """Train ``seeds`` of ``cell``; the :class:`~learners.TrainingResult` without its product (rebuilt on merge)."""
     from learners.grid import GridGame
     from learners.run import LEARNERS
 
+    check_version(cell)
     learner = LEARNERS[cell.algo](GridGame(cell.build_scenario()))
     return dataclasses.replace(learner.train(list(seeds)), product=None)
 
@@ -88,6 +104,7 @@ def finish_cell(cell: Cell, parts: Sequence[Any] | None = None) -> CellOutput:
     from learners.product import Product
     from learners.run import write_run
 
+    check_version(cell)
     began = time.perf_counter()
     if parts is None:
         parts = [train_seeds(cell, cell.seeds)]
