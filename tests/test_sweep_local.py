@@ -144,7 +144,7 @@ def test_a_damaged_cell_runs_again_and_leftovers_are_removed(study, tmp_path):
     shutil.copytree(original, out)
     damaged = rows(out)[2]["cell"]
     (out / "runs" / damaged / "policy.npz").write_bytes(b"cut")
-    (out / "runs" / f".{damaged}.partial-0000").mkdir()
+    (out / "runs" / f".{damaged}.x1y2.partial").mkdir()
     done = tlkit("sweep", str(path), "-o", str(out), "--workers", "1")
     assert "4/4 cells complete (3 already there, 1 run locally)" in done.stdout
     assert f"({damaged})" in done.stdout

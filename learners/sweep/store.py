@@ -1,10 +1,10 @@
 """The output folder of a study: one run directory per cell under ``DIR/runs/<cell-id>/``.
 
-A cell's directory is built aside (``runs/.<id>.partial-*``) and renamed into place when every
-file is written, so ``runs/<id>/`` is either absent or complete; its ``cell.json``, written
+A cell's directory is built aside (``runs/.<id>.*.partial``, :func:`tlkit.files.staged_directory`)
+and renamed into place when every file is written, so ``runs/<id>/`` is either absent or complete; its ``cell.json``, written
 last, records the settings and each file's size and SHA-256. A cell is *complete* when that
 record matches the cell's settings and every file is there with its recorded size, and the
-training was not interrupted. Leftovers of a stopped sweep (``.partial`` folders) are removed
+training was not interrupted. Leftovers of a stopped sweep (``.partial``/``.old`` folders) are removed
 when the next one starts.
 """
 
@@ -14,13 +14,12 @@ import hashlib
 import json
 import os
 import shutil
-import uuid
 from pathlib import Path
 from typing import Any
 
 from learners.sweep.cells import Cell
 from learners.sweep.tasks import CellOutput
-from tlkit.files import atomic_write, ensure_directory
+from tlkit.files import atomic_write, ensure_directory, staged_directory
 
 __all__ = ["Store", "CELL_FILE"]
 
@@ -48,7 +47,7 @@ class Store:
         """Remove the half-built folders a stopped sweep left; return them."""
         removed = []
         for entry in self.runs.iterdir():
-            if entry.name.startswith(".") and (".partial-" in entry.name or ".stale-" in entry.name):
+            if entry.name.startswith(".") and entry.name.endswith((".partial", ".old")):
                 shutil.rmtree(entry, ignore_errors=True)
                 removed.append(entry)
         return removed
@@ -77,30 +76,15 @@ class Store:
 
     def commit(self, cell: Cell, output: CellOutput) -> Path:
         """Write the cell's run directory aside, then rename it into place; return its path."""
-        target = self.path(cell)
-        partial = self.runs / f".{cell.id}.partial-{uuid.uuid4().hex[:8]}"
-        try:
-            partial.mkdir()
+        with staged_directory(self.path(cell), force=True) as stage:
             files = {}
             for name, data in output.files.items():
-                where = partial / name
+                where = stage / name
                 where.parent.mkdir(parents=True, exist_ok=True)
                 where.write_bytes(data)
                 files[name] = {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
             record = {"format": "tlkit-sweep-cell", "version": 1, "id": cell.id, "label": cell.label,
                       "worker": output.worker, "seconds": round(output.seconds, 3), "files": files,
                       "settings": cell.settings}
-            atomic_write(partial / CELL_FILE, json.dumps(record, indent=1, sort_keys=True) + "\n")
-            self._swap(partial, target)
-        finally:
-            if partial.exists():
-                shutil.rmtree(partial, ignore_errors=True)
-        return target
-
-    def _swap(self, partial: Path, target: Path) -> None:
-        """Put ``partial`` at ``target``, moving an incomplete old ``target`` aside first."""
-        if target.exists():
-            stale = self.runs / f".{target.name}.stale-{uuid.uuid4().hex[:8]}"
-            os.rename(target, stale)
-            shutil.rmtree(stale, ignore_errors=True)
-        os.rename(partial, target)
+            atomic_write(stage / CELL_FILE, json.dumps(record, indent=1, sort_keys=True) + "\n")
+        return self.path(cell)
