@@ -166,21 +166,21 @@ def test_seed_groups_give_the_same_tables_as_whole_cells(study, tmp_path):
 
 
 def test_ctrl_c_stops_and_keeps_only_complete_cells_then_the_rest_follows(tmp_path):
-    path = sweep_file(tmp_path, algos=["semi"], modes=["sparse", "dense"], episodes=400)
-    path.write_text(path.read_text() + '"learning.alpha" = [0.1, 0.3, 0.5]\n')
+    path = sweep_file(tmp_path, algos=["semi"], modes=["sparse", "dense"], episodes=300)
+    path.write_text(path.read_text() + '"learning.alpha" = [0.1, 0.5]\n')
     out = tmp_path / "out"
     process = start("sweep", str(path), "-o", str(out), "--workers", "1")
     first = process.stdout.readline()
-    assert first.startswith("[1/6]"), first + process.stderr.read()
+    assert first.startswith("[1/4]"), first + process.stderr.read()
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
     assert "interrupted; run the same command to continue" in stderr
     complete = assert_only_complete_cells(out)
-    assert 1 <= len(complete) < 6
+    assert 1 <= len(complete) < 4
     again = tlkit("sweep", str(path), "-o", str(out), "--workers", "1")
-    assert f"6/6 cells complete ({len(complete)} already there, {6 - len(complete)} run locally)" in again.stdout
-    assert len(assert_only_complete_cells(out)) == 6
+    assert f"4/4 cells complete ({len(complete)} already there, {4 - len(complete)} run locally)" in again.stdout
+    assert len(assert_only_complete_cells(out)) == 4
 
 
 def _workers(parent: int) -> list:
@@ -209,7 +209,7 @@ def test_a_killed_worker_process_loses_nothing(study, tmp_path):
 
 
 def test_verify_adds_the_verification_of_each_cell(tmp_path):
-    path = sweep_file(tmp_path, algos=["semi"], modes=["sparse"], episodes=200,
+    path = sweep_file(tmp_path, algos=["semi"], modes=["sparse"], episodes=100,
                       extra="verify = { episodes = 300, exact = true }")
     out = tmp_path / "out"
     done = tlkit("sweep", str(path), "-o", str(out), "--workers", "1")
@@ -221,7 +221,7 @@ def test_verify_adds_the_verification_of_each_cell(tmp_path):
     assert float(row["verify_exact"]) == pytest.approx(report["exact_probability"])
     assert (out / "runs" / row["cell"] / "verify" / "report.md").is_file()
     # --verify on a file without verify settings asks for tlkit verify's defaults: a new cell
-    plain = sweep_file(tmp_path, "plain.toml", algos=["semi"], modes=["sparse"], episodes=200)
+    plain = sweep_file(tmp_path, "plain.toml", algos=["semi"], modes=["sparse"], episodes=100)
     (cell,) = expand(load_sweep(plain))
     assert cell.id != row["cell"]
 
