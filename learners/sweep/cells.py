@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from learners.scenario import Scenario, load_scenario, parse_scenario
+from learners.settings import ALGOS
 from learners.sweep.sweepfile import Sweep
 from tlkit.errors import ScenarioError, SweepError
 
@@ -140,8 +141,35 @@ def _scenario(sweep: Sweep, base: dict[str, Any], changes: tuple[tuple[str, Any]
     return scenario.with_changes(episodes=sweep.episodes) if sweep.episodes is not None else scenario
 
 
+_MISSING = object()
+
+
+def _get(data: Any, path: list[str]) -> Any:
+    for part in path:
+        if not isinstance(data, dict) or part not in data:
+            return _MISSING
+        data = data[part]
+    return data
+
+
 def _set(data: dict[str, Any], key: str, value: Any, source: str) -> None:
-    *path, last = key.split(".")
+    """Set the dotted ``key``; a shared ``learning.X`` reaches each ``[learning.ALGO]`` that did not override X.
+
+    ``Scenario.to_dict`` writes a learner's override table in full, so an X it shows with the
+    shared value was inherited, not chosen: it follows the grid; one with its own value stays.
+    """
+    parts = key.split(".")
+    if parts[0] == "learning" and len(parts) > 1 and parts[1] not in ALGOS:
+        shared = _get(data, parts)
+        for algo in ALGOS:
+            inherited = _get(data, ["learning", algo, *parts[1:]])  # absent: the parser merges the shared one in
+            if inherited is not _MISSING and inherited == shared:
+                _put(data, ["learning", algo, *parts[1:]], value, key, source)
+    _put(data, parts, value, key, source)
+
+
+def _put(data: dict[str, Any], parts: list[str], value: Any, key: str, source: str) -> None:
+    *path, last = parts
     node = data
     for depth, part in enumerate(path):
         child = node.setdefault(part, {})
