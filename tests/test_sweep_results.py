@@ -95,6 +95,9 @@ def test_ratios_pair_the_learners_of_each_setting_with_the_bootstrap():
     assert (optimal["ratio"], optimal["low"], optimal["high"]) == pytest.approx(expected)
     assert (optimal["numerator"], optimal["denominator"], optimal["numerator_reached"]) == ("centralized", "semi", 3)
     assert out[0]["ratio"] is None  # semi never satisfied stably: no ratio
+    few = _summary(steps_to_optimal=[100, None, None, None])  # one seed of four got there: not reached
+    assert ratios(cells, {c.id: (slow if c.algo == "centralized" else few) for c in cells},
+                  ("centralized", "semi"))[1]["ratio"] is None
     assert ratios(cells, {cells[0].id: slow}, ("centralized", "semi")) == []  # a partner missing
 
 

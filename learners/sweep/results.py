@@ -8,7 +8,8 @@ counted as later than every other (censored, not dropped): a quantile that falls
 seed is empty ("not reached").
 
 Ratios between learners (:func:`ratios`) use :func:`learners.analysis.median_ratio_interval`,
-per scenario and grid combination, for each ``steps_to_*`` key.
+per scenario and grid combination, for each ``steps_to_*`` key; none where either learner's
+censored median is not reached (more than half of its seeds never got there).
 
 Example:
     >>> censored_quantiles([3, None, 1, 2], (0.25, 0.5, 0.75))
@@ -142,11 +143,11 @@ def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
                          "denominator_cell": group[b].id,
                          "numerator_reached": sum(v is not None for v in flat_a[key]),
                          "denominator_reached": sum(v is not None for v in flat_b[key]), "seeds": len(flat_a[key])}
-                try:
+                entry["ratio"] = entry["low"] = entry["high"] = None
+                # a side whose censored median is not reached has no ratio, whatever the seeds that got there say
+                if all(censored_quantiles(flat[key], (0.5,))[0] is not None for flat in (flat_a, flat_b)):
                     entry["ratio"], entry["low"], entry["high"] = _interval(
                         median_ratio_interval(flat_a[key], flat_b[key]))
-                except ValueError:
-                    entry["ratio"] = entry["low"] = entry["high"] = None
                 out.append(entry)
     return out
 
