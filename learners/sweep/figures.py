@@ -13,10 +13,18 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
 
 __all__ = ["draw_dimension", "draw_ratios"]
 
 _COLORS = plt.get_cmap("tab10").colors
+_TICKS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
+
+
+def _in_view(tick: float, entries) -> bool:
+    low = min([e["low"] for e in entries] + [1.0])
+    high = max([e["high"] for e in entries] + [1.0])
+    return low / 1.5 <= tick <= high * 1.5
 
 
 def _text(value: Any) -> str:
@@ -42,7 +50,8 @@ def draw_dimension(rows: Sequence[Mapping[str, Any]], dimension: str, settings: 
     series: dict[str, list[Mapping[str, Any]]] = {}
     for row in rows:
         series.setdefault(", ".join(f"{_text(row.get(s))}" for s in others) or "all", []).append(row)
-    figure, axes = plt.subplots(1, len(metrics), figsize=(4.6 * len(metrics) + 1.5, 3.8), squeeze=False)
+    figure, axes = plt.subplots(1, len(metrics), figsize=(5.2 * len(metrics) + 1.5, 3.8), squeeze=False)
+    figure.subplots_adjust(wspace=0.35)
     for ax, metric in zip(axes[0], metrics, strict=True):
         for k, (label, members) in enumerate(series.items()):
             xs, ys, low, high = [], [], [], []
@@ -92,6 +101,9 @@ def draw_ratios(ratios: Sequence[Mapping[str, Any]], grid_keys: Sequence[str]):
     ax.set_yticks(range(len(shown)))
     ax.set_yticklabels(labels, fontsize="small")
     ax.set_xscale("log")
+    ax.xaxis.set_major_locator(FixedLocator([t for t in _TICKS if _in_view(t, shown)] or [1.0]))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda t, _: f"{t:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("ratio of median env steps (bootstrap 95% interval)")
     ax.invert_yaxis()
     ax.grid(alpha=0.3, axis="x")
