@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test demo bench figures lint graphviz mona clean
+.PHONY: setup test demo study bench figures lint graphviz mona clean
 
 setup: $(STAMP) graphviz
 
@@ -39,12 +39,18 @@ test: setup
 demo: setup
 	$(VENV)/bin/tlkit demo
 
+# The ablation study (learners/studies/ablation.toml) on local processes: tlkit-study/report.md.
+# Re-running skips the cells already complete.
+study: setup
+	$(VENV)/bin/tlkit sweep learners/studies/ablation.toml -o tlkit-study
+
 bench: setup mona
 	$(PY) -m pip install --quiet -e '.[test,bench]'
 	$(PY) benchmarks/robustness.py
 	$(PY) benchmarks/automata.py
 	$(PY) benchmarks/learners.py
 	$(PY) benchmarks/verify.py
+	$(PY) benchmarks/sweep.py
 
 lint: setup
 	$(PY) -m pip install --quiet ruff
@@ -54,4 +60,4 @@ figures: setup
 	$(PY) docs/figures.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .hypothesis tlkit-demo
+	rm -rf $(VENV) .pytest_cache .hypothesis tlkit-demo tlkit-study
