@@ -129,3 +129,21 @@ def test_a_worker_of_another_tlkit_version_refuses_the_cell():
         train_seeds(other, [0])
     with pytest.raises(ClusterError, match="install the same version on every worker"):
         finish_cell(other)
+
+
+def test_ratio_values_are_read_from_a_tuple_or_named_fields_and_infinity_is_no_bound():
+    from dataclasses import dataclass
+
+    from learners.sweep.results import _interval
+
+    @dataclass(frozen=True)
+    class Estimate:  # the shape of a ratio with named fields (ratio, low, high)
+        ratio: float | None
+        low: float
+        high: float
+
+    assert _interval((2.0, 1.0, 3.0)) == _interval(Estimate(2.0, 1.0, 3.0)) == (2.0, 1.0, 3.0)
+    assert _interval({"ratio": 2.0, "low": 0.0, "high": float("inf")}) == (2.0, 0.0, None)
+    assert _interval(Estimate(None, 0.0, float("inf"))) == (None, None, None)
+    assert _interval(Estimate(float("inf"), 1.0, float("inf"))) == (None, None, None)
+    assert _interval(Estimate(0.0, 0.0, 1.0)) == (None, None, None)

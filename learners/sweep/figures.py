@@ -22,8 +22,8 @@ _TICKS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.
 
 
 def _in_view(tick: float, entries) -> bool:
-    low = min([e["low"] for e in entries] + [1.0])
-    high = max([e["high"] for e in entries] + [1.0])
+    low = min([e["low"] or e["ratio"] for e in entries] + [1.0])
+    high = max([e["high"] or e["ratio"] for e in entries] + [1.0])
     return low / 1.5 <= tick <= high * 1.5
 
 
@@ -94,7 +94,9 @@ def draw_ratios(ratios: Sequence[Mapping[str, Any]], grid_keys: Sequence[str]):
     for y, entry in enumerate(shown):
         setting = ", ".join([str(entry["scenario"])] + [f"{k}={_text(entry.get(k))}" for k in grid_keys])
         labels.append(f"{entry['numerator']}/{entry['denominator']} {entry['key']}: {setting}")
-        ratio, low, high = entry["ratio"], entry["low"], entry["high"]
+        ratio = entry["ratio"]
+        low = entry["low"] if entry["low"] is not None else ratio  # unbounded sides drawn without a bar
+        high = entry["high"] if entry["high"] is not None else ratio
         ax.errorbar([ratio], [y], xerr=[[ratio - low], [high - ratio]], fmt="o", capsize=3,
                     color=_COLORS[y % len(_COLORS)])
     ax.axvline(1.0, color="0.4", linewidth=1, linestyle="--")

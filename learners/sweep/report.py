@@ -64,7 +64,9 @@ def _ratio_table(ratios: Sequence[Mapping[str, Any]], grid_keys: Sequence[str]) 
     head = ["scenario", *grid_keys, "ratio", "of", "value [95% interval]", "reached"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in ratios:
-        value = "not reached" if r["ratio"] is None else f"{r['ratio']:.3g} [{r['low']:.3g}, {r['high']:.3g}]"
+        low = "0" if r["low"] is None else f"{r['low']:.3g}"
+        high = "inf" if r["high"] is None else f"{r['high']:.3g}"
+        value = "not reached" if r["ratio"] is None else f"{r['ratio']:.3g} [{low}, {high}]"
         reached = f"{r['numerator_reached']}/{r['seeds']} vs {r['denominator_reached']}/{r['seeds']}"
         cells = [r["scenario"], *[_show(r.get(k)) for k in grid_keys], f"{r['numerator']}/{r['denominator']}",
                  r["key"], value, reached]

@@ -108,14 +108,27 @@ def cell_row(cell: Cell, summary: Mapping[str, Any], report: Mapping[str, Any] |
     return row
 
 
-def _interval(value: Any) -> tuple[float, float, float]:
-    """``(ratio, low, high)`` from what :func:`median_ratio_interval` returns (a tuple, or named fields)."""
+def _finite(value: Any) -> float | None:
+    return None if value is None or not math.isfinite(float(value)) else float(value)
+
+
+def _interval(value: Any) -> tuple[float | None, float | None, float | None]:
+    """``(ratio, low, high)`` from what :func:`median_ratio_interval` returns (a tuple, or named fields).
+
+    An infinite or missing value becomes None: no ratio, or an interval unbounded on that side.
+
+    Example:
+        >>> _interval((2.0, 1.5, float("inf")))
+        (2.0, 1.5, None)
+    """
     if isinstance(value, Mapping):
-        return float(value["ratio"]), float(value["low"]), float(value["high"])
-    if hasattr(value, "ratio"):
-        return float(value.ratio), float(value.low), float(value.high)
-    ratio, low, high = tuple(value)[:3]
-    return float(ratio), float(low), float(high)
+        ratio, low, high = value.get("ratio"), value.get("low"), value.get("high")
+    elif hasattr(value, "ratio"):
+        ratio, low, high = value.ratio, getattr(value, "low", None), getattr(value, "high", None)
+    else:
+        ratio, low, high = tuple(value)[:3]
+    ratio = _finite(ratio)
+    return (ratio, _finite(low), _finite(high)) if ratio is not None and ratio > 0 else (None, None, None)
 
 
 def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], algos: Sequence[str],
