@@ -49,11 +49,13 @@ class Edge:
     source: int
     target: int
     guard: Formula
+    #: ``to_text(guard)`` when the maker already has it (a file's reader), else None.
+    known_text: str | None = field(default=None, compare=False, repr=False)
 
     @property
     def text(self) -> str:
         """The guard in tlkit's syntax, e.g. ``a & !b``."""
-        return to_text(self.guard)
+        return to_text(self.guard) if self.known_text is None else self.known_text
 
 
 @dataclass(frozen=True, slots=True)

@@ -170,7 +170,7 @@ def cubes_text(cubes: Sequence[Cube], names: Sequence[str], *, shown: Sequence[s
         return "false"
     shown = shown_names(names) if shown is None else shown
     terms = []
-    for mask, value in sorted(cubes, key=_cube_key):
+    for mask, value in (cubes if len(cubes) == 1 else sorted(cubes, key=_cube_key)):
         literals = [
             shown[i] if value >> i & 1 else "!" + shown[i] for i in range(mask.bit_length()) if mask >> i & 1
         ]
@@ -183,14 +183,23 @@ def shown_names(names: Sequence[str]) -> list[str]:
     return [name if is_identifier(name) else f'"{name}"' for name in names]
 
 
-def parse_sop(text: str, index: Mapping[str, int]) -> tuple[Formula, list[Cube]] | None:
+def parse_sop(
+    text: str, index: Mapping[str, int], literals: dict[str, tuple[Formula, int, bool]] | None = None
+) -> tuple[Formula, list[Cube]] | None:
     """Parse a guard written as ``l & l | l & l ...`` (literals ``a`` / ``!a``) quickly.
 
     Returns the same formula :func:`tlkit.parse` would, with its cubes, or None when the
     text has any other shape (the caller then uses the full parser).
+
+    Args:
+        text: the guard.
+        index: proposition name -> bit.
+        literals: a dictionary kept across calls (one per automaton) in which each
+            literal's formula is built and checked once, not once per guard.
     """
     if text in ("true", "false"):
         return (TRUE, [(0, 0)]) if text == "true" else (FALSE, [])
+    literals = {} if literals is None else literals
     formula: Formula | None = None
     cubes: list[Cube] = []
     for term_text in text.split(" | "):
@@ -198,19 +207,28 @@ def parse_sop(text: str, index: Mapping[str, int]) -> tuple[Formula, list[Cube]]
         mask = value = 0
         empty = False
         for literal_text in term_text.split(" & "):
-            positive = not literal_text.startswith("!")
-            name = literal_text if positive else literal_text[1:]
-            if name not in index or not is_identifier(name):
-                return None
-            literal = Prop(name) if positive else Not(Prop(name))
+            known = literals.get(literal_text)
+            if known is None:
+                known = _literal(literal_text, index)
+                if known is None:
+                    return None
+                literals[literal_text] = known
+            literal, bit, positive = known
             term = literal if term is None else And(term, literal)
-            bit = 1 << index[name]
             empty |= bool(mask & bit) and bool(value & bit) != positive
             mask, value = mask | bit, value | (bit if positive else 0)
         formula = term if formula is None else Or(formula, term)
         if not empty:
             cubes.append((mask, value))
     return formula, cubes
+
+
+def _literal(text: str, index: Mapping[str, int]) -> tuple[Formula, int, bool] | None:
+    positive = not text.startswith("!")
+    name = text if positive else text[1:]
+    if name not in index or not is_identifier(name):
+        return None
+    return (Prop(name) if positive else Not(Prop(name))), 1 << index[name], positive
 
 
 def cube_valuations(cube: Cube, n_props: int) -> np.ndarray:

@@ -36,7 +36,8 @@ import numpy as np
 
 from automata.delta import DenseDelta
 from automata.fsa import FSA, Edge, State
-from automata.guards import cube_valuations, evaluate_guard, formula_cubes, parse_sop
+from automata.guards import evaluate_guard, formula_cubes, parse_sop
+from automata.tables import fill_table
 from tlkit import __version__ as TLKIT_VERSION
 from tlkit.errors import AutomatonTooLargeError, InvalidAutomatonError, ParseError
 from tlkit.files import atomic_write
@@ -44,10 +45,14 @@ from tlkit.formula import Predicate, Prop
 from tlkit.normal import is_cosafe
 from tlkit.parser import parse
 
-__all__ = ["FORMAT", "VERSION", "to_json", "from_json", "load", "save", "content_hash", "document"]
+__all__ = [
+    "FORMAT", "VERSION", "DEFAULT_MAX_FILE_STATES", "to_json", "from_json", "load", "save", "content_hash", "document",
+]
 
 FORMAT = "tlkit-fsa"
 VERSION = 1
+#: Default limit on the states of an FSA file read (``max_states`` of :func:`load`).
+DEFAULT_MAX_FILE_STATES = 1_000_000
 #: Largest table (states x valuations) a file may describe.
 MAX_FILE_ENTRIES = 1 << 26
 _PROVENANCE = ("spot_version", "tlkit_version")
@@ -85,10 +90,59 @@ def _hash(content: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+def _dumps(value: Any) -> str:
+    return json.dumps(value, ensure_ascii=False)
+
+
+_STATE_ITEM = '{{"accepting"{c}{0}, "id"{c}{1}, "initial"{c}{2}, "name"{c}{3}, "trap"{c}{4}}}'
+_EDGE_ITEM = '{{"guard"{c}{0}, "source"{c}{1}, "target"{c}{2}}}'
+
+
+def _list_items(fsa: FSA) -> dict[str, tuple[list[str], list[str]]]:
+    """The states' and edges' JSON objects, compact (for the hash) and spaced (for the file).
+
+    Written by hand rather than by ``json.dumps`` per object: the same text (sorted keys,
+    the same separators, tested against ``json.dumps``), at a fraction of the cost for
+    files with 10^5-10^6 objects.
+    """
+    flag = {True: "true", False: "false"}
+    states = [
+        (flag[s.accepting], s.id, flag[s.initial], _dumps(s.name), flag[s.trap]) for s in fsa.states
+    ]
+    shown: dict[str, str] = {}
+    edges = []
+    for q, t, g in fsa.edge_records():
+        text = shown.get(g)
+        if text is None:
+            text = shown[g] = _dumps(g)
+        edges.append((text, q, t))
+    out = {}
+    for key, rows, pattern in (("states", states, _STATE_ITEM), ("edges", edges, _EDGE_ITEM)):
+        compact = pattern.replace(", ", ",").replace("{c}", ":")
+        spaced = pattern.replace("{c}", ": ")
+        out[key] = ([compact.format(*r) for r in rows], [spaced.format(*r) for r in rows])
+    return out
+
+
+def _scalars(fsa: FSA) -> dict[str, Any]:
+    return {
+        "format": FORMAT, "version": VERSION, "formula": fsa.formula, "spot_formula": fsa.spot_formula,
+        "propositions": [{"name": n, "predicate": p} for n, p in fsa.propositions.items()],
+        "properties": fsa.properties.as_dict(),
+    }
+
+
+def _compact_text(scalars: dict[str, Any], lists: dict[str, tuple[list[str], list[str]]]) -> str:
+    parts = {k: json.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False) for k, v in scalars.items()}
+    parts |= {k: "[" + ",".join(compact) + "]" for k, (compact, _) in lists.items()}
+    return "{" + ",".join(f"{json.dumps(k)}:{parts[k]}" for k in sorted(parts)) + "}"
+
+
 def compute_content_hash(fsa: FSA) -> str:
     """SHA-256 (hex) of the FSA's content as the file stores it (:attr:`FSA.content_hash`
     keeps it once computed)."""
-    return _hash(_content(fsa))
+    text = _compact_text(_scalars(fsa), _list_items(fsa))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def content_hash(fsa: FSA) -> str:
@@ -109,12 +163,22 @@ def to_json(fsa: FSA) -> str:
     """The FSA file text: deterministic (sorted keys, fixed order), ending in a newline.
 
     Top-level fields one per line, and each state, edge and proposition on a line of its
-    own, so files read well and diff line by line.
+    own, so files read well and diff line by line. Linear in the number of edges.
     """
+    scalars, lists = _scalars(fsa), _list_items(fsa)
+    digest = fsa._memo(
+        "content_hash", lambda: hashlib.sha256(_compact_text(scalars, lists).encode("utf-8")).hexdigest()
+    )
+    fields: dict[str, Any] = scalars | {
+        "spot_version": fsa.spot_version, "tlkit_version": TLKIT_VERSION, "content_hash": digest,
+    }
+    rendered = {k: ([_compact(item) for item in v] if isinstance(v, list) else v) for k, v in fields.items()}
+    rendered |= {k: spaced for k, (_, spaced) in lists.items()}
     lines = []
-    for key, value in sorted(document(fsa).items()):
+    for key in sorted(rendered):
+        value = rendered[key]
         if isinstance(value, list) and value:
-            items = ",\n".join("    " + _compact(item) for item in value)
+            items = ",\n".join("    " + item for item in value)
             lines.append(f"  {json.dumps(key)}: [\n{items}\n  ]")
         else:
             lines.append(f"  {json.dumps(key)}: {_compact(value)}")
@@ -130,29 +194,33 @@ def save(fsa: FSA, path: str | os.PathLike[str]) -> Path:
     return atomic_write(path, to_json(fsa))
 
 
-def load(path: str | os.PathLike[str]) -> FSA:
+def load(path: str | os.PathLike[str], *, max_states: int = DEFAULT_MAX_FILE_STATES) -> FSA:
     """Read and validate an FSA file (see :func:`from_json`)."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except UnicodeDecodeError as error:
         raise InvalidAutomatonError(f"{path}: not a UTF-8 text file") from error
     try:
-        return from_json(text)
-    except InvalidAutomatonError as error:
-        raise InvalidAutomatonError(f"{path}: {error}") from error
+        return from_json(text, max_states=max_states)
+    except (InvalidAutomatonError, AutomatonTooLargeError) as error:
+        raise type(error)(f"{path}: {error}") from error
 
 
-def from_json(text: str, *, verify_hash: bool = True) -> FSA:
+def from_json(text: str, *, verify_hash: bool = True, max_states: int = DEFAULT_MAX_FILE_STATES) -> FSA:
     """Rebuild an FSA from its file, refusing anything malformed.
+
+    Reading is linear in the file's size and the transition table's.
 
     Args:
         text: the file's text.
         verify_hash: refuse a file whose ``content_hash`` does not match its content
             (hand-edited or damaged); pass False to accept hand-written files.
+        max_states: refuse (before building anything) a file with more states.
 
     Raises:
         InvalidAutomatonError: the message names the offending field, e.g.
             ``edges[3].guard: ...`` or ``version: 2 is newer than ...``.
+        AutomatonTooLargeError: more than ``max_states`` states.
     """
     try:
         doc = json.loads(text)
@@ -160,6 +228,11 @@ def from_json(text: str, *, verify_hash: bool = True) -> FSA:
         raise InvalidAutomatonError(f"not JSON: {error.msg} at line {error.lineno} column {error.colno}") from error
     _check_header(doc)
     _check_fields(doc, _FIELDS, "")
+    if len(doc["states"]) > max_states:
+        raise AutomatonTooLargeError(
+            f"states: the file has {len(doc['states']):,} states, over the limit of {max_states:,} for reading "
+            "(max_states; --max-states on the command line)"
+        )
     content = {k: v for k, v in doc.items() if k != "content_hash" and k not in _PROVENANCE}
     if verify_hash and _hash(content) != doc["content_hash"]:
         raise InvalidAutomatonError(
@@ -238,20 +311,34 @@ def _read_propositions(items: list[Any]) -> dict[str, str]:
     return out
 
 
+def _fields_fast(item: Any, fields: dict[str, Any], keys: frozenset[str]) -> bool:
+    """True when ``item`` plainly has exactly ``fields`` with the right types (the common case);
+    otherwise :func:`_check_fields` finds what is wrong."""
+    return (
+        type(item) is dict and item.keys() == keys
+        and all(type(item[key]) is kind for key, kind in fields.items())
+    )
+
+
+_STATE_KEYS = frozenset(_STATE_FIELDS)
+_EDGE_KEYS = frozenset(_EDGE_FIELDS)
+
+
 def _read_states(items: list[Any]) -> tuple[State, ...]:
     if not items:
         raise InvalidAutomatonError("states: an automaton has at least one state")
     states = []
+    seen: set[str] = set()
     for i, item in enumerate(items):
-        where = f"states[{i}]"
-        _check_fields(item, _STATE_FIELDS, where)
+        if not _fields_fast(item, _STATE_FIELDS, _STATE_KEYS):
+            _check_fields(item, _STATE_FIELDS, f"states[{i}]")
         if item["id"] != i:
-            raise InvalidAutomatonError(f"{where}.id: expected {i} (states are listed by id), found {item['id']}")
-        states.append(State(i, item["name"], item["initial"], item["accepting"], item["trap"]))
-    names = [s.name for s in states]
-    for i, name in enumerate(names):
-        if not name or names.index(name) != i:
+            raise InvalidAutomatonError(f"states[{i}].id: expected {i} (states are listed by id), found {item['id']}")
+        name = item["name"]
+        if not name or name in seen:
             raise InvalidAutomatonError(f"states[{i}].name: {name!r} is empty or used twice")
+        seen.add(name)
+        states.append(State(i, name, item["initial"], item["accepting"], item["trap"]))
     if sum(s.initial for s in states) != 1:
         raise InvalidAutomatonError(f"states: exactly one state must be initial, found {sum(s.initial for s in states)}")
     if sum(s.trap for s in states) > 1:
@@ -269,7 +356,11 @@ def _read_formula(formula: str | None) -> bool | None:
 
 
 def _read_edges(items: list[Any], propositions: dict[str, str], states: tuple[State, ...]):
-    """Parse the guards and tabulate them, checking determinism and completeness."""
+    """Parse the guards and tabulate them, checking determinism and completeness.
+
+    Linear in the file and the table: guards are parsed once per distinct text, and the
+    table is written cube by cube (:func:`automata.tables.fill_table`).
+    """
     n, n_props = len(states), len(propositions)
     if n << n_props > MAX_FILE_ENTRIES:
         raise AutomatonTooLargeError(
@@ -277,35 +368,72 @@ def _read_edges(items: list[Any], propositions: dict[str, str], states: tuple[St
             f"({n << n_props:,} entries; limit {MAX_FILE_ENTRIES:,})"
         )
     index = {name: i for i, name in enumerate(propositions)}
-    table = np.full((n, 1 << n_props), -1, dtype=np.int64)
+    guards: dict[str, tuple[Any, list]] = {}
+    literals: dict = {}
     edges, pairs = [], set()
+    cube_edge, cube_mask, cube_value = [], [], []
     for i, item in enumerate(items):
-        where = f"edges[{i}]"
-        _check_fields(item, _EDGE_FIELDS, where)
-        source, target = item["source"], item["target"]
-        for key, value in (("source", source), ("target", target)):
-            if not 0 <= value < n:
-                raise InvalidAutomatonError(f"{where}.{key}: {value} is not a state id (0..{n - 1})")
-        if (source, target) in pairs:
-            raise InvalidAutomatonError(f"{where}: a second edge from {source} to {target}; merge their guards")
-        pairs.add((source, target))
-        fast = parse_sop(item["guard"], index)
-        if fast is None:
-            guard = _parse_guard(item["guard"], f"{where}.guard")
-            valuations = _guard_valuations(guard, index, n_props, f"{where}.guard")
-        else:
-            guard, cubes = fast
-            valuations = _cube_union(cubes, n_props)
-        _fill(table, source, target, valuations, states, propositions, where)
-        edges.append(Edge(source, target, guard))
-    missing = np.argwhere(table < 0)
+        if not _fields_fast(item, _EDGE_FIELDS, _EDGE_KEYS):
+            _check_fields(item, _EDGE_FIELDS, f"edges[{i}]")
+        source, target, text = item["source"], item["target"], item["guard"]
+        if not (0 <= source < n and 0 <= target < n):
+            key, value = ("source", source) if not 0 <= source < n else ("target", target)
+            raise InvalidAutomatonError(f"edges[{i}].{key}: {value} is not a state id (0..{n - 1})")
+        pair = source * n + target
+        if pair in pairs:
+            raise InvalidAutomatonError(f"edges[{i}]: a second edge from {source} to {target}; merge their guards")
+        pairs.add(pair)
+        parsed = guards.get(text)
+        if parsed is None:
+            parsed = guards[text] = _guard_cubes(text, index, n_props, literals, f"edges[{i}].guard")
+        guard, cubes, shown = parsed
+        for mask, value in cubes:
+            cube_edge.append(i)
+            cube_mask.append(mask)
+            cube_value.append(value)
+        edges.append(Edge(source, target, guard, shown))
+    table = _tabulate(edges, cube_edge, cube_mask, cube_value, states, propositions)
+    return tuple(sorted(edges, key=lambda e: (e.source, e.target))), table
+
+
+def _guard_cubes(text: str, index: dict[str, int], n_props: int, literals: dict, where: str) -> tuple[Any, list, Any]:
+    """The guard's formula, cubes, and its printed text when that is ``text`` itself."""
+    fast = parse_sop(text, index, literals)
+    if fast is not None:  # the shape tlkit prints, so to_text gives ``text`` back
+        return fast[0], fast[1], text
+    guard = _parse_guard(text, where)
+    cubes = formula_cubes(guard, index)
+    if cubes is None:  # any other Boolean shape: one full cube per valuation where it holds
+        full = (1 << n_props) - 1
+        cubes = [(full, int(v)) for v in np.flatnonzero(evaluate_guard(guard, index, n_props, where))]
+    return guard, cubes, None
+
+
+def _tabulate(edges, cube_edge, cube_mask, cube_value, states, propositions) -> np.ndarray:
+    edge_of = np.array(cube_edge, dtype=np.int64)
+    source = np.array([e.source for e in edges], dtype=np.int64)
+    target = np.array([e.target for e in edges], dtype=np.int64)
+    table, clash = fill_table(
+        len(states), len(propositions), source[edge_of], target[edge_of],
+        np.array(cube_mask, dtype=np.int64), np.array(cube_value, dtype=np.int64),
+    )
+    if clash is not None:  # blame the later of the two edges, as a reader of the file would
+        one = int(edge_of[clash.cube])
+        other = next(k for k, e in enumerate(edges) if (e.source, e.target) == (edges[one].source, clash.other_target))
+        i, j = max(one, other), min(one, other)
+        raise InvalidAutomatonError(
+            f"edges[{i}].guard: overlaps the edge from {states[edges[j].source].name!r} to "
+            f"{states[edges[j].target].name!r} on {_valuation_text(clash.valuation, propositions)} "
+            "(the automaton must be deterministic)"
+        )
+    missing = np.flatnonzero(table.reshape(-1) < 0)
     if missing.size:
-        q, v = (int(x) for x in missing[0])
+        q, v = divmod(int(missing[0]), table.shape[1])
         raise InvalidAutomatonError(
             f"edges: no edge from state {states[q].name!r} on {_valuation_text(v, propositions)} "
             "(the automaton must be complete)"
         )
-    return tuple(sorted(edges, key=lambda e: (e.source, e.target))), table
+    return table
 
 
 def _parse_guard(text: str, where: str):
@@ -313,33 +441,6 @@ def _parse_guard(text: str, where: str):
         return parse(text)
     except ParseError as error:
         raise InvalidAutomatonError(f"{where}: {error.reason} at column {error.column} in {text!r}") from error
-
-
-def _guard_valuations(guard, index: dict[str, int], n_props: int, where: str) -> np.ndarray:
-    cubes = formula_cubes(guard, index)
-    if cubes is None:
-        return np.flatnonzero(evaluate_guard(guard, index, n_props, where))
-    return _cube_union(cubes, n_props)
-
-
-def _cube_union(cubes: list, n_props: int) -> np.ndarray:
-    if not cubes:
-        return np.zeros(0, dtype=np.int64)
-    if len(cubes) == 1:
-        return cube_valuations(cubes[0], n_props)
-    return np.unique(np.concatenate([cube_valuations(c, n_props) for c in cubes]))
-
-
-def _fill(table, source: int, target: int, valuations: np.ndarray, states, propositions, where: str) -> None:
-    existing = table[source, valuations]
-    clash = valuations[existing >= 0]
-    if clash.size:
-        other = states[int(table[source, clash[0]])].name
-        raise InvalidAutomatonError(
-            f"{where}.guard: overlaps the edge from {states[source].name!r} to {other!r} on "
-            f"{_valuation_text(int(clash[0]), propositions)} (the automaton must be deterministic)"
-        )
-    table[source, valuations] = target
 
 
 def _valuation_text(v: int, propositions: dict[str, str]) -> str:

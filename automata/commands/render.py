@@ -16,7 +16,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from tlkit.commands.arguments import seconds
+from tlkit.commands.arguments import positive_int, seconds
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +27,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="edge labels: auto draws them up to 64 states (default auto)",
     )
     parser.add_argument("--timeout", type=seconds, default=60.0, metavar="S", help="seconds Graphviz may take")
+    parser.add_argument(
+        "--max-states", type=positive_int, default=1_000_000, metavar="N",
+        help="refuse FSA files with more states (default 1,000,000)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from automata.json_format import load
 
     figure_format(args.output)  # a bad suffix fails before any work
-    fsa = load(args.fsa)
+    fsa = load(args.fsa, max_states=args.max_states)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RenderWarning)
         drawn = render(fsa, args.output, labels=args.labels, timeout=args.timeout)
