@@ -1,4 +1,5 @@
-"""The one module that imports Spot: LTLf formulas to minimal DFAs, and HOA both ways.
+"""The one module that imports Spot: LTLf formulas to minimal DFAs, and HOA bodies in
+shapes :mod:`automata.hoa_text` leaves to Spot.
 
 The pipeline (verified in ``spot-notes.md``): ``from_ltlf`` with a marker proposition that
 clashes with no user proposition, ``translate(..., 'Buchi', 'SBAcc', 'Deterministic')``,
@@ -18,9 +19,10 @@ from types import ModuleType
 import numpy as np
 
 from automata.guards import Cube
+from automata.tables import fill_table
 from tlkit.errors import DependencyNotInstalled, InvalidAutomatonError, TranslationError
 
-__all__ = ["Block", "spot_version", "translate_block", "write_hoa", "read_hoa"]
+__all__ = ["Block", "spot_version", "translate_block", "read_hoa"]
 
 
 def _spot() -> tuple[ModuleType, ModuleType]:
@@ -95,108 +97,57 @@ def translate_block(text: str, names: Sequence[str], *, max_states: int) -> Bloc
 
 
 def _tabulate(aut, names: Sequence[str]) -> Block:
-    """Spot automaton -> dense table, via each edge's BDD paths (cubes over ``names``)."""
-    _, buddy = _spot()
-    n_props = len(names)
+    """Spot automaton -> dense table, through each edge's BDD as cubes over ``names``."""
     position = {name: i for i, name in enumerate(names)}
-    var_bit = {}
-    bdict = aut.get_dict()
     for ap in aut.ap():
         if ap.ap_name() not in position:
             raise TranslationError(f"Spot returned an unexpected proposition {ap.ap_name()!r}")
-        var_bit[bdict.varnum(ap)] = position[ap.ap_name()]
-    n = aut.num_states()
-    table = np.full((n, 1 << n_props), -1, dtype=np.int64)
-    valuations = np.arange(1 << n_props, dtype=np.int64)
-    for state in range(n):
-        for edge in aut.out(state):
-            # Node by node, not path by path: a guard such as a parity has 2^(P-1) paths
-            # but only O(P) BDD nodes.
-            hit = _bdd_member(edge.cond, var_bit, buddy, valuations, {})
-            if (table[state, hit] >= 0).any():
-                raise TranslationError("Spot returned a nondeterministic automaton")
-            table[state, hit] = edge.dst
+    var_bit = {aut.get_dict().varnum(ap): position[ap.ap_name()] for ap in aut.ap()}
+    table, clash, _ = _fill(aut, var_bit, len(names))
+    if clash is not None:
+        raise TranslationError("Spot returned a nondeterministic automaton")
     if (table < 0).any():
         raise TranslationError("Spot returned an incomplete automaton")
-    accepting = np.array([bool(aut.state_is_accepting(s)) for s in range(n)])
+    accepting = np.array([bool(aut.state_is_accepting(s)) for s in range(aut.num_states())])
     return Block(table, accepting, int(aut.get_init_state_number()))
 
 
-def _bdd_member(cond, var_bit: dict[int, int], buddy, valuations: np.ndarray, memo: dict[int, np.ndarray]) -> np.ndarray:
-    """Which valuations satisfy a BDD: one array operation per distinct node (memoized by id)."""
+def _fill(aut, var_bit: dict[int, int], n_props: int):
+    """The table of ``aut`` (-1 where no edge holds), the first clash and the cubes' sources, via
+    :func:`automata.tables.fill_table` on every edge's cubes."""
+    _, buddy = _spot()
+    memo: dict[int, list[Cube]] = {}
+    sources, targets, masks, values = [], [], [], []
+    for state in range(aut.num_states()):
+        for edge in aut.out(state):
+            for mask, value in _bdd_cubes(edge.cond, var_bit, buddy, memo):
+                sources.append(state)
+                targets.append(edge.dst)
+                masks.append(mask)
+                values.append(value)
+    arrays = (np.array(x, dtype=np.int64) for x in (sources, targets, masks, values))
+    return (*fill_table(aut.num_states(), n_props, *arrays), sources)
+
+
+def _bdd_cubes(cond, var_bit: dict[int, int], buddy, memo: dict[int, list[Cube]]) -> list[Cube]:
+    """The BDD's paths to true as disjoint cubes, one Spot call per distinct node.
+
+    The paths' cubes cover exactly the satisfying valuations once each, so their count
+    is at most that many; writing them costs no more than the valuations themselves,
+    and typical guards (a few literals) have one or two paths.
+    """
     ident = cond.id()
-    if ident not in memo:
+    found = memo.get(ident)
+    if found is None:
         if ident in (0, 1):
-            memo[ident] = np.full(valuations.shape, ident == 1)
+            found = [] if ident == 0 else [(0, 0)]
         else:
             bit = 1 << var_bit[buddy.bdd_var(cond)]
-            high = _bdd_member(buddy.bdd_high(cond), var_bit, buddy, valuations, memo)
-            low = _bdd_member(buddy.bdd_low(cond), var_bit, buddy, valuations, memo)
-            memo[ident] = np.where((valuations & bit) != 0, high, low)
-    return memo[ident]
-
-
-def _hoa_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def write_hoa(
-    names: Sequence[str],
-    state_names: Sequence[str],
-    initial: int,
-    accepting: Sequence[bool],
-    edges: Sequence[tuple[int, int, Sequence[Cube]]],
-    *,
-    title: str | None,
-    headers: Sequence[tuple[str, Sequence[str]]] = (),
-) -> str:
-    """Write a finite automaton as HOA through Spot (final states carry mark ``{0}``).
-
-    Args:
-        names: proposition names (bit order of the cubes).
-        state_names: one name per state.
-        initial: the initial state.
-        accepting: per state, whether it is final.
-        edges: ``(source, target, cubes)`` with cubes over ``names``.
-        title: the automaton's ``name:`` header (e.g. the formula).
-        headers: extra optional headers ``(key, strings)``; keys start lowercase, so HOA
-            readers that do not know them ignore them.
-    """
-    aut = _graph(names, len(state_names), initial, accepting, edges)
-    aut.set_state_names(list(state_names))
-    if title is not None:
-        aut.set_name(title)
-    text = aut.to_str("hoa")
-    extra = [
-        "/* tlkit-fsa: a deterministic automaton over FINITE words. final = states marked {0}:",
-        "   a word is accepted iff its run ends in a state marked {0}. The Buchi header is how",
-        "   Spot stores state marks; it does not mean infinite-word acceptance here. */",
-        "tlkit-acceptance: \"final = states marked {0}\"",
-    ]
-    extra += [f"{key}: " + " ".join(_hoa_string(s) for s in values) for key, values in headers]
-    first, _, rest = text.partition("\n")
-    return "\n".join([first, *extra, rest])
-
-
-def _graph(names, n_states: int, initial: int, accepting, edges):
-    """A Spot automaton with state-based acceptance mark {0} on the final states."""
-    spot, buddy = _spot()
-    aut = spot.make_twa_graph(spot.make_bdd_dict())
-    variables = [aut.register_ap(name) for name in names]
-    aut.set_buchi()
-    aut.prop_state_acc(True)
-    aut.new_states(n_states)
-    aut.set_init_state(initial)
-    for source, target, cubes in edges:
-        cond = buddy.bddfalse
-        for mask, value in cubes:
-            term = buddy.bddtrue
-            for i, var in enumerate(variables):
-                if mask >> i & 1:
-                    term &= buddy.bdd_ithvar(var) if value >> i & 1 else buddy.bdd_nithvar(var)
-            cond |= term
-        aut.new_edge(source, target, cond, [0] if accepting[source] else [])
-    return aut
+            high = _bdd_cubes(buddy.bdd_high(cond), var_bit, buddy, memo)
+            low = _bdd_cubes(buddy.bdd_low(cond), var_bit, buddy, memo)
+            found = [(m | bit, v | bit) for m, v in high] + [(m | bit, v) for m, v in low]
+        memo[ident] = found
+    return found
 
 
 @dataclass(frozen=True, slots=True)
@@ -251,25 +202,10 @@ def _state_marks(aut) -> list[bool]:
 
 
 def _tabulate_partial(aut, names: Sequence[str], finals: list[bool]) -> Block:
-    _, buddy = _spot()
-    bdict = aut.get_dict()
-    var_bit = {bdict.varnum(ap): i for i, ap in enumerate(aut.ap())}
-    n = aut.num_states()
-    width = 1 << len(names)
-    table = np.full((n, width), -1, dtype=np.int64)
-    valuations = np.arange(width, dtype=np.int64)
-    for state in range(n):
-        for edge in aut.out(state):
-            hit = _bdd_member(edge.cond, var_bit, buddy, valuations, {})
-            clash = hit & (table[state] >= 0) & (table[state] != edge.dst)
-            if clash.any():
-                raise InvalidAutomatonError(
-                    f"HOA: state {state} is not deterministic (two edges on valuation {int(valuations[clash][0])})"
-                )
-            table[state, hit] = edge.dst
-    accepting = list(finals)
-    if (table < 0).any():  # complete with a rejecting sink
-        table = np.vstack([table, np.full((1, width), n, dtype=np.int64)])
-        table[table < 0] = n
-        accepting.append(False)
-    return Block(table, np.array(accepting, dtype=bool), int(aut.get_init_state_number()))
+    var_bit = {aut.get_dict().varnum(ap): i for i, ap in enumerate(aut.ap())}
+    table, clash, sources = _fill(aut, var_bit, len(names))
+    if clash is not None:
+        raise InvalidAutomatonError(
+            f"HOA: state {sources[clash.cube]} is not deterministic (two edges on valuation {clash.valuation})"
+        )
+    return Block(table, np.array(finals, dtype=bool), int(aut.get_init_state_number()))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import itertools
 import json
 import os
 
@@ -290,3 +291,76 @@ def test_to_dot_and_to_hoa_are_exported_functions():
     fsa = fig1()
     assert automata.to_dot(fsa) == fsa.to_dot() and automata.to_hoa(fsa) == fsa.to_hoa()
     assert automata.to_json(fsa) == fsa.to_json()
+
+
+# -- HOA acceptance, initial states, foreign shapes -----------------------------------------
+
+
+@pytest.mark.parametrize("acceptance, name", [
+    ("1 Fin(0)", "co-Buchi"),
+    ("2 Inf(0)&Inf(1)", "generalized-Buchi 2"),
+    ("0 t", "all"),
+    ("1 Inf(1)", None),
+])
+def test_from_hoa_refuses_acceptance_without_a_finite_word_reading(acceptance, name):
+    text = _FOREIGN.replace("Acceptance: 1 Inf(0)", f"Acceptance: {acceptance}" + (f"\nacc-name: {name}" if name else ""))
+    with pytest.raises(InvalidAutomatonError, match=r"no finite-word reading; tlkit reads 'Acceptance: 1 Inf\(0\)'"):
+        from_hoa(text)
+
+
+def test_from_hoa_names_several_initial_states():
+    text = _FOREIGN.replace("Start: 0\n", "Start: 0\nStart: 1\n")
+    with pytest.raises(InvalidAutomatonError, match=r"2 'Start:' lines \(initial states 0, 1\)"):
+        from_hoa(text)
+    with pytest.raises(InvalidAutomatonError, match="universal"):
+        from_hoa(_FOREIGN.replace("Start: 0\n", "Start: 0&1\n"))
+    with pytest.raises(InvalidAutomatonError, match="no 'Start:' line"):
+        from_hoa(_FOREIGN.replace("Start: 0\n", ""))
+
+
+@settings(max_examples=30)
+@given(formulas(max_leaves=5))
+def test_from_hoa_reads_spots_to_finite_output(f):
+    """Spot's own finite automaton (before tlkit completes it): the same words as tlkit's."""
+    fsa = translate(f)
+    embedded = spot.from_ltlf(spot.formula(fsa.spot_formula), "alive")
+    aut = spot.to_finite(spot.translate(embedded, "Buchi", "SBAcc", "Deterministic"), "alive")
+    back = from_hoa(aut.to_str("hoa"))
+    names = fsa.proposition_names
+    for length in (1, 2, 3):
+        for word in itertools.product(range(1 << len(names)), repeat=length):
+            letters = [{n for i, n in enumerate(names) if v >> i & 1} for v in word]
+            mine = [{n for n in letter if n in back.propositions} for letter in letters]
+            assert back.accepts(mine) == fsa.accepts(letters)
+
+
+def test_from_hoa_reads_labels_of_any_boolean_shape_and_bodies_left_to_spot():
+    shaped = _FOREIGN.replace("[0] 1\nState: 1", "[(0 | !0) & !(!0)] 1\nState: 1")
+    assert from_hoa(shaped) == from_hoa(_FOREIGN)
+    aliased = _FOREIGN.replace("AP: 1 \"go\"\n", "AP: 1 \"go\"\nAlias: @g 0\n").replace("[0] 1", "[@g] 1")
+    assert from_hoa(aliased) == from_hoa(_FOREIGN)
+    implicit = """HOA: v1
+States: 2
+Start: 0
+AP: 1 "go"
+Acceptance: 1 Inf(0)
+--BODY--
+State: 0
+0 1
+State: 1 {0}
+1 1
+--END--
+"""
+    fsa = from_hoa(implicit)
+    assert fsa.accepts([set()]) is False and fsa.accepts([{"go"}]) and fsa.accepts([set(), {"go"}, set()])
+    with pytest.raises(InvalidAutomatonError, match="uses proposition 3"):
+        from_hoa(_FOREIGN.replace("[0] 1\nState: 1", "[3] 1\nState: 1"))
+
+
+def test_from_hoa_refuses_states_beyond_its_header_and_over_the_limit():
+    with pytest.raises(InvalidAutomatonError, match="state 2 is used but 'States: 2'"):
+        from_hoa(_FOREIGN.replace("State: 1 {0}\n[0] 1", "State: 1 {0}\n[0] 2"))
+    from tlkit import AutomatonTooLargeError
+
+    with pytest.raises(AutomatonTooLargeError, match="2 states, over the limit of 1 for reading"):
+        from_hoa(_FOREIGN, max_states=1)

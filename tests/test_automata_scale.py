@@ -116,3 +116,22 @@ def test_fill_table_matches_cube_by_cube_evaluation(n_props, data):
     else:
         q = int(source[clash.cube])
         assert (q, clash.valuation) in clashing and clash.other_target in writes[(q, clash.valuation)]
+
+
+def test_hoa_work_is_linear_in_the_edges():
+    def conjunction(k):
+        return automata.translate(" & ".join(f"F a{i}" for i in range(1, k + 1)))
+
+    six, eight = conjunction(6), conjunction(8)  # 729 and 6,561 edges
+    assert calls(automata.to_hoa, eight) / calls(automata.to_hoa, six) < 9 * 1.1
+    six_text, eight_text = six.to_hoa(), eight.to_hoa()
+    assert calls(automata.from_hoa, eight_text) / calls(automata.from_hoa, six_text) < 9 * 1.1
+    assert automata.from_hoa(eight_text) == eight
+
+
+def test_chain_hoa_round_trip_is_linear_in_the_states():
+    small, large = chain(2_000), chain(8_000)
+    assert calls(automata.to_hoa, large) / calls(automata.to_hoa, small) < 4.4
+    small_text, large_text = small.to_hoa(), large.to_hoa()
+    assert calls(automata.from_hoa, large_text) / calls(automata.from_hoa, small_text) < 4.4
+    assert automata.from_hoa(large_text).n_states == 8_000
