@@ -200,10 +200,10 @@ def parse_sop(
     if text in ("true", "false"):
         return (TRUE, [(0, 0)]) if text == "true" else (FALSE, [])
     literals = {} if literals is None else literals
-    formula: Formula | None = None
+    terms: list[Formula] = []
     cubes: list[Cube] = []
     for term_text in text.split(" | "):
-        term: Formula | None = None
+        parts: list[Formula] = []
         mask = value = 0
         empty = False
         for literal_text in term_text.split(" & "):
@@ -214,13 +214,13 @@ def parse_sop(
                     return None
                 literals[literal_text] = known
             literal, bit, positive = known
-            term = literal if term is None else And(term, literal)
+            parts.append(literal)
             empty |= bool(mask & bit) and bool(value & bit) != positive
             mask, value = mask | bit, value | (bit if positive else 0)
-        formula = term if formula is None else Or(formula, term)
+        terms.append(conjoin(parts))  # one flat chain, built once
         if not empty:
             cubes.append((mask, value))
-    return formula, cubes
+    return disjoin(terms), cubes
 
 
 def _literal(text: str, index: Mapping[str, int]) -> tuple[Formula, int, bool] | None:

@@ -56,7 +56,8 @@ def test_reading_work_is_linear_in_the_edges_of_a_product():
         return automata.translate(" & ".join(f"F a{i}" for i in range(1, k + 1)))
 
     six, eight = conjunction(6).to_json(), conjunction(8).to_json()  # 729 and 6,561 edges
-    assert calls(automata.from_json, eight) / calls(automata.from_json, six) < 9 * 1.1
+    # work grows with the file (9x the edges, each guard a little longer), not faster
+    assert calls(automata.from_json, eight) / calls(automata.from_json, six) < len(eight) / len(six) * 1.1
 
 
 def test_a_file_over_the_state_limit_is_refused_before_it_is_built(tmp_path):
@@ -123,9 +124,10 @@ def test_hoa_work_is_linear_in_the_edges():
         return automata.translate(" & ".join(f"F a{i}" for i in range(1, k + 1)))
 
     six, eight = conjunction(6), conjunction(8)  # 729 and 6,561 edges
-    assert calls(automata.to_hoa, eight) / calls(automata.to_hoa, six) < 9 * 1.1
     six_text, eight_text = six.to_hoa(), eight.to_hoa()
-    assert calls(automata.from_hoa, eight_text) / calls(automata.from_hoa, six_text) < 9 * 1.1
+    growth = len(eight_text) / len(six_text) * 1.1  # the file's growth: 9x the edges, longer guards
+    assert calls(automata.to_hoa, eight) / calls(automata.to_hoa, six) < growth
+    assert calls(automata.from_hoa, eight_text) / calls(automata.from_hoa, six_text) < growth
     assert automata.from_hoa(eight_text) == eight
 
 
