@@ -38,7 +38,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import learners  # noqa: E402
-from learners.analysis import median_ratio_interval, optimal_makespan, run_metrics  # noqa: E402
+from learners.analysis import censored_summary, median_ratio_interval, optimal_makespan, run_metrics  # noqa: E402
 from learners.training import format_bytes  # noqa: E402
 from tlkit.errors import BudgetExceededError  # noqa: E402
 
@@ -139,11 +139,7 @@ def throughput(quick: bool) -> None:
 
 
 def _iqr(values: list) -> str:
-    kept = [v for v in values if v is not None]
-    if not kept:
-        return "-"
-    q25, q50, q75 = np.percentile(kept, [25, 50, 75])
-    return f"{q50:,.0f} [{q25:,.0f}, {q75:,.0f}]"
+    return censored_summary(values)
 
 
 def reproduction(quick: bool) -> None:
@@ -161,16 +157,15 @@ def reproduction(quick: bool) -> None:
                      _iqr(m["steps_to_satisfy"]), _iqr(m["episodes_to_optimal"]), _iqr(m["steps_to_optimal"])])
         hp = learner.hyperparameters
         print(f"# {algo}: alpha {hp.alpha}, gamma {hp.gamma}, {result.episodes} episodes, step cap {hp.horizon}, "
-              f"epsilon {hp.epsilon_start} -> {hp.epsilon_end} ({hp.epsilon_schedule} over "
-              f"{hp.epsilon_decay_episodes or int(0.8 * result.episodes)} episodes), reward {scenario.reward.mode}")
+              f"epsilon {hp.epsilon_text()}, reward {scenario.reward.mode}")
     print(f"\n## Reproduction on paper: optimal makespan {optimal} (breadth-first), {len(seeds)} seeds; "
           "median [IQR]\n")
     print(table(rows, ["learner", "table entries", "optimal", "episodes to satisfy", "steps to satisfy",
                        "episodes to optimal", "steps to optimal"]))
     for what in ("steps_to_optimal", "steps_to_satisfy"):
-        ratio, low, high = median_ratio_interval(metrics["centralized"][what], metrics["semi"][what], seed=2024)
-        print(f"\nexperience ratio centralized / semi ({what.replace('_', ' ')}, medians): {ratio:.2f} "
-              f"(bootstrap 95% interval {low:.2f} - {high:.2f}); the paper reports about 4 (semi needs a quarter)")
+        est = median_ratio_interval(metrics["centralized"][what], metrics["semi"][what], seed=2024)
+        print(f"\nexperience ratio centralized / semi ({what.replace('_', ' ')}, medians, never-converged seeds "
+              f"censored): {est.text()}; the paper reports about 4 (semi needs a quarter)")
     print()
 
 

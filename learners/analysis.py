@@ -12,14 +12,17 @@ Example:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from tlkit.formula import atoms
 
 __all__ = ["Rollout", "optimal_makespan", "greedy_rollout", "automaton_trajectory", "stable_from",
-           "run_metrics", "curve_bands", "median_ratio_interval", "DEFAULT_MAX_BFS_STATES"]
+           "first_run_of", "run_metrics", "curve_bands", "median_ratio_interval", "RatioEstimate",
+           "censored", "censored_median", "censored_quantiles", "censored_summary", "DEFAULT_MAX_BFS_STATES", "DEFAULT_CONVERGENCE_K", "RULES"]
 
 #: Largest joint-position x automaton-state space searched by :func:`optimal_makespan`.
 DEFAULT_MAX_BFS_STATES = 50_000_000
@@ -148,29 +151,66 @@ def stable_from(flags: np.ndarray) -> list[int | None]:
     return [None if b == flags.shape[1] - 1 else int(b + 1) for b in last_bad]
 
 
-def run_metrics(result, optimal: int | None) -> dict[str, list]:
-    """Per seed: final greedy makespan, and episodes / env steps until stable satisfaction and optimality.
+def first_run_of(flags: np.ndarray, k: int) -> list[int | None]:
+    """Per row of ``flags (S, E)``: the first index starting ``k`` consecutive True entries (None if none).
 
-    Episodes are counted 1-based (the number of training episodes after which the greedy policy
-    satisfies the spec and keeps satisfying it at every later episode); steps are the environment
-    steps of that seed up to and including that episode.
+    A run must fit: a row whose last ``k`` entries are not all True and that has no earlier such
+    run gives None, however short the training.
+
+    Example:
+        >>> first_run_of(np.array([[True, False, True, True], [True, True, False, False]]), 2)
+        [2, 0]
+    """
+    flags = np.asarray(flags, dtype=bool)
+    k = int(k)
+    if k < 1:
+        raise ValueError(f"k must be >= 1, found {k}")
+    if flags.shape[1] < k:
+        return [None] * flags.shape[0]
+    counts = np.zeros((flags.shape[0], flags.shape[1] + 1), dtype=np.int64)
+    np.cumsum(flags, axis=1, out=counts[:, 1:])
+    full = (counts[:, k:] - counts[:, :-k]) == k  # full[s, e]: entries e .. e+k-1 all True
+    hit = full.any(axis=1)
+    first = full.argmax(axis=1)
+    return [int(f) if h else None for f, h in zip(first, hit, strict=True)]
+
+
+#: Consecutive successful greedy checks of the K-rule (:func:`run_metrics`).
+DEFAULT_CONVERGENCE_K = 20
+#: The two convergence rules: the key suffix in a run's metrics and what it means.
+RULES = {"": "stable to the end (every later greedy check succeeds)",
+         "_k": "first of K consecutive successful greedy checks"}
+
+
+def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
+    """Per seed: final greedy makespan, and episodes / env steps to satisfaction and optimality under both rules.
+
+    The greedy policy is checked after every episode (:class:`~learners.TrainingResult` ``greedy_makespan``).
+    Keys ``episodes_to_X`` / ``steps_to_X`` (X = ``satisfy``, ``optimal``) use the stable rule: the
+    first episode from which every later check succeeds. Keys ``episodes_to_X_k`` / ``steps_to_X_k``
+    use the K-rule: the first episode of K (``convergence_k``) consecutive successful checks.
+    Episodes are counted 1-based (the number of training episodes after which the check ran);
+    steps are that seed's environment steps up to and including that episode. None: never (within
+    the episodes trained); with ``optimal`` None every optimality entry is None.
     """
     greedy = result.greedy_makespan
     cumulative = np.cumsum(result.episode_steps, axis=1)
+    n = len(result.seeds)
 
     def at(starts: list[int | None]) -> tuple[list, list]:
         episodes = [None if e is None else e + 1 for e in starts]
         steps = [None if e is None else int(cumulative[s, e]) for s, e in enumerate(starts)]
         return episodes, steps
 
-    satisfy_ep, satisfy_steps = at(stable_from(greedy >= 0))
-    if optimal is None:
-        optimal_ep, optimal_steps = [None] * len(result.seeds), [None] * len(result.seeds)
-    else:
-        optimal_ep, optimal_steps = at(stable_from(greedy == optimal))
-    final = [None if greedy.shape[1] == 0 or greedy[s, -1] < 0 else int(greedy[s, -1]) for s in range(len(result.seeds))]
-    return {"greedy_makespan": final, "episodes_to_satisfy": satisfy_ep, "steps_to_satisfy": satisfy_steps,
-            "episodes_to_optimal": optimal_ep, "steps_to_optimal": optimal_steps}
+    out: dict[str, Any] = {"greedy_makespan": [None if greedy.shape[1] == 0 or greedy[s, -1] < 0
+                                               else int(greedy[s, -1]) for s in range(n)],
+                           "convergence_k": int(k)}
+    checks = {"satisfy": greedy >= 0, "optimal": None if optimal is None else greedy == optimal}
+    for what, flags in checks.items():
+        for suffix, rule in (("", stable_from), ("_k", lambda f: first_run_of(f, k))):
+            episodes, steps = at(rule(flags)) if flags is not None else ([None] * n, [None] * n)
+            out[f"episodes_to_{what}{suffix}"], out[f"steps_to_{what}{suffix}"] = episodes, steps
+    return out
 
 
 def curve_bands(rewards: np.ndarray, window: int = 1) -> np.ndarray:
@@ -188,28 +228,121 @@ def curve_bands(rewards: np.ndarray, window: int = 1) -> np.ndarray:
     return np.percentile(rewards, [50, 25, 75], axis=0) if rewards.size else np.zeros((3, *rewards.shape[1:]))
 
 
+@dataclass(frozen=True, slots=True)
+class RatioEstimate:
+    """``median(numerator) / median(denominator)`` over seeds, never-converged seeds censored.
+
+    A seed that never converged counts as beyond the budget (+inf): it stays in its group and
+    moves the median up. A median is "not reached" (inf) when half or more of its group never
+    converged (with exactly half, the middle pair holds an infinite value).
+
+    Attributes:
+        ratio: the ratio of medians; inf when only the numerator's is not reached, 0 when only the
+            denominator's is, None when neither is reached.
+        low, high: percentile bootstrap interval (seeds resampled with replacement within each group,
+            independently); a resample whose two medians are both not reached counts as 0 for ``low``
+            and inf for ``high`` (unknown, so the interval widens).
+        converged: ``(numerator, denominator)`` seeds that converged; ``seeds``: the group sizes.
+    """
+
+    ratio: float | None
+    low: float
+    high: float
+    converged: tuple[int, int]
+    seeds: tuple[int, int]
+
+    def text(self, digits: int = 2) -> str:
+        """``2.10 [1.80, 2.50] (20/20 vs 19/20 converged)``, or ``not reached (...)``."""
+        counts = (f"{self.converged[0]}/{self.seeds[0]} vs {self.converged[1]}/{self.seeds[1]} converged")
+        if self.ratio is None or math.isinf(self.ratio) or self.ratio == 0:
+            side = "either" if self.ratio is None else ("numerator" if self.ratio else "denominator")
+            return f"not reached by the {side} ({counts})"
+        return f"{self.ratio:.{digits}f} [{_bound(self.low, digits)}, {_bound(self.high, digits)}] ({counts})"
+
+
+def _bound(x: float, digits: int) -> str:
+    return "inf" if math.isinf(x) else f"{x:.{digits}f}"
+
+
+def censored(values) -> np.ndarray:
+    """Floats with None (never converged) as +inf."""
+    return np.asarray([math.inf if v is None else float(v) for v in values], dtype=float)
+
+
+def censored_quantiles(values, qs=(0.25, 0.5, 0.75)) -> tuple[float, ...]:
+    """Quantiles (numpy's linear rule) with never-converged seeds as +inf; inf where the rule touches one."""
+    a = np.sort(censored(values))
+    if a.size == 0:
+        raise ValueError("the quantiles of no seeds")
+    out = []
+    for q in qs:
+        pos = q * (a.size - 1)
+        lo, hi = int(math.floor(pos)), int(math.ceil(pos))
+        if pos == lo:
+            out.append(float(a[lo]))
+        elif math.isinf(a[hi]):
+            out.append(math.inf)
+        else:
+            out.append(float(a[lo] + (a[hi] - a[lo]) * (pos - lo)))
+    return tuple(out)
+
+
+def censored_median(values) -> float:
+    """The median with never-converged seeds as +inf (inf: not reached)."""
+    return censored_quantiles(values, (0.5,))[0]
+
+
+def censored_summary(values, *, counts: bool = True) -> str:
+    """``1,234 [IQR 1,000–1,500] (19/20 converged)``; ``not reached`` for a median that is not.
+
+    Example:
+        >>> censored_summary([100, 200, None, 300])
+        '250 [IQR 175–inf] (3/4 converged)'
+        >>> censored_summary([100, None, None])
+        'not reached (1/3 converged)'
+    """
+    q25, q50, q75 = censored_quantiles(values)
+    kept = sum(v is not None for v in values)
+    suffix = f" ({kept}/{len(values)} converged)" if counts else ""
+    if math.isinf(q50):
+        return f"not reached{suffix}"
+    return f"{q50:,.0f} [IQR {q25:,.0f}–{'inf' if math.isinf(q75) else f'{q75:,.0f}'}]{suffix}"
+
+
 def median_ratio_interval(
     numerator, denominator, *, confidence: float = 0.95, resamples: int = 10_000, seed: int = 0,
-) -> tuple[float, float, float]:
-    """``median(numerator) / median(denominator)`` with a percentile bootstrap interval.
+) -> RatioEstimate:
+    """The experience ratio of two learners (one value per seed, None = never converged), censored.
 
-    Used for the experience ratio of two learners (env steps to a stable policy, one value
-    per seed). ``None`` values (seeds that never got there) are dropped; seeds are
-    resampled with replacement within each group, independently.
+    See :class:`RatioEstimate`. Raises ValueError when a group is empty.
 
-    Returns:
-        ``(ratio, low, high)``.
-
-    Raises:
-        ValueError: a group has no value left.
+    Example:
+        >>> median_ratio_interval([30, 40, None], [10, 10, 10], resamples=200).text()
+        '4.00 [3.00, inf] (2/3 vs 3/3 converged)'
     """
-    a = np.asarray([v for v in numerator if v is not None], dtype=float)
-    b = np.asarray([v for v in denominator if v is not None], dtype=float)
+    a, b = censored(numerator), censored(denominator)
     if a.size == 0 or b.size == 0:
-        raise ValueError("both groups need at least one value")
+        raise ValueError("both groups need at least one seed")
     rng = np.random.default_rng(seed)
-    boot_a = np.median(a[rng.integers(0, a.size, (resamples, a.size))], axis=1)
-    boot_b = np.median(b[rng.integers(0, b.size, (resamples, b.size))], axis=1)
-    tail = (1 - confidence) / 2 * 100
-    low, high = np.percentile(boot_a / boot_b, [tail, 100 - tail])
-    return float(np.median(a) / np.median(b)), float(low), float(high)
+    boot_a = _medians(a[rng.integers(0, a.size, (resamples, a.size))])
+    boot_b = _medians(b[rng.integers(0, b.size, (resamples, b.size))])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratios = boot_a / boot_b
+    both = np.isnan(ratios)
+    tail = (1 - confidence) / 2
+    low = float(np.quantile(np.where(both, 0.0, ratios), tail, method="lower"))
+    high = float(np.quantile(np.where(both, math.inf, ratios), 1 - tail, method="higher"))
+    ma, mb = censored_median(numerator), censored_median(denominator)
+    ratio = None if math.isinf(ma) and math.isinf(mb) else (math.inf if math.isinf(ma) else ma / mb)
+    return RatioEstimate(ratio, low, high, (int(np.isfinite(a).sum()), int(np.isfinite(b).sum())),
+                         (int(a.size), int(b.size)))
+
+
+def _medians(samples: np.ndarray) -> np.ndarray:
+    """Row medians with +inf entries (no NaN from inf - inf)."""
+    ordered = np.sort(samples, axis=1)
+    n = ordered.shape[1]
+    if n % 2:
+        return ordered[:, n // 2]
+    lo, hi = ordered[:, n // 2 - 1], ordered[:, n // 2]
+    return np.where(np.isinf(hi), math.inf, (lo + np.where(np.isinf(hi), 0.0, hi)) / 2)

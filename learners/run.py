@@ -4,7 +4,8 @@ Layout of ``RUNDIR`` (every file written atomically):
 
 ==================  ==================================================================
 ``summary.json``    what the run shows (algo, scenario, table entries, optimal and greedy
-                    makespans, episodes and steps to stable satisfaction / optimality, ...)
+                    makespans, episodes and steps to satisfaction / optimality under both
+                    convergence rules, the settings, the reward-alignment check, ...)
 ``policy.npz``      the tables of every seed (``tables``, ``seeds``); ``allow_pickle=False``
 ``policy.json``     the policy's metadata (scenario, automaton hash, seeds, hyper-parameters, versions)
 ``fsa.json``        the automaton of the spec (``tlkit-fsa`` file)
@@ -27,7 +28,15 @@ from typing import Any
 
 import numpy as np
 
-from learners.analysis import automaton_trajectory, curve_bands, greedy_rollout, optimal_makespan, run_metrics
+from learners.alignment import alignment_for
+from learners.analysis import (
+    DEFAULT_CONVERGENCE_K,
+    automaton_trajectory,
+    curve_bands,
+    greedy_rollout,
+    optimal_makespan,
+    run_metrics,
+)
 from learners.centralized import CentralizedQ
 from learners.game import make_game
 from learners.policy import save_policy, versions
@@ -43,12 +52,13 @@ LEARNERS = {"centralized": CentralizedQ, "semi": SemiDecentralizedQ}
 
 def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list[int] | None = None,
               episodes: int | None = None, memory_budget: int | None = None, progress: Any = None,
-              interruptible: bool = True) -> dict[str, Any]:
+              interruptible: bool = True, convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
     """Train ``algo`` on ``scenario`` and write the run directory; return the summary.
 
     The memory budget is checked before anything is written. With ``interruptible``, Ctrl-C
     stops training between chunks and the directory is written with what was learned so far
-    (``summary["interrupted"]`` is then true).
+    (``summary["interrupted"]`` is then true). ``convergence_k`` is the K of the K-rule
+    (:func:`learners.analysis.run_metrics`).
 
     Raises:
         BudgetExceededError: the tables would exceed the memory budget.
@@ -67,13 +77,14 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
             result = learner.train(scenario.seeds, progress=bar, interruptible=interruptible)
     else:
         result = learner.train(scenario.seeds, interruptible=interruptible)
-    return write_run(result, folder)
+    return write_run(result, folder, convergence_k=convergence_k)
 
 
-def summarize(result: TrainingResult, optimal: int | None, trajectory: str) -> dict[str, Any]:
+def summarize(result: TrainingResult, optimal: int | None, trajectory: str,
+              convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
     """The summary of a run (the keys of ``summary.json``)."""
     scenario = result.product.game.scenario
-    metrics = run_metrics(result, optimal)
+    metrics = run_metrics(result, optimal, convergence_k)
     greedy = metrics["greedy_makespan"]
     return {
         "format": "tlkit-run-summary", "version": 1, "algo": result.algo, "scenario": scenario.name,
@@ -85,7 +96,9 @@ def summarize(result: TrainingResult, optimal: int | None, trajectory: str) -> d
         "interrupted": result.interrupted, "env_steps": result.env_steps,
         "env_steps_per_seed": [int(x) for x in result.episode_steps.sum(axis=1)],
         "env_steps_per_second": round(result.env_steps_per_second, 1), "train_seconds": round(result.seconds, 3),
-        "automaton_trajectory": trajectory, "hyperparameters": result.hyperparameters.to_dict(),
+        "automaton_trajectory": trajectory,
+        "alignment": alignment_for(result.product, result.hyperparameters.gamma).to_dict(), "hyperparameters": result.hyperparameters.to_dict(),
+        "epsilon_schedule": result.hyperparameters.epsilon_text(), "reward": scenario.reward.to_dict(),
         "versions": versions(),
     }
 
@@ -94,7 +107,7 @@ def _share(values: list, keep) -> float:
     return sum(1 for v in values if keep(v)) / len(values) if values else 0.0
 
 
-def write_run(result: TrainingResult, folder: Path) -> dict[str, Any]:
+def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
     """Write every file of the run directory for ``result``; return the summary."""
     from learners import figures
 
@@ -120,7 +133,7 @@ def write_run(result: TrainingResult, folder: Path) -> dict[str, Any]:
     figures.save_figure(figures.draw_rollout(
         product.team.layout, rollout.cells, agent_names=scenario.agent_names,
         title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"), folder / "trajectory.png")
-    summary = summarize(result, optimal, trajectory)
+    summary = summarize(result, optimal, trajectory, convergence_k)
     summary["write_seconds"] = round(time.perf_counter() - began, 3)
     atomic_write(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary

@@ -10,7 +10,9 @@ from learners.semi import SemiDecentralizedQ
 from tlkit.cli import main
 
 SUMMARY_KEYS = {"algo", "scenario", "table_entries", "optimal_makespan", "seeds", "greedy_makespan",
-                "episodes_to_satisfy", "steps_to_satisfy", "episodes_to_optimal", "env_steps", "env_steps_per_second"}
+                "episodes_to_satisfy", "steps_to_satisfy", "episodes_to_optimal", "env_steps", "env_steps_per_second",
+                "episodes_to_satisfy_k", "steps_to_satisfy_k", "episodes_to_optimal_k", "steps_to_optimal_k",
+                "convergence_k", "epsilon_schedule", "reward"}
 FILES = {"summary.json", "policy.npz", "policy.json", "fsa.json", "scenario.json", "history.npz", "curves.csv",
          "curves.png", "trajectory.png"}
 
@@ -20,12 +22,17 @@ def test_train_writes_a_complete_run_directory(tmp_path, capsys):
     assert main(["train", "paper", "--algo", "semi", "--seeds", "3", "--episodes", "6000", "-o", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "automaton trajectory (seed 0): q0 -c/A1-> q3 -b/A2-> q6 -a/A1-> qf" in printed
+    assert "to optimality, first of 20 in a row: episodes " in printed and "(3/3 converged)" in printed
+    assert "epsilon linear: eps_k = 1 + (0.05 - 1) min(k / 4800, 1)" in printed
     assert {p.name for p in out.iterdir()} == FILES
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
     assert summary["algo"] == "semi" and summary["scenario"] == "paper" and summary["table_entries"] == 1600
     assert summary["optimal_makespan"] == 9 and summary["seeds"] == [0, 1, 2]
     assert summary["greedy_makespan"] == [9, 9, 9] and not summary["interrupted"]
+    for s in range(3):  # the K-rule's window starts no later than the stable rule's tail
+        assert summary["episodes_to_optimal_k"][s] <= summary["episodes_to_optimal"][s]
+    assert summary["convergence_k"] == 20
     with np.load(out / "history.npz", allow_pickle=False) as history:
         assert history["episode_steps"].sum() == summary["env_steps"]
     header = (out / "curves.csv").read_text().splitlines()[0].split(",")

@@ -1,27 +1,82 @@
-"""The experience ratio of two learners with its bootstrap interval."""
+"""The experience ratio of two learners with its bootstrap interval, never-converged seeds censored."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
-from learners.analysis import median_ratio_interval
+from learners.analysis import censored_median, first_run_of, median_ratio_interval, stable_from
 
 
 def test_median_ratio_interval_brackets_the_ratio_and_is_seeded():
     a = [10.0, 12.0, 14.0, 16.0]
     b = [4.0, 5.0, 6.0]
-    ratio, low, high = median_ratio_interval(a, b, seed=3)
-    assert ratio == pytest.approx(13.0 / 5.0)
-    assert low <= ratio <= high
-    assert (ratio, low, high) == median_ratio_interval(a, b, seed=3)
+    est = median_ratio_interval(a, b, seed=3)
+    assert est.ratio == pytest.approx(13.0 / 5.0)
+    assert est.low <= est.ratio <= est.high
+    assert est == median_ratio_interval(a, b, seed=3)
     # Every bootstrap median of a lies in [10, 16] and of b in [4, 6].
-    assert 10 / 6 <= low and high <= 16 / 4
-    one, lo1, hi1 = median_ratio_interval([2.0], [1.0])
-    np.testing.assert_allclose([one, lo1, hi1], [2.0, 2.0, 2.0])
+    assert 10 / 6 <= est.low and est.high <= 16 / 4
+    assert (est.converged, est.seeds) == ((4, 3), (4, 3))
+    one = median_ratio_interval([2.0], [1.0])
+    assert (one.ratio, one.low, one.high) == (2.0, 2.0, 2.0)
 
 
-def test_median_ratio_interval_drops_unreached_seeds_and_refuses_an_empty_group():
-    assert median_ratio_interval([2.0, None], [1.0])[0] == 2.0
-    with pytest.raises(ValueError, match="at least one value"):
-        median_ratio_interval([None], [1.0])
+def test_never_converged_seeds_are_censored_not_dropped():
+    # Dropping the None would give median 2 / 1; censored, the median of [2, inf, inf] is inf.
+    est = median_ratio_interval([2.0, None, None], [1.0, 1.0, 1.0])
+    assert est.ratio == math.inf and est.high == math.inf
+    assert est.converged == (1, 3)
+    assert est.text().startswith("not reached by the numerator (1/3 vs 3/3 converged)")
+    # One seed of three censored: the median is the larger converged value, not the mean of the two.
+    assert median_ratio_interval([2.0, 4.0, None], [1.0, 1.0, 1.0]).ratio == 4.0
+    assert median_ratio_interval([1.0], [None, None, 5.0]).ratio == 0.0
+    both = median_ratio_interval([None], [None])
+    assert both.ratio is None and (both.low, both.high) == (0.0, math.inf)
+    with pytest.raises(ValueError, match="at least one seed"):
+        median_ratio_interval([], [1.0])
+
+
+def test_censored_median_with_exactly_half_unreached_is_not_reached():
+    assert censored_median([1, 3]) == 2.0
+    assert censored_median([1, None]) == math.inf
+    assert censored_median([1, 2, None]) == 2.0
+
+
+@given(st.lists(st.one_of(st.none(), st.integers(1, 1000)), min_size=1, max_size=15))
+def test_censored_median_is_the_median_with_inf(values):
+    expected = float(np.median([math.inf if v is None else v for v in values]))
+    got = censored_median(values)
+    assert got == expected or (math.isinf(got) and (math.isinf(expected) or math.isnan(expected)))
+
+
+def test_two_convergence_rules():
+    flags = np.array([
+        [True, True, True, False, True, True],   # K=3: from 0; stable: from 4
+        [False, True, True, True, True, True],   # both from 1
+        [True, True, False, True, True, False],  # K=2: 0; never stable
+        [False] * 6,                              # never
+    ])
+    assert first_run_of(flags, 3) == [0, 1, None, None]
+    assert first_run_of(flags, 2) == [0, 1, 0, None]
+    assert stable_from(flags) == [4, 1, None, None]
+    assert first_run_of(flags[:, :2], 3) == [None] * 4
+    with pytest.raises(ValueError, match="k must be >= 1"):
+        first_run_of(flags, 0)
+
+
+@given(st.lists(st.booleans(), min_size=1, max_size=30), st.integers(1, 8))
+def test_first_run_of_matches_its_definition(row, k):
+    expected = next((e for e in range(len(row) - k + 1) if all(row[e:e + k])), None)
+    assert first_run_of(np.array([row]), k) == [expected]
+
+
+@given(st.lists(st.integers(1, 1000), min_size=1, max_size=15))
+def test_censored_quantiles_match_numpy_without_censoring(values):
+    from learners.analysis import censored_quantiles
+
+    np.testing.assert_allclose(censored_quantiles(values), np.percentile(values, [25, 50, 75]))

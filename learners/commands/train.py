@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=positive_int, metavar="N", help="episodes per seed (default: the scenario's)")
     parser.add_argument("--memory-budget", type=byte_size, metavar="BYTES",
                         help="largest total Q-table size, e.g. 2GiB or 500MB (default: the scenario's, 1 GiB)")
+    parser.add_argument("--convergence-k", type=positive_int, default=20, metavar="K",
+                        help="K of the K-rule: converged at the first of K consecutive successful greedy checks "
+                             "(default 20)")
     parser.add_argument("-o", "--output", required=True, metavar="RUNDIR", help="run directory to write")
 
 
@@ -43,25 +46,17 @@ def run(args: argparse.Namespace) -> int:
     budget = args.memory_budget  # bytes already: the option's type (tlkit.commands.arguments.byte_size)
     seeds = list(range(args.seeds)) if args.seeds is not None else None
     summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
-                        memory_budget=budget, progress=Progress)
+                        memory_budget=budget, progress=Progress, convergence_k=args.convergence_k)
     _report(summary, args.output)
+    _warn(summary)
     return 130 if summary["interrupted"] else 0
-
-
-def _median(values: list) -> str:
-    import numpy as np
-
-    kept = [v for v in values if v is not None]
-    if not kept:
-        return "never"
-    q25, q50, q75 = np.percentile(kept, [25, 50, 75])
-    return f"median {q50:,.0f} (IQR {q25:,.0f}-{q75:,.0f}) in {len(kept)}/{len(values)} seeds"
 
 
 def _report(s: dict, out: str) -> None:
     n = len(s["seeds"])
     greedy = [g for g in s["greedy_makespan"] if g is not None]
     optimal = s["optimal_makespan"]
+    hp = s["hyperparameters"]
     lines = [
         f"{s['algo']} Q-learning on {s['scenario']} ({s['spec']}): {n} seeds x {s['episodes']:,} episodes"
         + (f" (interrupted; {s['episodes_planned']:,} planned)" if s["interrupted"] else ""),
@@ -70,13 +65,48 @@ def _report(s: dict, out: str) -> None:
         f"  optimal makespan: {optimal if optimal is not None else 'not computed (joint space too large)'}",
         f"  greedy makespan: {_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
         + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else ""),
-        f"  episodes to stable satisfaction: {_median(s['episodes_to_satisfy'])}",
-        f"  episodes to stable optimality: {_median(s['episodes_to_optimal'])}",
+        f"  settings: alpha {hp['alpha']:g}, gamma {hp['gamma']:g}, horizon {hp['horizon']}, reward "
+        f"{s['reward']['mode']}, epsilon {s['epsilon_schedule']}",
+        *_convergence(s),
         f"  automaton trajectory (seed {s['seeds'][0]}): {s['automaton_trajectory']}",
+        f"  reward alignment (exact, centralized product): {_alignment(s['alignment'])}",
         f"  wrote {out}/: summary.json policy.npz policy.json fsa.json scenario.json history.npz curves.csv "
         "curves.png trajectory.png",
     ]
     print("\n".join(lines))
+
+
+def _alignment(record: dict) -> str:
+    from learners.alignment import Alignment
+
+    return Alignment(**record).text()
+
+
+def _warn(s: dict) -> None:
+    record = s["alignment"]
+    if record["checked"] and not record["aligned"]:
+        import sys
+
+        print(f"tlkit train: warning: the reward design is misaligned with the spec: {_alignment(record)}; "
+              "even the exact return-maximizing policy is not optimal (see summary.json 'alignment')",
+              file=sys.stderr)
+
+
+def _convergence(s: dict) -> list[str]:
+    """Episodes and env steps to satisfaction / optimality, stable rule and K-rule (medians, censored)."""
+    from learners.analysis import censored_median, censored_summary
+
+    k, n = s["convergence_k"], len(s["seeds"])
+    out = []
+    for what, label in (("satisfy", "satisfaction"), ("optimal", "optimality")):
+        for suffix, rule in (("", "stable to the end"), ("_k", f"first of {k} in a row")):
+            episodes, steps = s[f"episodes_to_{what}{suffix}"], s[f"steps_to_{what}{suffix}"]
+            done = sum(v is not None for v in steps)
+            figures = (f"episodes {censored_summary(episodes, counts=False)}, env steps "
+                       f"{censored_summary(steps, counts=False)}")
+            out.append(f"  to {label}, {rule}: {'not reached' if censored_median(steps) == float('inf') else figures} "
+                       f"({done}/{n} converged)")
+    return out
 
 
 def _counts(values: list) -> str:

@@ -9,8 +9,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from tlkit import __version__
 from tlkit.files import atomic_write
 
@@ -55,12 +53,9 @@ def _header(runs: Mapping[str, dict], timings: Mapping[str, float]) -> str:
 
 
 def _iqr(values: Sequence[Any]) -> str:
-    kept = [v for v in values if v is not None]
-    if not kept:
-        return "never"
-    q25, q50, q75 = np.percentile(kept, [25, 50, 75])
-    suffix = "" if len(kept) == len(values) else f" ({len(kept)}/{len(values)} seeds)"
-    return f"{q50:,.0f} ({q25:,.0f}–{q75:,.0f}){suffix}"
+    from learners.analysis import censored_summary
+
+    return censored_summary(values)
 
 
 def _share(values: Sequence[Any], target: Any) -> str:
@@ -101,10 +96,10 @@ def _claims(runs: Mapping[str, dict], checks: Mapping[tuple[str, str], dict]) ->
 def _ratio_text(numerator: Sequence[Any], denominator: Sequence[Any]) -> str:
     from learners.analysis import median_ratio_interval
 
-    if all(v is None for v in numerator) or all(v is None for v in denominator):
-        return "not reached by every learner"
-    ratio, low, high = median_ratio_interval(numerator, denominator)
-    return f"{ratio:.2f} (95% bootstrap interval {low:.2f}–{high:.2f}, ratio of medians over seeds)"
+    if not numerator or not denominator:
+        return "no seeds"
+    return (median_ratio_interval(numerator, denominator).text()
+            + " (ratio of medians over seeds, never-converged seeds censored; 95% bootstrap interval)")
 
 
 def _prob(p: Any) -> str:

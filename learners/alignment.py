@@ -1,0 +1,277 @@
+"""Reward alignment: does maximizing the reward design's return solve the spec as fast as possible?
+
+For a model small enough, exact value iteration on the centralized product (joint cells x
+automaton states x joint actions, with the reward design, the slip and the discount gamma of the
+run) gives the optimal action values ``Q*``. The check then compares
+
+* the makespan (steps to acceptance, no slip) of the reward-optimal policies -- the fewest steps
+  any policy that takes only ``Q*``-maximizing actions needs -- with the optimal makespan (the
+  fewest steps of any policy, breadth-first over the same product);
+* with slip, the probability of acceptance within the step cap of the reward-optimal policy
+  (lowest-index maximizing joint action) with the largest probability any policy reaches.
+
+A design is *misaligned* when no reward-optimal policy reaches the optimal makespan: then even a
+learner that finds the exact return-maximizing policy is not optimal for the spec. The check is
+about the global reward (eq. 3.10) that the centralized learner maximizes; the semi-decentralized
+agents' own rewards (4.14) mix in their local terms and are not covered. Episodes are treated as
+unbounded in the discounted return (the step cap only enters the satisfaction probability).
+
+The product is read through :class:`CentralizedModel`, a small adapter: per agent, its successor
+cells and their probabilities for each action, and a joint index with agent 0 most significant.
+
+Example:
+    >>> from learners import GridGame, Product, load_scenario
+    >>> from learners.settings import RewardSettings
+    >>> scenario = load_scenario("paper").with_changes(reward=RewardSettings("dense"))
+    >>> model = CentralizedModel.from_product(Product(GridGame(scenario)))
+    >>> check_alignment(model, gamma=0.95).text()
+    'misaligned: reward-optimal makespan 10, optimal 9 (dense reward, gamma 0.95)'
+    >>> check_alignment(model, gamma=0.8).aligned
+    True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "DEFAULT_MAX_ENTRIES"]
+
+#: Largest joint cells x automaton states x joint actions x joint outcomes the check builds.
+DEFAULT_MAX_ENTRIES = 20_000_000
+
+
+@dataclass(frozen=True)
+class CentralizedModel:
+    """The centralized product as arrays (joint index: agent 0 most significant).
+
+    Attributes:
+        successors: per agent ``i``, ``(C_i, A_i, K_i)`` int: the cells an action may lead to.
+        probabilities: per agent, ``(C_i, A_i, K_i)``: their probabilities (rows sum to 1).
+        intended: per agent, ``(C_i, A_i)``: the cell the action leads to without slip.
+        next_q: ``(n_q, J)`` automaton state after entering joint cell ``j`` from state ``q``.
+        reward: ``(n_q, J)`` global reward of entering joint cell ``j`` from state ``q``.
+        terminal, accepting: ``(n_q,)`` bool.
+        start: joint index of the start cells; ``q_start``: the automaton state there.
+        horizon: the step cap; ``mode``: the reward design's name (for messages).
+    """
+
+    successors: tuple[np.ndarray, ...]
+    probabilities: tuple[np.ndarray, ...]
+    intended: tuple[np.ndarray, ...]
+    next_q: np.ndarray
+    reward: np.ndarray
+    terminal: np.ndarray
+    accepting: np.ndarray
+    start: int
+    q_start: int
+    horizon: int
+    mode: str
+
+    @property
+    def cells(self) -> tuple[int, ...]:
+        return tuple(s.shape[0] for s in self.successors)
+
+    @property
+    def actions(self) -> tuple[int, ...]:
+        return tuple(s.shape[1] for s in self.successors)
+
+    @property
+    def n_joint(self) -> int:
+        return math.prod(self.cells)
+
+    @property
+    def n_states(self) -> int:
+        return int(self.next_q.shape[0])
+
+    def entries(self) -> int:
+        """Joint cells x automaton states x joint actions x joint outcomes (the check's size)."""
+        outcomes = math.prod(s.shape[2] for s in self.successors)
+        return self.n_joint * self.n_states * math.prod(self.actions) * outcomes
+
+    @classmethod
+    def from_product(cls, product: Any, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> CentralizedModel | None:
+        """The adapter for a :class:`~learners.Product` (None when larger than ``max_entries``)."""
+        game = product.game
+        n, n_cells, slip = game.n_agents, game.n_cells, float(game.slip)
+        joint = n_cells ** n
+        outcomes = 4 if slip > 0 else 1
+        if joint * product.n_states * 4 ** n * outcomes ** n > max_entries:
+            return None
+        moves = np.asarray(game.moves)
+        if slip > 0:  # the chosen move with 1 - slip, else each of the 4 uniformly (learners.grid)
+            succ = np.broadcast_to(moves[:, None, :], (n_cells, 4, 4))
+            prob = np.broadcast_to(np.eye(4) * (1 - slip) + slip / 4, (n_cells, 4, 4))
+        else:
+            succ, prob = moves[:, :, None], np.ones((n_cells, 4, 1))
+        cells = np.stack(np.unravel_index(np.arange(joint), (n_cells,) * n), axis=1)
+        q = np.repeat(np.arange(product.n_states), joint)
+        tiled = np.tile(cells, (product.n_states, 1))
+        shape = (product.n_states, joint)
+        return cls(
+            successors=(succ,) * n, probabilities=(prob,) * n, intended=(moves,) * n,
+            next_q=product.advance(q, tiled).reshape(shape), reward=product.global_reward(q, tiled).reshape(shape),
+            terminal=np.asarray(product.terminal_states), accepting=np.asarray(product.accepting),
+            start=int(np.ravel_multi_index(tuple(game.start), (n_cells,) * n)), q_start=int(product.q_start),
+            horizon=int(game.scenario.horizon), mode=str(game.scenario.reward.mode),
+        )
+
+    def joint_transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(J, A, K)`` next joint cell and probability, and ``(J, A)`` the intended next joint cell."""
+        nxt = np.zeros((1, 1, 1), dtype=np.int64)
+        prob = np.ones((1, 1, 1))
+        intended = np.zeros((1, 1), dtype=np.int64)
+        for succ, p, moves in zip(self.successors, self.probabilities, self.intended, strict=True):
+            c, a, k = succ.shape  # outer product with this agent (less significant than those before)
+            nxt = (nxt[:, None, :, None, :, None] * c + succ[None, :, None, :, None, :]).reshape(-1, nxt.shape[1] * a,
+                                                                                               nxt.shape[2] * k)
+            prob = (prob[:, None, :, None, :, None] * p[None, :, None, :, None, :]).reshape(nxt.shape)
+            intended = (intended[:, None, :, None] * c + moves[None, :, None, :]).reshape(nxt.shape[:2])
+        return nxt, prob, intended
+
+
+@dataclass(frozen=True, slots=True)
+class Alignment:
+    """The outcome of :func:`check_alignment` (``checked`` False: the model was too large).
+
+    Attributes:
+        aligned: some reward-optimal policy reaches the optimal makespan (None when not checked).
+        reward_optimal_makespan: fewest steps of a reward-optimal policy, no slip (None: it never accepts).
+        greedy_makespan: steps of the lowest-index reward-optimal policy, no slip.
+        optimal_makespan: fewest steps of any policy.
+        satisfaction_probability: acceptance within the step cap, with slip, of the lowest-index
+            reward-optimal policy; ``max_satisfaction_probability``: the largest any policy reaches.
+        gamma, mode: the discount and reward design checked; ``reason``: why not checked.
+    """
+
+    checked: bool
+    aligned: bool | None = None
+    reward_optimal_makespan: int | None = None
+    greedy_makespan: int | None = None
+    optimal_makespan: int | None = None
+    satisfaction_probability: float | None = None
+    max_satisfaction_probability: float | None = None
+    gamma: float | None = None
+    mode: str | None = None
+    reason: str = ""
+
+    def text(self) -> str:
+        if not self.checked:
+            return f"not checked ({self.reason})"
+        what = f"({self.mode} reward, gamma {self.gamma:g})"
+        if self.aligned:
+            return f"aligned: a reward-optimal policy reaches the optimal makespan {self.optimal_makespan} {what}"
+        got = "never accepts" if self.reward_optimal_makespan is None else str(self.reward_optimal_makespan)
+        return f"misaligned: reward-optimal makespan {got}, optimal {self.optimal_makespan} {what}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop: np.ndarray):
+    """Sparse ``(n_q J A) x (J n_q)`` matrix of ``prob`` to the next (cell, q) unless ``stop[q']``,
+    and the ``(n_q J A,)`` expected immediate reward and probability of stopping at an accepting state."""
+    from scipy import sparse
+
+    n_q, n_j = model.n_states, model.n_joint
+    n_a = nxt.shape[1]
+    nq = model.next_q[:, nxt]  # (n_q, J, A, K)
+    rows = np.broadcast_to(np.arange(n_q * n_j * n_a).reshape(n_q, n_j, n_a, 1), nq.shape).ravel()
+    cols = (nxt[None] * n_q + nq).ravel()
+    weight = np.broadcast_to(prob[None], nq.shape)
+    matrix = sparse.csr_matrix(((weight * ~stop[nq]).ravel(), (rows, cols)), shape=(n_q * n_j * n_a, n_j * n_q))
+    reward = (weight * model.reward[:, nxt]).sum(axis=3)
+    accept = (weight * model.accepting[nq]).sum(axis=3)
+    return matrix, reward.ravel(), accept.ravel()
+
+
+def _q_values(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma: float,
+              tol: float = 1e-12, max_iterations: int = 100_000) -> np.ndarray:
+    """``(n_q, J, A)`` optimal action values of the discounted return (value iteration)."""
+    matrix, reward, _ = _operators(model, nxt, prob, model.terminal)
+    shape = (model.n_states, model.n_joint, nxt.shape[1])
+    v = np.zeros(model.n_joint * model.n_states)
+    for _ in range(max_iterations):  # contraction: stops once a sweep changes no value by more than tol
+        qv = reward + gamma * (matrix @ v)
+        new = qv.reshape(shape).max(axis=2).T.ravel()
+        if np.abs(new - v).max() <= tol:
+            break
+        v = new
+    return qv.reshape(shape)
+
+
+def _fewest_steps(model: CentralizedModel, intended: np.ndarray, allowed: np.ndarray | None) -> int | None:
+    """Breadth-first over (joint cell, q) without slip, taking the ``allowed (n_q, J, A)`` actions."""
+    seen = np.zeros((model.n_states, model.n_joint), dtype=bool)
+    q, j = np.array([model.q_start]), np.array([model.start])
+    seen[q, j] = True
+    for depth in range(1, model.n_joint * model.n_states + 1):
+        mask = np.ones((j.size, intended.shape[1]), dtype=bool) if allowed is None else allowed[q, j]
+        rows, acts = np.nonzero(mask)
+        nj = intended[j[rows], acts]
+        nq = model.next_q[q[rows], nj]
+        if model.accepting[nq].any():
+            return depth
+        fresh = ~seen[nq, nj] & ~model.terminal[nq]
+        key = np.unique(nq[fresh] * model.n_joint + nj[fresh])
+        if key.size == 0:
+            return None
+        q, j = np.divmod(key, model.n_joint)
+        seen[q, j] = True
+    return None  # pragma: no cover
+
+
+def _rollout(model: CentralizedModel, intended: np.ndarray, policy: np.ndarray) -> int | None:
+    q, j = model.q_start, model.start
+    for t in range(1, model.horizon + 1):  # one trajectory, one step per iteration
+        j = int(intended[j, policy[q, j]])
+        q = int(model.next_q[q, j])
+        if model.accepting[q]:
+            return t
+        if model.terminal[q]:
+            return None
+    return None
+
+
+def _satisfaction(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, policy: np.ndarray | None) -> float:
+    """Probability of acceptance within the step cap from the start: of ``policy (n_q, J)``, or the largest."""
+    matrix, _, accept = _operators(model, nxt, prob, model.terminal | model.accepting)
+    shape = (model.n_states, model.n_joint, nxt.shape[1])
+    p = np.zeros(model.n_joint * model.n_states)
+    for _ in range(model.horizon):  # backward induction, one step of the cap per sweep
+        value = (accept + matrix @ p).reshape(shape)
+        best = value.max(axis=2) if policy is None else np.take_along_axis(value, policy[:, :, None], 2)[:, :, 0]
+        p = best.T.ravel()
+    return float(np.clip(p[model.start * model.n_states + model.q_start], 0.0, 1.0))
+
+
+def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9) -> Alignment:
+    """Exact check of the model's reward design at discount ``gamma`` (see the module docstring)."""
+    nxt, prob, intended = model.joint_transitions()
+    qv = _q_values(model, nxt, prob, float(gamma))
+    best = qv.max(axis=2, keepdims=True)
+    allowed = qv >= best - rtol * max(1.0, float(np.abs(qv).max()))
+    policy = allowed.argmax(axis=2)  # the lowest-index maximizing joint action
+    optimum = _fewest_steps(model, intended, None)
+    reward_best = _fewest_steps(model, intended, allowed)
+    slip = any(p.shape[2] > 1 for p in model.probabilities)
+    return Alignment(
+        checked=True, aligned=reward_best is not None and reward_best == optimum,
+        reward_optimal_makespan=reward_best, greedy_makespan=_rollout(model, intended, policy),
+        optimal_makespan=optimum,
+        satisfaction_probability=_satisfaction(model, nxt, prob, policy) if slip else None,
+        max_satisfaction_probability=_satisfaction(model, nxt, prob, None) if slip else None,
+        gamma=float(gamma), mode=model.mode,
+    )
+
+
+def alignment_for(product: Any, gamma: float, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> Alignment:
+    """:func:`check_alignment` of a product, or an unchecked :class:`Alignment` when it is too large."""
+    model = CentralizedModel.from_product(product, max_entries=max_entries)
+    if model is None:
+        return Alignment(checked=False, gamma=float(gamma), mode=str(product.game.scenario.reward.mode),
+                         reason=f"centralized product larger than {max_entries:,} entries")
+    return check_alignment(model, gamma)

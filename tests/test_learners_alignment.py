@@ -1,0 +1,92 @@
+"""The reward-alignment check: exact value iteration on the centralized product against the spec's optimum."""
+
+from __future__ import annotations
+
+import json
+import re
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from learners import GridGame, Product, load_scenario, parse_scenario
+from learners.alignment import CentralizedModel, alignment_for, check_alignment
+from learners.analysis import optimal_makespan
+from learners.settings import RewardSettings
+from tlkit.cli import main
+
+
+def _product(name="paper", mode="dense", **changes):
+    return Product(GridGame(load_scenario(name).with_changes(reward=RewardSettings(mode), **changes)))
+
+
+def test_the_dense_reward_is_misaligned_on_the_paper_layout_at_gamma_095_not_at_08():
+    model = CentralizedModel.from_product(_product())
+    high = check_alignment(model, gamma=0.95)
+    assert (high.aligned, high.reward_optimal_makespan, high.optimal_makespan) == (False, 10, 9)
+    assert high.greedy_makespan == 10
+    assert high.text() == "misaligned: reward-optimal makespan 10, optimal 9 (dense reward, gamma 0.95)"
+    low = check_alignment(model, gamma=0.8)
+    assert (low.aligned, low.reward_optimal_makespan, low.greedy_makespan) == (True, 9, 9)
+
+
+def test_the_sparse_reward_is_aligned_and_the_optimum_matches_breadth_first_search():
+    product = _product(mode="sparse")
+    result = alignment_for(product, 0.95)
+    assert result.aligned and result.optimal_makespan == optimal_makespan(product) == 9
+    assert result.satisfaction_probability is None  # no slip: no probability to compare
+
+
+def test_joint_index_has_agent_0_most_significant():
+    product = _product()
+    model = CentralizedModel.from_product(product)
+    nxt, prob, intended = model.joint_transitions()
+    game = product.game
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        cells = rng.choice(np.flatnonzero(~np.isin(np.arange(game.n_cells), list(game.scenario.obstacle_cells))), 2)
+        actions = rng.integers(0, 4, 2)
+        joint = cells[0] * game.n_cells + cells[1]
+        moved = game.moves[cells, actions]
+        assert intended[joint, actions[0] * 4 + actions[1]] == moved[0] * game.n_cells + moved[1]
+        assert nxt[joint, actions[0] * 4 + actions[1], 0] == moved[0] * game.n_cells + moved[1]
+    assert np.allclose(prob.sum(axis=2), 1.0)
+
+
+CORRIDOR = {
+    "name": "corridor", "seeds": [0],
+    "grid": {"width": 3, "height": 1, "slip": 0.5},
+    "sites": {"a": [0, 2]},
+    "agents": [{"name": "R", "start": [0, 0], "capabilities": ["a"]}],
+    "spec": {"formula": "F a"},
+    "reward": {"mode": "sparse"},
+    "learning": {"horizon": 2},
+}
+
+
+def test_satisfaction_probability_with_slip_by_hand():
+    # Two moves right are needed within the cap of 2; each succeeds with 1 - 0.5 + 0.5 / 4 = 0.625.
+    result = alignment_for(Product(GridGame(parse_scenario(CORRIDOR))), 0.9)
+    assert result.max_satisfaction_probability == pytest.approx(0.625 ** 2)
+    assert result.satisfaction_probability == pytest.approx(0.625 ** 2)
+    assert result.aligned and result.optimal_makespan == 2
+
+
+def test_too_large_a_product_is_not_checked():
+    result = alignment_for(_product(), 0.95, max_entries=1000)
+    assert not result.checked and result.aligned is None
+    assert result.text() == "not checked (centralized product larger than 1,000 entries)"
+
+
+def test_train_warns_and_records_a_misaligned_reward(tmp_path, capsys):
+    paper = (resources.files("learners") / "scenarios" / "paper.toml").read_text()
+    path = tmp_path / "dense.toml"
+    path.write_text(re.sub(r'(?m)^mode = "\w+"', 'mode = "dense"', paper))
+    out = tmp_path / "run"
+    assert main(["train", str(path), "--algo", "centralized", "--seeds", "1", "--episodes", "50", "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "warning: the reward design is misaligned with the spec: misaligned: reward-optimal makespan 10, " \
+           "optimal 9 (dense reward, gamma 0.95)" in captured.err
+    assert "reward alignment (exact, centralized product): misaligned" in captured.out
+    record = json.loads((out / "summary.json").read_text())["alignment"]
+    assert record["checked"] and record["aligned"] is False and record["reward_optimal_makespan"] == 10

@@ -1,0 +1,120 @@
+"""Reward settings and hyper-parameters: exploration schedules and validation on construction."""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from importlib import resources
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from learners.scenario import load_scenario, parse_scenario
+from learners.settings import Hyperparameters, RewardSettings
+from tlkit.errors import ScenarioError
+
+PAPER = tomllib.loads((resources.files("learners") / "scenarios" / "paper.toml").read_text())
+
+
+def _linear(**kw):
+    return Hyperparameters(epsilon_schedule="linear", epsilon_rate=None, **kw)
+
+
+def test_constant_schedule_is_its_start():
+    hp = Hyperparameters(epsilon_schedule="constant", epsilon_start=0.3, epsilon_end=None, epsilon_rate=None)
+    assert hp.epsilons(4).tolist() == [0.3, 0.3, 0.3, 0.3]
+    assert hp.epsilon_text() == "constant: eps_k = 0.3"
+
+
+def test_linear_schedule_reaches_end_after_decay_episodes():
+    hp = _linear(epsilon_start=1.0, epsilon_end=0.2, epsilon_decay_episodes=4)
+    np.testing.assert_allclose(hp.epsilons(7), [1.0, 0.8, 0.6, 0.4, 0.2, 0.2, 0.2])
+
+
+def test_exponential_schedule_is_a_per_episode_rate_with_a_floor():
+    hp = Hyperparameters(epsilon_start=1.0, epsilon_end=0.05, epsilon_rate=0.99)
+    eps = hp.epsilons(400)
+    np.testing.assert_allclose(eps[:3], [1.0, 0.99, 0.99 ** 2])
+    assert eps[298] == pytest.approx(max(0.05, 0.99 ** 298)) and eps[-1] == 0.05
+    assert hp.epsilon_text() == "exponential: eps_k = max(0.05, 1 * 0.99^k)"
+
+
+def test_exponential_with_zero_end_stays_geometric():
+    eps = Hyperparameters(epsilon_start=0.5, epsilon_end=0.0, epsilon_rate=0.5).epsilons(5)
+    np.testing.assert_allclose(eps, [0.5, 0.25, 0.125, 0.0625, 0.03125])
+
+
+@given(st.floats(0, 1), st.floats(0, 1), st.floats(0.01, 1), st.integers(1, 300))
+def test_exponential_matches_its_equation(start, end, rate, n):
+    eps = Hyperparameters(epsilon_start=start, epsilon_end=end, epsilon_rate=rate).epsilons(n)
+    for k in (0, n // 2, n - 1):
+        assert eps[k] == pytest.approx(max(end, start * rate ** k), rel=1e-12, abs=1e-300)
+    assert (np.diff(eps) <= 1e-15).all() or start < end
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"alpha": 7}, "alpha"), ({"alpha": 0.0}, "alpha"), ({"gamma": 2}, "gamma"), ({"gamma": 1.0}, "gamma"),
+    ({"horizon": 0}, "horizon"), ({"episodes": 0}, "episodes"), ({"episodes": 2.5}, "episodes"),
+    ({"q_init": math.nan}, "q_init"), ({"q_init_noise": -1.0}, "q_init_noise"), ({"memory_budget": 0}, "memory_budget"),
+    ({"epsilon_start": 1.5}, "epsilon_start"), ({"epsilon_schedule": "cosine"}, "epsilon_schedule"),
+    ({"epsilon_rate": 0.0}, "epsilon_rate"), ({"epsilon_rate": None}, "epsilon_rate"),
+    ({"epsilon_decay_episodes": 10}, "epsilon_decay_episodes"),
+    ({"epsilon_schedule": "linear", "epsilon_decay_episodes": 9}, "epsilon_rate"),
+    ({"epsilon_schedule": "linear", "epsilon_rate": None}, "epsilon_decay_episodes"),
+    ({"epsilon_schedule": "constant", "epsilon_rate": None}, "epsilon_end"),
+])
+def test_hyperparameters_refuse_bad_fields_by_name(kwargs, field):
+    with pytest.raises(ScenarioError, match=f"^{field}: "):
+        Hyperparameters(**kwargs)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"mode": "bogus", "threshold": -3.0}, "mode"), ({"threshold": -3.0}, "threshold"), ({"threshold": 1.5}, "threshold"),
+    ({"metric": "taxi"}, "metric"), ({"rho_max": 0.0}, "rho_max"), ({"rho_max": math.inf}, "rho_max"),
+])
+def test_reward_settings_refuse_bad_fields_by_name(kwargs, field):
+    with pytest.raises(ScenarioError, match=f"^{field}: "):
+        RewardSettings(**kwargs)
+
+
+def test_with_changes_validates_too():
+    paper = load_scenario("paper")
+    with pytest.raises(ScenarioError, match="^alpha: "):
+        paper.with_changes(alpha=7)
+    assert paper.with_changes(gamma=0.8).learning_for("centralized").gamma == 0.8
+
+
+def _parse(epsilon, algo_epsilon=None):
+    data = copy.deepcopy(PAPER)
+    data["learning"]["epsilon"] = epsilon
+    if algo_epsilon is not None:
+        data["learning"]["centralized"]["epsilon"] = algo_epsilon
+    return parse_scenario(data, source="t.toml")
+
+
+def test_schedule_keys_in_toml():
+    hp = _parse({"schedule": "exponential", "start": 1.0, "end": 0.0, "rate": 0.99}).learning
+    assert (hp.epsilon_schedule, hp.epsilon_end, hp.epsilon_rate) == ("exponential", 0.0, 0.99)
+    assert hp.to_dict()["epsilon"] == {"schedule": "exponential", "start": 1.0, "end": 0.0, "rate": 0.99}
+    cen = _parse({"schedule": "linear", "start": 1.0, "end": 0.05, "decay_episodes": 100},
+                 {"schedule": "constant", "start": 0.1}).learning_for("centralized")
+    assert cen.epsilons(2).tolist() == [0.1, 0.1]
+
+
+@pytest.mark.parametrize(("epsilon", "message"), [
+    ({"start": 1.0, "end": 0.0, "rate": 0.9}, "learning.epsilon.schedule: missing"),
+    ({"schedule": "exponential", "start": 1.0, "end": 0.0}, "learning.epsilon.rate: missing"),
+    ({"schedule": "exponential", "start": 1.0, "end": 0.1, "rate": 0.9, "decay_episodes": 5},
+     "learning.epsilon.decay_episodes: unknown key"),
+    ({"schedule": "linear", "start": 1.0, "end": 0.1}, "learning.epsilon.decay_episodes: missing"),
+    ({"schedule": "linear", "start": 1.0, "end": 0.1, "decay_episodes": 5, "rate": 0.9},
+     "learning.epsilon.rate: unknown key"),
+    ({"schedule": "constant", "start": 1.0, "end": 0.1}, "learning.epsilon.end: unknown key"),
+    ({"schedule": "exponential", "start": 1.0, "end": 0.1, "rate": 1.5}, "learning.epsilon.rate: must be in"),
+])
+def test_schedule_errors_name_the_key(epsilon, message):
+    with pytest.raises(ScenarioError, match=message):
+        _parse(epsilon)
