@@ -12,6 +12,7 @@ Example:
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -20,7 +21,7 @@ import numpy as np
 
 from tlkit.formula import atoms
 
-__all__ = ["Rollout", "optimal_makespan", "greedy_rollout", "automaton_trajectory", "stable_from",
+__all__ = ["Rollout", "optimal_makespan", "assignment_makespan", "greedy_rollout", "automaton_trajectory", "stable_from",
            "first_run_of", "run_metrics", "curve_bands", "median_ratio_interval", "RatioEstimate",
            "censored", "censored_median", "censored_quantiles", "censored_summary", "DEFAULT_MAX_BFS_STATES", "DEFAULT_CONVERGENCE_K", "RULES"]
 
@@ -71,6 +72,66 @@ def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> in
         seen[nxt] = True
         frontier = nxt[~product.trap[nxt % n_states]]
     return None  # pragma: no cover - the loop returns once every state is seen
+
+
+def assignment_makespan(product) -> int | None:
+    """The optimal makespan of a conjunction of ``F p`` tasks, by exact search over assignments.
+
+    Per agent, breadth-first search over (own cell, set of its tasks done) gives the fewest steps
+    to complete each subset of the tasks it can serve (en-route visits and multi-cell sites
+    included, the start cells read too); the makespan is the smallest, over every assignment of
+    tasks to capable agents, of the largest of those per-agent times. Agents move independently
+    and may share cells, so this is exact (deterministic moves). Returns None when the spec is not
+    a conjunction of ``F`` of propositions, or a task cannot be done.
+
+    Example:
+        >>> from learners import GridGame, Product, load_scenario
+        >>> assignment_makespan(Product(GridGame(load_scenario("paper"))))
+        9
+    """
+    from tlkit.formula import Eventually, Prop, conjuncts
+    from tlkit.parser import parse
+
+    parts = conjuncts(parse(product.game.scenario.spec))
+    if not all(isinstance(p, Eventually) and isinstance(p.arg, Prop) for p in parts):
+        return None
+    tasks = sorted({product.proposition_names.index(p.arg.name) for p in parts})
+    times = [_subset_times(product, i, tasks) for i in range(product.team.n_agents)]
+    best = None
+    for owners in itertools.product(*[np.flatnonzero(product.capable[:, t]) for t in tasks]):
+        masks = [0] * len(times)
+        for k, agent in enumerate(owners):  # bit k: task k is this agent's
+            masks[agent] |= 1 << k
+        span = max(times[i][m] for i, m in enumerate(masks))
+        best = span if best is None else min(best, span)
+    return None if best is None or best == np.iinfo(np.int64).max else int(best)
+
+
+def _subset_times(product, agent: int, tasks: list[int]) -> np.ndarray:
+    """``(2**len(tasks),)`` fewest steps for ``agent`` to have done each subset (int64 max: never)."""
+    mdp = product.team.agents[agent]
+    bits = product.team.agent_bits()[agent]
+    hits = np.zeros(mdp.n_states, dtype=np.int64)  # bit k: the state completes task k for this agent
+    for k, p in enumerate(tasks):
+        hits |= ((bits >> p) & 1) << k
+    never = np.iinfo(np.int64).max
+    depth = np.full((mdp.n_states, 1 << len(tasks)), -1, dtype=np.int64)
+    start = int(mdp.start)
+    cells, masks = np.array([start]), np.array([hits[start]])
+    depth[cells, masks] = 0
+    for d in range(1, depth.size + 1):  # breadth-first over nominal moves, one layer per step
+        nc = mdp.nominal[cells].ravel()
+        nm = np.repeat(masks, mdp.n_actions) | hits[nc]
+        fresh = depth[nc, nm] < 0
+        key = np.unique(nc[fresh] * depth.shape[1] + nm[fresh])
+        if key.size == 0:
+            break
+        cells, masks = np.divmod(key, depth.shape[1])
+        depth[cells, masks] = d
+    reached = np.where(depth >= 0, depth, never).min(axis=0)  # per exact mask
+    subsets = np.arange(depth.shape[1])
+    # A subset is done once any superset mask is reached.
+    return np.array([reached[(subsets & s) == s].min() for s in subsets])
 
 
 def _successors(frontier: np.ndarray, team, product, bits: tuple[np.ndarray, ...], block: int = 1 << 15) -> np.ndarray:

@@ -90,3 +90,14 @@ def test_train_warns_and_records_a_misaligned_reward(tmp_path, capsys):
     assert "reward alignment (exact, centralized product): misaligned" in captured.out
     record = json.loads((out / "summary.json").read_text())["alignment"]
     assert record["checked"] and record["aligned"] is False and record["reward_optimal_makespan"] == 10
+
+
+def test_train_reward_option_overrides_the_scenario(tmp_path, capsys):
+    out = tmp_path / "dense"
+    assert main(["train", "paper", "--algo", "semi", "--reward", "dense", "--seeds", "1", "--episodes", "20",
+                 "-o", str(out)]) == 0
+    assert json.loads((out / "summary.json").read_text())["reward"]["mode"] == "dense"
+    assert "misaligned" in capsys.readouterr().err
+    assert main(["train", "paper", "--reward", "bogus", "-o", str(tmp_path / "x")]) == 2
+    assert "--reward: must be one of dense, sparse, found 'bogus'" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

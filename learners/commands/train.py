@@ -34,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--convergence-k", type=positive_int, default=20, metavar="K",
                         help="K of the K-rule: converged at the first of K consecutive successful greedy checks "
                              "(default 20)")
+    parser.add_argument("--reward", metavar="MODE",
+                        help="reward design, overriding the scenario's [reward] mode (learners.settings.REWARD_MODES: "
+                             "dense, sparse)")
     parser.add_argument("-o", "--output", required=True, metavar="RUNDIR", help="run directory to write")
 
 
@@ -43,6 +46,15 @@ def run(args: argparse.Namespace) -> int:
     from tlkit.progress import Progress
 
     scenario = load_scenario(args.scenario)
+    if args.reward is not None:
+        from dataclasses import replace
+
+        from learners.settings import REWARD_MODES
+        from tlkit.errors import ScenarioError
+
+        if args.reward not in REWARD_MODES:
+            raise ScenarioError(f"--reward: must be one of {', '.join(REWARD_MODES)}, found {args.reward!r}")
+        scenario = scenario.with_changes(reward=replace(scenario.reward, mode=args.reward))
     budget = args.memory_budget  # bytes already: the option's type (tlkit.commands.arguments.byte_size)
     seeds = list(range(args.seeds)) if args.seeds is not None else None
     summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,

@@ -1,0 +1,44 @@
+"""The exact optimal makespan of F-conjunctions by assignment search agrees with breadth-first search."""
+
+from __future__ import annotations
+
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from learners import GridGame, Product, load_scenario, parse_scenario
+from learners.analysis import assignment_makespan, optimal_makespan
+
+
+@st.composite
+def scenarios(draw):
+    width, height = draw(st.integers(2, 4)), draw(st.integers(1, 3))
+    cells = [[r, c] for r in range(height) for c in range(width)]
+    n_sites = draw(st.integers(1, 3))
+    names = ["a", "b", "c"][:n_sites]
+    sites = {name: draw(st.sampled_from(cells)) for name in names}
+    agents = []
+    for i in range(draw(st.integers(1, 2))):
+        caps = draw(st.lists(st.sampled_from(names), min_size=1, max_size=n_sites, unique=True))
+        agents.append({"name": f"R{i}", "start": draw(st.sampled_from(cells)), "capabilities": caps})
+    assume(set(names) <= {c for a in agents for c in a["capabilities"]})
+    return {"name": "random", "seeds": [0], "grid": {"width": width, "height": height}, "sites": sites,
+            "agents": agents, "spec": {"formula": " & ".join(f"F {n}" for n in names)},
+            "reward": {"mode": "sparse"}, "learning": {"horizon": 30}}
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(scenarios())
+def test_assignment_search_matches_breadth_first_search(data):
+    try:
+        product = Product(GridGame(parse_scenario(data)))
+    except Exception as error:  # the start already accepting: nothing to compare
+        assume("already at the start" not in str(error))
+        raise
+    assert assignment_makespan(product) == optimal_makespan(product)
+
+
+def test_three_agents_optimum_and_non_conjunctions():
+    product = Product(GridGame(load_scenario("three-agents")))
+    assert assignment_makespan(product) == optimal_makespan(product) == 7
+    other = load_scenario("paper").with_changes(spec="F a & (F b | F c)")
+    assert assignment_makespan(Product(GridGame(other))) is None
