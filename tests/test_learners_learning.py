@@ -273,7 +273,10 @@ def test_paper_tables_unchanged_by_the_team_model(algo, mode):
 
 
 def test_three_agent_tables_unchanged_by_the_team_model():
-    result = learners.SemiDecentralizedQ(learners.GridGame(load_scenario("three-agents"))).train(seeds=[5], episodes=100)
+    # When the reference was written, epsilon decayed over 80% of the episodes trained (here 100): an
+    # implicit default that no longer exists; three-agents.toml now states its 3,200.
+    three = load_scenario("three-agents").with_changes(epsilon_decay_episodes=80)
+    result = learners.SemiDecentralizedQ(learners.GridGame(three)).train(seeds=[5], episodes=100)
     assert_array_equal(result.tables, REFERENCE["three_semi_tables"])
     assert_array_equal(result.episode_steps, REFERENCE["three_semi_steps"])
     assert_array_equal(result.greedy_makespan, REFERENCE["three_semi_greedy"])
