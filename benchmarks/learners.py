@@ -13,7 +13,13 @@ Prints tables; not a timed test. Run from the repository root:
    stable optimality, and the experience ratio centralized / semi (median env steps to
    stable optimality) with a bootstrap 95% interval over seeds.
 3. Scaling: table size and time to a satisfying policy for 2, 3, 4 and 8 agents; the
-   centralized learner is refused where its tables exceed the memory budget.
+   centralized learner is refused where its tables exceed the memory budget; beside the semi
+   learner's greedy makespans, the exact optimal makespan (breadth-first over the product when it
+   fits, else the exact assignment search for conjunctions of F tasks).
+4. Study (``--only study``): reward design x CRM on/off x learner on ``paper`` (20 seeds each, the shipped
+   learning settings otherwise): seeds optimal, median [IQR] env steps to optimality under both
+   convergence rules (never-converged seeds censored), the reward-alignment check, and the
+   centralized / semi ratio of those medians with bootstrap intervals.
 
 ``--compare TREE`` measures the compiled kernels' throughput on ``paper`` (1 and 100 seeds,
 both learners) in another checkout of the repository and in this one, alternating rounds in
@@ -38,7 +44,15 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import learners  # noqa: E402
-from learners.analysis import censored_summary, median_ratio_interval, optimal_makespan, run_metrics  # noqa: E402
+from learners.alignment import alignment_for  # noqa: E402
+from learners.analysis import (  # noqa: E402
+    assignment_makespan,
+    censored_summary,
+    median_ratio_interval,
+    optimal_makespan,
+    run_metrics,
+)
+from learners.settings import RewardSettings  # noqa: E402
 from learners.training import format_bytes  # noqa: E402
 from tlkit.errors import BudgetExceededError  # noqa: E402
 
@@ -138,6 +152,29 @@ def throughput(quick: bool) -> None:
     print()
 
 
+def crm_cost(quick: bool) -> None:
+    """Time per env step with and without counterfactual updates (CRM), same seeds and episodes, medians of 3."""
+    base = learners.load_scenario("paper")
+    rows = []
+    for algo, cls in LEARNERS.items():
+        per_step = {}
+        for crm in (False, True):
+            product = learners.Product(learners.GridGame(base.with_changes(crm=crm)))
+            cls(product).train(seeds=[0], episodes=2)  # compile outside the timing
+            times = []
+            for _ in range(3):
+                result = cls(product).train(seeds=range(20), episodes=500 if quick else 2000)
+                times.append(result.seconds / result.env_steps)
+            per_step[crm] = float(np.median(times))
+        rows.append([algo, f"{per_step[False] * 1e9:,.0f}", f"{per_step[True] * 1e9:,.0f}",
+                     f"{per_step[True] / per_step[False]:.2f}x"])
+    n_live = int((~learners.Product(learners.GridGame(base)).terminal_states).sum())
+    print(f"## Cost of CRM per env step on paper ({n_live} non-terminal automaton states: each step also updates "
+          f"{n_live - 1} counterfactual entries per table; 20 seeds; greedy checks included)\n")
+    print(table(rows, ["learner", "ns per env step, CRM off", "ns per env step, CRM on", "ratio"]))
+    print()
+
+
 def _iqr(values: list) -> str:
     return censored_summary(values)
 
@@ -169,11 +206,21 @@ def reproduction(quick: bool) -> None:
     print()
 
 
+def exact_optimum(product) -> tuple[int | None, str]:
+    """The optimal makespan and how it was found."""
+    found = optimal_makespan(product, max_states=5_000_000)
+    if found is not None:
+        return found, "BFS"
+    found = assignment_makespan(product)
+    return found, "assignment" if found is not None else "-"
+
+
 def scaling(quick: bool) -> None:
     rows = []
     for name in ("paper", "three-agents", "four-agents", "eight-agents"):
         scenario = learners.load_scenario(name)
         product = learners.Product(learners.GridGame(scenario))
+        optimum, how = exact_optimum(product)
         for algo, cls in LEARNERS.items():
             learner = cls(product)
             seeds = list(range(5 if quick else 20))
@@ -187,17 +234,20 @@ def scaling(quick: bool) -> None:
                              f"refused: {format_bytes(learner.table_bytes(1))} per seed > "
                              f"{format_bytes(learner.memory_budget)}", "-", "-", "-"])
                 continue
-            m = run_metrics(result, None)
+            m = run_metrics(result, optimum)
             steps = [s for s in m["steps_to_satisfy"] if s is not None]
             per_seed_rate = result.env_steps_per_second / len(seeds)
             seconds = f"{np.median(steps) / per_seed_rate:.3f}" if steps else "-"
+            greedy = [g for g in m["greedy_makespan"] if g is not None]
+            spans = ", ".join(f"{v} ({greedy.count(v)})" for v in sorted(set(greedy))) or "-"
             rows.append([name, scenario.n_agents, algo, f"{learner.table_entries:,}",
-                         f"{sum(g is not None for g in m['greedy_makespan'])}/{len(seeds)} satisfied",
-                         _iqr(m["episodes_to_satisfy"]), _iqr(m["steps_to_satisfy"]), seconds])
-    print("## Scaling: table size and time to a satisfying policy (median [IQR] over seeds; seconds = median "
-          "steps to satisfy / per-seed throughput)\n")
-    print(table(rows, ["scenario", "agents", "learner", "table entries", "outcome", "episodes to satisfy",
-                       "steps to satisfy", "seconds to satisfy"]))
+                         f"{len(greedy)}/{len(seeds)} satisfied", f"{optimum} ({how})", spans,
+                         f"{sum(g == optimum for g in greedy)}/{len(seeds)}",
+                         _iqr(m["steps_to_satisfy"]), seconds])
+    print("## Scaling: table size, greedy makespans beside the exact optimum, and time to a satisfying policy "
+          "(median [IQR] over seeds; seconds = median steps to satisfy / per-seed throughput)\n")
+    print(table(rows, ["scenario", "agents", "learner", "table entries", "outcome", "optimal makespan",
+                       "greedy makespans (seeds)", "optimal", "steps to satisfy", "seconds to satisfy"]))
     print()
 
 
@@ -237,17 +287,85 @@ def compare(other: str, rounds: int) -> None:
     print()
 
 
+#: The reward designs of the study (name -> settings; threshold and metric as shipped).
+DESIGNS = {
+    "dense (paper, eq. 3.10)": RewardSettings("dense"),
+    "indicator": RewardSettings("indicator"),
+    "sparse": RewardSettings("sparse"),
+    "sparse + step 0.05": RewardSettings("sparse", step_cost=0.05),
+    "sparse + automaton shaping": RewardSettings("sparse", shaping="automaton"),
+}
+#: CRM off and on.
+CRM = ((("crm", False),), (("crm", True),))
+
+
+def study_runs(designs: dict, seeds: list[int], episodes: int | None, variants=((),)) -> list[dict]:
+    """Train every design x variant x learner on paper; one record per training."""
+    base = learners.load_scenario("paper")
+    records = []
+    for label, reward in designs.items():
+        for variant in variants:
+            scenario = base.with_changes(reward=reward, **dict(variant))
+            product = learners.Product(learners.GridGame(scenario))
+            optimal = optimal_makespan(product)
+            for algo, cls in LEARNERS.items():
+                learner = cls(product)
+                result = learner.train(seeds=seeds, episodes=episodes)
+                records.append({"design": label, "variant": dict(variant), "algo": algo,
+                                "metrics": run_metrics(result, optimal), "optimal": optimal,
+                                "alignment": alignment_for(product, learner.hyperparameters.gamma),
+                                "seconds": result.seconds, "env_steps": result.env_steps})
+    return records
+
+
+def study_table(records: list[dict]) -> str:
+    """Markdown: one row per design x variant x learner, then the ratio columns on the semi row."""
+    rows = []
+    by_key = {(r["design"], str(r["variant"]), r["algo"]): r for r in records}
+    for r in records:
+        m, n = r["metrics"], len(r["metrics"]["greedy_makespan"])
+        hits = sum(g == r["optimal"] for g in m["greedy_makespan"])
+        ratio = {"stable": "", "k": ""}
+        if r["algo"] == "semi":
+            cen = by_key[(r["design"], str(r["variant"]), "centralized")]["metrics"]
+            for rule, suffix in (("stable", ""), ("k", "_k")):
+                key = f"steps_to_optimal{suffix}"
+                ratio[rule] = median_ratio_interval(cen[key], m[key], seed=2024).text()
+        variant = ", ".join(f"{k} {v}" for k, v in r["variant"].items()) or "-"
+        rows.append([r["design"], variant, r["algo"], f"{hits}/{n}", censored_summary(m["steps_to_optimal"]),
+                     censored_summary(m["steps_to_optimal_k"]), ratio["stable"], ratio["k"],
+                     "yes" if r["alignment"].aligned else ("no" if r["alignment"].checked else "-")])
+    header = ["reward design", "variant", "learner", "seeds optimal", "env steps to optimal, stable",
+              f"env steps to optimal, first {records[0]['metrics']['convergence_k']} in a row",
+              "centralized / semi, stable", "centralized / semi, K-rule", "aligned"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def study(quick: bool) -> None:
+    seeds = list(range(5 if quick else 20))
+    began = time.perf_counter()
+    records = study_runs(DESIGNS, seeds, 2000 if quick else None, CRM)
+    print(f"## Study on paper: reward design x learner, {len(seeds)} seeds each, shipped learning settings "
+          f"otherwise (median [IQR] env steps; never-converged seeds censored; ratio = centralized / semi of the "
+          f"medians, 95% bootstrap interval)\n")
+    print(study_table(records))
+    print(f"\n({time.perf_counter() - began:.0f} s)\n")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer seeds and episodes")
-    parser.add_argument("--only", choices=("throughput", "reproduction", "scaling"))
+    parser.add_argument("--only", choices=("throughput", "crm", "reproduction", "scaling", "study"))
     parser.add_argument("--compare", metavar="TREE", help="kernel throughput of another checkout beside this one")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds of --compare (default 3)")
     args = parser.parse_args()
     if args.compare:
         compare(args.compare, args.rounds)
         return 0
-    for name, part in (("throughput", throughput), ("reproduction", reproduction), ("scaling", scaling)):
+    for name, part in (("throughput", throughput), ("crm", crm_cost), ("reproduction", reproduction),
+                       ("scaling", scaling), ("study", study)):
         if args.only in (None, name):
             part(args.quick)
     return 0

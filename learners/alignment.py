@@ -33,10 +33,12 @@ Example:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
+
+from learners.rewards import potential, transition_table
 
 __all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "DEFAULT_MAX_ENTRIES"]
 
@@ -53,7 +55,10 @@ class CentralizedModel:
         probabilities: per agent, ``(C_i, A_i, K_i)``: their probabilities (rows sum to 1).
         intended: per agent, ``(C_i, A_i)``: the cell the action leads to without slip.
         next_q: ``(n_q, J)`` automaton state after entering joint cell ``j`` from state ``q``.
-        reward: ``(n_q, J)`` global reward of entering joint cell ``j`` from state ``q``.
+        reward_cells: ``(n_q, J)`` the part of the global reward of entering joint cell ``j`` from ``q``
+            that depends on the cells (dense: the guard's robustness; else 0).
+        reward_states: ``(n_q, n_q)`` the part that depends on ``(q, q')`` only, shaping excluded.
+        potential: ``(n_q,)`` the shaping potential ``Phi``, or None (:mod:`learners.rewards`).
         terminal, accepting: ``(n_q,)`` bool.
         start: joint index of the start cells; ``q_start``: the automaton state there.
         horizon: the step cap; ``mode``: the reward design's name (for messages).
@@ -63,13 +68,22 @@ class CentralizedModel:
     probabilities: tuple[np.ndarray, ...]
     intended: tuple[np.ndarray, ...]
     next_q: np.ndarray
-    reward: np.ndarray
+    reward_cells: np.ndarray
+    reward_states: np.ndarray
+    potential: np.ndarray | None
     terminal: np.ndarray
     accepting: np.ndarray
     start: int
     q_start: int
     horizon: int
     mode: str
+
+    def reward(self, gamma: float) -> np.ndarray:
+        """``(n_q, J)`` global reward of entering joint cell ``j`` from ``q`` at discount ``gamma``."""
+        table = self.reward_states
+        if self.potential is not None:
+            table = table + gamma * self.potential[None, :] - self.potential[:, None]
+        return self.reward_cells + np.take_along_axis(table, self.next_q, axis=1)
 
     @property
     def cells(self) -> tuple[int, ...]:
@@ -94,29 +108,29 @@ class CentralizedModel:
 
     @classmethod
     def from_product(cls, product: Any, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> CentralizedModel | None:
-        """The adapter for a :class:`~learners.Product` (None when larger than ``max_entries``)."""
-        game = product.game
-        n, n_cells, slip = game.n_agents, game.n_cells, float(game.slip)
-        joint = n_cells ** n
-        outcomes = 4 if slip > 0 else 1
-        if joint * product.n_states * 4 ** n * outcomes ** n > max_entries:
+        """The adapter for a :class:`~learners.Product` on its team (None when larger than ``max_entries``)."""
+        team, game = product.team, product.game
+        per_agent = [_padded(agent) for agent in team.agents]
+        outcomes = math.prod(s.shape[2] for s, _ in per_agent)
+        joint = team.n_joint_states
+        if joint * product.n_states * team.n_joint_actions * outcomes > max_entries:
             return None
-        moves = np.asarray(game.moves)
-        if slip > 0:  # the chosen move with 1 - slip, else each of the 4 uniformly (learners.grid)
-            succ = np.broadcast_to(moves[:, None, :], (n_cells, 4, 4))
-            prob = np.broadcast_to(np.eye(4) * (1 - slip) + slip / 4, (n_cells, 4, 4))
-        else:
-            succ, prob = moves[:, :, None], np.ones((n_cells, 4, 1))
-        cells = np.stack(np.unravel_index(np.arange(joint), (n_cells,) * n), axis=1)
+        cells = team.joint_states(np.arange(joint))
         q = np.repeat(np.arange(product.n_states), joint)
         tiled = np.tile(cells, (product.n_states, 1))
         shape = (product.n_states, joint)
+        settings = game.scenario.reward
+        plain = replace(settings, shaping="none")
+        dense = product.guard_robustness(q, tiled).reshape(shape) if settings.mode == "dense" else np.zeros(shape)
         return cls(
-            successors=(succ,) * n, probabilities=(prob,) * n, intended=(moves,) * n,
-            next_q=product.advance(q, tiled).reshape(shape), reward=product.global_reward(q, tiled).reshape(shape),
+            successors=tuple(s for s, _ in per_agent), probabilities=tuple(p for _, p in per_agent),
+            intended=tuple(np.asarray(agent.nominal) for agent in team.agents),
+            next_q=product.advance(q, tiled).reshape(shape), reward_cells=dense,
+            reward_states=transition_table(product, plain, 0.0),
+            potential=potential(product) if settings.shaping == "automaton" else None,
             terminal=np.asarray(product.terminal_states), accepting=np.asarray(product.accepting),
-            start=int(np.ravel_multi_index(tuple(game.start), (n_cells,) * n)), q_start=int(product.q_start),
-            horizon=int(game.scenario.horizon), mode=str(game.scenario.reward.mode),
+            start=int(team.joint_index(team.start[None, :])[0]), q_start=int(product.q_start),
+            horizon=int(game.scenario.horizon), mode=settings.name(),
         )
 
     def joint_transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,6 +145,20 @@ class CentralizedModel:
             prob = (prob[:, None, :, None, :, None] * p[None, :, None, :, None, :]).reshape(nxt.shape)
             intended = (intended[:, None, :, None] * c + moves[None, :, None, :]).reshape(nxt.shape[:2])
         return nxt, prob, intended
+
+
+def _padded(agent: Any) -> tuple[np.ndarray, np.ndarray]:
+    """An agent's sparse rows as ``(S, A, K)`` successors and probabilities, padded with probability 0."""
+    lengths = np.diff(agent.indptr)
+    k = int(lengths.max())
+    rows = np.repeat(np.arange(lengths.size), lengths)
+    slot = np.arange(rows.size) - np.repeat(agent.indptr[:-1], lengths)
+    succ = np.zeros((lengths.size, k), dtype=np.int64)
+    prob = np.zeros((lengths.size, k))
+    succ[rows, slot] = agent.successors
+    prob[rows, slot] = agent.probabilities
+    shape = (agent.n_states, agent.n_actions, k)
+    return succ.reshape(shape), prob.reshape(shape)
 
 
 @dataclass(frozen=True, slots=True)
@@ -171,7 +199,7 @@ class Alignment:
         return asdict(self)
 
 
-def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop: np.ndarray):
+def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop: np.ndarray, gamma: float = 0.0):
     """Sparse ``(n_q J A) x (J n_q)`` matrix of ``prob`` to the next (cell, q) unless ``stop[q']``,
     and the ``(n_q J A,)`` expected immediate reward and probability of stopping at an accepting state."""
     from scipy import sparse
@@ -183,7 +211,7 @@ def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop:
     cols = (nxt[None] * n_q + nq).ravel()
     weight = np.broadcast_to(prob[None], nq.shape)
     matrix = sparse.csr_matrix(((weight * ~stop[nq]).ravel(), (rows, cols)), shape=(n_q * n_j * n_a, n_j * n_q))
-    reward = (weight * model.reward[:, nxt]).sum(axis=3)
+    reward = (weight * model.reward(gamma)[:, nxt]).sum(axis=3)
     accept = (weight * model.accepting[nq]).sum(axis=3)
     return matrix, reward.ravel(), accept.ravel()
 
@@ -191,7 +219,7 @@ def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop:
 def _q_values(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma: float,
               tol: float = 1e-12, max_iterations: int = 100_000) -> np.ndarray:
     """``(n_q, J, A)`` optimal action values of the discounted return (value iteration)."""
-    matrix, reward, _ = _operators(model, nxt, prob, model.terminal)
+    matrix, reward, _ = _operators(model, nxt, prob, model.terminal, gamma)
     shape = (model.n_states, model.n_joint, nxt.shape[1])
     v = np.zeros(model.n_joint * model.n_states)
     for _ in range(max_iterations):  # contraction: stops once a sweep changes no value by more than tol
@@ -272,6 +300,6 @@ def alignment_for(product: Any, gamma: float, *, max_entries: int = DEFAULT_MAX_
     """:func:`check_alignment` of a product, or an unchecked :class:`Alignment` when it is too large."""
     model = CentralizedModel.from_product(product, max_entries=max_entries)
     if model is None:
-        return Alignment(checked=False, gamma=float(gamma), mode=str(product.game.scenario.reward.mode),
+        return Alignment(checked=False, gamma=float(gamma), mode=product.game.scenario.reward.name(),
                          reason=f"centralized product larger than {max_entries:,} entries")
     return check_alignment(model, gamma)

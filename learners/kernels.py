@@ -39,7 +39,7 @@ __all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centrali
 #: (Few arrays: the tuple is passed to every helper, and each array field costs a copy per call.)
 KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
-    "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic",
+    "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -51,9 +51,17 @@ _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 
 
-def kernel_model(product, horizon: int) -> KernelModel:
-    """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels."""
+def kernel_model(product, horizon: int, *, gamma: float = 0.95, crm: bool = False) -> KernelModel:
+    """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
+
+    ``gamma`` enters the reward's shaping term (:func:`learners.rewards.transition_table`);
+    ``crm`` turns on counterfactual updates across automaton states.
+    """
+    from learners.rewards import transition_table
+
     g, f = product.guards, product.flat
+    table = transition_table(product, product.game.scenario.reward, float(gamma))
+    live = np.flatnonzero(~np.asarray(product.terminal_states)).astype(np.int64)
     flags = np.stack([product.terminal_states, product.accepting, product.trap])
     return KernelModel(
         np.stack([f.n_states, f.n_actions, f.row_offset, f.start]).astype(np.int64), f.indptr, f.successors,
@@ -61,6 +69,7 @@ def kernel_model(product, horizon: int) -> KernelModel:
         g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(flags),
         np.ascontiguousarray(product.weights, dtype=np.float64), int(product.q_start), float(product.rho_max),
         bool(product.dense), int(horizon), bool(f.indptr.size == f.successors.size + 1),
+        np.ascontiguousarray(table, dtype=np.float64), bool(crm), live,
     )
 
 
@@ -185,18 +194,26 @@ def _guard(m, q, rho, stack):
 
 
 @njit(cache=True)
-def _reward(m, q, cells, rho, stack):
-    """Eq. 3.10 at joint state ``cells`` from automaton state ``q``; returns (reward, next q)."""
-    _prop_rho(m, cells, rho)
-    nxt = m.delta[q, _valuation(rho)]
+def _reward_at(m, q, rho, valuation, stack):
+    """The global reward (:mod:`learners.rewards`) from automaton state ``q`` of a joint state with
+    proposition robustness ``rho`` and valuation ``valuation``; returns (reward, next q)."""
+    nxt = m.delta[q, valuation]
+    r = m.table[q, nxt]
     if m.dense:
-        return _guard(m, q, rho, stack), nxt
-    return (1.0 if (nxt != q and not m.flags[_TRAP, nxt]) else 0.0), nxt
+        r += _guard(m, q, rho, stack)
+    return r, nxt
+
+
+@njit(cache=True)
+def _reward(m, q, cells, rho, stack):
+    """The global reward of entering joint state ``cells`` from automaton state ``q``; returns (reward, next q)."""
+    _prop_rho(m, cells, rho)
+    return _reward_at(m, q, rho, _valuation(rho), stack)
 
 
 @njit(cache=True)
 def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
-    cells, new, mixed, act, loc, rho, stack = ws
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     n = cells.shape[0]
     cells[:] = m.agents[_START]
     q = m.q_start
@@ -217,12 +234,40 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
             target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
             Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
             totals[i] += r
+        if m.crm:
+            _semi_counterfactual(Q, s, m, alpha, gamma, ws, q)
         cells[:] = new
         q = q2
         steps += 1
         if done:
             break
     return steps
+
+
+@njit(cache=True)
+def _semi_counterfactual(Q, s, m, alpha, gamma, ws, q_real):
+    """CRM: the step's experience replayed from every other non-terminal automaton state."""
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
+    n = cells.shape[0]
+    for j in range(n + 1):  # robustness of each one-agent-moved state (rows 0..n-1) and of the new state (n)
+        mixed[:] = cells
+        if j == n:
+            mixed[:] = new
+        else:
+            mixed[j] = new[j]
+        _prop_rho(m, mixed, rho_mixed[j])
+        val_mixed[j] = _valuation(rho_mixed[j])
+    for k in range(m.live.shape[0]):
+        q = m.live[k]
+        if q == q_real:
+            continue
+        r_global, q2 = _reward_at(m, q, rho_mixed[n], val_mixed[n], stack)
+        done = m.flags[_TERMINAL, q2]
+        for i in range(n):
+            r_local = _reward_at(m, q, rho_mixed[i], val_mixed[i], stack)[0]
+            r = m.weights[i] * r_global + (1.0 - m.weights[i]) * r_local
+            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
+            Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
 
 
 @njit(cache=True)
@@ -245,7 +290,7 @@ def _decode(joint, m, out):
 
 @njit(cache=True)
 def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
-    cells, new, mixed, act, loc, rho, stack = ws
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     cells[:] = m.agents[_START]
     q = m.q_start
     totals[:] = 0.0
@@ -261,6 +306,15 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
         Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
         totals[0] += r
+        if m.crm:  # CRM: the same step from every other non-terminal automaton state (rho is the new state's)
+            valuation = _valuation(rho)
+            for k in range(m.live.shape[0]):
+                qc = m.live[k]
+                if qc == q:
+                    continue
+                rc, qc2 = _reward_at(m, qc, rho, valuation, stack)
+                tc = rc if m.flags[_TERMINAL, qc2] else rc + gamma * _rowmax(Q[s, there, qc2], Q.shape[3])
+                Q[s, here, qc, joint] += alpha * (tc - Q[s, here, qc, joint])
         cells[:] = new
         here = there
         q = q2
@@ -273,7 +327,8 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
 @njit(cache=True)
 def _workspace(m, n):
     return (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
-            np.empty(n, np.float64), np.empty(m.agent_rho.shape[1], np.float64), np.empty(m.depth + 1, np.float64))
+            np.empty(n, np.float64), np.empty(m.agent_rho.shape[1], np.float64), np.empty(m.depth + 1, np.float64),
+            np.empty((n + 1, m.agent_rho.shape[1]), np.float64), np.empty(n + 1, np.int64))
 
 
 @njit(cache=True)

@@ -162,12 +162,14 @@ class Product:
         q = self._check_q(q, cells)
         return evaluate(self.guards, q, self.proposition_robustness(cells), rho_max=self.rho_max)
 
-    def global_reward(self, q: np.ndarray, new_cells: np.ndarray) -> np.ndarray:
-        """``(B,)`` eq. 3.10: dense guard robustness, or the sparse advance indicator."""
-        if self.dense:
-            return self.guard_robustness(q, new_cells)
-        nxt = self.advance(q, new_cells)
-        return ((nxt != q) & ~self.trap[nxt]).astype(np.float64)
+    def global_reward(self, q: np.ndarray, new_cells: np.ndarray, gamma: float | None = None) -> np.ndarray:
+        """``(B,)`` eq. 3.10 in the scenario's reward design (:mod:`learners.rewards`); ``gamma`` (default
+        the scenario's) enters only a shaping term."""
+        from learners.rewards import global_reward
+
+        scenario = self.game.scenario
+        gamma = scenario.learning.gamma if gamma is None else gamma
+        return global_reward(self, scenario.reward, gamma, q, new_cells)
 
     def local_rewards(self, q: np.ndarray, cells: np.ndarray, new_cells: np.ndarray) -> np.ndarray:
         """``(B, n)`` eq. 3.11: the global reward at the joint state where only agent j has moved."""

@@ -28,13 +28,15 @@ from learners.tomlcheck import Table, check_keys, choice, integer, number
 from tlkit.errors import ScenarioError
 
 __all__ = ["RewardSettings", "Hyperparameters", "parse_reward", "parse_learning", "parse_bytes",
-           "METRICS", "REWARD_MODES", "SCHEDULES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
+           "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
 #: shortest path around obstacles.
 METRICS = ("manhattan", "euclidean", "chebyshev", "geodesic")
-#: Reward designs (see :class:`RewardSettings`).
-REWARD_MODES = ("dense", "sparse")
+#: Reward designs (see :class:`RewardSettings` and :mod:`learners.rewards`).
+REWARD_MODES = ("dense", "sparse", "indicator")
+#: Potential-based shaping terms (:mod:`learners.rewards`).
+SHAPINGS = ("none", "automaton")
 #: Exploration schedules and the keys of ``[learning] epsilon`` each one takes.
 SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"),
              "exponential": ("start", "end", "rate")}
@@ -63,12 +65,16 @@ class RewardSettings:
 
     Attributes:
         mode: ``dense``: robustness of the progress guard ``D_phi^q`` at the new joint state;
-            ``sparse``: 1 when the automaton advances (to a non-trap state other than q), else 0.
+            ``sparse``: the drop in the automaton's level (distance to acceptance) when it advances to a
+            non-trap state, else 0; ``indicator``: 1 when it advances to a non-trap state, however many
+            levels (:mod:`learners.rewards` gives the equations).
         threshold: ``c`` in a site proposition's robustness ``c - distance``; in (0, 1], so that the
             proposition holds (robustness > 0) exactly when a capable agent is on the site.
         metric: distance from a cell to a site (one of :data:`METRICS`).
         rho_max: robustness of ``true`` in a guard; None means ``threshold`` (the largest value a
             proposition can reach), which keeps a ``true`` guard's reward on the scale of a site visit.
+        step_cost: ``c`` >= 0 subtracted from the global reward on every step.
+        shaping: ``none``, or ``automaton``: add ``gamma Phi(q') - Phi(q)`` with ``Phi = -V`` (Ng et al. 1999).
 
     Raises:
         ScenarioError: a field out of range, naming it.
@@ -78,8 +84,12 @@ class RewardSettings:
     threshold: float = 0.5
     metric: str = "manhattan"
     rho_max: float | None = None
+    step_cost: float = 0.0
+    shaping: str = "none"
 
     def __post_init__(self) -> None:
+        _check(_finite(self.step_cost) and self.step_cost >= 0, "step_cost", "a number >= 0", self.step_cost)
+        _check(self.shaping in SHAPINGS, "shaping", f"one of {', '.join(SHAPINGS)}", self.shaping)
         _check(self.mode in REWARD_MODES, "mode", f"one of {', '.join(REWARD_MODES)}", self.mode)
         _check(_finite(self.threshold) and 0 < self.threshold <= 1, "threshold", "a number in (0, 1]",
                self.threshold)
@@ -93,9 +103,19 @@ class RewardSettings:
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
-        if out["rho_max"] is None:
-            del out["rho_max"]
+        for key, default in (("rho_max", None), ("step_cost", 0.0), ("shaping", "none")):
+            if out[key] == default:
+                del out[key]
         return out
+
+    def name(self) -> str:
+        """``sparse``, ``sparse + step 0.05``, ``sparse + automaton shaping``: the design in a few words."""
+        parts = [self.mode]
+        if self.step_cost:
+            parts.append(f"step {self.step_cost:g}")
+        if self.shaping != "none":
+            parts.append(f"{self.shaping} shaping")
+        return " + ".join(parts)
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,6 +136,9 @@ class Hyperparameters:
         q_init_noise: if > 0, add uniform noise in [0, q_init_noise) drawn from the run's seed
             (Algorithm 1, line 2: "randomly initialized").
         memory_budget: largest total size in bytes of the Q-tables of one training call.
+        crm: counterfactual updates across automaton states (Toro Icarte et al., JAIR 2022): each
+            step's experience also updates the table at every other non-terminal automaton state,
+            with that state's reward and next automaton state.
 
     Raises:
         ScenarioError: a field out of range, or an epsilon field the schedule does not take or misses.
@@ -133,8 +156,10 @@ class Hyperparameters:
     q_init: float = 0.0
     q_init_noise: float = 0.0
     memory_budget: int = DEFAULT_MEMORY_BUDGET
+    crm: bool = False
 
     def __post_init__(self) -> None:
+        _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
         _check(_finite(self.alpha) and 0 < self.alpha <= 1, "alpha", "a number in (0, 1]", self.alpha)
         _check(_finite(self.gamma) and 0 < self.gamma < 1, "gamma", "a number in (0, 1)", self.gamma)
         _check(_whole(self.episodes) and self.episodes >= 1, "episodes", "an integer >= 1", self.episodes)
@@ -213,19 +238,22 @@ class Hyperparameters:
 
 
 def parse_reward(table: Table) -> RewardSettings:
-    check_keys(table, ("mode", "threshold", "metric", "rho_max"), required=())
+    check_keys(table, ("mode", "threshold", "metric", "rho_max", "step_cost", "shaping"), required=())
     rho_max = number(table, "rho_max", low=0.0, low_open=True) if "rho_max" in table else None
     return RewardSettings(
         mode=choice(table, "mode", REWARD_MODES, default="dense"),
         threshold=number(table, "threshold", default=0.5, low=0.0, high=1.0, low_open=True),
         metric=choice(table, "metric", METRICS, default="manhattan"),
         rho_max=rho_max,
+        step_cost=number(table, "step_cost", default=0.0, low=0.0),
+        shaping=choice(table, "shaping", SHAPINGS, default="none"),
     )
 
 
 #: Learners that may override the shared ``[learning]`` settings in ``[learning.ALGO]``.
 ALGOS = ("centralized", "semi")
-_LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget")
+_LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget",
+                  "crm")
 
 
 def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
@@ -287,8 +315,16 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         q_init=number(table, "q_init", default=0.0),
         q_init_noise=number(table, "q_init_noise", default=0.0, low=0.0),
         memory_budget=budget_bytes,
+        crm=_flag(table, "crm"),
     )
     return Hyperparameters(**fields, **_epsilon(table))
+
+
+def _flag(table: Table, key: str) -> bool:
+    value = table.data.get(key, False)
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{table.path(key)}: true or false is expected, found {value!r}")
+    return value
 
 
 def parse_bytes(value: Any) -> int:

@@ -183,7 +183,7 @@ class _RunState:
         self.seeds = seeds
         self.episodes = episodes
         hp = learner.hyperparameters
-        self.model = kernel_model(learner.product, hp.horizon)
+        self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.epsilons(episodes))
         width = learner.team.n_agents if learner.algo == "semi" else 1

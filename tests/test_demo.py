@@ -25,6 +25,7 @@ def test_demo_succeeds_and_writes_every_file(demo):
         "report.md", "automata/paper/fsa.json", "automata/paper/fsa.png", "automata/example3/fsa.svg",
         "runs/centralized/summary.json", "runs/semi/policy.npz", "runs/semi/curves.png",
         "runs/centralized/trajectory.png", "verify/semi-paper-slip/report.json",
+        "runs/ablation/dense-centralized/summary.json", "runs/ablation/sparse-semi/summary.json",
     ]:
         assert (out / relative).is_file(), relative
     assert sorted(p.stem for p in (out / "logs").iterdir()) == sorted(step.name for step in plan(
@@ -35,7 +36,7 @@ def test_report_has_every_section_and_figure(demo):
     _, out = demo
     text = (out / "report.md").read_text()
     headings = re.findall(r"^## (\d)\. ", text, flags=re.M)
-    assert headings == ["1", "2", "3", "4", "5"]
+    assert headings == ["1", "2", "3", "4", "5", "6"]
     for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
         assert (out / image).is_file(), image
     assert text.count("![") == 6
@@ -53,6 +54,17 @@ def test_report_numbers_come_from_the_files(demo):
     low, high = check["ci"]
     assert f"| semi | paper-slip | {check['episodes']:,} | {check['satisfied']:,} |" in text
     assert f"[{low:.6f}, {high:.6f}]" in text
+
+
+def test_report_diagnoses_the_papers_dense_reward(demo):
+    _, out = demo
+    text = (out / "report.md").read_text()
+    dense = json.loads((out / "runs/ablation/dense-centralized/summary.json").read_text())
+    assert dense["reward"]["mode"] == "dense" and dense["alignment"]["aligned"] is False
+    assert "misaligned: reward-optimal makespan 10, optimal 9 (dense reward, gamma 0.95)" in text
+    section = text.split("## 4. ", 1)[1].split("## 5. ", 1)[0]
+    assert section.count("| dense (paper, eq. 3.10) |") == 2 and section.count("| shipped |") == 2
+    assert "converged" in section and "env steps to optimality, first of 20 in a row" in section
 
 
 def test_report_lists_the_commands_that_reproduce_it(demo):

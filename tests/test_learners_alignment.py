@@ -99,5 +99,7 @@ def test_train_reward_option_overrides_the_scenario(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text())["reward"]["mode"] == "dense"
     assert "misaligned" in capsys.readouterr().err
     assert main(["train", "paper", "--reward", "bogus", "-o", str(tmp_path / "x")]) == 2
-    assert "--reward: must be one of dense, sparse, found 'bogus'" in capsys.readouterr().err
+    assert "--reward: must be one of dense, sparse, indicator, found 'bogus'" in capsys.readouterr().err
+    assert main(["train", "paper", "--step-cost", "-1", "-o", str(tmp_path / "x")]) == 2
+    assert "--step-cost: must be a number >= 0, found -1.0" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

@@ -250,6 +250,9 @@ def test_policy_files_round_trip_and_refuse_bad_input(tmp_path):
         policy.act(cells[:, :1], q)
 
 
+#: The paper scenario's learning settings when the reference was written.
+PAPER_BEFORE = {"gamma": 0.95, "epsilon_schedule": "linear", "epsilon_start": 1.0, "epsilon_end": 0.05,
+                "epsilon_decay_episodes": 4800, "epsilon_rate": None}
 REFERENCE = np.load(__import__("pathlib").Path(__file__).parent / "data" / "learners-before-team.npz")
 
 
@@ -262,8 +265,9 @@ def test_paper_tables_unchanged_by_the_team_model(algo, mode):
     draws as many uniforms and picks the only successor, so nothing may change. With slip the
     rule maps the same draws to other (equally distributed) moves: paper-slip tables differ.
     """
-    key = f"{algo}_{mode}"
-    scenario = load_scenario("paper").with_changes(reward=learners.RewardSettings(mode))
+    key = f"{algo}_{mode}"  # the reference's sparse reward was the advance indicator
+    now = {"sparse": "indicator"}.get(mode, mode)
+    scenario = load_scenario("paper").with_changes(reward=learners.RewardSettings(now), **PAPER_BEFORE)
     result = LEARNERS[algo](learners.GridGame(scenario)).train(
         seeds=REFERENCE[f"{key}_seeds"].tolist(), episodes=REFERENCE[f"{key}_steps"].shape[1])
     assert_array_equal(result.tables, REFERENCE[f"{key}_tables"])
@@ -273,9 +277,10 @@ def test_paper_tables_unchanged_by_the_team_model(algo, mode):
 
 
 def test_three_agent_tables_unchanged_by_the_team_model():
-    # When the reference was written, epsilon decayed over 80% of the episodes trained (here 100): an
-    # implicit default that no longer exists; three-agents.toml now states its 3,200.
-    three = load_scenario("three-agents").with_changes(epsilon_decay_episodes=80)
+    three = load_scenario("three-agents")
+    # The reference ran the advance indicator, and epsilon decayed over 80% of the 100 episodes trained.
+    three = three.with_changes(reward=learners.RewardSettings("indicator", three.reward.threshold, three.reward.metric),
+                               epsilon_decay_episodes=80)
     result = learners.SemiDecentralizedQ(learners.GridGame(three)).train(seeds=[5], episodes=100)
     assert_array_equal(result.tables, REFERENCE["three_semi_tables"])
     assert_array_equal(result.episode_steps, REFERENCE["three_semi_steps"])

@@ -35,8 +35,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="K of the K-rule: converged at the first of K consecutive successful greedy checks "
                              "(default 20)")
     parser.add_argument("--reward", metavar="MODE",
-                        help="reward design, overriding the scenario's [reward] mode (learners.settings.REWARD_MODES: "
-                             "dense, sparse)")
+                        help="reward design, overriding the scenario's [reward] mode: dense (the guard's robustness, "
+                             "eq. 3.10) or sparse (the automaton's level drop)")
+    parser.add_argument("--step-cost", type=float, metavar="C",
+                        help="cost subtracted from the reward on every step (overrides [reward] step_cost)")
+    parser.add_argument("--shaping", metavar="KIND",
+                        help="potential-based shaping: none or automaton (overrides [reward] shaping)")
+    parser.add_argument("--crm", action=argparse.BooleanOptionalAction, default=None,
+                        help="counterfactual updates across automaton states (overrides [learning] crm)")
     parser.add_argument("-o", "--output", required=True, metavar="RUNDIR", help="run directory to write")
 
 
@@ -46,15 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from tlkit.progress import Progress
 
     scenario = load_scenario(args.scenario)
-    if args.reward is not None:
-        from dataclasses import replace
-
-        from learners.settings import REWARD_MODES
-        from tlkit.errors import ScenarioError
-
-        if args.reward not in REWARD_MODES:
-            raise ScenarioError(f"--reward: must be one of {', '.join(REWARD_MODES)}, found {args.reward!r}")
-        scenario = scenario.with_changes(reward=replace(scenario.reward, mode=args.reward))
+    scenario = _with_options(scenario, args)
     budget = args.memory_budget  # bytes already: the option's type (tlkit.commands.arguments.byte_size)
     seeds = list(range(args.seeds)) if args.seeds is not None else None
     summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
@@ -62,6 +60,26 @@ def run(args: argparse.Namespace) -> int:
     _report(summary, args.output)
     _warn(summary)
     return 130 if summary["interrupted"] else 0
+
+
+def _with_options(scenario, args: argparse.Namespace):
+    """The scenario with --reward, --step-cost, --shaping and --crm applied (validated as settings)."""
+    from dataclasses import replace
+
+    from tlkit.errors import ScenarioError
+
+    reward = {k: v for k, v in (("mode", args.reward), ("step_cost", args.step_cost), ("shaping", args.shaping))
+              if v is not None}
+    if reward:
+        try:
+            scenario = scenario.with_changes(reward=replace(scenario.reward, **reward))
+        except ScenarioError as error:  # name the option, not the field
+            field = str(error).split(":", 1)[0]
+            option = {"mode": "--reward", "step_cost": "--step-cost", "shaping": "--shaping"}.get(field, field)
+            raise ScenarioError(f"{option}:{str(error).split(':', 1)[1]}") from None
+    if args.crm is not None:
+        scenario = scenario.with_changes(crm=args.crm)
+    return scenario
 
 
 def _report(s: dict, out: str) -> None:
@@ -78,7 +96,7 @@ def _report(s: dict, out: str) -> None:
         f"  greedy makespan: {_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
         + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else ""),
         f"  settings: alpha {hp['alpha']:g}, gamma {hp['gamma']:g}, horizon {hp['horizon']}, reward "
-        f"{s['reward']['mode']}, epsilon {s['epsilon_schedule']}",
+        f"{_design(s['reward'])}, CRM {'on' if hp.get('crm') else 'off'}, epsilon {s['epsilon_schedule']}",
         *_convergence(s),
         f"  automaton trajectory (seed {s['seeds'][0]}): {s['automaton_trajectory']}",
         f"  reward alignment (exact, centralized product): {_alignment(s['alignment'])}",
@@ -86,6 +104,12 @@ def _report(s: dict, out: str) -> None:
         "curves.png trajectory.png",
     ]
     print("\n".join(lines))
+
+
+def _design(reward: dict) -> str:
+    from learners.settings import RewardSettings
+
+    return RewardSettings(**reward).name()
 
 
 def _alignment(record: dict) -> str:

@@ -23,6 +23,11 @@ PAPER_SPEC = "F a & F b & F c"
 EXAMPLE_3 = "F p2 & (!p2 U p1)"
 ALGOS = ("centralized", "semi")
 SCENARIOS = ("paper", "paper-slip")
+#: The ablation's reward designs: run-folder name -> (label, tlkit train options).
+DESIGNS = {
+    "dense": ("dense (paper, eq. 3.10)", ("--reward", "dense")),
+    "sparse": ("sparse", ("--reward", "sparse")),
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,6 +64,11 @@ def plan(*, seeds: int, episodes: int | None, verify_episodes: int) -> tuple[Ste
     for algo in ALGOS:
         steps.append(Step(f"train-{algo}", f"train {algo} Q-learning on paper, {seeds} seeds",
                           ("train", "paper", "--algo", algo, "--seeds", str(seeds), *extra, "-o", f"runs/{algo}")))
+    for name, (label, options) in DESIGNS.items():
+        for algo in ALGOS:
+            steps.append(Step(f"ablation-{name}-{algo}", f"train {algo} with the {label} reward, {seeds} seeds",
+                              ("train", "paper", "--algo", algo, *options, "--seeds", str(seeds), *extra,
+                               "-o", f"runs/ablation/{name}-{algo}")))
     for algo in ALGOS:
         for scenario in SCENARIOS:
             steps.append(Step(

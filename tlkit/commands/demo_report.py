@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from tlkit import __version__
+from tlkit.commands.demo_plan import DESIGNS
 from tlkit.files import atomic_write
 
 __all__ = ["write_report"]
@@ -25,11 +26,14 @@ def write_report(root: Path, steps: Sequence[Any], timings: Mapping[str, float])
         (algo, scenario): _json(root / f"verify/{algo}-{scenario}/report.json")
         for algo in runs for scenario in ("paper", "paper-slip")
     }
+    ablation = {(name, algo): _json(root / f"runs/ablation/{name}-{algo}/summary.json")
+                for name in DESIGNS for algo in runs}
     sections = [
         _header(runs, timings),
         _claims(runs, checks),
         _automata(fsas),
         _learning(runs),
+        _designs(runs, ablation),
         _verification(checks),
         _reproduce(steps),
     ]
@@ -78,11 +82,15 @@ def _claims(runs: Mapping[str, dict], checks: Mapping[tuple[str, str], dict]) ->
         f"| automaton trajectory | `{_PAPER_TRAJECTORY}` | centralized `{cen['automaton_trajectory']}`, "
         f"semi `{semi['automaton_trajectory']}` (seed 0) | `runs/*/summary.json` `automaton_trajectory` |",
     ]
-    for key, label in (("steps_to_satisfy", "stable satisfaction"), ("steps_to_optimal", "stable optimality")):
-        ratio = _ratio_text(semi.get(key, []), cen.get(key, []))
+    k = semi.get("convergence_k", 20)
+    for key, label in (("steps_to_optimal", "optimality, stable to the end"),
+                       ("steps_to_optimal_k", f"optimality, first of {k} in a row"),
+                       ("steps_to_satisfy", "satisfaction, stable to the end"),
+                       ("steps_to_satisfy_k", f"satisfaction, first of {k} in a row")):
+        ratio = _ratio_text(cen.get(key, []), semi.get(key, []))
         lines.append(
-            f"| semi-decentralized needs about a quarter of the experience (env steps to {label}, "
-            f"semi / centralized) | ≈ 0.25 | {ratio} | `runs/*/summary.json` `{key}` |"
+            f"| semi-decentralized needs about a quarter of the experience (env steps to {label}; "
+            f"centralized / semi) | ≈ 4 | {ratio} | `runs/*/summary.json` `{key}` |"
         )
     exact = [checks[(algo, "paper")].get("exact_probability") for algo in runs]
     lines.append(
@@ -93,13 +101,14 @@ def _claims(runs: Mapping[str, dict], checks: Mapping[tuple[str, str], dict]) ->
     return "\n".join(lines)
 
 
-def _ratio_text(numerator: Sequence[Any], denominator: Sequence[Any]) -> str:
+def _ratio_text(numerator: Sequence[Any], denominator: Sequence[Any], *, explain: bool = True) -> str:
     from learners.analysis import median_ratio_interval
 
     if not numerator or not denominator:
         return "no seeds"
-    return (median_ratio_interval(numerator, denominator).text()
-            + " (ratio of medians over seeds, never-converged seeds censored; 95% bootstrap interval)")
+    text = median_ratio_interval(numerator, denominator).text()
+    return text + (" (ratio of medians over seeds, never-converged seeds censored; 95% bootstrap interval)"
+                   if explain else "")
 
 
 def _prob(p: Any) -> str:
@@ -166,9 +175,46 @@ def _learning(runs: Mapping[str, dict]) -> str:
     return "\n".join(lines)
 
 
+def _designs(runs: Mapping[str, dict], ablation: Mapping[tuple[str, str], dict]) -> str:
+    cen, semi = runs["centralized"], runs["semi"]
+    k = semi.get("convergence_k", 20)
+    dense = ablation.get(("dense", "centralized"))
+    lines = ["## 4. Reward designs, both convergence rules, reward alignment\n"]
+    if dense is not None:
+        lines.append(
+            "The paper's literal design, the robustness value of the progress guard as the reward (eq. 3.10): "
+            f"{_alignment(dense)} (`runs/ablation/dense-centralized/summary.json` `alignment`). "
+            "The shipped design (`runs/*/summary.json` `reward`): "
+            f"`{json.dumps(cen['reward'], sort_keys=True)}`, {_alignment(cen)}.\n")
+    header = ["reward design", "learner", "seeds optimal", "env steps to optimality, stable",
+              f"env steps to optimality, first of {k} in a row", "centralized / semi, stable",
+              "centralized / semi, K-rule", "from"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows = [("shipped", algo, run, f"runs/{algo}") for algo, run in runs.items()]
+    rows += [(DESIGNS[name][0], algo, run, f"runs/ablation/{name}-{algo}") for (name, algo), run in ablation.items()]
+    by_label = {(label, algo): run for label, algo, run, _ in rows}
+    for label, algo, run, folder in rows:
+        ratios = ["", ""]
+        if algo == "semi":
+            other = by_label[(label, "centralized")]
+            ratios = [_ratio_text(other[key], run[key], explain=False)
+                      for key in ("steps_to_optimal", "steps_to_optimal_k")]
+        lines.append(f"| {label} | {algo} | {_share(run['greedy_makespan'], run['optimal_makespan'])} | "
+                     f"{_iqr(run['steps_to_optimal'])} | {_iqr(run['steps_to_optimal_k'])} | {ratios[0]} | "
+                     f"{ratios[1]} | `{folder}/summary.json` |")
+    return "\n".join(lines)
+
+
+def _alignment(run: Mapping[str, Any]) -> str:
+    from learners.alignment import Alignment
+
+    record = run.get("alignment")
+    return "alignment not recorded" if record is None else Alignment(**record).text()
+
+
 def _verification(checks: Mapping[tuple[str, str], dict]) -> str:
     lines = [
-        "## 4. Verification of the greedy policies\n",
+        "## 5. Verification of the greedy policies\n",
         "Each policy is rolled out per seed; every trace is judged by the automaton and by the robustness of the "
         "spec, which must agree. The exact probability comes from the Markov chain the policy induces on joint "
         "positions × automaton states; the optimal one from value iteration over joint actions.\n",
@@ -187,7 +233,7 @@ def _verification(checks: Mapping[tuple[str, str], dict]) -> str:
 
 
 def _reproduce(steps: Sequence[Any]) -> str:
-    lines = ["## 5. Reproduce\n", "From this folder, with tlkit installed (`make demo` does all of it):", "", "```sh"]
+    lines = ["## 6. Reproduce\n", "From this folder, with tlkit installed (`make demo` does all of it):", "", "```sh"]
     lines += [step.command for step in steps]
     lines += ["```", "", "Each command's own output is in `logs/`."]
     return "\n".join(lines)
