@@ -81,7 +81,7 @@ def test_too_large_a_product_is_not_checked():
 def test_train_warns_and_records_a_misaligned_reward(tmp_path, capsys):
     paper = (resources.files("learners") / "scenarios" / "paper.toml").read_text()
     path = tmp_path / "dense.toml"
-    path.write_text(re.sub(r'(?m)^mode = "\w+"', 'mode = "dense"', paper))
+    path.write_text(re.sub(r'(?m)^step_cost = .*$', '', re.sub(r'(?m)^mode = "\w+"', 'mode = "dense"', paper)))
     out = tmp_path / "run"
     assert main(["train", str(path), "--algo", "centralized", "--seeds", "1", "--episodes", "50", "-o", str(out)]) == 0
     captured = capsys.readouterr()
@@ -100,6 +100,9 @@ def test_train_reward_option_overrides_the_scenario(tmp_path, capsys):
     assert "misaligned" in capsys.readouterr().err
     assert main(["train", "paper", "--reward", "bogus", "-o", str(tmp_path / "x")]) == 2
     assert "--reward: must be one of dense, sparse, indicator, found 'bogus'" in capsys.readouterr().err
-    assert main(["train", "paper", "--step-cost", "-1", "-o", str(tmp_path / "x")]) == 2
-    assert "--step-cost: must be a number >= 0, found -1.0" in capsys.readouterr().err
+    assert main(["train", "paper", "--shaping", "bogus", "-o", str(tmp_path / "x")]) == 2
+    assert "--shaping: must be one of none, automaton, found 'bogus'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "paper", "--step-cost", "-1", "-o", str(tmp_path / "x")])
+    assert "argument --step-cost: expected a step cost > 0" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

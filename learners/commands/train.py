@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 
-from tlkit.commands.arguments import byte_size, positive_int
+from tlkit.commands.arguments import FloatRange, byte_size, positive_int
 
 __all__ = ["add_arguments", "run"]
 
@@ -37,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reward", metavar="MODE",
                         help="reward design, overriding the scenario's [reward] mode: dense (the guard's robustness, "
                              "eq. 3.10) or sparse (the automaton's level drop)")
-    parser.add_argument("--step-cost", type=float, metavar="C",
+    parser.add_argument("--step-cost", type=FloatRange(0.0, 1e6, "a step cost"), metavar="C",
                         help="cost subtracted from the reward on every step (overrides [reward] step_cost)")
     parser.add_argument("--shaping", metavar="KIND",
                         help="potential-based shaping: none or automaton (overrides [reward] shaping)")
