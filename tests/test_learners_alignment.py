@@ -106,3 +106,12 @@ def test_train_reward_option_overrides_the_scenario(tmp_path, capsys):
         main(["train", "paper", "--step-cost", "-1", "-o", str(tmp_path / "x")])
     assert "argument --step-cost: expected a step cost > 0" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_train_reward_option_is_a_whole_design(tmp_path):
+    out = tmp_path / "d"
+    assert main(["train", "paper", "--reward", "sparse", "--shaping", "automaton", "--crm", "--seeds", "1",
+                 "--episodes", "10", "-o", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reward"] == {"mode": "sparse", "threshold": 0.5, "metric": "manhattan", "shaping": "automaton"}
+    assert summary["hyperparameters"]["crm"] is True

@@ -35,8 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="K of the K-rule: converged at the first of K consecutive successful greedy checks "
                              "(default 20)")
     parser.add_argument("--reward", metavar="MODE",
-                        help="reward design, overriding the scenario's [reward] mode: dense (the guard's robustness, "
-                             "eq. 3.10) or sparse (the automaton's level drop)")
+                        help="reward design, replacing the scenario's [reward] mode, step cost and shaping: dense (the "
+                             "guard's robustness, eq. 3.10), sparse (the automaton's level drop) or indicator")
     parser.add_argument("--step-cost", type=FloatRange(0.0, 1e6, "a step cost"), metavar="C",
                         help="cost subtracted from the reward on every step (overrides [reward] step_cost)")
     parser.add_argument("--shaping", metavar="KIND",
@@ -68,8 +68,9 @@ def _with_options(scenario, args: argparse.Namespace):
 
     from tlkit.errors import ScenarioError
 
-    reward = {k: v for k, v in (("mode", args.reward), ("step_cost", args.step_cost), ("shaping", args.shaping))
-              if v is not None}
+    reward = {k: v for k, v in (("step_cost", args.step_cost), ("shaping", args.shaping)) if v is not None}
+    if args.reward is not None:  # a whole design: the scenario's step cost and shaping are dropped unless given
+        reward = {"mode": args.reward, "step_cost": 0.0, "shaping": "none", **reward}
     if reward:
         try:
             scenario = scenario.with_changes(reward=replace(scenario.reward, **reward))
