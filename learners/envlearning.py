@@ -26,7 +26,9 @@ Example:
     >>> def labelling(observation, info):
     ...     return {"goal": 1.0 if observation == 15 else -1.0, "hole": 1.0 if observation in (5, 7, 11, 12) else -1.0}
     >>> env = SpecEnv(gym.make("FrozenLake-v1", is_slippery=False), "F goal & G !hole", labelling, reward="sparse")
-    >>> result = train_q(env, seed=0, hyperparameters=Hyperparameters(episodes=300, horizon=100))
+    >>> hp = Hyperparameters(episodes=300, horizon=100, epsilon_schedule="linear", epsilon_rate=None,
+    ...                      epsilon_decay_episodes=240)
+    >>> result = train_q(env, seed=0, hyperparameters=hp)
     >>> result.tables[0].shape, evaluate_policy(env, result.policy(), episodes=1, seed=0).steps.tolist()
     ((16, 3, 4), [6])
 """

@@ -17,6 +17,12 @@ from learners.envlearning import evaluate_policy, train_centralized, train_q, tr
 from learners.indexing import space_index
 from tlkit import BudgetExceededError, SpaceError
 
+
+def _hp(episodes=2000, **kw):
+    """Settings with epsilon 1 -> 0.05 linear over 80% of the episodes (a schedule states its decay)."""
+    return Hyperparameters(episodes=episodes, epsilon_schedule="linear", epsilon_rate=None,
+                           epsilon_decay_episodes=max(1, int(0.8 * episodes)), **kw)
+
 HOLES = (5, 7, 11, 12)
 
 
@@ -31,7 +37,7 @@ def lake(slippery=False):
 # -- FrozenLake ------------------------------------------------------------------------------
 def test_non_slippery_frozen_lake_is_learned_to_the_optimal_six_moves():
     env = lake()
-    result = train_q(env, seed=0, hyperparameters=Hyperparameters(episodes=300, horizon=100))
+    result = train_q(env, seed=0, hyperparameters=_hp(episodes=300, horizon=100))
     assert result.tables[0].shape == (16, 3, 4)
     run = evaluate_policy(env, result.policy(), episodes=3, seed=5)
     assert run.accepted.all() and run.steps.tolist() == [6, 6, 6]
@@ -41,7 +47,7 @@ def test_non_slippery_frozen_lake_is_learned_to_the_optimal_six_moves():
 
 def test_slippery_frozen_lake_learns_a_sensible_success_rate():
     env = lake(slippery=True)
-    hp = Hyperparameters(episodes=1000, horizon=100, gamma=0.99)
+    hp = _hp(episodes=1000, horizon=100, gamma=0.99)
     result = train_q(env, seed=1, hyperparameters=hp)
     run = evaluate_policy(env, result.policy(), episodes=400, seed=2, horizon=100)
     # The optimal policy of the slippery 4x4 lake reaches the goal about 74% of the time within 100 steps;
@@ -50,7 +56,7 @@ def test_slippery_frozen_lake_learns_a_sensible_success_rate():
 
 
 def test_a_seed_reproduces_a_run_and_another_seed_does_not():
-    hp = Hyperparameters(episodes=60, horizon=100)
+    hp = _hp(episodes=60, horizon=100)
     first, again, other = (train_q(lake(slippery=True), seed=s, hyperparameters=hp) for s in (3, 3, 4))
     np.testing.assert_array_equal(first.tables[0], again.tables[0])
     np.testing.assert_array_equal(first.episode_steps, again.episode_steps)
@@ -60,7 +66,7 @@ def test_a_seed_reproduces_a_run_and_another_seed_does_not():
 def test_the_policy_reads_tuple_observations_too():
     env = SpecEnv(gym.make("FrozenLake-v1", is_slippery=False), "F goal & G !hole", lake_labels, reward="sparse",
                   observation="tuple")
-    result = train_q(env, seed=0, hyperparameters=Hyperparameters(episodes=300, horizon=100))
+    result = train_q(env, seed=0, hyperparameters=_hp(episodes=300, horizon=100))
     assert evaluate_policy(env, result.policy(), episodes=1, seed=0).steps.tolist() == [6]
 
 
@@ -93,7 +99,7 @@ def test_the_small_grid_is_learned(train):
     centralized learner finds; semi-decentralized agents, each seeing only its own cell, satisfy the
     spec but may lose a move (A2's reward at step 1 is A1's doing, eq. 4.14 with w = 0.9)."""
     env = small_grid(weights=0.9 if train is train_semi else 1.0)
-    hp = Hyperparameters(episodes=200 if train is train_semi else 400, horizon=20, alpha=0.5)
+    hp = _hp(episodes=200 if train is train_semi else 400, horizon=20, alpha=0.5)
     result = train(env, seed=0, hyperparameters=hp)
     run = evaluate_policy(env, result.policy(), episodes=1, seed=0, horizon=20)
     assert run.accepted.all()
@@ -107,7 +113,7 @@ def test_the_small_grid_is_learned(train):
 
 
 def test_semi_runs_are_reproducible_per_seed():
-    hp = Hyperparameters(episodes=30, horizon=20)
+    hp = _hp(episodes=30, horizon=20)
     first, again = (train_semi(small_grid(), seed=9, hyperparameters=hp) for _ in range(2))
     for a, b in zip(first.tables, again.tables, strict=True):
         np.testing.assert_array_equal(a, b)
@@ -116,7 +122,7 @@ def test_semi_runs_are_reproducible_per_seed():
 def test_a_joint_table_over_the_budget_is_refused_before_allocation():
     with pytest.raises(BudgetExceededError, match=r"^the Q-table \(1296x4x16 float64\) would take 648.0 KiB, "
                                                    r"over the memory budget of 64.0 KiB$"):
-        train_centralized(small_grid(), seed=0, hyperparameters=Hyperparameters(memory_budget=1 << 16))
+        train_centralized(small_grid(), seed=0, hyperparameters=_hp(memory_budget=1 << 16))
 
 
 # -- spaces a table cannot index -----------------------------------------------------------------

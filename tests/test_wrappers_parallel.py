@@ -92,7 +92,10 @@ def test_on_the_grid_a_per_agent_labelling_reproduces_the_products_rewards(name,
     """The product's labels as a black-box labelling: the wrapper's automaton and rewards (4.14 with
     the local reward 3.11) are the product's, step by step."""
     scenario = learners.load_scenario(name)
-    scenario = dataclasses.replace(scenario, reward=dataclasses.replace(scenario.reward, mode=mode))
+    # The wrapper's sparse reward is the advance indicator (learners' "indicator"); no step cost or shaping.
+    design = dataclasses.replace(scenario.reward, mode={"sparse": "indicator"}.get(mode, mode), step_cost=0.0,
+                                 shaping="none")
+    scenario = dataclasses.replace(scenario, reward=design)
     grid = GridEnv(scenario, observation="local")
     product = grid.product
     index = {a: i for i, a in enumerate(grid.possible_agents)}
