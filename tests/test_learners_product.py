@@ -137,16 +137,17 @@ def test_dense_rewards_by_hand():
 
 
 def test_sparse_reward_and_termination():
+    product = learners.Product(learners.GridGame(PAPER.with_changes(reward=learners.RewardSettings("sparse"))))
     q6 = np.array([6])  # b and c done; a pending
     cells = np.array([[cell(1, 3), cell(4, 4)]])
     on_a = np.array([[cell(0, 3), cell(4, 4)]])
-    assert_allclose(PRODUCT.global_reward(q6, cells), [0.0])
-    assert_allclose(PRODUCT.global_reward(q6, on_a), [1.0])
+    assert_allclose(product.global_reward(q6, cells), [0.0])
+    assert_allclose(product.global_reward(q6, on_a), [1.0])
     rng = np.random.default_rng(0)
-    step = PRODUCT.step(cells, q6, np.array([[UP, DOWN]]), rng)
+    step = product.step(cells, q6, np.array([[UP, DOWN]]), rng)
     assert step.cells.tolist() == on_a.tolist() and step.q.tolist() == [7] and step.terminated.tolist() == [True]
     assert_allclose(step.rewards, [[1.0, 0.9 * 1.0 + 0.1 * 0.0]])  # A2 alone moving advances nothing
-    assert PRODUCT.fsa.states[7].name == "qf" and PRODUCT.terminal_states.tolist() == [False] * 7 + [True]
+    assert product.fsa.states[7].name == "qf" and product.terminal_states.tolist() == [False] * 7 + [True]
 
 
 def test_trap_terminates():
