@@ -26,6 +26,8 @@ __all__ = [
     "SpaceError",
     "SweepError",
     "ClusterError",
+    "ImportTargetError",
+    "EnvError",
 ]
 
 
@@ -133,3 +135,11 @@ class SweepError(TlkitError, ValueError):
 
 class ClusterError(TlkitError):
     """A Dask cluster that cannot be reached or whose workers do not run this tlkit version."""
+
+
+class ImportTargetError(TlkitError, ImportError):
+    """A ``module:attribute`` name that does not import (no module, an import that fails, no attribute)."""
+
+
+class EnvError(TlkitError, ValueError):
+    """An environment that cannot be made or used as asked (unknown id, refused argument, no explicit model)."""
