@@ -26,7 +26,7 @@ from typing import Any
 
 from tlkit.errors import ImportTargetError
 
-__all__ = ["load_object", "split_target"]
+__all__ = ["load_object", "split_target", "describe_error"]
 
 
 def split_target(text: str) -> tuple[str, str]:
@@ -77,9 +77,9 @@ def _import(name: str, text: str) -> ModuleType:
         if missing == name or name.startswith(missing + "."):
             raise ImportTargetError(f"{text}: no module named {missing!r} in the current directory ({here}) "
                                     "or the installed packages") from None
-        raise ImportTargetError(f"{text}: importing {name!r} failed: {_cause(error)}") from None
+        raise ImportTargetError(f"{text}: importing {name!r} failed: {describe_error(error)}") from None
     except Exception as error:  # the user's module raised while it ran: say where, in one line
-        raise ImportTargetError(f"{text}: importing {name!r} failed: {_cause(error)}") from None
+        raise ImportTargetError(f"{text}: importing {name!r} failed: {describe_error(error)}") from None
     finally:
         if added and here in sys.path:
             sys.path.remove(here)
@@ -96,11 +96,11 @@ def _from_file(path_text: str, text: str) -> ModuleType:
     try:
         spec.loader.exec_module(module)
     except Exception as error:
-        raise ImportTargetError(f"{text}: importing {path_text!r} failed: {_cause(error)}") from None
+        raise ImportTargetError(f"{text}: importing {path_text!r} failed: {describe_error(error)}") from None
     return module
 
 
-def _cause(error: BaseException) -> str:
+def describe_error(error: BaseException) -> str:
     """``ZeroDivisionError: division by zero (mymod.py, line 3)``: the innermost frame of the user's code."""
     frames = traceback.extract_tb(error.__traceback__)
     where = ""

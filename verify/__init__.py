@@ -3,7 +3,8 @@
 Rollouts and trace checks (automaton verdict, robustness, their agreement), the
 satisfaction probability with a Clopper–Pearson interval, Wald's sequential test, the
 exact probability on the induced product chain and the best achievable one, exports for
-PRISM and Storm, and reports. Names load on first use, so ``tlkit verify --help`` stays
+PRISM and Storm, and reports — for tlkit's own policies and for any policy in a user's
+Gymnasium or PettingZoo environment (:func:`verify_env`). Names load on first use, so ``tlkit verify --help`` stays
 fast.
 
 A model is a team (:class:`learners.team.Team`: per-agent sparse MDPs and the robustness
@@ -35,7 +36,8 @@ __all__ = [
     # protocols
     "Policy", "Model", "Automaton", "TeamModel",
     # verification
-    "Settings", "verify_policy", "verify_traces", "make_report", "Verdict", "Report", "TraceRecord",
+    "Settings", "verify_policy", "verify_traces", "verify_rollouts", "verify_env", "make_report", "Verdict", "Report",
+    "TraceRecord",
     # pieces
     "simulate", "Rollouts", "TraceChecks", "induced_chain", "ProductChain", "bounded_reachability",
     "optimal_probability", "over_propositions",
@@ -48,7 +50,7 @@ __all__ = [
 _HOME = {
     "Policy": "verify.model", "Model": "verify.model", "Automaton": "verify.model", "TeamModel": "verify.model",
     "Settings": "verify.verifier", "verify_policy": "verify.verifier", "verify_traces": "verify.verifier",
-    "make_report": "verify.verifier",
+    "make_report": "verify.verifier", "verify_rollouts": "verify.verifier", "verify_env": "verify.blackbox",
     "Verdict": "verify.results", "Report": "verify.results", "TraceRecord": "verify.results",
     "simulate": "verify.rollout", "Rollouts": "verify.rollout", "TraceChecks": "verify.checks",
     "induced_chain": "verify.chain", "ProductChain": "verify.chain", "bounded_reachability": "verify.reach",

@@ -1,7 +1,8 @@
 """Human-readable forms of a :class:`~verify.results.Report`: a terminal table and Markdown.
 
 ``write_report(report, folder)`` writes ``report.md``, ``report.json``, ``failures.json``
-(every recorded failing trace, step by step) and, when matplotlib is there and the model
+(every recorded failing trace, step by step), ``traces.csv`` (every trace's verdict, robustness
+and length) and, when matplotlib is there and the model
 is a grid, ``worst.png`` (the worst trace on the grid).
 """
 
@@ -10,10 +11,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from tlkit.files import atomic_write, ensure_directory
 from verify.results import Report, TraceRecord, Verdict
 
-__all__ = ["format_table", "format_markdown", "write_report"]
+__all__ = ["format_table", "format_markdown", "write_report", "traces_csv"]
 
 _COLUMNS = ("", "episodes", "satisfied", "probability", "CI", "mean rho", "min rho", "disagree", "exact", "optimal")
 
@@ -50,6 +53,30 @@ def _notes(report: Report) -> list[str]:
     notes += [f"{v.label}: induced chain with {v.chain_states:,} states, {v.chain_transitions:,} transitions"
               for v in report.verdicts if v.chain_states is not None]
     return notes
+
+
+def _spread(report: Report) -> list[str]:
+    """The spread of the traces' robustness, per verdict (every trace is in ``traces.csv``)."""
+    lines = []
+    for v in report.verdicts:
+        if v.traces is not None and v.traces.robustness.size:
+            q = np.quantile(v.traces.robustness, [0.0, 0.05, 0.5, 0.95, 1.0])
+            lines.append(f"{v.label}: robustness per trace (traces.csv): min {q[0]:.3g}, 5% {q[1]:.3g}, "
+                         f"median {q[2]:.3g}, 95% {q[3]:.3g}, max {q[4]:.3g}")
+    return lines
+
+
+def traces_csv(report: Report) -> str:
+    """One row per trace: ``policy,trace,accepted,robustness,length,first_accept``."""
+    rows = ["policy,trace,accepted,robustness,length,first_accept"]
+    for v in report.verdicts:
+        if v.traces is None:
+            continue
+        t = v.traces
+        rows += [f"{v.label},{i},{int(a)},{r!r},{n},{f}" for i, (a, r, n, f) in
+                 enumerate(zip(t.accepted.tolist(), t.robustness.tolist(), t.lengths.tolist(), t.first_accept.tolist(),
+                               strict=True))]
+    return "\n".join(rows) + "\n"
 
 
 def format_table(report: Report) -> str:
@@ -101,7 +128,7 @@ def format_markdown(report: Report, figure: str | None = None, width: int | None
     lines.append("")
     lines += ["| " + " | ".join(c or "policy" for c in _COLUMNS) + " |", "|" + "---|" * len(_COLUMNS)]
     lines += ["| " + " | ".join(r) + " |" for r in _rows(report)]
-    lines += [""] + [f"- {line}" for line in _sprt_lines(report) + _notes(report)]
+    lines += [""] + [f"- {line}" for line in _sprt_lines(report) + _notes(report) + _spread(report)]
     disagreements = [r for v in report.verdicts for r in v.failures if r.kind == "disagreement"]
     if disagreements:
         lines += ["", "## DISAGREEMENTS (robustness sign vs automaton)", "",
@@ -123,7 +150,8 @@ def write_report(report: Report, folder: str | Path, model=None) -> list[Path]:
     failures = {"format": "tlkit-verify-failures", "version": 1, "spec": report.spec,
                 "traces": {v.label: [r.to_dict() for r in v.failures] for v in report.verdicts}}
     written = [atomic_write(folder / "failures.json", json.dumps(failures, indent=1, sort_keys=True) + "\n"),
-               atomic_write(folder / "report.json", json.dumps(report.to_dict(), indent=1, sort_keys=True) + "\n")]
+               atomic_write(folder / "report.json", json.dumps(report.to_dict(), indent=1, sort_keys=True) + "\n"),
+               atomic_write(folder / "traces.csv", traces_csv(report))]
     figure = None
     worst = report.aggregate.worst
     layout = getattr(model, "layout", None) if model is not None else None

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -95,6 +96,8 @@ class Verdict:
         chain_transitions: its transitions.
         failures: the recorded failing traces (disagreements first).
         worst: the trace with the lowest robustness (a rejected one when any).
+        traces: every trace's checks (:class:`verify.checks.TraceChecks`: verdict, robustness,
+            length), or None (an aggregate).
     """
 
     label: str
@@ -114,6 +117,7 @@ class Verdict:
     chain_transitions: int | None = None
     failures: tuple[TraceRecord, ...] = field(default=(), repr=False)
     worst: TraceRecord | None = field(default=None, repr=False)
+    traces: Any = field(default=None, repr=False, compare=False)
 
     @property
     def probability(self) -> float:

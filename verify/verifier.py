@@ -24,7 +24,7 @@ from verify.rollout import Labels, Rollouts, Sampler, simulate
 from verify.spec import proposition_signals
 from verify.stats import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_CONFIDENCE, DEFAULT_INDIFFERENCE, clopper_pearson, sprt
 
-__all__ = ["Settings", "verify_policy", "verify_traces", "exact_analysis", "aggregate", "make_report"]
+__all__ = ["Settings", "verify_policy", "verify_rollouts", "verify_traces", "exact_analysis", "aggregate", "make_report"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,11 +111,11 @@ def _record(fsa, spec, rollouts: Rollouts, checks: TraceChecks, names: tuple[str
     return build
 
 
-def _check_rollouts(model, rollouts: Rollouts, table: np.ndarray) -> TraceChecks:
-    props = tuple(model.fsa.proposition_names)
+def _check_rollouts(fsa, spec, rollouts: Rollouts, table: np.ndarray) -> TraceChecks:
+    props = tuple(fsa.proposition_names)
     signals = {name: rollouts.robustness[:, :, i] for i, name in enumerate(props)}
-    rho = spec_robustness(model.spec, signals, rollouts.lengths)
-    return check(table, model.fsa.accepting, rollouts.automaton, rollouts.lengths, rho)
+    rho = spec_robustness(spec, signals, rollouts.lengths)
+    return check(table, fsa.accepting, rollouts.automaton, rollouts.lengths, rho)
 
 
 def _summarize(label: str, checks: TraceChecks, collector: _Collector, horizon: int, settings: Settings, test) -> Verdict:
@@ -125,8 +125,41 @@ def _summarize(label: str, checks: TraceChecks, collector: _Collector, horizon: 
     return Verdict(
         label, n, k, clopper_pearson(k, n, settings.confidence), float(checks.robustness.mean()),
         float(checks.robustness.min()), int(checks.disagreements.sum()), int(horizon),
-        float(firsts.mean()) if firsts.size else None, test, failures=tuple(records), worst=collector.worst,
+        float(firsts.mean()) if firsts.size else None, test, failures=tuple(records), worst=collector.worst, traces=checks,
     )
+
+
+def verify_rollouts(batch: Callable[[int, np.random.Generator], Rollouts], fsa, spec, horizon: int,
+                    rng: np.random.Generator, settings: Settings = Settings(), *, label: str = "policy",
+                    progress=None) -> Verdict:
+    """Check the episodes ``batch(count, rng)`` rolls out, batch by batch, as :func:`verify_policy` does.
+
+    Anything that produces :class:`verify.rollout.Rollouts` (the model's vectorized rollouts,
+    a user's environment stepped in a loop) is judged here the same way: the automaton's verdict,
+    the spec's robustness on the proposition signals, Wald's test and the kept traces.
+
+    Args:
+        batch: rolls out ``count`` episodes with the randomness given.
+        fsa: the automaton of the spec; spec: the spec over its propositions.
+        horizon: the moves per episode (reported).
+    """
+    table = check_automaton(fsa)
+    names = state_names(fsa)
+    collector = _Collector(settings.keep)
+    cap = settings.max_episodes or 10 * settings.episodes
+    done, test = 0, None
+    while done < settings.episodes or (test is not None and test.decision == "undecided" and done < cap):
+        count = min(settings.batch, (settings.episodes if done < settings.episodes else cap) - done)
+        rollouts = batch(count, rng)
+        checks = _check_rollouts(fsa, spec, rollouts, table)
+        collector.add(checks, _record(fsa, spec, rollouts, checks, names))
+        done += count
+        if progress is not None:
+            progress.advance(count)
+        if settings.min_probability is not None and done >= settings.episodes:
+            test = sprt(collector.merged().accepted, settings.min_probability, indifference=settings.indifference,
+                        alpha=settings.alpha, beta=settings.beta)
+    return _summarize(label, collector.merged(), collector, horizon, settings, test)
 
 
 def verify_policy(model, policy, rng: np.random.Generator, settings: Settings = Settings(), *, label: str = "policy",
@@ -145,30 +178,18 @@ def verify_policy(model, policy, rng: np.random.Generator, settings: Settings = 
         label: the verdict's name.
         progress: an object with ``advance(n)`` (e.g. :class:`tlkit.progress.Progress`), or None.
     """
-    table = check_automaton(model.fsa)
-    names = state_names(model.fsa)
     sampler = Sampler.from_team(model.team)
     labels = Labels(model.team)
-    collector = _Collector(settings.keep)
-    cap = settings.max_episodes or 10 * settings.episodes
-    done, test = 0, None
-    while done < settings.episodes or (test is not None and test.decision == "undecided" and done < cap):
-        count = min(settings.batch, (settings.episodes if done < settings.episodes else cap) - done)
-        rollouts = simulate(model, policy, count, rng, sampler=sampler, labels=labels)
-        checks = _check_rollouts(model, rollouts, table)
-        collector.add(checks, _record(model.fsa, model.spec, rollouts, checks, names))
-        done += count
-        if progress is not None:
-            progress.advance(count)
-        if settings.min_probability is not None and done >= settings.episodes:
-            test = sprt(collector.merged().accepted, settings.min_probability, indifference=settings.indifference,
-                        alpha=settings.alpha, beta=settings.beta)
-    verdict = _summarize(label, collector.merged(), collector, model.horizon, settings, test)
+
+    def batch(count: int, generator: np.random.Generator) -> Rollouts:
+        return simulate(model, policy, count, generator, sampler=sampler, labels=labels)
+
+    verdict = verify_rollouts(batch, model.fsa, model.spec, model.horizon, rng, settings, label=label, progress=progress)
     return exact_analysis(model, policy, verdict, settings) if settings.exact else verdict
 
 
-def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings()) -> Verdict:
-    """``verdict`` with the exact and optimal probabilities (or a note saying why not)."""
+def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings(), *, optimal: bool = True) -> Verdict:
+    """``verdict`` with the exact and optimal probabilities (or a note saying why not; ``optimal=False``: exact only)."""
     from tlkit.errors import AutomatonTooLargeError
 
     try:
@@ -186,12 +207,12 @@ def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Setting
         for _ in range(int(model.horizon)):
             x = chain.matrix @ x
         exact = float(x[chain.initial])
-    note = None
+    note, best = None, None
     try:
-        optimal = optimal_probability(model)
+        best = optimal_probability(model) if optimal else None
     except AutomatonTooLargeError as error:
-        optimal, note = None, f"optimal probability skipped: {error}"
-    return replace(verdict, exact_probability=exact, optimal_probability=optimal, exact_note=note,
+        note = f"optimal probability skipped: {error}"
+    return replace(verdict, exact_probability=exact, optimal_probability=best, exact_note=note,
                    chain_states=chain.n_states, chain_transitions=chain.n_transitions)
 
 

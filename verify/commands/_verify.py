@@ -39,10 +39,17 @@ def settings_from(args: argparse.Namespace) -> Settings:
 
 
 def _check_usage(args: argparse.Namespace) -> None:
+    if getattr(args, "env", None):
+        from verify.commands._verify_env import check_usage
+
+        return check_usage(args)
+    if getattr(args, "policy", None) or getattr(args, "labels", None) or getattr(args, "env_arg", None):
+        raise TlkitError("--policy, --labels and --env-arg go with --env ENV")
     if args.traces and args.target:
         raise TlkitError("give either a run directory / policy or --traces FILE, not both")
     if not args.traces and not args.target:
-        raise TlkitError("nothing to verify: give a run directory or policy file, or --traces FILE --spec SPEC")
+        raise TlkitError("nothing to verify: give a run directory or policy file, --traces FILE --spec SPEC, "
+                         "or --env ENV --policy POLICY --labels LABELS --spec SPEC")
     if args.traces and not args.spec:
         raise TlkitError("--traces needs --spec FORMULA or --spec FSA.json")
     if args.spec and not args.traces:
@@ -71,6 +78,10 @@ def execute(args: argparse.Namespace):
     """Run the verification the arguments ask for: ``(report, models, chains)``."""
     _check_usage(args)
     settings = settings_from(args)
+    if getattr(args, "env", None):
+        from verify.commands import _verify_env
+
+        return _verify_env.execute(args, settings)
     if args.traces:
         from tlkit.trace import load_trace
 

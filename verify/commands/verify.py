@@ -20,6 +20,19 @@ Examples:
   tlkit verify runs/paper --scenario paper-slip -o report/
   tlkit verify --traces robot.csv --spec 'F(x >= 2) & G(y <= 1)'
   tlkit verify --traces batch.npz --spec fsa.json --json
+  tlkit verify --env gymnasium:FrozenLake-v1 --env-arg map_name=8x8 --env-arg is_slippery=true \
+      --policy lake.npy --labels lake.toml --spec 'F goal & G !hole' --exact -o report/
+  tlkit verify --env pettingzoo:mpe2.simple_spread_v4 --env-arg N=2 --policy spread:policy \
+      --labels spread:labelling --spec 'F(d0 < 0.1) & F(d1 < 0.1) & G(dmin > 0.05)' --horizon 25
+
+Your environment (--env): a policy is a Python function observation -> action (called with
+(observation, q) when it takes two arguments, q the automaton state), a mapping agent ->
+function for PettingZoo, or a .npy action table indexed by a discrete observation (and q).
+A labels file gives propositions on discrete observations; a labelling function
+(observation, info) -> {signal: value} (for PettingZoo (observations, infos), dicts keyed by
+agent) gives signals for any observation. MODULE:ATTR is imported from the current directory
+or the installed packages. --exact needs an explicit model (env.unwrapped.P: FrozenLake,
+CliffWalking, Taxi) and is refused elsewhere. --horizon defaults to the env's step limit.
 """
 
 from __future__ import annotations
@@ -50,6 +63,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("-o", "--output", metavar="DIR", help="write report.md, report.json, failures.json, worst.png")
     parser.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help="seed of the rollouts (default 0)")
+    parser.add_argument("--env", metavar="ENV", help="verify in this environment: gymnasium:ID, "
+                        "pettingzoo:MODULE[:FUNCTION] or MODULE:ATTRIBUTE")
+    parser.add_argument("--env-arg", action="append", metavar="KEY=VALUE",
+                        help="an argument for making --env (TOML value: true, 8, \"8x8\"); repeatable")
+    parser.add_argument("--policy", metavar="MODULE:ATTR|TABLE.npy", help="the policy for --env: a function "
+                        "observation -> action (or per agent), or a .npy table of actions (n_obs,) or (n_obs, n_q)")
+    parser.add_argument("--labels", metavar="FILE.toml|MODULE:ATTR", help="for --env: a labels file "
+                        "([labels] proposition -> observations) or a labelling function (observation, info) -> {signal: value}")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,0 +1,48 @@
+"""The work behind ``tlkit verify --env ...`` (a user's environment and policy; imported only then)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from tlkit.errors import TlkitError
+
+
+def check_usage(args: argparse.Namespace) -> None:
+    """``--env`` needs ``--policy``, ``--labels`` and ``--spec``, and takes no run directory or traces."""
+    if args.target or args.traces:
+        raise TlkitError("--env verifies a policy in an environment; give no run directory and no --traces")
+    missing = [option for option, value in (("--policy", args.policy), ("--labels", args.labels), ("--spec", args.spec))
+               if not value]
+    if missing:
+        raise TlkitError(f"--env needs {', '.join(missing)} (see tlkit verify --help)")
+    if args.scenario:
+        raise TlkitError("--scenario is for tlkit's own runs; with --env the environment is the scenario")
+
+
+def labelling_from(text: str) -> Any:
+    """``--labels``: a labels TOML file, or ``module:attribute`` (a labelling function or a ``[labels]`` mapping)."""
+    if text.endswith(".toml") or Path(text).is_file():
+        if not Path(text).is_file():
+            raise TlkitError(f"no labels file {text!r}")
+        return text
+    from tlkit.objects import load_object
+
+    return load_object(text)
+
+
+def execute(args: argparse.Namespace, settings) -> tuple[Any, list, list]:
+    """Run the verification: ``(report, models, chains)`` as :func:`verify.commands._verify.execute` returns."""
+    from tlkit.progress import Progress
+    from verify.blackbox import verify_env
+    from verify.envs import parse_env_arg
+    from verify.userpolicy import load_policy
+
+    env_args = dict(parse_env_arg(text) for text in args.env_arg or ())
+    policy = load_policy(args.policy)
+    labelling = labelling_from(args.labels)
+    with Progress(settings.episodes, "verify") as bar:
+        report = verify_env(args.env, policy, args.spec, labelling, seed=args.seed, horizon=args.horizon,
+                            settings=settings, env_args=env_args, label="policy", progress=bar)
+    return report, [], []
