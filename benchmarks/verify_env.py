@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 
 import gymnasium
-import numpy as np
 
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]  # benchmarks/verify.py is not the package
