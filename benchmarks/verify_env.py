@@ -61,7 +61,7 @@ def main() -> None:
     env8 = gymnasium.make("FrozenLake-v1", map_name="8x8", is_slippery=True)
     table, labels = lake.greedy_policy(env8), lake.labels(env8)
     for copies in (1, 32):
-        report, cpu = _timed(lambda: verify_env("gymnasium:FrozenLake-v1", table, "F goal & G !hole", labels,
+        report, cpu = _timed(lambda copies=copies: verify_env("gymnasium:FrozenLake-v1", table, "F goal & G !hole", labels,
                                                  episodes=2000, horizon=200, copies=copies,
                                                  env_args={"map_name": "8x8", "is_slippery": True}))
         rows.append((f"FrozenLake 8x8, verify_env, {copies} copies", 2000, report.settings["env_steps"], cpu))
