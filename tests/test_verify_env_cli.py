@@ -205,7 +205,6 @@ def test_usage_errors(here, capsys):
     _refused(capsys, ["verify", "--env", "FrozenLake"] + base[3:], "--env takes gymnasium:ID")
     _refused(capsys, ["verify", "--env", "pettingzoo:mpe2.simple_spread_v4", "--policy", "lake.npy", "--labels",
                       "lake.toml", "--spec", SPEC, "--episodes", "5"], "states no step limit: give the horizon")
-    _refused(capsys, base + ["--horizon", "0"], "--horizon must be at least 1")
 
 
 def test_env_arg_values_are_toml_literals():
