@@ -20,6 +20,7 @@ import numpy as np
 
 from automata.guards import Cube
 from automata.tables import fill_table
+from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
 from tlkit.errors import DependencyNotInstalled, InvalidAutomatonError, TranslationError
 
 __all__ = ["Block", "spot_version", "translate_block", "read_hoa"]
@@ -65,18 +66,43 @@ def _alive_name(names: Sequence[str]) -> str:
     return alive
 
 
-def translate_block(text: str, names: Sequence[str], *, max_states: int) -> Block:
+def translate_block(
+    text: str,
+    names: Sequence[str],
+    *,
+    max_states: int,
+    memory_limit: int = DEFAULT_MEMORY_LIMIT,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    isolate: str = "auto",
+) -> Block:
     """Translate Spot LTLf text (every proposition double-quoted) into a minimal complete DFA.
 
     Args:
         text: Spot syntax, as made by :func:`tlkit.to_spot`.
         names: the proposition names, in the bit order of the table.
         max_states: refuse (after Spot returns) an automaton with more states.
+        memory_limit: bytes Spot may allocate when it runs in a child process.
+        time_limit: seconds Spot may take when it runs in a child process.
+        isolate: ``"auto"`` (a child process for large formulas, see
+            :mod:`automata.worker`), ``"always"`` or ``"never"``.
 
     Raises:
         TranslationError: Spot rejected the text or failed.
-        AutomatonTooLargeError: the DFA has more than ``max_states`` states.
+        AutomatonTooLargeError: the DFA has more than ``max_states`` states, or Spot ran
+            out of memory or time in its child process.
     """
+    if isolate not in ISOLATE:
+        raise ValueError(f"isolate must be one of {', '.join(ISOLATE)}, found {isolate!r}")
+    if isolate == "always" or (isolate == "auto" and risky(text, len(names))):
+        _spot()  # imported here, so the child's memory limit is not spent on loading Spot
+        return run_isolated(
+            _translate_here, (text, tuple(names), max_states),
+            memory_limit=memory_limit, time_limit=time_limit, what=f"translating {text!r}"[:200],
+        )
+    return _translate_here(text, names, max_states)
+
+
+def _translate_here(text: str, names: Sequence[str], max_states: int) -> Block:
     from tlkit.errors import AutomatonTooLargeError
 
     spot, _ = _spot()

@@ -19,13 +19,14 @@ from automata.canonical import build_fsa
 from automata.delta import DenseDelta, Factor
 from automata.fsa import FSA
 from automata.product import CodeOverflow, minimal_product
+from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.formula import Const, Formula, Predicate, Prop, atoms, children, conjoin, conjuncts, rebuild
 from tlkit.normal import is_cosafe
 from tlkit.parser import parse
 from tlkit.printer import SpotFormula, predicate_text, to_spot, to_text
 
-__all__ = ["translate", "DEFAULT_MAX_STATES", "MAX_PROPOSITIONS", "METHODS"]
+__all__ = ["translate", "DEFAULT_MAX_STATES", "MAX_PROPOSITIONS", "METHODS", "DEFAULT_MEMORY_LIMIT", "DEFAULT_TIME_LIMIT"]
 
 #: Default limit on the number of states of a translated automaton.
 DEFAULT_MAX_STATES = 100_000
@@ -36,7 +37,15 @@ _AUTO_MIN_PROPS = 3
 METHODS = ("auto", "monolithic", "compositional")
 
 
-def translate(formula: str | Formula, *, max_states: int = DEFAULT_MAX_STATES, method: str = "auto") -> FSA:
+def translate(
+    formula: str | Formula,
+    *,
+    max_states: int = DEFAULT_MAX_STATES,
+    method: str = "auto",
+    memory_limit: int = DEFAULT_MEMORY_LIMIT,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    isolate: str = "auto",
+) -> FSA:
     """Translate a TLTL formula into its minimal complete deterministic automaton.
 
     Finite-trace semantics with strong next (Spot's LTLf). Predicates become
@@ -47,6 +56,11 @@ def translate(formula: str | Formula, *, max_states: int = DEFAULT_MAX_STATES, m
         max_states: refuse automata with more states (AutomatonTooLargeError).
         method: ``"auto"``, ``"monolithic"`` (one Spot call) or ``"compositional"``
             (one Spot call per group of conjuncts sharing propositions, then a product).
+        memory_limit: bytes one Spot call may allocate when it runs in a child process.
+        time_limit: seconds one Spot call may take when it runs in a child process.
+        isolate: run Spot in a child process, where running out of memory cannot abort
+            the caller: ``"auto"`` for large formulas only (:mod:`automata.worker`),
+            ``"always"`` or ``"never"``.
 
     Returns:
         The FSA, states numbered breadth-first (``q0`` initial, ``qf``, ``trap``).
@@ -54,7 +68,8 @@ def translate(formula: str | Formula, *, max_states: int = DEFAULT_MAX_STATES, m
     Raises:
         ParseError: the text is not a formula.
         TranslationError: Spot failed.
-        AutomatonTooLargeError: too many states or propositions.
+        AutomatonTooLargeError: too many states or propositions, or Spot ran out of
+            memory or time (the message names the limit).
 
     Example:
         >>> fsa = translate("F p2 & (!p2 U p1)")
@@ -73,7 +88,9 @@ def translate(formula: str | Formula, *, max_states: int = DEFAULT_MAX_STATES, m
             f"the formula has {len(names)} propositions; tlkit tabulates transitions over all "
             f"valuations and supports at most {MAX_PROPOSITIONS}"
         )
-    delta, initial, accepting, sink = _minimal_dfa(parsed, spot_formula, method, max_states)
+    _check_limits(max_states, memory_limit, time_limit, isolate)
+    limits = {"memory_limit": memory_limit, "time_limit": time_limit, "isolate": isolate}
+    delta, initial, accepting, sink = _minimal_dfa(parsed, spot_formula, method, max_states, limits)
     return build_fsa(
         delta, initial=initial, accepting=accepting, sink=sink,
         propositions=_proposition_table(spot_formula.atoms), formula=text,
@@ -91,33 +108,44 @@ def _coerce(formula: str | Formula) -> tuple[str, Formula]:
     raise TypeError(f"translate takes formula text or a Formula, found {type(formula).__name__}")
 
 
-def _minimal_dfa(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int):
+def _check_limits(max_states: int, memory_limit: int, time_limit: float, isolate: str) -> None:
+    for name, value in (("max_states", max_states), ("memory_limit", memory_limit)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, found {value!r}")
+    if isinstance(time_limit, bool) or not isinstance(time_limit, int | float) or not time_limit > 0 \
+            or time_limit == float("inf"):
+        raise ValueError(f"time_limit must be a positive finite number of seconds, found {time_limit!r}")
+    if isolate not in ISOLATE:
+        raise ValueError(f"isolate must be one of {', '.join(ISOLATE)}, found {isolate!r}")
+
+
+def _minimal_dfa(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int, limits: dict):
     """``(delta, initial, accepting, sink)`` by one Spot call or by the product of groups."""
     names = tuple(spot_formula.atoms)
     groups = _groups(parsed, {atom: name for name, atom in spot_formula.atoms.items()})
     if method == "compositional" or (method == "auto" and len(groups) > 1 and len(names) >= _AUTO_MIN_PROPS):
         try:
-            return _compose(groups, names, max_states)
+            return _compose(groups, names, max_states, limits)
         except CodeOverflow:  # too many groups to code a tuple in 63 bits
             pass
-    return _monolithic(spot_formula.text, names, max_states)
+    return _monolithic(spot_formula.text, names, max_states, limits)
 
 
 def _proposition_table(table: Mapping[str, Prop | Predicate]) -> dict[str, str]:
     return {name: predicate_text(a) if isinstance(a, Predicate) else a.name for name, a in table.items()}
 
 
-def _monolithic(text: str, names: Sequence[str], max_states: int):
-    block = spot_backend.translate_block(text, names, max_states=max_states)
+def _monolithic(text: str, names: Sequence[str], max_states: int, limits: dict):
+    block = spot_backend.translate_block(text, names, max_states=max_states, **limits)
     sink = (block.table == np.arange(block.table.shape[0])[:, None]).all(axis=1)
     return DenseDelta(block.table), block.initial, block.accepting, sink
 
 
-def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str], max_states: int):
+def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str], max_states: int, limits: dict):
     position = {name: i for i, name in enumerate(names)}
     factors, accepting, initial = [], [], []
     for group, group_names in groups:
-        block = spot_backend.translate_block(to_spot(group).text, group_names, max_states=max_states)
+        block = spot_backend.translate_block(to_spot(group).text, group_names, max_states=max_states, **limits)
         factors.append(Factor(tuple(position[n] for n in group_names), block.table))
         accepting.append(block.accepting)
         initial.append(block.initial)

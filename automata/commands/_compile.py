@@ -45,12 +45,18 @@ def outputs(
     return files, notes
 
 
-def _translate(formula: str, where: str | None, max_states: int) -> FSA:
+_OPTIONS = {"(max_states)": "--max-states", "(memory_limit)": "--spot-memory", "(time_limit)": "--spot-time"}
+
+
+def _translate(formula: str, where: str | None, limits: dict) -> FSA:
     try:
-        return translate(formula, max_states=max_states)
+        return translate(formula, **limits)
     except AutomatonTooLargeError as error:
-        message = str(error).replace(" (max_states)", "")
-        raise CommandError(_at(where, f"{message}; raise the limit with --max-states")) from error
+        message = str(error)
+        for tag, option in _OPTIONS.items():
+            if tag in message:
+                message = message.replace(" " + tag, "") + f"; raise the limit with {option}"
+        raise CommandError(_at(where, message)) from error
     except TlkitError as error:
         if where is None:
             raise
@@ -69,6 +75,8 @@ def compile_all(
     explicit: bool,
     max_states: int,
     labels: str,
+    spot_memory: int | None = None,
+    spot_time: float | None = None,
     timeout: float,
     out: TextIO,
     err: TextIO,
@@ -77,9 +85,14 @@ def compile_all(
     if folder.exists() and not folder.is_dir():
         raise CommandError(f"{folder} exists and is not a folder")
     results = []
+    limits: dict = {"max_states": max_states}
+    if spot_memory is not None:
+        limits["memory_limit"] = spot_memory << 20
+    if spot_time is not None:
+        limits["time_limit"] = spot_time
     with Progress(len(jobs), "compiling", stream=err) as bar:
         for name, formula, where in jobs:
-            fsa = _translate(formula, where, max_states)
+            fsa = _translate(formula, where, limits)
             try:
                 files, notes = outputs(fsa, formats, explicit=explicit, labels=labels, timeout=timeout)
             except TlkitError as error:

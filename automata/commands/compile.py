@@ -23,6 +23,9 @@ from tlkit.commands.arguments import positive_int, seconds
 FORMATS = ("json", "dot", "hoa", "svg", "png", "pdf")
 DEFAULT_FORMATS = ("json", "dot", "hoa", "svg")
 DEFAULT_MAX_STATES = 10_000
+#: Same as automata.worker's defaults (not imported here, to keep --help fast).
+DEFAULT_SPOT_MEMORY_MB = 4096
+DEFAULT_SPOT_SECONDS = 600.0
 _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\Z")
 
 
@@ -53,7 +56,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--labels", choices=("auto", "always", "never"), default="auto",
         help="edge labels in figures: auto draws them up to 64 states (default auto)",
     )
-    parser.add_argument("--timeout", type=seconds, default=60.0, metavar="S", help="seconds Graphviz may take")
+    parser.add_argument("--timeout", type=float, default=60.0, metavar="S", help="seconds Graphviz may take")
+    parser.add_argument(
+        "--spot-memory", type=positive_int, default=DEFAULT_SPOT_MEMORY_MB, metavar="MB",
+        help=f"memory Spot may use on a large formula (default {DEFAULT_SPOT_MEMORY_MB:,} MB)",
+    )
+    parser.add_argument(
+        "--spot-time", type=seconds, default=DEFAULT_SPOT_SECONDS, metavar="S",
+        help=f"seconds Spot may take on a large formula (default {DEFAULT_SPOT_SECONDS:g})",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     compile_all(
         jobs, args.output, formats, explicit=args.format is not None, max_states=args.max_states,
         labels=args.labels, timeout=args.timeout, out=sys.stdout, err=sys.stderr,
+        spot_memory=args.spot_memory, spot_time=args.spot_time,
     )
     return 0
 

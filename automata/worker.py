@@ -1,0 +1,123 @@
+"""Spot's translation where its failure cannot take the caller down: a child process with limits.
+
+Spot allocates without bound on some formulas and, out of memory, throws ``std::bad_alloc``
+where nothing catches it: the process aborts (exit -6) with no message. Run in a forked
+child whose address space is capped (``resource.setrlimit(RLIMIT_AS)``) and whose time is
+capped, the same failure becomes an :class:`AutomatonTooLargeError` naming the limit.
+Only plain data (numpy tables) comes back; Spot objects do not pickle.
+
+A fork costs 5-40 ms (measured on this machine, idle to loaded), ten times the 1-3 ms of
+translating ``F a & F b & F c``; so ``isolate="auto"`` forks only formulas whose size
+(temporal operators plus propositions, :func:`risky`) is past :data:`RISKY_SIZE`, where
+Spot's own time is at least tens of milliseconds and the fork is lost in it.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import multiprocessing
+import os
+import re
+import resource
+import signal
+from collections.abc import Callable
+from typing import Any
+
+from tlkit.errors import AutomatonTooLargeError, TlkitError, TranslationError
+
+__all__ = ["DEFAULT_MEMORY_LIMIT", "DEFAULT_TIME_LIMIT", "RISKY_SIZE", "ISOLATE", "risky", "run_isolated"]
+
+#: Bytes Spot may allocate in the child, beyond what the process already holds.
+DEFAULT_MEMORY_LIMIT = 4 << 30
+#: Seconds one isolated Spot translation may take.
+DEFAULT_TIME_LIMIT = 600.0
+#: ``isolate="auto"`` forks formulas with more temporal operators plus propositions.
+RISKY_SIZE = 12
+ISOLATE = ("auto", "always", "never")
+_QUOTED = re.compile(r'"(?:[^"\\]|\\.)*"')
+_TEMPORAL = re.compile(r"\b(?:X\[!\]|[FGXURWM])")
+
+
+def risky(text: str, n_props: int) -> bool:
+    """Whether Spot text is big enough to translate in a child (see the module's note)."""
+    operators = len(_TEMPORAL.findall(_QUOTED.sub(" ", text)))
+    return operators + n_props > RISKY_SIZE
+
+
+def _virtual_size() -> int:
+    try:
+        with open("/proc/self/statm") as stat:
+            return int(stat.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError):
+        return 0
+
+
+def _child(connection, function: Callable[..., Any], args: tuple, memory_limit: int) -> None:
+    faulthandler.disable()  # an abort here is expected and reported by the parent
+    limit = _virtual_size() + memory_limit
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    try:
+        result = ("ok", function(*args))
+    except MemoryError:
+        result = ("memory", "")
+    except TlkitError as error:
+        result = (type(error).__name__, str(error))
+    except Exception as error:  # noqa: BLE001 - a bug in the child is reported as itself
+        result = ("bug", f"{type(error).__name__}: {error}")
+    connection.send(result)
+    connection.close()
+
+
+def run_isolated(
+    function: Callable[..., Any], args: tuple, *, memory_limit: int, time_limit: float, what: str
+) -> Any:
+    """``function(*args)`` in a forked child under the limits; its result, or an error naming them.
+
+    Raises:
+        AutomatonTooLargeError: the child ran out of memory or time (``what`` says doing what).
+        TranslationError: the child crashed otherwise.
+        TlkitError: whatever tlkit error ``function`` raised, by class and message.
+    """
+    context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_child, args=(sender, function, args, memory_limit), daemon=True)
+    child.start()
+    sender.close()
+    try:
+        if not receiver.poll(time_limit):
+            raise AutomatonTooLargeError(f"Spot did not finish {what} within {time_limit:g} s (time_limit)")
+        try:
+            kind, value = receiver.recv()
+        except EOFError:
+            child.join()
+            raise _death(child.exitcode, memory_limit, what) from None
+    finally:
+        if child.is_alive():
+            child.kill()
+        child.join()
+        receiver.close()
+    return _outcome(kind, value, memory_limit, what)
+
+
+def _outcome(kind: str, value: Any, memory_limit: int, what: str) -> Any:
+    if kind == "ok":
+        return value
+    if kind == "memory":
+        raise AutomatonTooLargeError(_memory_message(memory_limit, what))
+    if kind == "bug":
+        raise RuntimeError(f"while {what} in a child process: {value}")
+    import tlkit.errors
+
+    raise getattr(tlkit.errors, kind, TranslationError)(value)
+
+
+def _memory_message(memory_limit: int, what: str) -> str:
+    return f"Spot ran out of memory {what} (limit {memory_limit / (1 << 20):,.0f} MB) (memory_limit)"
+
+
+def _death(exitcode: int | None, memory_limit: int, what: str) -> TlkitError:
+    if exitcode is not None and exitcode in (-signal.SIGABRT, -signal.SIGKILL, -signal.SIGSEGV, -signal.SIGBUS):
+        # std::bad_alloc thrown where nothing catches it aborts; so does a failed allocation
+        # inside Spot's BDD library, which may then also fault
+        return AutomatonTooLargeError(_memory_message(memory_limit, what) + f" [exit {exitcode}]")
+    return TranslationError(f"Spot's process ended without an answer {what} (exit code {exitcode})")
