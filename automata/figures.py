@@ -149,3 +149,39 @@ def _graphviz(dot_text: str, fmt: str, engine: str, timeout: float, n_states: in
         message = result.stderr.decode("utf-8", "replace").strip().splitlines()
         raise RenderError(f"Graphviz failed: {message[-1] if message else f'exit code {result.returncode}'}")
     return result.stdout
+
+
+# -- notebooks ------------------------------------------------------------------------------
+
+
+def _source(fsa: FSA):
+    """A ``graphviz.Source`` of the paper-style figure planned as :func:`render` plans it,
+    or None when the automaton is too large to draw (or Graphviz is missing)."""
+    if fsa.n_edges > MAX_DRAWN_EDGES:
+        return None
+    try:
+        import graphviz
+    except ImportError:
+        return None
+    with_labels, engine, _ = _plan(fsa, "auto", MAX_LABELED_STATES)
+    return graphviz.Source(fsa.to_dot(labels=with_labels), engine=engine)
+
+
+def svg_text(fsa: FSA) -> str | None:
+    """The figure as SVG text through the ``graphviz`` package (None if it cannot be drawn)."""
+    source = _source(fsa)
+    if source is None:
+        return None
+    try:
+        return source.pipe(format="svg", encoding="utf-8")
+    except Exception:  # noqa: BLE001 - graphviz.ExecutableNotFound or a failed run: show the text repr
+        return None
+
+
+def mimebundle(fsa: FSA) -> dict[str, str]:
+    """What Jupyter shows for an FSA: the SVG figure (when drawable) and the text repr."""
+    bundle = {"text/plain": repr(fsa)}
+    drawn = svg_text(fsa)
+    if drawn is not None:
+        bundle["image/svg+xml"] = drawn
+    return bundle

@@ -489,6 +489,17 @@ class FSA:
 
         return to_hoa(self)
 
+    def _repr_mimebundle_(self, include: Any = None, exclude: Any = None) -> dict[str, str]:
+        """Jupyter's display: the figure as SVG (through the ``graphviz`` package) and the repr."""
+        from automata.figures import mimebundle
+
+        return mimebundle(self)
+
+    def _repr_svg_(self) -> str | None:
+        from automata.figures import svg_text
+
+        return svg_text(self)
+
     def to_networkx(self) -> Any:
         """A ``networkx.DiGraph``: nodes are state ids with the State's fields, edges carry
         ``guard`` (Formula) and ``label`` (text)."""

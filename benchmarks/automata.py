@@ -10,13 +10,17 @@ Prints two Markdown tables (not a timed test):
    output path (ltlf2dfa's parser and MONA program, ``mona -q -u -w``, read the state
    count; not ltlf2dfa's sympy DOT, which took 744 s at k=8).
 2. Rendering an FSA as SVG for 8, 64 and 256 states.
+3. File formats at scale: writing and reading the FSA file (JSON) and HOA of
+   ``F a1 & ... & F a12`` (4,096 states, 531,441 edges) and of a 10^6-state chain over one
+   proposition; and what running Spot in a child process (``isolate="always"``) costs
+   beside translating in process, on a small formula.
 
 MONA's count is its state count minus its pre-initial state 0. MONA accepts the empty
 trace when a formula holds on it vacuously, Spot (hence tlkit) never does, so on such
 formulas (``G a``) the counts differ by that; they agree on every non-empty word.
 
 Usage:
-    python benchmarks/automata.py [--repeats 5] [--spot-cap 60] [--max-k 13]
+    python benchmarks/automata.py [--repeats 5] [--spot-cap 60] [--max-k 13] [--only files]
 """
 
 from __future__ import annotations
@@ -156,15 +160,56 @@ def rendering_table(repeats: int) -> list[str]:
     return rows
 
 
+def chain(n: int):
+    """``n`` states over one proposition: ``a`` moves on, ``!a`` stays; the last state accepts."""
+    import numpy as np
+
+    from automata.delta import DenseDelta
+    from automata.fsa import FSA, State
+
+    table = np.empty((n, 2), dtype=np.int64)
+    table[:, 0] = np.arange(n)
+    table[:, 1] = np.minimum(np.arange(n) + 1, n - 1)
+    table.setflags(write=False)
+    states = tuple(State(i, f"q{i}" if i < n - 1 else "qf", i == 0, i == n - 1, False) for i in range(n))
+    return FSA(None, None, {"a": "a"}, states, None, None, frozenset({n - 1}), DenseDelta(table))
+
+
+def files_table(repeats: int) -> list[str]:
+    import automata
+
+    rows = ["| automaton | edges | JSON write | JSON read | HOA write | HOA read |", "|---|---:|---:|---:|---:|---:|"]
+    cases = [("`F a1 & … & F a12`", lambda: automata.translate(conjunction(12))), ("chain, 10^6 states", lambda: chain(10**6))]
+    for label, make in cases:
+        times = []
+        for write, read in ((automata.to_json, automata.from_json), (automata.to_hoa, automata.from_hoa)):
+            write_seconds, text = median_time(lambda w=write, m=make: w(m()), repeats, budget=1.0)
+            read_seconds, back = median_time(lambda r=read, t=text: r(t), repeats, budget=1.0)
+            if back.n_states != make().n_states:
+                raise AssertionError(f"{label}: read back {back.n_states} states")
+            times += [write_seconds, read_seconds]
+        rows.append(f"| {label} | {make().n_edges:,} | " + " | ".join(_ms(t, 0) for t in times) + " |")
+        print(rows[-1], file=sys.stderr, flush=True)
+    small = "F a & F b & F c"
+    inside, _ = median_time(lambda: automata.translate(small, isolate="never", method="monolithic"), 20)
+    child, _ = median_time(lambda: automata.translate(small, isolate="always", method="monolithic"), 20)
+    rows += ["", f"`{small}` (monolithic): {_ms(inside, 0)} in process, {_ms(child, 0)} in a child process"]
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--spot-cap", type=float, default=60.0, help="seconds for one Spot monolithic run")
     parser.add_argument("--max-k", type=int, default=13)
     parser.add_argument("--spot-worker", help=argparse.SUPPRESS)
+    parser.add_argument("--only", choices=("files",), help="print only the file-format table")
     args = parser.parse_args(argv)
     if args.spot_worker is not None:
         spot_worker(args.spot_worker, args.repeats)
+        return 0
+    if args.only == "files":
+        print("\n".join(files_table(args.repeats)))
         return 0
     for tool in ("mona", "dot"):
         if shutil.which(tool) is None:
@@ -176,6 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\n† MONA accepts the empty trace (the formula holds vacuously on it); Spot, hence tlkit, never")
     print("does, so the minimal DFAs may differ by one state. They accept the same non-empty words.\n")
     print("\n".join(rendering_table(args.repeats)))
+    print()
+    print("\n".join(files_table(args.repeats)))
     return 0
 
 
