@@ -56,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--labels", choices=("auto", "always", "never"), default="auto",
         help="edge labels in figures: auto draws them up to 64 states (default auto)",
     )
-    parser.add_argument("--timeout", type=float, default=60.0, metavar="S", help="seconds Graphviz may take")
+    parser.add_argument("--timeout", type=seconds, default=60.0, metavar="S", help="seconds Graphviz may take")
     parser.add_argument(
         "--spot-memory", type=positive_int, default=DEFAULT_SPOT_MEMORY_MB, metavar="MB",
         help=f"memory Spot may use on a large formula (default {DEFAULT_SPOT_MEMORY_MB:,} MB)",
