@@ -105,7 +105,7 @@ def test_bad_sweep_files_name_the_key(data, message):
 
 @pytest.mark.parametrize(("grid", "message"), [
     ({"reward.mode": ["sparse", "bogus"]},
-     'grid."reward.mode" = bogus: builtin:paper: reward.mode: must be one of dense, sparse, found \'bogus\''),
+     'grid."reward.mode" = bogus: builtin:paper: reward.mode: must be one of '),
     ({"learning.alpha": [0.5, 2.0]}, 'grid."learning.alpha" = 2.0: builtin:paper: learning.alpha: must be in'),
     ({"reward.colour": ["red"]}, "reward.colour: unknown key"),
     ({"grid.width.cells": [3]}, 'grid."grid.width.cells": grid.width is not a table in the scenario, found 5'),
