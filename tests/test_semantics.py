@@ -315,3 +315,11 @@ def test_an_overflow_error_is_a_trace_error_and_large_finite_values_still_evalua
     assert issubclass(PredicateOverflowError, TraceError)
     # 1e308 + 0.7e308 = 1.7e308 < max float: finite, so fine
     assert robustness(parse("x + y >= 0"), {"x": arr(1e308), "y": arr(0.7e308)}) == 1.7e308
+
+
+def test_iff_is_the_robustness_of_its_definition_not_rtamts_distance():
+    # (p & q) | (!p & !q): max(min(2, 3), min(-2, -3)) = 2 where both hold; rtamt's -|p - q| would give -1
+    trace = {"p": arr(2.0, 2.0, -1.0), "q": arr(3.0, -1.0, -4.0)}
+    check("p <-> q", trace, [2.0, -1.0, 1.0], [True, False, True])
+    np.testing.assert_array_equal(robustness(parse("p <-> q"), trace, every_step=True),
+                                  robustness(parse("(p & q) | (!p & !q)"), trace, every_step=True))

@@ -1,0 +1,98 @@
+"""The README's console transcripts run as written and print what they show.
+
+Each ```console block is a session in a fresh folder: ``$ cat FILE`` followed by lines
+creates FILE with those lines (as the transcript shows it), ``$ tlkit ...`` runs the
+command line in a fresh interpreter, and the lines up to the next ``$`` are its output,
+stdout then stderr, compared line by line except timings. A ``# exit code N`` comment on a
+command is checked too (0 otherwise, unless the output is an error line: then 2).
+
+A block runs when every ``tlkit`` command in it is one of ``ENABLED``; enable another
+command here once its transcripts are deterministic and quick.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+#: The subcommands whose transcripts are run.
+ENABLED = frozenset({"robustness", "compile"})
+#: A duration such as "0.45 s", "35 ms", "(920,928 steps/s)": machine-dependent, not compared.
+TIMING = re.compile(r"\b\d[\d,]*(\.\d+)?\s?(ms|s|min)\b|steps/s")
+
+
+@dataclass
+class Step:
+    line: int  # 1-based line of the "$" in README.md
+    argv: list[str]
+    output: list[str] = field(default_factory=list)
+    exit_code: int | None = None  # from a "# exit code N" comment
+
+
+def console_blocks(text: str) -> list[list[Step]]:
+    """Every ```console block of ``text`` as its steps."""
+    blocks: list[list[Step]] = []
+    steps: list[Step] | None = None
+    for number, line in enumerate(text.splitlines(), start=1):
+        if line.startswith("```console"):
+            steps = []
+        elif line.startswith("```") and steps is not None:
+            blocks.append(steps)
+            steps = None
+        elif steps is not None and line.startswith("$ "):
+            code = re.search(r"#\s*exit code (\d+)", line)
+            steps.append(Step(number, shlex.split(line[2:], comments=True), exit_code=int(code[1]) if code else None))
+        elif steps:
+            steps[-1].output.append(line)
+    return blocks
+
+
+def _runnable(steps: list[Step]) -> bool:
+    commands = [s.argv[1] for s in steps if s.argv[0] == "tlkit"]
+    return bool(commands) and set(commands) <= ENABLED and all(s.argv[0] in ("tlkit", "cat") for s in steps)
+
+
+BLOCKS = [steps for steps in console_blocks(README.read_text(encoding="utf-8")) if _runnable(steps)]
+
+
+def _compared(lines: list[str]) -> list[str]:
+    return [line.rstrip() for line in lines if not TIMING.search(line)]
+
+
+def test_the_enabled_transcripts_are_found():
+    commands = {s.argv[1] for steps in BLOCKS for s in steps if s.argv[0] == "tlkit"}
+    assert commands == ENABLED and len(BLOCKS) >= 2
+
+
+def test_the_parser_reads_commands_files_and_exit_codes():
+    [steps] = console_blocks("x\n```console\n$ cat a.csv\nx\n1\n$ tlkit robustness 'F x' --trace a.csv  # exit code 2\n"
+                             "boom\n```\n")
+    assert steps[0].argv == ["cat", "a.csv"] and steps[0].output == ["x", "1"]
+    assert steps[1].argv == ["tlkit", "robustness", "F x", "--trace", "a.csv"] and steps[1].exit_code == 2
+    assert _compared(["env steps: 411,673 in 0.45 s (920,928 steps/s)", "8 states"]) == ["8 states"]
+
+
+@pytest.mark.parametrize("steps", BLOCKS, ids=[f"README line {steps[0].line}" for steps in BLOCKS])
+def test_console_transcript(tmp_path, steps):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    for step in steps:
+        if step.argv[0] == "cat":
+            (tmp_path / step.argv[1]).write_text("".join(line + "\n" for line in step.output), encoding="utf-8")
+            continue
+        done = subprocess.run([sys.executable, "-m", "tlkit", *step.argv[1:]], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=300)
+        shown = f"README line {step.line}: {shlex.join(step.argv)}"
+        is_error = any(line.startswith(f"tlkit {step.argv[1]}: error:") for line in step.output)
+        expected_code = step.exit_code if step.exit_code is not None else (2 if is_error else 0)
+        assert done.returncode == expected_code, f"{shown}\n{done.stderr}"
+        actual = done.stdout.splitlines() + done.stderr.splitlines()
+        assert _compared(actual) == _compared(step.output), shown
