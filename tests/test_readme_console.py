@@ -39,15 +39,25 @@ class Step:
 
 
 def console_blocks(text: str) -> list[list[Step]]:
-    """Every ```console block of ``text`` as its steps."""
+    """Every ```console block of ``text`` as its steps (a command may go on over lines ending in ``\\``)."""
     blocks: list[list[Step]] = []
     steps: list[Step] | None = None
+    pending: tuple[int, str] | None = None  # a command whose line ended in a backslash
     for number, line in enumerate(text.splitlines(), start=1):
+        if pending is not None:
+            pending = (pending[0], pending[1] + " " + line.strip())
+            if line.endswith("\\"):
+                pending = (pending[0], pending[1][:-1])
+                continue
+            number, line = pending
+            pending = None
         if line.startswith("```console"):
             steps = []
         elif line.startswith("```") and steps is not None:
             blocks.append(steps)
             steps = None
+        elif steps is not None and line.startswith("$ ") and line.endswith("\\"):
+            pending = (number, line[:-1])
         elif steps is not None and line.startswith("$ "):
             code = re.search(r"#\s*exit code (\d+)", line)
             steps.append(Step(number, shlex.split(line[2:], comments=True), exit_code=int(code[1]) if code else None))
