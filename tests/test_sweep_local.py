@@ -98,7 +98,10 @@ def test_a_study_writes_a_run_per_cell_the_table_and_the_report(study):
             assert int(row[f"{key}_reached"]) == sum(v is not None for v in summary[key])
     document = json.loads((out / "results.json").read_text())
     assert document["cells_complete"] == document["cells_total"] == 4
-    assert [r["key"] for r in document["ratios"]][:2] == ["steps_to_satisfy", "steps_to_optimal"]
+    keys = [r["key"] for r in document["ratios"]]
+    # both convergence rules of every summary: stable to the end, and the first of K successes
+    assert [k for k in ("steps_to_satisfy", "steps_to_satisfy_k", "steps_to_optimal", "steps_to_optimal_k")
+            if k in keys] == ["steps_to_satisfy", "steps_to_satisfy_k", "steps_to_optimal", "steps_to_optimal_k"]
     report = (out / "report.md").read_text()
     assert "## Cells" in report and "## Ratios between learners" in report and "figures/by-reward-mode.png" in report
     assert (out / "figures" / "by-reward-mode.png").stat().st_size > 0

@@ -92,7 +92,8 @@ def test_ratios_pair_the_learners_of_each_setting_with_the_bootstrap():
         ("sparse", "steps_to_satisfy"), ("sparse", "steps_to_optimal")]
     optimal = out[1]
     expected = median_ratio_interval(slow["steps_to_optimal"], fast["steps_to_optimal"])
-    assert (optimal["ratio"], optimal["low"], optimal["high"]) == pytest.approx(expected)
+    assert (optimal["ratio"], optimal["low"]) == pytest.approx((expected.ratio, expected.low))
+    assert expected.high == float("inf") and optimal["high"] is None  # an open upper side: one seed never got there
     assert (optimal["numerator"], optimal["denominator"], optimal["numerator_reached"]) == ("centralized", "semi", 3)
     assert out[0]["ratio"] is None  # semi never satisfied stably: no ratio
     few = _summary(steps_to_optimal=[100, None, None, None])  # one seed of four got there: not reached
