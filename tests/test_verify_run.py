@@ -215,3 +215,19 @@ def test_verify_reads_the_scenarios_team(name):
     product = learners.Product(game)
     assert model.valuation(states).tolist() == product.valuation(states).tolist()
     np.testing.assert_array_equal(model.proposition_robustness(states), product.proposition_robustness(states))
+
+
+def test_env_scenario_run_verified_exactly(tmp_path, capsys):
+    # a run of a scenario whose team is read from Gymnasium's FrozenLake: verify builds the same
+    # team (learners.game.make_game), so --exact works, its value inside the interval, below the optimum
+    folder = tmp_path / "lake"
+    assert main(["train", "frozenlake-two", "--algo", "semi", "--seeds", "1", "--episodes", "200",
+                 "-o", str(folder)]) == 0
+    capsys.readouterr()
+    _code, data = _verify_json(capsys, [str(folder), "--exact", "--horizon", "20", "--episodes", "3000",
+                                        "--confidence", "0.999"])
+    seed = data["seeds"][0]
+    assert data["settings"]["scenario"] == "frozenlake-two" and data["horizon"] == 20
+    assert seed["ci"][0] <= seed["exact_probability"] <= seed["ci"][1]
+    assert seed["exact_probability"] <= seed["optimal_probability"] + 1e-12 and seed["optimal_probability"] > 0.01
+    assert seed["chain"]["states"] > 1 and data["disagreements"] == 0
