@@ -55,11 +55,17 @@ def test_same_seed_same_rollouts_and_different_seed_differs():
     assert not np.array_equal(a.cells, c.cells)
 
 
-def test_rollout_labels_are_the_teams():
+def test_rollout_labels_are_the_teams(monkeypatch):
+    import verify.rollout
+
     fsa = automata.translate("F a & F b")
     model = grid_model(4, 3, [0, 3], {"a": (11,), "b": (8,)}, {"a": (0,), "b": (1,)}, slip=0.3, horizon=9, fsa=fsa,
                        spec=parse("F a & F b"))
     rollouts = simulate(model, Right(), 400, np.random.default_rng(7))
+    monkeypatch.setattr(verify.rollout, "_TABLE_JOINT", 0)  # labels agent by agent, no joint table
+    untabulated = simulate(model, Right(), 400, np.random.default_rng(7))
+    for name in ("cells", "automaton", "valuations", "robustness", "lengths"):
+        assert_array_equal(getattr(rollouts, name), getattr(untabulated, name))
     assert 1 < rollouts.lengths.min() and rollouts.lengths.max() == 10  # some finish, some run out of moves
     flat = rollouts.cells.reshape(-1, 2)
     assert_array_equal(rollouts.valuations.ravel(), model.team.valuation(flat))

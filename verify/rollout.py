@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from verify.model import check_automaton, check_model, checked_actions, sink_states
+from verify.model import check_automaton, check_model, checked_actions, joint_weights, sink_states
 
 __all__ = ["Labels", "Rollouts", "Sampler", "simulate"]
 
@@ -82,29 +82,50 @@ class Rollouts:
         return int(self.lengths.size)
 
 
+#: Largest joint-state space whose labels are tabulated up front (the paper's is 625).
+_TABLE_JOINT = 1 << 16
+
+
 class Labels:
     """A team's valuation and proposition robustness of joint states, agent by agent.
 
     The valuation of a joint state is the bitwise or of its agents' bits
     (``team.agent_bits()``) and a proposition's robustness the max of its agents'
-    (``team.robustness``), so labelling costs one gather per agent and never a table over
-    joint states.
+    (``team.robustness``): one gather per agent. When the joint states are few, both are
+    tabulated once over all of them (by joint index) and read with one gather.
     """
 
     def __init__(self, team) -> None:
         self.bits = tuple(np.asarray(b, dtype=np.int64) for b in team.agent_bits())
         self.tables = tuple(np.ascontiguousarray(np.asarray(t, dtype=np.float64).T) for t in team.robustness)
         self.n_props = len(team.propositions)
+        shape = tuple(int(n) for n in team.state_shape)
+        self.weights = joint_weights(shape)
+        self.joint_valuation = self.joint_robustness = None
+        if float(np.prod(shape, dtype=np.float64)) <= _TABLE_JOINT:
+            joint = np.arange(int(np.prod(shape)), dtype=np.int64)
+            states = (joint[:, None] // self.weights) % np.asarray(shape, dtype=np.int64)
+            self.joint_valuation, self.joint_robustness = self._valuation(states), self._robustness(states)
 
     def valuation(self, states: np.ndarray) -> np.ndarray:
         """``(...)`` int64 for states ``(..., n_agents)``."""
+        if self.joint_valuation is not None:
+            return self.joint_valuation[states @ self.weights]
+        return self._valuation(states)
+
+    def robustness(self, states: np.ndarray) -> np.ndarray:
+        """``(..., n_props)`` for states ``(..., n_agents)``."""
+        if self.joint_robustness is not None:
+            return self.joint_robustness[states @ self.weights]
+        return self._robustness(states)
+
+    def _valuation(self, states: np.ndarray) -> np.ndarray:
         out = self.bits[0][states[..., 0]]
         for i in range(1, len(self.bits)):
             out = out | self.bits[i][states[..., i]]
         return out
 
-    def robustness(self, states: np.ndarray) -> np.ndarray:
-        """``(..., n_props)`` for states ``(..., n_agents)``."""
+    def _robustness(self, states: np.ndarray) -> np.ndarray:
         out = self.tables[0][states[..., 0]]
         for i in range(1, len(self.tables)):
             np.maximum(out, self.tables[i][states[..., i]], out=out)
