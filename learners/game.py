@@ -102,7 +102,8 @@ def _with_nominal(team: Team, scenario: Scenario) -> Team:
 def _initial_state(env: Any) -> int:
     from learners.toytext import agent_from_env
 
-    return agent_from_env(env).start
+    agent, _ = agent_from_env(env)
+    return agent.start
 
 
 @dataclass(frozen=True, slots=True)
