@@ -16,6 +16,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from automata.delta import DenseDelta, ProductDelta
 from automata.guards import Cube, cubes_formula, cubes_text, guard_cubes, row_guards, shown_names
@@ -274,7 +275,7 @@ class FSA:
             raise TraceError("the word is empty: finite-trace semantics needs at least one step")
         return self.run(word)[-1] in self.accepting
 
-    def trace_valuations(self, trace: Mapping[str, object]) -> np.ndarray:
+    def trace_valuations(self, trace: Mapping[str, npt.ArrayLike]) -> np.ndarray:
         """The valuation integer at each step of a real-valued trace.
 
         A plain proposition holds where its signal is > 0; a predicate (``p0`` standing for

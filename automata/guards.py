@@ -267,7 +267,7 @@ def formula_cubes(f: Formula, index: Mapping[str, int]) -> list[Cube] | None:
     return cubes
 
 
-def _flatten(f: Formula, kind: type) -> list[Formula]:
+def _flatten(f: Formula, kind: type[And | Or]) -> list[Formula]:
     out, stack = [], [f]
     while stack:
         node = stack.pop()

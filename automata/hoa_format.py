@@ -46,7 +46,7 @@ def _unescape(text: str) -> str:
 
 def to_hoa(fsa: FSA) -> str:
     """The automaton as HOA text; final states carry the acceptance mark ``{0}``."""
-    headers = []
+    headers: list[tuple[str, tuple[str, ...]]] = []
     if fsa.spot_formula is not None:
         headers.append(("tlkit-spot-formula", (fsa.spot_formula,)))
     if fsa.spot_version is not None:

@@ -17,7 +17,7 @@ generalized Buchi, ``t``, ...) has no finite-word reading and is refused.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,7 +66,7 @@ def write_hoa(
     state_names: Sequence[str],
     initial: int,
     accepting: Sequence[bool],
-    edges: Sequence[tuple[int, int, Sequence[Cube]]] | object,
+    edges: Iterable[tuple[int, int, Sequence[Cube]]],
     *,
     title: str | None,
     headers: Sequence[tuple[str, Sequence[str]]] = (),
@@ -99,7 +99,7 @@ def write_hoa(
     ]
     labels: dict[tuple[Cube, ...], str] = {}
     current = -1
-    for source, target, cubes in edges:  # type: ignore[attr-defined]
+    for source, target, cubes in edges:
         while current < source:
             current += 1
             mark = " {0}" if accepting[current] else ""
@@ -234,8 +234,9 @@ class _Labels:
                 if word == "f":
                     mask = -1
                     break
-                known = self.literals.get(word, False)
-                if known is False:
+                if word in self.literals:
+                    known = self.literals[word]
+                else:
                     match = _LITERAL.match(word)
                     known = None if match is None else (1 << self._ap(int(match.group(2)), label), not match.group(1))
                     self.literals[word] = known

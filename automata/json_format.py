@@ -368,7 +368,7 @@ def _read_edges(items: list[Any], propositions: dict[str, str], states: tuple[St
             f"({n << n_props:,} entries; limit {MAX_FILE_ENTRIES:,})"
         )
     index = {name: i for i, name in enumerate(propositions)}
-    guards: dict[str, tuple[Any, list]] = {}
+    guards: dict[str, tuple[Any, list, Any]] = {}
     literals: dict = {}
     edges, pairs = [], set()
     cube_edge, cube_mask, cube_value = [], [], []

@@ -103,7 +103,7 @@ def _coerce(formula: str | Formula) -> tuple[str, Formula]:
     """The formula's text as given and its syntax tree."""
     if isinstance(formula, str):
         return formula, parse(formula)
-    if isinstance(formula, Formula.__args__):  # type: ignore[attr-defined]
+    if isinstance(formula, Formula.__args__):
         return to_text(formula), formula
     raise TypeError(f"translate takes formula text or a Formula, found {type(formula).__name__}")
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from tlkit.formula import atoms
+from tlkit.formula import Prop, atoms
 
 __all__ = ["Rollout", "optimal_makespan", "assignment_makespan", "greedy_rollout", "automaton_trajectory", "stable_from",
            "first_run_of", "run_metrics", "curve_bands", "median_ratio_interval", "RatioEstimate",
@@ -187,7 +187,7 @@ def automaton_trajectory(product, rollout: Rollout) -> str:
         if source == target:
             continue
         guard = next((e.guard for e in fsa.edges if e.source == source and e.target == target), None)
-        mentioned = {a.name for a in atoms(guard)} if guard is not None else set()
+        mentioned = {a.name for a in atoms(guard) if isinstance(a, Prop)} if guard is not None else set()
         cells = rollout.cells[t]
         labels = []
         for p, name in enumerate(names):

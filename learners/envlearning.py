@@ -352,7 +352,7 @@ def evaluate_policy(env: SpecEnv | SpecParallelEnv, policy: Callable[[Any], Any]
         while horizon is None or t < horizon:
             out = env.step(policy(observation))
             observation, info, t = out[0], out[4], t + 1
-            if multi:
+            if isinstance(env, SpecParallelEnv):  # multi
                 info = next(iter(info.values()))
                 if not env.agents:
                     break

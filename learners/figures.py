@@ -21,7 +21,7 @@ from tlkit.files import atomic_write  # noqa: E402
 
 __all__ = ["draw_learning_curves", "draw_trajectory", "draw_states", "draw_rollout", "save_figure"]
 
-_COLORS = plt.get_cmap("tab10").colors
+_COLORS = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]  # tab10 is a ListedColormap
 
 
 def draw_learning_curves(bands: np.ndarray, labels: Sequence[str], *, title: str = "", ax=None):

@@ -136,7 +136,9 @@ def grid_team(scenario: Scenario, propositions: Sequence[str] | None = None, *,
     check_model_budget(grid_model_bytes(scenario, len(names)), budget,
                        f"the {scenario.width}x{scenario.height} grid model of {scenario.n_agents} agents")
     moves = grid_moves(scenario.width, scenario.height, sorted(scenario.obstacle_cells))
-    base = _grid_agent(scenario.agents[0].name, moves, scenario.slip, scenario.agents[0].start)
+    start = scenario.agents[0].start
+    assert start is not None  # a grid agent always has a start cell
+    base = _grid_agent(scenario.agents[0].name, moves, scenario.slip, start)
     agents = (base,) + tuple(base.renamed(a.name, start=a.start) for a in scenario.agents[1:])
     layout = GridLayout(scenario.width, scenario.height, scenario.obstacles, scenario.sites, scenario.slip)
     return Team(agents, names, _robustness(scenario, names, moves), layout)
@@ -261,7 +263,9 @@ class GridGame:
     @property
     def moves(self) -> np.ndarray:
         """``(n_cells, 4)`` the cell each action leads to without slip (the team's nominal moves)."""
-        return self.team.agents[0].nominal
+        nominal = self.team.agents[0].nominal
+        assert nominal is not None  # filled in on construction
+        return nominal
 
     @property
     def transition(self) -> np.ndarray:

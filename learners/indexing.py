@@ -95,6 +95,7 @@ def _digits(space: spaces.Space, value: Any) -> list[int]:
         return (np.asarray(value).reshape(-1) - np.asarray(space.start).reshape(-1)).tolist()
     if isinstance(space, spaces.Tuple):
         return [d for part, v in zip(space.spaces, value, strict=True) for d in _digits(part, v)]
+    assert isinstance(space, spaces.Dict)  # _sizes accepts these four kinds only
     return [d for key, part in space.spaces.items() for d in _digits(part, value[key])]
 
 
@@ -107,4 +108,5 @@ def _build(space: spaces.Space, digits) -> Any:
         return (flat + np.asarray(space.start, dtype=space.dtype).reshape(-1)).reshape(space.nvec.shape)
     if isinstance(space, spaces.Tuple):
         return tuple(_build(part, digits) for part in space.spaces)
+    assert isinstance(space, spaces.Dict)  # _sizes accepts these four kinds only
     return {key: _build(part, digits) for key, part in space.spaces.items()}

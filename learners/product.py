@@ -151,7 +151,11 @@ class Product:
         """``(B, n)`` next states by every agent's nominal (noise-free) move (:attr:`AgentMDP.nominal`)."""
         cells = self.game.check_cells(cells)
         actions = self.team.check_actions(actions, cells.shape[0])
-        return np.stack([a.nominal[cells[:, i], actions[:, i]] for i, a in enumerate(self.team.agents)], axis=1)
+        moves = []
+        for i, a in enumerate(self.team.agents):
+            assert a.nominal is not None  # filled in on construction
+            moves.append(a.nominal[cells[:, i], actions[:, i]])
+        return np.stack(moves, axis=1)
 
     def advance(self, q: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """``(B,)`` next automaton state after reading the valuation of ``cells``."""

@@ -162,12 +162,17 @@ class Scenario:
                     "agents": agents, "spec": spec, "reward": self.reward.to_dict(),
                     "learning": self._learning_dict()}
         cell = self.rowcol
+
+        def start_cell(a: Agent) -> list[int]:
+            assert a.start is not None  # a grid agent always has a start cell
+            return list(cell(a.start))
+
         return {
             "name": self.name, "description": self.description, "seeds": list(self.seeds),
             "grid": {"width": self.width, "height": self.height, "slip": self.slip,
                      "obstacles": {k: [list(cell(c)) for c in v] for k, v in self.obstacles.items()}},
             "sites": {k: [list(cell(c)) for c in v] for k, v in self.sites.items()},
-            "agents": [{"name": a.name, "start": list(cell(a.start)), "capabilities": list(a.capabilities),
+            "agents": [{"name": a.name, "start": start_cell(a), "capabilities": list(a.capabilities),
                         "weight": a.weight} for a in self.agents],
             "spec": spec, "reward": self.reward.to_dict(), "learning": self._learning_dict(),
         }
@@ -273,7 +278,7 @@ def _build_env(top: Table, source: str, base: Path | None) -> Scenario:
     check_keys(table, ("id", "args"), required=("id",))
     args = table.table("args").data if "args" in table else {}
     env = EnvSettings(text(table, "id"), MappingProxyType(dict(args)))
-    agents = []
+    agents: list[Agent] = []
     for entry in top.array_of_tables("agents"):
         check_keys(entry, ("name", "start", "weight"), required=("name",))
         name = text(entry, "name")

@@ -37,15 +37,19 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from learners.spec_monitor import SpecMonitor
+from learners.spec_monitor import Holds, Rhos, SpecMonitor
 from tlkit.errors import LabellingError
+
+if TYPE_CHECKING:
+    from automata.fsa import FSA
+    from tlkit.formula import Formula
 
 __all__ = ["SpecEnv", "OBSERVATION_KINDS", "spec_space", "spec_info"]
 
@@ -69,7 +73,7 @@ def spec_observation(observation: Any, q: int, kind: str) -> Any:
     return (observation, np.int64(q))
 
 
-def spec_info(monitor: SpecMonitor, q_before: int, q: int, rho: np.ndarray, holds: np.ndarray) -> dict[str, Any]:
+def spec_info(monitor: SpecMonitor, q_before: int, q: int, rho: Rhos, holds: Holds) -> dict[str, Any]:
     """The keys the wrappers add to ``info`` (see the module docstring)."""
     texts = monitor.texts
     return {"automaton": q, "valuation": tuple(t for t, h in zip(texts, holds, strict=True) if h),
@@ -101,7 +105,7 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             non-mapping, lacks a signal, or gives a value that is not a finite number.
     """
 
-    def __init__(self, env: gym.Env, spec: object, labelling: Callable[[Any, dict], Any], *,
+    def __init__(self, env: gym.Env, spec: str | Formula | FSA, labelling: Callable[[Any, dict], Any], *,
                  reward: str = "dense", rho_max: float = 1.0, observation: str = "dict") -> None:
         # What gymnasium.make needs to rebuild this wrapper (env.spec); kept as given, not deep-copied as
         # RecordConstructorArgs would: an FSA holds read-only mappings, and it is immutable anyway.

@@ -26,12 +26,20 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from numbers import Real
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tlkit.errors import InvalidAutomatonError, LabellingError
 from tlkit.formula import And, Const, Formula, Iff, Implies, Not, Or, Predicate, Prop
 from tlkit.parser import parse
+
+if TYPE_CHECKING:
+    from automata.fsa import FSA
+
+#: A truth row or a robustness row of the atoms: a list or an array.
+Holds = Sequence[bool] | np.ndarray
+Rhos = Sequence[float] | np.ndarray
 
 __all__ = ["SpecMonitor", "Atom", "REWARD_MODES"]
 
@@ -131,7 +139,7 @@ class SpecMonitor:
             state (the trap, or an accepting state of an automaton whose accepting states are absorbing).
     """
 
-    fsa: object
+    fsa: FSA
     reward: str = "dense"
     rho_max: float = 1.0
     atoms: tuple[Atom, ...] = field(init=False)
@@ -174,7 +182,7 @@ class SpecMonitor:
         put(self, "_next", self.delta.tolist())
 
     @classmethod
-    def of(cls, spec: object, *, reward: str = "dense", rho_max: float = 1.0) -> SpecMonitor:
+    def of(cls, spec: str | Formula | FSA, *, reward: str = "dense", rho_max: float = 1.0) -> SpecMonitor:
         """A monitor of ``spec``: formula text, a :class:`tlkit.Formula` (translated by
         :func:`automata.translate`) or an :class:`automata.FSA`."""
         from automata.fsa import FSA
@@ -250,7 +258,7 @@ class SpecMonitor:
             if isinstance(value, bool | np.bool_):
                 raise LabellingError(f"{who} gave signal {name!r} as a bool ({value}); give a number, "
                                      "e.g. 1.0 where it holds and -1.0 where not")
-            if not isinstance(value, Real | np.floating | np.integer) or np.ndim(value) != 0:
+            if not isinstance(value, Real | np.floating | np.integer) or np.ndim(value) != 0:  # type: ignore[arg-type]  # np.ndim takes any number
                 raise LabellingError(f"{who} gave signal {name!r} as {type(value).__name__} {value!r}; "
                                      "expected a real number")
             value = float(value)
@@ -260,7 +268,7 @@ class SpecMonitor:
         return out
 
     # -- the automaton and its rewards ----------------------------------------------------
-    def valuation(self, holds: Sequence[bool]) -> int:
+    def valuation(self, holds: Holds) -> int:
         """The valuation index of a truth row (bit i: proposition i holds)."""
         index = 0
         for bit, holding in enumerate(holds):
@@ -268,7 +276,7 @@ class SpecMonitor:
                 index |= 1 << bit
         return index
 
-    def start(self, holds: np.ndarray) -> int:
+    def start(self, holds: Holds) -> int:
         """``delta(q0, L(s0))``: the automaton state once the reset observation is read."""
         return int(self.delta[self.fsa.initial, self.valuation(holds)])
 
@@ -276,18 +284,18 @@ class SpecMonitor:
         """Whether an episode ends in automaton state ``q``."""
         return self._terminal[q]
 
-    def advance(self, q: int, holds: np.ndarray) -> int:
+    def advance(self, q: int, holds: Holds) -> int:
         return int(self.delta[q, self.valuation(holds)])
 
-    def guard_robustness(self, q: int, rho: np.ndarray) -> float:
+    def guard_robustness(self, q: int, rho: Rhos) -> float:
         """Robustness of the progress guard ``D_phi^q`` at atom robustness ``rho``."""
         return float(self._guards[q](rho))
 
-    def global_reward(self, q: int, rho: np.ndarray, holds: np.ndarray) -> float:
+    def global_reward(self, q: int, rho: Rhos, holds: Holds) -> float:
         """Eq. 3.10 for a step out of automaton state ``q`` onto atoms ``(rho, holds)``."""
         return self.transition(q, rho, holds)[0]
 
-    def transition(self, q: int, rho: Sequence[float], holds: Sequence[bool]) -> tuple[float, int]:
+    def transition(self, q: int, rho: Rhos, holds: Holds) -> tuple[float, int]:
         """The reward (eq. 3.10) and the next automaton state of a step out of ``q`` onto ``(rho, holds)``.
 
         A terminal state (reached only by a reset that lands in it) stays put and rewards 0.

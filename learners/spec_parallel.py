@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from numbers import Real
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from gymnasium import spaces
@@ -48,6 +48,10 @@ from pettingzoo import ParallelEnv
 from learners.spec_env import check_labelling, spec_info, spec_observation, spec_space
 from learners.spec_monitor import SpecMonitor
 from tlkit.errors import LabellingError
+
+if TYPE_CHECKING:
+    from automata.fsa import FSA
+    from tlkit.formula import Formula
 
 __all__ = ["SpecParallelEnv"]
 
@@ -71,7 +75,7 @@ class SpecParallelEnv(ParallelEnv):
             spec's signals to finite numbers.
     """
 
-    def __init__(self, env: ParallelEnv, spec: object, labelling: Callable[..., Any], *, per_agent: bool = False,
+    def __init__(self, env: ParallelEnv, spec: str | Formula | FSA, labelling: Callable[..., Any], *, per_agent: bool = False,
                  weights: float | Mapping[str, float] = 1.0, reward: str = "dense", rho_max: float = 1.0,
                  observation: str = "dict") -> None:
         self.env = env
@@ -169,6 +173,7 @@ class SpecParallelEnv(ParallelEnv):
     def _local_rewards(self, q: int, rows: tuple[np.ndarray, np.ndarray], present: Mapping) -> dict[str, float]:
         """Eq. 3.11: the global reward where only agent j's signals are new."""
         new_rho, new_holds = rows
+        assert self._rows is not None  # set by reset(), which step() requires
         old_rho, old_holds = self._rows
         out = {}
         for j, agent in enumerate(self.possible_agents):
@@ -176,7 +181,7 @@ class SpecParallelEnv(ParallelEnv):
                 continue
             rho, holds = old_rho.copy(), old_holds.copy()
             rho[j], holds[j] = new_rho[j], new_holds[j]
-            out[agent] = self.monitor.global_reward(q, rho.max(axis=0), holds.any(axis=0))
+            out[agent] = self.monitor.global_reward(q, rho.max(axis=0), cast(np.ndarray, holds.any(axis=0)))
         return out
 
 

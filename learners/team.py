@@ -537,9 +537,13 @@ class Team:
         robustness = np.full((self.n_agents, self.n_props, max(self.state_shape)), -np.inf)
         for i, table in enumerate(self.robustness):
             robustness[i, :, :table.shape[1]] = table
+        nominal: list[np.ndarray] = []
+        for a in self.agents:
+            assert a.nominal is not None  # filled in on construction
+            nominal.append(a.nominal.ravel())
         return FlatTeam(
             n_states=np.array(self.state_shape, dtype=np.int64), n_actions=np.array(self.action_shape, dtype=np.int64),
             start=self.start, row_offset=offsets.astype(np.int64), indptr=indptr,
             successors=np.concatenate([a.successors for a in self.agents]),
             cumulative=np.concatenate([a.cumulative for a in self.agents]), robustness=robustness,
-            nominal=np.concatenate([a.nominal.ravel() for a in self.agents]))
+            nominal=np.concatenate(nominal))

@@ -17,6 +17,7 @@ import math
 import re
 from collections.abc import Iterable, Iterator
 from dataclasses import FrozenInstanceError, dataclass
+from typing import cast
 
 __all__ = [
     "Formula",
@@ -198,12 +199,13 @@ class _Chain:
 
     __slots__ = ("operands", "_hash")
     operands: tuple[Formula, ...]
+    _hash: int
 
     def __init__(self, *operands: Formula) -> None:
         flat: list[Formula] = []
         for operand in operands:
             if type(operand) is type(self):
-                flat.extend(operand.operands)  # type: ignore[attr-defined]
+                flat.extend(operand.operands)
             elif isinstance(operand, _NODE_TYPES):
                 flat.append(operand)
             else:
@@ -222,7 +224,7 @@ class _Chain:
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        return self._hash == other._hash and self.operands == other.operands  # type: ignore[attr-defined]
+        return self._hash == other._hash and self.operands == other.operands
 
     def __hash__(self) -> int:
         return self._hash
@@ -237,7 +239,7 @@ class _Chain:
     def left(self) -> Formula:
         """All operands but the last (one operand alone, or a chain of them)."""
         rest = self.operands[:-1]
-        return rest[0] if len(rest) == 1 else type(self)(*rest)
+        return rest[0] if len(rest) == 1 else cast("Formula", type(self)(*rest))  # every chain is an And or an Or
 
     @property
     def right(self) -> Formula:
@@ -308,7 +310,7 @@ def children(f: Formula) -> tuple[Formula, ...]:
         return f.operands
     if isinstance(f, _Binary):
         return (f.left, f.right)
-    return (f.arg,)  # type: ignore[union-attr]
+    return (f.arg,)
 
 
 def rebuild(f: Formula, new_children: Iterable[Formula]) -> Formula:

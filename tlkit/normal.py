@@ -55,17 +55,17 @@ def _nnf(f: Formula, negate: bool, keep_iff: bool = False) -> Formula:
     if isinstance(f, Not):
         return _nnf(f.arg, not negate, keep_iff)
     if isinstance(f, (Next, WeakNext)):
-        dual = {Next: WeakNext, WeakNext: Next}[type(f)] if negate else type(f)
+        dual: type[Next | WeakNext] = (WeakNext if type(f) is Next else Next) if negate else type(f)
         return dual(_nnf(f.arg, negate, keep_iff))
     if isinstance(f, (Eventually, Always)):
-        dual = {Eventually: Always, Always: Eventually}[type(f)] if negate else type(f)
-        return dual(_nnf(f.arg, negate, keep_iff))
+        temporal: type[Eventually | Always] = (Always if type(f) is Eventually else Eventually) if negate else type(f)
+        return temporal(_nnf(f.arg, negate, keep_iff))
     if isinstance(f, (And, Or)):
-        dual = {And: Or, Or: And}[type(f)] if negate else type(f)
-        return dual(*(_nnf(operand, negate, keep_iff) for operand in f.operands))
+        chain: type[And | Or] = (Or if type(f) is And else And) if negate else type(f)
+        return chain(*(_nnf(operand, negate, keep_iff) for operand in f.operands))
     if isinstance(f, (Until, Release)):
-        dual = {Until: Release, Release: Until}[type(f)] if negate else type(f)
-        return dual(_nnf(f.left, negate, keep_iff), _nnf(f.right, negate, keep_iff))
+        binary: type[Until | Release] = (Release if type(f) is Until else Until) if negate else type(f)
+        return binary(_nnf(f.left, negate, keep_iff), _nnf(f.right, negate, keep_iff))
     if isinstance(f, Implies):
         return _nnf(Or(Not(f.left), f.right), negate, keep_iff)
     if isinstance(f, Iff) and keep_iff:

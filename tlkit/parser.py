@@ -50,6 +50,7 @@ def _tokenize(text: str) -> list[_Token]:
                 raise ParseError("unterminated quoted name", text, position)
             raise ParseError(f"unexpected character {char!r}", text, position)
         kind = match.lastgroup
+        assert kind is not None  # every alternative of TOKEN is a named group
         value = match.group()
         if kind == "name" and value in ("X", "F", "G", "U", "R", "T", "WX", "true", "false"):
             kind = "op" if value not in ("true", "false") else "name"

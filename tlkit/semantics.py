@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from typing import cast
 
 import numpy as np
 
@@ -183,7 +184,8 @@ def _evaluate(formula: Formula, data: Signals, rules: _Rules, every_step: bool) 
     done: list[np.ndarray | None] = [None] * len(nodes)
     owned = [not isinstance(node, Prop) for node in nodes]
     for i, (node, below) in enumerate(zip(nodes, kids, strict=True)):
-        args = [done[c] for c in below]
+        # nodes are in post-order: every child's array is done before its parent reads it
+        args = cast(list[np.ndarray], [done[c] for c in below])
         if not full[i] and isinstance(node, _TEMPORAL):
             result = getattr(rules, _METHOD[type(node)] + "_first")(*args)
         elif not full[i]:
@@ -198,9 +200,12 @@ def _evaluate(formula: Formula, data: Signals, rules: _Rules, every_step: bool) 
             readers[c] -= 1
             if readers[c] == 0:
                 dead, done[c] = done[c], None
+                assert dead is not None
                 if owned[c] and not np.may_share_memory(dead, result):
                     rules.ws.recycle(dead)
-    return done[-1], owned[-1]
+    root = done[-1]
+    assert root is not None
+    return root, owned[-1]
 
 
 def _plan(formula: Formula) -> tuple[list[Formula], list[tuple[int, ...]]]:
@@ -246,6 +251,14 @@ class _Rules:
     before it is overwritten) or, when ``out`` is None, into a new array from ``ws``. The
     ``*_first`` handlers take whole operands and return the value at t = 0, ``(batch, 1)``.
     """
+
+    # Each semantics defines these (some as static methods); ``node`` dispatches to them.
+    constant: Callable[[bool, tuple[int, int]], np.ndarray]
+    prop: Callable[[np.ndarray], np.ndarray]
+    predicate: Callable[[Predicate, np.ndarray], np.ndarray]
+    negation: Callable[..., np.ndarray]  # (p, out=None)
+    until: Callable[..., np.ndarray]  # (p, q, out=None)
+    until_first: Callable[[np.ndarray, np.ndarray], np.ndarray]
 
     def __init__(self) -> None:
         self.ws = Workspace()
@@ -476,11 +489,11 @@ class _BooleanRules(_Rules):
 
     @staticmethod
     def eventually_first(p: np.ndarray) -> np.ndarray:
-        return p.any(axis=1, keepdims=True)
+        return cast(np.ndarray, p.any(axis=1, keepdims=True))
 
     @staticmethod
     def always_first(p: np.ndarray) -> np.ndarray:
-        return p.all(axis=1, keepdims=True)
+        return cast(np.ndarray, p.all(axis=1, keepdims=True))
 
     @staticmethod
     def until_first(p: np.ndarray, q: np.ndarray) -> np.ndarray:

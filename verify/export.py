@@ -149,7 +149,10 @@ def read_drn(path: str | Path) -> ExplicitChain:
         body = lines[lines.index("@model") + 1:]
     except (ValueError, IndexError) as error:
         raise _fail(path, "DRN file") from error
-    rows, cols, vals, labels = [], [], [], {name: [] for name in _LABELS}
+    rows: list[int] = []
+    cols: list[int] = []
+    vals: list[float] = []
+    labels: dict[str, list[int]] = {name: [] for name in _LABELS}
     state = -1
     for line in body:
         words = line.split()

@@ -33,6 +33,10 @@ def _xy(cells: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
     return cells % width, cells // width
 
 
+def _cell_xy(cell: int, width: int) -> tuple[int, int]:
+    return cell % width, cell // width
+
+
 def _sites(sites: Mapping[str, object]) -> Iterable[tuple[str, int]]:
     for name, where in sites.items():
         for cell in np.atleast_1d(np.asarray(where, dtype=np.int64)):
@@ -63,12 +67,12 @@ def draw_trace(record: TraceRecord, width: int, height: int, *, sites: Mapping[s
     ax.set_aspect("equal")
     ax.grid(True, color="0.85")
     for cell in obstacles:
-        x, y = _xy(np.int64(cell), width)
-        ax.add_patch(_square(x, y, "0.25"))
+        col, row = _cell_xy(int(cell), width)
+        ax.add_patch(_square(col, row, "0.25"))
     for name, cell in _sites(sites or {}):
-        x, y = _xy(np.int64(cell), width)
-        ax.add_patch(_square(x, y, "#ffe9a8"))
-        ax.text(x, y, name, ha="center", va="center", fontsize=12, weight="bold")
+        col, row = _cell_xy(int(cell), width)
+        ax.add_patch(_square(col, row, "#ffe9a8"))
+        ax.text(col, row, name, ha="center", va="center", fontsize=12, weight="bold")
     positions = np.asarray(record.positions)
     for agent in range(positions.shape[1]):
         x, y = _xy(positions[:, agent], width)

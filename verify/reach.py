@@ -28,6 +28,7 @@ eight when there are at most 256 (a grid product has a handful).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 import scipy.sparse as sp
@@ -35,10 +36,11 @@ from scipy.sparse.csgraph import breadth_first_order
 
 __all__ = ["Reachability", "bounded_reachability", "numba_available"]
 
+_numba: ModuleType | None
 try:  # optional accelerator
-    import numba as _numba
+    import numba
 
-    _prange = _numba.prange
+    _numba, _prange = numba, numba.prange
 except ImportError:  # pragma: no cover - exercised through engine="scipy"
     _numba, _prange = None, range
 
@@ -159,6 +161,7 @@ _KERNELS: dict[tuple[str, bool], object] = {}
 def _compiled(name: str, *, parallel: bool = False):
     """The numba version of ``name`` (compiled once per process, cached on disk by numba)."""
     if (name, parallel) not in _KERNELS:
+        assert _numba is not None  # callers check numba_available() first
         _KERNELS[name, parallel] = _numba.njit(cache=True, nogil=True, parallel=parallel)(globals()[name])
     return _KERNELS[name, parallel]
 

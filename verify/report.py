@@ -161,6 +161,6 @@ def write_report(report: Report, folder: str | Path, model=None) -> list[Path]:
 
         written.append(save_trace_figure(worst, layout, folder / "worst.png"))
         figure = "worst.png"
-    width = int(layout.width) if grid else None
+    width = int(layout.width) if grid and layout is not None else None
     written.append(atomic_write(folder / "report.md", format_markdown(report, figure, width)))
     return written

@@ -64,14 +64,14 @@ class Rollouts:
 
     Attributes:
         cells: ``(N, H+1, n_agents)`` int64 positions; after an episode ends its last
-            position repeats.
+            position repeats. None for runs read from traces, which have no positions.
         automaton: ``(N, H+1)`` int64, the automaton state after reading position ``t``.
         valuations: ``(N, H+1)`` int64 valuation index of position ``t``.
         robustness: ``(N, H+1, n_props)`` float64 robustness of each proposition at ``t``.
         lengths: ``(N,)`` int64 number of positions of each episode, in ``[1, H+1]``.
     """
 
-    cells: np.ndarray
+    cells: np.ndarray | None
     automaton: np.ndarray
     valuations: np.ndarray
     robustness: np.ndarray

@@ -264,8 +264,8 @@ def aggregate(verdicts: tuple[Verdict, ...], confidence: float) -> Verdict:
     return Verdict(
         "aggregate", n, k, clopper_pearson(k, n, confidence), mean, min(v.min_robustness for v in verdicts),
         sum(v.disagreements for v in verdicts), max(v.horizon for v in verdicts), first,
-        exact_probability=None if None in exact else float(np.mean(exact)),
-        optimal_probability=None if None in optimal else float(np.max(optimal)),
+        exact_probability=None if None in exact else float(np.mean([e for e in exact if e is not None])),
+        optimal_probability=None if None in optimal else float(np.max([o for o in optimal if o is not None])),
         exact_note="aggregate exact probability: the mean over seeds" if None not in exact else None,
         worst=min((v.worst for v in verdicts if v.worst is not None), key=_severity, default=None),
     )

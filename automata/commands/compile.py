@@ -88,7 +88,8 @@ def _read_jobs(path: Path) -> list[tuple[str, str, str]]:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as error:
         raise CommandError(f"{path}: not a UTF-8 text file") from error
-    jobs, seen = [], {}
+    jobs: list[tuple[str, str, str]] = []
+    seen: dict[str, int] = {}
     for number, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):

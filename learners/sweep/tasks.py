@@ -72,7 +72,8 @@ def train_seeds(cell: Cell, seeds: Sequence[int]):
 
     check_version(cell)
     learner = LEARNERS[cell.algo](GridGame(cell.build_scenario()))
-    return dataclasses.replace(learner.train(list(seeds)), product=None)
+    # the product is rebuilt on merge, so it is not shipped back from the worker
+    return dataclasses.replace(learner.train(list(seeds)), product=None)  # type: ignore[arg-type]
 
 
 def merge(parts: Sequence[Any], product) -> Any:
