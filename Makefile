@@ -5,8 +5,9 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+DEV    := $(VENV)/.dev-installed
 
-.PHONY: setup test demo study bench figures lint graphviz mona clean
+.PHONY: setup test demo study bench figures lint typecheck graphviz mona clean
 
 setup: $(STAMP) graphviz
 
@@ -15,6 +16,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
 	@touch $(STAMP)
+
+# ruff and mypy, pinned in the `dev` extra; re-installed when the main install is.
+$(DEV): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,dev]'
+	@touch $(DEV)
 
 graphviz:
 	@command -v dot >/dev/null 2>&1 || { \
@@ -52,12 +58,15 @@ bench: setup mona
 	$(PY) benchmarks/verify.py
 	$(PY) benchmarks/sweep.py
 
-lint: setup
-	$(PY) -m pip install --quiet ruff
+lint: setup $(DEV)
 	$(VENV)/bin/ruff check .
+
+# mypy on the four packages (configured in pyproject.toml's [tool.mypy]).
+typecheck: setup $(DEV)
+	$(PY) -m mypy
 
 figures: setup
 	$(PY) docs/figures.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .hypothesis tlkit-demo tlkit-study
+	rm -rf $(VENV) .pytest_cache .hypothesis .mypy_cache .ruff_cache tlkit-demo tlkit-study
