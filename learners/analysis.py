@@ -93,9 +93,10 @@ def assignment_makespan(product) -> int | None:
     from tlkit.parser import parse
 
     parts = conjuncts(parse(product.game.scenario.spec))
-    if not all(isinstance(p, Eventually) and isinstance(p.arg, Prop) for p in parts):
+    props = [p.arg for p in parts if isinstance(p, Eventually) and isinstance(p.arg, Prop)]
+    if len(props) != len(parts):
         return None
-    tasks = sorted({product.proposition_names.index(p.arg.name) for p in parts})
+    tasks = sorted({product.proposition_names.index(p.name) for p in props})
     times = [_subset_times(product, i, tasks) for i in range(product.team.n_agents)]
     best = None
     for owners in itertools.product(*[np.flatnonzero(product.capable[:, t]) for t in tasks]):

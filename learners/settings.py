@@ -209,9 +209,12 @@ class Hyperparameters:
         start = self.epsilon_start
         if self.epsilon_schedule == "constant":
             return np.full(n, start)
+        end, span, rate = self.epsilon_end, self.epsilon_decay_episodes, self.epsilon_rate
         if self.epsilon_schedule == "linear":
-            return start + (self.epsilon_end - start) * np.minimum(k / self.epsilon_decay_episodes, 1.0)
-        return np.maximum(self.epsilon_end, start * self.epsilon_rate ** k)
+            assert end is not None and span is not None  # the linear schedule's keys, checked on construction
+            return start + (end - start) * np.minimum(k / span, 1.0)
+        assert end is not None and rate is not None  # the exponential schedule's keys, checked on construction
+        return np.maximum(end, start * rate ** k)
 
     def epsilon_text(self) -> str:
         """The schedule as its equation with the values filled in.
@@ -307,7 +310,7 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         budget_bytes = parse_bytes(budget)
     except ValueError as error:
         raise ScenarioError(f"{table.path('memory_budget')}: {error}") from None
-    fields = dict(
+    fields: dict[str, Any] = dict(
         alpha=number(table, "alpha", default=0.1, low=0.0, high=1.0, low_open=True),
         gamma=number(table, "gamma", default=0.95, low=0.0, high=1.0, low_open=True, high_open=True),
         episodes=integer(table, "episodes", default=2000, low=1),
