@@ -165,6 +165,14 @@ def test_frozenlake_scenario_reads_gymnasiums_model():
     assert parse_scenario(json.loads(json.dumps(scenario.to_dict()))).to_dict() == scenario.to_dict()
 
 
+def test_env_agents_without_a_start_take_the_environments_initial_state():
+    data = json.loads(json.dumps(load_scenario("frozenlake-two").to_dict()))
+    data["agents"][0]["start"] = 1
+    data["agents"][1].pop("start", None)
+    team = make_game(parse_scenario(data)).team
+    assert [a.start for a in team.agents] == [1, 0]  # FrozenLake starts in state 0
+
+
 def test_env_passes_the_pettingzoo_conformance_tests_on_frozenlake():
     parallel_api_test(learners.GridEnv("frozenlake-two", observation="local"), num_cycles=60)
     env = learners.GridEnv("frozenlake-two", render_mode="ansi")
