@@ -206,12 +206,12 @@ def _cubes(label: str, names: tuple[str, ...], mona: bool, index: dict[str, int]
         guard = parse(label.replace("~", "!"))
     except ParseError as error:
         raise InvalidAutomatonError(f"DOT: label {label!r}: {error.reason}") from error
-    cubes = formula_cubes(guard, index)
-    if cubes is None:
+    found = formula_cubes(guard, index)
+    if found is None:
         full = (1 << len(names)) - 1
         member = evaluate_guard(guard, index, len(names), f"DOT: label {label!r}")
-        cubes = [(full, int(v)) for v in np.flatnonzero(member)]
-    return cubes
+        found = [(full, int(v)) for v in np.flatnonzero(member)]
+    return found
 
 
 def _build(states, start, shapes, edges, names, mona) -> FSA:

@@ -84,7 +84,8 @@ class EnvRunner:
             envs = self._copies(count)
             chunk = seeds[start:start + len(envs)]
             parts.append(self._run(envs[:chunk.size], chunk))
-        return Rollouts(*[None if parts[0][k] is None else np.concatenate([p[k] for p in parts])
+        # only the cells (field 0, Optional in Rollouts) can be None; mypy cannot follow the unpacking
+        return Rollouts(*[None if parts[0][k] is None else np.concatenate([p[k] for p in parts])  # type: ignore[arg-type]
                           for k in range(5)])
 
     def _valuation(self, rho: np.ndarray) -> np.ndarray:

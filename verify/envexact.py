@@ -135,7 +135,7 @@ def exact_verdict(setup: ExactSetup, verdict: Any, settings: Any) -> Any:
     optimal = [p.optimal_probability for p in parts]
     if len(parts) > MAX_OPTIMAL_STARTS:
         note += f"; optimal probability skipped (computed per start, for at most {MAX_OPTIMAL_STARTS} starts)"
-    return replace(verdict, exact_probability=float(np.dot(setup.weights, exact)),
-                   optimal_probability=None if None in optimal else float(np.dot(setup.weights, optimal)),
+    return replace(verdict, exact_probability=float(np.dot(setup.weights, [e for e in exact if e is not None])),
+                   optimal_probability=None if None in optimal else float(np.dot(setup.weights, [o for o in optimal if o is not None])),
                    exact_note=note, chain_states=sum(p.chain_states for p in parts),
                    chain_transitions=sum(p.chain_transitions for p in parts))

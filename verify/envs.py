@@ -287,7 +287,7 @@ class FunctionLabelling(Labelling):
             if isinstance(value, bool | np.bool_):
                 raise LabellingError(f"the labelling gave signal {name!r} as a bool ({value}); give a number, "
                                      "e.g. 1.0 where it holds and -1.0 where not")
-            if not isinstance(value, Real | np.floating | np.integer) or np.ndim(value) != 0:
+            if not isinstance(value, Real | np.floating | np.integer) or np.ndim(value) != 0:  # type: ignore[arg-type]  # np.ndim takes any number
                 raise LabellingError(f"the labelling gave signal {name!r} as {type(value).__name__} {_short(value)}; "
                                      "expected a real number")
             if not math.isfinite(float(value)):

@@ -60,6 +60,7 @@ class Rule:
         if self.table is not None:
             row = self.table[observation]
             return row if self.table.ndim == 1 else row[q]
+        assert self.function is not None  # exactly one of function and table, checked on construction
         return self.function(observation, q) if self.reads_q else self.function(observation)
 
 
