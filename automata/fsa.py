@@ -378,6 +378,19 @@ class FSA:
         for q, pairs in self._derived_cubes():
             yield from (Edge(q, t, self._guard(c)) for t, c in pairs)
 
+    def state_masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(accepting, trap, terminal)`` boolean ``(n_states,)`` masks.
+
+        ``terminal`` is where an episode ends: the trap, and the accepting states when they are
+        absorbing (``properties.terminal``, as for co-safe specs).
+        """
+        accepting = np.zeros(self.n_states, dtype=bool)
+        accepting[list(self.accepting)] = True
+        trap = np.zeros(self.n_states, dtype=bool)
+        if self.trap is not None:
+            trap[self.trap] = True
+        return accepting, trap, trap | (accepting if self.properties.terminal else False)
+
     def progress_guard(self, state: int, *, simplify: bool = True) -> Formula:
         """The paper's D_phi^q (eq. 3.10): what moves ``state`` to another non-trap state.
 

@@ -103,12 +103,7 @@ class Product:
         _check_budget(team, fsa, int(getattr(game, "memory_budget", None) or scenario.learning.memory_budget))
         flat = team.flat()
         n_states = fsa.n_states
-        accepting = np.zeros(n_states, dtype=bool)
-        accepting[list(fsa.accepting)] = True
-        trap = np.zeros(n_states, dtype=bool)
-        if fsa.trap is not None:
-            trap[fsa.trap] = True
-        terminal = trap | (accepting if fsa.properties.terminal else False)
+        accepting, trap, terminal = fsa.state_masks()
         for name, value in (("fsa", fsa), ("team", team), ("flat", flat), ("proposition_names", names),
                             ("capable", team.capable), ("agent_robustness", flat.robustness),
                             ("delta", np.asarray(fsa.transition_table(), dtype=np.int64)),

@@ -163,12 +163,7 @@ class SpecMonitor:
         put = object.__setattr__
         atoms = tuple(_atom(name, text) for name, text in fsa.propositions.items())
         n = fsa.n_states
-        accepting = np.zeros(n, dtype=bool)
-        accepting[list(fsa.accepting)] = True
-        trap = np.zeros(n, dtype=bool)
-        if fsa.trap is not None:
-            trap[fsa.trap] = True
-        terminal = trap | (accepting if fsa.properties.terminal else False)
+        accepting, trap, terminal = fsa.state_masks()
         index = {a.name: i for i, a in enumerate(atoms)}
         guards = tuple(_compile(fsa.progress_guard(q), index, float(self.rho_max)) for q in range(n))
         signals = tuple(dict.fromkeys(s for a in atoms for s in a.signals))

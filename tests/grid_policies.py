@@ -96,3 +96,13 @@ class Toward:
         c, r = cells % self.width, cells // self.width
         gc, gr = self.goals % self.width, self.goals // self.width
         return np.where(gc > c, RIGHT, np.where(gc < c, LEFT, np.where(gr > r, DOWN, UP))).astype(np.int64)
+
+
+def dense(agent):
+    """``(S, A, S)`` of one agent, for the obvious checks written out by hand."""
+    out = np.zeros((agent.n_states, agent.n_actions, agent.n_states))
+    for s in range(agent.n_states):
+        for a in range(agent.n_actions):
+            succ, prob = agent.distribution(s, a)
+            out[s, a, succ] = prob
+    return out

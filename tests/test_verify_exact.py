@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
 import automata
-from tests.grid_policies import LEFT, RIGHT, Constant, Toward, grid_model
+from tests.grid_policies import LEFT, RIGHT, Constant, Toward, dense, grid_model
 from tlkit import parse
 from tlkit.errors import AutomatonTooLargeError, PolicyError
 from verify import storm
@@ -26,16 +26,6 @@ def corridor(horizon=4, slip=0.2):
 def two_agents(slip=0.1, horizon=10, spec="F a & F b"):
     return grid_model(4, 4, [0, 3], {"a": (15,), "b": (12,)}, {"a": (0,), "b": (1,)}, slip=slip, obstacles=(5,),
                       horizon=horizon, fsa=automata.translate(spec), spec=parse(spec))
-
-
-def dense(agent):
-    """``(S, A, S)`` of one agent, for the obvious checks written out by hand."""
-    out = np.zeros((agent.n_states, agent.n_actions, agent.n_states))
-    for s in range(agent.n_states):
-        for a in range(agent.n_actions):
-            succ, prob = agent.distribution(s, a)
-            out[s, a, succ] = prob
-    return out
 
 
 def test_corridor_exact_probability_by_hand():

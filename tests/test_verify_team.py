@@ -10,6 +10,7 @@ import automata
 from learners.labelling import parse_labels
 from learners.team import AgentMDP, Team
 from learners.toytext import make_env, team_from_env
+from tests.grid_policies import dense
 from tlkit import parse
 from tlkit.errors import AutomatonTooLargeError, PolicyError
 from verify import storm
@@ -41,15 +42,6 @@ def lake(horizon=30, agents=("agent",)):
     labels = parse_labels({"goal": [15], "hole": [5, 7, 11, 12]}, n_states=16)
     team = team_from_env(env, labels, agents=agents)
     return TeamModel(team, horizon, automata.translate(LAKE_SPEC), parse(LAKE_SPEC))
-
-
-def dense(agent):
-    out = np.zeros((agent.n_states, agent.n_actions, agent.n_states))
-    for s in range(agent.n_states):
-        for a in range(agent.n_actions):
-            succ, prob = agent.distribution(s, a)
-            out[s, a, succ] = prob
-    return out
 
 
 def product_mdp(model):
