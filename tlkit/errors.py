@@ -28,6 +28,7 @@ __all__ = [
     "ClusterError",
     "ImportTargetError",
     "EnvError",
+    "OutputExistsError",
 ]
 
 
