@@ -2,19 +2,19 @@
 
 ``write_report(report, folder)`` writes ``report.md``, ``report.json``, ``failures.json``
 (every recorded failing trace, step by step), ``traces.csv`` (every trace's verdict, robustness
-and length) and, when matplotlib is there and the model
-is a grid, ``worst.png`` (the worst trace on the grid).
+and length) and, when matplotlib is there and the model is a grid, ``worst.png`` (the worst
+trace on the grid), as one folder that appears whole (built aside, then moved into place).
+The JSON files are strict JSON: a non-finite robustness is ``null``.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from tlkit.files import atomic_write, ensure_directory
-from verify.results import Report, TraceRecord, Verdict
+from tlkit.files import atomic_write, staged_directory
+from verify.results import Report, TraceRecord, Verdict, dumps
 
 __all__ = ["format_table", "format_markdown", "write_report", "traces_csv"]
 
@@ -140,17 +140,33 @@ def format_markdown(report: Report, figure: str | None = None, width: int | None
     if worst is not None:
         lines += ["", f"## Worst trace (#{worst.index}, {worst.kind}, rho = {worst.robustness:.6g})", ""]
         lines += ([f"![worst trace]({figure})", ""] if figure else []) + _trace_table(worst, width)
-    lines += ["", "## Settings", "", "```json", json.dumps(report.settings, indent=2, sort_keys=True), "```", ""]
+    lines += ["", "## Settings", "", "```json", dumps(report.settings, indent=2), "```", ""]
     return "\n".join(lines)
 
 
-def write_report(report: Report, folder: str | Path, model=None) -> list[Path]:
-    """Write ``report.md``, ``report.json``, ``failures.json`` and the figure into ``folder``."""
-    folder = ensure_directory(folder)
+def write_report(report: Report, folder: str | Path, model=None, *, force: bool = False) -> list[Path]:
+    """Write ``report.md``, ``report.json``, ``failures.json``, ``traces.csv`` and the figure as the folder ``folder``.
+
+    The folder is built aside and moved into place in one step (:func:`tlkit.files.staged_directory`):
+    an interruption leaves the complete folder or none, never a folder with some of the files.
+
+    Args:
+        force: replace an existing non-empty ``folder`` as a whole (no file of an earlier report survives).
+
+    Raises:
+        OutputExistsError: ``folder`` exists, is not empty, and ``force`` is false (before anything is written).
+    """
+    target = Path(folder)
+    with staged_directory(target, force=force) as stage:
+        names = [path.name for path in _write_files(report, stage, model)]
+    return [target / name for name in names]
+
+
+def _write_files(report: Report, folder: Path, model) -> list[Path]:
     failures = {"format": "tlkit-verify-failures", "version": 1, "spec": report.spec,
                 "traces": {v.label: [r.to_dict() for r in v.failures] for v in report.verdicts}}
-    written = [atomic_write(folder / "failures.json", json.dumps(failures, indent=1, sort_keys=True) + "\n"),
-               atomic_write(folder / "report.json", json.dumps(report.to_dict(), indent=1, sort_keys=True) + "\n"),
+    written = [atomic_write(folder / "failures.json", dumps(failures, indent=1) + "\n"),
+               atomic_write(folder / "report.json", dumps(report.to_dict(), indent=1) + "\n"),
                atomic_write(folder / "traces.csv", traces_csv(report))]
     figure = None
     worst = report.aggregate.worst

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tlkit.semantics import robustness
+from tlkit.semantics import DEFAULT_RHO_MAX, robustness
 from verify.chain import DEFAULT_MAX_STATES, induced_chain
 from verify.checks import TraceChecks, check, run_automaton, spec_robustness
 from verify.model import check_automaton, sink_states, state_names
@@ -94,13 +94,19 @@ class _Collector:
         return TraceChecks(*cat)
 
 
+def _saturated(values: np.ndarray) -> np.ndarray:
+    """Proposition robustness clipped to ``[-rho_max, rho_max]``: an infinite one (no agent can make
+    the proposition true: ``-inf``) counts as ``-rho_max``, the robustness of ``false``; signs are kept."""
+    return np.clip(values, -DEFAULT_RHO_MAX, DEFAULT_RHO_MAX)
+
+
 def _record(fsa, spec, rollouts: Rollouts, checks: TraceChecks, names: tuple[str, ...]):
     props = tuple(fsa.proposition_names)
 
     def build(local: int, kind: str, offset: int) -> TraceRecord:
         length = int(checks.lengths[local])
         rob = rollouts.robustness[local, :length]
-        suffix = robustness(spec, {n: rob[:, i] for i, n in enumerate(props)}, every_step=True)
+        suffix = robustness(spec, {n: _saturated(rob[:, i]) for i, n in enumerate(props)}, every_step=True)
         valuations = tuple(tuple(n for i, n in enumerate(props) if v >> i & 1) for v in rollouts.valuations[local, :length])
         cells = None if rollouts.cells is None else rollouts.cells[local, :length].copy()
         return TraceRecord(offset + local, kind, bool(checks.accepted[local]), float(checks.robustness[local]),
@@ -113,7 +119,7 @@ def _record(fsa, spec, rollouts: Rollouts, checks: TraceChecks, names: tuple[str
 
 def _check_rollouts(fsa, spec, rollouts: Rollouts, table: np.ndarray) -> TraceChecks:
     props = tuple(fsa.proposition_names)
-    signals = {name: rollouts.robustness[:, :, i] for i, name in enumerate(props)}
+    signals = {name: _saturated(rollouts.robustness[:, :, i]) for i, name in enumerate(props)}
     rho = spec_robustness(spec, signals, rollouts.lengths)
     return check(table, fsa.accepting, rollouts.automaton, rollouts.lengths, rho)
 
@@ -136,7 +142,10 @@ def verify_rollouts(batch: Callable[[int, np.random.Generator], Rollouts], fsa, 
 
     Anything that produces :class:`verify.rollout.Rollouts` (the model's vectorized rollouts,
     a user's environment stepped in a loop) is judged here the same way: the automaton's verdict,
-    the spec's robustness on the proposition signals, Wald's test and the kept traces.
+    the spec's robustness on the proposition signals, Wald's test and the kept traces. A
+    proposition's robustness of ``±inf`` (a team's ``-inf`` where no agent can make it true) is
+    saturated at ``±rho_max`` (``tlkit.semantics.DEFAULT_RHO_MAX``, the robustness of ``true``)
+    for the spec's robustness, so every trace's robustness is a number with the right sign.
 
     Args:
         batch: rolls out ``count`` episodes with the randomness given.

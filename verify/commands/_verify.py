@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tlkit.errors import OptionError, TlkitError
+from tlkit.errors import OptionError, OutputExistsError, TlkitError
 from tlkit.printer import to_text
 from verify.stats import okamoto_sample_size
 from verify.verifier import Settings, make_report, verify_policy, verify_traces
@@ -78,6 +78,7 @@ def execute(args: argparse.Namespace):
     """Run the verification the arguments ask for: ``(report, models, chains)``."""
     _check_usage(args)
     settings = settings_from(args)
+    check_outputs(args)
     if getattr(args, "env", None):
         from verify.commands import _verify_env
 
@@ -112,18 +113,40 @@ def execute(args: argparse.Namespace):
     return make_report(run.spec_text, str(args.target), tuple(verdicts), settings, extra), [run.model], chains
 
 
-def export(chains, folder: str, report) -> None:
-    """Write each seed's induced chain (a sub-folder per seed when there are several)."""
+def check_outputs(args: argparse.Namespace) -> None:
+    """``-o`` and ``--export-prism``: refuse an occupied folder before any work (unless ``--force``), or one folder twice."""
+    folders = [(option, value) for option, value in (("-o", args.output), ("--export-prism", args.export_prism))
+               if value]
+    if len(folders) == 2 and Path(folders[0][1]).resolve() == Path(folders[1][1]).resolve():
+        raise OptionError(f"-o and --export-prism need different folders, found {folders[0][1]} for both")
+    for option, value in folders:
+        target = Path(value)
+        if getattr(args, "force", False) or not target.exists():
+            continue
+        if not target.is_dir() or any(target.iterdir()):
+            what = "folder" if target.is_dir() else "file"
+            raise OutputExistsError(f"{option} {value}: already exists (a non-empty {what}); choose another "
+                                    "folder or pass --force to replace it whole")
+
+
+def export(chains, folder: str, report, *, force: bool = False) -> None:
+    """Write each seed's induced chain as one folder (a sub-folder per seed when there are several).
+
+    The folder is built aside and moved into place whole (:func:`tlkit.files.staged_directory`).
+    """
+    from tlkit.files import staged_directory
     from verify.export import export_drn, export_prism
 
-    for label, chain in chains:
-        where = Path(folder) if len(chains) == 1 else Path(folder) / label.replace(" ", "-")
-        export_prism(chain, where, report.aggregate.horizon)
-        export_drn(chain, where / "product.drn", comment=f"tlkit product chain of {report.source} ({label})\n"
-                   f"spec: {report.spec}; query: P=? [ F<={report.aggregate.horizon} \"accept\" ]")
+    with staged_directory(folder, force=force) as stage:
+        for label, chain in chains:
+            where = stage if len(chains) == 1 else stage / label.replace(" ", "-")
+            export_prism(chain, where, report.aggregate.horizon)
+            export_drn(chain, where / "product.drn", comment=f"tlkit product chain of {report.source} ({label})\n"
+                       f"spec: {report.spec}; query: P=? [ F<={report.aggregate.horizon} \"accept\" ]")
 
 
-def write(report, folder: str, models) -> None:
+def write(report, folder: str, models, *, force: bool = False) -> None:
+    """The report folder (:func:`verify.report.write_report`: it appears whole or not at all)."""
     from verify.report import write_report
 
-    write_report(report, folder, models[0] if models else None)
+    write_report(report, folder, models[0] if models else None, force=force)

@@ -19,6 +19,8 @@ def check_usage(args: argparse.Namespace) -> None:
         raise TlkitError(f"--env needs {', '.join(missing)} (see tlkit verify --help)")
     if args.scenario:
         raise TlkitError("--scenario is for tlkit's own runs; with --env the environment is the scenario")
+    if args.export_prism:
+        raise TlkitError("--export-prism writes a run's induced chain; it does not go with --env")
 
 
 def labelling_from(text: str) -> Any:

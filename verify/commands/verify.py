@@ -10,6 +10,13 @@ delta = 1 - confidence (18,445 at 95%). --min-probability P runs Wald's SPRT of 
 with indifference region +/-0.01 and alpha = beta = 0.01 (PRISM's defaults), rolling out
 more batches (up to --max-episodes, default 10 x --episodes) while it is undecided.
 
+Output folders: -o DIR and --export-prism DIR are each built aside and moved into place in
+one step, so an interruption leaves the complete folder or none. A folder that exists and is
+not empty is refused before any work starts; --force replaces it whole (nothing of an earlier
+report, such as its worst.png, survives). With several seeds --export-prism writes one
+sub-folder per seed (DIR/seed-0/, DIR/seed-1/, ...). JSON output is strict JSON: a value
+that is not finite is null.
+
 Exit status: 0 when the spec holds at the requested probability (or on every trace when
 none is requested), 1 when it does not (or when robustness and automaton disagree on
 any trace), 2 on bad input.
@@ -38,7 +45,6 @@ CliffWalking, Taxi) and is refused elsewhere. --horizon defaults to the env's st
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from tlkit.commands.arguments import half_width, non_negative_int, positive_int, probability
@@ -62,6 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--export-prism", metavar="DIR", help="write the induced chain (PRISM explicit and DRN) to DIR")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("-o", "--output", metavar="DIR", help="write report.md, report.json, failures.json, worst.png")
+    parser.add_argument("--force", action="store_true", help="replace an existing -o / --export-prism folder whole")
     parser.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help="seed of the rollouts (default 0)")
     parser.add_argument("--env", metavar="ENV", help="verify in this environment: gymnasium:ID, "
                         "pettingzoo:MODULE[:FUNCTION] or MODULE:ATTRIBUTE")
@@ -78,11 +85,13 @@ def run(args: argparse.Namespace) -> int:
 
     report, models, chains = _verify.execute(args)
     if args.export_prism:
-        _verify.export(chains, args.export_prism, report)
+        _verify.export(chains, args.export_prism, report, force=args.force)
     if args.output:
-        _verify.write(report, args.output, models)
+        _verify.write(report, args.output, models, force=args.force)
     if args.json:
-        print(json.dumps(report.to_dict(), sort_keys=True))
+        from verify.results import dumps
+
+        print(dumps(report.to_dict()))
     else:
         from verify.report import format_table
 
