@@ -29,6 +29,7 @@ __all__ = [
     "ImportTargetError",
     "EnvError",
     "OutputExistsError",
+    "WorkBudgetError",
 ]
 
 
@@ -144,3 +145,8 @@ class ImportTargetError(TlkitError, ImportError):
 
 class EnvError(TlkitError, ValueError):
     """An environment that cannot be made or used as asked (unknown id, refused argument, no explicit model)."""
+
+
+class WorkBudgetError(TlkitError):
+    """Work that would exceed its configured limit (simulated agent-steps of a verification, say); the message
+    gives the size, its factors and the option that raises the limit. Checked before the work starts."""

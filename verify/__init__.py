@@ -1,5 +1,7 @@
 """verify: evidence that a policy (or a set of traces) satisfies a specification.
 
+:func:`verify_run` verifies a run directory of ``tlkit train`` with all its seeds, as
+``tlkit verify RUN`` does (the command calls it).
 Rollouts and trace checks (automaton verdict, robustness, their agreement), the
 satisfaction probability with a Clopper–Pearson interval, Wald's sequential test, the
 exact probability on the induced product chain and the best achievable one, exports for
@@ -36,7 +38,8 @@ __all__ = [
     # protocols
     "Policy", "Model", "Automaton", "TeamModel",
     # verification
-    "Settings", "verify_policy", "verify_traces", "verify_rollouts", "verify_env", "make_report", "Verdict", "Report",
+    "Settings", "verify_run", "verify_policy", "verify_traces", "verify_rollouts", "verify_env", "make_report", "Verdict",
+    "Report",
     "TraceRecord",
     # pieces
     "simulate", "Rollouts", "TraceChecks", "induced_chain", "ProductChain", "bounded_reachability",
@@ -51,6 +54,7 @@ _HOME = {
     "Policy": "verify.model", "Model": "verify.model", "Automaton": "verify.model", "TeamModel": "verify.model",
     "Settings": "verify.verifier", "verify_policy": "verify.verifier", "verify_traces": "verify.verifier",
     "make_report": "verify.verifier", "verify_rollouts": "verify.verifier", "verify_env": "verify.blackbox",
+    "verify_run": "verify.runs",
     "Verdict": "verify.results", "Report": "verify.results", "TraceRecord": "verify.results",
     "simulate": "verify.rollout", "Rollouts": "verify.rollout", "TraceChecks": "verify.checks",
     "induced_chain": "verify.chain", "ProductChain": "verify.chain", "bounded_reachability": "verify.reach",

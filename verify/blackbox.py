@@ -231,9 +231,13 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
 
     Raises:
         EnvError, PolicyError, LabellingError, SpaceError, ImportTargetError: bad input, one line each.
+        WorkBudgetError: the episodes would take more than ``settings.max_steps`` agent-steps
+            (default 10^8, :mod:`verify.budget`), checked before any step.
+        AutomatonTooLargeError: with ``exact``, an induced chain over the limits (before any episode).
     """
     from tlkit.printer import to_text
-    from verify.envexact import exact_setup, exact_verdict
+    from verify.budget import check_step_budget
+    from verify.envexact import exact_setup, exact_values
     from verify.envs import labelling_of
     from verify.spec import over_propositions
     from verify.userpolicy import as_policy, bind
@@ -247,12 +251,13 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
     bound = bind(as_policy(policy), first.observation_spaces, first.action_spaces, int(fsa.n_states))
     labels = labelling_of(labelling, fsa, first)
     over = over_propositions(formula, fsa)
+    check_step_budget(settings, seeds=1, horizon=horizon, agents=len(first.agents), env=True)
     setup = exact_setup(source, bound, labels, fsa, over, horizon) if settings.exact else None
+    fields = exact_values(setup, settings) if setup is not None else {}  # a chain over the limits: refused now
     runner = EnvRunner(source, bound, labels, fsa, horizon, copies)
     verdict = verify_rollouts(runner, fsa, over, horizon, np.random.default_rng(seed), settings, label=label,
                               progress=progress)
-    if setup is not None:
-        verdict = exact_verdict(setup, verdict, settings)
+    verdict = replace(verdict, **fields)
     extra = {"env": source.name, "env_args": {k: v for k, v in source.args.items()}, "env_kind": source.kind,
              "agents": list(runner.agents), "seed": int(seed), "horizon": horizon,
              "episodes_requested": settings.episodes, "env_steps": runner.steps,

@@ -19,8 +19,14 @@ key -> state index table, so that finding the new states of a layer costs a gath
 than a sort of everything seen so far. Larger key spaces fall back to sorted
 arrays and to computing the valuations of each layer's successors.
 
-State numbering: 0 is the initial state; then breadth-first order (within a layer by
-increasing key); then ``accept`` and ``trap`` when reachable. Rows come out in that
+Sizes are checked before they are allocated: before a layer is expanded, its successor
+entries are counted from the agents' own branching (a product over agents per state), and the
+chain is refused once they would pass ``max_transitions``; the layer is then expanded in
+chunks of at most ``_CHUNK_ENTRIES`` padded entries, and refused as soon as its states pass
+``max_states``. Either refusal names the limit and the option that raises it.
+
+State numbering: 0 is the initial state; then breadth-first order (within a layer by chunk,
+within a chunk by increasing key); then ``accept`` and ``trap`` when reachable. Rows come out in that
 order, so the CSR matrix is written directly, without a COO detour.
 """
 
@@ -36,10 +42,14 @@ from tlkit.errors import AutomatonTooLargeError
 from verify.model import check_automaton, check_model, checked_actions, joint_weights, sink_states
 from verify.rollout import Labels, Sampler
 
-__all__ = ["DEFAULT_MAX_STATES", "ProductChain", "induced_chain"]
+__all__ = ["DEFAULT_MAX_STATES", "DEFAULT_MAX_TRANSITIONS", "ProductChain", "induced_chain"]
 
 #: Default limit on the number of states of an induced chain.
 DEFAULT_MAX_STATES = 2_000_000
+#: Default limit on its transitions (successor entries, counted before each layer is expanded).
+DEFAULT_MAX_TRANSITIONS = 50_000_000
+#: Successor entries (padded) expanded at once: a layer is expanded in chunks of this many.
+_CHUNK_ENTRIES = 1 << 22
 
 #: Largest key space indexed by a dense table (int32 entries: 128 MB at the limit).
 _DENSE_KEYS = 1 << 25
@@ -203,16 +213,19 @@ class _Encoder:
         return np.where(code < 0, code, joint * self.layout.n_q + q)
 
 
-def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES) -> ProductChain:
+def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
+                  max_transitions: int = DEFAULT_MAX_TRANSITIONS) -> ProductChain:
     """The chain ``policy`` induces in ``model``, restricted to states reachable from the start.
 
     Args:
         model: a :class:`verify.model.Model`.
         policy: a deterministic :class:`verify.model.Policy`.
         max_states: refuse larger chains.
+        max_transitions: refuse chains with more transitions (checked before each expansion).
 
     Raises:
-        AutomatonTooLargeError: more than ``max_states`` reachable states.
+        AutomatonTooLargeError: more than ``max_states`` reachable states or ``max_transitions``
+            transitions (the message names the limit and the option ``--max-states`` / ``--max-transitions``).
         PolicyError: the policy returns actions of the wrong shape or range.
     """
     check_model(model)
@@ -226,6 +239,7 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES) -> Pro
     n_keys = layout.n_joint * layout.n_q
     index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _SortedIndex()
     sampler = Sampler.from_team(team)
+    budget = _Budget(sampler, max_states, max_transitions)
     action_shape = tuple(int(n) for n in team.action_shape)
     start = np.asarray(team.start, dtype=np.int64)[None, :]
     first = int(encoder.keys(layout.joint(start), np.array([int(model.fsa.initial)]))[0])
@@ -234,16 +248,53 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES) -> Pro
     while frontier.size:
         cells, q = layout.cells_of(frontier // layout.n_q), frontier % layout.n_q
         actions = checked_actions(policy, cells, q, action_shape)
-        joint, prob = _successors(sampler, layout.weights, cells, actions)
-        keys = encoder.keys(joint, q[:, None])
-        frontier = index.add_new(keys[keys >= 0])
-        if index.size > max_states:
-            raise AutomatonTooLargeError(f"the induced chain has more than {max_states:,} states (the limit)")
-        rows.add(keys, prob, index)
+        budget.expand(cells, actions, len(layers))
+        fresh = []
+        for part in range(0, frontier.size, budget.chunk):
+            where = slice(part, part + budget.chunk)
+            joint, prob = _successors(sampler, layout.weights, cells[where], actions[where])
+            keys = encoder.keys(joint, q[where, None])
+            fresh.append(index.add_new(keys[keys >= 0]))
+            budget.states(index.size)
+            rows.add(keys, prob, index)
+        frontier = np.concatenate(fresh)
         layers.append(frontier)
     final = np.zeros(table.shape[0], dtype=bool)
     final[list(model.fsa.accepting)] = True
     return _assemble(layout, codes, final, first, np.concatenate(layers), rows)
+
+
+class _Budget:
+    """The chain's limits, checked before each allocation: successor entries per layer, states per chunk."""
+
+    def __init__(self, sampler: Sampler, max_states: int, max_transitions: int) -> None:
+        self.sampler, self.max_states, self.max_transitions = sampler, int(max_states), int(max_transitions)
+        self.transitions = 0
+        padded = math.prod(int(s.shape[-1]) for s in sampler.successors)  # one state's expansion, padding included
+        if padded > self.max_transitions:
+            raise AutomatonTooLargeError(
+                f"one joint state of the induced chain may have {padded:,} successors (the product of the agents' "
+                f"branching), over the limit of {self.max_transitions:,} transitions; raise it with "
+                "--max-transitions N (Settings.max_transitions)")
+        self.chunk = max(1, _CHUNK_ENTRIES // padded)
+
+    def expand(self, cells: np.ndarray, actions: np.ndarray, layer: int) -> None:
+        """Count the layer's successor entries (per state, the product of each agent's) before expanding it."""
+        count = np.ones(cells.shape[0])
+        for agent in range(cells.shape[1]):
+            p = self.sampler.probabilities[agent][cells[:, agent], actions[:, agent]]
+            count *= (p > 0).sum(axis=1)
+        self.transitions += int(count.sum())
+        if self.transitions > self.max_transitions:
+            raise AutomatonTooLargeError(
+                f"the induced chain has more than {self.max_transitions:,} transitions (the limit; "
+                f"{self.transitions:,} successors by breadth-first layer {layer}); raise it with "
+                "--max-transitions N (Settings.max_transitions)")
+
+    def states(self, size: int) -> None:
+        if size > self.max_states:
+            raise AutomatonTooLargeError(f"the induced chain has more than {self.max_states:,} states (the limit); "
+                                         "raise it with --max-states N (Settings.max_states)")
 
 
 class _Rows:

@@ -26,7 +26,7 @@ from verify.envs import EnvSource, FunctionLabelling, Labelling, TableLabelling
 from verify.model import TeamModel
 from verify.userpolicy import BoundPolicy, discrete_size
 
-__all__ = ["ExactSetup", "exact_setup", "exact_verdict", "MAX_OPTIMAL_STARTS"]
+__all__ = ["ExactSetup", "exact_setup", "exact_values", "exact_verdict", "MAX_OPTIMAL_STARTS"]
 
 #: The optimum is computed once per start state; beyond this many starts it is skipped.
 MAX_OPTIMAL_STARTS = 16
@@ -120,22 +120,28 @@ def exact_setup(source: EnvSource, policy: BoundPolicy, labelling: Labelling, fs
     return ExactSetup(models, weights, ObservationTablePolicy(actions, team.layout.observation))
 
 
-def exact_verdict(setup: ExactSetup, verdict: Any, settings: Any) -> Any:
-    """``verdict`` with the exact and optimal probabilities (weighted over the start states)."""
-    from verify.verifier import exact_analysis
+def exact_values(setup: ExactSetup, settings: Any) -> dict:
+    """The exact fields of the verdict (weighted over the start states), computed before any rollout.
+
+    Raises:
+        AutomatonTooLargeError: an induced chain over the limits of ``settings``.
+    """
+    from verify.verifier import exact_fields
 
     if len(setup.models) == 1:
-        return exact_analysis(setup.models[0], setup.policy, verdict, settings)
-    parts = [exact_analysis(model, setup.policy, verdict, settings, optimal=len(setup.models) <= MAX_OPTIMAL_STARTS)
+        return exact_fields(setup.models[0], setup.policy, settings)
+    parts = [exact_fields(model, setup.policy, settings, optimal=len(setup.models) <= MAX_OPTIMAL_STARTS)
              for model in setup.models]
-    exact = [p.exact_probability for p in parts]
-    if None in exact:
-        return replace(verdict, exact_note=next(p.exact_note for p in parts if p.exact_probability is None))
     note = f"averaged over the {len(parts)} start states of the environment's initial distribution"
-    optimal = [p.optimal_probability for p in parts]
+    optimal = [p["optimal_probability"] for p in parts]
     if len(parts) > MAX_OPTIMAL_STARTS:
         note += f"; optimal probability skipped (computed per start, for at most {MAX_OPTIMAL_STARTS} starts)"
-    return replace(verdict, exact_probability=float(np.dot(setup.weights, [e for e in exact if e is not None])),
-                   optimal_probability=None if None in optimal else float(np.dot(setup.weights, [o for o in optimal if o is not None])),
-                   exact_note=note, chain_states=sum(p.chain_states for p in parts),
-                   chain_transitions=sum(p.chain_transitions for p in parts))
+    return {"exact_probability": float(np.dot(setup.weights, [p["exact_probability"] for p in parts])),
+            "optimal_probability": None if None in optimal else float(np.dot(setup.weights, optimal)),
+            "exact_note": note, "chain_states": sum(p["chain_states"] for p in parts),
+            "chain_transitions": sum(p["chain_transitions"] for p in parts)}
+
+
+def exact_verdict(setup: ExactSetup, verdict: Any, settings: Any) -> Any:
+    """``verdict`` with the exact and optimal probabilities (weighted over the start states)."""
+    return replace(verdict, **exact_values(setup, settings))

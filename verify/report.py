@@ -151,6 +151,7 @@ def write_report(report: Report, folder: str | Path, model=None, *, force: bool 
     an interruption leaves the complete folder or none, never a folder with some of the files.
 
     Args:
+        model: the model (its grid layout draws ``worst.png``); default ``report.model``.
         force: replace an existing non-empty ``folder`` as a whole (no file of an earlier report survives).
 
     Raises:
@@ -158,7 +159,7 @@ def write_report(report: Report, folder: str | Path, model=None, *, force: bool 
     """
     target = Path(folder)
     with staged_directory(target, force=force) as stage:
-        names = [path.name for path in _write_files(report, stage, model)]
+        names = [path.name for path in _write_files(report, stage, model if model is not None else report.model)]
     return [target / name for name in names]
 
 

@@ -125,6 +125,7 @@ class Verdict:
         worst: the trace with the lowest robustness (a rejected one when any).
         traces: every trace's checks (:class:`verify.checks.TraceChecks`: verdict, robustness,
             length), or None (an aggregate).
+        chain: the induced chain (:class:`verify.ProductChain`) when it was kept, else None.
     """
 
     label: str
@@ -145,6 +146,7 @@ class Verdict:
     failures: tuple[TraceRecord, ...] = field(default=(), repr=False)
     worst: TraceRecord | None = field(default=None, repr=False)
     traces: Any = field(default=None, repr=False, compare=False)
+    chain: Any = field(default=None, repr=False, compare=False)
 
     @property
     def probability(self) -> float:
@@ -217,6 +219,7 @@ class Report:
         holds: the decision (every verdict must hold).
         reason: one line saying why.
         settings: seed, confidence, SPRT parameters, versions, automaton hash, ...
+        model: the model the policies were verified in (for the report's figure), or None.
     """
 
     spec: str
@@ -227,6 +230,7 @@ class Report:
     holds: bool
     reason: str
     settings: dict = field(default_factory=dict)
+    model: Any = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         out = self.aggregate.to_dict()

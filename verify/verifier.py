@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tlkit.semantics import DEFAULT_RHO_MAX, robustness
-from verify.chain import DEFAULT_MAX_STATES, induced_chain
+from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS, induced_chain
 from verify.checks import TraceChecks, check, run_automaton, spec_robustness
 from verify.model import check_automaton, sink_states, state_names
 from verify.optimal import optimal_probability
@@ -24,7 +24,8 @@ from verify.rollout import Labels, Rollouts, Sampler, simulate
 from verify.spec import proposition_signals
 from verify.stats import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_CONFIDENCE, DEFAULT_INDIFFERENCE, clopper_pearson, sprt
 
-__all__ = ["Settings", "verify_policy", "verify_rollouts", "verify_traces", "exact_analysis", "aggregate", "make_report"]
+__all__ = ["Settings", "verify_policy", "verify_rollouts", "verify_traces", "exact_analysis", "exact_fields", "optimum_of",
+           "aggregate", "make_report"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,7 +42,10 @@ class Settings:
         exact: also build the induced chain and compute exact and optimal probabilities.
         batch: episodes simulated at once (bounds memory).
         keep: failing traces recorded per verdict (disagreements are always recorded first).
-        max_states: limit of the induced chain.
+        max_states: limit of the induced chain's states.
+        max_transitions: limit of its transitions (checked before each breadth-first layer is expanded).
+        max_steps: limit of simulated agent-steps (:mod:`verify.budget`; None: its default,
+            10^10 for a run's rollouts, 10^8 in a user's environment).
     """
 
     episodes: int = 10_000
@@ -55,6 +59,8 @@ class Settings:
     batch: int = 16_384
     keep: int = 20
     max_states: int = DEFAULT_MAX_STATES
+    max_transitions: int = DEFAULT_MAX_TRANSITIONS
+    max_steps: int | None = None
 
 
 class _Collector:
@@ -172,12 +178,14 @@ def verify_rollouts(batch: Callable[[int, np.random.Generator], Rollouts], fsa, 
 
 
 def verify_policy(model, policy, rng: np.random.Generator, settings: Settings = Settings(), *, label: str = "policy",
-                  progress=None) -> Verdict:
+                  progress=None, optimum: tuple[float | None, str | None] | None = None,
+                  keep_chain: bool = False) -> Verdict:
     """Roll out ``policy`` in ``model`` and check every trace (and the exact chain on request).
 
     With ``settings.min_probability`` Wald's test runs over the episodes in order; while it
     is undecided more batches are rolled out, up to ``settings.max_episodes``
-    (default ten times ``settings.episodes``).
+    (default ten times ``settings.episodes``). With ``settings.exact`` the induced chain is
+    built first, so a chain over the limits is refused before any episode is rolled out.
 
     Args:
         model: a :class:`verify.model.Model`.
@@ -186,7 +194,14 @@ def verify_policy(model, policy, rng: np.random.Generator, settings: Settings = 
         settings: see :class:`Settings`.
         label: the verdict's name.
         progress: an object with ``advance(n)`` (e.g. :class:`tlkit.progress.Progress`), or None.
+        optimum: the model's ``(optimal probability, note)`` when already computed (:func:`optimum_of`).
+        keep_chain: keep the induced chain on the verdict (``verdict.chain``), built also without ``exact``.
+
+    Raises:
+        AutomatonTooLargeError: with ``exact`` or ``keep_chain``, an induced chain over the limits.
     """
+    fields = exact_fields(model, policy, settings, optimum=optimum, keep_chain=keep_chain) \
+        if settings.exact or keep_chain else {}
     sampler = Sampler.from_team(model.team)
     labels = Labels(model.team)
 
@@ -194,17 +209,36 @@ def verify_policy(model, policy, rng: np.random.Generator, settings: Settings = 
         return simulate(model, policy, count, generator, sampler=sampler, labels=labels)
 
     verdict = verify_rollouts(batch, model.fsa, model.spec, model.horizon, rng, settings, label=label, progress=progress)
-    return exact_analysis(model, policy, verdict, settings) if settings.exact else verdict
+    return replace(verdict, **fields)
 
 
-def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings(), *, optimal: bool = True) -> Verdict:
-    """``verdict`` with the exact and optimal probabilities (or a note saying why not; ``optimal=False``: exact only)."""
+def optimum_of(model) -> tuple[float | None, str | None]:
+    """The model's best achievable probability and None, or None and why it was skipped (too large).
+
+    It depends on the model only: compute it once for all the policies verified in one model.
+    """
     from tlkit.errors import AutomatonTooLargeError
 
     try:
-        chain = induced_chain(model, policy, max_states=settings.max_states)
+        return optimal_probability(model), None
     except AutomatonTooLargeError as error:
-        return replace(verdict, exact_note=f"exact analysis skipped: {error}")
+        return None, f"optimal probability skipped: {error}"
+
+
+def exact_fields(model, policy, settings: Settings = Settings(), *, optimal: bool = True,
+                 optimum: tuple[float | None, str | None] | None = None, keep_chain: bool = False) -> dict:
+    """The verdict's exact fields: exact and optimal probabilities, chain size (and the chain with ``keep_chain``).
+
+    Without ``settings.exact`` only the chain (``keep_chain``). ``optimum``: the model's
+    :func:`optimum` when already computed; else computed here (unless ``optimal`` is false).
+
+    Raises:
+        AutomatonTooLargeError: the induced chain is over ``settings.max_states`` or ``settings.max_transitions``.
+    """
+    chain = induced_chain(model, policy, max_states=settings.max_states, max_transitions=settings.max_transitions)
+    kept = {"chain": chain} if keep_chain else {}
+    if not settings.exact:
+        return kept
     table = check_automaton(model.fsa)
     accepting = np.zeros(table.shape[0], dtype=bool)
     accepting[list(model.fsa.accepting)] = True
@@ -216,13 +250,20 @@ def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Setting
         for _ in range(int(model.horizon)):
             x = chain.matrix @ x
         exact = float(x[chain.initial])
-    note, best = None, None
+    best, note = optimum if optimum is not None else (optimum_of(model) if optimal else (None, None))
+    return dict(kept, exact_probability=exact, optimal_probability=best, exact_note=note,
+                chain_states=chain.n_states, chain_transitions=chain.n_transitions)
+
+
+def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings(), *, optimal: bool = True) -> Verdict:
+    """``verdict`` with the exact and optimal probabilities (or a note saying why not; ``optimal=False``: exact only)."""
+    from tlkit.errors import AutomatonTooLargeError
+
     try:
-        best = optimal_probability(model) if optimal else None
+        fields = exact_fields(model, policy, replace(settings, exact=True), optimal=optimal)
     except AutomatonTooLargeError as error:
-        note = f"optimal probability skipped: {error}"
-    return replace(verdict, exact_probability=exact, optimal_probability=best, exact_note=note,
-                   chain_states=chain.n_states, chain_transitions=chain.n_transitions)
+        return replace(verdict, exact_note=f"exact analysis skipped: {error}")
+    return replace(verdict, **fields)
 
 
 def verify_traces(trace: Mapping[str, object], spec, fsa, settings: Settings = Settings(), *, label: str = "traces") -> Verdict:

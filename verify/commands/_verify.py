@@ -5,12 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from tlkit.errors import OptionError, OutputExistsError, TlkitError
 from tlkit.printer import to_text
 from verify.stats import okamoto_sample_size
-from verify.verifier import Settings, make_report, verify_policy, verify_traces
+from verify.verifier import Settings, make_report, verify_traces
 
 
 def check_options(args: argparse.Namespace) -> None:
@@ -33,9 +31,11 @@ def settings_from(args: argparse.Namespace) -> Settings:
     episodes = args.episodes if args.episodes is not None else okamoto_sample_size(args.epsilon, 1 - args.confidence)
     if args.max_episodes is not None and args.max_episodes < episodes:
         raise OptionError(f"--max-episodes must be at least the episodes ({episodes:,}), found {args.max_episodes}")
+    limits = {name: value for name in ("max_states", "max_transitions", "max_steps")
+              if (value := getattr(args, name, None)) is not None}
     return Settings(episodes=episodes, confidence=args.confidence, min_probability=args.min_probability,
                     indifference=args.indifference, alpha=args.alpha, beta=args.beta,
-                    max_episodes=args.max_episodes, exact=args.exact)
+                    max_episodes=args.max_episodes, exact=args.exact, **limits)
 
 
 def _check_usage(args: argparse.Namespace) -> None:
@@ -92,25 +92,14 @@ def execute(args: argparse.Namespace):
         extra = {"automaton_hash": getattr(fsa, "content_hash", None), "automaton_states": int(fsa.n_states),
                  "propositions": dict(getattr(fsa, "propositions", {}) or {})}
         return make_report(to_text(spec), args.traces, (verdict,), settings, extra), [], []
-    from verify.sources import load_run
-
-    run = load_run(args.target, scenario=args.scenario, horizon=args.horizon)
-    rng_root = np.random.SeedSequence(args.seed)
-    verdicts, chains = [], []
     from tlkit.progress import Progress
+    from verify.runs import verify_run
 
-    total = settings.episodes * len(run.policies)
-    with Progress(total, "verify") as bar:
-        for (label, policy), child in zip(run.policies, rng_root.spawn(len(run.policies)), strict=True):
-            verdicts.append(verify_policy(run.model, policy, np.random.default_rng(child), settings, label=label,
-                                          progress=bar))
-            if args.export_prism:
-                from verify.chain import induced_chain
-
-                chains.append((label, induced_chain(run.model, policy, max_states=settings.max_states)))
-    extra = dict(run.info, seed=args.seed, episodes_requested=settings.episodes,
-                 propositions=dict(getattr(run.model.fsa, "propositions", {}) or {}))
-    return make_report(run.spec_text, str(args.target), tuple(verdicts), settings, extra), [run.model], chains
+    with Progress(settings.episodes, "verify") as bar:  # its total becomes episodes x seeds once the run is read
+        report = verify_run(args.target, scenario=args.scenario, horizon=args.horizon, settings=settings,
+                            seed=args.seed, chains=bool(args.export_prism), progress=bar)
+    chains = [(v.label, v.chain) for v in report.verdicts] if args.export_prism else []
+    return report, [report.model], chains
 
 
 def check_outputs(args: argparse.Namespace) -> None:

@@ -10,6 +10,15 @@ delta = 1 - confidence (18,445 at 95%). --min-probability P runs Wald's SPRT of 
 with indifference region +/-0.01 and alpha = beta = 0.01 (PRISM's defaults), rolling out
 more batches (up to --max-episodes, default 10 x --episodes) while it is undecided.
 
+Budgets, checked before the work starts: the rollouts may simulate at most --max-steps
+agent-steps (episodes, or with --min-probability the SPRT's cap --max-episodes, x seeds x
+horizon x agents: an upper bound, as episodes end once the automaton decides; default 10^10,
+minutes of vectorized rollouts; with --env 10^8, as an environment is stepped in Python). The
+induced chain of --exact and --export-prism may have at most --max-states states (default
+2,000,000) and --max-transitions transitions (default 50,000,000); they are counted before
+each breadth-first layer is expanded, and every seed's chain is built before any rollout.
+A request over a limit is refused with its size and the option that raises the limit.
+
 Output folders: -o DIR and --export-prism DIR are each built aside and moved into place in
 one step, so an interruption leaves the complete folder or none. A folder that exists and is
 not empty is refused before any work starts; --force replaces it whole (nothing of an earlier
@@ -68,6 +77,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--export-prism", metavar="DIR", help="write the induced chain (PRISM explicit and DRN) to DIR")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("-o", "--output", metavar="DIR", help="write report.md, report.json, failures.json, worst.png")
+    parser.add_argument("--max-steps", type=positive_int, metavar="N", help="limit of simulated agent-steps "
+                        "(episodes x seeds x horizon x agents; default 10^10, with --env 10^8)")
+    parser.add_argument("--max-states", type=positive_int, metavar="N", help="limit of the induced chain's states "
+                        "for --exact / --export-prism (default 2,000,000)")
+    parser.add_argument("--max-transitions", type=positive_int, metavar="N", help="limit of its transitions "
+                        "(default 50,000,000)")
     parser.add_argument("--force", action="store_true", help="replace an existing -o / --export-prism folder whole")
     parser.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help="seed of the rollouts (default 0)")
     parser.add_argument("--env", metavar="ENV", help="verify in this environment: gymnasium:ID, "
