@@ -10,8 +10,13 @@ run) gives the optimal action values ``Q*``. The check then compares
 * with slip, the probability of acceptance within the step cap of the reward-optimal policy
   (lowest-index maximizing joint action) with the largest probability any policy reaches.
 
-A design is *misaligned* when no reward-optimal policy reaches the optimal makespan: then even a
-learner that finds the exact return-maximizing policy is not optimal for the spec. The check is
+Without slip, a design is *misaligned* when no reward-optimal policy reaches the optimal makespan:
+then even a learner that finds the exact return-maximizing policy is not optimal for the spec.
+With slip, the spec's optimum is the largest satisfaction probability, and the makespan without
+slip can mislead (on slippery FrozenLake an agent that moves only as intended is not what the
+reward optimizes for): the design is misaligned when the reward-optimal policy's probability falls
+short of the largest by more than ``tolerance`` (default 0.01, absolute; discounting may trade a
+little probability for speed). Both makespans are reported either way. The check is
 about the global reward (eq. 3.10) that the centralized learner maximizes; the semi-decentralized
 agents' own rewards (4.14) mix in their local terms and are not covered. Episodes are treated as
 unbounded in the discounted return (the step cap only enters the satisfaction probability).
@@ -40,10 +45,12 @@ import numpy as np
 
 from learners.rewards import potential, transition_table
 
-__all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "DEFAULT_MAX_ENTRIES"]
+__all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE"]
 
 #: Largest joint cells x automaton states x joint actions x joint outcomes the check builds.
 DEFAULT_MAX_ENTRIES = 20_000_000
+#: With slip: the shortfall in satisfaction probability still counted as aligned.
+DEFAULT_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True)
@@ -166,17 +173,22 @@ class Alignment:
     """The outcome of :func:`check_alignment` (``checked`` False: the model was too large).
 
     Attributes:
-        aligned: some reward-optimal policy reaches the optimal makespan (None when not checked).
+        aligned: some reward-optimal policy reaches the optimal makespan (no slip), or the reward-optimal
+            policy's satisfaction probability is within ``tolerance`` of the largest (slip); None when
+            not checked.
+        criterion: ``"makespan"`` (no slip) or ``"probability"`` (slip): what ``aligned`` judged.
         reward_optimal_makespan: fewest steps of a reward-optimal policy, no slip (None: it never accepts).
         greedy_makespan: steps of the lowest-index reward-optimal policy, no slip.
         optimal_makespan: fewest steps of any policy.
         satisfaction_probability: acceptance within the step cap, with slip, of the lowest-index
             reward-optimal policy; ``max_satisfaction_probability``: the largest any policy reaches.
         gamma, mode: the discount and reward design checked; ``reason``: why not checked.
+        tolerance: the largest shortfall in probability still counted as aligned (slip only).
     """
 
     checked: bool
     aligned: bool | None = None
+    criterion: str | None = None
     reward_optimal_makespan: int | None = None
     greedy_makespan: int | None = None
     optimal_makespan: int | None = None
@@ -185,11 +197,17 @@ class Alignment:
     gamma: float | None = None
     mode: str | None = None
     reason: str = ""
+    tolerance: float | None = None
 
     def text(self) -> str:
         if not self.checked:
             return f"not checked ({self.reason})"
         what = f"({self.mode} reward, gamma {self.gamma:g})"
+        if self.criterion == "probability":
+            verdict = "aligned" if self.aligned else "misaligned"
+            return (f"{verdict}: the reward-optimal policy satisfies the spec with probability "
+                    f"{self.satisfaction_probability:.4f}, the best any policy reaches is "
+                    f"{self.max_satisfaction_probability:.4f} (tolerance {self.tolerance:g}; {what[1:-1]})")
         if self.aligned:
             return f"aligned: a reward-optimal policy reaches the optimal makespan {self.optimal_makespan} {what}"
         got = "never accepts" if self.reward_optimal_makespan is None else str(self.reward_optimal_makespan)
@@ -276,8 +294,13 @@ def _satisfaction(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, po
     return float(np.clip(p[model.start * model.n_states + model.q_start], 0.0, 1.0))
 
 
-def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9) -> Alignment:
-    """Exact check of the model's reward design at discount ``gamma`` (see the module docstring)."""
+def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9,
+                    tolerance: float = DEFAULT_TOLERANCE) -> Alignment:
+    """Exact check of the model's reward design at discount ``gamma`` (see the module docstring).
+
+    ``tolerance`` is the shortfall in satisfaction probability still counted as aligned when the
+    model has slip.
+    """
     nxt, prob, intended = model.joint_transitions()
     qv = _q_values(model, nxt, prob, float(gamma))
     best = qv.max(axis=2, keepdims=True)
@@ -286,14 +309,14 @@ def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9
     optimum = _fewest_steps(model, intended, None)
     reward_best = _fewest_steps(model, intended, allowed)
     slip = any(p.shape[2] > 1 for p in model.probabilities)
-    return Alignment(
-        checked=True, aligned=reward_best is not None and reward_best == optimum,
-        reward_optimal_makespan=reward_best, greedy_makespan=_rollout(model, intended, policy),
-        optimal_makespan=optimum,
-        satisfaction_probability=_satisfaction(model, nxt, prob, policy) if slip else None,
-        max_satisfaction_probability=_satisfaction(model, nxt, prob, None) if slip else None,
-        gamma=float(gamma), mode=model.mode,
-    )
+    common = dict(checked=True, reward_optimal_makespan=reward_best, greedy_makespan=_rollout(model, intended, policy),
+                  optimal_makespan=optimum, gamma=float(gamma), mode=model.mode)
+    if not slip:
+        return Alignment(aligned=reward_best is not None and reward_best == optimum, criterion="makespan", **common)
+    achieved, best_probability = _satisfaction(model, nxt, prob, policy), _satisfaction(model, nxt, prob, None)
+    return Alignment(aligned=achieved >= best_probability - tolerance, criterion="probability",
+                     satisfaction_probability=achieved, max_satisfaction_probability=best_probability,
+                     tolerance=float(tolerance), **common)
 
 
 def alignment_for(product: Any, gamma: float, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> Alignment:

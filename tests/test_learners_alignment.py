@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from learners import GridGame, Product, load_scenario, parse_scenario
-from learners.alignment import CentralizedModel, alignment_for, check_alignment
+from learners.alignment import Alignment, CentralizedModel, alignment_for, check_alignment
 from learners.analysis import optimal_makespan
 from learners.settings import RewardSettings
 from tlkit.cli import main
@@ -115,3 +115,42 @@ def test_train_reward_option_is_a_whole_design(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["reward"] == {"mode": "sparse", "threshold": 0.5, "metric": "manhattan", "shaping": "automaton"}
     assert summary["hyperparameters"]["crm"] is True
+
+
+def _lake():
+    from learners.game import make_game
+
+    return Product(make_game(load_scenario("frozenlake-two")))
+
+
+def test_with_slip_the_probability_decides_not_the_makespan_without_slip():
+    # On slippery FrozenLake the intended moves alone never reach both goals safely, yet the
+    # reward-optimal policy satisfies the spec almost as often as any policy can.
+    product = _lake()
+    result = alignment_for(product, product.game.scenario.learning.gamma)
+    assert result.criterion == "probability" and result.reward_optimal_makespan is None
+    gap = result.max_satisfaction_probability - result.satisfaction_probability
+    assert 0.0 <= gap <= result.tolerance == 0.01
+    assert result.aligned and result.text().startswith("aligned: the reward-optimal policy satisfies the spec with "
+                                                       f"probability {result.satisfaction_probability:.4f}")
+
+
+def test_the_largest_satisfaction_probability_matches_verify_value_iteration():
+    from verify.optimal import optimal_probability
+    from verify.sources import scenario_model
+
+    product = _lake()
+    scenario = product.game.scenario
+    result = alignment_for(product, scenario.learning.gamma)
+    model = scenario_model(scenario)
+    assert result.max_satisfaction_probability == pytest.approx(optimal_probability(model), abs=1e-9)
+
+
+def test_a_shortfall_beyond_the_tolerance_is_misaligned():
+    product = _lake()
+    model = CentralizedModel.from_product(product)
+    loose = check_alignment(model, product.game.scenario.learning.gamma)
+    gap = loose.max_satisfaction_probability - loose.satisfaction_probability
+    tight = check_alignment(model, product.game.scenario.learning.gamma, tolerance=gap / 2)
+    assert gap > 0 and not tight.aligned and tight.text().startswith("misaligned: ")
+    assert Alignment(**json.loads(json.dumps(tight.to_dict()))) == tight
