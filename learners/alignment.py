@@ -38,6 +38,7 @@ Example:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
@@ -45,7 +46,8 @@ import numpy as np
 
 from learners.rewards import potential, transition_table
 
-__all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE"]
+__all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "greedy_satisfaction",
+           "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE"]
 
 #: Largest joint cells x automaton states x joint actions x joint outcomes the check builds.
 DEFAULT_MAX_ENTRIES = 20_000_000
@@ -326,3 +328,26 @@ def alignment_for(product: Any, gamma: float, *, max_entries: int = DEFAULT_MAX_
         return Alignment(checked=False, gamma=float(gamma), mode=product.game.scenario.reward.name(),
                          reason=f"centralized product larger than {max_entries:,} entries")
     return check_alignment(model, gamma)
+
+
+def greedy_satisfaction(product: Any, policies: Sequence[Any], *,
+                        max_entries: int = DEFAULT_MAX_ENTRIES) -> tuple[list[float], float] | None:
+    """Exact probability of acceptance within the step cap of each greedy policy, and the largest.
+
+    ``policies`` are :class:`~learners.policy.Policy` objects acting in ``product``'s team. This is
+    what a learned policy achieves with slip, where its makespan without slip says little. None
+    when the model has no slip (the makespan then says everything) or is larger than ``max_entries``.
+    """
+    model = CentralizedModel.from_product(product, max_entries=max_entries)
+    if model is None or all(p.shape[2] == 1 for p in model.probabilities):
+        return None
+    team = product.team
+    nxt, prob, _ = model.joint_transitions()
+    joint = model.n_joint
+    cells = np.tile(team.joint_states(np.arange(joint)), (model.n_states, 1))
+    q = np.repeat(np.arange(model.n_states), joint)
+    achieved = []
+    for policy in policies:  # one vectorized table of joint actions per policy
+        actions = team.joint_action_index(policy.act(cells, q)).reshape(model.n_states, joint)
+        achieved.append(_satisfaction(model, nxt, prob, actions))
+    return achieved, _satisfaction(model, nxt, prob, None)

@@ -154,3 +154,33 @@ def test_a_shortfall_beyond_the_tolerance_is_misaligned():
     tight = check_alignment(model, product.game.scenario.learning.gamma, tolerance=gap / 2)
     assert gap > 0 and not tight.aligned and tight.text().startswith("misaligned: ")
     assert Alignment(**json.loads(json.dumps(tight.to_dict()))) == tight
+
+
+@pytest.mark.parametrize("algo", ["semi", "centralized"])
+def test_greedy_satisfaction_matches_verify_on_the_induced_chain(algo):
+    from learners import CentralizedQ, SemiDecentralizedQ
+    from learners.alignment import greedy_satisfaction
+    from learners.game import make_game
+    from learners.policy import Policy
+    from verify.chain import induced_chain
+    from verify.reach import bounded_reachability
+    from verify.sources import scenario_model
+
+    scenario = load_scenario("frozenlake-two").with_changes(episodes=300, seeds=[0, 1])
+    learner = {"semi": SemiDecentralizedQ, "centralized": CentralizedQ}[algo](make_game(scenario))
+    result = learner.train(scenario.seeds)
+    policies = [Policy.from_result(result, i) for i in range(2)]
+    achieved, best = greedy_satisfaction(result.product, policies)
+    model = scenario_model(scenario)
+    for policy, value in zip(policies, achieved, strict=True):
+        chain = induced_chain(model, policy)
+        exact = bounded_reachability(chain.matrix, chain.accepting, scenario.horizon, initial=chain.initial)
+        assert value == pytest.approx(exact.probability, abs=1e-9)
+        assert 0.0 <= value <= best + 1e-12
+    assert best == pytest.approx(alignment_for(result.product, 0.99).max_satisfaction_probability)
+
+
+def test_greedy_satisfaction_is_none_without_slip():
+    from learners.alignment import greedy_satisfaction
+
+    assert greedy_satisfaction(_product("paper", "sparse"), []) is None
