@@ -311,14 +311,16 @@ def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9
     optimum = _fewest_steps(model, intended, None)
     reward_best = _fewest_steps(model, intended, allowed)
     slip = any(p.shape[2] > 1 for p in model.probabilities)
-    common = dict(checked=True, reward_optimal_makespan=reward_best, greedy_makespan=_rollout(model, intended, policy),
-                  optimal_makespan=optimum, gamma=float(gamma), mode=model.mode)
+    by_makespan = Alignment(checked=True, aligned=reward_best is not None and reward_best == optimum,
+                            criterion="makespan", reward_optimal_makespan=reward_best,
+                            greedy_makespan=_rollout(model, intended, policy), optimal_makespan=optimum,
+                            gamma=float(gamma), mode=model.mode)
     if not slip:
-        return Alignment(aligned=reward_best is not None and reward_best == optimum, criterion="makespan", **common)
+        return by_makespan
     achieved, best_probability = _satisfaction(model, nxt, prob, policy), _satisfaction(model, nxt, prob, None)
-    return Alignment(aligned=achieved >= best_probability - tolerance, criterion="probability",
-                     satisfaction_probability=achieved, max_satisfaction_probability=best_probability,
-                     tolerance=float(tolerance), **common)
+    return replace(by_makespan, aligned=achieved >= best_probability - tolerance, criterion="probability",
+                   satisfaction_probability=achieved, max_satisfaction_probability=best_probability,
+                   tolerance=float(tolerance))
 
 
 def alignment_for(product: Any, gamma: float, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> Alignment:
