@@ -7,8 +7,11 @@ that names what the spec talks about; :class:`SpecEnv` runs the spec's automaton
 
 * observations ``{"automaton": q, "observation": o}`` in a ``Dict`` space, the automaton state a
   ``Discrete(n_states)`` (``observation="tuple"``: ``(o, q)`` in a ``Tuple`` space);
-* rewards of eq. 3.10 in ``reward``: ``dense``, the robustness of the progress guard ``D_phi^q``
-  at the new step; ``sparse``, 1 when the automaton advances to a non-trap state other than ``q``;
+* rewards of eq. 3.10 in ``reward``, the designs of :mod:`learners.rewards`: ``dense``, the
+  robustness of the progress guard ``D_phi^q`` at the new step; ``sparse``, the drop in the
+  automaton's level (its distance to acceptance) when it advances to a non-trap state;
+  ``indicator``, 1 on such an advance; optionally minus a ``step_cost`` and plus potential-based
+  ``shaping`` over the automaton state;
 * in ``info``, beside the environment's own keys: ``automaton`` (the state after the step),
   ``valuation`` (the texts of the atoms that hold), ``robustness`` (atom text -> value),
   ``accepting`` (whether the word so far satisfies the spec), ``guard_robustness`` (the dense
@@ -96,8 +99,11 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec: formula text, a :class:`tlkit.Formula` or an :class:`automata.FSA`.
         labelling: ``(observation, info) -> {signal: value}``, values finite real numbers; it
             must give every signal the spec reads (others are ignored).
-        reward: ``dense`` or ``sparse`` (eq. 3.10).
+        reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.spec_monitor.REWARD_MODES`).
         rho_max: robustness of ``true`` in a progress guard.
+        step_cost: ``c >= 0`` subtracted from the spec's reward on every step.
+        shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).
+        gamma: your learner's discount, used by the shaping term ``gamma Phi(q') - Phi(q)``.
         observation: ``dict`` or ``tuple`` (see the module docstring).
 
     Raises:
@@ -106,14 +112,16 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, spec: str | Formula | FSA, labelling: Callable[[Any, dict], Any], *,
-                 reward: str = "dense", rho_max: float = 1.0, observation: str = "dict") -> None:
+                 reward: str = "dense", rho_max: float = 1.0, step_cost: float = 0.0, shaping: str = "none",
+                 gamma: float = 1.0, observation: str = "dict") -> None:
         # What gymnasium.make needs to rebuild this wrapper (env.spec); kept as given, not deep-copied as
         # RecordConstructorArgs would: an FSA holds read-only mappings, and it is immutable anyway.
         self._saved_kwargs = {"spec": spec, "labelling": labelling, "reward": reward, "rho_max": rho_max,
-                              "observation": observation}
+                              "step_cost": step_cost, "shaping": shaping, "gamma": gamma, "observation": observation}
         gym.Wrapper.__init__(self, env)
         self.labelling = check_labelling(labelling, "(observation, info)")
-        self.monitor = SpecMonitor.of(spec, reward=reward, rho_max=rho_max)
+        self.monitor = SpecMonitor.of(spec, reward=reward, rho_max=rho_max, step_cost=step_cost, shaping=shaping,
+                                      gamma=gamma)
         self.observation_kind = observation
         self.observation_space = spec_space(env.observation_space, self.monitor.n_states, observation)
         self._q: int | None = None

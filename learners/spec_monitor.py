@@ -26,6 +26,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from numbers import Real
+from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,10 +42,14 @@ if TYPE_CHECKING:
 Holds = Sequence[bool] | np.ndarray
 Rhos = Sequence[float] | np.ndarray
 
-__all__ = ["SpecMonitor", "Atom", "REWARD_MODES"]
+__all__ = ["SpecMonitor", "Atom", "REWARD_MODES", "SHAPINGS"]
 
-#: ``dense``: robustness of the progress guard at the new state; ``sparse``: 1 when the automaton advances.
-REWARD_MODES = ("dense", "sparse")
+#: The reward designs of :mod:`learners.rewards`, as in ``[reward] mode``: ``dense``, the robustness of
+#: the progress guard at the new step; ``sparse``, the drop in the automaton's level (distance to
+#: acceptance) on an advance to a non-trap state; ``indicator``, 1 on such an advance.
+REWARD_MODES = ("dense", "sparse", "indicator")
+#: ``none``, or ``automaton``: potential-based shaping ``gamma Phi(q') - Phi(q)``, ``Phi = -level``.
+SHAPINGS = ("none", "automaton")
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +103,11 @@ def _atom(name: str, text: str) -> Atom:
     return Atom(name, text, predicate.terms, predicate.bound, "upper" if predicate.upper else "lower", predicate.strict)
 
 
+def _check_number(name: str, value: object, ok: Callable[[float], bool], expected: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, Real) or not ok(float(value)):
+        raise ValueError(f"{name} must be {expected}, found {value!r}")
+
+
 def _compile(f: Formula, index: Mapping[str, int], rho_max: float) -> Callable[[np.ndarray], float]:
     """A guard's robustness as a function of the atoms' robustness (paper eq. 2.5, one step)."""
     if isinstance(f, Const):
@@ -129,8 +139,11 @@ class SpecMonitor:
 
     Build one with :meth:`of`. Attributes:
         fsa: the automaton (:class:`automata.FSA`).
-        reward: ``dense`` or ``sparse`` (eq. 3.10).
+        reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10 read three ways; :data:`REWARD_MODES`).
         rho_max: robustness of ``true`` in a guard.
+        step_cost: ``c >= 0`` subtracted from the reward on every step.
+        shaping: ``none`` or ``automaton`` (potential-based, Ng, Harada & Russell 1999).
+        gamma: the discount of the learner, in the shaping term ``gamma Phi(q') - Phi(q)`` (in (0, 1]).
         atoms: one per proposition, in the automaton's bit order.
         signals: every signal the atoms read, in order of first use.
         texts: what each proposition stands for (``goal``, ``d1 < 0.1``), in bit order.
@@ -142,6 +155,9 @@ class SpecMonitor:
     fsa: FSA
     reward: str = "dense"
     rho_max: float = 1.0
+    step_cost: float = 0.0
+    shaping: str = "none"
+    gamma: float = 1.0
     atoms: tuple[Atom, ...] = field(init=False)
     signals: tuple[str, ...] = field(init=False)
     texts: tuple[str, ...] = field(init=False)
@@ -153,12 +169,16 @@ class SpecMonitor:
     _next: list = field(init=False, repr=False)  # delta, trap and terminal as Python lists: one step at a time
     _trap: list = field(init=False, repr=False)
     _terminal: list = field(init=False, repr=False)
+    _design: list = field(init=False, repr=False)  # (n_q, n_q) reward part of q -> q': level drop, shaping, step cost
 
     def __post_init__(self) -> None:
         if self.reward not in REWARD_MODES:
             raise ValueError(f"reward must be one of {', '.join(REWARD_MODES)}, found {self.reward!r}")
-        if isinstance(self.rho_max, bool) or not (isinstance(self.rho_max, Real) and 0 < self.rho_max < math.inf):
-            raise ValueError(f"rho_max must be a finite number > 0, found {self.rho_max!r}")
+        if self.shaping not in SHAPINGS:
+            raise ValueError(f"shaping must be one of {', '.join(SHAPINGS)}, found {self.shaping!r}")
+        _check_number("rho_max", self.rho_max, lambda x: 0 < x < math.inf, "a finite number > 0")
+        _check_number("step_cost", self.step_cost, lambda x: 0 <= x < math.inf, "a finite number >= 0")
+        _check_number("gamma", self.gamma, lambda x: 0 < x <= 1, "a number in (0, 1]")
         fsa = self.fsa
         put = object.__setattr__
         atoms = tuple(_atom(name, text) for name, text in fsa.propositions.items())
@@ -175,9 +195,18 @@ class SpecMonitor:
                 value.setflags(write=False)
             put(self, name, value)
         put(self, "_next", self.delta.tolist())
+        put(self, "_design", self._design_table().tolist())
+
+    def _design_table(self) -> np.ndarray:
+        """The part of the reward that depends on ``(q, q')`` only (:func:`learners.rewards.transition_table`)."""
+        from learners.rewards import transition_table
+
+        design = SimpleNamespace(mode=self.reward, step_cost=self.step_cost, shaping=self.shaping)
+        return transition_table(self, design, float(self.gamma))
 
     @classmethod
-    def of(cls, spec: str | Formula | FSA, *, reward: str = "dense", rho_max: float = 1.0) -> SpecMonitor:
+    def of(cls, spec: str | Formula | FSA, *, reward: str = "dense", rho_max: float = 1.0, step_cost: float = 0.0,
+           shaping: str = "none", gamma: float = 1.0) -> SpecMonitor:
         """A monitor of ``spec``: formula text, a :class:`tlkit.Formula` (translated by
         :func:`automata.translate`) or an :class:`automata.FSA`."""
         from automata.fsa import FSA
@@ -186,7 +215,7 @@ class SpecMonitor:
             from automata.translation import translate
 
             spec = translate(spec)
-        return cls(spec, reward, rho_max)
+        return cls(spec, reward, rho_max, step_cost, shaping, gamma)
 
     @property
     def n_states(self) -> int:
@@ -298,6 +327,7 @@ class SpecMonitor:
         if self._terminal[q]:
             return 0.0, q
         nxt = self._next[q][self.valuation(holds)]
+        reward = self._design[q][nxt]
         if self.reward == "dense":
-            return float(self._guards[q](rho)), nxt
-        return float(nxt != q and not self._trap[nxt]), nxt
+            reward += float(self._guards[q](rho))
+        return reward, nxt

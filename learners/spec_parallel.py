@@ -12,7 +12,7 @@ Labelling, one of two forms:
   atoms over it. To say that a given agent must, name its signal apart (``d1_a0``).
 
 Rewards, per agent (eq. 4.14): ``r_i = w_i r_g + (1 - w_i) r_{i,l}``. The global reward
-``r_g`` (3.10) is the spec's at the new joint step, dense or sparse as in
+``r_g`` (3.10) is the spec's at the new joint step, in any design of
 :class:`~learners.SpecEnv`. The local reward ``r_{i,l}`` (3.11) is the same at "the joint state
 where only agent i has moved", which a black box can only offer as the combination of agent i's
 new signals with every other agent's signals of the step before, so it needs the per-agent
@@ -65,8 +65,11 @@ class SpecParallelEnv(ParallelEnv):
         labelling: joint or per agent (see the module docstring).
         per_agent: which form ``labelling`` takes.
         weights: ``w_i`` of eq. 4.14, one number for all agents or agent -> number, each in [0, 1].
-        reward: ``dense`` or ``sparse`` (eq. 3.10).
+        reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.spec_monitor.REWARD_MODES`).
         rho_max: robustness of ``true`` in a progress guard.
+        step_cost: ``c >= 0`` subtracted from the spec's reward on every step.
+        shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).
+        gamma: your learner's discount, used by the shaping term ``gamma Phi(q') - Phi(q)``.
         observation: ``dict`` or ``tuple``.
 
     Raises:
@@ -77,12 +80,13 @@ class SpecParallelEnv(ParallelEnv):
 
     def __init__(self, env: ParallelEnv, spec: str | Formula | FSA, labelling: Callable[..., Any], *, per_agent: bool = False,
                  weights: float | Mapping[str, float] = 1.0, reward: str = "dense", rho_max: float = 1.0,
-                 observation: str = "dict") -> None:
+                 step_cost: float = 0.0, shaping: str = "none", gamma: float = 1.0, observation: str = "dict") -> None:
         self.env = env
         self.labelling = check_labelling(labelling, "(agent, observation, info)" if per_agent
                                          else "(observations, infos)")
         self.per_agent = bool(per_agent)
-        self.monitor = SpecMonitor.of(spec, reward=reward, rho_max=rho_max)
+        self.monitor = SpecMonitor.of(spec, reward=reward, rho_max=rho_max, step_cost=step_cost, shaping=shaping,
+                                      gamma=gamma)
         self.observation_kind = observation
         spec_space(spaces.Discrete(1), 1, observation)  # checks the kind
         self.possible_agents = list(env.possible_agents)

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import automata
 from learners import SpecEnv, SpecMonitor
+from learners.rewards import automaton_levels
 from tests.strategies import formulas, traces
 from tlkit import LabellingError, parse, robustness, satisfies
 from tlkit.formula import Prop
@@ -168,17 +169,25 @@ def test_atoms_guards_and_the_first_state_follow_tlkit_semantics(formula, trace)
         assert monitor.guard_robustness(q, rho) == robustness(guard, by_name or {"_": [0.0]}, rho_max=2.0)
 
 
-@given(formulas(with_predicates=True, max_leaves=5), traces(max_length=6), st.sampled_from(["dense", "sparse"]))
+@given(formulas(with_predicates=True, max_leaves=5), traces(max_length=6),
+       st.sampled_from(["dense", "sparse", "indicator"]))
 def test_running_the_monitor_accepts_exactly_the_satisfying_traces(formula, trace, mode):
     monitor = SpecMonitor.of(formula, reward=mode)
+    level = automaton_levels(monitor)
     length = len(next(iter(trace.values())))
     steps = [monitor.read({n: float(v[t]) for n, v in trace.items()}) for t in range(length)]
     q = monitor.start(steps[0][1])
     for rho, holds in steps[1:]:
         reward = monitor.global_reward(q, rho, holds)
         nxt = monitor.advance(q, holds)
+        if monitor.terminal[q]:
+            assert reward == 0.0 and nxt == q  # a terminal state is reached only by a reset; it stays put
+            continue
+        advanced = nxt != q and not monitor.trap[nxt]
+        if mode == "indicator":
+            assert reward == float(advanced)
         if mode == "sparse":
-            assert reward == float(nxt != q and not monitor.trap[nxt])
+            assert reward == (level[q] - level[nxt] if advanced else 0.0)
         q = nxt
     assert bool(monitor.accepting[q]) == bool(satisfies(formula, trace))
 
@@ -218,9 +227,48 @@ def test_numpy_scalars_and_ints_are_numbers():
 
 
 def test_bad_modes_are_refused():
-    with pytest.raises(ValueError, match="reward must be one of dense, sparse, found 'shaped'"):
+    with pytest.raises(ValueError, match="reward must be one of dense, sparse, indicator, found 'shaped'"):
         lake(reward="shaped")
+    with pytest.raises(ValueError, match="shaping must be one of none, automaton, found 'potential'"):
+        lake(shaping="potential")
+    with pytest.raises(ValueError, match="step_cost must be a finite number >= 0, found -0.1"):
+        lake(step_cost=-0.1)
+    with pytest.raises(ValueError, match="gamma must be a number in \\(0, 1\\], found 0"):
+        lake(gamma=0)
     with pytest.raises(ValueError, match="observation must be one of dict, tuple, found 'flat'"):
         lake(observation="flat")
     with pytest.raises(ValueError, match="rho_max must be a finite number > 0"):
         lake(rho_max=0)
+
+
+# -- reward designs (learners.rewards, the same vocabulary as [reward] mode) -----------------------
+def _both_sites_at_once(**kwargs):
+    monitor = SpecMonitor.of("F a & F b", **kwargs)
+    q0 = monitor.start([False, False])
+    return monitor, q0, monitor.transition(q0, [0.5, 0.5], [True, True])
+
+
+def test_sparse_counts_every_level_an_advance_passes_and_indicator_counts_one():
+    # F a & F b from its start: levels 2 (neither), 1 (one done), 0 (both); both sites at once pass two.
+    assert _both_sites_at_once(reward="sparse")[2][0] == 2.0
+    assert _both_sites_at_once(reward="indicator")[2][0] == 1.0
+    assert _both_sites_at_once(reward="dense")[2][0] == 0.5  # min of the two atoms' robustness
+    monitor, q0, _ = _both_sites_at_once(reward="sparse")
+    assert monitor.transition(q0, [0.5, -0.5], [True, False])[0] == 1.0
+    assert monitor.transition(q0, [-0.5, -0.5], [False, False]) == (0.0, q0)
+
+
+def test_step_cost_and_automaton_shaping_by_hand():
+    # Phi = -level: Phi(start) = -2, Phi(accepting) = 0; gamma 0.9 Phi(q') - Phi(q) = 0 + 2 on the double advance.
+    assert _both_sites_at_once(reward="sparse", step_cost=0.1)[2][0] == pytest.approx(1.9)
+    assert _both_sites_at_once(reward="sparse", shaping="automaton", gamma=0.9)[2][0] == pytest.approx(4.0)
+    monitor, q0, _ = _both_sites_at_once(reward="indicator", shaping="automaton", gamma=0.9, step_cost=0.1)
+    assert monitor.transition(q0, [-0.5, -0.5], [False, False])[0] == pytest.approx(0.9 * -2 + 2 - 0.1)
+
+
+def test_the_wrapper_pays_the_step_cost_on_every_move():
+    env = lake(reward="sparse", step_cost=0.25)
+    env.reset(seed=0)
+    rewards = [env.step(action)[1] for action in (1, 1, 2, 1, 2)]  # down, down, right, down, right: cell 14
+    assert rewards == [-0.25] * 5
+    assert env.step(2)[1] == pytest.approx(1.0 - 0.25)  # onto the goal: one level, minus the cost

@@ -86,15 +86,15 @@ def test_terminal_automaton_ends_every_agent():
 
 
 # -- the grid's own product as an oracle --------------------------------------------------------
-@pytest.mark.parametrize(("name", "mode"), [("paper", "sparse"), ("paper", "dense"), ("paper-slip", "dense"),
-                                            ("three-agents", "dense")])
-def test_on_the_grid_a_per_agent_labelling_reproduces_the_products_rewards(name, mode):
+@pytest.mark.parametrize(("name", "mode", "step_cost", "shaping"), [
+    ("paper", "sparse", 0.05, "none"), ("paper", "indicator", 0.0, "none"), ("paper", "dense", 0.0, "none"),
+    ("paper", "sparse", 0.0, "automaton"), ("paper-slip", "dense", 0.1, "automaton"), ("three-agents", "dense", 0.0, "none"),
+    ("three-agents", "sparse", 0.0, "none")])
+def test_on_the_grid_a_per_agent_labelling_reproduces_the_products_rewards(name, mode, step_cost, shaping):
     """The product's labels as a black-box labelling: the wrapper's automaton and rewards (4.14 with
-    the local reward 3.11) are the product's, step by step."""
+    the local reward 3.11) are the product's, step by step, in every reward design."""
     scenario = learners.load_scenario(name)
-    # The wrapper's sparse reward is the advance indicator (learners' "indicator"); no step cost or shaping.
-    design = dataclasses.replace(scenario.reward, mode={"sparse": "indicator"}.get(mode, mode), step_cost=0.0,
-                                 shaping="none")
+    design = dataclasses.replace(scenario.reward, mode=mode, step_cost=step_cost, shaping=shaping)
     scenario = dataclasses.replace(scenario, reward=design)
     grid = GridEnv(scenario, observation="local")
     product = grid.product
@@ -106,7 +106,7 @@ def test_on_the_grid_a_per_agent_labelling_reproduces_the_products_rewards(name,
                 for k, p in enumerate(product.proposition_names) if product.capable[i, k]}
 
     env = SpecParallelEnv(grid, product.fsa, labelling, per_agent=True, reward=mode, rho_max=product.rho_max,
-                          weights=dict(zip(grid.possible_agents, product.weights.tolist(), strict=True)))
+                          step_cost=step_cost, shaping=shaping, gamma=scenario.learning.gamma, weights=dict(zip(grid.possible_agents, product.weights.tolist(), strict=True)))
     rng = np.random.default_rng(7)
     compared = 0
     for episode in range(15):
