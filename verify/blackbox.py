@@ -264,4 +264,4 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
              "terminated_early": runner.terminated, "truncated_early": runner.truncated,
              "automaton_hash": getattr(fsa, "content_hash", None), "automaton_states": int(fsa.n_states),
              "propositions": dict(getattr(fsa, "propositions", {}) or {})}
-    return make_report(to_text(formula), source.name, (verdict,), settings, extra)
+    return make_report(to_text(formula), source.name, (verdict,), settings, extra, fsa=fsa)

@@ -5,8 +5,10 @@ is accepting (for co-safe specs, whose accepting states are absorbing, that is "
 within the horizon"). Its robustness is ``tlkit.robustness(spec, trace)`` on the same ``L``
 positions (paper eq. 2.5). The sign theorem says ``rho > 0`` implies accepted and
 ``rho < 0`` rejected; ``rho == 0`` claims nothing (DESIGN: semantics in one place). A trace
-that breaks it is a *disagreement*: a bug in the automaton, the valuation or the
-robustness, which the report shows trace by trace and never averages away.
+that breaks it is a *disagreement*: an automaton inconsistent with its formula (a file edited
+by hand), or else an internal error in the valuation or the robustness
+(:mod:`verify.consistency` tells which); the report shows it trace by trace and never
+averages it away.
 """
 
 from __future__ import annotations

@@ -113,6 +113,14 @@ def _trace_table(record: TraceRecord, width: int | None = None) -> list[str]:
     return lines
 
 
+def _cause(report: Report) -> str:
+    """Why robustness and automaton disagree: the report's diagnosis, else what can be said without the automaton."""
+    if report.disagreement_cause:
+        return report.disagreement_cause
+    return ("the sign theorem rules this out between a formula and its own automaton: either the automaton is not "
+            "its formula's (a file edited by hand), or the valuation or the robustness is wrong")
+
+
 def format_markdown(report: Report, figure: str | None = None, width: int | None = None) -> str:
     """The Markdown report: summary table, decision, settings, disagreements and the worst trace.
 
@@ -132,7 +140,7 @@ def format_markdown(report: Report, figure: str | None = None, width: int | None
     disagreements = [r for v in report.verdicts for r in v.failures if r.kind == "disagreement"]
     if disagreements:
         lines += ["", "## DISAGREEMENTS (robustness sign vs automaton)", "",
-                  f"{len(disagreements)} recorded; each is a bug in the automaton, the valuation or the robustness.", ""]
+                  f"{len(disagreements)} recorded: {_cause(report)}.", ""]
         for record in disagreements[:3]:
             lines += [f"### trace {record.index}: rho = {record.robustness:.6g}, accepted = {record.accepted}", ""]
             lines += _trace_table(record, width) + [""]

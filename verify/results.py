@@ -220,6 +220,8 @@ class Report:
         reason: one line saying why.
         settings: seed, confidence, SPRT parameters, versions, automaton hash, ...
         model: the model the policies were verified in (for the report's figure), or None.
+        disagreement_cause: when robustness and automaton disagree, why: the automaton is
+            inconsistent with its formula (a file edited by hand), or an internal error.
     """
 
     spec: str
@@ -231,10 +233,13 @@ class Report:
     reason: str
     settings: dict = field(default_factory=dict)
     model: Any = field(default=None, repr=False, compare=False)
+    disagreement_cause: str | None = None
 
     def to_dict(self) -> dict:
         out = self.aggregate.to_dict()
         out.pop("label")
+        if self.disagreement_cause is not None:
+            out["disagreement_cause"] = self.disagreement_cause
         out.update({
             "spec": self.spec, "source": self.source, "min_probability": self.min_probability,
             "holds": self.holds, "reason": self.reason, "settings": self.settings,

@@ -79,4 +79,6 @@ def verify_run(path: str | Path, *, scenario: str | None = None, horizon: int | 
         verdicts.append(replace(verdict, **fields))
     extra = dict(run.info, seed=seed, episodes_requested=settings.episodes,
                  propositions=dict(getattr(model.fsa, "propositions", {}) or {}))
-    return replace(make_report(run.spec_text, str(path), tuple(verdicts), settings, extra), model=model)
+    report = make_report(run.spec_text, str(path), tuple(verdicts), settings, extra, fsa=model.fsa,
+                         origin=run.info.get("automaton_file"))
+    return replace(report, model=model)

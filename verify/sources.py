@@ -129,5 +129,5 @@ def load_run(target: str | Path, *, scenario: str | None = None, horizon: int | 
         _check_match(policy, model, f"the policy ({label})")
     info = {"scenario": getattr(chosen, "name", scenario), "algo": getattr(first, "algo", None),
             "automaton_hash": getattr(model.fsa, "content_hash", None), "horizon": model.horizon,
-            "slip": getattr(chosen, "slip", None)}
+            "slip": getattr(chosen, "slip", None), "automaton_file": getattr(chosen, "spec_file", None)}
     return Run(model, tuple(zip(labels, policies, strict=True)), to_text(model.spec), info)

@@ -325,8 +325,14 @@ def _severity(record: TraceRecord) -> tuple[bool, float]:
     return (record.accepted, record.robustness)
 
 
-def make_report(spec: str, source: str, verdicts: tuple[Verdict, ...], settings: Settings, extra: dict) -> Report:
-    """Decide and wrap: the spec holds only when it holds for every verdict."""
+def make_report(spec: str, source: str, verdicts: tuple[Verdict, ...], settings: Settings, extra: dict, *,
+                fsa=None, origin: str | None = None) -> Report:
+    """Decide and wrap: the spec holds only when it holds for every verdict.
+
+    With ``fsa`` (and ``origin``, the file it was read from), a disagreement is explained
+    (:func:`verify.consistency.disagreement_cause`): the automaton is inconsistent with its
+    formula, or it is not and tlkit erred.
+    """
     decisions = [decide(v, settings.min_probability) for v in verdicts]
     failing = [(v.label, why) for v, (ok, why) in zip(verdicts, decisions, strict=True) if not ok]
     holds = not failing
@@ -337,5 +343,11 @@ def make_report(spec: str, source: str, verdicts: tuple[Verdict, ...], settings:
     recorded = dict(extra)
     recorded.update({"confidence": settings.confidence, "indifference": settings.indifference,
                      "alpha": settings.alpha, "beta": settings.beta})
-    return Report(spec, source, tuple(verdicts), aggregate(tuple(verdicts), settings.confidence),
-                  settings.min_probability, holds, reason, recorded)
+    total = aggregate(tuple(verdicts), settings.confidence)
+    cause = None
+    if total.disagreements and fsa is not None:
+        from verify.consistency import disagreement_cause
+
+        cause = disagreement_cause(fsa, origin)
+    return Report(spec, source, tuple(verdicts), total, settings.min_probability, holds, reason, recorded,
+                  disagreement_cause=cause)

@@ -91,7 +91,8 @@ def execute(args: argparse.Namespace):
         verdict = verify_traces(trace, spec, fsa, settings, label=Path(args.traces).name)
         extra = {"automaton_hash": getattr(fsa, "content_hash", None), "automaton_states": int(fsa.n_states),
                  "propositions": dict(getattr(fsa, "propositions", {}) or {})}
-        return make_report(to_text(spec), args.traces, (verdict,), settings, extra), [], []
+        origin = args.spec if Path(args.spec).is_file() else None
+        return make_report(to_text(spec), args.traces, (verdict,), settings, extra, fsa=fsa, origin=origin), [], []
     from tlkit.progress import Progress
     from verify.runs import verify_run
 

@@ -28,7 +28,10 @@ that is not finite is null.
 
 Exit status: 0 when the spec holds at the requested probability (or on every trace when
 none is requested), 1 when it does not (or when robustness and automaton disagree on
-any trace), 2 on bad input.
+any trace), 2 on bad input. A disagreement is explained on stderr and in the report: the
+automaton (a run's fsa.json, --spec FSA.json) is inconsistent with the formula it records
+(edited by hand: a shortest word on which they differ is shown), or, when it accepts exactly
+its formula's words, an internal error.
 
 Examples:
   tlkit verify runs/paper --episodes 100000 --min-probability 0.95
@@ -112,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
 
         print(format_table(report))
     if report.aggregate.disagreements:
+        from verify.report import _cause
+
         print(f"tlkit verify: DISAGREEMENT: robustness sign and automaton verdict differ on "
-              f"{report.aggregate.disagreements} trace(s); see the report (this is a bug)", file=sys.stderr)
+              f"{report.aggregate.disagreements} trace(s): {_cause(report)}", file=sys.stderr)
     return 0 if report.holds else 1
