@@ -117,3 +117,52 @@ def test_no_run_there(tmp_path):
 
     with pytest.raises(PolicyError, match="no run directory"):
         verify.verify_run(tmp_path / "nowhere")
+
+
+def _lake_with_three_starts():
+    import gymnasium
+
+    env = gymnasium.make("FrozenLake-v1", is_slippery=True)
+    start = np.zeros(16)
+    start[[0, 2, 8]] = [0.5, 0.3, 0.2]
+    env.unwrapped.initial_state_distrib = start
+    return env
+
+
+LAKE = {"goal": [15], "hole": [5, 7, 11, 12]}
+
+
+def test_random_start_optimum_from_one_value_iteration(monkeypatch):
+    # three start states, horizon 20: 20 backups in all (it was 20 per start); the values themselves
+    # are checked against value iteration on Gymnasium's own P in test_verify_env
+    import verify.optimal
+
+    backups, real = [], verify.optimal._backup
+
+    def counting(*args):
+        backups.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(verify.optimal, "_backup", counting)
+    report = verify.verify_env(_lake_with_three_starts(), np.ones(16, dtype=np.int64), "F goal & G !hole", LAKE,
+                               episodes=50, horizon=20, exact=True)
+    assert "3 start states" in report.aggregate.exact_note and len(backups) == 20
+
+
+def test_optimal_probabilities_of_several_starts_are_each_starts_optimum():
+    import automata
+    from tlkit import parse
+    from verify.blackbox import _source
+    from verify.envexact import exact_setup
+    from verify.envs import labelling_of, stepper
+    from verify.optimal import optimal_probabilities, optimal_probability
+    from verify.userpolicy import as_policy, bind
+
+    fsa = automata.translate("F goal & G !hole")
+    source = _source(_lake_with_three_starts(), None)
+    step = stepper(source, 0)
+    policy = bind(as_policy(np.ones(16, dtype=np.int64)), step.observation_spaces, step.action_spaces, fsa.n_states)
+    setup = exact_setup(source, policy, labelling_of(LAKE, fsa, step), fsa, parse("F goal & G !hole"), 20)
+    together = optimal_probabilities(setup.models[0], np.array([m.team.start for m in setup.models]))
+    assert len(setup.models) == 3 and together.tolist() == [optimal_probability(m) for m in setup.models]
+    assert 0 < together.min() < 1

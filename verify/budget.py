@@ -5,10 +5,13 @@ Rollouts are budgeted in *simulated agent-steps*: the most episodes the run may 
 times ``episodes``) × seeds × horizon (moves per episode) × agents. Episodes that end early (the
 automaton decided) cost less, so this is an upper bound. The defaults:
 
-* :data:`DEFAULT_MAX_STEPS` = 10^10 for tlkit's vectorized rollouts (about 3·10^7 agent-steps
-  per second on one core: minutes at the limit; ``tlkit verify --max-steps N`` raises it);
+* :data:`DEFAULT_MAX_STEPS` = 10^10 for tlkit's vectorized rollouts (10^5 episodes of the
+  paper's two agents, 10^7 budgeted agent-steps, take about 0.4 s: minutes at the limit);
 * :data:`DEFAULT_MAX_ENV_STEPS` = 10^8 for a user's environment stepped in Python
-  (``tlkit verify --env``: about 10^5 agent-steps per second, minutes at the limit).
+  (``tlkit verify --env``: about 3.5·10^4 steps per second with 32 copies of FrozenLake, under
+  an hour at the limit).
+
+``tlkit verify --max-steps N`` (``Settings.max_steps``) raises either.
 
 The induced chain of ``--exact`` has its own limits, in states and transitions
 (:func:`verify.chain.induced_chain`), checked layer by layer before each expansion is allocated.

@@ -8,7 +8,7 @@ each model state's observation (``team.layout.observation``). Then verify's indu
 bounded reachability and optimal probability run as for tlkit's own policies
 (:func:`verify.verifier.exact_analysis`). An environment whose initial state is random (Taxi)
 is analysed from each start state and the results weighted by its initial distribution (the
-optimum only for up to :data:`MAX_OPTIMAL_STARTS` starts: it costs a value iteration each).
+optimum of every start comes out of one value iteration).
 
 Only single-agent Gymnasium environments have such a model; anything else is refused with an
 :class:`~tlkit.errors.EnvError` that says why, before any episode is rolled out.
@@ -26,11 +26,7 @@ from verify.envs import EnvSource, FunctionLabelling, Labelling, TableLabelling
 from verify.model import TeamModel
 from verify.userpolicy import BoundPolicy, discrete_size
 
-__all__ = ["ExactSetup", "exact_setup", "exact_values", "exact_verdict", "MAX_OPTIMAL_STARTS"]
-
-#: The optimum is computed once per start state; beyond this many starts it is skipped.
-MAX_OPTIMAL_STARTS = 16
-
+__all__ = ["ExactSetup", "exact_setup", "exact_values", "exact_verdict"]
 
 @dataclass(frozen=True, slots=True, eq=False)
 class ObservationTablePolicy:
@@ -123,22 +119,27 @@ def exact_setup(source: EnvSource, policy: BoundPolicy, labelling: Labelling, fs
 def exact_values(setup: ExactSetup, settings: Any) -> dict:
     """The exact fields of the verdict (weighted over the start states), computed before any rollout.
 
+    One induced chain per start state; the optimum of every start from one value iteration.
+
     Raises:
         AutomatonTooLargeError: an induced chain over the limits of ``settings``.
     """
+    from tlkit.errors import AutomatonTooLargeError
+    from verify.optimal import optimal_probabilities
     from verify.verifier import exact_fields
 
     if len(setup.models) == 1:
         return exact_fields(setup.models[0], setup.policy, settings)
-    parts = [exact_fields(model, setup.policy, settings, optimal=len(setup.models) <= MAX_OPTIMAL_STARTS)
-             for model in setup.models]
-    note = f"averaged over the {len(parts)} start states of the environment's initial distribution"
-    optimal = [p["optimal_probability"] for p in parts]
-    if len(parts) > MAX_OPTIMAL_STARTS:
-        note += f"; optimal probability skipped (computed per start, for at most {MAX_OPTIMAL_STARTS} starts)"
+    note = f"averaged over the {len(setup.models)} start states of the environment's initial distribution"
+    try:
+        starts = np.array([np.asarray(model.team.start) for model in setup.models])
+        optimal: float | None = float(np.dot(setup.weights, optimal_probabilities(setup.models[0], starts)))
+    except AutomatonTooLargeError as error:
+        optimal, note = None, f"{note}; optimal probability skipped: {error}"
+    parts = [exact_fields(model, setup.policy, settings, optimum=(None, None)) for model in setup.models]
     return {"exact_probability": float(np.dot(setup.weights, [p["exact_probability"] for p in parts])),
-            "optimal_probability": None if None in optimal else float(np.dot(setup.weights, optimal)),
-            "exact_note": note, "chain_states": sum(p["chain_states"] for p in parts),
+            "optimal_probability": optimal, "exact_note": note,
+            "chain_states": sum(p["chain_states"] for p in parts),
             "chain_transitions": sum(p["chain_transitions"] for p in parts)}
 
 

@@ -25,7 +25,7 @@ from tlkit.errors import AutomatonTooLargeError
 from verify.model import check_automaton, check_model, joint_weights, sink_states
 from verify.rollout import Labels
 
-__all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "product_entries"]
+__all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "optimal_probabilities", "product_entries"]
 
 #: Limit on the entries of the largest intermediate array, ``n_q * prod_i(S_i * A_i)``.
 DEFAULT_MAX_ENTRIES = 30_000_000
@@ -66,6 +66,19 @@ def optimal_probability(model, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> flo
         AutomatonTooLargeError: one backup's arrays would exceed ``max_entries`` entries
             (checked before anything is allocated).
     """
+    start = np.asarray(model.team.start, dtype=np.int64)[None, :]
+    return float(optimal_probabilities(model, start, max_entries=max_entries)[0])
+
+
+def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> np.ndarray:
+    """:func:`optimal_probability` from each of ``starts`` ``(k, n_agents)``: one value iteration for all of them.
+
+    The values of every joint state come out of the same backups, so a model verified from
+    several start states (a random initial state) costs one iteration, not one per start.
+
+    Raises:
+        AutomatonTooLargeError: as :func:`optimal_probability`.
+    """
     check_model(model)
     table = check_automaton(model.fsa)
     team = model.team
@@ -87,7 +100,6 @@ def optimal_probability(model, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> flo
     for _ in range(int(model.horizon)):
         values = _backup(values, next_q, matrices, team)
         values[sinks] = final[sinks, None]  # keep sinks exact (no 0.9999999999999999)
-    start = np.asarray(team.start, dtype=np.int64)
-    first = int(start @ joint_weights(shape))
-    q = int(table[int(model.fsa.initial), valuation[first]])
-    return float(min(1.0, values[q, first]))
+    first = np.asarray(starts, dtype=np.int64).reshape(-1, len(shape)) @ joint_weights(shape)
+    q = table[int(model.fsa.initial), valuation[first]]
+    return np.minimum(1.0, values[q, first])
