@@ -9,20 +9,28 @@ way they were built. Names: ``q0`` for the initial state, ``qf`` for the accepti
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, ProductDelta
+from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, LetterDelta, ProductDelta
 from automata.fsa import FSA, Edge, State
-from automata.guards import valuation_order
+from automata.guards import valuation_rank
 
 __all__ = ["bfs_order", "state_names", "build_fsa"]
 
 
-def bfs_order(delta: DenseDelta | ProductDelta, initial: int, n_props: int) -> np.ndarray:
-    """The states reachable from ``initial``, in canonical discovery order (old ids)."""
-    order = valuation_order(n_props)
+def bfs_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_props: int) -> np.ndarray:
+    """The states reachable from ``initial``, in canonical discovery order (old ids).
+
+    Over letters (classes of valuations), a state's successors come in the order of their
+    letters' first valuations, which is the order of the successors' own first valuations;
+    so rows over letters serve where there are letters, without rows over all valuations.
+    """
+    letters, rows = _letter_view(delta)
+    first = np.full(int(letters.max(initial=0)) + 1, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(first, letters, valuation_rank(n_props))
+    order = np.argsort(first)
     n = delta.n_states
     seen = np.zeros(n, dtype=bool)
     seen[initial] = True
@@ -32,15 +40,27 @@ def bfs_order(delta: DenseDelta | ProductDelta, initial: int, n_props: int) -> n
     while head < len(queue) and len(queue) < n:
         batch = np.array(queue[head:head + chunk], dtype=np.int64)
         head += batch.size
-        for row in delta.rows(batch)[:, order]:
-            targets, first = np.unique(row, return_index=True)
-            for t in targets[np.argsort(first)].tolist():
+        for row in rows(batch)[:, order]:
+            targets, first_seen = np.unique(row, return_index=True)
+            for t in targets[np.argsort(first_seen)].tolist():
                 if not seen[t]:
                     seen[t] = True
                     queue.append(t)
             if len(queue) == n:
                 break
     return np.array(queue, dtype=np.int64)
+
+
+def _letter_view(delta: DenseDelta | LetterDelta | ProductDelta) -> tuple[np.ndarray, Callable]:
+    """The letter of each valuation and a function giving states' rows over letters."""
+    if isinstance(delta, LetterDelta):
+        return delta.letters, delta.table.__getitem__
+    if isinstance(delta, ProductDelta):
+        letters = delta.letter_map()
+        if letters is not None:
+            return letters, delta.letter_rows
+    width = delta.table.shape[1] if isinstance(delta, DenseDelta) else 1 << delta.n_props
+    return np.arange(width, dtype=np.int64), delta.rows
 
 
 def state_names(accepting: np.ndarray, sink: np.ndarray) -> tuple[list[str], int | None]:
@@ -63,7 +83,7 @@ def state_names(accepting: np.ndarray, sink: np.ndarray) -> tuple[list[str], int
 
 
 def build_fsa(
-    delta: DenseDelta | ProductDelta,
+    delta: DenseDelta | LetterDelta | ProductDelta,
     *,
     initial: int,
     accepting: np.ndarray,

@@ -1,9 +1,13 @@
-"""Transition functions of an FSA: a dense table, or a minimized product of small tables.
+"""Transition functions of an FSA: a dense table, a table over letters, or a minimized
+product of small tables.
 
-Both kinds answer the same questions: the next state of one state on one valuation, and
+All kinds answer the same questions: the next state of one state on one valuation, and
 whole rows (one state, every valuation) in batches. A product keeps one dense table per
 group of conjuncts, each over that group's own propositions, so ``F a1 & ... & F a16``
-(65,536 states) needs a few megabytes instead of a 65,536 x 65,536 table.
+(65,536 states) needs a few megabytes instead of a 65,536 x 65,536 table. A table over
+letters keeps one column per class of valuations that no guard tells apart, and the class
+of each valuation: a 130-state automaton over 20 propositions whose guards cut the
+valuations into 40 letters needs 130 x 40 entries and one array of 2**20, not 130 x 2**20.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DenseDelta", "ProductDelta", "Factor", "local_index", "ROW_CHUNK_ENTRIES"]
+__all__ = ["DenseDelta", "LetterDelta", "ProductDelta", "Factor", "local_index", "ROW_CHUNK_ENTRIES"]
 
 #: Rows are computed in batches of at most this many entries, to bound temporary memory.
 ROW_CHUNK_ENTRIES = 1 << 22
@@ -60,11 +64,61 @@ class DenseDelta:
 
 
 @dataclass(frozen=True, slots=True, eq=False)
+class LetterDelta:
+    """``table[q, letters[v]]``: the next state of ``q`` on valuation ``v``.
+
+    Attributes:
+        table: ``(n_states, n_letters)`` read-only int64 next states per letter.
+        letters: ``(2**n_props,)`` the letter of each valuation; every letter occurs, so a
+            state's row over letters has the same targets as its row over valuations.
+    """
+
+    table: np.ndarray
+    letters: np.ndarray
+
+    def __post_init__(self) -> None:
+        width = int(self.letters.size)
+        if self.table.ndim != 2 or self.letters.ndim != 1 or width & (width - 1):
+            raise ValueError("a letter table is (states, letters) with one letter per valuation of P propositions")
+        if width and (self.letters.min() < 0 or np.bincount(self.letters).size != self.table.shape[1]
+                      or not np.bincount(self.letters).all()):
+            raise ValueError(f"letters must map the valuations onto 0..{self.table.shape[1] - 1}")
+
+    @property
+    def n_states(self) -> int:
+        return int(self.table.shape[0])
+
+    @property
+    def n_props(self) -> int:
+        return int(self.letters.size).bit_length() - 1
+
+    def step(self, state: int, valuation: int) -> int:
+        return int(self.table[state, self.letters[valuation]])
+
+    def rows(self, states: np.ndarray) -> np.ndarray:
+        return self.table[np.asarray(states, dtype=np.int64)][:, self.letters]
+
+    def full(self) -> np.ndarray:
+        return self.rows(np.arange(self.n_states))
+
+    def relabel(self, old_of_new: np.ndarray) -> LetterDelta:
+        """Keep states ``old_of_new`` (in that order) and renumber them 0, 1, ..."""
+        return LetterDelta(DenseDelta(self.table).relabel(old_of_new).table, self.letters)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class Factor:
-    """One group's dense table over its own propositions ``bits`` (global indices)."""
+    """One group's dense table over its own propositions ``bits`` (global indices).
+
+    ``distinct`` optionally gives the table's distinct columns (its letters), which the
+    product's minimization needs, and ``letters`` the column of each local valuation
+    (``distinct[:, letters] == table``); without them the columns are sorted.
+    """
 
     bits: tuple[int, ...]
     table: np.ndarray
+    distinct: np.ndarray | None = None
+    letters: np.ndarray | None = None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -145,6 +199,30 @@ class ProductDelta:
                 target = (contribution[:, :, None] + target[:, None, :]).reshape(codes.size, -1)
             out[start:start + chunk] = self.lookup(target if permutation is None else target[:, permutation])
         return out
+
+    def letter_map(self) -> np.ndarray | None:
+        """The product letter of each global valuation (a tuple of the factors' letters,
+        the first factor's varying fastest), or None if a factor has no letters."""
+        if any(f.letters is None or f.distinct is None for f in self.factors):
+            return None
+        valuations = np.arange(1 << self.n_props, dtype=np.int64)
+        out = np.zeros_like(valuations)
+        weight = 1
+        for factor in self.factors:
+            assert factor.letters is not None and factor.distinct is not None
+            out += factor.letters[local_index(valuations, factor.bits)] * weight
+            weight *= factor.distinct.shape[1]
+        return out
+
+    def letter_rows(self, states: np.ndarray) -> np.ndarray:
+        """Next states of ``states`` on every product letter (see :meth:`letter_map`)."""
+        codes = self.representative[np.asarray(states, dtype=np.int64)]
+        target = np.zeros((codes.size, 1), dtype=np.int64)
+        for j, factor in enumerate(self.factors):
+            assert factor.distinct is not None
+            contribution = factor.distinct[self._components(codes, j)] * self.radices[j]
+            target = (contribution[:, :, None] + target[:, None, :]).reshape(codes.size, -1)
+        return self.lookup(target)
 
     def _factor_major(self) -> np.ndarray | None:
         """Global valuation -> its index in factor-major order (None if they coincide)."""

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from automata.delta import DenseDelta, ProductDelta
+from automata.delta import DenseDelta, LetterDelta, ProductDelta
 from automata.guards import Cube, cubes_formula, cubes_text, guard_cubes, row_guards, shown_names
 from tlkit.errors import AutomatonTooLargeError, TraceError
 from tlkit.formula import FALSE, Formula, Prop, disjoin
@@ -113,7 +113,7 @@ class FSA:
     cosafe: bool | None
     spot_version: str | None
     sinks: frozenset[int]
-    delta: DenseDelta | ProductDelta = field(repr=False)
+    delta: DenseDelta | LetterDelta | ProductDelta = field(repr=False)
     given_edges: tuple[Edge, ...] | None = field(default=None, repr=False)
     # Derived tables and texts, private to this instance: never passed in, copied,
     # compared, hashed or shown (``dataclasses.replace`` and :meth:`evolve` start afresh).
@@ -254,7 +254,7 @@ class FSA:
         """One-step function: a table lookup when the table is small, else the factored step."""
         found = self._cache.get("stepper")
         if found is None:
-            if isinstance(self.delta, DenseDelta):
+            if isinstance(self.delta, DenseDelta | LetterDelta):
                 found = self.delta.step
             elif self.n_states << len(self.propositions) <= _STEP_TABLE_ENTRIES:
                 table = self.transition_table()
@@ -527,9 +527,11 @@ class FSA:
         return graph
 
 
-def _sink_states(delta: DenseDelta | ProductDelta) -> frozenset[int]:
+def _sink_states(delta: DenseDelta | LetterDelta | ProductDelta) -> frozenset[int]:
     """The states whose every valuation loops back (computed in bounded chunks of rows)."""
-    width = 1 << delta.n_props if isinstance(delta, ProductDelta) else delta.table.shape[1]
+    if isinstance(delta, LetterDelta):  # a row over letters has the targets of the full row
+        delta = DenseDelta(delta.table)
+    width = delta.table.shape[1] if isinstance(delta, DenseDelta) else 1 << delta.n_props
     chunk = max(1, (1 << 22) // width)
     found: list[int] = []
     for start in range(0, delta.n_states, chunk):
@@ -548,14 +550,16 @@ def _formula_cosafe(formula: str | None) -> bool | None:
     return is_cosafe(parse(formula))
 
 
-def _count_edges(delta: DenseDelta | ProductDelta) -> int:
+def _count_edges(delta: DenseDelta | LetterDelta | ProductDelta) -> int:
+    if isinstance(delta, LetterDelta):  # a row over letters has the targets of the full row
+        delta = DenseDelta(delta.table)
     if isinstance(delta, ProductDelta) and delta.codes.size == delta.n_states:
         degrees = np.ones(delta.n_states, dtype=np.int64)
         for j, factor in enumerate(delta.factors):
             distinct = np.array([np.unique(row).size for row in factor.table], dtype=np.int64)
             degrees *= distinct[(delta.representative // delta.radices[j]) % factor.table.shape[0]]
         return int(degrees.sum())
-    width = 1 << delta.n_props if isinstance(delta, ProductDelta) else delta.table.shape[1]
+    width = delta.table.shape[1] if isinstance(delta, DenseDelta) else 1 << delta.n_props
     chunk = max(1, (1 << 22) // width)
     total = 0
     for start in range(0, delta.n_states, chunk):

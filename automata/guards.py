@@ -11,6 +11,7 @@ whichever pipeline produced it.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -21,6 +22,7 @@ from tlkit.formula import FALSE, TRUE, And, Const, Formula, Iff, Implies, Not, O
 __all__ = [
     "Cube",
     "valuation_order",
+    "valuation_rank",
     "support",
     "guard_cubes",
     "cubes_formula",
@@ -43,6 +45,14 @@ def valuation_order(n_props: int) -> np.ndarray:
     ``F a & F b & F c`` the initial state's successors come in the order a, b, c, ab, ac,
     bc, abc, which is the numbering of the paper's Fig. 4.
     """
+    return np.argsort(valuation_rank(n_props))
+
+
+@functools.lru_cache(maxsize=4)
+def valuation_rank(n_props: int) -> np.ndarray:
+    """Each valuation's position key in :func:`valuation_order` (distinct int64s, read-only):
+    the number of true propositions, then, for equal counts, the set whose lowest differing
+    proposition is true first, which is the larger bit-reversed integer."""
     v = np.arange(1 << n_props, dtype=np.int64)
     count = np.zeros_like(v)
     reverse = np.zeros_like(v)
@@ -50,9 +60,9 @@ def valuation_order(n_props: int) -> np.ndarray:
         bit = (v >> i) & 1
         count += bit
         reverse |= bit << (n_props - 1 - i)
-    # Equal counts: the set whose lowest differing proposition is true comes first,
-    # which is the larger bit-reversed integer.
-    return np.lexsort((-reverse, count))
+    rank = (count << n_props) | (((1 << n_props) - 1) - reverse)
+    rank.setflags(write=False)
+    return rank
 
 
 def support(member: np.ndarray) -> tuple[int, ...]:

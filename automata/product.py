@@ -76,7 +76,8 @@ def minimal_product(
     final = np.ones(tuples.size, dtype=bool)
     for j, size in enumerate(sizes):
         final &= accepting[j][(tuples // radices[j]) % size]
-    tables = [np.unique(f.table, axis=1) for f in factors]  # letters that act alike, once
+    # Letters that act alike, once: a group's distinct columns, given or found by sorting.
+    tables = [np.unique(f.table, axis=1) if f.distinct is None else f.distinct for f in factors]
     children, last = _levels(tuples, tables, radices)
     classes = _refine(final.astype(np.int64), children, last)
     n_classes = int(classes.max()) + 1

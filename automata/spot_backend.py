@@ -43,20 +43,36 @@ def spot_version() -> str:
     return str(spot.version())
 
 
+#: Letters (classes of valuations that no guard tells apart) are found from the guards' BDDs
+#: while that costs less than writing the table over all valuations: one BDD operation
+#: (guard x letter, ~5 us from Python) is charged as this many table entries (~0.1 us each).
+ENTRIES_PER_BDD_OP = 50
+
+
 @dataclass(frozen=True, slots=True)
 class Block:
-    """A complete DFA over ``n_props`` propositions, as a dense table.
+    """A DFA over ``n_props`` propositions, its transitions given over letters.
+
+    A letter is a class of valuations that every guard treats alike, so a table over
+    letters has as many columns as the automaton needs, not ``2**n_props``.
 
     Attributes:
-        table: ``(n_states, 2**n_props)`` next states; column ``u`` is the valuation with
-            bit ``i`` set iff proposition ``i`` (of the names given) holds.
+        letter_table: ``(n_states, n_letters)`` next states, -1 where no edge holds.
+        letters: ``(2**n_props,)`` the letter of each valuation (bit ``i`` set iff
+            proposition ``i`` of the names given holds); every letter occurs.
         accepting: ``(n_states,)`` booleans: final states.
         initial: the initial state.
     """
 
-    table: np.ndarray
+    letter_table: np.ndarray
+    letters: np.ndarray
     accepting: np.ndarray
     initial: int
+
+    @property
+    def table(self) -> np.ndarray:
+        """The dense ``(n_states, 2**n_props)`` table of next states."""
+        return self.letter_table[:, self.letters]
 
 
 def _alive_name(names: Sequence[str]) -> str:
@@ -123,24 +139,100 @@ def _translate_here(text: str, names: Sequence[str], max_states: int) -> Block:
 
 
 def _tabulate(aut, names: Sequence[str]) -> Block:
-    """Spot automaton -> dense table, through each edge's BDD as cubes over ``names``."""
+    """Spot automaton -> a complete table over letters, from each edge's BDD."""
     position = {name: i for i, name in enumerate(names)}
     for ap in aut.ap():
         if ap.ap_name() not in position:
             raise TranslationError(f"Spot returned an unexpected proposition {ap.ap_name()!r}")
     var_bit = {aut.get_dict().varnum(ap): position[ap.ap_name()] for ap in aut.ap()}
-    table, clash, _ = _fill(aut, var_bit, len(names))
+    table, letters, clash = _fill(aut, var_bit, len(names))
     if clash is not None:
         raise TranslationError("Spot returned a nondeterministic automaton")
     if (table < 0).any():
         raise TranslationError("Spot returned an incomplete automaton")
     accepting = np.array([bool(aut.state_is_accepting(s)) for s in range(aut.num_states())])
-    return Block(table, accepting, int(aut.get_init_state_number()))
+    return Block(table, letters, accepting, int(aut.get_init_state_number()))
 
 
-def _fill(aut, var_bit: dict[int, int], n_props: int):
-    """The table of ``aut`` (-1 where no edge holds), the first clash and the cubes' sources, via
-    :func:`automata.tables.fill_table` on every edge's cubes."""
+def _fill(aut, var_bit: dict[int, int], n_props: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int] | None]:
+    """The table of ``aut`` over letters (-1 where no edge holds), the letter of each
+    valuation, and the first clash ``(state, valuation)`` if two edges share a valuation.
+
+    The letters are the atoms of the Boolean algebra the distinct guards generate, found
+    with BDD operations (one per guard and letter); each state's row is written letter by
+    letter, so no step costs ``2**n_props`` per state. When that would take more BDD
+    operations than the table over all valuations has entries (:data:`ENTRIES_PER_BDD_OP`),
+    the table is written over all valuations, cube by cube, and its letters read off it.
+    """
+    _, buddy = _spot()
+    guards: dict[int, object] = {}
+    for edge in aut.edges():
+        guards.setdefault(edge.cond.id(), edge.cond)
+    budget = max(1 << 12, aut.num_states() << n_props) // ENTRIES_PER_BDD_OP
+    found = _atoms(list(guards.values()), buddy, budget)
+    if found is None:
+        return _fill_valuations(aut, var_bit, n_props)
+    atoms, held = found
+    memo: dict[int, list[Cube]] = {}
+    letter_of: list[int] = []
+    masks: list[int] = []
+    values: list[int] = []
+    for k, atom in enumerate(atoms):
+        for mask, value in _bdd_cubes(atom, var_bit, buddy, memo):
+            letter_of.append(k)
+            masks.append(mask)
+            values.append(value)
+    cubes = [np.array(x, dtype=np.int64) for x in (letter_of, masks, values)]
+    letters = fill_table(1, n_props, np.zeros_like(cubes[0]), *cubes)[0][0]
+    inside = dict(zip(guards, held, strict=True))
+    table = np.full((aut.num_states(), len(atoms)), -1, dtype=np.int64)
+    for state in range(aut.num_states()):
+        row = table[state]
+        for edge in aut.out(state):
+            cells = inside[edge.cond.id()]
+            taken = cells[(row[cells] >= 0) & (row[cells] != edge.dst)]
+            if taken.size:
+                return table, letters, (state, int(np.flatnonzero(letters == taken[0])[0]))
+            row[cells] = edge.dst
+    return table, letters, None
+
+
+def _atoms(guards: list, buddy, budget: int) -> tuple[list, list[np.ndarray]] | None:
+    """The non-empty atoms of the algebra ``guards`` generate, and for each guard the
+    atoms inside it (None once it takes more than ``budget`` BDD operations).
+
+    Refinement guard by guard: an atom the guard cuts becomes its part inside and its
+    part outside; each atom keeps the set of guards it lies in (as bits of an integer).
+    """
+    atoms, within = [buddy.bddtrue], [0]
+    for g, guard in enumerate(guards):
+        budget -= len(atoms)
+        if budget < 0:
+            return None
+        split, split_within = [], []
+        for atom, bits in zip(atoms, within, strict=True):
+            inside = buddy.bdd_and(atom, guard)
+            if inside.id() == 0:
+                split.append(atom)
+                split_within.append(bits)
+            elif inside.id() == atom.id():
+                split.append(atom)
+                split_within.append(bits | 1 << g)
+            else:
+                split += [inside, buddy.bdd_and(atom, buddy.bdd_not(guard))]
+                split_within += [bits | 1 << g, bits]
+        atoms, within = split, split_within
+    members: list[list[int]] = [[] for _ in guards]
+    for k, bits in enumerate(within):
+        while bits:
+            low = bits & -bits
+            members[low.bit_length() - 1].append(k)
+            bits ^= low
+    return atoms, [np.array(m, dtype=np.int64) for m in members]
+
+
+def _fill_valuations(aut, var_bit: dict[int, int], n_props: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int] | None]:
+    """:func:`_fill` over all valuations, via :func:`automata.tables.fill_table` on every edge's cubes."""
     _, buddy = _spot()
     memo: dict[int, list[Cube]] = {}
     sources, targets, masks, values = [], [], [], []
@@ -152,7 +244,24 @@ def _fill(aut, var_bit: dict[int, int], n_props: int):
                 masks.append(mask)
                 values.append(value)
     arrays = (np.array(x, dtype=np.int64) for x in (sources, targets, masks, values))
-    return (*fill_table(aut.num_states(), n_props, *arrays), sources)
+    table, clash = fill_table(aut.num_states(), n_props, *arrays)
+    found = None if clash is None else (sources[clash.cube], clash.valuation)
+    if found is not None or not table.shape[0]:
+        return table, np.arange(1 << n_props, dtype=np.int64), found
+    return (*distinct_columns(table), None)
+
+
+def distinct_columns(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(columns, letters)``: the distinct columns of ``table`` and the index of each column's
+    copy, so ``columns[:, letters] == table``; by hashing columns, checked (sorting on a clash)."""
+    weights = np.random.default_rng(0).integers(1, 1 << 62, size=table.shape[0], dtype=np.int64)
+    with np.errstate(over="ignore"):
+        codes = weights @ table  # wraps modulo 2**64
+    _, first, letters = np.unique(codes, return_index=True, return_inverse=True)
+    columns = np.ascontiguousarray(table[:, first])
+    if not np.array_equal(columns[:, letters], table):
+        columns, letters = np.unique(table, axis=1, return_inverse=True)
+    return columns, letters.reshape(-1).astype(np.int64)
 
 
 def _bdd_cubes(cond, var_bit: dict[int, int], buddy, memo: dict[int, list[Cube]]) -> list[Cube]:
@@ -229,9 +338,9 @@ def _state_marks(aut) -> list[bool]:
 
 def _tabulate_partial(aut, names: Sequence[str], finals: list[bool]) -> Block:
     var_bit = {aut.get_dict().varnum(ap): i for i, ap in enumerate(aut.ap())}
-    table, clash, sources = _fill(aut, var_bit, len(names))
+    table, letters, clash = _fill(aut, var_bit, len(names))
     if clash is not None:
         raise InvalidAutomatonError(
-            f"HOA: state {sources[clash.cube]} is not deterministic (two edges on valuation {clash.valuation})"
+            f"HOA: state {clash[0]} is not deterministic (two edges on valuation {clash[1]})"
         )
-    return Block(table, np.array(finals, dtype=bool), int(aut.get_init_state_number()))
+    return Block(table, letters, np.array(finals, dtype=bool), int(aut.get_init_state_number()))

@@ -16,7 +16,7 @@ import numpy as np
 
 from automata import spot_backend
 from automata.canonical import build_fsa
-from automata.delta import DenseDelta, Factor
+from automata.delta import Factor, LetterDelta
 from automata.fsa import FSA
 from automata.product import CodeOverflow, minimal_product
 from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE
@@ -137,8 +137,10 @@ def _proposition_table(table: Mapping[str, Prop | Predicate]) -> dict[str, str]:
 
 def _monolithic(text: str, names: Sequence[str], max_states: int, limits: dict):
     block = spot_backend.translate_block(text, names, max_states=max_states, **limits)
-    sink = (block.table == np.arange(block.table.shape[0])[:, None]).all(axis=1)
-    return DenseDelta(block.table), block.initial, block.accepting, sink
+    table = block.letter_table
+    table.setflags(write=False)
+    sink = (table == np.arange(table.shape[0])[:, None]).all(axis=1)
+    return LetterDelta(table, block.letters), block.initial, block.accepting, sink
 
 
 def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str], max_states: int, limits: dict):
@@ -146,7 +148,7 @@ def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str]
     factors, accepting, initial = [], [], []
     for group, group_names in groups:
         block = spot_backend.translate_block(to_spot(group).text, group_names, max_states=max_states, **limits)
-        factors.append(Factor(tuple(position[n] for n in group_names), block.table))
+        factors.append(Factor(tuple(position[n] for n in group_names), block.table, block.letter_table, block.letters))
         accepting.append(block.accepting)
         initial.append(block.initial)
     result = minimal_product(factors, accepting, initial, len(names), max_states=max_states)
