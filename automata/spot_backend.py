@@ -44,9 +44,10 @@ def spot_version() -> str:
 
 
 #: Letters (classes of valuations that no guard tells apart) are found from the guards' BDDs
-#: while that costs less than writing the table over all valuations: one BDD operation
-#: (guard x letter, ~5 us from Python) is charged as this many table entries (~0.1 us each).
-ENTRIES_PER_BDD_OP = 50
+#: while that costs less than writing the table over all valuations. Measured: a BDD operation
+#: (guard x letter) ~2 us from Python, a table entry ~0.25 us written and sorted into letters;
+#: a BDD operation is charged as 10 entries, since the symbolic way also saves the table's memory.
+ENTRIES_PER_BDD_OP = 10
 
 
 @dataclass(frozen=True, slots=True)
