@@ -2,12 +2,14 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
 from numpy.testing import assert_allclose, assert_array_equal
 
 import automata
 import verify
 from learners.team import AgentMDP, Team
 from tests.grid_policies import DOWN, RIGHT, grid_agent, grid_model, grid_team
+from tests.strategies import formulas, traces
 from tlkit import parse, robustness, satisfies
 from tlkit.errors import PolicyError, ShapeError, TraceError
 from verify.checks import spec_robustness
@@ -183,10 +185,13 @@ def test_traces_single_and_batch():
 
 
 def test_trace_on_the_boundary_is_no_disagreement():
-    # x == 2 gives robustness 0: the proposition is taken to be false (rho > 0 rule), the
-    # automaton rejects, and rho = 0 claims nothing -- not a disagreement
+    # x == 2 gives robustness 0: x >= 2 holds there (as tlkit.satisfies says), the automaton
+    # accepts, and rho = 0 claims nothing either way -- not a disagreement
     spec = parse("F(x >= 2)")
     verdict = verify_traces({"x": [0.0, 2.0]}, spec, automata.translate(spec))
+    assert verdict.satisfied == 1 and verdict.disagreements == 0 and verdict.min_robustness == 0.0
+    strict = parse("F(x > 2)")
+    verdict = verify_traces({"x": [0.0, 2.0]}, strict, automata.translate(strict))
     assert verdict.satisfied == 0 and verdict.disagreements == 0 and verdict.min_robustness == 0.0
 
 
@@ -242,3 +247,28 @@ def test_figure_of_a_trace_is_drawn_headless():
     assert [t.get_text() for t in ax.texts] == ["a"]
     assert "accepted" in ax.get_title()
     assert ax.lines[0].get_xdata().tolist() == [0, 1, 2]
+
+
+@settings(max_examples=150, deadline=None)
+@given(formulas(with_predicates=True, max_leaves=5), traces(batch=4, max_length=5))
+def test_verify_traces_accepts_exactly_what_satisfies_says_ties_included(formula, trace):
+    # Values come from a small set with zeros, so predicates such as x <= 0 or 2 x >= 1 sit on their
+    # bound: there the automaton must read them as tlkit.satisfies does (x <= 0 holds at x = 0).
+    fsa = automata.translate(formula)
+    verdict = verify_traces(trace, formula, fsa, Settings(keep=1000))
+    truth = np.asarray(satisfies(formula, trace))
+    assert verdict.satisfied == int(truth.sum()) and verdict.disagreements == 0
+    assert {r.index for r in verdict.failures if r.kind == "rejected"} == set(np.flatnonzero(~truth).tolist())
+
+
+def test_a_trace_on_a_non_strict_bound_satisfies_it():
+    fsa_le, fsa_lt = automata.translate("F(x <= 3)"), automata.translate("F(x < 3)")
+    trace = {"x": np.array([5.0, 3.0])}
+    assert verify_traces(trace, parse("F(x <= 3)"), fsa_le).satisfied == 1
+    assert verify_traces(trace, parse("F(x < 3)"), fsa_lt).satisfied == 0
+
+
+@pytest.mark.parametrize(("spec", "satisfied"), [("true", 3), ("false", 0)])
+def test_a_spec_without_propositions_is_checked_on_any_trace(spec, satisfied):
+    verdict = verify_traces({"x": np.zeros((3, 4))}, parse(spec), automata.translate(spec))
+    assert verdict.episodes == 3 and verdict.satisfied == satisfied and verdict.disagreements == 0

@@ -32,6 +32,7 @@ from tlkit.errors import EnvError
 from verify.envs import EnvSource, Labelling, Stepper, stepper
 from verify.model import check_automaton, sink_states
 from verify.rollout import Rollouts
+from verify.spec import Valuations
 from verify.userpolicy import BoundPolicy
 
 __all__ = ["EnvRunner", "DEFAULT_COPIES", "verify_env"]
@@ -62,6 +63,7 @@ class EnvRunner:
 
     def __post_init__(self) -> None:
         self.table = check_automaton(self.fsa)
+        self._valuation = Valuations(self.fsa)
         self.sink = sink_states(self.table)
         self.initial = int(self.fsa.initial)
         self._envs = [stepper(self.source, 0)]
@@ -87,9 +89,6 @@ class EnvRunner:
         # only the cells (field 0, Optional in Rollouts) can be None; mypy cannot follow the unpacking
         return Rollouts(*[None if parts[0][k] is None else np.concatenate([p[k] for p in parts])  # type: ignore[arg-type]
                           for k in range(5)])
-
-    def _valuation(self, rho: np.ndarray) -> np.ndarray:
-        return (rho > 0).astype(np.int64) @ (np.int64(1) << np.arange(rho.shape[1], dtype=np.int64))
 
     def _run(self, envs: list[Stepper], seeds: np.ndarray):
         horizon, batch, n_props = int(self.horizon), len(envs), len(self.fsa.proposition_names)

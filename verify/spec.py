@@ -17,7 +17,7 @@ from tlkit.formula import Const, Formula, Predicate, Prop, children, rebuild, su
 from tlkit.parser import parse
 from tlkit.semantics import robustness
 
-__all__ = ["proposition_atoms", "proposition_signals", "over_propositions", "spec_of"]
+__all__ = ["proposition_atoms", "proposition_signals", "over_propositions", "spec_of", "Valuations"]
 
 
 def proposition_atoms(fsa) -> dict[str, Prop | Predicate]:
@@ -31,6 +31,34 @@ def proposition_atoms(fsa) -> dict[str, Prop | Predicate]:
             raise InvalidAutomatonError(f"proposition {name!r} stands for {text!r}, which is not a predicate")
         out[name] = atom
     return out
+
+
+class Valuations:
+    """Proposition robustness -> valuation indices, with each atom's own truth at robustness 0.
+
+    A proposition holds iff its robustness is > 0, except an atom that stands for a non-strict
+    predicate (``x <= 3``, ``x >= 3``), which holds at 0 too: ``x <= 3`` holds at ``x = 3``, as
+    :func:`tlkit.satisfies`, Spot and the automaton's formula read it. Bit ``i`` of a valuation
+    is ``fsa.proposition_names[i]``.
+    """
+
+    def __init__(self, fsa) -> None:
+        atoms = proposition_atoms(fsa)
+        flags = []
+        for name in fsa.proposition_names:
+            atom = atoms[name]
+            flags.append(isinstance(atom, Predicate) and not atom.strict)
+        self.inclusive = np.asarray(flags, dtype=np.bool_)
+        self.bits = np.int64(1) << np.arange(self.inclusive.size, dtype=np.int64)
+
+    def holds(self, robustness: np.ndarray) -> np.ndarray:
+        """``(..., n_props)`` bool: which propositions hold."""
+        rho = np.asarray(robustness)
+        return (rho > 0) | (self.inclusive & (rho == 0))
+
+    def __call__(self, robustness: np.ndarray) -> np.ndarray:
+        """``(...)`` int64 valuation indices of robustness ``(..., n_props)``."""
+        return self.holds(robustness).astype(np.int64) @ self.bits
 
 
 def over_propositions(spec: Formula, fsa) -> Formula:
@@ -69,6 +97,9 @@ def proposition_signals(fsa, trace: Mapping[str, object]) -> np.ndarray:
         except TraceError as error:
             raise TraceError(f"proposition {name!r}: {error}") from error
         columns.append(np.atleast_2d(value))
+    if not columns:  # a spec without propositions (true, false): the trace still gives the shape
+        steps = np.atleast_2d(np.asarray(robustness(Const(True), trace, every_step=True), dtype=np.float64))
+        return np.zeros(steps.shape + (0,))
     return np.stack(columns, axis=-1)
 
 

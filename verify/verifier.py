@@ -21,7 +21,7 @@ from verify.optimal import optimal_probability
 from verify.reach import bounded_reachability
 from verify.results import Report, TraceRecord, Verdict, decide
 from verify.rollout import Labels, Rollouts, Sampler, simulate
-from verify.spec import proposition_signals
+from verify.spec import Valuations, proposition_signals
 from verify.stats import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_CONFIDENCE, DEFAULT_INDIFFERENCE, clopper_pearson, sprt
 
 __all__ = ["Settings", "verify_policy", "verify_rollouts", "verify_traces", "exact_analysis", "exact_fields", "optimum_of",
@@ -106,13 +106,21 @@ def _saturated(values: np.ndarray) -> np.ndarray:
     return np.clip(values, -DEFAULT_RHO_MAX, DEFAULT_RHO_MAX)
 
 
+def _signals(props: tuple[str, ...], rob: np.ndarray) -> dict[str, np.ndarray]:
+    """Proposition name -> its saturated robustness (last axis of ``rob``); a spec without
+    propositions (``true``) gets one all-zero signal that it never reads, for the trace's length."""
+    if not props:
+        return {"_length": np.zeros(rob.shape[:-1])}
+    return {name: _saturated(rob[..., i]) for i, name in enumerate(props)}
+
+
 def _record(fsa, spec, rollouts: Rollouts, checks: TraceChecks, names: tuple[str, ...]):
     props = tuple(fsa.proposition_names)
 
     def build(local: int, kind: str, offset: int) -> TraceRecord:
         length = int(checks.lengths[local])
         rob = rollouts.robustness[local, :length]
-        suffix = robustness(spec, {n: _saturated(rob[:, i]) for i, n in enumerate(props)}, every_step=True)
+        suffix = robustness(spec, _signals(props, rob), every_step=True)
         valuations = tuple(tuple(n for i, n in enumerate(props) if v >> i & 1) for v in rollouts.valuations[local, :length])
         cells = None if rollouts.cells is None else rollouts.cells[local, :length].copy()
         return TraceRecord(offset + local, kind, bool(checks.accepted[local]), float(checks.robustness[local]),
@@ -125,8 +133,7 @@ def _record(fsa, spec, rollouts: Rollouts, checks: TraceChecks, names: tuple[str
 
 def _check_rollouts(fsa, spec, rollouts: Rollouts, table: np.ndarray) -> TraceChecks:
     props = tuple(fsa.proposition_names)
-    signals = {name: _saturated(rollouts.robustness[:, :, i]) for i, name in enumerate(props)}
-    rho = spec_robustness(spec, signals, rollouts.lengths)
+    rho = spec_robustness(spec, _signals(props, rollouts.robustness), rollouts.lengths)
     return check(table, fsa.accepting, rollouts.automaton, rollouts.lengths, rho)
 
 
@@ -270,8 +277,9 @@ def verify_traces(trace: Mapping[str, object], spec, fsa, settings: Settings = S
     """Check traces from anywhere: one trace ``(T,)`` or a batch ``(B, T)`` per signal.
 
     The automaton reads, at each step, the valuation where a proposition holds iff its
-    robustness is > 0; the spec's robustness comes from :func:`tlkit.robustness` on the
-    signals themselves.
+    robustness is > 0 (>= 0 for a non-strict predicate such as ``x <= 3``:
+    :class:`verify.spec.Valuations`); the spec's robustness comes from :func:`tlkit.robustness`
+    on the signals themselves.
 
     Raises:
         TraceError: a signal is missing, ragged, empty or not finite.
@@ -279,7 +287,7 @@ def verify_traces(trace: Mapping[str, object], spec, fsa, settings: Settings = S
     table = check_automaton(fsa)
     props = proposition_signals(fsa, trace)
     batch, steps = props.shape[:2]
-    valuations = (props > 0).astype(np.int64) @ (1 << np.arange(props.shape[2], dtype=np.int64))
+    valuations = Valuations(fsa)(props)
     states = run_automaton(table, int(fsa.initial), valuations)
     lengths = np.full(batch, steps, dtype=np.int64)
     rho = np.atleast_1d(np.asarray(robustness(spec, trace), dtype=np.float64))
