@@ -1,6 +1,7 @@
 """A training run end to end: train, analyse, and write the run directory.
 
-Layout of ``RUNDIR`` (every file written atomically):
+Layout of ``RUNDIR`` (built in a hidden sibling folder and moved into place whole when every file
+is written, so a reader finds the complete directory or none):
 
 ==================  ==================================================================
 ``summary.json``    what the run shows (algo, scenario, table entries, optimal and greedy
@@ -43,7 +44,7 @@ from learners.policy import save_policy, versions
 from learners.scenario import Scenario
 from learners.semi import SemiDecentralizedQ
 from learners.training import TrainingResult
-from tlkit.files import atomic_write, ensure_directory
+from tlkit.files import atomic_write, staged_directory
 
 __all__ = ["train_run", "write_run", "summarize", "LEARNERS"]
 
@@ -52,16 +53,25 @@ LEARNERS = {"centralized": CentralizedQ, "semi": SemiDecentralizedQ}
 
 def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list[int] | None = None,
               episodes: int | None = None, memory_budget: int | None = None, progress: Any = None,
-              interruptible: bool = True, convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
-    """Train ``algo`` on ``scenario`` and write the run directory; return the summary.
+              interruptible: bool = True, convergence_k: int = DEFAULT_CONVERGENCE_K,
+              force: bool = False) -> dict[str, Any]:
+    """Train ``algo`` on ``scenario`` and write the run directory ``out_dir``; return the summary.
 
-    The memory budget is checked before anything is written. With ``interruptible``, Ctrl-C
-    stops training between chunks and the directory is written with what was learned so far
-    (``summary["interrupted"]`` is then true). ``convergence_k`` is the K of the K-rule
+    Before training starts, the memory budget is checked (the tables, the per-episode history
+    and the model) and an existing non-empty ``out_dir`` is refused unless ``force``. The
+    directory is built aside and moved into place in one step when every file is written
+    (:func:`tlkit.files.staged_directory`); with ``force`` it replaces the old one whole.
+
+    With ``interruptible``, Ctrl-C stops training between chunks and the directory is written
+    with what was learned so far (``summary["interrupted"]`` is then true). Ctrl-C after the
+    training loop, while the files are written, abandons the run: ``KeyboardInterrupt`` is
+    raised and ``out_dir`` is left as it was (absent, or the old directory untouched), never
+    a directory without ``policy.npz``. ``convergence_k`` is the K of the K-rule
     (:func:`learners.analysis.run_metrics`).
 
     Raises:
-        BudgetExceededError: the tables would exceed the memory budget.
+        BudgetExceededError: the tables and the history would exceed the memory budget.
+        OutputExistsError: ``out_dir`` exists and is not empty, and ``force`` is false.
     """
     if episodes is not None:
         scenario = scenario.with_changes(episodes=int(episodes))
@@ -69,15 +79,16 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
         scenario = scenario.with_changes(seeds=seeds)
     learner = LEARNERS[algo](make_game(scenario, memory_budget=memory_budget), memory_budget=memory_budget)
     learner.check_budget(len(scenario.seeds))
-    folder = ensure_directory(out_dir)
-    bar = progress(learner.hyperparameters.episodes, f"train {algo} ({len(scenario.seeds)} seeds)") \
-        if callable(progress) else None
-    if bar is not None:
-        with bar:
-            result = learner.train(scenario.seeds, progress=bar, interruptible=interruptible)
-    else:
-        result = learner.train(scenario.seeds, interruptible=interruptible)
-    return write_run(result, folder, convergence_k=convergence_k)
+    with staged_directory(out_dir, force=force) as stage:
+        bar = progress(learner.hyperparameters.episodes, f"train {algo} ({len(scenario.seeds)} seeds)") \
+            if callable(progress) else None
+        if bar is not None:
+            with bar:
+                result = learner.train(scenario.seeds, progress=bar, interruptible=interruptible)
+        else:
+            result = learner.train(scenario.seeds, interruptible=interruptible)
+        summary = write_run(result, stage, convergence_k=convergence_k)
+    return summary
 
 
 def summarize(result: TrainingResult, optimal: int | None, trajectory: str,

@@ -123,20 +123,53 @@ class TabularQ:
     def table_bytes(self, n_seeds: int = 1) -> int:
         return self.table_entries * 8 * int(n_seeds)
 
-    def check_budget(self, n_seeds: int = 1) -> None:
-        """Raise :class:`BudgetExceededError` if ``n_seeds`` tables and the model exceed the memory budget."""
+    @property
+    def history_width(self) -> int:
+        """Reward curves kept per episode: one per agent (semi) or the global one (centralized)."""
+        return self.team.n_agents if self.algo == "semi" else 1
+
+    def history_bytes(self, n_seeds: int = 1, episodes: int | None = None) -> int:
+        """Bytes of the per-episode arrays one training call allocates (exact, even when too large).
+
+        Per seed and episode: the reward of each curve (float64), the environment steps and the
+        greedy makespan (int64 each); per episode: its epsilon (float64).
+        """
+        n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
+        return int(n_seeds) * n_episodes * (8 * self.history_width + 16) + 8 * n_episodes
+
+    def check_budget(self, n_seeds: int = 1, episodes: int | None = None) -> None:
+        """Raise :class:`BudgetExceededError` if ``n_seeds`` tables, their per-episode history over
+        ``episodes`` (default: the hyper-parameters') and the model exceed the memory budget.
+
+        Checked from the sizes alone, before anything is allocated.
+        """
         need = self.table_bytes(n_seeds)
         model = self.product.model_bytes
-        if need + model > self.memory_budget:
+        budget = self.memory_budget
+        if need + model > budget:
             raise BudgetExceededError(
                 f"{self.algo} Q-tables need {need:,} bytes ({format_bytes(need)}: {self.table_entries:,} float64 "
                 f"entries x {n_seeds} seed(s)) beside the model's {model:,}, over the memory budget of "
-                f"{self.memory_budget:,} bytes ({format_bytes(self.memory_budget)}); use fewer seeds, the "
+                f"{budget:,} bytes ({format_bytes(budget)}); use fewer seeds, the "
                 f"semi-decentralized learner, or a larger budget (--memory-budget, learning.memory_budget)")
+        n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
+        history = self.history_bytes(n_seeds, n_episodes)
+        if need + model + history > budget:
+            raise BudgetExceededError(
+                f"{self.algo} training of {n_seeds} seed(s) x {n_episodes:,} episodes keeps a per-episode history "
+                f"of {history:,} bytes ({format_bytes(history)}: rewards of {self.history_width} curve(s), steps and "
+                f"greedy makespans, {8 * self.history_width + 16} bytes per seed and episode) beside the Q-tables' "
+                f"{need:,} and the model's {model:,}, over the memory budget of {budget:,} bytes "
+                f"({format_bytes(budget)}); use fewer seeds or episodes, or a larger budget "
+                f"(--memory-budget, learning.memory_budget)")
 
-    def initial_tables(self, seeds: Sequence[int]) -> np.ndarray:
-        """``(n_seeds, *table_shape)`` tables: ``q_init``, plus the seeded noise if configured."""
-        self.check_budget(len(seeds))
+    def initial_tables(self, seeds: Sequence[int], episodes: int | None = None) -> np.ndarray:
+        """``(n_seeds, *table_shape)`` tables: ``q_init``, plus the seeded noise if configured.
+
+        The budget is checked first, for the tables and the history of ``episodes`` (default: the
+        hyper-parameters').
+        """
+        self.check_budget(len(seeds), episodes)
         hp = self.hyperparameters
         tables = np.full((len(seeds), *self.table_shape), hp.q_init, dtype=np.float64)
         if hp.q_init_noise > 0:
@@ -157,11 +190,12 @@ class TabularQ:
             on_chunk: called with the number of finished episodes after each chunk.
 
         Raises:
-            BudgetExceededError: the tables would exceed the memory budget (checked before allocating).
+            BudgetExceededError: the tables and the per-episode history would exceed the memory
+                budget (checked before allocating).
         """
         seeds = tuple(int(s) for s in (self.scenario.seeds if seeds is None else seeds))
         n_episodes = int(episodes if episodes is not None else self.hyperparameters.episodes)
-        tables = self.initial_tables(seeds)
+        tables = self.initial_tables(seeds, n_episodes)
         state = _RunState(self, tables, seeds, n_episodes)
         start = time.perf_counter()
         interrupted = False
@@ -186,7 +220,7 @@ class _RunState:
         self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.epsilons(episodes))
-        width = learner.team.n_agents if learner.algo == "semi" else 1
+        width = learner.history_width
         self.rewards = np.zeros((len(seeds), episodes, width))
         self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
         self.greedy = np.full((len(seeds), episodes), -1, dtype=np.int64)

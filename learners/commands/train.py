@@ -3,15 +3,21 @@
 SCENARIO is a scenario TOML file or a built-in name: paper, paper-slip, three-agents,
 four-agents, eight-agents, frozenlake-two (two agents on Gymnasium's slippery FrozenLake,
 a team read from its explicit model). Every seed is an independent run; all of them train together in
-one compiled computation. Ctrl-C stops training and still writes the run directory with what
-was learned so far.
+one compiled computation.
 
 RUNDIR receives summary.json, policy.npz + policy.json, fsa.json, scenario.json,
-history.npz, curves.csv, curves.png and trajectory.png.
+history.npz, curves.csv, curves.png and trajectory.png. It is built aside and appears whole
+when every file is written. An existing non-empty RUNDIR is refused before training starts;
+--force replaces it whole (the old one stays until the new one is complete).
+
+Ctrl-C during training stops it and still writes RUNDIR with what was learned so far
+(summary.json "interrupted": true, exit code 130). Ctrl-C while the files are being written
+abandons the run: nothing is written (an existing RUNDIR is left as it was), exit code 130.
 
 Example:
   tlkit train paper --algo semi --seeds 20 -o runs/paper-semi
   tlkit train my-scenario.toml --algo centralized --episodes 3000 --memory-budget 2GiB -o runs/mine
+  tlkit train paper --episodes 3000 --force -o runs/paper-semi
 """
 
 from __future__ import annotations
@@ -43,7 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="potential-based shaping: none or automaton (overrides [reward] shaping)")
     parser.add_argument("--crm", action=argparse.BooleanOptionalAction, default=None,
                         help="counterfactual updates across automaton states (overrides [learning] crm)")
-    parser.add_argument("-o", "--output", required=True, metavar="RUNDIR", help="run directory to write")
+    parser.add_argument("-o", "--output", required=True, metavar="RUNDIR",
+                        help="run directory to write (refused if it exists and is not empty, unless --force)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing RUNDIR whole, once the new one is complete")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,8 +64,18 @@ def run(args: argparse.Namespace) -> int:
     scenario = _with_options(scenario, args)
     budget = args.memory_budget  # bytes already: the option's type (tlkit.commands.arguments.byte_size)
     seeds = list(range(args.seeds)) if args.seeds is not None else None
-    summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
-                        memory_budget=budget, progress=Progress, convergence_k=args.convergence_k)
+    try:
+        summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
+                            memory_budget=budget, progress=Progress, convergence_k=args.convergence_k,
+                            force=args.force)
+    except KeyboardInterrupt:  # outside the training loop (in it, the learner stops and the run is written)
+        import sys
+        from pathlib import Path
+
+        kept = " (the existing one is left as it was)" if Path(args.output).exists() else ""
+        print(f"tlkit train: interrupted before {args.output} was complete; nothing was written{kept}",
+              file=sys.stderr)
+        return 130
     _report(summary, args.output)
     _warn(summary)
     return 130 if summary["interrupted"] else 0

@@ -1,0 +1,182 @@
+"""``tlkit train -o RUNDIR``: the directory appears whole or not at all, an existing one is
+refused unless ``--force``, and the memory budget covers every per-episode array."""
+
+from __future__ import annotations
+
+import json
+import tracemalloc
+
+import numpy as np
+import pytest
+
+import learners
+import learners.run
+from learners import GridGame, load_scenario
+from learners.semi import SemiDecentralizedQ
+from tlkit.cli import main
+from tlkit.errors import BudgetExceededError, OutputExistsError
+
+FILES = {"summary.json", "policy.npz", "policy.json", "fsa.json", "scenario.json", "history.npz", "curves.csv",
+         "curves.png", "trajectory.png"}
+SMALL = ["train", "paper", "--seeds", "2", "--episodes", "40"]
+
+
+def _one_line(err: str) -> str:
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    return err.strip()
+
+
+def _counting_kernel(monkeypatch) -> list[int]:
+    """Count the training chunks that run (the real kernel still does the work)."""
+    calls: list[int] = []
+    real = SemiDecentralizedQ._kernel
+
+    def counted(*args):
+        calls.append(1)
+        real(*args)
+
+    monkeypatch.setattr(SemiDecentralizedQ, "_kernel", staticmethod(counted))
+    return calls
+
+
+def test_an_existing_run_directory_is_refused_before_training(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    calls = _counting_kernel(monkeypatch)
+    assert main([*SMALL, "-o", str(out)]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert line.startswith("tlkit train: error: ") and "already exists" in line and "--force" in line
+    assert calls == [] and [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_a_file_in_the_way_is_refused_too(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.write_text("not a folder")
+    assert main([*SMALL, "-o", str(out)]) == 2
+    assert "a non-empty file" in _one_line(capsys.readouterr().err)
+    assert out.read_text() == "not a folder"
+
+
+def test_an_empty_existing_folder_is_used(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    assert main([*SMALL, "-o", str(out)]) == 0
+    assert {p.name for p in out.iterdir()} == FILES
+
+
+def test_force_replaces_the_directory_whole(tmp_path):
+    out = tmp_path / "run"
+    assert main([*SMALL, "-o", str(out)]) == 0
+    (out / "worst.png").write_bytes(b"stale")
+    before = json.loads((out / "summary.json").read_text())
+    assert main(["train", "paper", "--seeds", "3", "--episodes", "30", "--force", "-o", str(out)]) == 0
+    assert {p.name for p in out.iterdir()} == FILES  # the stale file is gone with the old directory
+    after = json.loads((out / "summary.json").read_text())
+    assert before["seeds"] == [0, 1] and after["seeds"] == [0, 1, 2] and after["episodes"] == 30
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # nothing staged or set aside is left
+
+
+def test_library_refuses_an_existing_directory(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "x").write_text("x")
+    with pytest.raises(OutputExistsError, match="already exists"):
+        learners.train_run(load_scenario("paper"), "semi", out, seeds=[0], episodes=5)
+
+
+WRITERS = ["save_policy", "_write_history", "_write_curves", "summarize", "atomic_write"]
+
+
+@pytest.mark.parametrize("writer", WRITERS)
+def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch, capsys, writer):
+    real = getattr(learners.run, writer)
+
+    def interrupted(*args, **kwargs):
+        real(*args, **kwargs)  # the step does its work, then Ctrl-C arrives
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(learners.run, writer, interrupted)
+    out = tmp_path / "run"
+    assert main([*SMALL, "-o", str(out)]) == 130
+    line = _one_line(capsys.readouterr().err)
+    assert line == f"tlkit train: interrupted before {out} was complete; nothing was written"
+    assert list(tmp_path.iterdir()) == []  # neither the run directory nor its staging folder
+
+
+def test_ctrl_c_while_forcing_keeps_the_old_directory(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "run"
+    assert main([*SMALL, "-o", str(out)]) == 0
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+    real = learners.run._write_curves
+
+    def interrupted(*args, **kwargs):
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(learners.run, "_write_curves", interrupted)
+    assert main(["train", "paper", "--seeds", "3", "--episodes", "30", "--force", "-o", str(out)]) == 130
+    assert _one_line(capsys.readouterr().err).endswith("nothing was written (the existing one is left as it was)")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_history_bytes_are_the_arrays_training_allocates():
+    learner = SemiDecentralizedQ(GridGame(load_scenario("paper")))
+    result = learner.train(seeds=[0, 1, 2], episodes=17)
+    eps = learner.hyperparameters.epsilons(17)
+    allocated = result.episode_rewards.nbytes + result.episode_steps.nbytes + result.greedy_makespan.nbytes + eps.nbytes
+    assert learner.history_bytes(3, 17) == allocated == 3 * 17 * (8 * 2 + 16) + 8 * 17
+
+
+def test_the_budget_is_exact_at_its_edge():
+    probe = SemiDecentralizedQ(GridGame(load_scenario("paper")))
+    need = probe.table_bytes(2) + probe.history_bytes(2, 50) + probe.product.model_bytes
+    fits = SemiDecentralizedQ(GridGame(load_scenario("paper")), memory_budget=need)
+    assert fits.train(seeds=[0, 1], episodes=50).episodes == 50
+    short = SemiDecentralizedQ(GridGame(load_scenario("paper")), memory_budget=need - 1)
+    short.check_budget(2, 49)  # one episode fewer fits
+    with pytest.raises(BudgetExceededError, match=f"per-episode history of {probe.history_bytes(2, 50):,} bytes"):
+        short.train(seeds=[0, 1], episodes=50)
+
+
+def test_a_trillion_episodes_are_refused_without_allocating():
+    learner = SemiDecentralizedQ(GridGame(load_scenario("paper")))
+    tracemalloc.start()
+    try:
+        with pytest.raises(BudgetExceededError) as caught:
+            learner.train(seeds=range(20), episodes=10**12)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 8 * 2**20
+    message = str(caught.value)
+    assert "20 seed(s) x 1,000,000,000,000 episodes" in message and "648,000,000,000,000 bytes" in message
+    assert "--memory-budget" in message
+
+
+def test_the_cli_refuses_a_trillion_episodes_before_work(tmp_path, monkeypatch, capsys):
+    calls = _counting_kernel(monkeypatch)
+    out = tmp_path / "run"
+    tracemalloc.start()
+    try:
+        code = main(["train", "paper", "--episodes", "1000000000000", "-o", str(out)])
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert code == 2 and calls == [] and peak < 64 * 2**20
+    line = _one_line(capsys.readouterr().err)
+    assert "bytes (589.4 TiB" in line and "(--memory-budget, learning.memory_budget)" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_option_the_message_names_raises_the_limit(tmp_path, capsys):
+    # 1 seed x 1,000 episodes: tables 12,800 + model 18,944 bytes fit 40 KiB, the 40,000-byte history does not
+    argv = ["train", "paper", "--seeds", "1", "--episodes", "1000", "-o", str(tmp_path / "run")]
+    assert main([*argv, "--memory-budget", "40KiB"]) == 2
+    assert "keeps a per-episode history of 40,000 bytes" in _one_line(capsys.readouterr().err)
+    assert not (tmp_path / "run").exists()
+    assert main([*argv, "--memory-budget", "80KiB"]) == 0
+    with np.load(tmp_path / "run" / "history.npz", allow_pickle=False) as history:
+        assert history["episode_steps"].shape == (1, 1000)
