@@ -4,7 +4,14 @@ A policy file holds the tables of every seed of a run: ``tables`` ``(n_seeds, *t
 float64 and ``seeds``; it is read with ``allow_pickle=False``. Beside it, a JSON file of the same
 stem holds the metadata: format and version, algorithm, the table axis order, the scenario (as
 in its TOML file), the automaton's content hash, the seeds, the hyper-parameters, the episodes
-trained and the versions of the software.
+trained, the versions of the software, and ``tables``: the ``dtype``, ``shape`` and ``sha256`` of
+the tables (:func:`tables_digest`: the SHA-256 of their little-endian float64 bytes in C order).
+
+Loading checks the archive against its metadata and says which file is damaged and how: an
+empty, truncated or foreign ``.npz``, missing arrays, a dtype or shape other than recorded,
+NaN or infinite entries, or tables whose SHA-256 differs from the recorded one (changed after
+training, or taken from another run). Files written before the digest was recorded load
+without that last check.
 
 Example:
     >>> import numpy as np
@@ -17,6 +24,7 @@ Example:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import platform
 from collections.abc import Mapping
@@ -31,7 +39,7 @@ from learners.scenario import Scenario, parse_scenario
 from tlkit.errors import PolicyError, ScenarioError, ShapeError
 from tlkit.files import atomic_write
 
-__all__ = ["Policy", "save_policy", "load_policy", "POLICY_FORMAT", "POLICY_VERSION", "AXES"]
+__all__ = ["Policy", "save_policy", "load_policy", "tables_digest", "POLICY_FORMAT", "POLICY_VERSION", "AXES"]
 
 POLICY_FORMAT = "tlkit-policy"
 POLICY_VERSION = 1
@@ -138,20 +146,27 @@ def save_policy(result: Any, path: str | Path, *, extra: Mapping[str, Any] | Non
     import io
 
     path = Path(path)
+    tables = np.ascontiguousarray(result.tables, dtype="<f8")
     buffer = io.BytesIO()
-    np.savez_compressed(buffer, tables=result.tables, seeds=np.asarray(result.seeds, dtype=np.int64))
+    np.savez_compressed(buffer, tables=tables, seeds=np.asarray(result.seeds, dtype=np.int64))
     atomic_write(path, buffer.getvalue())
     scenario = result.product.game.scenario
     meta = {
         "format": POLICY_FORMAT, "version": POLICY_VERSION, "algo": result.algo, "axes": AXES[result.algo],
-        "table_shape": list(result.tables.shape[1:]), "scenario": scenario.to_dict(),
+        "table_shape": list(tables.shape[1:]), "scenario": scenario.to_dict(),
+        "tables": {"dtype": "float64", "shape": list(tables.shape), "sha256": tables_digest(tables)},
         "fsa_hash": result.product.fsa.content_hash, "seeds": list(result.seeds),
         "episodes": result.episodes, "interrupted": result.interrupted,
         "hyperparameters": result.hyperparameters.to_dict(), "versions": versions(),
         **dict(extra or {}),
     }
-    atomic_write(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    atomic_write(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True, allow_nan=False) + "\n")
     return path
+
+
+def tables_digest(tables: np.ndarray) -> str:
+    """SHA-256 (hex) of ``tables`` as little-endian float64 bytes in C order (recorded in the metadata)."""
+    return hashlib.sha256(np.ascontiguousarray(tables, dtype="<f8").tobytes()).hexdigest()
 
 
 def versions() -> dict[str, str]:
@@ -180,20 +195,80 @@ def load_policy(path: str | Path, seed_index: int = 0) -> Policy:
     """
     npz = Path(path) / "policy.npz" if Path(path).is_dir() else Path(path)
     meta = _read_metadata(npz)
-    try:
-        with np.load(npz, allow_pickle=False) as data:
-            tables, seeds = np.asarray(data["tables"], dtype=np.float64), tuple(int(s) for s in data["seeds"])
-    except (OSError, ValueError, KeyError) as error:
-        raise PolicyError(f"{npz}: not a readable policy file ({error})") from error
+    tables, seeds = _read_tables(npz)
+    _check_tables(tables, seeds, meta, npz)
     if not 0 <= seed_index < len(seeds):
         raise PolicyError(f"{npz}: seed_index {seed_index} is outside [0, {len(seeds)})")
     scenario = _scenario(meta, npz)
     _check_fsa(meta, npz)
-    if list(tables.shape[1:]) != list(meta.get("table_shape", [])) or tables.shape[0] != len(seeds):
-        raise PolicyError(f"{npz}: tables of shape {tables.shape} do not match the metadata's "
-                          f"{meta.get('table_shape')} for {len(seeds)} seeds")
+    _check_run_scenario(meta, npz)
     return Policy(meta["algo"], tables[seed_index], scenario, str(meta["fsa_hash"]), seeds[seed_index], seeds,
                   seed_index, MappingProxyType(meta))
+
+
+_ARCHIVE = "expected the NumPy .npz archive tlkit train writes"
+
+
+def _read_tables(npz: Path) -> tuple[np.ndarray, tuple[int, ...]]:
+    """The ``tables`` and ``seeds`` arrays of ``npz``, as stored (a damaged archive is a PolicyError)."""
+    size = npz.stat().st_size
+    if size == 0:
+        raise PolicyError(f"{npz}: not a readable policy file: it is empty (0 bytes); {_ARCHIVE}")
+    try:
+        data = np.load(npz, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise PolicyError(f"{npz}: not a readable policy file: a single .npy array; {_ARCHIVE} "
+                              "with arrays 'tables' and 'seeds'")
+        with data:
+            missing = [name for name in ("tables", "seeds") if name not in data.files]
+            if missing:
+                found = ", ".join(repr(name) for name in data.files) or "no arrays"
+                raise PolicyError(f"{npz}: expected arrays 'tables' and 'seeds', found {found} "
+                                  f"(missing {' and '.join(repr(m) for m in missing)})")
+            tables, seeds = data["tables"], data["seeds"]
+    except PolicyError:
+        raise
+    except Exception as error:  # noqa: BLE001 - foreign bytes: zipfile, zlib and numpy's header parser
+        # raise BadZipFile, zlib.error, EOFError, ValueError, NotImplementedError (a zip version),
+        # RuntimeError (an "encrypted" flag), SyntaxError or TokenError (a damaged .npy header), ...
+        reason = "not a zip archive" if "pickle" in str(error) else (str(error).splitlines() or [""])[0][:80]
+        raise PolicyError(f"{npz}: not a readable policy file ({size:,} bytes, damaged or truncated: "
+                          f"{reason or type(error).__name__}); {_ARCHIVE}") from error
+    if seeds.ndim != 1 or seeds.dtype.kind not in "iu":
+        raise PolicyError(f"{npz}: array 'seeds' must be 1-D integers, found {seeds.dtype} of shape {seeds.shape}")
+    return tables, tuple(int(s) for s in seeds)
+
+
+def _check_tables(tables: np.ndarray, seeds: tuple[int, ...], meta: Mapping[str, Any], npz: Path) -> None:
+    """The tables against the metadata: dtype, shape, finite entries, and the recorded SHA-256 if any."""
+    json_name = npz.with_suffix(".json").name
+    if tables.dtype != np.dtype("<f8") and tables.dtype != np.dtype(">f8"):
+        raise PolicyError(f"{npz}: array 'tables' must be float64, found {tables.dtype}")
+    expected = (len(seeds), *(meta.get("table_shape") or []))
+    if tables.shape != tuple(expected):
+        raise PolicyError(f"{npz}: array 'tables' has shape {tables.shape}, expected {tuple(expected)} "
+                          f"({len(seeds)} seeds x table_shape {meta.get('table_shape')} of {json_name})")
+    if "seeds" in meta and meta["seeds"] != list(seeds):
+        raise PolicyError(f"{npz}: holds seeds {list(seeds)}, {json_name} records {meta['seeds']}")
+    bad = ~np.isfinite(tables)
+    if bad.any():
+        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise PolicyError(f"{npz}: array 'tables' holds {int(bad.sum()):,} NaN or infinite entries (the first "
+                          f"{tables[first]} at seed {seeds[first[0]]}, index {first[1:]}), expected finite values")
+    record = meta.get("tables")
+    if record is None:  # written before the digest was recorded
+        return
+    if not isinstance(record, dict) or not {"dtype", "shape", "sha256"} <= set(record) \
+            or not isinstance(record["shape"], list):
+        raise PolicyError(f"{npz.with_suffix('.json')}: 'tables' must give dtype, shape and sha256, found {str(record)[:60]!r}")
+    if record["dtype"] != "float64" or list(record["shape"]) != list(tables.shape):
+        raise PolicyError(f"{npz}: tables are float64 {tables.shape}, {json_name} records {record['dtype']} "
+                          f"{tuple(record['shape'])}")
+    found = tables_digest(tables)
+    if found != record["sha256"]:
+        raise PolicyError(f"{npz}: the tables' SHA-256 is {found[:16]}..., {json_name} records "
+                          f"{str(record['sha256'])[:16]}...: the file was changed after training or comes from "
+                          "another run")
 
 
 def _table_shape(algo: str, team: Any, n_q: int) -> tuple[int, ...]:
@@ -219,14 +294,20 @@ def _read_metadata(npz: Path) -> dict[str, Any]:
     for key in ("algo", "scenario", "fsa_hash", "table_shape"):
         if key not in meta:
             raise PolicyError(f"{meta_path}: missing field {key!r}")
-    if meta["algo"] not in AXES:
+    shape = meta["table_shape"]
+    if not isinstance(shape, list) or not all(type(n) is int and n >= 0 for n in shape):
+        raise PolicyError(f"{meta_path}: table_shape must be a list of sizes, found {shape!r}")
+    if not isinstance(meta["algo"], str) or meta["algo"] not in AXES:
         raise PolicyError(f"{meta_path}: algo must be one of {', '.join(AXES)}, found {meta['algo']!r}")
     return meta
 
 
 def _scenario(meta: Mapping[str, Any], npz: Path) -> Scenario:
+    if not isinstance(meta["scenario"], dict):
+        raise PolicyError(f"{npz.with_suffix('.json')}: 'scenario' must be a table of the scenario's settings, "
+                          f"found {type(meta['scenario']).__name__}")
     data = dict(meta["scenario"])
-    spec = dict(data.get("spec", {}))
+    spec = dict(data["spec"]) if isinstance(data.get("spec"), dict) else {}
     if "file" in spec and (npz.parent / "fsa.json").is_file():
         spec["file"] = str(npz.parent / "fsa.json")  # the automaton copied into the run directory
         data["spec"] = spec
@@ -234,6 +315,22 @@ def _scenario(meta: Mapping[str, Any], npz: Path) -> Scenario:
         return parse_scenario(data, source=f"{npz.with_suffix('.json')}:scenario")
     except ScenarioError as error:
         raise PolicyError(str(error)) from error
+
+
+def _check_run_scenario(meta: Mapping[str, Any], npz: Path) -> None:
+    """In a run directory, the policy's scenario must be the one its ``scenario.json`` records."""
+    path = npz.parent / "scenario.json"
+    if not path.is_file():
+        return
+    try:
+        recorded = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise PolicyError(f"{path}: not readable JSON ({error})") from error
+    if recorded != meta["scenario"]:
+        keys = sorted(set(recorded) | set(meta["scenario"])) if isinstance(recorded, dict) else ["(the whole file)"]
+        differ = [k for k in keys if not isinstance(recorded, dict) or recorded.get(k) != meta["scenario"].get(k)]
+        raise PolicyError(f"{npz}: trained on a scenario other than the run's {path.name} (they differ in "
+                          f"{', '.join(map(str, differ[:3]))}): the policy files come from another run")
 
 
 def _check_fsa(meta: Mapping[str, Any], npz: Path) -> None:
