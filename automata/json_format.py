@@ -86,16 +86,24 @@ def _content(fsa: FSA) -> dict[str, Any]:
 
 
 def _hash(content: dict[str, Any]) -> str:
-    text = json.dumps(content, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _dumps(value: Any) -> str:
-    return json.dumps(value, ensure_ascii=False)
+    return json.dumps(value, ensure_ascii=False, allow_nan=False)
 
 
 _STATE_ITEM = '{{"accepting"{c}{0}, "id"{c}{1}, "initial"{c}{2}, "name"{c}{3}, "trap"{c}{4}}}'
 _EDGE_ITEM = '{{"guard"{c}{0}, "source"{c}{1}, "target"{c}{2}}}'
+
+
+def _shown(value: Any) -> str:
+    """``value`` as JSON for a message; a ``NaN`` or ``Infinity`` read from a file is shown as Python's repr."""
+    try:
+        return json.dumps(value, ensure_ascii=False, allow_nan=False)
+    except ValueError:
+        return repr(value)
 
 
 def _list_items(fsa: FSA) -> dict[str, tuple[list[str], list[str]]]:
@@ -133,9 +141,10 @@ def _scalars(fsa: FSA) -> dict[str, Any]:
 
 
 def _compact_text(scalars: dict[str, Any], lists: dict[str, tuple[list[str], list[str]]]) -> str:
-    parts = {k: json.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False) for k, v in scalars.items()}
+    parts = {k: json.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+             for k, v in scalars.items()}
     parts |= {k: "[" + ",".join(compact) + "]" for k, (compact, _) in lists.items()}
-    return "{" + ",".join(f"{json.dumps(k)}:{parts[k]}" for k in sorted(parts)) + "}"
+    return "{" + ",".join(f"{json.dumps(k, allow_nan=False)}:{parts[k]}" for k in sorted(parts)) + "}"
 
 
 def compute_content_hash(fsa: FSA) -> str:
@@ -179,14 +188,14 @@ def to_json(fsa: FSA) -> str:
         value = rendered[key]
         if isinstance(value, list) and value:
             items = ",\n".join("    " + item for item in value)
-            lines.append(f"  {json.dumps(key)}: [\n{items}\n  ]")
+            lines.append(f"  {json.dumps(key, allow_nan=False)}: [\n{items}\n  ]")
         else:
-            lines.append(f"  {json.dumps(key)}: {_compact(value)}")
+            lines.append(f"  {json.dumps(key, allow_nan=False)}: {_compact(value)}")
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
 def _compact(value: Any) -> str:
-    return json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(", ", ": "))
+    return json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(", ", ": "), allow_nan=False)
 
 
 def save(fsa: FSA, path: str | os.PathLike[str]) -> Path:
@@ -282,7 +291,7 @@ def _check_fields(obj: Any, fields: dict[str, Any], where: str) -> None:
         bad_bool = isinstance(value, bool) and bool not in kinds
         if bad_bool or not isinstance(value, kinds):
             names = " or ".join("null" if k is type(None) else k.__name__ for k in kinds)
-            raise InvalidAutomatonError(f"{prefix}{key}: expected {names}, found {json.dumps(value)[:60]}")
+            raise InvalidAutomatonError(f"{prefix}{key}: expected {names}, found {_shown(value)[:60]}")
     extra = sorted(set(obj) - set(fields))
     if extra:
         raise InvalidAutomatonError(f"{prefix}{extra[0]}: unexpected field")
@@ -454,5 +463,5 @@ def _check_properties(stated: dict[str, Any], fsa: FSA) -> None:
     for key in _PROPERTY_FIELDS:
         if stated[key] != actual[key]:
             raise InvalidAutomatonError(
-                f"properties.{key}: the file says {json.dumps(stated[key])}, the automaton has {json.dumps(actual[key])}"
+                f"properties.{key}: the file says {_shown(stated[key])}, the automaton has {_shown(actual[key])}"
             )

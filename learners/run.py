@@ -16,19 +16,22 @@ is written, so a reader finds the complete directory or none):
 ``curves.png``      the learning curves (paper Figs. 5, 6)
 ``trajectory.png``  the greedy trajectory of the first seed on the grid (Figs. 3b, 3c), or its states by step
 ==================  ==================================================================
+
+The JSON files are strict JSON (:mod:`learners.strictjson`): a number that is not finite is
+written as ``null``, never as ``NaN`` or ``Infinity``.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import json
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from learners import strictjson
 from learners.alignment import alignment_for
 from learners.analysis import (
     DEFAULT_CONVERGENCE_K,
@@ -131,7 +134,7 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
     import automata
 
     automata.save(product.fsa, folder / "fsa.json")
-    atomic_write(folder / "scenario.json", json.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
+    atomic_write(folder / "scenario.json", strictjson.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
     save_policy(result, folder / "policy.npz")
     _write_history(result, folder / "history.npz")
     labels = list(scenario.agent_names) if result.algo == "semi" else ["global"]
@@ -146,7 +149,7 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
         title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"), folder / "trajectory.png")
     summary = summarize(result, optimal, trajectory, convergence_k)
     summary["write_seconds"] = round(time.perf_counter() - began, 3)
-    atomic_write(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    atomic_write(folder / "summary.json", strictjson.dumps(summary, indent=2) + "\n")
     return summary
 
 

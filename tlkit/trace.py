@@ -201,7 +201,7 @@ def _check_json_numbers(path: Path, name: str, values: object) -> None:
             if type(value) is not float and type(value) is not int and not isinstance(value, list):
                 what = _JSON_NAMES.get(type(value), type(value).__name__)
                 where = f"step {step}" + (f" of trace {row_index}" if rows is not None else "")
-                raise TraceError(f"signal {name!r} in {str(path)!r} has {what} ({json.dumps(value)[:40]}) at {where}, "
+                raise TraceError(f"signal {name!r} in {str(path)!r} has {what} ({json.dumps(value, allow_nan=False)[:40]}) at {where}, "
                                  "expected a number")
 
 

@@ -75,7 +75,7 @@ class Cell:
 
 
 def _show(value: Any) -> str:
-    return json.dumps(value, sort_keys=True) if not isinstance(value, str) else value
+    return json.dumps(value, sort_keys=True, allow_nan=False) if not isinstance(value, str) else value
 
 
 def cell_id(settings: dict[str, Any]) -> str:

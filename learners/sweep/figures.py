@@ -28,7 +28,7 @@ def _in_view(tick: float, entries) -> bool:
 
 
 def _text(value: Any) -> str:
-    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True, allow_nan=False)
 
 
 def draw_dimension(rows: Sequence[Mapping[str, Any]], dimension: str, settings: Sequence[str],

@@ -42,7 +42,7 @@ def _verify(row: Mapping[str, Any]) -> str:
 
 
 def _show(value: Any) -> str:
-    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True, allow_nan=False)
 
 
 def _cells_table(rows: Sequence[Mapping[str, Any]], grid_keys: Sequence[str], keys: Sequence[str]) -> list[str]:

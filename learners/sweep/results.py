@@ -139,7 +139,7 @@ def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
 
     by_setting: dict[tuple, dict[str, Cell]] = {}
     for cell in cells:
-        by_setting.setdefault((cell.scenario, json.dumps(cell.changes)), {})[cell.algo] = cell
+        by_setting.setdefault((cell.scenario, json.dumps(cell.changes, allow_nan=False)), {})[cell.algo] = cell
     out = []
     for group in by_setting.values():
         pairs = [(a, b) for i, a in enumerate(algos) for b in algos[i + 1:] if a in group and b in group]
@@ -174,7 +174,7 @@ def _cell_text(value: Any) -> str:
         return f"{value:.6g}"
     if isinstance(value, str | int):
         return str(value)
-    return json.dumps(value, sort_keys=True)
+    return json.dumps(value, sort_keys=True, allow_nan=False)
 
 
 def write_csv(rows: Sequence[Mapping[str, Any]]) -> str:

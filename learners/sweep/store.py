@@ -17,6 +17,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from learners import strictjson
 from learners.sweep.cells import Cell
 from learners.sweep.tasks import CellOutput
 from tlkit.files import atomic_write, ensure_directory, staged_directory
@@ -86,5 +87,5 @@ class Store:
             record = {"format": "tlkit-sweep-cell", "version": 1, "id": cell.id, "label": cell.label,
                       "worker": output.worker, "seconds": round(output.seconds, 3), "files": files,
                       "settings": cell.settings}
-            atomic_write(stage / CELL_FILE, json.dumps(record, indent=1, sort_keys=True) + "\n")
+            atomic_write(stage / CELL_FILE, strictjson.dumps(record, indent=1, sort_keys=True) + "\n")
         return self.path(cell)

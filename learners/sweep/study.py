@@ -8,13 +8,13 @@ only) and ``report.md`` with its figures under ``figures/``.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from learners import strictjson
 from learners.sweep import results as tables
 from learners.sweep.cells import Cell, expand
 from learners.sweep.store import Store
@@ -93,7 +93,7 @@ class _Recorder:
         atomic_write(folder / "results.csv", tables.write_csv(rows))
         document = tables.results_document(self.sweep.source, self.cells, rows, self.summaries, ratios,
                                            self.sweep.grid_keys, len(self.cells))
-        atomic_write(folder / "results.json", json.dumps(document, indent=1, allow_nan=False) + "\n")
+        atomic_write(folder / "results.json", strictjson.dumps(document, indent=1) + "\n")
         return ratios
 
 
@@ -144,7 +144,7 @@ def run_sweep(sweep: Sweep, folder: str | Path, *, backend: Callable[[], Any], p
         if runner is not None:
             runner.close()
         raise
-    atomic_write(store.folder / "sweep.json", json.dumps(_describe(sweep, cells), indent=1) + "\n")
+    atomic_write(store.folder / "sweep.json", strictjson.dumps(_describe(sweep, cells), indent=1) + "\n")
     recorder = _Recorder(sweep, cells, store)
     for cell in skipped:
         recorder.add(cell, *store.load(cell))

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from learners import strictjson
 from learners.sweep.cells import Cell
 
 __all__ = ["CellOutput", "train_seeds", "finish_cell", "merge", "check_version"]
@@ -134,4 +135,4 @@ def _verify(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
     with contextlib.redirect_stderr(io.StringIO()):
         report, models, _ = command.execute(args)
     command.write(report, args.output, models)
-    return json.loads(json.dumps(report.to_dict()))
+    return json.loads(strictjson.dumps(report.to_dict()))
