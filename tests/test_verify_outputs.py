@@ -180,7 +180,8 @@ def test_interrupted_subprocess_leaves_a_complete_folder_or_nothing(run, tmp_pat
     time.sleep(3.0)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
-    assert process.returncode in (0, 1, 130), err
+    # 130: tlkit's handler; -SIGINT: the signal came while Python was still importing, before main() ran
+    assert process.returncode in (0, 1, 130, -signal.SIGINT), err
     if out.exists():
         assert {"report.md", "report.json", "failures.json", "traces.csv"} <= {p.name for p in out.iterdir()}
         _strict((out / "report.json").read_text())

@@ -30,6 +30,7 @@ __all__ = [
     "EnvError",
     "OutputExistsError",
     "WorkBudgetError",
+    "SettingsError",
 ]
 
 
@@ -150,3 +151,8 @@ class EnvError(TlkitError, ValueError):
 class WorkBudgetError(TlkitError):
     """Work that would exceed its configured limit (simulated agent-steps of a verification, say); the message
     gives the size, its factors and the option that raises the limit. Checked before the work starts."""
+
+
+class SettingsError(TlkitError, ValueError):
+    """A settings value out of its range (``verify.Settings(episodes=0)``, say), refused on construction; the
+    message names the field, what was expected and what was found."""

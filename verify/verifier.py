@@ -8,11 +8,13 @@ checks on traces read from a file; :func:`make_report` decides.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from tlkit.errors import SettingsError
 from tlkit.semantics import DEFAULT_RHO_MAX, robustness
 from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS, induced_chain
 from verify.checks import TraceChecks, check, run_automaton, spec_robustness
@@ -46,6 +48,9 @@ class Settings:
         max_transitions: limit of its transitions (checked before each breadth-first layer is expanded).
         max_steps: limit of simulated agent-steps (:mod:`verify.budget`; None: its default,
             10^10 for a run's rollouts, 10^8 in a user's environment).
+
+    Raises:
+        SettingsError: a value out of its range (the message names the field), on construction.
     """
 
     episodes: int = 10_000
@@ -61,6 +66,33 @@ class Settings:
     max_states: int = DEFAULT_MAX_STATES
     max_transitions: int = DEFAULT_MAX_TRANSITIONS
     max_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        counts = {"episodes": 1, "batch": 1, "keep": 0, "max_states": 1, "max_transitions": 1}
+        optional = {"max_episodes": 1, "max_steps": 1}
+        for name, low in list(counts.items()) + list(optional.items()):
+            value = getattr(self, name)
+            if value is None and name in optional:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+                raise SettingsError(f"Settings.{name} must be an integer >= {low}, found {value!r}")
+        for name in ("confidence", "alpha", "beta", "indifference"):
+            _unit(name, getattr(self, name), open_low=True, open_high=True)
+        if self.min_probability is not None:
+            _unit("min_probability", self.min_probability, open_low=False, open_high=False)
+        if not self.alpha + self.beta < 1.0:
+            raise SettingsError(f"Settings.alpha + beta must be below 1, found {self.alpha:g} + {self.beta:g}")
+
+
+def _unit(name: str, value: object, *, open_low: bool, open_high: bool) -> None:
+    """``value`` a real number in the unit interval (open or closed at each end), or a :class:`SettingsError`."""
+    ok = isinstance(value, int | float | np.floating) and not isinstance(value, bool) and math.isfinite(value)
+    if ok:
+        v = float(value)  # type: ignore[arg-type]
+        ok = (0.0 < v if open_low else 0.0 <= v) and (v < 1.0 if open_high else v <= 1.0)
+    if not ok:
+        interval = ("(" if open_low else "[") + "0, 1" + (")" if open_high else "]")
+        raise SettingsError(f"Settings.{name} must be a number in {interval}, found {value!r}")
 
 
 class _Collector:
