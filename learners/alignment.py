@@ -284,9 +284,13 @@ def _rollout(model: CentralizedModel, intended: np.ndarray, policy: np.ndarray) 
     return None
 
 
-def _satisfaction(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, policy: np.ndarray | None) -> float:
-    """Probability of acceptance within the step cap from the start: of ``policy (n_q, J)``, or the largest."""
-    matrix, _, accept = _operators(model, nxt, prob, model.terminal | model.accepting)
+def _satisfaction(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, policy: np.ndarray | None,
+                  operators: tuple | None = None) -> float:
+    """Probability of acceptance within the step cap from the start: of ``policy (n_q, J)``, or the largest.
+
+    ``operators``: :func:`_operators` stopping at terminal and accepting states, if already built.
+    """
+    matrix, _, accept = operators or _operators(model, nxt, prob, model.terminal | model.accepting)
     shape = (model.n_states, model.n_joint, nxt.shape[1])
     p = np.zeros(model.n_joint * model.n_states)
     for _ in range(model.horizon):  # backward induction, one step of the cap per sweep
@@ -348,8 +352,9 @@ def greedy_satisfaction(product: Any, policies: Sequence[Any], *,
     joint = model.n_joint
     cells = np.tile(team.joint_states(np.arange(joint)), (model.n_states, 1))
     q = np.repeat(np.arange(model.n_states), joint)
+    operators = _operators(model, nxt, prob, model.terminal | model.accepting)
     achieved = []
     for policy in policies:  # one vectorized table of joint actions per policy
         actions = team.joint_action_index(policy.act(cells, q)).reshape(model.n_states, joint)
-        achieved.append(_satisfaction(model, nxt, prob, actions))
-    return achieved, _satisfaction(model, nxt, prob, None)
+        achieved.append(_satisfaction(model, nxt, prob, actions, operators))
+    return achieved, _satisfaction(model, nxt, prob, None, operators)

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from learners import strictjson
-from learners.alignment import alignment_for
+from learners.alignment import alignment_for, greedy_satisfaction
 from learners.analysis import (
     DEFAULT_CONVERGENCE_K,
     automaton_trajectory,
@@ -43,7 +43,7 @@ from learners.analysis import (
 )
 from learners.centralized import CentralizedQ
 from learners.game import make_game
-from learners.policy import save_policy, versions
+from learners.policy import Policy, save_policy, versions
 from learners.scenario import Scenario
 from learners.semi import SemiDecentralizedQ
 from learners.training import TrainingResult
@@ -100,12 +100,15 @@ def summarize(result: TrainingResult, optimal: int | None, trajectory: str,
     scenario = result.product.game.scenario
     metrics = run_metrics(result, optimal, convergence_k)
     greedy = metrics["greedy_makespan"]
+    with_slip = greedy_satisfaction(result.product, [Policy.from_result(result, i) for i in range(len(result.seeds))])
     return {
         "format": "tlkit-run-summary", "version": 1, "algo": result.algo, "scenario": scenario.name,
         "spec": scenario.spec, "fsa_hash": result.product.fsa.content_hash, "table_entries": result.table_entries,
         "optimal_makespan": optimal, "seeds": list(result.seeds), **metrics,
         "share_satisfied": _share(greedy, lambda g: g is not None),
         "share_optimal": _share(greedy, lambda g: optimal is not None and g == optimal),
+        "greedy_satisfaction_probability": None if with_slip is None else with_slip[0],
+        "max_satisfaction_probability": None if with_slip is None else with_slip[1],
         "episodes": result.episodes, "episodes_planned": result.episodes_planned,
         "interrupted": result.interrupted, "env_steps": result.env_steps,
         "env_steps_per_seed": [int(x) for x in result.episode_steps.sum(axis=1)],

@@ -184,3 +184,28 @@ def test_greedy_satisfaction_is_none_without_slip():
     from learners.alignment import greedy_satisfaction
 
     assert greedy_satisfaction(_product("paper", "sparse"), []) is None
+
+
+def test_a_run_with_slip_records_and_prints_each_greedy_policys_exact_satisfaction(tmp_path, capsys):
+    from learners.alignment import greedy_satisfaction
+    from learners.policy import load_policy
+
+    out = tmp_path / "lake"
+    assert main(["train", "frozenlake-two", "--algo", "centralized", "--seeds", "2", "--episodes", "300",
+                 "-o", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    policies = [load_policy(out / "policy.npz", i) for i in range(2)]
+    achieved, best = greedy_satisfaction(_lake(), policies)
+    assert summary["greedy_satisfaction_probability"] == pytest.approx(achieved, abs=1e-12)
+    assert summary["max_satisfaction_probability"] == pytest.approx(best, abs=1e-12)
+    printed = capsys.readouterr().out
+    assert "greedy makespan without slip: " in printed
+    assert (f"exact probability of satisfying the spec within the step cap: median {np.median(achieved):.4f}"
+            in printed) and f"the best any policy reaches: {best:.4f}" in printed
+
+
+def test_a_run_without_slip_records_no_satisfaction_probability(tmp_path):
+    out = tmp_path / "paper"
+    assert main(["train", "paper", "--algo", "semi", "--seeds", "1", "--episodes", "50", "-o", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["greedy_satisfaction_probability"] is None and summary["max_satisfaction_probability"] is None

@@ -113,8 +113,10 @@ def _report(s: dict, out: str) -> None:
         f"  table entries per seed: {s['table_entries']:,}",
         f"  env steps: {s['env_steps']:,} in {s['train_seconds']:.2f} s ({s['env_steps_per_second']:,.0f} steps/s)",
         f"  optimal makespan: {optimal if optimal is not None else 'not computed (joint space too large)'}",
-        f"  greedy makespan: {_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
+        f"  greedy makespan{' without slip' if s.get('greedy_satisfaction_probability') else ''}: "
+        f"{_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
         + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else ""),
+        *_satisfaction(s),
         f"  settings: alpha {hp['alpha']:g}, gamma {hp['gamma']:g}, horizon {hp['horizon']}, reward "
         f"{_design(s['reward'])}, CRM {'on' if hp.get('crm') else 'off'}, epsilon {s['epsilon_schedule']}",
         *_convergence(s),
@@ -124,6 +126,19 @@ def _report(s: dict, out: str) -> None:
         "curves.png trajectory.png",
     ]
     print("\n".join(lines))
+
+
+def _satisfaction(s: dict) -> list[str]:
+    """With slip: the exact probability that each seed's greedy policy satisfies the spec in time."""
+    values = s.get("greedy_satisfaction_probability")
+    if not values:
+        return []
+    import statistics
+
+    low, mid, high = min(values), statistics.median(values), max(values)
+    return [f"  greedy policy with slip, exact probability of satisfying the spec within the step cap: median "
+            f"{mid:.4f} (min {low:.4f}, max {high:.4f}) over {len(values)} seeds; the best any policy reaches: "
+            f"{s['max_satisfaction_probability']:.4f}"]
 
 
 def _design(reward: dict) -> str:
