@@ -53,10 +53,15 @@ def verify_run(path: str | Path, *, scenario: str | None = None, horizon: int | 
         AutomatonTooLargeError: an induced chain over ``settings.max_states`` states or
             ``settings.max_transitions`` transitions (before the rollouts).
 
-    Example:
-        >>> report = verify.verify_run("runs/paper", settings=verify.Settings(episodes=1000))  # doctest: +SKIP
-        >>> report.holds, [v.label for v in report.verdicts]  # doctest: +SKIP
-        (True, ['seed 0', 'seed 1', ...])
+    Example (a short run of two seeds, trained here, verified exactly):
+        >>> import tempfile, learners, verify
+        >>> from learners.run import train_run
+        >>> folder = tempfile.mkdtemp() + "/run"
+        >>> paper = learners.load_scenario("paper")
+        >>> _ = train_run(paper, "centralized", folder, seeds=[0, 1], episodes=1500, interruptible=False)
+        >>> report = verify.verify_run(folder, settings=verify.Settings(episodes=200), exact=True)
+        >>> [(v.label, v.episodes, v.exact_probability) for v in report.verdicts]
+        [('seed 0', 200, 1.0), ('seed 1', 200, 1.0)]
     """
     from verify.sources import load_run
 
