@@ -1,13 +1,17 @@
 """The README's console transcripts run as written and print what they show.
 
-Each ```console block is a session in a fresh folder: ``$ cat FILE`` followed by lines
-creates FILE with those lines (as the transcript shows it), ``$ tlkit ...`` runs the
-command line in a fresh interpreter, and the lines up to the next ``$`` are its output,
-stdout then stderr, compared line by line except timings. A ``# exit code N`` comment on a
-command is checked too (0 otherwise, unless the output is an error line: then 2).
+Each ```console block is a session in a fresh folder holding a copy of the repository's
+``examples/`` (as a fresh clone has): ``$ cat FILE`` followed by lines creates FILE with
+those lines (as the transcript shows it), ``$ tlkit ...`` runs the command line in a fresh
+interpreter, ``$ python ...`` runs that interpreter, ``$ head`` / ``$ grep`` the system's
+tools, and the lines up to the next ``$`` are the output, stdout then stderr, compared line
+by line except timings. A ``# exit code N`` comment on a command is checked too (0
+otherwise, unless the output is an error line: then 2).
 
 A block runs when every ``tlkit`` command in it is one of ``ENABLED``; enable another
-command here once its transcripts are deterministic and quick.
+command here once its transcripts are deterministic and quick. No block may write its
+output into a folder named like one of tlkit's packages: in the folder Python runs in, such
+a folder shadows the installed package.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from __future__ import annotations
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass, field
@@ -25,7 +30,13 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 #: The subcommands whose transcripts are run.
-ENABLED = frozenset({"robustness", "compile"})
+ENABLED = frozenset({"robustness", "compile", "render", "train", "verify"})
+#: Programs a transcript may run besides ``tlkit`` (``cat`` writes a file).
+TOOLS = frozenset({"tlkit", "cat", "python", "head", "grep"})
+#: tlkit's top-level packages: no output folder of an example may be named like one.
+PACKAGES = frozenset({"tlkit", "automata", "learners", "verify"})
+#: Options whose value is a folder or file a command writes.
+OUTPUT_OPTIONS = frozenset({"-o", "--output", "--export-prism"})
 #: A duration such as "0.45 s", "35 ms", "(920,928 steps/s)": machine-dependent, not compared.
 TIMING = re.compile(r"\b\d[\d,]*(\.\d+)?\s?(ms|s|min)\b|steps/s")
 
@@ -68,10 +79,16 @@ def console_blocks(text: str) -> list[list[Step]]:
 
 def _runnable(steps: list[Step]) -> bool:
     commands = [s.argv[1] for s in steps if s.argv[0] == "tlkit"]
-    return bool(commands) and set(commands) <= ENABLED and all(s.argv[0] in ("tlkit", "cat") for s in steps)
+    return bool(commands) and set(commands) <= ENABLED and all(s.argv[0] in TOOLS for s in steps)
 
 
-BLOCKS = [steps for steps in console_blocks(README.read_text(encoding="utf-8")) if _runnable(steps)]
+ALL_BLOCKS = console_blocks(README.read_text(encoding="utf-8"))
+BLOCKS = [steps for steps in ALL_BLOCKS if _runnable(steps)]
+
+
+def _outputs(argv: list[str]) -> list[str]:
+    """The folders and files a ``tlkit`` command line writes (its ``-o`` / ``--export-prism`` values)."""
+    return [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg in OUTPUT_OPTIONS]
 
 
 def _compared(lines: list[str]) -> list[str]:
@@ -80,7 +97,28 @@ def _compared(lines: list[str]) -> list[str]:
 
 def test_the_enabled_transcripts_are_found():
     commands = {s.argv[1] for steps in BLOCKS for s in steps if s.argv[0] == "tlkit"}
-    assert commands == ENABLED and len(BLOCKS) >= 2
+    assert commands == ENABLED and len(BLOCKS) >= 6
+
+
+def test_no_example_writes_into_a_folder_named_like_a_package():
+    written = [path for steps in ALL_BLOCKS for s in steps if s.argv[0] == "tlkit" for path in _outputs(s.argv)]
+    assert "runs/paper" in written and "product" in written
+    assert not [path for path in written if Path(path).parts[0] in PACKAGES]
+
+
+def test_a_folder_named_like_a_package_does_shadow_it(tmp_path):
+    """Why the rule above: Python looks in the current folder first, so with tlkit installed
+    (``make test`` installs it editable) ``import automata`` finds the output folder instead."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-m", "tlkit", "compile", "F a", "-o", "automata", "--format", "json"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and (tmp_path / "automata" / "fsa.json").exists(), done.stderr
+    (tmp_path / "elsewhere").mkdir()
+    probe = [sys.executable, "-c", "import automata; print(hasattr(automata, 'translate'))"]
+    plain = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    found = {folder: subprocess.run(probe, cwd=folder, env=plain, capture_output=True, text=True).stdout.strip()
+             for folder in (tmp_path / "elsewhere", tmp_path)}
+    assert found == {tmp_path / "elsewhere": "True", tmp_path: "False"}
 
 
 def test_the_parser_reads_commands_files_and_exit_codes():
@@ -89,16 +127,19 @@ def test_the_parser_reads_commands_files_and_exit_codes():
     assert steps[0].argv == ["cat", "a.csv"] and steps[0].output == ["x", "1"]
     assert steps[1].argv == ["tlkit", "robustness", "F x", "--trace", "a.csv"] and steps[1].exit_code == 2
     assert _compared(["env steps: 411,673 in 0.45 s (920,928 steps/s)", "8 states"]) == ["8 states"]
+    assert _outputs(["tlkit", "verify", "run", "-o", "report", "--export-prism", "product"]) == ["report", "product"]
 
 
 @pytest.mark.parametrize("steps", BLOCKS, ids=[f"README line {steps[0].line}" for steps in BLOCKS])
 def test_console_transcript(tmp_path, steps):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    shutil.copytree(ROOT / "examples", tmp_path / "examples", ignore=shutil.ignore_patterns("__pycache__"))
     for step in steps:
         if step.argv[0] == "cat":
             (tmp_path / step.argv[1]).write_text("".join(line + "\n" for line in step.output), encoding="utf-8")
             continue
-        done = subprocess.run([sys.executable, "-m", "tlkit", *step.argv[1:]], cwd=tmp_path, env=env,
+        argv = {"tlkit": [sys.executable, "-m", "tlkit"], "python": [sys.executable]}.get(step.argv[0], step.argv[:1])
+        done = subprocess.run([*argv, *step.argv[1:]], cwd=tmp_path, env=env,
                               capture_output=True, text=True, timeout=300)
         shown = f"README line {step.line}: {shlex.join(step.argv)}"
         is_error = any(line.startswith(f"tlkit {step.argv[1]}: error:") for line in step.output)
