@@ -72,7 +72,7 @@ def env_team(scenario: Scenario, *, memory_budget: int | None = None) -> Team:
     finally:
         env.close()
     budget = scenario.learning.memory_budget if memory_budget is None else int(memory_budget)
-    check_model_budget(2 * team.nbytes, budget, f"the model of {scenario.env.id} for {scenario.n_agents} agents")
+    check_model_budget(2 * team.nbytes, budget, f"the model of {scenario.env.id} for {scenario.n_agents} agent{'s' * (scenario.n_agents != 1)}")
     return team
 
 

@@ -134,7 +134,7 @@ def grid_team(scenario: Scenario, propositions: Sequence[str] | None = None, *,
     names = tuple(spec_propositions(scenario) if propositions is None else propositions)
     budget = scenario.learning.memory_budget if memory_budget is None else int(memory_budget)
     check_model_budget(grid_model_bytes(scenario, len(names)), budget,
-                       f"the {scenario.width}x{scenario.height} grid model of {scenario.n_agents} agents")
+                       f"the {scenario.width}x{scenario.height} grid model of {scenario.n_agents} agent{'s' * (scenario.n_agents != 1)}")
     moves = grid_moves(scenario.width, scenario.height, sorted(scenario.obstacle_cells))
     start = scenario.agents[0].start
     assert start is not None  # a grid agent always has a start cell

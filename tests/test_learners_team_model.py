@@ -120,6 +120,9 @@ def test_huge_grid_refused_before_anything_is_allocated():
     tracemalloc.stop()
     assert peak < 10**7
     assert grid_model_bytes(scenario, 1) > 10**14
+    alone = parse_scenario({**data, "agents": data["agents"][:1]})
+    with pytest.raises(BudgetExceededError, match=r"grid model of 1 agent needs about"):
+        learners.GridGame(alone)
     medium = parse_scenario({**data, "grid": {"width": 60, "height": 60, "slip": 0.1}})
     with pytest.raises(BudgetExceededError, match="60x60 grid model"):
         learners.GridGame(medium, memory_budget=1_000_000)
