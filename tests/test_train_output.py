@@ -180,3 +180,76 @@ def test_the_option_the_message_names_raises_the_limit(tmp_path, capsys):
     assert main([*argv, "--memory-budget", "80KiB"]) == 0
     with np.load(tmp_path / "run" / "history.npz", allow_pickle=False) as history:
         assert history["episode_steps"].shape == (1, 1000)
+
+
+def _signal_when(tmp_path, marker: str, extra: list[str]):
+    """Run ``tlkit train`` in a fresh interpreter and send it SIGINT once ``marker`` exists in its staging folder."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    out = tmp_path / "run"
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    process = subprocess.Popen([sys.executable, "-m", "tlkit", *SMALL[:-1], *extra, "-o", str(out)],
+                               cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    sent = False
+    while process.poll() is None and time.monotonic() < deadline:
+        if list(tmp_path.glob(f".run.*.partial/{marker}".rstrip("/"))):
+            process.send_signal(signal.SIGINT)
+            sent = True
+            break
+        time.sleep(0.002)
+    _, err = process.communicate(timeout=120)
+    return out, process.returncode, err, sent
+
+
+@pytest.mark.parametrize(("marker", "episodes"), [("", "3000"), ("policy.npz", "40"), ("curves.csv", "40")])
+def test_sigint_at_any_moment_leaves_the_whole_directory_or_nothing(tmp_path, marker, episodes):
+    out, code, err, sent = _signal_when(tmp_path, marker, [episodes])
+    assert "Traceback" not in err
+    if not sent:  # finished before the marker was seen: a complete run
+        assert code == 0
+    else:
+        assert code == 130, err
+    leftovers = sorted(p.name for p in tmp_path.iterdir() if p.name != "run")
+    assert leftovers == []  # no staging folder
+    if out.exists():  # complete: every file, and a policy that loads
+        assert {p.name for p in out.iterdir()} == FILES
+        assert learners.load_policy(out, seed_index=1).seed == 1
+        if marker == "":  # signalled as training began: stopped early, and the run written with what it learned
+            assert json.loads((out / "summary.json").read_text())["interrupted"] == sent
+    else:
+        assert err.strip() == f"tlkit train: interrupted before {out} was complete; nothing was written"
+
+
+def test_an_error_caused_by_ctrl_c_is_reported_as_the_interruption(tmp_path, monkeypatch, capsys):
+    # Ctrl-C inside a C extension's import surfaces as ImportError("initialization failed") chained to it
+    real = learners.run._write_curves
+
+    def interrupted_import(*args, **kwargs):
+        real(*args, **kwargs)
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as interrupt:
+            raise ImportError("initialization failed") from interrupt
+
+    monkeypatch.setattr(learners.run, "_write_curves", interrupted_import)
+    out = tmp_path / "run"
+    assert main([*SMALL, "-o", str(out)]) == 130
+    assert _one_line(capsys.readouterr().err).endswith("nothing was written")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unrelated_error_while_writing_is_not_an_interruption(tmp_path, monkeypatch):
+    def broken(*args, **kwargs):
+        raise ImportError("a real import failure")
+
+    monkeypatch.setattr(learners.run, "_write_curves", broken)
+    with pytest.raises(ImportError, match="a real import failure"):
+        main([*SMALL, "-o", str(tmp_path / "run")])
+    assert list(tmp_path.iterdir()) == []

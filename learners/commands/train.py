@@ -69,16 +69,36 @@ def run(args: argparse.Namespace) -> int:
                             memory_budget=budget, progress=Progress, convergence_k=args.convergence_k,
                             force=args.force)
     except KeyboardInterrupt:  # outside the training loop (in it, the learner stops and the run is written)
-        import sys
-        from pathlib import Path
-
-        kept = " (the existing one is left as it was)" if Path(args.output).exists() else ""
-        print(f"tlkit train: interrupted before {args.output} was complete; nothing was written{kept}",
-              file=sys.stderr)
-        return 130
+        return _abandoned(args.output)
+    except Exception as error:  # e.g. an ImportError "initialization failed" of a C extension Ctrl-C hit
+        if not _caused_by_interrupt(error):
+            raise
+        return _abandoned(args.output)
     _report(summary, args.output)
     _warn(summary)
     return 130 if summary["interrupted"] else 0
+
+
+def _abandoned(output: str) -> int:
+    """Ctrl-C before the run directory was in place: it was not written; say so in one line."""
+    import sys
+    from pathlib import Path
+
+    kept = " (the existing one is left as it was)" if Path(output).exists() else ""
+    print(f"tlkit train: interrupted before {output} was complete; nothing was written{kept}", file=sys.stderr)
+    return 130
+
+
+def _caused_by_interrupt(error: BaseException) -> bool:
+    """Whether ``error`` was raised while handling, or because of, a ``KeyboardInterrupt``."""
+    seen: set[int] = set()
+    current: BaseException | None = error
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return True
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return False
 
 
 def _with_options(scenario, args: argparse.Namespace):
