@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import os
 import stat
+from pathlib import Path
 
 import pytest
 
-from tlkit.files import atomic_write, ensure_directory
+from tlkit.files import atomic_write, ensure_directory, staged_directory
 
 
 def test_atomic_write_writes_text_and_bytes(tmp_path):
@@ -50,3 +51,25 @@ def test_ensure_directory_creates_parents_and_refuses_a_file(tmp_path):
     (tmp_path / "f").write_text("")
     with pytest.raises(FileExistsError):
         ensure_directory(tmp_path / "f")
+
+
+def test_ctrl_c_between_the_two_renames_puts_the_old_folder_back(tmp_path, monkeypatch):
+    target = tmp_path / "run"
+    target.mkdir()
+    (target / "old.txt").write_text("old")
+    real_rename, calls = os.rename, []
+
+    def rename(source, destination):
+        calls.append((Path(source).name, Path(destination).name))
+        if len(calls) == 2:  # the old folder is aside, the new one not yet in place
+            raise KeyboardInterrupt
+        real_rename(source, destination)
+
+    with pytest.raises(KeyboardInterrupt):
+        with staged_directory(target, force=True) as stage:
+            (stage / "new.txt").write_text("new")
+            monkeypatch.setattr(os, "rename", rename)
+    monkeypatch.undo()
+    assert [p.name for p in target.iterdir()] == ["old.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no stage, nothing put aside
+    assert calls[2][1] == "run"  # the third rename put the old folder back

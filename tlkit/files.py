@@ -99,7 +99,12 @@ def _replace(stage: Path, target: Path) -> None:
     old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".old"))
     old.rmdir()
     os.rename(target, old)
-    os.rename(stage, target)
+    try:
+        os.rename(stage, target)
+    except BaseException:  # Ctrl-C (or a failure) between the two renames: put the old one back
+        if not target.exists():
+            os.rename(old, target)
+        raise
     if old.is_dir():
         shutil.rmtree(old, ignore_errors=True)
     else:
