@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from tlkit import __version__
-from tlkit.commands.demo_plan import DESIGNS
+from tlkit.commands.demo_plan import CRM, DESIGNS, SCALING, ablation_cells
 from tlkit.files import atomic_write
 
 __all__ = ["write_report"]
@@ -26,14 +26,15 @@ def write_report(root: Path, steps: Sequence[Any], timings: Mapping[str, float])
         (algo, scenario): _json(root / f"verify/{algo}-{scenario}/report.json")
         for algo in runs for scenario in ("paper", "paper-slip")
     }
-    ablation = {(name, algo): _json(root / f"runs/ablation/{name}-{algo}/summary.json")
-                for name in DESIGNS for algo in runs}
+    ablation = {cell: _json(root / f"runs/ablation/{'-'.join(cell)}/summary.json") for cell in ablation_cells()}
+    scaling = {name: _json(root / f"runs/{name}-semi/summary.json") for name in SCALING}
     sections = [
         _header(runs, timings),
         _claims(runs, checks),
         _automata(fsas),
         _learning(runs),
         _designs(runs, ablation),
+        _scaling(root, scaling),
         _verification(checks),
         _reproduce(steps),
     ]
@@ -52,7 +53,7 @@ def _header(runs: Mapping[str, dict], timings: Mapping[str, float]) -> str:
         "The experiment of Sun, Li and Belta (§V), run end to end by `tlkit demo` "
         f"on {time.strftime('%Y-%m-%d')} in {sum(timings.values()):.0f} s "
         f"({platform.machine()}, {listed or 'tlkit ' + __version__}). "
-        "Every number below names the file it was read from; section 5 lists the commands."
+        "Every number below names the file it was read from; section 7 lists the commands."
     )
 
 
@@ -175,34 +176,91 @@ def _learning(runs: Mapping[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def _designs(runs: Mapping[str, dict], ablation: Mapping[tuple[str, str], dict]) -> str:
-    cen, semi = runs["centralized"], runs["semi"]
-    k = semi.get("convergence_k", 20)
-    dense = ablation.get(("dense", "centralized"))
-    lines = ["## 4. Reward designs, both convergence rules, reward alignment\n"]
-    if dense is not None:
-        lines.append(
-            "The paper's literal design, the robustness value of the progress guard as the reward (eq. 3.10): "
-            f"{_alignment(dense)} (`runs/ablation/dense-centralized/summary.json` `alignment`). "
-            "The shipped design (`runs/*/summary.json` `reward`): "
-            f"`{json.dumps(cen['reward'], sort_keys=True)}`, {_alignment(cen)}.\n")
-    header = ["reward design", "learner", "seeds optimal", "env steps to optimality, stable",
+def _designs(runs: Mapping[str, dict], ablation: Mapping[tuple[str, str, str], dict]) -> str:
+    cen = runs["centralized"]
+    k = cen.get("convergence_k", 20)
+    dense = ablation[("dense", "crm-off", "centralized")]
+    episodes = {run["episodes"] for run in ablation.values()}
+    lines = [
+        "## 4. Reward designs × counterfactual updates × learner, both convergence rules\n",
+        "The paper's literal design, the robustness value of the progress guard as the reward (eq. 3.10): "
+        f"{_alignment(dense)} (`runs/ablation/dense-crm-off-centralized/summary.json` `alignment`). "
+        "The shipped design (`runs/*/summary.json` `reward`, `hyperparameters`): "
+        f"`{json.dumps(cen['reward'], sort_keys=True)}`, {_alignment(cen)}; CRM "
+        + ", ".join(f"{algo} {_on(run)}" for algo, run in runs.items()) + ".\n",
+        "Each ablation cell is `tlkit train paper` with the shipped learning settings (per-learner "
+        "α, ε schedule and initial values) and only the reward design and CRM replaced, "
+        f"{', '.join(f'{e:,}' for e in sorted(episodes))} episodes per seed. Env steps to optimality: "
+        "median [IQR] over seeds, never-converged seeds censored (counted, never dropped); ratio: "
+        "centralized / semi of the medians with a 95% bootstrap interval resampling each learner's seeds; "
+        f"stable = optimal at every later greedy check, K-rule = the first of {k} optimal checks in a row.\n",
+    ]
+    header = ["reward design", "CRM", "learner", "seeds optimal", "env steps to optimality, stable",
               f"env steps to optimality, first of {k} in a row", "centralized / semi, stable",
-              "centralized / semi, K-rule", "from"]
+              "centralized / semi, K-rule", "reward-optimal policy optimal?", "from"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    rows = [("shipped", algo, run, f"runs/{algo}") for algo, run in runs.items()]
-    rows += [(DESIGNS[name][0], algo, run, f"runs/ablation/{name}-{algo}") for (name, algo), run in ablation.items()]
-    by_label = {(label, algo): run for label, algo, run, _ in rows}
-    for label, algo, run, folder in rows:
+    rows = [("shipped", _on(run), algo, run, f"runs/{algo}") for algo, run in runs.items()]
+    rows += [(DESIGNS[design][0], CRM[crm][0], algo, run, f"runs/ablation/{design}-{crm}-{algo}")
+             for (design, crm, algo), run in ablation.items()]
+    by_cell = {(label, crm, algo): run for label, crm, algo, run, _ in rows}
+    for label, crm, algo, run, folder in rows:
         ratios = ["", ""]
-        if algo == "semi":
-            other = by_label[(label, "centralized")]
+        other = by_cell.get((label, crm, "centralized")) if algo == "semi" else None
+        if other is None and algo == "semi":  # the shipped row: the shipped centralized learner
+            other = runs["centralized"]
+        if other is not None:
             ratios = [_ratio_text(other[key], run[key], explain=False)
                       for key in ("steps_to_optimal", "steps_to_optimal_k")]
-        lines.append(f"| {label} | {algo} | {_share(run['greedy_makespan'], run['optimal_makespan'])} | "
+        lines.append(f"| {label} | {crm} | {algo} | {_share(run['greedy_makespan'], run['optimal_makespan'])} | "
                      f"{_iqr(run['steps_to_optimal'])} | {_iqr(run['steps_to_optimal_k'])} | {ratios[0]} | "
-                     f"{ratios[1]} | `{folder}/summary.json` |")
+                     f"{ratios[1]} | {_aligned(run)} | `{folder}/summary.json` |")
     return "\n".join(lines)
+
+
+def _on(run: Mapping[str, Any]) -> str:
+    return "on" if run["hyperparameters"].get("crm") else "off"
+
+
+def _aligned(run: Mapping[str, Any]) -> str:
+    record = run.get("alignment") or {}
+    if not record.get("checked"):
+        return "not checked"
+    return "yes" if record.get("aligned") else "no"
+
+
+def _scaling(root: Path, scaling: Mapping[str, dict]) -> str:
+    lines = [
+        "## 5. Larger teams: the semi-decentralized learner beside the exact optimum\n",
+        "The optimal makespan is exact: breadth-first search over the product when it fits "
+        "(`summary.json` `optimal_makespan`), else the exact assignment search for a conjunction of `F` tasks "
+        "(`learners.analysis.assignment_makespan` on the run's `scenario.json`).\n",
+        "| scenario | agents | table entries | optimal makespan | greedy makespans (seeds) | seeds optimal | "
+        "seeds satisfied | env steps to optimality, stable | from |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, run in scaling.items():
+        optimum, how = _optimum(root / f"runs/{name}-semi", run)
+        greedy = run["greedy_makespan"]
+        spans = [g for g in greedy if g is not None]
+        counted = ", ".join(f"{v} ({spans.count(v)})" for v in sorted(set(spans))) or "none"
+        optimal_seeds = "–" if optimum is None else _share(greedy, optimum)
+        steps = _iqr(run["steps_to_optimal"]) if run["optimal_makespan"] is not None else "–"
+        agents = len(_json(root / f"runs/{name}-semi/scenario.json")["agents"])
+        lines.append(f"| `{name}` | {agents} | {run['table_entries']:,} | {optimum} ({how}) | {counted} | "
+                     f"{optimal_seeds} | {len(spans)}/{len(greedy)} | {steps} | `runs/{name}-semi/summary.json` |")
+    return "\n".join(lines)
+
+
+def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
+    if run["optimal_makespan"] is not None:
+        return run["optimal_makespan"], "BFS"
+    from learners import GridGame, Product
+    from learners.analysis import assignment_makespan
+    from learners.scenario import parse_scenario
+
+    scenario = parse_scenario(_json(folder / "scenario.json"), source=str(folder / "scenario.json"))
+    found = assignment_makespan(Product(GridGame(scenario)))
+    return found, "assignment search" if found is not None else "not computed"
 
 
 def _alignment(run: Mapping[str, Any]) -> str:
@@ -214,7 +272,7 @@ def _alignment(run: Mapping[str, Any]) -> str:
 
 def _verification(checks: Mapping[tuple[str, str], dict]) -> str:
     lines = [
-        "## 5. Verification of the greedy policies\n",
+        "## 6. Verification of the greedy policies\n",
         "Each policy is rolled out per seed; every trace is judged by the automaton and by the robustness of the "
         "spec, which must agree. The exact probability comes from the Markov chain the policy induces on joint "
         "positions × automaton states; the optimal one from value iteration over joint actions.\n",
@@ -233,7 +291,7 @@ def _verification(checks: Mapping[tuple[str, str], dict]) -> str:
 
 
 def _reproduce(steps: Sequence[Any]) -> str:
-    lines = ["## 6. Reproduce\n", "From this folder, with tlkit installed (`make demo` does all of it):", "", "```sh"]
+    lines = ["## 7. Reproduce\n", "From this folder, with tlkit installed (`make demo` does all of it):", "", "```sh"]
     lines += [step.command for step in steps]
     lines += ["```", "", "Each command's own output is in `logs/`."]
     return "\n".join(lines)
