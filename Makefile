@@ -42,8 +42,9 @@ mona:
 test: setup
 	$(PY) -m pytest
 
+# tlkit demo refuses an existing non-empty folder; make demo replaces its own output whole.
 demo: setup
-	$(VENV)/bin/tlkit demo
+	$(VENV)/bin/tlkit demo --force
 
 # The ablation study (learners/studies/ablation.toml) on local processes: tlkit-study/report.md.
 # Re-running skips the cells already complete.
