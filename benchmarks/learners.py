@@ -20,6 +20,9 @@ Prints tables; not a timed test. Run from the repository root:
    learning settings otherwise): seeds optimal, median [IQR] env steps to optimality under both
    convergence rules (never-converged seeds censored), the reward-alignment check, and the
    centralized / semi ratio of those medians with bootstrap intervals.
+5. Tuning (``--only tuning``): the learning settings behind ``paper.toml`` (per learner: alpha, CRM, the
+   epsilon decay, initial values) beside the settings shipped before, on the seeds they were chosen on
+   (0-19) and on held-out seeds (100-119).
 
 ``--compare TREE`` measures the compiled kernels' throughput on ``paper`` (1 and 100 seeds,
 both learners) in another checkout of the repository and in this one, alternating rounds in
@@ -153,26 +156,46 @@ def throughput(quick: bool) -> None:
 
 
 def crm_cost(quick: bool) -> None:
-    """Time per env step with and without counterfactual updates (CRM), same seeds and episodes, medians of 3."""
+    """Time per env step with and without counterfactual updates (CRM), same seeds and episodes, medians of 5.
+
+    Two explorations: the shipped settings (each learner's own alpha, epsilon schedule and initial
+    values: with CRM the learners converge sooner, so their episodes are shorter and the greedy check
+    after every episode weighs more per step), and epsilon = 1 throughout, where both walk the same
+    random episodes and only the updates differ.
+    """
+    from dataclasses import replace
+
     base = learners.load_scenario("paper")
+    episodes = 500 if quick else 2000
     rows = []
     for algo, cls in LEARNERS.items():
-        per_step = {}
-        for crm in (False, True):
-            product = learners.Product(learners.GridGame(base.with_changes(crm=crm)))
-            cls(product).train(seeds=[0], episodes=2)  # compile outside the timing
-            times = []
-            for _ in range(3):
-                result = cls(product).train(seeds=range(20), episodes=500 if quick else 2000)
-                times.append(result.seconds / result.env_steps)
-            per_step[crm] = float(np.median(times))
-        rows.append([algo, f"{per_step[False] * 1e9:,.0f}", f"{per_step[True] * 1e9:,.0f}",
-                     f"{per_step[True] / per_step[False]:.2f}x"])
+        for exploration in ("shipped", "epsilon = 1"):
+            per_step = _crm_times(cls, base, algo, episodes, exploration != "shipped", replace)
+            rows.append([algo, exploration, f"{per_step[False] * 1e9:,.0f}", f"{per_step[True] * 1e9:,.0f}",
+                         f"{per_step[True] / per_step[False]:.2f}x"])
     n_live = int((~learners.Product(learners.GridGame(base)).terminal_states).sum())
     print(f"## Cost of CRM per env step on paper ({n_live} non-terminal automaton states: each step also updates "
-          f"{n_live - 1} counterfactual entries per table; 20 seeds; greedy checks included)\n")
-    print(table(rows, ["learner", "ns per env step, CRM off", "ns per env step, CRM on", "ratio"]))
+          f"{n_live - 1} counterfactual entries per table; 20 seeds x {episodes} episodes, medians of 5 "
+          "alternating repeats; greedy checks included)\n")
+    print(table(rows, ["learner", "exploration", "ns per env step, CRM off", "ns per env step, CRM on", "ratio"]))
     print()
+
+
+def _crm_times(cls, base, algo: str, episodes: int, random_walk: bool, replace) -> dict[bool, float]:
+    product = learners.Product(learners.GridGame(base))
+    shipped = base.learning_for(algo)
+    if random_walk:
+        shipped = replace(shipped, epsilon_schedule="constant", epsilon_start=1.0, epsilon_end=None,
+                          epsilon_decay_episodes=None, epsilon_rate=None)
+    settings = {crm: replace(shipped, crm=crm) for crm in (False, True)}
+    for hp in settings.values():
+        cls(product, hp).train(seeds=[0], episodes=2)  # compile outside the timing
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for _ in range(5):  # alternate, so that both see the same machine load
+        for crm, hp in settings.items():
+            result = cls(product, hp).train(seeds=range(20), episodes=episodes)
+            times[crm].append(result.seconds / result.env_steps)
+    return {crm: float(np.median(t)) for crm, t in times.items()}
 
 
 def _iqr(values: list) -> str:
@@ -354,10 +377,70 @@ def study(quick: bool) -> None:
     print(f"\n({time.perf_counter() - began:.0f} s)\n")
 
 
+#: The learning settings the tuning part compares, per learner: label -> changes to the shipped settings.
+#: "before" is what paper.toml shipped before the tuning (linear epsilon 1 -> 0.05 over 4,800 episodes).
+BEFORE = {"crm": False, "q_init": 0.0, "epsilon_end": 0.05, "epsilon_decay_episodes": 4800}
+TUNING = {
+    "centralized": {
+        "before: alpha 0.5, CRM off, eps -> 0.05 over 4800": {**BEFORE, "alpha": 0.5},
+        "alpha 0.5, CRM on, eps -> 0 over 2000, Q0 0": {"alpha": 0.5, "q_init": 0.0, "epsilon_decay_episodes": 2000},
+        "alpha 1, CRM off, eps -> 0 over 2000, Q0 0": {"crm": False, "q_init": 0.0, "epsilon_decay_episodes": 2000},
+        "alpha 1, CRM on, eps -> 0 over 300, Q0 0.5": {"epsilon_decay_episodes": 300},
+        "shipped: alpha 1, CRM on, eps -> 0 over 600, Q0 0.5": {},
+    },
+    "semi": {
+        "before: alpha 0.1, CRM off, eps -> 0.05 over 4800": BEFORE,
+        "alpha 0.1, CRM off, eps -> 0 over 600, Q0 1": {"crm": False, "q_init": 1.0, "epsilon_decay_episodes": 600},
+        "alpha 0.1, CRM on, eps -> 0 over 600, Q0 0": {"q_init": 0.0, "epsilon_decay_episodes": 600},
+        "alpha 0.1, CRM on, eps -> 0 over 150, Q0 0.5": {"epsilon_decay_episodes": 150},
+        "shipped: alpha 0.1, CRM on, eps -> 0 over 200, Q0 0.5": {},
+    },
+}
+
+
+def tuning_runs(seeds: list[int]) -> list[dict]:
+    """Each learner under each of its :data:`TUNING` settings (shipped reward), one record per training."""
+    from dataclasses import replace
+
+    product = learners.Product(learners.GridGame(learners.load_scenario("paper")))
+    optimal = optimal_makespan(product)
+    records = []
+    for algo, variants in TUNING.items():
+        shipped = product.game.scenario.learning_for(algo)
+        for label, changes in variants.items():
+            result = LEARNERS[algo](product, replace(shipped, **changes)).train(seeds=seeds)
+            records.append({"algo": algo, "label": label, "metrics": run_metrics(result, optimal),
+                            "optimal": optimal})
+    return records
+
+
+def tuning(quick: bool) -> None:
+    """The learning settings behind paper.toml: selection seeds 0-19 and held-out seeds 100-119."""
+    began = time.perf_counter()
+    for first in (0, 100):
+        seeds = list(range(first, first + (5 if quick else 20)))
+        records = tuning_runs(seeds)
+        rows = []
+        for r in records:
+            m = r["metrics"]
+            hits = sum(g == r["optimal"] for g in m["greedy_makespan"])
+            rows.append([r["algo"], r["label"], f"{hits}/{len(seeds)}", censored_summary(m["steps_to_optimal"]),
+                         censored_summary(m["steps_to_optimal_k"])])
+        print(f"## Learning settings on paper (shipped reward), seeds {seeds[0]}-{seeds[-1]}: env steps to "
+              "optimality, median [IQR]\n")
+        print(table(rows, ["learner", "settings", "optimal", "stable", "first 20 in a row"]))
+        cen, semi = (next(r["metrics"] for r in records if r["algo"] == a and r["label"].startswith("shipped"))
+                     for a in ("centralized", "semi"))
+        for rule, key in (("stable", "steps_to_optimal"), ("K-rule", "steps_to_optimal_k")):
+            print(f"shipped centralized / semi, {rule}: {median_ratio_interval(cen[key], semi[key], seed=2024).text()}")
+        print()
+    print(f"({time.perf_counter() - began:.0f} s)\n")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer seeds and episodes")
-    parser.add_argument("--only", choices=("throughput", "crm", "reproduction", "scaling", "study"))
+    parser.add_argument("--only", choices=("throughput", "crm", "reproduction", "scaling", "study", "tuning"))
     parser.add_argument("--compare", metavar="TREE", help="kernel throughput of another checkout beside this one")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds of --compare (default 3)")
     args = parser.parse_args()
@@ -365,7 +448,7 @@ def main() -> int:
         compare(args.compare, args.rounds)
         return 0
     for name, part in (("throughput", throughput), ("crm", crm_cost), ("reproduction", reproduction),
-                       ("scaling", scaling), ("study", study)):
+                       ("scaling", scaling), ("study", study), ("tuning", tuning)):
         if args.only in (None, name):
             part(args.quick)
     return 0

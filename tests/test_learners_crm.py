@@ -15,7 +15,7 @@ ALPHA = 0.5
 def _one_step(reward, crm, algo):
     """One training episode of one step from the start, always exploring, on the paper layout."""
     scenario = load_scenario("paper").with_changes(
-        reward=reward, crm=crm, horizon=1, episodes=1, alpha=ALPHA, epsilon_schedule="constant",
+        reward=reward, crm=crm, horizon=1, episodes=1, alpha=ALPHA, q_init=0.0, epsilon_schedule="constant",
         epsilon_start=1.0, epsilon_end=None, epsilon_decay_episodes=None, epsilon_rate=None)
     product = Product(GridGame(scenario))
     cls = CentralizedQ if algo == "centralized" else SemiDecentralizedQ

@@ -252,7 +252,8 @@ def test_policy_files_round_trip_and_refuse_bad_input(tmp_path):
 
 #: The paper scenario's learning settings when the reference was written.
 PAPER_BEFORE = {"gamma": 0.95, "epsilon_schedule": "linear", "epsilon_start": 1.0, "epsilon_end": 0.05,
-                "epsilon_decay_episodes": 4800, "epsilon_rate": None}
+                "epsilon_decay_episodes": 4800, "epsilon_rate": None, "q_init": 0.0, "crm": False}
+PAPER_ALPHA_BEFORE = {"centralized": 0.5, "semi": 0.1}
 REFERENCE = np.load(__import__("pathlib").Path(__file__).parent / "data" / "learners-before-team.npz")
 
 
@@ -267,7 +268,8 @@ def test_paper_tables_unchanged_by_the_team_model(algo, mode):
     """
     key = f"{algo}_{mode}"  # the reference's sparse reward was the advance indicator
     now = {"sparse": "indicator"}.get(mode, mode)
-    scenario = load_scenario("paper").with_changes(reward=learners.RewardSettings(now), **PAPER_BEFORE)
+    scenario = load_scenario("paper").with_changes(reward=learners.RewardSettings(now), alpha=PAPER_ALPHA_BEFORE[algo],
+                                                   **PAPER_BEFORE)
     result = LEARNERS[algo](learners.GridGame(scenario)).train(
         seeds=REFERENCE[f"{key}_seeds"].tolist(), episodes=REFERENCE[f"{key}_steps"].shape[1])
     assert_array_equal(result.tables, REFERENCE[f"{key}_tables"])

@@ -39,7 +39,7 @@ def test_to_dict_round_trips_and_learner_overrides_apply():
     paper = load_scenario("paper")
     again = parse_scenario(paper.to_dict())
     assert again.to_dict() == paper.to_dict()
-    assert paper.learning_for("centralized").alpha == 0.5 and paper.learning_for("semi").alpha == 0.1
+    assert paper.learning_for("centralized").alpha == 1.0 and paper.learning_for("semi").alpha == 0.1
     changed = paper.with_changes(episodes=7, seeds=[3, 4])
     assert changed.learning_for("centralized").episodes == changed.learning_for("semi").episodes == 7
     assert changed.seeds == (3, 4)

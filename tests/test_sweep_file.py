@@ -186,7 +186,7 @@ def test_seed_groups_cover_each_seed_once_in_order(seeds, workers, per_task, n_c
 
 
 def test_a_shared_learning_key_reaches_learners_that_inherit_it_not_those_that_override_it():
-    # paper.toml: [learning] alpha = 0.1, gamma = 0.95; [learning.centralized] alpha = 0.5
+    # paper.toml: [learning] alpha = 0.1, gamma = 0.95; [learning.centralized] alpha = 1.0
     cells = expand(parse_sweep(_sweep({"learning.gamma": [0.8], "learning.alpha": [0.3],
                                        "learning.epsilon.end": [0.2]}, algos=["centralized", "semi"])))
     for cell in cells:
@@ -194,7 +194,7 @@ def test_a_shared_learning_key_reaches_learners_that_inherit_it_not_those_that_o
         assert scenario.learning_for("centralized").gamma == scenario.learning_for("semi").gamma == 0.8
         assert scenario.learning_for("centralized").epsilon_end == 0.2
         assert scenario.learning_for("semi").alpha == 0.3
-        assert scenario.learning_for("centralized").alpha == 0.5  # its own choice stays
+        assert scenario.learning_for("centralized").alpha == 1.0  # its own choice stays
     gammas = [expand(parse_sweep(_sweep({"learning.gamma": [g]}, algos=["centralized"])))[0] for g in (0.8, 0.95)]
     assert gammas[0].id != gammas[1].id
     assert gammas[0].settings["scenario"]["learning"]["centralized"]["gamma"] == 0.8
