@@ -23,7 +23,7 @@ def test_train_writes_a_complete_run_directory(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "automaton trajectory (seed 0): q0 -c/A1-> q3 -b/A2-> q6 -a/A1-> qf" in printed
     assert "to optimality, first of 20 in a row: episodes " in printed and "(3/3 converged)" in printed
-    assert "epsilon linear: eps_k = 1 + (0.05 - 1) min(k / 4800, 1)" in printed
+    assert "epsilon linear: eps_k = 1 + (0 - 1) min(k / 200, 1)" in printed  # paper.toml's semi schedule
     assert {p.name for p in out.iterdir()} == FILES
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
