@@ -203,7 +203,7 @@ def test_policy_files_from_a_run_of_another_scenario_are_refused(run, tmp_path, 
     for name in ("policy.npz", "policy.json"):
         shutil.copyfile(other / name, run / name)
     with pytest.raises(PolicyError, match="trained on a scenario other than the run's scenario.json "
-                                          r"\(they differ in description, grid, name\)"):
+                                          r"\(they differ in description, grid, learning\)"):
         learners.load_policy(run)
     assert main(["verify", str(run), "--episodes", "10"]) == 2
     assert "the policy files come from another run" in capsys.readouterr().err
