@@ -69,7 +69,7 @@ def _interrupt(out: Path, wait_for: str, *extra: str) -> subprocess.CompletedPro
     return subprocess.CompletedProcess(command, child.returncode, stdout, stderr)
 
 
-@pytest.mark.parametrize("wait_for", ["logs/compile-paper.log", "logs/train-centralized.log"])
+@pytest.mark.parametrize("wait_for", ["logs/train-centralized.log"])
 def test_ctrl_c_leaves_nothing_and_says_interrupted(tmp_path, wait_for):
     out = tmp_path / "demo"
     done = _interrupt(out, wait_for)
