@@ -317,8 +317,8 @@ class RatioEstimate:
         """``2.10 [1.80, 2.50] (20/20 vs 19/20 converged)``, or ``not reached (...)``."""
         counts = (f"{self.converged[0]}/{self.seeds[0]} vs {self.converged[1]}/{self.seeds[1]} converged")
         if self.ratio is None or math.isinf(self.ratio) or self.ratio == 0:
-            side = "either" if self.ratio is None else ("numerator" if self.ratio else "denominator")
-            return f"not reached by the {side} ({counts})"
+            side = "either" if self.ratio is None else ("the numerator" if self.ratio else "the denominator")
+            return f"not reached by {side} ({counts})"
         return f"{self.ratio:.{digits}f} [{_bound(self.low, digits)}, {_bound(self.high, digits)}] ({counts})"
 
 

@@ -37,6 +37,8 @@ def test_never_converged_seeds_are_censored_not_dropped():
     assert median_ratio_interval([1.0], [None, None, 5.0]).ratio == 0.0
     both = median_ratio_interval([None], [None])
     assert both.ratio is None and (both.low, both.high) == (0.0, math.inf)
+    assert both.text() == "not reached by either (0/1 vs 0/1 converged)"
+    assert median_ratio_interval([1.0], [None]).text() == "not reached by the denominator (1/1 vs 0/1 converged)"
     with pytest.raises(ValueError, match="at least one seed"):
         median_ratio_interval([], [1.0])
 
