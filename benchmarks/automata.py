@@ -29,11 +29,9 @@ import argparse
 import json
 import re
 import shutil
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 # This file is called automata.py: keep its own folder off the path so that `import
@@ -42,6 +40,8 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent))
 
+from benchmarks.timing import median_time, spot_worker  # noqa: E402
+
 #: The paper's two formulas (5.18 / Fig. 4, Example 3 / Fig. 1), then a formula MONA and Spot
 #: count differently (it holds on the empty trace) and a sequencing task with an obstacle.
 PAPER = ["F a & F b & F c", "F p2 & (!p2 U p1)", "G a", "F(a & F(b & F c)) & G !d"]
@@ -49,35 +49,6 @@ PAPER = ["F a & F b & F c", "F p2 & (!p2 U p1)", "G a", "F(a & F(b & F c)) & G !
 
 def conjunction(k: int) -> str:
     return " & ".join(f"F a{i}" for i in range(1, k + 1))
-
-
-def median_time(call, repeats: int, budget: float = 5.0) -> tuple[float, object]:
-    """Median seconds of ``call()`` over up to ``repeats`` runs (fewer once past ``budget`` s)."""
-    times, result, spent = [], None, 0.0
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = call()
-        times.append(time.perf_counter() - start)
-        spent += times[-1]
-        if spent > budget:
-            break
-    return statistics.median(times), result
-
-
-# -- Spot's monolithic pipeline, in a worker process --------------------------------------
-
-
-def spot_worker(text: str, repeats: int) -> None:
-    """Run in a subprocess: time Spot's pipeline on Spot-syntax ``text``; print JSON."""
-    import spot
-
-    def pipeline():
-        aut = spot.translate(spot.from_ltlf(spot.formula(text), "alive"), "Buchi", "SBAcc", "Deterministic")
-        aut = spot.to_finite(aut, "alive")
-        return (aut if spot.is_complete(aut) else spot.complete(aut)).num_states()
-
-    seconds, states = median_time(pipeline, repeats)
-    print(json.dumps({"seconds": seconds, "states": states}))
 
 
 def spot_monolithic(text: str, repeats: int, cap: float) -> tuple[float | None, int | None]:

@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # a clone runs as is
+
+from benchmarks.timing import median_time, spot_worker  # noqa: E402
 
 FORMULAS = [
     "G((r1 | r2 | r3) -> X(g1 U (g2 & F g3))) & (!a1 U (a2 & g1)) & F(c1 & X(c2 & g1)) & G(d1 -> F(d2 & g1))"
@@ -42,32 +42,6 @@ FORMULAS = [
     "F(p1 & X(p2 U p3)) & (q1 U (q2 & X q3)) & G(s1 -> X s2) & F(t1 & F(t2 & F t3)) & G(u1 | u2) & F u3",
     " & ".join(f"F a{i}" for i in range(1, 13)),
 ]
-
-
-def median_time(call, repeats: int, budget: float = 30.0) -> tuple[float, object]:
-    """Median seconds of ``call()`` over up to ``repeats`` runs (fewer once past ``budget`` s)."""
-    times, result, spent = [], None, 0.0
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = call()
-        times.append(time.perf_counter() - start)
-        spent += times[-1]
-        if spent > budget:
-            break
-    return statistics.median(times), result
-
-
-def spot_worker(text: str, repeats: int) -> None:
-    """Run in a subprocess: time Spot's pipeline on Spot-syntax ``text``; print JSON."""
-    import spot
-
-    def pipeline():
-        aut = spot.translate(spot.from_ltlf(spot.formula(text), "alive"), "Buchi", "SBAcc", "Deterministic")
-        aut = spot.to_finite(aut, "alive")
-        return (aut if spot.is_complete(aut) else spot.complete(aut)).num_states()
-
-    seconds, states = median_time(pipeline, repeats)
-    print(json.dumps({"seconds": seconds, "states": states}))
 
 
 def spot_monolithic(text: str, repeats: int, cap: float) -> float | None:
@@ -97,7 +71,7 @@ def table(formulas: list[str], repeats: int, cap: float) -> list[str]:
     for text in formulas:
         times, results = [], []
         for method in ("monolithic", "compositional", "auto"):
-            seconds, fsa = median_time(lambda m=method, t=text: automata.translate(t, method=m), repeats)
+            seconds, fsa = median_time(lambda m=method, t=text: automata.translate(t, method=m), repeats, budget=30.0)
             times.append(seconds)
             results.append(fsa)
         if any(fsa != results[0] for fsa in results):
@@ -119,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--spot-worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.spot_worker is not None:
-        spot_worker(args.spot_worker, args.repeats)
+        spot_worker(args.spot_worker, args.repeats, budget=30.0)
         return 0
     print(f"Python {sys.version.split()[0]}; medians of up to {args.repeats} runs\n")
     print("\n".join(table(FORMULAS, args.repeats, args.spot_cap)))

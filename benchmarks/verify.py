@@ -37,7 +37,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import statistics
 import sys
 import tempfile
 import time
@@ -51,6 +50,7 @@ sys.path.insert(0, str(_HERE.parent))
 
 import numpy as np  # noqa: E402
 
+from benchmarks.timing import median_time  # noqa: E402
 from tests.grid_policies import ACTION_DELTAS, grid_model  # noqa: E402
 
 SPEC = "(!h U a) & (!h U b) & (!h U c)"
@@ -128,19 +128,6 @@ class Courier:
         return self.table[np.arange(cells.shape[1])[None, :], q[:, None], cells]
 
 
-def median_time(call, repeats: int, budget: float = 20.0):
-    """Median seconds of ``call()`` over up to ``repeats`` runs (fewer once past ``budget`` s)."""
-    times, result, spent = [], None, 0.0
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = call()
-        times.append(time.perf_counter() - start)
-        spent += times[-1]
-        if spent > budget:
-            break
-    return statistics.median(times), result
-
-
 def plain_scipy(matrix, target, horizon, initial):
     x = target.astype(np.float64)
     for _ in range(horizon):
@@ -168,13 +155,13 @@ def chain_row(n: int, repeats: int) -> str:
     model = scene(n)
     policy = Courier(model)
     horizon = model.horizon
-    t_build, chain = median_time(lambda: induced_chain(model, policy), repeats)
+    t_build, chain = median_time(lambda: induced_chain(model, policy), repeats, budget=20.0)
     matrix, target, initial = chain.matrix, chain.accepting, chain.initial
-    t_check, ours = median_time(lambda: bounded_reachability(matrix, target, horizon, initial=initial), repeats)
-    t_one, _ = median_time(lambda: _one_core(bounded_reachability, matrix, target, horizon, initial=initial), repeats)
-    t_plain, plain = median_time(lambda: plain_scipy(matrix, target, horizon, initial), repeats)
-    t_sbuild, dtmc = median_time(lambda: storm.build_dtmc(matrix, target, initial), repeats)
-    t_scheck, theirs = median_time(lambda: storm.check_bounded(dtmc, horizon), repeats)
+    t_check, ours = median_time(lambda: bounded_reachability(matrix, target, horizon, initial=initial), repeats, budget=20.0)
+    t_one, _ = median_time(lambda: _one_core(bounded_reachability, matrix, target, horizon, initial=initial), repeats, budget=20.0)
+    t_plain, plain = median_time(lambda: plain_scipy(matrix, target, horizon, initial), repeats, budget=20.0)
+    t_sbuild, dtmc = median_time(lambda: storm.build_dtmc(matrix, target, initial), repeats, budget=20.0)
+    t_scheck, theirs = median_time(lambda: storm.check_bounded(dtmc, horizon), repeats, budget=20.0)
     values = (ours.probability, plain, theirs)
     diff = max(values) - min(values)
     flag = "" if diff <= 1e-9 else "  VALUES DIFFER"
@@ -227,7 +214,7 @@ def _rollout_rows(episodes: int, run_dir: str) -> None:
         def call(model=run.model, policy=policy, label=label):
             return verify_policy(model, policy, np.random.default_rng(1), Settings(episodes=episodes), label=label)
 
-        seconds, verdict = median_time(call, 3)
+        seconds, verdict = median_time(call, 3, budget=20.0)
         moves = "-" if verdict.mean_first_accept is None else f"{verdict.mean_first_accept:.2f}"
         print(f"| {scenario} | {seconds:.3f} | {verdict.episodes / seconds:,.0f} | {moves} | "
               f"{verdict.satisfied:,} | {verdict.disagreements} |")
