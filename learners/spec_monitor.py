@@ -34,6 +34,7 @@ import numpy as np
 from tlkit.errors import InvalidAutomatonError, LabellingError
 from tlkit.formula import And, Const, Formula, Iff, Implies, Not, Or, Predicate, Prop
 from tlkit.parser import parse
+from tlkit.trace import signal_number
 
 if TYPE_CHECKING:
     from automata.fsa import FSA
@@ -279,16 +280,7 @@ class SpecMonitor:
             if type(value) is float and math.isfinite(value):  # the common case, kept cheap
                 out[name] = value
                 continue
-            if isinstance(value, bool | np.bool_):
-                raise LabellingError(f"{who} gave signal {name!r} as a bool ({value}); give a number, "
-                                     "e.g. 1.0 where it holds and -1.0 where not")
-            if not isinstance(value, Real | np.floating | np.integer) or np.ndim(value) != 0:  # type: ignore[arg-type]  # np.ndim takes any number
-                raise LabellingError(f"{who} gave signal {name!r} as {type(value).__name__} {value!r}; "
-                                     "expected a real number")
-            value = float(value)
-            if not math.isfinite(value):
-                raise LabellingError(f"{who} gave signal {name!r} as {value}; expected a finite number")
-            out[name] = value
+            out[name] = signal_number(who, name, value)
         return out
 
     # -- the automaton and its rewards ----------------------------------------------------

@@ -11,17 +11,19 @@ import csv
 import functools
 import io
 import json
+import math
 import zipfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from numbers import Real
 from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
 
-from tlkit.errors import TraceError
+from tlkit.errors import LabellingError, TraceError
 
-__all__ = ["Signals", "as_signals", "load_trace"]
+__all__ = ["Signals", "as_signals", "load_trace", "signal_number", "short_repr"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -226,3 +228,27 @@ def _load_csv(path: Path, text: str) -> dict[str, np.ndarray]:
             except ValueError as error:
                 raise TraceError(f"{str(path)!r} line {line_number}: {cell.strip()!r} is not a number") from error
     return {name: np.asarray(column) for name, column in zip(header, columns, strict=True)}
+
+
+def signal_number(who: str, name: str, value: object) -> float:
+    """One signal of a labelling output as a finite float.
+
+    Raises:
+        LabellingError: a bool, something that is not one real number, or a value that is not finite.
+    """
+    if isinstance(value, bool | np.bool_):
+        raise LabellingError(f"{who} gave signal {name!r} as a bool ({value}); give a number, "
+                             "e.g. 1.0 where it holds and -1.0 where not")
+    if not isinstance(value, Real | np.floating | np.integer) or np.ndim(value) != 0:  # type: ignore[arg-type]  # np.ndim takes any number
+        raise LabellingError(f"{who} gave signal {name!r} as {type(value).__name__} {short_repr(value)}; "
+                             "expected a real number")
+    number = float(value)
+    if not math.isfinite(number):
+        raise LabellingError(f"{who} gave signal {name!r} as {number}; expected a finite number")
+    return number
+
+
+def short_repr(value: object) -> str:
+    """``repr(value)``, cut to 40 characters for a message."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."

@@ -29,16 +29,15 @@ A labelling turns one step into the robustness of each of the automaton's propos
 from __future__ import annotations
 
 import json
-import math
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from numbers import Real
 from typing import Any
 
 import numpy as np
 
 from tlkit.errors import EnvError, ImportTargetError, LabellingError, SpaceError
+from tlkit.trace import short_repr, signal_number
 
 __all__ = ["EnvSource", "Stepper", "Labelling", "TableLabelling", "FunctionLabelling", "parse_env_arg",
            "env_source", "stepper", "labelling_of"]
@@ -277,28 +276,14 @@ class FunctionLabelling(Labelling):
         """
         if not isinstance(output, Mapping):
             raise LabellingError(f"the labelling must return a mapping signal -> number, found "
-                                 f"{type(output).__name__} {_short(output)}")
+                                 f"{type(output).__name__} {short_repr(output)}")
         out = []
         for name in self.signals:
             if name not in output:
                 given = ", ".join(sorted(map(str, output))) or "none"
                 raise LabellingError(f"the labelling gave no signal {name!r}, which the spec reads (given: {given})")
-            value = output[name]
-            if isinstance(value, bool | np.bool_):
-                raise LabellingError(f"the labelling gave signal {name!r} as a bool ({value}); give a number, "
-                                     "e.g. 1.0 where it holds and -1.0 where not")
-            if not isinstance(value, Real | np.floating | np.integer) or np.ndim(value) != 0:  # type: ignore[arg-type]  # np.ndim takes any number
-                raise LabellingError(f"the labelling gave signal {name!r} as {type(value).__name__} {_short(value)}; "
-                                     "expected a real number")
-            if not math.isfinite(float(value)):
-                raise LabellingError(f"the labelling gave signal {name!r} as {float(value)}; expected a finite number")
-            out.append(float(value))
+            out.append(signal_number("the labelling", name, output[name]))
         return out
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def labelling_of(value: Any, fsa: Any, step: Stepper) -> Labelling:
