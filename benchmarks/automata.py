@@ -41,6 +41,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent))
 
 from benchmarks.timing import median_time, spot_worker  # noqa: E402
+from tests.test_automata_scale import chain  # noqa: E402  (the same n-state chain the scale tests read)
 
 #: The paper's two formulas (5.18 / Fig. 4, Example 3 / Fig. 1), then a formula MONA and Spot
 #: count differently (it holds on the empty trace) and a sequencing task with an obstacle.
@@ -129,21 +130,6 @@ def rendering_table(repeats: int) -> list[str]:
             f"{seconds * 1e3:,.0f} ms |"
         )
     return rows
-
-
-def chain(n: int):
-    """``n`` states over one proposition: ``a`` moves on, ``!a`` stays; the last state accepts."""
-    import numpy as np
-
-    from automata.delta import DenseDelta
-    from automata.fsa import FSA, State
-
-    table = np.empty((n, 2), dtype=np.int64)
-    table[:, 0] = np.arange(n)
-    table[:, 1] = np.minimum(np.arange(n) + 1, n - 1)
-    table.setflags(write=False)
-    states = tuple(State(i, f"q{i}" if i < n - 1 else "qf", i == 0, i == n - 1, False) for i in range(n))
-    return FSA(None, None, {"a": "a"}, states, None, None, frozenset({n - 1}), DenseDelta(table))
 
 
 def files_table(repeats: int) -> list[str]:
