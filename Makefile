@@ -1,26 +1,33 @@
-# Two commands from a fresh clone: `make test` and `make demo`. Both set up .venv first
-# (idempotent: the install re-runs only when pyproject.toml changes) and make sure
-# Graphviz's `dot` is on the PATH.
+# Two commands from a fresh clone: `make test` and `make demo`. Both set up .venv first from
+# the lock (idempotent: the install re-runs only when requirements/lock.txt or pyproject.toml
+# changes) and make sure Graphviz's `dot` is on the PATH.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-DEV    := $(VENV)/.dev-installed
 
-.PHONY: setup test demo study bench figures lint typecheck graphviz mona clean
+.PHONY: setup lock test demo study bench figures lint typecheck graphviz mona clean
 
 setup: $(STAMP) graphviz
 
-$(STAMP): pyproject.toml
+# Every package comes from requirements/lock.txt (exact versions and hashes), so a fresh clone
+# installs the same tree whatever the registries publish later; tlkit itself is installed
+# editable on top, with no dependency resolution of its own. `make lock` refreshes the lock.
+$(STAMP): requirements/lock.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet --require-hashes --no-deps -r requirements/lock.txt
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(PY) -m pip check
 	@touch $(STAMP)
 
-# ruff and mypy, pinned in the `dev` extra; re-installed when the main install is.
-$(DEV): $(STAMP)
-	$(PY) -m pip install --quiet -e '.[test,dev]'
-	@touch $(DEV)
+# Re-resolve every dependency (all extras, Python 3.11) to today's newest releases that
+# pyproject.toml's ranges admit, with hashes. Run on purpose, then commit the lock with the
+# test run that passed on it. uv resolves in seconds and writes pip's format, so installing
+# needs only pip.
+lock:
+	$(PYTHON) -m pip install --quiet uv==0.13.15
+	$(PYTHON) -m uv pip compile pyproject.toml requirements/build.in --all-extras \
+	  --python-version 3.11 --generate-hashes --no-header -o requirements/lock.txt
 
 graphviz:
 	@command -v dot >/dev/null 2>&1 || { \
@@ -39,8 +46,9 @@ mona:
 	    echo "MONA is missing: run 'sudo apt-get install -y mona'" >&2; exit 1; \
 	  fi; }
 
+# Both cores (pytest-xdist); `-n 0` in PYTEST_ARGS runs in one process.
 test: setup
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto $(PYTEST_ARGS)
 
 # tlkit demo refuses an existing non-empty folder; make demo replaces its own output whole.
 demo: setup
@@ -52,18 +60,17 @@ study: setup
 	$(VENV)/bin/tlkit sweep learners/studies/ablation.toml -o tlkit-study
 
 bench: setup mona
-	$(PY) -m pip install --quiet -e '.[test,bench]'
 	$(PY) benchmarks/robustness.py
 	$(PY) benchmarks/automata.py
 	$(PY) benchmarks/learners.py
 	$(PY) benchmarks/verify.py
 	$(PY) benchmarks/sweep.py
 
-lint: setup $(DEV)
+lint: setup
 	$(VENV)/bin/ruff check .
 
 # mypy on the four packages (configured in pyproject.toml's [tool.mypy]).
-typecheck: setup $(DEV)
+typecheck: setup
 	$(PY) -m mypy
 
 figures: setup
