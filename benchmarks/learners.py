@@ -47,16 +47,16 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import learners  # noqa: E402
-from learners.alignment import alignment_for  # noqa: E402
-from learners.analysis import (  # noqa: E402
+from learners.analysis.alignment import alignment_for  # noqa: E402
+from learners.analysis.measures import (  # noqa: E402
     assignment_makespan,
     censored_summary,
     median_ratio_interval,
     optimal_makespan,
     run_metrics,
 )
-from learners.settings import RewardSettings  # noqa: E402
-from learners.training import format_bytes  # noqa: E402
+from learners.model.settings import RewardSettings  # noqa: E402
+from learners.qlearning.training import format_bytes  # noqa: E402
 from tlkit.errors import BudgetExceededError  # noqa: E402
 
 LEARNERS = {"centralized": learners.CentralizedQ, "semi": learners.SemiDecentralizedQ}
@@ -277,7 +277,7 @@ def scaling(quick: bool) -> None:
 #: Measured in a child process with only the public API both trees share.
 _KERNEL_RATES = """
 import json, statistics, learners
-from learners.scenario import load_scenario
+from learners.model.scenario import load_scenario
 product = learners.Product(learners.GridGame(load_scenario("paper")))
 classes = {"centralized": learners.CentralizedQ, "semi": learners.SemiDecentralizedQ}
 for cls in classes.values():

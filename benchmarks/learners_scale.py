@@ -40,7 +40,7 @@ def scenario_data(size: int) -> dict:
 
 def measure(size: int, seeds: int, episodes: int) -> dict:
     import learners
-    from learners.scenario import parse_scenario
+    from learners.model.scenario import parse_scenario
 
     out: dict = {"size": size}
     if size == 0:  # the interpreter with every import, no grid
@@ -75,7 +75,7 @@ def main() -> int:
     if args.one is not None:
         print(json.dumps(measure(args.one, args.seeds, args.episodes)))
         return 0
-    from learners.training import format_bytes
+    from learners.qlearning.training import format_bytes
 
     rows = []
     for size in [0] + args.sizes:

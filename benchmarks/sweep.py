@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from learners.sweep import DaskBackend, LocalBackend, parse_sweep, run_sweep  # noqa: E402
+from learners.runs.sweep import DaskBackend, LocalBackend, parse_sweep, run_sweep  # noqa: E402
 
 
 def _sweep(episodes: int, seeds: int, alphas=(0.1, 0.2, 0.3, 0.5)):

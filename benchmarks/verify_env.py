@@ -21,7 +21,7 @@ sys.path[:0] = [str(_HERE.parent), str(_HERE.parent / "examples")]
 import lake  # noqa: E402
 import spread  # noqa: E402
 
-from verify.blackbox import verify_env  # noqa: E402
+from verify.env.blackbox import verify_env  # noqa: E402
 
 
 def _bare_gym(make, policy, episodes, horizon):

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import automata
 import learners
-from learners import figures
-from learners.analysis import automaton_trajectory, greedy_rollout
+from learners.analysis import figures
+from learners.analysis.measures import automaton_trajectory, greedy_rollout
 
 HERE = Path(__file__).resolve().parent
 

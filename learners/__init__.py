@@ -10,7 +10,7 @@ Example:
 
 from __future__ import annotations
 
-from learners.analysis import (
+from learners.analysis.measures import (
     Rollout,
     automaton_trajectory,
     greedy_rollout,
@@ -18,9 +18,16 @@ from learners.analysis import (
     run_metrics,
     stable_from,
 )
-from learners.centralized import CentralizedQ
-from learners.env import GridEnv
-from learners.envlearning import (
+from learners.envs.grid_env import GridEnv
+from learners.envs.spaces import SpaceIndex, space_index
+from learners.envs.spec_env import SpecEnv
+from learners.envs.spec_parallel import SpecParallelEnv
+from learners.model.grid import ACTIONS, GridGame
+from learners.model.policy import Policy, load_policy, save_policy
+from learners.model.scenario import Agent, Scenario, builtin_names, load_scenario, parse_scenario
+from learners.model.settings import Hyperparameters, RewardSettings
+from learners.qlearning.centralized import CentralizedQ
+from learners.qlearning.on_env import (
     EnvTrainingResult,
     Evaluation,
     TablePolicy,
@@ -29,17 +36,10 @@ from learners.envlearning import (
     train_q,
     train_semi,
 )
-from learners.grid import ACTIONS, GridGame
-from learners.indexing import SpaceIndex, space_index
-from learners.policy import Policy, load_policy, save_policy
-from learners.product import Product, ProductStep
-from learners.scenario import Agent, Scenario, builtin_names, load_scenario, parse_scenario
-from learners.semi import SemiDecentralizedQ
-from learners.settings import Hyperparameters, RewardSettings
-from learners.spec_env import SpecEnv
-from learners.spec_monitor import SpecMonitor
-from learners.spec_parallel import SpecParallelEnv
-from learners.training import TrainingResult
+from learners.qlearning.semi import SemiDecentralizedQ
+from learners.qlearning.training import TrainingResult
+from learners.spec.monitor import SpecMonitor
+from learners.spec.product import Product, ProductStep
 
 __all__ = [
     "Scenario", "Agent", "RewardSettings", "Hyperparameters", "load_scenario", "parse_scenario", "builtin_names",
@@ -56,7 +56,7 @@ __all__ = [
 
 def __getattr__(name: str):
     if name == "train_run":  # the run-directory writer pulls in matplotlib; load it on first use
-        from learners.run import train_run
+        from learners.runs.rundir import train_run
 
         return train_run
     raise AttributeError(f"module 'learners' has no attribute {name!r}")

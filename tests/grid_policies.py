@@ -1,7 +1,7 @@
 """Grid teams and hand-written policies for verify's tests (actions as in learners: up, down, left, right).
 
 ``grid_team`` is the paper's grid world (Fig. 3a, Problem 5) written as a
-:class:`learners.team.Team` straight from its deterministic moves, sparsely: the chosen
+:class:`learners.model.team.Team` straight from its deterministic moves, sparsely: the chosen
 move happens with probability ``1 - slip``, one of the four drawn uniformly with
 probability ``slip``; a move off the grid or onto an obstacle stays put. A proposition
 holds where a capable agent stands on one of its sites; its robustness is
@@ -14,7 +14,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from learners.team import AgentMDP, Team
+from learners.model.team import AgentMDP, Team
 from verify.model import TeamModel
 
 ACTIONS = ("up", "down", "left", "right")
@@ -68,7 +68,7 @@ def grid_team(width: int, height: int, start: Iterable[int], sites: Mapping[str,
 
 
 def grid_model(width, height, start, sites, capable, *, fsa, spec, horizon, slip=0.0, obstacles=()) -> TeamModel:
-    from learners.grid import GridLayout
+    from learners.model.grid import GridLayout
 
     team = grid_team(width, height, start, sites, capable, slip=slip, obstacles=obstacles)
     layout = GridLayout(width, height, {"o": tuple(obstacles)} if obstacles else {},

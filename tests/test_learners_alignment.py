@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from learners import GridGame, Product, load_scenario, parse_scenario
-from learners.alignment import Alignment, CentralizedModel, alignment_for, check_alignment
-from learners.analysis import optimal_makespan
-from learners.settings import RewardSettings
+from learners.analysis.alignment import Alignment, CentralizedModel, alignment_for, check_alignment
+from learners.analysis.measures import optimal_makespan
+from learners.model.settings import RewardSettings
 from tlkit.cli import main
 
 
@@ -118,7 +118,7 @@ def test_train_reward_option_is_a_whole_design(tmp_path):
 
 
 def _lake():
-    from learners.game import make_game
+    from learners.model.game import make_game
 
     return Product(make_game(load_scenario("frozenlake-two")))
 
@@ -159,9 +159,9 @@ def test_a_shortfall_beyond_the_tolerance_is_misaligned():
 @pytest.mark.parametrize("algo", ["semi", "centralized"])
 def test_greedy_satisfaction_matches_verify_on_the_induced_chain(algo):
     from learners import CentralizedQ, SemiDecentralizedQ
-    from learners.alignment import greedy_satisfaction
-    from learners.game import make_game
-    from learners.policy import Policy
+    from learners.analysis.alignment import greedy_satisfaction
+    from learners.model.game import make_game
+    from learners.model.policy import Policy
     from verify.chain import induced_chain
     from verify.reach import bounded_reachability
     from verify.sources import scenario_model
@@ -181,14 +181,14 @@ def test_greedy_satisfaction_matches_verify_on_the_induced_chain(algo):
 
 
 def test_greedy_satisfaction_is_none_without_slip():
-    from learners.alignment import greedy_satisfaction
+    from learners.analysis.alignment import greedy_satisfaction
 
     assert greedy_satisfaction(_product("paper", "sparse"), []) is None
 
 
 def test_a_run_with_slip_records_and_prints_each_greedy_policys_exact_satisfaction(tmp_path, capsys):
-    from learners.alignment import greedy_satisfaction
-    from learners.policy import load_policy
+    from learners.analysis.alignment import greedy_satisfaction
+    from learners.model.policy import load_policy
 
     out = tmp_path / "lake"
     assert main(["train", "frozenlake-two", "--algo", "centralized", "--seeds", "2", "--episodes", "300",

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import learners
-from learners.semi import SemiDecentralizedQ
+from learners.qlearning.semi import SemiDecentralizedQ
 from tlkit.cli import main
 
 SUMMARY_KEYS = {"algo", "scenario", "table_entries", "optimal_makespan", "seeds", "greedy_makespan",

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from learners import CentralizedQ, GridGame, Product, SemiDecentralizedQ, load_scenario
-from learners.rewards import global_reward
-from learners.settings import RewardSettings
+from learners.model.settings import RewardSettings
+from learners.spec.rewards import global_reward
 
 ALPHA = 0.5
 

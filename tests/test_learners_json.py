@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 import automata
 import learners
-import learners.run
+import learners.runs.rundir
 from learners import load_scenario
-from learners.strictjson import dumps, finite_or_null
+from learners.runs.strictjson import dumps, finite_or_null
 
 
 def _strict(text: str):
@@ -44,12 +44,12 @@ def test_an_fsa_file_is_strict_json(tmp_path):
 
 
 def test_a_non_finite_summary_value_is_written_as_null(tmp_path, monkeypatch):
-    real = learners.run.summarize
+    real = learners.runs.rundir.summarize
 
     def with_overflow(*args, **kwargs):  # values as a saturated robustness or an empty median would give
         return {**real(*args, **kwargs), "robustness": math.inf, "median": math.nan, "low": -math.inf}
 
-    monkeypatch.setattr(learners.run, "summarize", with_overflow)
+    monkeypatch.setattr(learners.runs.rundir, "summarize", with_overflow)
     out = tmp_path / "run"
     summary = learners.train_run(load_scenario("paper"), "semi", out, seeds=[0], episodes=5)
     written = _strict((out / "summary.json").read_text(encoding="utf-8"))

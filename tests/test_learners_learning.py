@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import learners
-from learners import kernels
-from learners.analysis import automaton_trajectory, greedy_rollout, optimal_makespan, run_metrics
-from learners.scenario import load_scenario, parse_scenario
+from learners.analysis.measures import automaton_trajectory, greedy_rollout, optimal_makespan, run_metrics
+from learners.model.scenario import load_scenario, parse_scenario
+from learners.qlearning import kernels
 from tlkit.errors import BudgetExceededError, PolicyError, ScenarioError, ShapeError
 
 MASK = (1 << 64) - 1
@@ -118,8 +118,8 @@ def test_same_seed_same_tables_whatever_else_runs_beside_it():
 
 def test_chunking_does_not_change_a_run():
     learner = learners.SemiDecentralizedQ(learners.GridGame(load_scenario("paper-slip")))
-    state_a = learners.training._RunState(learner, learner.initial_tables([4]), (4,), 30)
-    state_b = learners.training._RunState(learner, learner.initial_tables([4]), (4,), 30)
+    state_a = learners.qlearning.training._RunState(learner, learner.initial_tables([4]), (4,), 30)
+    state_b = learners.qlearning.training._RunState(learner, learner.initial_tables([4]), (4,), 30)
     hp = learner.hyperparameters
     args = (state_a.model, hp.alpha, hp.gamma)
     kernels.semi_chunk(state_a.tables, state_a.rng, state_a.eps, 0, 30, *args, state_a.rewards, state_a.steps,

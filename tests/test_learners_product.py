@@ -9,8 +9,8 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 import learners
 import tlkit
-from learners.guard import compile_guards, evaluate
-from learners.scenario import load_scenario, parse_scenario
+from learners.model.scenario import load_scenario, parse_scenario
+from learners.spec.guard_robustness import compile_guards, evaluate
 from tlkit.errors import ShapeError
 
 PAPER = load_scenario("paper")

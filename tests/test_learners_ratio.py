@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from learners.analysis import censored_median, first_run_of, median_ratio_interval, stable_from
+from learners.analysis.measures import censored_median, first_run_of, median_ratio_interval, stable_from
 
 
 def test_median_ratio_interval_brackets_the_ratio_and_is_seeded():
@@ -79,6 +79,6 @@ def test_first_run_of_matches_its_definition(row, k):
 
 @given(st.lists(st.integers(1, 1000), min_size=1, max_size=15))
 def test_censored_quantiles_match_numpy_without_censoring(values):
-    from learners.analysis import censored_quantiles
+    from learners.analysis.measures import censored_quantiles
 
     np.testing.assert_allclose(censored_quantiles(values), np.percentile(values, [25, 50, 75]))

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from learners import GridGame, Product, load_scenario
-from learners.rewards import automaton_levels, global_reward, potential, transition_table
-from learners.settings import RewardSettings
+from learners.model.settings import RewardSettings
+from learners.spec.rewards import automaton_levels, global_reward, potential, transition_table
 
 A, B, C = 3, 17, 0      # site cells (row * 5 + col)
 FAR = 12                # (2, 2): no site

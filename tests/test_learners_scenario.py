@@ -5,7 +5,7 @@ import copy
 import pytest
 
 import learners
-from learners.scenario import load_scenario, parse_scenario
+from learners.model.scenario import load_scenario, parse_scenario
 from tlkit.errors import ScenarioError
 
 PAPER = load_scenario("paper").to_dict()

@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from learners.scenario import load_scenario, parse_scenario
-from learners.settings import Hyperparameters, RewardSettings
+from learners.model.scenario import load_scenario, parse_scenario
+from learners.model.settings import Hyperparameters, RewardSettings
 from tlkit.errors import ScenarioError
 
 PAPER = tomllib.loads((resources.files("learners") / "scenarios" / "paper.toml").read_text())

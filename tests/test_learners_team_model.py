@@ -12,10 +12,10 @@ from numpy.testing import assert_allclose, assert_array_equal
 from pettingzoo.test import parallel_api_test
 
 import learners
-from learners.game import TeamGame, make_game
-from learners.grid import ACTION_DELTAS, GridLayout, grid_model_bytes, grid_team
-from learners.scenario import load_scenario, parse_scenario
-from learners.team import AgentMDP, Team
+from learners.model.game import TeamGame, make_game
+from learners.model.grid import ACTION_DELTAS, GridLayout, grid_model_bytes, grid_team
+from learners.model.scenario import load_scenario, parse_scenario
+from learners.model.team import AgentMDP, Team
 from tests.test_learners_learning import LEARNERS, reference
 from tlkit.cli import main
 from tlkit.errors import BudgetExceededError, ScenarioError
@@ -237,7 +237,7 @@ def test_env_scenario_errors_name_the_key(case):
 
 
 def test_rollout_figure_follows_the_layout():
-    from learners import figures
+    from learners.analysis import figures
 
     states = np.array([[0, 0], [4, 1], [8, 2]])
     grid = learners.GridGame(load_scenario("paper")).team.layout

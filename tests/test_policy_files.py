@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import learners
 from learners import load_scenario
-from learners.policy import tables_digest
+from learners.model.policy import tables_digest
 from tlkit.cli import main
 from tlkit.errors import PolicyError
 

@@ -18,7 +18,7 @@ import distributed
 import numpy as np
 import pytest
 
-from learners.sweep import expand, load_sweep
+from learners.runs.sweep import expand, load_sweep
 from tests.test_sweep_local import ROOT, assert_only_complete_cells, rows, sweep_file, tables, tlkit
 
 _TIMING = ("train_seconds",)

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from learners.sweep import expand, load_sweep, parse_sweep
-from learners.sweep.schedule import plan_tasks
+from learners.runs.sweep import expand, load_sweep, parse_sweep
+from learners.runs.sweep.schedule import plan_tasks
 from tlkit.errors import SweepError
 
 
@@ -170,7 +170,7 @@ def test_cells_do_not_depend_on_the_order_of_the_file(alphas, modes, swap):
 @given(st.lists(st.integers(0, 50), min_size=1, max_size=12, unique=True), st.integers(1, 8),
        st.one_of(st.none(), st.integers(1, 5)), st.integers(1, 4))
 def test_seed_groups_cover_each_seed_once_in_order(seeds, workers, per_task, n_cells):
-    from learners.sweep.cells import Cell
+    from learners.runs.sweep.cells import Cell
 
     cells = [Cell(f"c{k}", "paper", "semi", (), json.dumps({"scenario": {"seeds": seeds}})) for k in range(n_cells)]
     plan = plan_tasks(cells, workers, per_task)

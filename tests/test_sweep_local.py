@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from learners.grid import GridGame
-from learners.run import LEARNERS
-from learners.sweep import expand, load_sweep
+from learners.model.grid import GridGame
+from learners.runs.rundir import LEARNERS
+from learners.runs.sweep import expand, load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = """[sweep]

@@ -11,10 +11,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from learners import GridGame, Product, SemiDecentralizedQ, load_scenario
-from learners.analysis import median_ratio_interval
-from learners.sweep import expand, parse_sweep
-from learners.sweep.results import cell_row, censored_quantiles, convergence_keys, ratios, write_csv
-from learners.sweep.tasks import merge, train_seeds
+from learners.analysis.measures import median_ratio_interval
+from learners.runs.sweep import expand, parse_sweep
+from learners.runs.sweep.results import cell_row, censored_quantiles, convergence_keys, ratios, write_csv
+from learners.runs.sweep.tasks import merge, train_seeds
 
 
 def _summary(**extra):
@@ -120,7 +120,7 @@ def test_a_worker_of_another_tlkit_version_refuses_the_cell():
     import dataclasses
     import json
 
-    from learners.sweep.tasks import finish_cell
+    from learners.runs.sweep.tasks import finish_cell
     from tlkit.errors import ClusterError
 
     cell = expand(parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": 1, "episodes": 5}}))[0]
@@ -135,7 +135,7 @@ def test_a_worker_of_another_tlkit_version_refuses_the_cell():
 def test_ratio_values_are_read_from_a_tuple_or_named_fields_and_infinity_is_no_bound():
     from dataclasses import dataclass
 
-    from learners.sweep.results import _interval
+    from learners.runs.sweep.results import _interval
 
     @dataclass(frozen=True)
     class Estimate:  # the shape of a ratio with named fields (ratio, low, high)

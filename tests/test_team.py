@@ -1,4 +1,4 @@
-"""The team model (learners.team) and labels tables (learners.labelling): every rule by example, every error path."""
+"""The team model (learners.model.team) and labels tables (learners.model.labelling): every rule by example, every error path."""
 
 import math
 
@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from learners.labelling import LabelTable, load_labels, parse_labels
-from learners.team import AgentMDP, Team, transition_bytes
+from learners.model.labelling import LabelTable, load_labels, parse_labels
+from learners.model.team import AgentMDP, Team, transition_bytes
 from tlkit.errors import BudgetExceededError, ScenarioError, ShapeError
 
 

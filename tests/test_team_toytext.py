@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from learners.labelling import load_labels, parse_labels
-from learners.toytext import agent_from_env, has_model, make_env, team_from_env
+from learners.model.labelling import load_labels, parse_labels
+from learners.model.toytext import agent_from_env, has_model, make_env, team_from_env
 from tlkit.errors import ScenarioError
 
 ENVS = [

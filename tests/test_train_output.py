@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import learners
-import learners.run
+import learners.runs.rundir
 from learners import GridGame, load_scenario
-from learners.semi import SemiDecentralizedQ
+from learners.qlearning.semi import SemiDecentralizedQ
 from tlkit.cli import main
 from tlkit.errors import BudgetExceededError, OutputExistsError
 
@@ -91,13 +91,13 @@ WRITERS = ["save_policy", "_write_history", "_write_curves", "summarize", "atomi
 
 @pytest.mark.parametrize("writer", WRITERS)
 def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch, capsys, writer):
-    real = getattr(learners.run, writer)
+    real = getattr(learners.runs.rundir, writer)
 
     def interrupted(*args, **kwargs):
         real(*args, **kwargs)  # the step does its work, then Ctrl-C arrives
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(learners.run, writer, interrupted)
+    monkeypatch.setattr(learners.runs.rundir, writer, interrupted)
     out = tmp_path / "run"
     assert main([*SMALL, "-o", str(out)]) == 130
     line = _one_line(capsys.readouterr().err)
@@ -109,13 +109,13 @@ def test_ctrl_c_while_forcing_keeps_the_old_directory(tmp_path, monkeypatch, cap
     out = tmp_path / "run"
     assert main([*SMALL, "-o", str(out)]) == 0
     old = {p.name: p.read_bytes() for p in out.iterdir()}
-    real = learners.run._write_curves
+    real = learners.runs.rundir._write_curves
 
     def interrupted(*args, **kwargs):
         real(*args, **kwargs)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(learners.run, "_write_curves", interrupted)
+    monkeypatch.setattr(learners.runs.rundir, "_write_curves", interrupted)
     assert main(["train", "paper", "--seeds", "3", "--episodes", "30", "--force", "-o", str(out)]) == 130
     assert _one_line(capsys.readouterr().err).endswith("nothing was written (the existing one is left as it was)")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == old
@@ -229,7 +229,7 @@ def test_sigint_at_any_moment_leaves_the_whole_directory_or_nothing(tmp_path, ma
 
 def test_an_error_caused_by_ctrl_c_is_reported_as_the_interruption(tmp_path, monkeypatch, capsys):
     # Ctrl-C inside a C extension's import surfaces as ImportError("initialization failed") chained to it
-    real = learners.run._write_curves
+    real = learners.runs.rundir._write_curves
 
     def interrupted_import(*args, **kwargs):
         real(*args, **kwargs)
@@ -238,7 +238,7 @@ def test_an_error_caused_by_ctrl_c_is_reported_as_the_interruption(tmp_path, mon
         except KeyboardInterrupt as interrupt:
             raise ImportError("initialization failed") from interrupt
 
-    monkeypatch.setattr(learners.run, "_write_curves", interrupted_import)
+    monkeypatch.setattr(learners.runs.rundir, "_write_curves", interrupted_import)
     out = tmp_path / "run"
     assert main([*SMALL, "-o", str(out)]) == 130
     assert _one_line(capsys.readouterr().err).endswith("nothing was written")
@@ -249,7 +249,7 @@ def test_an_unrelated_error_while_writing_is_not_an_interruption(tmp_path, monke
     def broken(*args, **kwargs):
         raise ImportError("a real import failure")
 
-    monkeypatch.setattr(learners.run, "_write_curves", broken)
+    monkeypatch.setattr(learners.runs.rundir, "_write_curves", broken)
     with pytest.raises(ImportError, match="a real import failure"):
         main([*SMALL, "-o", str(tmp_path / "run")])
     assert list(tmp_path.iterdir()) == []

@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import automata
 import verify
-from learners.team import AgentMDP, Team
+from learners.model.team import AgentMDP, Team
 from tests.grid_policies import DOWN, RIGHT, grid_agent, grid_model, grid_team
 from tests.strategies import formulas, traces
 from tlkit import parse, robustness, satisfies

@@ -10,11 +10,11 @@ from numpy.testing import assert_allclose
 
 from tlkit import parse, robustness
 from verify import storm
-from verify.blackbox import verify_env
 from verify.chain import induced_chain
-from verify.envexact import exact_setup
-from verify.envs import env_source, labelling_of, stepper
-from verify.userpolicy import as_policy, bind
+from verify.env.blackbox import verify_env
+from verify.env.environment import env_source, labelling_of, stepper
+from verify.env.exact import exact_setup
+from verify.env.policies import as_policy, bind
 
 LAKE = {"goal": [15], "hole": [5, 7, 11, 12]}
 LAKE8_HOLES = [19, 29, 35, 41, 42, 46, 49, 52, 54, 59]

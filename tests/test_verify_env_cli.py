@@ -10,7 +10,7 @@ import pytest
 from tlkit.cli import main
 from tlkit.errors import EnvError, ImportTargetError
 from tlkit.objects import load_object
-from verify.envs import parse_env_arg
+from verify.env.environment import parse_env_arg
 
 LAKE = "gymnasium:FrozenLake-v1"
 SPEC = "F goal & G !hole"

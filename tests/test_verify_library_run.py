@@ -152,11 +152,11 @@ def test_random_start_optimum_from_one_value_iteration(monkeypatch):
 def test_optimal_probabilities_of_several_starts_are_each_starts_optimum():
     import automata
     from tlkit import parse
-    from verify.blackbox import _source
-    from verify.envexact import exact_setup
-    from verify.envs import labelling_of, stepper
+    from verify.env.blackbox import _source
+    from verify.env.environment import labelling_of, stepper
+    from verify.env.exact import exact_setup
+    from verify.env.policies import as_policy, bind
     from verify.optimal import optimal_probabilities, optimal_probability
-    from verify.userpolicy import as_policy, bind
 
     fsa = automata.translate("F goal & G !hole")
     source = _source(_lake_with_three_starts(), None)

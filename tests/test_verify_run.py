@@ -219,7 +219,7 @@ def test_verify_reads_the_scenarios_team(name):
 
 def test_env_scenario_run_verified_exactly(tmp_path, capsys):
     # a run of a scenario whose team is read from Gymnasium's FrozenLake: verify builds the same
-    # team (learners.game.make_game), so --exact works, its value inside the interval, below the optimum
+    # team (learners.model.game.make_game), so --exact works, its value inside the interval, below the optimum
     folder = tmp_path / "lake"
     assert main(["train", "frozenlake-two", "--algo", "semi", "--seeds", "1", "--episodes", "200",
                  "-o", str(folder)]) == 0

@@ -7,9 +7,9 @@ import pytest
 import scipy.sparse as sp
 
 import automata
-from learners.labelling import parse_labels
-from learners.team import AgentMDP, Team
-from learners.toytext import make_env, team_from_env
+from learners.model.labelling import parse_labels
+from learners.model.team import AgentMDP, Team
+from learners.model.toytext import make_env, team_from_env
 from tests.grid_policies import dense
 from tlkit import parse
 from tlkit.errors import AutomatonTooLargeError, PolicyError

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 import automata
 from learners import SpecEnv, SpecMonitor
-from learners.rewards import automaton_levels
+from learners.spec.rewards import automaton_levels
 from tests.strategies import formulas, traces
 from tlkit import LabellingError, parse, robustness, satisfies
 from tlkit.formula import Prop
@@ -241,7 +241,7 @@ def test_bad_modes_are_refused():
         lake(rho_max=0)
 
 
-# -- reward designs (learners.rewards, the same vocabulary as [reward] mode) -----------------------
+# -- reward designs (learners.spec.rewards, the same vocabulary as [reward] mode) -----------------------
 def _both_sites_at_once(**kwargs):
     monitor = SpecMonitor.of("F a & F b", **kwargs)
     q0 = monitor.start([False, False])

@@ -13,8 +13,8 @@ from mpe2 import simple_spread_v4
 
 import learners
 from learners import GridEnv, Hyperparameters, SpecEnv, SpecParallelEnv
-from learners.envlearning import evaluate_policy, train_centralized, train_q, train_semi
-from learners.indexing import space_index
+from learners.envs.spaces import space_index
+from learners.qlearning.on_env import evaluate_policy, train_centralized, train_q, train_semi
 from tlkit import BudgetExceededError, SpaceError
 
 

@@ -9,12 +9,12 @@ PRISM and Storm, and reports — for tlkit's own policies and for any policy in 
 Gymnasium or PettingZoo environment (:func:`verify_env`). Names load on first use, so ``tlkit verify --help`` stays
 fast.
 
-A model is a team (:class:`learners.team.Team`: per-agent sparse MDPs and the robustness
+A model is a team (:class:`learners.model.team.Team`: per-agent sparse MDPs and the robustness
 of each proposition), a horizon, the automaton and the spec: :class:`TeamModel`.
 
 Example:
     >>> import numpy as np, automata, verify
-    >>> from learners.team import AgentMDP, Team
+    >>> from learners.model.team import AgentMDP, Team
     >>> from tlkit import parse
     >>> moves = np.array([[0, 0, 0, 1], [1, 1, 0, 2], [2, 2, 1, 2]])  # up, down, left, right on a 3-cell row
     >>> effect = np.eye(3)[moves]  # (cell, action, next cell)
@@ -53,7 +53,7 @@ __all__ = [
 _HOME = {
     "Policy": "verify.model", "Model": "verify.model", "Automaton": "verify.model", "TeamModel": "verify.model",
     "Settings": "verify.verifier", "verify_policy": "verify.verifier", "verify_traces": "verify.verifier",
-    "make_report": "verify.verifier", "verify_rollouts": "verify.verifier", "verify_env": "verify.blackbox",
+    "make_report": "verify.verifier", "verify_rollouts": "verify.verifier", "verify_env": "verify.env.blackbox",
     "verify_run": "verify.runs",
     "Verdict": "verify.results", "Report": "verify.results", "TraceRecord": "verify.results",
     "simulate": "verify.rollout", "Rollouts": "verify.rollout", "TraceChecks": "verify.checks",

@@ -96,7 +96,7 @@ def _square(x, y, color):
 def save_trace_figure(record: TraceRecord, layout, path: str | Path) -> Path:
     """Render ``record`` on a grid ``layout`` (``width``, ``height``, ``sites``, ``obstacles``) to PNG."""
     obstacles = getattr(layout, "obstacles", ())
-    if isinstance(obstacles, Mapping):  # name -> cells, as learners.grid.GridLayout holds them
+    if isinstance(obstacles, Mapping):  # name -> cells, as learners.model.grid.GridLayout holds them
         obstacles = [cell for cells in obstacles.values() for cell in cells]
     ax = draw_trace(record, int(layout.width), int(layout.height), sites=getattr(layout, "sites", None),
                     obstacles=obstacles)

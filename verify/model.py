@@ -1,12 +1,12 @@
 """What verify needs from a policy, an automaton and a multi-agent model.
 
 verify depends on these small structural protocols, not on learner internals, so that
-anything shaped like them can be checked: a :class:`learners.team.Team` from the grid maker
+anything shaped like them can be checked: a :class:`learners.model.team.Team` from the grid maker
 or from a Gymnasium environment's explicit model, a hand-written team in a test, or a user's
 own.
 
 Conventions (the product of paper Definition 6; the team's own conventions are those of
-:mod:`learners.team`):
+:mod:`learners.model.team`):
 
 * A model is a team, a horizon, an automaton and the spec: :class:`TeamModel`.
 * A *joint state* is ``states (n_agents,)``, one state index per agent; batches are
@@ -86,7 +86,7 @@ class Model(Protocol):
     """A multi-agent model with its specification, as rollouts and exact analysis need it.
 
     Attributes:
-        team: a :class:`learners.team.Team` (or anything with its ``agents`` — each with
+        team: a :class:`learners.model.team.Team` (or anything with its ``agents`` — each with
             ``n_states``, ``n_actions``, ``start`` and ``padded()`` — ``state_shape``,
             ``action_shape``, ``start``, ``propositions``, ``robustness`` and
             ``agent_bits()``), its propositions in ``fsa.proposition_names`` order.
@@ -209,7 +209,7 @@ def check_model(model: Any) -> None:
     """
     team = getattr(model, "team", None)
     if team is None or not hasattr(team, "agents") or not hasattr(team, "state_shape"):
-        raise ShapeError(f"a model needs a team (learners.team.Team), found {type(team).__name__}")
+        raise ShapeError(f"a model needs a team (learners.model.team.Team), found {type(team).__name__}")
     check_automaton(model.fsa)
     names = tuple(model.fsa.proposition_names)
     if tuple(team.propositions) != names:

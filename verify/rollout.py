@@ -2,7 +2,7 @@
 
 All episodes of a batch advance together: the only Python loop runs over time steps (up
 to the horizon), each step a handful of array operations over the whole batch (and one
-gather per agent). Agents move by the team's sampling rule (:mod:`learners.team`): one
+gather per agent). Agents move by the team's sampling rule (:mod:`learners.model.team`): one
 uniform ``u`` per agent and step, drawn as ``rng.random((B, n_agents))``, and the first
 successor whose cumulative probability exceeds ``u``. The automaton advances through its
 dense transition table on the valuation of each new joint state (:mod:`verify.model`

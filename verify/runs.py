@@ -55,7 +55,7 @@ def verify_run(path: str | Path, *, scenario: str | None = None, horizon: int | 
 
     Example (a short run of two seeds, trained here, verified exactly):
         >>> import tempfile, learners, verify
-        >>> from learners.run import train_run
+        >>> from learners.runs.rundir import train_run
         >>> folder = tempfile.mkdtemp() + "/run"
         >>> paper = learners.load_scenario("paper")
         >>> _ = train_run(paper, "centralized", folder, seeds=[0, 1], episodes=1500, interruptible=False)

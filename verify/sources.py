@@ -1,8 +1,8 @@
 """Where the policies and the model of ``tlkit verify RUNDIR|POLICY`` come from: the learners package.
 
 This is the only module of verify that imports learners, and it uses only the public
-names (``load_policy``, ``load_scenario``, ``learners.game.make_game`` and the team of
-:mod:`learners.team`); everything else in verify sees the :class:`~verify.model.Model`
+names (``load_policy``, ``load_scenario``, ``learners.model.game.make_game`` and the team of
+:mod:`learners.model.team`); everything else in verify sees the :class:`~verify.model.Model`
 and :class:`~verify.model.Policy` protocols. The model is a
 :class:`~verify.model.TeamModel` over the scenario's team.
 """
@@ -67,7 +67,7 @@ def scenario_model(scenario, horizon: int | None = None) -> TeamModel:
 
     The team's ``layout`` (a grid's geometry and sites) goes to the figures and reports.
     """
-    from learners.game import make_game
+    from learners.model.game import make_game
 
     _learners()
     game = make_game(scenario)

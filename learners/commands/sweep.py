@@ -36,10 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from learners.sweep.backends import DaskBackend, LocalBackend
-    from learners.sweep.console import CellProgress
-    from learners.sweep.study import run_sweep
-    from learners.sweep.sweepfile import VerifySettings, load_sweep
+    from learners.runs.sweep.backends import DaskBackend, LocalBackend
+    from learners.runs.sweep.console import CellProgress
+    from learners.runs.sweep.study import run_sweep
+    from learners.runs.sweep.sweepfile import VerifySettings, load_sweep
     from tlkit.errors import SweepError
 
     if args.cluster and args.workers:

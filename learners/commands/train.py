@@ -56,8 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from learners.run import train_run
-    from learners.scenario import load_scenario
+    from learners.model.scenario import load_scenario
+    from learners.runs.rundir import train_run
     from tlkit.progress import Progress
 
     scenario = load_scenario(args.scenario)
@@ -162,13 +162,13 @@ def _satisfaction(s: dict) -> list[str]:
 
 
 def _design(reward: dict) -> str:
-    from learners.settings import RewardSettings
+    from learners.model.settings import RewardSettings
 
     return RewardSettings(**reward).name()
 
 
 def _alignment(record: dict) -> str:
-    from learners.alignment import Alignment
+    from learners.analysis.alignment import Alignment
 
     return Alignment(**record).text()
 
@@ -185,7 +185,7 @@ def _warn(s: dict) -> None:
 
 def _convergence(s: dict) -> list[str]:
     """Episodes and env steps to satisfaction / optimality, stable rule and K-rule (medians, censored)."""
-    from learners.analysis import censored_median, censored_summary
+    from learners.analysis.measures import censored_median, censored_summary
 
     k, n = s["convergence_k"], len(s["seeds"])
     out = []

@@ -37,9 +37,9 @@ def labelling_from(text: str) -> Any:
 def execute(args: argparse.Namespace, settings) -> tuple[Any, list, list]:
     """Run the verification: ``(report, models, chains)`` as :func:`verify.commands._verify.execute` returns."""
     from tlkit.progress import Progress
-    from verify.blackbox import verify_env
-    from verify.envs import parse_env_arg
-    from verify.userpolicy import load_policy
+    from verify.env.blackbox import verify_env
+    from verify.env.environment import parse_env_arg
+    from verify.env.policies import load_policy
 
     env_args = dict(parse_env_arg(text) for text in args.env_arg or ())
     policy = load_policy(args.policy)

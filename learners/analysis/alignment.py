@@ -1,0 +1,360 @@
+"""Reward alignment: does maximizing the reward design's return solve the spec as fast as possible?
+
+For a model small enough, exact value iteration on the centralized product (joint cells x
+automaton states x joint actions, with the reward design, the slip and the discount gamma of the
+run) gives the optimal action values ``Q*``. The check then compares
+
+* the makespan (steps to acceptance, no slip) of the reward-optimal policies -- the fewest steps
+  any policy that takes only ``Q*``-maximizing actions needs -- with the optimal makespan (the
+  fewest steps of any policy, breadth-first over the same product);
+* with slip, the probability of acceptance within the step cap of the reward-optimal policy
+  (lowest-index maximizing joint action) with the largest probability any policy reaches.
+
+Without slip, a design is *misaligned* when no reward-optimal policy reaches the optimal makespan:
+then even a learner that finds the exact return-maximizing policy is not optimal for the spec.
+With slip, the spec's optimum is the largest satisfaction probability, and the makespan without
+slip can mislead (on slippery FrozenLake an agent that moves only as intended is not what the
+reward optimizes for): the design is misaligned when the reward-optimal policy's probability falls
+short of the largest by more than ``tolerance`` (default 0.01, absolute; discounting may trade a
+little probability for speed). Both makespans are reported either way. The check is
+about the global reward (eq. 3.10) that the centralized learner maximizes; the semi-decentralized
+agents' own rewards (4.14) mix in their local terms and are not covered. Episodes are treated as
+unbounded in the discounted return (the step cap only enters the satisfaction probability).
+
+The product is read through :class:`CentralizedModel`, a small adapter: per agent, its successor
+cells and their probabilities for each action, and a joint index with agent 0 most significant.
+
+Example:
+    >>> from learners import GridGame, Product, load_scenario
+    >>> from learners.model.settings import RewardSettings
+    >>> scenario = load_scenario("paper").with_changes(reward=RewardSettings("dense"))
+    >>> model = CentralizedModel.from_product(Product(GridGame(scenario)))
+    >>> check_alignment(model, gamma=0.95).text()
+    'misaligned: reward-optimal makespan 10, optimal 9 (dense reward, gamma 0.95)'
+    >>> check_alignment(model, gamma=0.8).aligned
+    True
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from learners.spec.rewards import potential, transition_table
+
+__all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "greedy_satisfaction",
+           "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE"]
+
+#: Largest joint cells x automaton states x joint actions x joint outcomes the check builds.
+DEFAULT_MAX_ENTRIES = 20_000_000
+#: With slip: the shortfall in satisfaction probability still counted as aligned.
+DEFAULT_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True)
+class CentralizedModel:
+    """The centralized product as arrays (joint index: agent 0 most significant).
+
+    Attributes:
+        successors: per agent ``i``, ``(C_i, A_i, K_i)`` int: the cells an action may lead to.
+        probabilities: per agent, ``(C_i, A_i, K_i)``: their probabilities (rows sum to 1).
+        intended: per agent, ``(C_i, A_i)``: the cell the action leads to without slip.
+        next_q: ``(n_q, J)`` automaton state after entering joint cell ``j`` from state ``q``.
+        reward_cells: ``(n_q, J)`` the part of the global reward of entering joint cell ``j`` from ``q``
+            that depends on the cells (dense: the guard's robustness; else 0).
+        reward_states: ``(n_q, n_q)`` the part that depends on ``(q, q')`` only, shaping excluded.
+        potential: ``(n_q,)`` the shaping potential ``Phi``, or None (:mod:`learners.spec.rewards`).
+        terminal, accepting: ``(n_q,)`` bool.
+        start: joint index of the start cells; ``q_start``: the automaton state there.
+        horizon: the step cap; ``mode``: the reward design's name (for messages).
+    """
+
+    successors: tuple[np.ndarray, ...]
+    probabilities: tuple[np.ndarray, ...]
+    intended: tuple[np.ndarray, ...]
+    next_q: np.ndarray
+    reward_cells: np.ndarray
+    reward_states: np.ndarray
+    potential: np.ndarray | None
+    terminal: np.ndarray
+    accepting: np.ndarray
+    start: int
+    q_start: int
+    horizon: int
+    mode: str
+
+    def reward(self, gamma: float) -> np.ndarray:
+        """``(n_q, J)`` global reward of entering joint cell ``j`` from ``q`` at discount ``gamma``."""
+        table = self.reward_states
+        if self.potential is not None:
+            table = table + gamma * self.potential[None, :] - self.potential[:, None]
+        return self.reward_cells + np.take_along_axis(table, self.next_q, axis=1)
+
+    @property
+    def cells(self) -> tuple[int, ...]:
+        return tuple(s.shape[0] for s in self.successors)
+
+    @property
+    def actions(self) -> tuple[int, ...]:
+        return tuple(s.shape[1] for s in self.successors)
+
+    @property
+    def n_joint(self) -> int:
+        return math.prod(self.cells)
+
+    @property
+    def n_states(self) -> int:
+        return int(self.next_q.shape[0])
+
+    def entries(self) -> int:
+        """Joint cells x automaton states x joint actions x joint outcomes (the check's size)."""
+        outcomes = math.prod(s.shape[2] for s in self.successors)
+        return self.n_joint * self.n_states * math.prod(self.actions) * outcomes
+
+    @classmethod
+    def from_product(cls, product: Any, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> CentralizedModel | None:
+        """The adapter for a :class:`~learners.Product` on its team (None when larger than ``max_entries``)."""
+        team, game = product.team, product.game
+        per_agent = [_padded(agent) for agent in team.agents]
+        outcomes = math.prod(s.shape[2] for s, _ in per_agent)
+        joint = team.n_joint_states
+        if joint * product.n_states * team.n_joint_actions * outcomes > max_entries:
+            return None
+        cells = team.joint_states(np.arange(joint))
+        q = np.repeat(np.arange(product.n_states), joint)
+        tiled = np.tile(cells, (product.n_states, 1))
+        shape = (product.n_states, joint)
+        settings = game.scenario.reward
+        plain = replace(settings, shaping="none")
+        dense = product.guard_robustness(q, tiled).reshape(shape) if settings.mode == "dense" else np.zeros(shape)
+        return cls(
+            successors=tuple(s for s, _ in per_agent), probabilities=tuple(p for _, p in per_agent),
+            intended=tuple(np.asarray(agent.nominal) for agent in team.agents),
+            next_q=product.advance(q, tiled).reshape(shape), reward_cells=dense,
+            reward_states=transition_table(product, plain, 0.0),
+            potential=potential(product) if settings.shaping == "automaton" else None,
+            terminal=np.asarray(product.terminal_states), accepting=np.asarray(product.accepting),
+            start=int(team.joint_index(team.start[None, :])[0]), q_start=int(product.q_start),
+            horizon=int(game.scenario.horizon), mode=settings.name(),
+        )
+
+    def joint_transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(J, A, K)`` next joint cell and probability, and ``(J, A)`` the intended next joint cell."""
+        nxt = np.zeros((1, 1, 1), dtype=np.int64)
+        prob = np.ones((1, 1, 1))
+        intended = np.zeros((1, 1), dtype=np.int64)
+        for succ, p, moves in zip(self.successors, self.probabilities, self.intended, strict=True):
+            c, a, k = succ.shape  # outer product with this agent (less significant than those before)
+            nxt = (nxt[:, None, :, None, :, None] * c + succ[None, :, None, :, None, :]).reshape(-1, nxt.shape[1] * a,
+                                                                                               nxt.shape[2] * k)
+            prob = (prob[:, None, :, None, :, None] * p[None, :, None, :, None, :]).reshape(nxt.shape)
+            intended = (intended[:, None, :, None] * c + moves[None, :, None, :]).reshape(nxt.shape[:2])
+        return nxt, prob, intended
+
+
+def _padded(agent: Any) -> tuple[np.ndarray, np.ndarray]:
+    """An agent's sparse rows as ``(S, A, K)`` successors and probabilities, padded with probability 0."""
+    lengths = np.diff(agent.indptr)
+    k = int(lengths.max())
+    rows = np.repeat(np.arange(lengths.size), lengths)
+    slot = np.arange(rows.size) - np.repeat(agent.indptr[:-1], lengths)
+    succ = np.zeros((lengths.size, k), dtype=np.int64)
+    prob = np.zeros((lengths.size, k))
+    succ[rows, slot] = agent.successors
+    prob[rows, slot] = agent.probabilities
+    shape = (agent.n_states, agent.n_actions, k)
+    return succ.reshape(shape), prob.reshape(shape)
+
+
+@dataclass(frozen=True, slots=True)
+class Alignment:
+    """The outcome of :func:`check_alignment` (``checked`` False: the model was too large).
+
+    Attributes:
+        aligned: some reward-optimal policy reaches the optimal makespan (no slip), or the reward-optimal
+            policy's satisfaction probability is within ``tolerance`` of the largest (slip); None when
+            not checked.
+        criterion: ``"makespan"`` (no slip) or ``"probability"`` (slip): what ``aligned`` judged.
+        reward_optimal_makespan: fewest steps of a reward-optimal policy, no slip (None: it never accepts).
+        greedy_makespan: steps of the lowest-index reward-optimal policy, no slip.
+        optimal_makespan: fewest steps of any policy.
+        satisfaction_probability: acceptance within the step cap, with slip, of the lowest-index
+            reward-optimal policy; ``max_satisfaction_probability``: the largest any policy reaches.
+        gamma, mode: the discount and reward design checked; ``reason``: why not checked.
+        tolerance: the largest shortfall in probability still counted as aligned (slip only).
+    """
+
+    checked: bool
+    aligned: bool | None = None
+    criterion: str | None = None
+    reward_optimal_makespan: int | None = None
+    greedy_makespan: int | None = None
+    optimal_makespan: int | None = None
+    satisfaction_probability: float | None = None
+    max_satisfaction_probability: float | None = None
+    gamma: float | None = None
+    mode: str | None = None
+    reason: str = ""
+    tolerance: float | None = None
+
+    def text(self) -> str:
+        if not self.checked:
+            return f"not checked ({self.reason})"
+        what = f"({self.mode} reward, gamma {self.gamma:g})"
+        if self.criterion == "probability":
+            verdict = "aligned" if self.aligned else "misaligned"
+            return (f"{verdict}: the reward-optimal policy satisfies the spec with probability "
+                    f"{self.satisfaction_probability:.4f}, the best any policy reaches is "
+                    f"{self.max_satisfaction_probability:.4f} (tolerance {self.tolerance:g}; {what[1:-1]})")
+        if self.aligned:
+            return f"aligned: a reward-optimal policy reaches the optimal makespan {self.optimal_makespan} {what}"
+        got = "never accepts" if self.reward_optimal_makespan is None else str(self.reward_optimal_makespan)
+        return f"misaligned: reward-optimal makespan {got}, optimal {self.optimal_makespan} {what}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop: np.ndarray, gamma: float = 0.0):
+    """Sparse ``(n_q J A) x (J n_q)`` matrix of ``prob`` to the next (cell, q) unless ``stop[q']``,
+    and the ``(n_q J A,)`` expected immediate reward and probability of stopping at an accepting state."""
+    from scipy import sparse
+
+    n_q, n_j = model.n_states, model.n_joint
+    n_a = nxt.shape[1]
+    nq = model.next_q[:, nxt]  # (n_q, J, A, K)
+    rows = np.broadcast_to(np.arange(n_q * n_j * n_a).reshape(n_q, n_j, n_a, 1), nq.shape).ravel()
+    cols = (nxt[None] * n_q + nq).ravel()
+    weight = np.broadcast_to(prob[None], nq.shape)
+    matrix = sparse.csr_matrix(((weight * ~stop[nq]).ravel(), (rows, cols)), shape=(n_q * n_j * n_a, n_j * n_q))
+    reward = (weight * model.reward(gamma)[:, nxt]).sum(axis=3)
+    accept = (weight * model.accepting[nq]).sum(axis=3)
+    return matrix, reward.ravel(), accept.ravel()
+
+
+def _q_values(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma: float,
+              tol: float = 1e-12, max_iterations: int = 100_000) -> np.ndarray:
+    """``(n_q, J, A)`` optimal action values of the discounted return (value iteration)."""
+    matrix, reward, _ = _operators(model, nxt, prob, model.terminal, gamma)
+    shape = (model.n_states, model.n_joint, nxt.shape[1])
+    v = np.zeros(model.n_joint * model.n_states)
+    for _ in range(max_iterations):  # contraction: stops once a sweep changes no value by more than tol
+        qv = reward + gamma * (matrix @ v)
+        new = qv.reshape(shape).max(axis=2).T.ravel()
+        if np.abs(new - v).max() <= tol:
+            break
+        v = new
+    return qv.reshape(shape)
+
+
+def _fewest_steps(model: CentralizedModel, intended: np.ndarray, allowed: np.ndarray | None) -> int | None:
+    """Breadth-first over (joint cell, q) without slip, taking the ``allowed (n_q, J, A)`` actions."""
+    seen = np.zeros((model.n_states, model.n_joint), dtype=bool)
+    q, j = np.array([model.q_start]), np.array([model.start])
+    seen[q, j] = True
+    for depth in range(1, model.n_joint * model.n_states + 1):
+        mask = np.ones((j.size, intended.shape[1]), dtype=bool) if allowed is None else allowed[q, j]
+        rows, acts = np.nonzero(mask)
+        nj = intended[j[rows], acts]
+        nq = model.next_q[q[rows], nj]
+        if model.accepting[nq].any():
+            return depth
+        fresh = ~seen[nq, nj] & ~model.terminal[nq]
+        key = np.unique(nq[fresh] * model.n_joint + nj[fresh])
+        if key.size == 0:
+            return None
+        q, j = np.divmod(key, model.n_joint)
+        seen[q, j] = True
+    return None  # pragma: no cover
+
+
+def _rollout(model: CentralizedModel, intended: np.ndarray, policy: np.ndarray) -> int | None:
+    q, j = model.q_start, model.start
+    for t in range(1, model.horizon + 1):  # one trajectory, one step per iteration
+        j = int(intended[j, policy[q, j]])
+        q = int(model.next_q[q, j])
+        if model.accepting[q]:
+            return t
+        if model.terminal[q]:
+            return None
+    return None
+
+
+def _satisfaction(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, policy: np.ndarray | None,
+                  operators: tuple | None = None) -> float:
+    """Probability of acceptance within the step cap from the start: of ``policy (n_q, J)``, or the largest.
+
+    ``operators``: :func:`_operators` stopping at terminal and accepting states, if already built.
+    """
+    matrix, _, accept = operators or _operators(model, nxt, prob, model.terminal | model.accepting)
+    shape = (model.n_states, model.n_joint, nxt.shape[1])
+    p = np.zeros(model.n_joint * model.n_states)
+    for _ in range(model.horizon):  # backward induction, one step of the cap per sweep
+        value = (accept + matrix @ p).reshape(shape)
+        best = value.max(axis=2) if policy is None else np.take_along_axis(value, policy[:, :, None], 2)[:, :, 0]
+        p = best.T.ravel()
+    return float(np.clip(p[model.start * model.n_states + model.q_start], 0.0, 1.0))
+
+
+def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9,
+                    tolerance: float = DEFAULT_TOLERANCE) -> Alignment:
+    """Exact check of the model's reward design at discount ``gamma`` (see the module docstring).
+
+    ``tolerance`` is the shortfall in satisfaction probability still counted as aligned when the
+    model has slip.
+    """
+    nxt, prob, intended = model.joint_transitions()
+    qv = _q_values(model, nxt, prob, float(gamma))
+    best = qv.max(axis=2, keepdims=True)
+    allowed = qv >= best - rtol * max(1.0, float(np.abs(qv).max()))
+    policy = allowed.argmax(axis=2)  # the lowest-index maximizing joint action
+    optimum = _fewest_steps(model, intended, None)
+    reward_best = _fewest_steps(model, intended, allowed)
+    slip = any(p.shape[2] > 1 for p in model.probabilities)
+    by_makespan = Alignment(checked=True, aligned=reward_best is not None and reward_best == optimum,
+                            criterion="makespan", reward_optimal_makespan=reward_best,
+                            greedy_makespan=_rollout(model, intended, policy), optimal_makespan=optimum,
+                            gamma=float(gamma), mode=model.mode)
+    if not slip:
+        return by_makespan
+    achieved, best_probability = _satisfaction(model, nxt, prob, policy), _satisfaction(model, nxt, prob, None)
+    return replace(by_makespan, aligned=achieved >= best_probability - tolerance, criterion="probability",
+                   satisfaction_probability=achieved, max_satisfaction_probability=best_probability,
+                   tolerance=float(tolerance))
+
+
+def alignment_for(product: Any, gamma: float, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> Alignment:
+    """:func:`check_alignment` of a product, or an unchecked :class:`Alignment` when it is too large."""
+    model = CentralizedModel.from_product(product, max_entries=max_entries)
+    if model is None:
+        return Alignment(checked=False, gamma=float(gamma), mode=product.game.scenario.reward.name(),
+                         reason=f"centralized product larger than {max_entries:,} entries")
+    return check_alignment(model, gamma)
+
+
+def greedy_satisfaction(product: Any, policies: Sequence[Any], *,
+                        max_entries: int = DEFAULT_MAX_ENTRIES) -> tuple[list[float], float] | None:
+    """Exact probability of acceptance within the step cap of each greedy policy, and the largest.
+
+    ``policies`` are :class:`~learners.model.policy.Policy` objects acting in ``product``'s team. This is
+    what a learned policy achieves with slip, where its makespan without slip says little. None
+    when the model has no slip (the makespan then says everything) or is larger than ``max_entries``.
+    """
+    model = CentralizedModel.from_product(product, max_entries=max_entries)
+    if model is None or all(p.shape[2] == 1 for p in model.probabilities):
+        return None
+    team = product.team
+    nxt, prob, _ = model.joint_transitions()
+    joint = model.n_joint
+    cells = np.tile(team.joint_states(np.arange(joint)), (model.n_states, 1))
+    q = np.repeat(np.arange(model.n_states), joint)
+    operators = _operators(model, nxt, prob, model.terminal | model.accepting)
+    achieved = []
+    for policy in policies:  # one vectorized table of joint actions per policy
+        actions = team.joint_action_index(policy.act(cells, q)).reshape(model.n_states, joint)
+        achieved.append(_satisfaction(model, nxt, prob, actions, operators))
+    return achieved, _satisfaction(model, nxt, prob, None, operators)

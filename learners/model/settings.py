@@ -1,0 +1,348 @@
+"""Reward settings and learning hyper-parameters of a scenario (its ``[reward]`` and ``[learning]`` tables).
+
+Both are frozen dataclasses that validate themselves on construction, so a value built in code
+(``Hyperparameters(alpha=7)``) is refused exactly as the same value in a scenario file is; the
+error names the field.
+
+Exploration schedules (``[learning] epsilon = {...}``), episode ``k`` counted from 0:
+
+* ``constant``: ``eps_k = start`` (keys: ``start``);
+* ``linear``: ``eps_k = start + (end - start) min(k / decay_episodes, 1)`` (keys: ``start``, ``end``,
+  ``decay_episodes``);
+* ``exponential``: ``eps_k = max(end, start rate^k)``, a per-episode rate (keys: ``start``, ``end``,
+  ``rate``).
+
+Each schedule takes exactly its keys: a missing one or one of another schedule is an error naming it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from learners.model.tomlcheck import Table, check_keys, choice, integer, number
+from tlkit.errors import ScenarioError
+
+__all__ = ["RewardSettings", "Hyperparameters", "parse_reward", "parse_learning", "parse_bytes",
+           "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
+
+#: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
+#: shortest path around obstacles.
+METRICS = ("manhattan", "euclidean", "chebyshev", "geodesic")
+#: Reward designs (see :class:`RewardSettings` and :mod:`learners.spec.rewards`).
+REWARD_MODES = ("dense", "sparse", "indicator")
+#: Potential-based shaping terms (:mod:`learners.spec.rewards`).
+SHAPINGS = ("none", "automaton")
+#: Exploration schedules and the keys of ``[learning] epsilon`` each one takes.
+SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"),
+             "exponential": ("start", "end", "rate")}
+#: Default memory budget of one training call's Q-tables (all seeds together): 1 GiB.
+DEFAULT_MEMORY_BUDGET = 1 << 30
+_UNITS = {"": 1, "b": 1, "kb": 10**3, "mb": 10**6, "gb": 10**9, "tb": 10**12,
+          "kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
+
+
+def _check(ok: bool, name: str, expected: str, value: Any) -> None:
+    if not ok:
+        raise ScenarioError(f"{name}: must be {expected}, found {value!r}")
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _whole(value: Any) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True, slots=True)
+class RewardSettings:
+    """How the product turns the automaton and the robustness into rewards (paper eqs. 3.10, 3.11, 4.14).
+
+    Attributes:
+        mode: ``dense``: robustness of the progress guard ``D_phi^q`` at the new joint state;
+            ``sparse``: the drop in the automaton's level (distance to acceptance) when it advances to a
+            non-trap state, else 0; ``indicator``: 1 when it advances to a non-trap state, however many
+            levels (:mod:`learners.spec.rewards` gives the equations).
+        threshold: ``c`` in a site proposition's robustness ``c - distance``; in (0, 1], so that the
+            proposition holds (robustness > 0) exactly when a capable agent is on the site.
+        metric: distance from a cell to a site (one of :data:`METRICS`).
+        rho_max: robustness of ``true`` in a guard; None means ``threshold`` (the largest value a
+            proposition can reach), which keeps a ``true`` guard's reward on the scale of a site visit.
+        step_cost: ``c`` >= 0 subtracted from the global reward on every step.
+        shaping: ``none``, or ``automaton``: add ``gamma Phi(q') - Phi(q)`` with ``Phi = -V`` (Ng et al. 1999).
+
+    Raises:
+        ScenarioError: a field out of range, naming it.
+    """
+
+    mode: str = "dense"
+    threshold: float = 0.5
+    metric: str = "manhattan"
+    rho_max: float | None = None
+    step_cost: float = 0.0
+    shaping: str = "none"
+
+    def __post_init__(self) -> None:
+        _check(_finite(self.step_cost) and self.step_cost >= 0, "step_cost", "a number >= 0", self.step_cost)
+        _check(self.shaping in SHAPINGS, "shaping", f"one of {', '.join(SHAPINGS)}", self.shaping)
+        _check(self.mode in REWARD_MODES, "mode", f"one of {', '.join(REWARD_MODES)}", self.mode)
+        _check(_finite(self.threshold) and 0 < self.threshold <= 1, "threshold", "a number in (0, 1]",
+               self.threshold)
+        _check(self.metric in METRICS, "metric", f"one of {', '.join(METRICS)}", self.metric)
+        _check(self.rho_max is None or (_finite(self.rho_max) and self.rho_max > 0), "rho_max",
+               "None or a finite number > 0", self.rho_max)
+
+    @property
+    def true_robustness(self) -> float:
+        return self.threshold if self.rho_max is None else self.rho_max
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        for key, default in (("rho_max", None), ("step_cost", 0.0), ("shaping", "none")):
+            if out[key] == default:
+                del out[key]
+        return out
+
+    def name(self) -> str:
+        """``sparse``, ``sparse + step 0.05``, ``sparse + automaton shaping``: the design in a few words."""
+        parts = [self.mode]
+        if self.step_cost:
+            parts.append(f"step {self.step_cost:g}")
+        if self.shaping != "none":
+            parts.append(f"{self.shaping} shaping")
+        return " + ".join(parts)
+
+
+@dataclass(frozen=True, slots=True)
+class Hyperparameters:
+    """Tabular Q-learning settings (paper eqs. 4.13, 4.17; Algorithm 1's inputs).
+
+    Attributes:
+        alpha: learning rate in (0, 1].
+        gamma: discount factor in (0, 1).
+        episodes: training episodes ``n_E``.
+        horizon: step cap of an episode ``n_s`` (an episode is truncated there, not terminated).
+        epsilon_schedule: ``constant``, ``linear`` or ``exponential`` (module docstring).
+        epsilon_start: exploration rate of episode 0, in [0, 1].
+        epsilon_end: the floor (linear: the value reached after ``epsilon_decay_episodes``); None for constant.
+        epsilon_decay_episodes: linear only: episodes from start to end.
+        epsilon_rate: exponential only: per-episode factor in (0, 1].
+        q_init: initial value of every table entry.
+        q_init_noise: if > 0, add uniform noise in [0, q_init_noise) drawn from the run's seed
+            (Algorithm 1, line 2: "randomly initialized").
+        memory_budget: largest total size in bytes of the Q-tables of one training call.
+        crm: counterfactual updates across automaton states (Toro Icarte et al., JAIR 2022): each
+            step's experience also updates the table at every other non-terminal automaton state,
+            with that state's reward and next automaton state.
+
+    Raises:
+        ScenarioError: a field out of range, or an epsilon field the schedule does not take or misses.
+    """
+
+    alpha: float = 0.1
+    gamma: float = 0.95
+    episodes: int = 2000
+    horizon: int = 50
+    epsilon_schedule: str = "exponential"
+    epsilon_start: float = 1.0
+    epsilon_end: float | None = 0.05
+    epsilon_decay_episodes: int | None = None
+    epsilon_rate: float | None = 0.999
+    q_init: float = 0.0
+    q_init_noise: float = 0.0
+    memory_budget: int = DEFAULT_MEMORY_BUDGET
+    crm: bool = False
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
+        _check(_finite(self.alpha) and 0 < self.alpha <= 1, "alpha", "a number in (0, 1]", self.alpha)
+        _check(_finite(self.gamma) and 0 < self.gamma < 1, "gamma", "a number in (0, 1)", self.gamma)
+        _check(_whole(self.episodes) and self.episodes >= 1, "episodes", "an integer >= 1", self.episodes)
+        _check(_whole(self.horizon) and self.horizon >= 1, "horizon", "an integer >= 1", self.horizon)
+        _check(_finite(self.q_init), "q_init", "a finite number", self.q_init)
+        _check(_finite(self.q_init_noise) and self.q_init_noise >= 0, "q_init_noise", "a number >= 0",
+               self.q_init_noise)
+        _check(_whole(self.memory_budget) and self.memory_budget > 0, "memory_budget", "an integer > 0 (bytes)",
+               self.memory_budget)
+        self._check_schedule()
+
+    def _check_schedule(self) -> None:
+        schedule = self.epsilon_schedule
+        _check(schedule in SCHEDULES, "epsilon_schedule", f"one of {', '.join(SCHEDULES)}", schedule)
+        _check(_finite(self.epsilon_start) and 0 <= self.epsilon_start <= 1, "epsilon_start", "a number in [0, 1]",
+               self.epsilon_start)
+        values = {"end": self.epsilon_end, "decay_episodes": self.epsilon_decay_episodes, "rate": self.epsilon_rate}
+        for key, value in values.items():
+            wanted = key in SCHEDULES[schedule]
+            if wanted and value is None:
+                raise ScenarioError(f"epsilon_{key}: the {schedule} schedule needs it, found None")
+            if not wanted and value is not None:
+                raise ScenarioError(f"epsilon_{key}: the {schedule} schedule does not take it, found {value!r} "
+                                    f"(its keys: {', '.join(SCHEDULES[schedule])})")
+        if self.epsilon_end is not None:
+            _check(_finite(self.epsilon_end) and 0 <= self.epsilon_end <= 1, "epsilon_end", "a number in [0, 1]",
+                   self.epsilon_end)
+        if self.epsilon_decay_episodes is not None:
+            _check(_whole(self.epsilon_decay_episodes) and self.epsilon_decay_episodes >= 1,
+                   "epsilon_decay_episodes", "an integer >= 1", self.epsilon_decay_episodes)
+        if self.epsilon_rate is not None:
+            _check(_finite(self.epsilon_rate) and 0 < self.epsilon_rate <= 1, "epsilon_rate", "a number in (0, 1]",
+                   self.epsilon_rate)
+
+    def epsilons(self, episodes: int | None = None) -> np.ndarray:
+        """Exploration rate of each episode, shape ``(episodes,)``.
+
+        Example:
+            >>> Hyperparameters(epsilon_schedule="linear", epsilon_start=1.0, epsilon_end=0.0,
+            ...                 epsilon_decay_episodes=4, epsilon_rate=None).epsilons(6).tolist()
+            [1.0, 0.75, 0.5, 0.25, 0.0, 0.0]
+            >>> Hyperparameters(epsilon_start=1.0, epsilon_end=0.2, epsilon_rate=0.5).epsilons(4).tolist()
+            [1.0, 0.5, 0.25, 0.2]
+        """
+        n = self.episodes if episodes is None else int(episodes)
+        k = np.arange(n, dtype=np.float64)
+        start = self.epsilon_start
+        if self.epsilon_schedule == "constant":
+            return np.full(n, start)
+        end, span, rate = self.epsilon_end, self.epsilon_decay_episodes, self.epsilon_rate
+        if self.epsilon_schedule == "linear":
+            assert end is not None and span is not None  # the linear schedule's keys, checked on construction
+            return start + (end - start) * np.minimum(k / span, 1.0)
+        assert end is not None and rate is not None  # the exponential schedule's keys, checked on construction
+        return np.maximum(end, start * rate ** k)
+
+    def epsilon_text(self) -> str:
+        """The schedule as its equation with the values filled in.
+
+        Example:
+            >>> Hyperparameters(epsilon_start=1.0, epsilon_end=0.0, epsilon_rate=0.99).epsilon_text()
+            'exponential: eps_k = max(0, 1 * 0.99^k)'
+        """
+        start, end = f"{self.epsilon_start:g}", f"{self.epsilon_end:g}" if self.epsilon_end is not None else ""
+        if self.epsilon_schedule == "constant":
+            return f"constant: eps_k = {start}"
+        if self.epsilon_schedule == "linear":
+            return (f"linear: eps_k = {start} + ({end} - {start}) min(k / {self.epsilon_decay_episodes}, 1)")
+        return f"exponential: eps_k = max({end}, {start} * {self.epsilon_rate:g}^k)"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings in the TOML file's structure (``epsilon`` a table of the schedule's keys)."""
+        out = {k: v for k, v in asdict(self).items() if not k.startswith("epsilon_")}
+        eps: dict[str, Any] = {"schedule": self.epsilon_schedule}
+        for key in SCHEDULES[self.epsilon_schedule]:
+            eps[key] = getattr(self, f"epsilon_{key}")
+        out["epsilon"] = eps
+        return out
+
+
+def parse_reward(table: Table) -> RewardSettings:
+    check_keys(table, ("mode", "threshold", "metric", "rho_max", "step_cost", "shaping"), required=())
+    rho_max = number(table, "rho_max", low=0.0, low_open=True) if "rho_max" in table else None
+    return RewardSettings(
+        mode=choice(table, "mode", REWARD_MODES, default="dense"),
+        threshold=number(table, "threshold", default=0.5, low=0.0, high=1.0, low_open=True),
+        metric=choice(table, "metric", METRICS, default="manhattan"),
+        rho_max=rho_max,
+        step_cost=number(table, "step_cost", default=0.0, low=0.0),
+        shaping=choice(table, "shaping", SHAPINGS, default="none"),
+    )
+
+
+#: Learners that may override the shared ``[learning]`` settings in ``[learning.ALGO]``.
+ALGOS = ("centralized", "semi")
+_LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget",
+                  "crm")
+
+
+def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
+    """The shared ``[learning]`` settings and, per learner, those with its ``[learning.ALGO]`` overrides.
+
+    ``horizon`` (the step cap) belongs to the scenario and cannot be overridden per learner. An
+    override's ``epsilon`` table replaces the shared one when it names a ``schedule``, else it
+    updates the shared table's keys.
+    """
+    check_keys(table, _LEARNING_KEYS + ALGOS, required=())
+    base = {k: v for k, v in table.items() if k not in ALGOS}
+    shared = _hyperparameters(Table(base, table.prefix))
+    per_algo: dict[str, Hyperparameters] = {}
+    for algo in ALGOS:
+        if algo not in table:
+            continue
+        override = table.table(algo)
+        check_keys(override, tuple(k for k in _LEARNING_KEYS if k != "horizon"), required=())
+        merged = {**base, **dict(override.items())}
+        mine = override.data.get("epsilon")
+        if isinstance(base.get("epsilon"), dict) and isinstance(mine, dict) and "schedule" not in mine:
+            merged["epsilon"] = {**base["epsilon"], **mine}
+        per_algo[algo] = _hyperparameters(Table(merged, override.prefix))
+    return shared, per_algo
+
+
+def _epsilon(table: Table) -> dict[str, Any]:
+    """The ``epsilon`` table's fields; without one, the dataclass defaults (exponential, 1 -> 0.05, rate 0.999)."""
+    if "epsilon" not in table:
+        return {}
+    eps = table.table("epsilon")
+    if "schedule" not in eps:
+        raise ScenarioError(f"{eps.path('schedule')}: missing (one of {', '.join(SCHEDULES)})")
+    schedule = choice(eps, "schedule", tuple(SCHEDULES), default="")
+    keys = SCHEDULES[schedule]
+    check_keys(eps, ("schedule",) + keys, required=keys)
+    out: dict[str, Any] = {"epsilon_schedule": schedule, "epsilon_end": None, "epsilon_rate": None,
+                           "epsilon_start": number(eps, "start", low=0.0, high=1.0)}
+    if "end" in keys:
+        out["epsilon_end"] = number(eps, "end", low=0.0, high=1.0)
+    if "decay_episodes" in keys:
+        out["epsilon_decay_episodes"] = integer(eps, "decay_episodes", low=1)
+    if "rate" in keys:
+        out["epsilon_rate"] = number(eps, "rate", low=0.0, high=1.0, low_open=True)
+    return out
+
+
+def _hyperparameters(table: Table) -> Hyperparameters:
+    budget = table.data.get("memory_budget", DEFAULT_MEMORY_BUDGET)
+    try:
+        budget_bytes = parse_bytes(budget)
+    except ValueError as error:
+        raise ScenarioError(f"{table.path('memory_budget')}: {error}") from None
+    fields: dict[str, Any] = dict(
+        alpha=number(table, "alpha", default=0.1, low=0.0, high=1.0, low_open=True),
+        gamma=number(table, "gamma", default=0.95, low=0.0, high=1.0, low_open=True, high_open=True),
+        episodes=integer(table, "episodes", default=2000, low=1),
+        horizon=integer(table, "horizon", default=50, low=1),
+        q_init=number(table, "q_init", default=0.0),
+        q_init_noise=number(table, "q_init_noise", default=0.0, low=0.0),
+        memory_budget=budget_bytes,
+        crm=_flag(table, "crm"),
+    )
+    return Hyperparameters(**fields, **_epsilon(table))
+
+
+def _flag(table: Table, key: str) -> bool:
+    value = table.data.get(key, False)
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{table.path(key)}: true or false is expected, found {value!r}")
+    return value
+
+
+def parse_bytes(value: Any) -> int:
+    """``1073741824``, ``"1 GiB"``, ``"512MB"`` -> bytes.
+
+    Example:
+        >>> parse_bytes("1.5 GiB"), parse_bytes(4096)
+        (1610612736, 4096)
+    """
+    if isinstance(value, int) and not isinstance(value, bool):
+        if value <= 0:
+            raise ValueError(f"a memory budget must be > 0 bytes, found {value}")
+        return value
+    if isinstance(value, str):
+        match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*([A-Za-z]*)\s*", value)
+        if match and match.group(2).lower() in _UNITS and float(match.group(1)) > 0:
+            return int(float(match.group(1)) * _UNITS[match.group(2).lower()])
+    raise ValueError(f"a memory budget is a number of bytes or text like '1 GiB' or '512 MB', found {value!r}")

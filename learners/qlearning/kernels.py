@@ -1,0 +1,397 @@
+"""Compiled training kernels: many independent Q-learning runs, one thread per run (numba).
+
+Each run (seed) has its own random stream: SplitMix64 over a 64-bit state seeded from
+``numpy.random.SeedSequence(seed)``, so a run's tables depend on its seed only, not on the
+other seeds trained beside it, the number of threads, or how training is split into chunks.
+
+The kernels read the team model (:class:`learners.model.team.FlatTeam`): per agent, sparse
+transitions sampled by the team's rule (one uniform ``w`` per agent and step; the first
+successor whose cumulative probability exceeds ``w``), its own numbers of states and actions
+(agents may differ), and its robustness table. Joint indices put agent 0 first (most
+significant), mixed radix over the agents' own sizes, as :meth:`Team.joint_index`.
+
+Random draws, in order, per step of an episode (the test suite replays them in plain Python):
+
+* semi-decentralized: for each agent ``i``: ``u_i`` then ``v_i`` (explore iff ``u_i < epsilon``;
+  the action is ``floor(A_i v_i)`` when exploring, else the ``floor(m v_i)``-th of the ``m``
+  maximizing actions among the agent's ``A_i``); then for each agent one transition draw ``w_i``.
+* centralized: one ``u``, one ``v`` for the joint action (over ``A_0 ... A_{n-1}``), then one
+  ``w_i`` per agent.
+
+The greedy policy (lowest-index argmax, nominal moves: no slip) is rolled out after every
+episode; its makespan is the first step at which the automaton is accepting (``-1``: not within
+the step cap). Those rollouts are not counted as environment steps.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centralized_chunk",
+           "greedy_semi", "greedy_centralized"]
+
+#: Arrays and scalars the kernels read (built from a :class:`~learners.Product` by :func:`kernel_model`).
+#: ``agents`` is ``(4, n)`` int64: per agent its number of states, of actions, its first global
+#: transition row and its start state; ``flags`` is ``(3, |Q|)`` bool: terminal, accepting, trap.
+#: (Few arrays: the tuple is passed to every helper, and each array field costs a copy per call.)
+KernelModel = namedtuple("KernelModel", [
+    "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
+    "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
+])
+_N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
+_TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
+
+_INC = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+_TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+
+
+def kernel_model(product, horizon: int, *, gamma: float = 0.95, crm: bool = False) -> KernelModel:
+    """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
+
+    ``gamma`` enters the reward's shaping term (:func:`learners.spec.rewards.transition_table`);
+    ``crm`` turns on counterfactual updates across automaton states.
+    """
+    from learners.spec.rewards import transition_table
+
+    g, f = product.guards, product.flat
+    table = transition_table(product, product.game.scenario.reward, float(gamma))
+    live = np.flatnonzero(~np.asarray(product.terminal_states)).astype(np.int64)
+    flags = np.stack([product.terminal_states, product.accepting, product.trap])
+    return KernelModel(
+        np.stack([f.n_states, f.n_actions, f.row_offset, f.start]).astype(np.int64), f.indptr, f.successors,
+        f.cumulative, f.nominal, np.ascontiguousarray(product.agent_robustness), np.ascontiguousarray(product.delta),
+        g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(flags),
+        np.ascontiguousarray(product.weights, dtype=np.float64), int(product.q_start), float(product.rho_max),
+        bool(product.dense), int(horizon), bool(f.indptr.size == f.successors.size + 1),
+        np.ascontiguousarray(table, dtype=np.float64), bool(crm), live,
+    )
+
+
+def seed_states(seeds) -> np.ndarray:
+    """``(S,)`` uint64 initial SplitMix64 states, one per seed."""
+    return np.array([np.random.SeedSequence(int(s)).generate_state(1, np.uint64)[0] for s in seeds], dtype=np.uint64)
+
+
+@njit(cache=True, inline="always")
+def _uniform(rng, s):
+    z = rng[s] + _INC
+    rng[s] = z
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    z = z ^ (z >> _S31)
+    return float(z >> _S11) * _TO_UNIT
+
+
+@njit(cache=True)
+def _choose(row, n, eps, rng, s):
+    """epsilon-greedy over ``row[:n]`` with uniform tie-breaking; always two draws."""
+    u = _uniform(rng, s)
+    v = _uniform(rng, s)
+    if u < eps:
+        return min(int(v * n), n - 1)
+    best = row[0]
+    for k in range(1, n):
+        if row[k] > best:
+            best = row[k]
+    count = 0
+    for k in range(n):
+        if row[k] == best:
+            count += 1
+    pick = min(int(v * count), count - 1)
+    for k in range(n):
+        if row[k] == best:
+            if pick == 0:
+                return k
+            pick -= 1
+    return n - 1
+
+
+@njit(cache=True)
+def _argmax(row, n):
+    best = 0
+    for k in range(1, n):
+        if row[k] > row[best]:
+            best = k
+    return best
+
+
+@njit(cache=True)
+def _rowmax(row, n):
+    best = row[0]
+    for k in range(1, n):
+        if row[k] > best:
+            best = row[k]
+    return best
+
+
+@njit(cache=True, inline="always")
+def _row(m, i, state, action):
+    return m.agents[_ROW_OFFSET, i] + state * m.agents[_N_ACTIONS, i] + action
+
+
+@njit(cache=True)
+def _move(m, cells, actions, out, rng, s):
+    """The team's sampling rule: the first successor whose cumulative probability exceeds ``w``."""
+    for i in range(cells.shape[0]):
+        w = _uniform(rng, s)
+        row = _row(m, i, cells[i], actions[i])
+        if m.deterministic:  # one successor per row: row r holds entry r
+            out[i] = m.successors[row]
+            continue
+        k = m.indptr[row]
+        last = m.indptr[row + 1] - 1
+        while k < last and m.cumulative[k] <= w:
+            k += 1
+        out[i] = m.successors[k]
+
+
+@njit(cache=True)
+def _prop_rho(m, cells, out):
+    for p in range(out.shape[0]):
+        best = -np.inf
+        for i in range(cells.shape[0]):
+            v = m.agent_rho[i, p, cells[i]]
+            if v > best:
+                best = v
+        out[p] = best
+
+
+@njit(cache=True)
+def _valuation(rho):
+    v = 0
+    for p in range(rho.shape[0]):
+        if rho[p] > 0.0:
+            v |= 1 << p
+    return v
+
+
+@njit(cache=True)
+def _guard(m, q, rho, stack):
+    top = 0
+    for k in range(m.offsets[q], m.offsets[q + 1]):
+        op = m.ops[k]
+        if op == 0:
+            stack[top] = rho[m.args[k]]
+            top += 1
+        elif op == 1:
+            stack[top] = m.args[k] * m.rho_max
+            top += 1
+        elif op == 2:
+            stack[top - 1] = -stack[top - 1]
+        elif op == 3:
+            top -= 1
+            stack[top - 1] = min(stack[top - 1], stack[top])
+        else:
+            top -= 1
+            stack[top - 1] = max(stack[top - 1], stack[top])
+    return stack[0]
+
+
+@njit(cache=True)
+def _reward_at(m, q, rho, valuation, stack):
+    """The global reward (:mod:`learners.spec.rewards`) from automaton state ``q`` of a joint state with
+    proposition robustness ``rho`` and valuation ``valuation``; returns (reward, next q)."""
+    nxt = m.delta[q, valuation]
+    r = m.table[q, nxt]
+    if m.dense:
+        r += _guard(m, q, rho, stack)
+    return r, nxt
+
+
+@njit(cache=True)
+def _reward(m, q, cells, rho, stack):
+    """The global reward of entering joint state ``cells`` from automaton state ``q``; returns (reward, next q)."""
+    _prop_rho(m, cells, rho)
+    return _reward_at(m, q, rho, _valuation(rho), stack)
+
+
+@njit(cache=True)
+def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
+    n = cells.shape[0]
+    cells[:] = m.agents[_START]
+    q = m.q_start
+    totals[:] = 0.0
+    steps = 0
+    for _ in range(m.horizon):
+        for i in range(n):  # padded actions (past A_i) are never chosen
+            act[i] = _choose(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i], eps, rng, s)
+        _move(m, cells, act, new, rng, s)
+        for j in range(n):  # local rewards (3.11): only agent j moved
+            mixed[:] = cells
+            mixed[j] = new[j]
+            loc[j] = _reward(m, q, mixed, rho, stack)[0]
+        r_global, q2 = _reward(m, q, new, rho, stack)
+        done = m.flags[_TERMINAL, q2]
+        for i in range(n):  # eq. 4.17 with the reward of eq. 4.14
+            r = m.weights[i] * r_global + (1.0 - m.weights[i]) * loc[i]
+            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
+            Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
+            totals[i] += r
+        if m.crm:
+            _semi_counterfactual(Q, s, m, alpha, gamma, ws, q)
+        cells[:] = new
+        q = q2
+        steps += 1
+        if done:
+            break
+    return steps
+
+
+@njit(cache=True)
+def _semi_counterfactual(Q, s, m, alpha, gamma, ws, q_real):
+    """CRM: the step's experience replayed from every other non-terminal automaton state."""
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
+    n = cells.shape[0]
+    for j in range(n + 1):  # robustness of each one-agent-moved state (rows 0..n-1) and of the new state (n)
+        mixed[:] = cells
+        if j == n:
+            mixed[:] = new
+        else:
+            mixed[j] = new[j]
+        _prop_rho(m, mixed, rho_mixed[j])
+        val_mixed[j] = _valuation(rho_mixed[j])
+    for k in range(m.live.shape[0]):
+        q = m.live[k]
+        if q == q_real:
+            continue
+        r_global, q2 = _reward_at(m, q, rho_mixed[n], val_mixed[n], stack)
+        done = m.flags[_TERMINAL, q2]
+        for i in range(n):
+            r_local = _reward_at(m, q, rho_mixed[i], val_mixed[i], stack)[0]
+            r = m.weights[i] * r_global + (1.0 - m.weights[i]) * r_local
+            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
+            Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
+
+
+@njit(cache=True)
+def _joint_index(cells, m):
+    """Agent 0 most significant, mixed radix over the agents' state counts (``numpy.ravel_multi_index``)."""
+    k = 0
+    for i in range(cells.shape[0]):
+        k = k * m.agents[_N_STATES, i] + cells[i]
+    return k
+
+
+@njit(cache=True)
+def _decode(joint, m, out):
+    """Joint action -> per-agent actions (agent 0 most significant, mixed radix over the action counts)."""
+    for i in range(out.shape[0] - 1, -1, -1):
+        size = m.agents[_N_ACTIONS, i]
+        out[i] = joint % size
+        joint //= size
+
+
+@njit(cache=True)
+def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
+    cells[:] = m.agents[_START]
+    q = m.q_start
+    totals[:] = 0.0
+    steps = 0
+    here = _joint_index(cells, m)
+    for _ in range(m.horizon):
+        joint = _choose(Q[s, here, q], Q.shape[3], eps, rng, s)
+        _decode(joint, m, act)
+        _move(m, cells, act, new, rng, s)
+        r, q2 = _reward(m, q, new, rho, stack)
+        there = _joint_index(new, m)
+        done = m.flags[_TERMINAL, q2]
+        target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
+        Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
+        totals[0] += r
+        if m.crm:  # CRM: the same step from every other non-terminal automaton state (rho is the new state's)
+            valuation = _valuation(rho)
+            for k in range(m.live.shape[0]):
+                qc = m.live[k]
+                if qc == q:
+                    continue
+                rc, qc2 = _reward_at(m, qc, rho, valuation, stack)
+                tc = rc if m.flags[_TERMINAL, qc2] else rc + gamma * _rowmax(Q[s, there, qc2], Q.shape[3])
+                Q[s, here, qc, joint] += alpha * (tc - Q[s, here, qc, joint])
+        cells[:] = new
+        here = there
+        q = q2
+        steps += 1
+        if done:
+            break
+    return steps
+
+
+@njit(cache=True)
+def _workspace(m, n):
+    return (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
+            np.empty(n, np.float64), np.empty(m.agent_rho.shape[1], np.float64), np.empty(m.depth + 1, np.float64),
+            np.empty((n + 1, m.agent_rho.shape[1]), np.float64), np.empty(n + 1, np.int64))
+
+
+@njit(cache=True)
+def greedy_semi(Q, s, m):
+    """Makespan of run ``s``'s greedy joint policy on nominal moves (-1: no acceptance within the cap)."""
+    n = m.agents.shape[1]
+    cells = m.agents[_START].copy()
+    rho = np.empty(m.agent_rho.shape[1])
+    q = m.q_start
+    for t in range(1, m.horizon + 1):
+        for i in range(n):
+            cells[i] = m.nominal[_row(m, i, cells[i], _argmax(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i]))]
+        _prop_rho(m, cells, rho)
+        q = m.delta[q, _valuation(rho)]
+        if m.flags[_ACCEPTING, q]:
+            return t
+        if m.flags[_TRAP, q]:
+            return -1
+    return -1
+
+
+@njit(cache=True)
+def greedy_centralized(Q, s, m):
+    """As :func:`greedy_semi` for a centralized table."""
+    n = m.agents.shape[1]
+    cells = m.agents[_START].copy()
+    act = np.empty(n, np.int64)
+    rho = np.empty(m.agent_rho.shape[1])
+    q = m.q_start
+    for t in range(1, m.horizon + 1):
+        _decode(_argmax(Q[s, _joint_index(cells, m), q], Q.shape[3]), m, act)
+        for i in range(n):
+            cells[i] = m.nominal[_row(m, i, cells[i], act[i])]
+        _prop_rho(m, cells, rho)
+        q = m.delta[q, _valuation(rho)]
+        if m.flags[_ACCEPTING, q]:
+            return t
+        if m.flags[_TRAP, q]:
+            return -1
+    return -1
+
+
+@njit(cache=True, parallel=True)
+def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
+    """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``."""
+    n = m.agents.shape[1]
+    for s in prange(Q.shape[0]):
+        ws = _workspace(m, n)
+        totals = np.empty(n)
+        for e in range(e0, e1):
+            steps[s, e] = _semi_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            rewards[s, e, :] = totals
+            greedy[s, e] = greedy_semi(Q, s, m)
+
+
+@njit(cache=True, parallel=True)
+def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
+    """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``."""
+    n = m.agents.shape[1]
+    for s in prange(Q.shape[0]):
+        ws = _workspace(m, n)
+        totals = np.empty(1)
+        for e in range(e0, e1):
+            steps[s, e] = _centralized_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            rewards[s, e, :] = totals
+            greedy[s, e] = greedy_centralized(Q, s, m)

@@ -1,0 +1,252 @@
+"""What the two Q-learners share: the memory budget, table allocation, the chunked training loop.
+
+Training runs in chunks of whole episodes (about a quarter second each), so a progress bar
+advances and Ctrl-C stops between chunks with every finished episode kept. Splitting into
+chunks does not change the result: each run's state is its table and its random stream.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from learners.model.settings import Hyperparameters
+from learners.qlearning.kernels import kernel_model, seed_states
+from learners.spec.product import Product
+from tlkit.errors import BudgetExceededError
+
+__all__ = ["TrainingResult", "TabularQ", "format_bytes"]
+
+
+def format_bytes(n: int) -> str:
+    """``1610612736`` -> ``1.5 GiB``; beyond PiB, scientific notation (``3.4e+23 bytes``)."""
+    value = float(n)
+    for unit in ("bytes", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if value < 1024:
+            return f"{value:.0f} {unit}" if unit == "bytes" else f"{value:.1f} {unit}"
+        value /= 1024
+    return f"{float(n):.2g} bytes"
+
+
+@dataclass(frozen=True, slots=True)
+class TrainingResult:
+    """Tables and learning history of a batch of independent runs.
+
+    Attributes:
+        algo: ``centralized`` or ``semi``.
+        product: the product the runs learned on (``product.game.scenario`` is the scenario,
+            ``product.team`` the team, also :attr:`team`).
+        seeds: one per run.
+        tables: ``(n_seeds, *table_shape)`` float64 (axis order: see the learner).
+        episode_rewards: ``(n_seeds, episodes, k)`` undiscounted episode return; ``k`` is the number
+            of agents (semi: each agent's own reward, eq. 4.14) or 1 (centralized: the global reward).
+        episode_steps: ``(n_seeds, episodes)`` environment steps of each episode.
+        greedy_makespan: ``(n_seeds, episodes)`` makespan of the greedy policy after each episode
+            (no slip), -1 when it does not satisfy the spec within the step cap.
+        hyperparameters: the settings used.
+        episodes_planned: episodes asked for (more than ``episodes`` if interrupted).
+        seconds: wall-clock training time.
+        interrupted: stopped early by Ctrl-C.
+    """
+
+    algo: str
+    product: Product
+    seeds: tuple[int, ...]
+    tables: np.ndarray
+    episode_rewards: np.ndarray
+    episode_steps: np.ndarray
+    greedy_makespan: np.ndarray
+    hyperparameters: Hyperparameters
+    episodes_planned: int
+    seconds: float
+    interrupted: bool
+
+    @property
+    def team(self) -> Any:
+        """The :class:`~learners.model.team.Team` the runs learned on."""
+        return self.product.team
+
+    @property
+    def episodes(self) -> int:
+        """Episodes completed by every run."""
+        return int(self.episode_steps.shape[1])
+
+    @property
+    def env_steps(self) -> int:
+        """Environment steps of all runs together (greedy evaluations not counted)."""
+        return int(self.episode_steps.sum())
+
+    @property
+    def env_steps_per_second(self) -> float:
+        return self.env_steps / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def table_entries(self) -> int:
+        """Entries of one run's table(s), all agents together."""
+        return int(np.prod(self.tables.shape[1:]))
+
+    def policy(self, seed_index: int = 0):
+        """The greedy policy of run ``seed_index`` (:class:`learners.Policy`)."""
+        from learners.model.policy import Policy
+
+        return Policy.from_result(self, seed_index)
+
+
+class TabularQ:
+    """Base of :class:`~learners.CentralizedQ` and :class:`~learners.SemiDecentralizedQ`."""
+
+    algo = ""
+    _kernel: Callable[..., None]
+
+    def __init__(self, game_or_product: Any, hyperparameters: Hyperparameters | None = None, *,
+                 memory_budget: int | None = None) -> None:
+        self.product = game_or_product if isinstance(game_or_product, Product) else Product(game_or_product)
+        self.scenario = self.product.game.scenario
+        self.team = self.product.team
+        self.hyperparameters = hyperparameters or self.scenario.learning_for(self.algo)
+        self.memory_budget = int(memory_budget if memory_budget is not None else self.hyperparameters.memory_budget)
+
+    @property
+    def table_shape(self) -> tuple[int, ...]:  # pragma: no cover - defined by subclasses
+        raise NotImplementedError
+
+    @property
+    def table_entries(self) -> int:
+        """Entries of one run's table(s), all agents together (exact, even when too large to allocate)."""
+        return math.prod(self.table_shape)
+
+    def table_bytes(self, n_seeds: int = 1) -> int:
+        return self.table_entries * 8 * int(n_seeds)
+
+    @property
+    def history_width(self) -> int:
+        """Reward curves kept per episode: one per agent (semi) or the global one (centralized)."""
+        return self.team.n_agents if self.algo == "semi" else 1
+
+    def history_bytes(self, n_seeds: int = 1, episodes: int | None = None) -> int:
+        """Bytes of the per-episode arrays one training call allocates (exact, even when too large).
+
+        Per seed and episode: the reward of each curve (float64), the environment steps and the
+        greedy makespan (int64 each); per episode: its epsilon (float64).
+        """
+        n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
+        return int(n_seeds) * n_episodes * (8 * self.history_width + 16) + 8 * n_episodes
+
+    def check_budget(self, n_seeds: int = 1, episodes: int | None = None) -> None:
+        """Raise :class:`BudgetExceededError` if ``n_seeds`` tables, their per-episode history over
+        ``episodes`` (default: the hyper-parameters') and the model exceed the memory budget.
+
+        Checked from the sizes alone, before anything is allocated.
+        """
+        need = self.table_bytes(n_seeds)
+        model = self.product.model_bytes
+        budget = self.memory_budget
+        if need + model > budget:
+            raise BudgetExceededError(
+                f"{self.algo} Q-tables need {need:,} bytes ({format_bytes(need)}: {self.table_entries:,} float64 "
+                f"entries x {n_seeds} seed(s)) beside the model's {model:,}, over the memory budget of "
+                f"{budget:,} bytes ({format_bytes(budget)}); use fewer seeds, the "
+                f"semi-decentralized learner, or a larger budget (--memory-budget, learning.memory_budget)")
+        n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
+        history = self.history_bytes(n_seeds, n_episodes)
+        if need + model + history > budget:
+            raise BudgetExceededError(
+                f"{self.algo} training of {n_seeds} seed(s) x {n_episodes:,} episodes keeps a per-episode history "
+                f"of {history:,} bytes ({format_bytes(history)}: rewards of {self.history_width} curve(s), steps and "
+                f"greedy makespans, {8 * self.history_width + 16} bytes per seed and episode) beside the Q-tables' "
+                f"{need:,} and the model's {model:,}, over the memory budget of {budget:,} bytes "
+                f"({format_bytes(budget)}); use fewer seeds or episodes, or a larger budget "
+                f"(--memory-budget, learning.memory_budget)")
+
+    def initial_tables(self, seeds: Sequence[int], episodes: int | None = None) -> np.ndarray:
+        """``(n_seeds, *table_shape)`` tables: ``q_init``, plus the seeded noise if configured.
+
+        The budget is checked first, for the tables and the history of ``episodes`` (default: the
+        hyper-parameters').
+        """
+        self.check_budget(len(seeds), episodes)
+        hp = self.hyperparameters
+        tables = np.full((len(seeds), *self.table_shape), hp.q_init, dtype=np.float64)
+        if hp.q_init_noise > 0:
+            for k, seed in enumerate(seeds):  # once per run, before training
+                tables[k] += np.random.default_rng(int(seed)).random(self.table_shape) * hp.q_init_noise
+        return tables
+
+    def train(self, seeds: Sequence[int] | None = None, *, episodes: int | None = None, progress: Any = None,
+              interruptible: bool = False, on_chunk: Callable[[int], None] | None = None) -> TrainingResult:
+        """Train one independent run per seed, all in one compiled computation.
+
+        Args:
+            seeds: the runs' seeds (default: the scenario's).
+            episodes: episodes per run (default: the hyper-parameters').
+            progress: a :class:`tlkit.progress.Progress`-like object with ``advance(n)``, or None.
+            interruptible: on Ctrl-C, stop after the finished episodes and return them
+                (``interrupted=True``) instead of raising ``KeyboardInterrupt``.
+            on_chunk: called with the number of finished episodes after each chunk.
+
+        Raises:
+            BudgetExceededError: the tables and the per-episode history would exceed the memory
+                budget (checked before allocating).
+        """
+        seeds = tuple(int(s) for s in (self.scenario.seeds if seeds is None else seeds))
+        n_episodes = int(episodes if episodes is not None else self.hyperparameters.episodes)
+        tables = self.initial_tables(seeds, n_episodes)
+        state = _RunState(self, tables, seeds, n_episodes)
+        start = time.perf_counter()
+        interrupted = False
+        try:
+            state.run(progress, on_chunk)
+        except KeyboardInterrupt:
+            if not interruptible:
+                raise
+            interrupted = True
+        return state.result(time.perf_counter() - start, interrupted)
+
+
+class _RunState:
+    """The arrays one training call fills, and its chunk loop."""
+
+    def __init__(self, learner: TabularQ, tables: np.ndarray, seeds: tuple[int, ...], episodes: int) -> None:
+        self.learner = learner
+        self.tables = tables
+        self.seeds = seeds
+        self.episodes = episodes
+        hp = learner.hyperparameters
+        self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm)
+        self.rng = seed_states(seeds)
+        self.eps = np.ascontiguousarray(hp.epsilons(episodes))
+        width = learner.history_width
+        self.rewards = np.zeros((len(seeds), episodes, width))
+        self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
+        self.greedy = np.full((len(seeds), episodes), -1, dtype=np.int64)
+
+    def run(self, progress: Any, on_chunk: Callable[[int], None] | None) -> None:
+        hp = self.learner.hyperparameters
+        done, chunk = 0, 1
+        while done < self.episodes:
+            stop = min(self.episodes, done + chunk)
+            began = time.perf_counter()
+            self.learner._kernel(self.tables, self.rng, self.eps, done, stop, self.model, hp.alpha, hp.gamma,
+                                 self.rewards, self.steps, self.greedy)
+            elapsed = time.perf_counter() - began
+            if progress is not None:
+                progress.advance(stop - done)
+            per_episode = max(elapsed / (stop - done), 1e-7)
+            done, chunk = stop, int(min(max(1, 0.25 / per_episode), 4 * chunk + 1))
+            if on_chunk is not None:
+                on_chunk(done)
+
+    def result(self, seconds: float, interrupted: bool) -> TrainingResult:
+        finished = self.steps >= 0
+        done = int(np.argmin(finished.all(axis=0))) if not finished.all() else self.episodes
+        return TrainingResult(
+            algo=self.learner.algo, product=self.learner.product, seeds=self.seeds, tables=self.tables,
+            episode_rewards=self.rewards[:, :done], episode_steps=self.steps[:, :done],
+            greedy_makespan=self.greedy[:, :done], hyperparameters=self.learner.hyperparameters,
+            episodes_planned=self.episodes, seconds=seconds, interrupted=interrupted,
+        )

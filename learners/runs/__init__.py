@@ -1,0 +1,2 @@
+"""Runs and studies: the run directory of ``tlkit train`` and the sweeps of ``tlkit sweep``.
+"""

@@ -1,0 +1,182 @@
+"""A training run end to end: train, analyse, and write the run directory.
+
+Layout of ``RUNDIR`` (built in a hidden sibling folder and moved into place whole when every file
+is written, so a reader finds the complete directory or none):
+
+==================  ==================================================================
+``summary.json``    what the run shows (algo, scenario, table entries, optimal and greedy
+                    makespans, episodes and steps to satisfaction / optimality under both
+                    convergence rules, the settings, the reward-alignment check, ...)
+``policy.npz``      the tables of every seed (``tables``, ``seeds``); ``allow_pickle=False``
+``policy.json``     the policy's metadata (scenario, automaton hash, seeds, hyper-parameters, versions)
+``fsa.json``        the automaton of the spec (``tlkit-fsa`` file)
+``scenario.json``   the scenario, in its TOML structure
+``history.npz``     per seed and episode: ``episode_rewards``, ``episode_steps``, ``greedy_makespan``
+``curves.csv``      per episode: median / quartiles over seeds of each reward curve, share satisfied / optimal
+``curves.png``      the learning curves (paper Figs. 5, 6)
+``trajectory.png``  the greedy trajectory of the first seed on the grid (Figs. 3b, 3c), or its states by step
+==================  ==================================================================
+
+The JSON files are strict JSON (:mod:`learners.runs.strictjson`): a number that is not finite is
+written as ``null``, never as ``NaN`` or ``Infinity``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learners.analysis.alignment import alignment_for, greedy_satisfaction
+from learners.analysis.measures import (
+    DEFAULT_CONVERGENCE_K,
+    automaton_trajectory,
+    curve_bands,
+    greedy_rollout,
+    optimal_makespan,
+    run_metrics,
+)
+from learners.model.game import make_game
+from learners.model.policy import Policy, save_policy, versions
+from learners.model.scenario import Scenario
+from learners.qlearning.centralized import CentralizedQ
+from learners.qlearning.semi import SemiDecentralizedQ
+from learners.qlearning.training import TrainingResult
+from learners.runs import strictjson
+from tlkit.files import atomic_write, staged_directory
+
+__all__ = ["train_run", "write_run", "summarize", "LEARNERS"]
+
+LEARNERS = {"centralized": CentralizedQ, "semi": SemiDecentralizedQ}
+
+
+def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list[int] | None = None,
+              episodes: int | None = None, memory_budget: int | None = None, progress: Any = None,
+              interruptible: bool = True, convergence_k: int = DEFAULT_CONVERGENCE_K,
+              force: bool = False) -> dict[str, Any]:
+    """Train ``algo`` on ``scenario`` and write the run directory ``out_dir``; return the summary.
+
+    Before training starts, the memory budget is checked (the tables, the per-episode history
+    and the model) and an existing non-empty ``out_dir`` is refused unless ``force``. The
+    directory is built aside and moved into place in one step when every file is written
+    (:func:`tlkit.files.staged_directory`); with ``force`` it replaces the old one whole.
+
+    With ``interruptible``, Ctrl-C stops training between chunks and the directory is written
+    with what was learned so far (``summary["interrupted"]`` is then true). Ctrl-C after the
+    training loop, while the files are written, abandons the run: ``KeyboardInterrupt`` is
+    raised and ``out_dir`` is left as it was (absent, or the old directory untouched), never
+    a directory without ``policy.npz``. ``convergence_k`` is the K of the K-rule
+    (:func:`learners.analysis.measures.run_metrics`).
+
+    Raises:
+        BudgetExceededError: the tables and the history would exceed the memory budget.
+        OutputExistsError: ``out_dir`` exists and is not empty, and ``force`` is false.
+    """
+    if episodes is not None:
+        scenario = scenario.with_changes(episodes=int(episodes))
+    if seeds is not None:
+        scenario = scenario.with_changes(seeds=seeds)
+    learner = LEARNERS[algo](make_game(scenario, memory_budget=memory_budget), memory_budget=memory_budget)
+    learner.check_budget(len(scenario.seeds))
+    with staged_directory(out_dir, force=force) as stage:
+        bar = progress(learner.hyperparameters.episodes, f"train {algo} ({len(scenario.seeds)} seeds)") \
+            if callable(progress) else None
+        if bar is not None:
+            with bar:
+                result = learner.train(scenario.seeds, progress=bar, interruptible=interruptible)
+        else:
+            result = learner.train(scenario.seeds, interruptible=interruptible)
+        summary = write_run(result, stage, convergence_k=convergence_k)
+    return summary
+
+
+def summarize(result: TrainingResult, optimal: int | None, trajectory: str,
+              convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
+    """The summary of a run (the keys of ``summary.json``)."""
+    scenario = result.product.game.scenario
+    metrics = run_metrics(result, optimal, convergence_k)
+    greedy = metrics["greedy_makespan"]
+    with_slip = greedy_satisfaction(result.product, [Policy.from_result(result, i) for i in range(len(result.seeds))])
+    return {
+        "format": "tlkit-run-summary", "version": 1, "algo": result.algo, "scenario": scenario.name,
+        "spec": scenario.spec, "fsa_hash": result.product.fsa.content_hash, "table_entries": result.table_entries,
+        "optimal_makespan": optimal, "seeds": list(result.seeds), **metrics,
+        "share_satisfied": _share(greedy, lambda g: g is not None),
+        "share_optimal": _share(greedy, lambda g: optimal is not None and g == optimal),
+        "greedy_satisfaction_probability": None if with_slip is None else with_slip[0],
+        "max_satisfaction_probability": None if with_slip is None else with_slip[1],
+        "episodes": result.episodes, "episodes_planned": result.episodes_planned,
+        "interrupted": result.interrupted, "env_steps": result.env_steps,
+        "env_steps_per_seed": [int(x) for x in result.episode_steps.sum(axis=1)],
+        "env_steps_per_second": round(result.env_steps_per_second, 1), "train_seconds": round(result.seconds, 3),
+        "automaton_trajectory": trajectory,
+        "alignment": alignment_for(result.product, result.hyperparameters.gamma).to_dict(), "hyperparameters": result.hyperparameters.to_dict(),
+        "epsilon_schedule": result.hyperparameters.epsilon_text(), "reward": scenario.reward.to_dict(),
+        "versions": versions(),
+    }
+
+
+def _share(values: list, keep) -> float:
+    return sum(1 for v in values if keep(v)) / len(values) if values else 0.0
+
+
+def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
+    """Write every file of the run directory for ``result``; return the summary."""
+    from learners.analysis import figures
+
+    began = time.perf_counter()
+    product = result.product
+    scenario = product.game.scenario
+    optimal = optimal_makespan(product)
+    rollout = greedy_rollout(result.policy(0), product)
+    trajectory = automaton_trajectory(product, rollout)
+    import automata
+
+    automata.save(product.fsa, folder / "fsa.json")
+    atomic_write(folder / "scenario.json", strictjson.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
+    save_policy(result, folder / "policy.npz")
+    _write_history(result, folder / "history.npz")
+    labels = list(scenario.agent_names) if result.algo == "semi" else ["global"]
+    window = max(1, result.episodes // 100)
+    bands = curve_bands(result.episode_rewards, window)
+    _write_curves(result, bands, labels, optimal, folder / "curves.csv")
+    figures.save_figure(figures.draw_learning_curves(
+        bands, labels, title=f"{scenario.name}: {result.algo} Q-learning, {len(result.seeds)} seeds "
+                             f"(moving average over {window})"), folder / "curves.png")
+    figures.save_figure(figures.draw_rollout(
+        product.team.layout, rollout.cells, agent_names=scenario.agent_names,
+        title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"), folder / "trajectory.png")
+    summary = summarize(result, optimal, trajectory, convergence_k)
+    summary["write_seconds"] = round(time.perf_counter() - began, 3)
+    atomic_write(folder / "summary.json", strictjson.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _write_history(result: TrainingResult, path: Path) -> None:
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, seeds=np.asarray(result.seeds, dtype=np.int64), episode_rewards=result.episode_rewards,
+                        episode_steps=result.episode_steps, greedy_makespan=result.greedy_makespan)
+    atomic_write(path, buffer.getvalue())
+
+
+def _write_curves(result: TrainingResult, bands: np.ndarray, labels: list[str], optimal: int | None,
+                  path: Path) -> None:
+    greedy = result.greedy_makespan
+    satisfied = (greedy >= 0).mean(axis=0) if greedy.size else np.zeros(0)
+    best = (greedy == optimal).mean(axis=0) if greedy.size and optimal is not None else np.zeros(greedy.shape[1])
+    steps = np.median(np.cumsum(result.episode_steps, axis=1), axis=0) if greedy.size else np.zeros(0)
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["episode", "env_steps_median"] + [f"{label}_{stat}" for label in labels
+                                                       for stat in ("median", "q25", "q75")]
+                    + ["share_satisfied", "share_optimal"])
+    for e in range(result.episodes):  # one row per episode of the file being written
+        row = [e + 1, f"{steps[e]:.1f}"]
+        for k in range(len(labels)):
+            row += [f"{bands[0, e, k]:.6g}", f"{bands[1, e, k]:.6g}", f"{bands[2, e, k]:.6g}"]
+        writer.writerow(row + [f"{satisfied[e]:.4g}", f"{best[e]:.4g}"])
+    atomic_write(path, out.getvalue())

@@ -1,0 +1,180 @@
+"""Cells of a study: one (scenario, learner, grid combination) each, named by a hash of its settings.
+
+A cell's settings are everything that determines its results: the scenario with the grid's
+changes, the seeds and episodes applied (in the scenario file's structure), the learner, the
+verification settings and the tlkit version. Its id is the first 12 hex digits of the SHA-256
+of their canonical JSON, so a changed setting is a new cell and an unchanged one is found again
+however the sweep file is ordered. How the seeds are split into tasks is not a setting: it does
+not change the results.
+
+Example:
+    >>> from learners.runs.sweep.sweepfile import parse_sweep
+    >>> sweep = parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi", "centralized"], "seeds": 2},
+    ...                      "grid": {"reward.mode": ["sparse", "dense"]}})
+    >>> [cell.label for cell in expand(sweep)]  # doctest: +NORMALIZE_WHITESPACE
+    ['paper semi reward.mode=sparse', 'paper semi reward.mode=dense',
+     'paper centralized reward.mode=sparse', 'paper centralized reward.mode=dense']
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from learners.model.scenario import Scenario, load_scenario, parse_scenario
+from learners.model.settings import ALGOS
+from learners.runs.sweep.sweepfile import Sweep
+from tlkit.errors import ScenarioError, SweepError
+
+__all__ = ["Cell", "expand", "cell_id"]
+
+
+@dataclass(frozen=True, slots=True)
+class Cell:
+    """One cell of a study.
+
+    Attributes:
+        id: short hash of the settings (:func:`cell_id`).
+        scenario: the scenario as the sweep file names it (built-in name or path).
+        algo: the learner.
+        changes: the grid's ``(dotted key, value)`` pairs of this cell, in the file's order.
+        settings_json: the canonical JSON of the full settings (what the id hashes).
+    """
+
+    id: str
+    scenario: str
+    algo: str
+    changes: tuple[tuple[str, Any], ...]
+    settings_json: str
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        return json.loads(self.settings_json)
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        return tuple(self.settings["scenario"]["seeds"])
+
+    @property
+    def scenario_name(self) -> str:
+        return str(self.settings["scenario"]["name"])
+
+    @property
+    def label(self) -> str:
+        """``paper semi reward.mode=sparse``: what the cell is, for people."""
+        return " ".join([self.scenario_name, self.algo] + [f"{k}={_show(v)}" for k, v in self.changes])
+
+    def build_scenario(self) -> Scenario:
+        """The cell's scenario, validated again from its settings (as a worker does)."""
+        return parse_scenario(self.settings["scenario"], source=f"cell {self.id}")
+
+
+def _show(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, allow_nan=False) if not isinstance(value, str) else value
+
+
+def cell_id(settings: dict[str, Any]) -> str:
+    """The first 12 hex digits of the SHA-256 of ``settings`` as canonical JSON."""
+    return hashlib.sha256(_canonical(settings).encode("utf-8")).hexdigest()[:12]
+
+
+def _canonical(settings: dict[str, Any]) -> str:
+    return json.dumps(settings, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def expand(sweep: Sweep) -> list[Cell]:
+    """Every cell of ``sweep``: scenarios, then learners, then the grid's cross product (last key fastest).
+
+    Raises:
+        SweepError: a grid value the scenario refuses (the message names the grid key and value).
+    """
+    from tlkit import __version__
+
+    cells = []
+    keys = sweep.grid_keys
+    for reference in sweep.scenarios:
+        base = _base(sweep, reference)
+        for key, values in sweep.grid:  # each value alone first, so an error names exactly one
+            for value in values:
+                _scenario(sweep, base, ((key, value),))
+        for algo in sweep.algos:
+            for combination in itertools.product(*(values for _, values in sweep.grid)):
+                changes = tuple(zip(keys, combination, strict=True))
+                scenario = _scenario(sweep, base, changes)
+                settings = {"format": "tlkit-sweep-cell", "version": 1, "algo": algo, "scenario": scenario.to_dict(),
+                            "changes": dict(changes), "verify": sweep.verify.to_dict() if sweep.verify else None,
+                            "tlkit": __version__}
+                if scenario.spec_file:
+                    settings["spec_file_sha256"] = hashlib.sha256(Path(scenario.spec_file).read_bytes()).hexdigest()
+                cells.append(Cell(cell_id(settings), reference, algo, changes, _canonical(settings)))
+    return cells
+
+
+def _base(sweep: Sweep, reference: str) -> dict[str, Any]:
+    try:
+        scenario = load_scenario(reference)
+    except ScenarioError as error:
+        raise SweepError(f"{sweep.source}: sweep.scenarios: {error}") from None
+    if sweep.seeds is not None:
+        scenario = scenario.with_changes(seeds=sweep.seeds)
+    if sweep.episodes is not None:
+        scenario = scenario.with_changes(episodes=sweep.episodes)
+    return {"data": scenario.to_dict(), "source": scenario.source,
+            "base": Path(reference).parent if scenario.source != f"builtin:{reference}" else None}
+
+
+def _scenario(sweep: Sweep, base: dict[str, Any], changes: tuple[tuple[str, Any], ...]) -> Scenario:
+    data = copy.deepcopy(base["data"])
+    for key, value in changes:
+        _set(data, key, value, sweep.source)
+    try:
+        scenario = parse_scenario(data, source=base["source"], base=base["base"])
+    except ScenarioError as error:
+        where = ", ".join(f'grid."{k}" = {_show(v)}' for k, v in changes)
+        raise SweepError(f"{sweep.source}: {where}: {error}") from None
+    # the sweep's episodes override the scenario's, whatever the grid set for learning.episodes
+    return scenario.with_changes(episodes=sweep.episodes) if sweep.episodes is not None else scenario
+
+
+_MISSING = object()
+
+
+def _get(data: Any, path: list[str]) -> Any:
+    for part in path:
+        if not isinstance(data, dict) or part not in data:
+            return _MISSING
+        data = data[part]
+    return data
+
+
+def _set(data: dict[str, Any], key: str, value: Any, source: str) -> None:
+    """Set the dotted ``key``; a shared ``learning.X`` reaches each ``[learning.ALGO]`` that did not override X.
+
+    ``Scenario.to_dict`` writes a learner's override table in full, so an X it shows with the
+    shared value was inherited, not chosen: it follows the grid; one with its own value stays.
+    """
+    parts = key.split(".")
+    if parts[0] == "learning" and len(parts) > 1 and parts[1] not in ALGOS:
+        shared = _get(data, parts)
+        for algo in ALGOS:
+            inherited = _get(data, ["learning", algo, *parts[1:]])  # absent: the parser merges the shared one in
+            if inherited is not _MISSING and inherited == shared:
+                _put(data, ["learning", algo, *parts[1:]], value, key, source)
+    _put(data, parts, value, key, source)
+
+
+def _put(data: dict[str, Any], parts: list[str], value: Any, key: str, source: str) -> None:
+    *path, last = parts
+    node = data
+    for depth, part in enumerate(path):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            inside = ".".join(path[:depth + 1])
+            raise SweepError(f'{source}: grid."{key}": {inside} is not a table in the scenario, found {child!r}')
+        node = child
+    node[last] = copy.deepcopy(value)

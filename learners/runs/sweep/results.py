@@ -1,0 +1,206 @@
+"""The table of a study: one row per cell from its ``summary.json`` (and verification report).
+
+Convergence figures are read from the summary by name: every per-seed list whose key (dotted
+when nested) ends in ``episodes_to_*`` or ``steps_to_*`` under whatever rules ``tlkit train``
+reports (:func:`convergence_keys`). For each such key a row has the seeds that got there
+(``*_reached``) and the median and quartiles over all seeds with a seed that never got there
+counted as later than every other (censored, not dropped): a quantile that falls on such a
+seed is empty ("not reached").
+
+Ratios between learners (:func:`ratios`) use :func:`learners.analysis.measures.median_ratio_interval`,
+per scenario and grid combination, for each ``steps_to_*`` key; none where either learner's
+censored median is not reached (more than half of its seeds never got there).
+
+Example:
+    >>> censored_quantiles([3, None, 1, 2], (0.25, 0.5, 0.75))
+    [1.75, 2.5, None]
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from learners.runs.sweep.cells import Cell
+
+__all__ = ["convergence_keys", "censored_quantiles", "cell_row", "ratios", "write_csv", "results_document"]
+
+_CONVERGENCE = re.compile(r"(^|_)(episodes|steps)_to_")
+
+
+def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[prefix + key] = value
+    return out
+
+
+def _per_seed(value: Any, n: int) -> bool:
+    return isinstance(value, list) and len(value) == n and all(
+        v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in value)
+
+
+def convergence_keys(summary: Mapping[str, Any]) -> list[str]:
+    """The summary's per-seed convergence lists (dotted keys), in the summary's order."""
+    n = len(summary.get("seeds", []))
+    return [key for key, value in _flatten(summary).items()
+            if _CONVERGENCE.search(key.rsplit(".", 1)[-1]) and _per_seed(value, n)]
+
+
+def censored_quantiles(values: Sequence[float | None], quantiles: Sequence[float]) -> list[float | None]:
+    """Linear-interpolated quantiles with None as +infinity; None where the result is infinite."""
+    ordered = sorted(math.inf if v is None else float(v) for v in values)
+    out: list[float | None] = []
+    for q in quantiles:
+        if not ordered:
+            out.append(None)
+            continue
+        position = q * (len(ordered) - 1)
+        low, high = math.floor(position), math.ceil(position)
+        fraction = position - low
+        a, b = ordered[low], ordered[high]
+        if math.isinf(a) or (math.isinf(b) and fraction > 0):
+            out.append(None)
+        else:
+            out.append(a + (b - a) * fraction)
+    return out
+
+
+def _count(summary: Mapping[str, Any]) -> tuple[int | None, int | None]:
+    """Seeds whose final greedy policy satisfies the spec, and that are optimal (None: unknown)."""
+    greedy = summary.get("greedy_makespan")
+    optimal = summary.get("optimal_makespan")
+    if not isinstance(greedy, list):
+        return None, None
+    satisfied = sum(1 for g in greedy if g is not None)
+    return satisfied, (sum(1 for g in greedy if g == optimal) if optimal is not None else None)
+
+
+def cell_row(cell: Cell, summary: Mapping[str, Any], report: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The results row of a cell: settings, seeds satisfied / optimal, convergence, verification."""
+    satisfied, optimal = _count(summary)
+    flat = _flatten(summary)
+    row: dict[str, Any] = {"cell": cell.id, "scenario": cell.scenario_name, "algo": cell.algo}
+    row.update({key: value for key, value in cell.changes})
+    row.update({"seeds": len(summary.get("seeds", [])), "episodes": summary.get("episodes"),
+                "optimal_makespan": summary.get("optimal_makespan"), "seeds_satisfied": satisfied,
+                "seeds_optimal": optimal})
+    for key in convergence_keys(summary):
+        values = flat[key]
+        q25, q50, q75 = censored_quantiles(values, (0.25, 0.5, 0.75))
+        row.update({f"{key}_reached": sum(v is not None for v in values), f"{key}_median": q50,
+                    f"{key}_q25": q25, f"{key}_q75": q75})
+    row.update({"env_steps": summary.get("env_steps"), "train_seconds": summary.get("train_seconds")})
+    if report is not None:
+        ci = report.get("ci") or [None, None]
+        row.update({"verify_probability": report.get("probability"), "verify_ci_low": ci[0],
+                    "verify_ci_high": ci[1], "verify_exact": report.get("exact_probability"),
+                    "verify_optimal": report.get("optimal_probability"),
+                    "verify_disagreements": report.get("disagreements"), "verify_holds": report.get("holds")})
+    return row
+
+
+def _finite(value: Any) -> float | None:
+    return None if value is None or not math.isfinite(float(value)) else float(value)
+
+
+def _interval(value: Any) -> tuple[float | None, float | None, float | None]:
+    """``(ratio, low, high)`` from what :func:`median_ratio_interval` returns (a tuple, or named fields).
+
+    An infinite or missing value becomes None: no ratio, or an interval unbounded on that side.
+
+    Example:
+        >>> _interval((2.0, 1.5, float("inf")))
+        (2.0, 1.5, None)
+    """
+    if isinstance(value, Mapping):
+        ratio, low, high = value.get("ratio"), value.get("low"), value.get("high")
+    elif hasattr(value, "ratio"):
+        ratio, low, high = value.ratio, getattr(value, "low", None), getattr(value, "high", None)
+    else:
+        ratio, low, high = tuple(value)[:3]
+    ratio = _finite(ratio)
+    return (ratio, _finite(low), _finite(high)) if ratio is not None and ratio > 0 else (None, None, None)
+
+
+def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], algos: Sequence[str],
+           ) -> list[dict[str, Any]]:
+    """For each scenario and grid combination, each ordered pair of learners and each ``steps_to_*`` key:
+    ``median(first) / median(second)`` with its bootstrap interval (None when a side never got there)."""
+    from learners.analysis.measures import median_ratio_interval
+
+    by_setting: dict[tuple, dict[str, Cell]] = {}
+    for cell in cells:
+        by_setting.setdefault((cell.scenario, json.dumps(cell.changes, allow_nan=False)), {})[cell.algo] = cell
+    out = []
+    for group in by_setting.values():
+        pairs = [(a, b) for i, a in enumerate(algos) for b in algos[i + 1:] if a in group and b in group]
+        for a, b in pairs:
+            first, second = summaries.get(group[a].id), summaries.get(group[b].id)
+            if first is None or second is None:
+                continue
+            flat_a, flat_b = _flatten(first), _flatten(second)
+            for key in convergence_keys(first):
+                if not key.rsplit(".", 1)[-1].startswith("steps_to") or key not in flat_b:
+                    continue
+                entry = {"scenario": group[a].scenario_name, **dict(group[a].changes), "numerator": a,
+                         "denominator": b, "key": key, "numerator_cell": group[a].id,
+                         "denominator_cell": group[b].id,
+                         "numerator_reached": sum(v is not None for v in flat_a[key]),
+                         "denominator_reached": sum(v is not None for v in flat_b[key]), "seeds": len(flat_a[key])}
+                entry["ratio"] = entry["low"] = entry["high"] = None
+                # a side whose censored median is not reached has no ratio, whatever the seeds that got there say
+                if all(censored_quantiles(flat[key], (0.5,))[0] is not None for flat in (flat_a, flat_b)):
+                    entry["ratio"], entry["low"], entry["high"] = _interval(
+                        median_ratio_interval(flat_a[key], flat_b[key]))
+                out.append(entry)
+    return out
+
+
+def _cell_text(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, str | int):
+        return str(value)
+    return json.dumps(value, sort_keys=True, allow_nan=False)
+
+
+def write_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    """``results.csv``: the union of the rows' columns in order of first appearance; empty = none."""
+    columns: dict[str, None] = {}
+    for row in rows:
+        columns.update(dict.fromkeys(row))
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([_cell_text(row.get(column)) for column in columns])
+    return out.getvalue()
+
+
+def results_document(source: str, cells: Sequence[Cell], rows: Sequence[Mapping[str, Any]],
+                     summaries: Mapping[str, Mapping[str, Any]], ratio_rows: Sequence[Mapping[str, Any]],
+                     grid_keys: Sequence[str], total: int) -> dict[str, Any]:
+    """``results.json``: the rows, each cell's per-seed convergence lists, and the ratios."""
+    per_seed = {}
+    for cell in cells:
+        summary = summaries.get(cell.id)
+        if summary is not None:
+            flat = _flatten(summary)
+            per_seed[cell.id] = {"seeds": summary.get("seeds"), "greedy_makespan": summary.get("greedy_makespan"),
+                                 **{key: flat[key] for key in convergence_keys(summary)}}
+    return {"format": "tlkit-sweep-results", "version": 1, "sweep": source, "grid": list(grid_keys),
+            "cells_total": total, "cells_complete": len(rows), "cells": list(rows), "per_seed": per_seed,
+            "ratios": list(ratio_rows)}

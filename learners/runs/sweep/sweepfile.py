@@ -1,0 +1,252 @@
+"""The sweep file: which scenarios, learners, seeds and grid of scenario settings a study covers.
+
+A sweep file is TOML, validated in full like a scenario file; every
+:class:`~tlkit.errors.SweepError` names the key at fault::
+
+    [sweep]
+    scenarios = ["paper", "paper-slip"]          # built-in names or scenario TOML paths
+    algos = ["semi", "centralized"]
+    seeds = 20                                   # a count (0..N-1) or a list
+    episodes = 6000                              # optional: overrides every scenario's
+    seeds_per_task = 5                           # optional: split each cell's seeds into tasks
+    verify = { episodes = 5000, exact = true }   # optional: verify every trained cell
+
+    [grid]                                       # dotted scenario keys -> the values to try
+    "reward.mode" = ["sparse", "dense"]
+    "learning.alpha" = [0.1, 0.5]
+
+Each ``[grid]`` key is a dotted path into the scenario file's structure (``reward.mode``,
+``learning.epsilon.end``, ``learning.semi.alpha``, ``grid.slip``); the study covers the cross
+product of the lists. Scenario paths are relative to the sweep file.
+
+Example:
+    >>> sweep = parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": 2},
+    ...                      "grid": {"reward.mode": ["sparse", "dense"]}})
+    >>> sweep.seeds, sweep.grid
+    ((0, 1), (('reward.mode', ('sparse', 'dense')),))
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from learners.model.tomlcheck import Table, check_keys, integer, number
+from tlkit.errors import ScenarioError, SweepError
+
+__all__ = ["Sweep", "VerifySettings", "load_sweep", "parse_sweep", "ALGOS"]
+
+#: The learners a sweep can train.
+ALGOS = ("centralized", "semi")
+
+_SWEEP_KEYS = ("scenarios", "algos", "seeds", "episodes", "seeds_per_task", "verify")
+_VERIFY_KEYS = ("episodes", "exact", "confidence", "min_probability", "seed")
+#: Scenario keys the grid may change (seeds belong to ``[sweep]``; names identify the scenario).
+_GRID_TOP = ("grid", "sites", "spec", "reward", "learning", "description")
+
+
+@dataclass(frozen=True, slots=True)
+class VerifySettings:
+    """How each trained cell is verified (the options of ``tlkit verify`` of the same names).
+
+    Attributes:
+        episodes: rollouts per seed (None: ``tlkit verify``'s default, the Okamoto bound).
+        exact: also the exact and optimal probability on the induced chain.
+        confidence: level of the Clopper-Pearson interval.
+        min_probability: the probability the spec must hold with (None: on every rollout).
+        seed: seed of the rollouts.
+    """
+
+    episodes: int | None = None
+    exact: bool = False
+    confidence: float = 0.95
+    min_probability: float | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.episodes is not None and self.episodes < 1:
+            raise SweepError(f"sweep.verify.episodes: must be >= 1, found {self.episodes}")
+        for name in ("confidence", "min_probability"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 < value < 1.0:
+                raise SweepError(f"sweep.verify.{name}: must be strictly between 0 and 1, found {value}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"episodes": self.episodes, "exact": self.exact, "confidence": self.confidence,
+                "min_probability": self.min_probability, "seed": self.seed}
+
+    def arguments(self) -> list[str]:
+        """The ``tlkit verify`` options that ask for these settings."""
+        out = ["--confidence", repr(self.confidence), "--seed", str(self.seed)]
+        if self.episodes is not None:
+            out += ["--episodes", str(self.episodes)]
+        if self.min_probability is not None:
+            out += ["--min-probability", repr(self.min_probability)]
+        return out + (["--exact"] if self.exact else [])
+
+
+@dataclass(frozen=True, slots=True)
+class Sweep:
+    """A validated sweep file (build one with :func:`load_sweep` or :func:`parse_sweep`).
+
+    Attributes:
+        scenarios: built-in names or resolved scenario file paths, in the file's order.
+        algos: learners, in the file's order (ratios are taken between them in this order).
+        seeds: the seeds of every cell, or None for each scenario's own.
+        episodes: episodes per seed overriding the scenarios', or None.
+        seeds_per_task: seeds trained by one task, or None to split by the number of workers.
+        verify: verification of each cell, or None.
+        grid: ``(dotted key, values)`` pairs; the cells cover their cross product.
+        source: where the sweep came from.
+    """
+
+    scenarios: tuple[str, ...]
+    algos: tuple[str, ...]
+    seeds: tuple[int, ...] | None = None
+    episodes: int | None = None
+    seeds_per_task: int | None = None
+    verify: VerifySettings | None = None
+    grid: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    source: str = "<dict>"
+
+    def __post_init__(self) -> None:
+        if not self.scenarios:
+            raise SweepError("sweep.scenarios: at least one scenario is needed")
+        if not self.algos:
+            raise SweepError("sweep.algos: at least one learner is needed")
+        for algo in self.algos:
+            if algo not in ALGOS:
+                raise SweepError(f"sweep.algos: must be among {', '.join(ALGOS)}, found {algo!r}")
+
+    @property
+    def grid_keys(self) -> tuple[str, ...]:
+        return tuple(key for key, _ in self.grid)
+
+    def with_verify(self, verify: VerifySettings | None) -> Sweep:
+        """A copy that verifies each cell with ``verify`` (None: no verification)."""
+        from dataclasses import replace
+
+        return replace(self, verify=verify)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate a sweep file.
+
+    Raises:
+        SweepError: unreadable file, bad TOML, or a key with a wrong value (the message names it).
+    """
+    path = Path(path)
+    try:
+        body = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise SweepError(f"{path}: cannot read the sweep file: {error}") from error
+    try:
+        data = tomllib.loads(body)
+    except tomllib.TOMLDecodeError as error:
+        raise SweepError(f"{path}: not valid TOML: {error}") from error
+    return parse_sweep(data, source=str(path), base=path.parent)
+
+
+def parse_sweep(data: Mapping[str, Any], *, source: str = "<dict>", base: Path | None = None) -> Sweep:
+    """Validate a sweep given as a mapping (the parsed TOML); scenario paths resolve against ``base``.
+
+    Raises:
+        SweepError: the message starts with ``source`` and names the key at fault.
+    """
+    try:
+        top = Table(data, "")
+        check_keys(top, ("sweep", "grid"), required=("sweep",))
+        table = top.table("sweep")
+        check_keys(table, _SWEEP_KEYS, required=("scenarios", "algos"))
+        return Sweep(
+            scenarios=_scenarios(table, base), algos=_names(table, "algos"), seeds=_seeds(table),
+            episodes=integer(table, "episodes", low=1) if "episodes" in table else None,
+            seeds_per_task=integer(table, "seeds_per_task", low=1) if "seeds_per_task" in table else None,
+            verify=_verify(table.table("verify")) if "verify" in table else None,
+            grid=_grid(top.table("grid")) if "grid" in top else (), source=source,
+        )
+    except (ScenarioError, SweepError) as error:
+        raise SweepError(f"{source}: {error}") from None
+
+
+def _names(table: Table, key: str) -> tuple[str, ...]:
+    value = table[key]
+    if not (isinstance(value, list) and value and all(isinstance(v, str) and v for v in value)):
+        raise SweepError(f"{table.path(key)}: a non-empty list of names is expected, found {value!r}")
+    if len(set(value)) != len(value):
+        raise SweepError(f"{table.path(key)}: each name must appear once, found {value!r}")
+    return tuple(value)
+
+
+def _scenarios(table: Table, base: Path | None) -> tuple[str, ...]:
+    from learners.model.scenario import builtin_names
+
+    builtin = builtin_names()
+    out = []
+    for name in _names(table, "scenarios"):
+        path = Path(name) if base is None or Path(name).is_absolute() else base / name
+        if path.is_file():
+            out.append(str(path.resolve()))
+        elif name in builtin:
+            out.append(name)
+        else:
+            raise SweepError(f"sweep.scenarios: no scenario file {str(path)!r} and no built-in scenario {name!r} "
+                             f"(built-in: {', '.join(builtin)})")
+    return tuple(out)
+
+
+def _seeds(table: Table) -> tuple[int, ...] | None:
+    if "seeds" not in table:
+        return None
+    value = table["seeds"]
+    if isinstance(value, int) and not isinstance(value, bool):
+        return tuple(range(integer(table, "seeds", low=1)))
+    if (isinstance(value, list) and value and len(set(value)) == len(value)
+            and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value)):
+        return tuple(value)
+    raise SweepError(f"sweep.seeds: a count >= 1 or a list of distinct non-negative integers is expected, "
+                     f"found {value!r}")
+
+
+def _verify(table: Table) -> VerifySettings:
+    check_keys(table, _VERIFY_KEYS, required=())
+    exact = table.data.get("exact", False)
+    if not isinstance(exact, bool):
+        raise SweepError(f"{table.path('exact')}: true or false is expected, found {exact!r}")
+    return VerifySettings(
+        episodes=integer(table, "episodes", low=1) if "episodes" in table else None, exact=exact,
+        confidence=number(table, "confidence", default=0.95, low=0.0, high=1.0, low_open=True, high_open=True),
+        min_probability=number(table, "min_probability", low=0.0, high=1.0, low_open=True, high_open=True)
+        if "min_probability" in table else None,
+        seed=integer(table, "seed", default=0, low=0),
+    )
+
+
+def _flatten(data: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """``{"reward": {"mode": [...]}}`` (TOML's unquoted ``reward.mode = [...]``) -> ``[("reward.mode", [...])]``."""
+    out = []
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            out += _flatten(value, f"{prefix}{key}.")
+        else:
+            out.append((prefix + key, value))
+    return out
+
+
+def _grid(table: Table) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    out = []
+    for key, values in _flatten(table.data):
+        where = f'grid."{key}"'
+        parts = key.split(".")
+        if not all(parts) or parts[0] not in _GRID_TOP:
+            raise SweepError(f"{where}: a dotted scenario key starting with one of {', '.join(_GRID_TOP)} is "
+                             f"expected, found {key!r}")
+        if not (isinstance(values, list) and values):
+            raise SweepError(f"{where}: a non-empty list of values is expected, found {values!r}")
+        if any(values[i] == values[j] for i in range(len(values)) for j in range(i)):
+            raise SweepError(f"{where}: each value must appear once, found {values!r}")
+        out.append((key, tuple(values)))
+    return tuple(out)

@@ -1,0 +1,138 @@
+"""The work a sweep sends to its workers: train some seeds of a cell; finish a cell into a run directory.
+
+Both are plain module-level functions of picklable arguments, so a local process pool and a
+Dask cluster run the same code. A worker needs no shared file system: the finished run
+directory comes back as file contents, and the machine that runs ``tlkit sweep`` writes it.
+
+Splitting a cell's seeds into tasks does not change its tables: each seed's run depends on its
+seed only (:mod:`learners.qlearning.kernels`), so :func:`merge` of the parts equals training them together.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import json
+import os
+import socket
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learners.runs import strictjson
+from learners.runs.sweep.cells import Cell
+
+__all__ = ["CellOutput", "train_seeds", "finish_cell", "merge", "check_version"]
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class CellOutput:
+    """A finished cell, as a worker sends it back.
+
+    Attributes:
+        cell_id: the cell's id.
+        files: path inside the run directory (``/``-separated) -> contents.
+        summary: the run's ``summary.json``.
+        verify: the verification's ``report.json``, or None.
+        worker: ``host:pid`` of the process that finished the cell.
+        seconds: wall-clock time of the finishing task (training included when it trained).
+    """
+
+    cell_id: str
+    files: dict[str, bytes]
+    summary: dict[str, Any]
+    verify: dict[str, Any] | None
+    worker: str
+    seconds: float
+
+
+def check_version(cell: Cell) -> None:
+    """Refuse a cell made by another tlkit version: its results would not be the same.
+
+    Raises:
+        ClusterError: the versions differ (this worker runs another tlkit).
+    """
+    from tlkit import __version__
+    from tlkit.errors import ClusterError
+
+    wanted = cell.settings.get("tlkit")
+    if wanted != __version__:
+        raise ClusterError(f"cell {cell.id} is for tlkit {wanted}, but worker {socket.gethostname()}:{os.getpid()} "
+                           f"runs tlkit {__version__}: install the same version on every worker")
+
+
+def train_seeds(cell: Cell, seeds: Sequence[int]):
+    """Train ``seeds`` of ``cell``; the :class:`~learners.TrainingResult` without its product (rebuilt on merge)."""
+    from learners.model.grid import GridGame
+    from learners.runs.rundir import LEARNERS
+
+    check_version(cell)
+    learner = LEARNERS[cell.algo](GridGame(cell.build_scenario()))
+    # the product is rebuilt on merge, so it is not shipped back from the worker
+    return dataclasses.replace(learner.train(list(seeds)), product=None)  # type: ignore[arg-type]
+
+
+def merge(parts: Sequence[Any], product) -> Any:
+    """One :class:`~learners.TrainingResult` from results over disjoint seeds, in the order given.
+
+    Every per-seed array (first axis: the part's seeds) is concatenated; training seconds add up.
+    """
+    first = parts[0]
+    changes: dict[str, Any] = {"product": product, "seeds": tuple(s for p in parts for s in p.seeds),
+                               "seconds": float(sum(p.seconds for p in parts)),
+                               "interrupted": any(p.interrupted for p in parts)}
+    for field in dataclasses.fields(first):
+        values = [getattr(p, field.name) for p in parts]
+        if field.name in changes or not isinstance(values[0], np.ndarray):
+            continue
+        if all(v.ndim >= 1 and v.shape[0] == len(p.seeds) for v, p in zip(values, parts, strict=True)):
+            changes[field.name] = np.concatenate(values, axis=0)
+        elif not all(np.array_equal(v, values[0]) for v in values):
+            raise ValueError(f"TrainingResult.{field.name}: neither per seed nor the same in every part")
+    return dataclasses.replace(first, **changes)
+
+
+def finish_cell(cell: Cell, parts: Sequence[Any] | None = None) -> CellOutput:
+    """Train the cell (or merge its trained ``parts``), write its run directory, verify it if asked.
+
+    The directory is written in a private temporary folder and returned as file contents.
+    """
+    from learners.model.grid import GridGame
+    from learners.runs.rundir import write_run
+    from learners.spec.product import Product
+
+    check_version(cell)
+    began = time.perf_counter()
+    if parts is None:
+        parts = [train_seeds(cell, cell.seeds)]
+    result = merge(parts, Product(GridGame(cell.build_scenario())))
+    with tempfile.TemporaryDirectory(prefix=f"tlkit-cell-{cell.id}-") as temp:
+        folder = Path(temp)
+        summary = write_run(result, folder)
+        settings = cell.settings.get("verify")
+        report = _verify(folder, settings) if settings else None
+        files = {path.relative_to(folder).as_posix(): path.read_bytes()
+                 for path in sorted(folder.rglob("*")) if path.is_file()}
+    return CellOutput(cell.id, files, summary, report, f"{socket.gethostname()}:{os.getpid()}",
+                      time.perf_counter() - began)
+
+
+def _verify(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
+    """``tlkit verify RUNDIR [options] -o RUNDIR/verify`` on the fresh run directory; its report as a dict."""
+    from learners.runs.sweep.sweepfile import VerifySettings
+    from tlkit.cli import build_parser
+    from verify.commands import _verify as command
+
+    options = VerifySettings(**settings).arguments()
+    args = build_parser("verify").parse_args(["verify", str(folder), *options, "-o", str(folder / "verify")])
+    # The verify command draws a progress bar when stderr is a terminal, and a local worker
+    # inherits the terminal of `tlkit sweep`: keep it quiet (the sweep has its own bar).
+    with contextlib.redirect_stderr(io.StringIO()):
+        report, models, _ = command.execute(args)
+    command.write(report, args.output, models)
+    return json.loads(strictjson.dumps(report.to_dict()))

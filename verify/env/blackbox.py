@@ -1,0 +1,266 @@
+"""Rollouts of a user's policy in a user's environment, stepped as a black box.
+
+Episodes run in lockstep over copies of the environment (as many as
+:attr:`EnvRunner.copies`, when the environment can be made again): at each step every live
+episode's policy is asked for its action, its environment steps, and the labelling of the whole
+batch gives the propositions' robustness in one call, from which the automaton advances
+(:mod:`verify.model` states the trace conventions). The result is a
+:class:`verify.rollout.Rollouts`, judged by :func:`verify.verifier.verify_rollouts` exactly as the
+model's own rollouts are.
+
+Episode ends, matching the explicit model of :mod:`learners.model.toytext`:
+
+* the automaton reaches a sink (accepting or trap): nothing can change the verdict; the trace
+  ends there, as in :func:`verify.rollout.simulate`;
+* the environment *terminates*: its last state is absorbing; the trace holds that position
+  (its labels repeat, the automaton keeps reading them) up to the horizon;
+* the environment *truncates* (a time limit): the trace ends at that position;
+* ``horizon`` moves were made.
+
+Each episode's environment is reset with a seed drawn from the rollouts' generator, so an
+episode's trace depends only on that seed (and the policy), not on the batch it ran in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from tlkit.errors import EnvError
+from verify.env.environment import EnvSource, Labelling, Stepper, stepper
+from verify.env.policies import BoundPolicy
+from verify.model import check_automaton, sink_states
+from verify.rollout import Rollouts
+from verify.spec import Valuations
+
+__all__ = ["EnvRunner", "DEFAULT_COPIES", "verify_env"]
+
+#: Environment copies stepped in lockstep (when the environment can be made again).
+DEFAULT_COPIES = 32
+
+
+@dataclass(eq=False)
+class EnvRunner:
+    """Rolls out ``policy`` in copies of ``source`` with ``labelling`` and the automaton ``fsa``.
+
+    Attributes:
+        truncated: episodes the environment truncated before the horizon (so far).
+        terminated: episodes the environment terminated before the horizon.
+    """
+
+    source: EnvSource
+    policy: BoundPolicy
+    labelling: Labelling
+    fsa: Any
+    horizon: int
+    copies: int = DEFAULT_COPIES
+    truncated: int = 0
+    terminated: int = 0
+    steps: int = 0
+    _envs: list[Stepper] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        self.table = check_automaton(self.fsa)
+        self._valuation = Valuations(self.fsa)
+        self.sink = sink_states(self.table)
+        self.initial = int(self.fsa.initial)
+        self._envs = [stepper(self.source, 0)]
+        self.agents = self._envs[0].agents
+        from gymnasium import spaces
+
+        self.discrete = all(isinstance(s, spaces.Discrete) for s in self._envs[0].observation_spaces.values())
+
+    def _copies(self, wanted: int) -> list[Stepper]:
+        limit = 1 if self.source.make is None else max(1, int(self.copies))
+        while len(self._envs) < min(wanted, limit):
+            self._envs.append(stepper(self.source, len(self._envs)))
+        return self._envs[:min(wanted, limit)]
+
+    def __call__(self, count: int, rng: np.random.Generator) -> Rollouts:
+        """``count`` episodes (see the module docstring)."""
+        seeds = rng.integers(0, 2**31 - 1, size=int(count))
+        parts = []
+        for start in range(0, count, len(self._copies(count))):
+            envs = self._copies(count)
+            chunk = seeds[start:start + len(envs)]
+            parts.append(self._run(envs[:chunk.size], chunk))
+        # only the cells (field 0, Optional in Rollouts) can be None; mypy cannot follow the unpacking
+        return Rollouts(*[None if parts[0][k] is None else np.concatenate([p[k] for p in parts])  # type: ignore[arg-type]
+                          for k in range(5)])
+
+    def _run(self, envs: list[Stepper], seeds: np.ndarray):
+        horizon, batch, n_props = int(self.horizon), len(envs), len(self.fsa.proposition_names)
+        rho = np.empty((horizon + 1, batch, n_props))
+        q = np.empty((horizon + 1, batch), dtype=np.int64)
+        valuations = np.empty((horizon + 1, batch), dtype=np.int64)
+        cells = np.zeros((horizon + 1, batch, len(self.agents)), dtype=np.int64) if self.discrete else None
+        started = [env.reset(seed) for env, seed in zip(envs, seeds, strict=True)]
+        observations, infos = [s[0] for s in started], [s[1] for s in started]
+        rho[0] = self.labelling.robustness(observations, infos)
+        valuations[0] = self._valuation(rho[0])
+        q[0] = self.table[self.initial, valuations[0]]
+        if cells is not None:
+            cells[0] = self._cells(observations)
+        lengths = np.full(batch, horizon + 1, dtype=np.int64)
+        live = ~self.sink[q[0]]
+        lengths[~live] = 1
+        moving = np.ones(batch, dtype=bool)  # the environment has not terminated
+        t = 0
+        while t < horizon and live.any():
+            rho[t + 1], valuations[t + 1], q[t + 1] = rho[t], valuations[t], q[t]
+            if cells is not None:
+                cells[t + 1] = cells[t]
+            stepping = np.flatnonzero(live & moving)
+            cut = []
+            for k in stepping:
+                env = envs[k]
+                actions = {a: self.policy.act(a, observations[k][a], q[t, k]) for a in env.live}
+                observations[k], infos[k], terminated, truncated = env.step(actions)
+                self.steps += 1
+                if terminated:
+                    moving[k] = False
+                    self.terminated += t + 1 < horizon
+                elif truncated:
+                    cut.append(k)
+            if stepping.size:
+                rho[t + 1, stepping] = self.labelling.robustness([observations[k] for k in stepping],
+                                                                 [infos[k] for k in stepping])
+                valuations[t + 1, stepping] = self._valuation(rho[t + 1, stepping])
+                if cells is not None:
+                    cells[t + 1, stepping] = self._cells([observations[k] for k in stepping])
+            idx = np.flatnonzero(live)
+            q[t + 1, idx] = self.table[q[t, idx], valuations[t + 1, idx]]
+            t += 1
+            ended = live & self.sink[q[t]]
+            if cut:
+                ended[cut] = True
+                self.truncated += sum(1 for k in cut if t < horizon and not self.sink[q[t, k]])
+            lengths[ended] = t + 1
+            live &= ~ended
+        for array in (rho, q, valuations) + ((cells,) if cells is not None else ()):
+            array[t + 1:] = array[t]  # nobody moved after step t: every episode holds its last position
+        return _batch_major(cells), _batch_major(q), _batch_major(valuations), _batch_major(rho), lengths
+
+    def _cells(self, observations: list[dict]) -> np.ndarray:
+        """Discrete observations ``(B, n_agents)``; -1 for an agent the environment no longer shows."""
+        return np.array([[int(obs[a]) if a in obs else -1 for a in self.agents] for obs in observations],
+                        dtype=np.int64)
+
+
+
+def _batch_major(array: np.ndarray | None) -> np.ndarray | None:
+    """Time-major while stepping (one slab per step), batch-major in :class:`Rollouts`."""
+    return None if array is None else np.ascontiguousarray(np.swapaxes(array, 0, 1))
+
+
+def _source(env: Any, env_args: dict | None) -> EnvSource:
+    from verify.env.environment import _kind, env_source
+
+    if isinstance(env, str):
+        return env_source(env, env_args)
+    if hasattr(env, "step") or hasattr(env, "possible_agents"):
+        if env_args:
+            raise EnvError("env_args need an environment name or a function that makes the environment")
+        return EnvSource(type(getattr(env, "unwrapped", env)).__name__, _kind(env, "the environment"), None, env)
+    if callable(env):
+        name = getattr(env, "__name__", type(env).__name__)
+        first = env(**(env_args or {}))
+        return EnvSource(name, _kind(first, name), lambda: env(**(env_args or {})), first, dict(env_args or {}))
+    raise EnvError(f"an environment, a function making one, or a name is expected, found {type(env).__name__}")
+
+
+def _spec(spec: Any) -> tuple[Any, Any]:
+    """``(formula, automaton)`` from a formula text, a formula or an automaton."""
+    import automata
+    from tlkit.formula import Formula
+    from tlkit.parser import parse
+    from verify.spec import spec_of
+
+    if isinstance(spec, str):
+        spec = parse(spec)
+    if isinstance(spec, Formula):
+        return spec, automata.translate(spec)
+    return spec_of(spec), spec
+
+
+def _horizon(source: EnvSource, horizon: int | None) -> tuple[EnvSource, int]:
+    """The horizon (default: the environment's step limit), and a source whose limit is no shorter."""
+    from verify.env.environment import env_source
+
+    spec = getattr(source.instance, "spec", None)
+    limit = getattr(spec, "max_episode_steps", None) if source.kind == "gymnasium" else None
+    if horizon is None:
+        if limit is None:
+            raise EnvError(f"{source.name} states no step limit: give the horizon (moves per episode, --horizon H)")
+        return source, int(limit)
+    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
+        raise EnvError(f"the horizon must be a positive integer, found {horizon!r}")
+    if limit is not None and limit < horizon and source.name.startswith("gymnasium:"):
+        # the time limit would truncate first: make the environment with one as long as the horizon
+        return env_source(source.name, dict(source.args, max_episode_steps=int(horizon))), int(horizon)
+    return source, int(horizon)
+
+
+def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: int = 1000, seed: int = 0,
+               horizon: int | None = None, exact: bool = False, settings: Any = None, env_args: dict | None = None,
+               copies: int = DEFAULT_COPIES, label: str = "policy", progress: Any = None) -> Any:
+    """Verify a policy in a Gymnasium or PettingZoo environment against a spec.
+
+    Args:
+        env: an environment object, a function (or class) making one, or a name
+            (``"gymnasium:FrozenLake-v1"``, ``"pettingzoo:mpe2.simple_spread_v4"``; see :mod:`verify.env.environment`).
+        policy: see :mod:`verify.env.policies` (a callable, per-agent callables, an action table).
+        spec: a formula text, a :class:`tlkit.Formula` or an automaton.
+        labelling: a labels table (file, ``[labels]`` mapping or LabelTable) or a labelling function.
+        episodes: episodes to roll out (``settings.episodes`` when ``settings`` is given).
+        seed: the seed of the episodes' environment seeds.
+        horizon: moves per episode (default: the environment's step limit).
+        exact: also the exact and optimal probability on the explicit model (``env.unwrapped.P``).
+        settings: a :class:`verify.Settings` (confidence, SPRT, ...); its ``exact`` is or'ed with ``exact``.
+        env_args: keyword arguments for making the environment.
+        copies: environment copies stepped in lockstep.
+        label: the verdict's name.
+        progress: an object with ``advance(n)`` (e.g. :class:`tlkit.progress.Progress`), or None.
+
+    Returns:
+        A :class:`verify.Report` (``report.holds``, ``report.aggregate.probability``, ``.ci``,
+        ``.exact_probability``, ``.traces.robustness`` per episode).
+
+    Raises:
+        EnvError, PolicyError, LabellingError, SpaceError, ImportTargetError: bad input, one line each.
+        WorkBudgetError: the episodes would take more than ``settings.max_steps`` agent-steps
+            (default 10^8, :mod:`verify.budget`), checked before any step.
+        AutomatonTooLargeError: with ``exact``, an induced chain over the limits (before any episode).
+    """
+    from tlkit.printer import to_text
+    from verify.budget import check_step_budget
+    from verify.env.environment import labelling_of
+    from verify.env.exact import exact_setup, exact_values
+    from verify.env.policies import as_policy, bind
+    from verify.spec import over_propositions
+    from verify.verifier import Settings, make_report, verify_rollouts
+
+    settings = settings if settings is not None else Settings(episodes=episodes, batch=1024)
+    settings = replace(settings, exact=bool(exact or settings.exact))
+    formula, fsa = _spec(spec)
+    source, horizon = _horizon(_source(env, env_args), horizon)
+    first = stepper(source, 0)
+    bound = bind(as_policy(policy), first.observation_spaces, first.action_spaces, int(fsa.n_states))
+    labels = labelling_of(labelling, fsa, first)
+    over = over_propositions(formula, fsa)
+    check_step_budget(settings, seeds=1, horizon=horizon, agents=len(first.agents), env=True)
+    setup = exact_setup(source, bound, labels, fsa, over, horizon) if settings.exact else None
+    fields = exact_values(setup, settings) if setup is not None else {}  # a chain over the limits: refused now
+    runner = EnvRunner(source, bound, labels, fsa, horizon, copies)
+    verdict = verify_rollouts(runner, fsa, over, horizon, np.random.default_rng(seed), settings, label=label,
+                              progress=progress)
+    verdict = replace(verdict, **fields)
+    extra = {"env": source.name, "env_args": {k: v for k, v in source.args.items()}, "env_kind": source.kind,
+             "agents": list(runner.agents), "seed": int(seed), "horizon": horizon,
+             "episodes_requested": settings.episodes, "env_steps": runner.steps,
+             "terminated_early": runner.terminated, "truncated_early": runner.truncated,
+             "automaton_hash": getattr(fsa, "content_hash", None), "automaton_states": int(fsa.n_states),
+             "propositions": dict(getattr(fsa, "propositions", {}) or {})}
+    return make_report(to_text(formula), source.name, (verdict,), settings, extra, fsa=fsa)
