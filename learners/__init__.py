@@ -1,5 +1,11 @@
 """learners: the multi-agent grid world, its FSA-augmented product, and Q-learning on it (paper §III–V).
 
+The subpackages, in the order they build on each other: :mod:`learners.model` (the team,
+scenarios, labellings, policy files), :mod:`learners.spec` (the product and its rewards),
+:mod:`learners.envs` (Gymnasium / PettingZoo faces), :mod:`learners.qlearning`,
+:mod:`learners.analysis` and :mod:`learners.runs`. The names below load on first use, so
+``import learners`` does not import numba, Gymnasium or matplotlib.
+
 Example:
     >>> import learners
     >>> scenario = learners.load_scenario("paper")
@@ -10,36 +16,8 @@ Example:
 
 from __future__ import annotations
 
-from learners.analysis.measures import (
-    Rollout,
-    automaton_trajectory,
-    greedy_rollout,
-    optimal_makespan,
-    run_metrics,
-    stable_from,
-)
-from learners.envs.grid_env import GridEnv
-from learners.envs.spaces import SpaceIndex, space_index
-from learners.envs.spec_env import SpecEnv
-from learners.envs.spec_parallel import SpecParallelEnv
-from learners.model.grid import ACTIONS, GridGame
-from learners.model.policy import Policy, load_policy, save_policy
-from learners.model.scenario import Agent, Scenario, builtin_names, load_scenario, parse_scenario
-from learners.model.settings import Hyperparameters, RewardSettings
-from learners.qlearning.centralized import CentralizedQ
-from learners.qlearning.on_env import (
-    EnvTrainingResult,
-    Evaluation,
-    TablePolicy,
-    evaluate_policy,
-    train_centralized,
-    train_q,
-    train_semi,
-)
-from learners.qlearning.semi import SemiDecentralizedQ
-from learners.qlearning.training import TrainingResult
-from learners.spec.monitor import SpecMonitor
-from learners.spec.product import Product, ProductStep
+import importlib
+from typing import Any
 
 __all__ = [
     "Scenario", "Agent", "RewardSettings", "Hyperparameters", "load_scenario", "parse_scenario", "builtin_names",
@@ -53,10 +31,38 @@ __all__ = [
     "SpaceIndex", "space_index",
 ]
 
+_HOME = {
+    "Scenario": "learners.model.scenario", "Agent": "learners.model.scenario",
+    "load_scenario": "learners.model.scenario", "parse_scenario": "learners.model.scenario",
+    "builtin_names": "learners.model.scenario",
+    "RewardSettings": "learners.model.settings", "Hyperparameters": "learners.model.settings",
+    "GridGame": "learners.model.grid", "ACTIONS": "learners.model.grid",
+    "Policy": "learners.model.policy", "save_policy": "learners.model.policy", "load_policy": "learners.model.policy",
+    "Product": "learners.spec.product", "ProductStep": "learners.spec.product",
+    "SpecMonitor": "learners.spec.monitor",
+    "GridEnv": "learners.envs.grid_env", "SpecEnv": "learners.envs.spec_env",
+    "SpecParallelEnv": "learners.envs.spec_parallel",
+    "SpaceIndex": "learners.envs.spaces", "space_index": "learners.envs.spaces",
+    "CentralizedQ": "learners.qlearning.centralized", "SemiDecentralizedQ": "learners.qlearning.semi",
+    "TrainingResult": "learners.qlearning.training",
+    "train_q": "learners.qlearning.on_env", "train_semi": "learners.qlearning.on_env",
+    "train_centralized": "learners.qlearning.on_env", "evaluate_policy": "learners.qlearning.on_env",
+    "EnvTrainingResult": "learners.qlearning.on_env", "TablePolicy": "learners.qlearning.on_env",
+    "Evaluation": "learners.qlearning.on_env",
+    "Rollout": "learners.analysis.measures", "optimal_makespan": "learners.analysis.measures",
+    "greedy_rollout": "learners.analysis.measures", "automaton_trajectory": "learners.analysis.measures",
+    "stable_from": "learners.analysis.measures", "run_metrics": "learners.analysis.measures",
+    "train_run": "learners.runs.rundir",
+}
 
-def __getattr__(name: str):
-    if name == "train_run":  # the run-directory writer pulls in matplotlib; load it on first use
-        from learners.runs.rundir import train_run
 
-        return train_run
+def __getattr__(name: str) -> Any:
+    if name in _HOME:
+        value = getattr(importlib.import_module(_HOME[name]), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'learners' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
