@@ -39,6 +39,7 @@ from automata.fsa import FSA, Edge, State
 from automata.guards import evaluate_guard, formula_cubes, parse_sop
 from automata.tables import fill_table
 from tlkit import __version__ as TLKIT_VERSION
+from tlkit import jsonfile
 from tlkit.errors import AutomatonTooLargeError, InvalidAutomatonError, ParseError
 from tlkit.files import atomic_write
 from tlkit.formula import Predicate, Prop
@@ -86,12 +87,12 @@ def _content(fsa: FSA) -> dict[str, Any]:
 
 
 def _hash(content: dict[str, Any]) -> str:
-    text = json.dumps(content, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+    text = jsonfile.dumps(content, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _dumps(value: Any) -> str:
-    return json.dumps(value, ensure_ascii=False, allow_nan=False)
+    return jsonfile.dumps(value, ensure_ascii=False)
 
 
 _STATE_ITEM = '{{"accepting"{c}{0}, "id"{c}{1}, "initial"{c}{2}, "name"{c}{3}, "trap"{c}{4}}}'
@@ -141,10 +142,10 @@ def _scalars(fsa: FSA) -> dict[str, Any]:
 
 
 def _compact_text(scalars: dict[str, Any], lists: dict[str, tuple[list[str], list[str]]]) -> str:
-    parts = {k: json.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+    parts = {k: jsonfile.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
              for k, v in scalars.items()}
     parts |= {k: "[" + ",".join(compact) + "]" for k, (compact, _) in lists.items()}
-    return "{" + ",".join(f"{json.dumps(k, allow_nan=False)}:{parts[k]}" for k in sorted(parts)) + "}"
+    return "{" + ",".join(f"{jsonfile.dumps(k)}:{parts[k]}" for k in sorted(parts)) + "}"
 
 
 def compute_content_hash(fsa: FSA) -> str:
@@ -188,14 +189,14 @@ def to_json(fsa: FSA) -> str:
         value = rendered[key]
         if isinstance(value, list) and value:
             items = ",\n".join("    " + item for item in value)
-            lines.append(f"  {json.dumps(key, allow_nan=False)}: [\n{items}\n  ]")
+            lines.append(f"  {jsonfile.dumps(key)}: [\n{items}\n  ]")
         else:
-            lines.append(f"  {json.dumps(key, allow_nan=False)}: {_compact(value)}")
+            lines.append(f"  {jsonfile.dumps(key)}: {_compact(value)}")
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
 def _compact(value: Any) -> str:
-    return json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(", ", ": "), allow_nan=False)
+    return jsonfile.dumps(value, sort_keys=True, ensure_ascii=False, separators=(", ", ": "))
 
 
 def save(fsa: FSA, path: str | os.PathLike[str]) -> Path:

@@ -14,7 +14,7 @@ import automata
 import learners
 import learners.runs.rundir
 from learners import load_scenario
-from learners.runs.strictjson import dumps, finite_or_null
+from tlkit.jsonfile import dumps, jsonable
 
 
 def _strict(text: str):
@@ -78,4 +78,12 @@ def _same(value, written) -> bool:
 def test_dumps_is_strict_and_keeps_every_finite_value(value):
     written = _strict(dumps(value))
     assert _same(value, written)
-    assert finite_or_null(value) == written
+    assert jsonable(value) == written
+
+
+def test_numpy_values_tuples_and_keys_become_json():
+    import numpy as np
+
+    value = {1: np.float64("inf"), "a": (np.int64(3), np.bool_(True)), "b": np.array([0.5, np.nan])}
+    assert dumps(value, sort_keys=True) == '{"1": null, "a": [3, true], "b": [0.5, null]}'
+

@@ -6,49 +6,29 @@ A :class:`Verdict` summarizes the traces of one policy (one seed) or one trace f
 
 from __future__ import annotations
 
-import json
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from tlkit import jsonfile
+from tlkit.jsonfile import jsonable
 from verify.stats import Interval, SprtResult
 
 __all__ = ["TraceRecord", "Verdict", "Report", "decide", "jsonable", "dumps"]
 
 
 def _num(value: float | None) -> float | None:
-    if value is None:
-        return None
-    value = float(value)
-    return value if math.isfinite(value) else None
+    return None if value is None else jsonable(float(value))
 
 
-def jsonable(value: Any) -> Any:
-    """``value`` with every non-finite float (``inf``, ``-inf``, ``nan``) as None and numpy scalars as Python's.
+def dumps(value: Any, **options: Any) -> str:
+    """Strict JSON of ``value``, keys sorted (:func:`tlkit.jsonfile.dumps`: a non-finite number is ``null``).
 
     JSON has no infinities: a robustness of ``+inf`` (a proposition no agent can make true, under
     ``G !p``) is reported as ``null`` ("no finite value"), never as the non-JSON ``Infinity``.
     """
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    if isinstance(value, float | np.floating):
-        return _num(float(value))
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    return value
-
-
-def dumps(value: Any, **options: Any) -> str:
-    """Strict JSON of ``value`` (:func:`jsonable` first; ``allow_nan=False`` so nothing non-standard gets out)."""
-    return json.dumps(jsonable(value), allow_nan=False, sort_keys=True, **options)
+    return jsonfile.dumps(value, sort_keys=True, **options)
 
 
 @dataclass(frozen=True, slots=True)

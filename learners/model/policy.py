@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from learners.model.scenario import Scenario, parse_scenario
+from tlkit import jsonfile
 from tlkit.errors import PolicyError, ScenarioError, ShapeError
 from tlkit.files import atomic_write
 
@@ -160,7 +161,7 @@ def save_policy(result: Any, path: str | Path, *, extra: Mapping[str, Any] | Non
         "hyperparameters": result.hyperparameters.to_dict(), "versions": versions(),
         **dict(extra or {}),
     }
-    atomic_write(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    atomic_write(path.with_suffix(".json"), jsonfile.dumps(meta, indent=2, sort_keys=True) + "\n")
     return path
 
 

@@ -17,7 +17,7 @@ is written, so a reader finds the complete directory or none):
 ``trajectory.png``  the greedy trajectory of the first seed on the grid (Figs. 3b, 3c), or its states by step
 ==================  ==================================================================
 
-The JSON files are strict JSON (:mod:`learners.runs.strictjson`): a number that is not finite is
+The JSON files are strict JSON (:mod:`tlkit.jsonfile`): a number that is not finite is
 written as ``null``, never as ``NaN`` or ``Infinity``.
 """
 
@@ -46,7 +46,7 @@ from learners.model.scenario import Scenario
 from learners.qlearning.centralized import CentralizedQ
 from learners.qlearning.semi import SemiDecentralizedQ
 from learners.qlearning.training import TrainingResult
-from learners.runs import strictjson
+from tlkit import jsonfile
 from tlkit.files import atomic_write, staged_directory
 
 __all__ = ["train_run", "write_run", "summarize", "LEARNERS"]
@@ -137,7 +137,7 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
     import automata
 
     automata.save(product.fsa, folder / "fsa.json")
-    atomic_write(folder / "scenario.json", strictjson.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
+    atomic_write(folder / "scenario.json", jsonfile.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
     save_policy(result, folder / "policy.npz")
     _write_history(result, folder / "history.npz")
     labels = list(scenario.agent_names) if result.algo == "semi" else ["global"]
@@ -152,7 +152,7 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
         title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"), folder / "trajectory.png")
     summary = summarize(result, optimal, trajectory, convergence_k)
     summary["write_seconds"] = round(time.perf_counter() - began, 3)
-    atomic_write(folder / "summary.json", strictjson.dumps(summary, indent=2) + "\n")
+    atomic_write(folder / "summary.json", jsonfile.dumps(summary, indent=2) + "\n")
     return summary
 
 

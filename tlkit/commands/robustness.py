@@ -12,8 +12,8 @@ Example:
 from __future__ import annotations
 
 import argparse
-import json
 
+from tlkit import jsonfile
 from tlkit.commands.arguments import positive_float
 
 
@@ -39,12 +39,12 @@ def run(args: argparse.Namespace) -> int:
     rho = np.asarray(robustness(formula, trace, every_step=args.every_step, rho_max=rho_max)) + 0.0  # no "-0"
     holds = np.asarray(satisfies(formula, trace, every_step=args.every_step))
     if args.json:
-        print(json.dumps({
+        print(jsonfile.dumps({
             "formula": to_text(formula),
             "robustness": rho.tolist(),
             "satisfied": holds.tolist(),
             "rho_max": rho_max,
-        }, allow_nan=False))  # semantics refuses overflowing predicates, so every value is finite
+        }))  # semantics refuses overflowing predicates, so every value is finite
     elif rho.ndim == 0:
         print(f"{float(rho):.6g}  ({'satisfied' if holds else 'violated'})")
     else:

@@ -29,6 +29,7 @@ from typing import Any
 from learners.model.scenario import Scenario, load_scenario, parse_scenario
 from learners.model.settings import ALGOS
 from learners.runs.sweep.sweepfile import Sweep
+from tlkit import jsonfile
 from tlkit.errors import ScenarioError, SweepError
 
 __all__ = ["Cell", "expand", "cell_id"]
@@ -75,7 +76,7 @@ class Cell:
 
 
 def _show(value: Any) -> str:
-    return json.dumps(value, sort_keys=True, allow_nan=False) if not isinstance(value, str) else value
+    return jsonfile.dumps(value, sort_keys=True) if not isinstance(value, str) else value
 
 
 def cell_id(settings: dict[str, Any]) -> str:
@@ -84,7 +85,7 @@ def cell_id(settings: dict[str, Any]) -> str:
 
 
 def _canonical(settings: dict[str, Any]) -> str:
-    return json.dumps(settings, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return jsonfile.dumps(settings, sort_keys=True, separators=(",", ":"))
 
 
 def expand(sweep: Sweep) -> list[Cell]:

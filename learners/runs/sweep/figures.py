@@ -5,7 +5,6 @@ Pure renderers: rows in, a matplotlib ``Figure`` out; matplotlib is imported her
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -14,6 +13,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
+
+from tlkit import jsonfile
 
 __all__ = ["draw_dimension", "draw_ratios"]
 
@@ -28,7 +29,7 @@ def _in_view(tick: float, entries) -> bool:
 
 
 def _text(value: Any) -> str:
-    return value if isinstance(value, str) else json.dumps(value, sort_keys=True, allow_nan=False)
+    return value if isinstance(value, str) else jsonfile.dumps(value, sort_keys=True)
 
 
 def draw_dimension(rows: Sequence[Mapping[str, Any]], dimension: str, settings: Sequence[str],

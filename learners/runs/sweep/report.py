@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -11,6 +10,7 @@ from typing import Any
 from learners.runs.sweep.cells import Cell
 from learners.runs.sweep.results import convergence_keys
 from learners.runs.sweep.sweepfile import Sweep
+from tlkit import jsonfile
 from tlkit.files import atomic_write, ensure_directory
 
 __all__ = ["write_report", "format_report"]
@@ -42,7 +42,7 @@ def _verify(row: Mapping[str, Any]) -> str:
 
 
 def _show(value: Any) -> str:
-    return value if isinstance(value, str) else json.dumps(value, sort_keys=True, allow_nan=False)
+    return value if isinstance(value, str) else jsonfile.dumps(value, sort_keys=True)
 
 
 def _cells_table(rows: Sequence[Mapping[str, Any]], grid_keys: Sequence[str], keys: Sequence[str]) -> list[str]:

@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 from learners.runs.sweep.cells import Cell
+from tlkit import jsonfile
 
 __all__ = ["convergence_keys", "censored_quantiles", "cell_row", "ratios", "write_csv", "results_document"]
 
@@ -139,7 +139,7 @@ def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
 
     by_setting: dict[tuple, dict[str, Cell]] = {}
     for cell in cells:
-        by_setting.setdefault((cell.scenario, json.dumps(cell.changes, allow_nan=False)), {})[cell.algo] = cell
+        by_setting.setdefault((cell.scenario, jsonfile.dumps(cell.changes)), {})[cell.algo] = cell
     out = []
     for group in by_setting.values():
         pairs = [(a, b) for i, a in enumerate(algos) for b in algos[i + 1:] if a in group and b in group]
@@ -174,7 +174,7 @@ def _cell_text(value: Any) -> str:
         return f"{value:.6g}"
     if isinstance(value, str | int):
         return str(value)
-    return json.dumps(value, sort_keys=True, allow_nan=False)
+    return jsonfile.dumps(value, sort_keys=True)
 
 
 def write_csv(rows: Sequence[Mapping[str, Any]]) -> str:

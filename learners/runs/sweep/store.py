@@ -17,9 +17,9 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from learners.runs import strictjson
 from learners.runs.sweep.cells import Cell
 from learners.runs.sweep.tasks import CellOutput
+from tlkit import jsonfile
 from tlkit.files import atomic_write, ensure_directory, staged_directory
 
 __all__ = ["Store", "CELL_FILE"]
@@ -87,5 +87,5 @@ class Store:
             record = {"format": "tlkit-sweep-cell", "version": 1, "id": cell.id, "label": cell.label,
                       "worker": output.worker, "seconds": round(output.seconds, 3), "files": files,
                       "settings": cell.settings}
-            atomic_write(stage / CELL_FILE, strictjson.dumps(record, indent=1, sort_keys=True) + "\n")
+            atomic_write(stage / CELL_FILE, jsonfile.dumps(record, indent=1, sort_keys=True) + "\n")
         return self.path(cell)

@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from learners.runs import strictjson
 from learners.runs.sweep import results as tables
 from learners.runs.sweep.cells import Cell, expand
 from learners.runs.sweep.store import Store
 from learners.runs.sweep.sweepfile import Sweep
 from learners.runs.sweep.tasks import CellOutput
+from tlkit import jsonfile
 from tlkit.errors import SweepError
 from tlkit.files import atomic_write
 
@@ -93,7 +93,7 @@ class _Recorder:
         atomic_write(folder / "results.csv", tables.write_csv(rows))
         document = tables.results_document(self.sweep.source, self.cells, rows, self.summaries, ratios,
                                            self.sweep.grid_keys, len(self.cells))
-        atomic_write(folder / "results.json", strictjson.dumps(document, indent=1) + "\n")
+        atomic_write(folder / "results.json", jsonfile.dumps(document, indent=1) + "\n")
         return ratios
 
 
@@ -144,7 +144,7 @@ def run_sweep(sweep: Sweep, folder: str | Path, *, backend: Callable[[], Any], p
         if runner is not None:
             runner.close()
         raise
-    atomic_write(store.folder / "sweep.json", strictjson.dumps(_describe(sweep, cells), indent=1) + "\n")
+    atomic_write(store.folder / "sweep.json", jsonfile.dumps(_describe(sweep, cells), indent=1) + "\n")
     recorder = _Recorder(sweep, cells, store)
     for cell in skipped:
         recorder.add(cell, *store.load(cell))

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from learners.runs import strictjson
 from learners.runs.sweep.cells import Cell
+from tlkit import jsonfile
 
 __all__ = ["CellOutput", "train_seeds", "finish_cell", "merge", "check_version"]
 
@@ -135,4 +135,4 @@ def _verify(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
     with contextlib.redirect_stderr(io.StringIO()):
         report, models, _ = command.execute(args)
     command.write(report, args.output, models)
-    return json.loads(strictjson.dumps(report.to_dict()))
+    return json.loads(jsonfile.dumps(report.to_dict()))
