@@ -48,13 +48,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import learners  # noqa: E402
 from learners.analysis.alignment import alignment_for  # noqa: E402
-from learners.analysis.measures import (  # noqa: E402
-    assignment_makespan,
-    censored_summary,
-    median_ratio_interval,
-    optimal_makespan,
-    run_metrics,
-)
+from learners.analysis.convergence import run_metrics  # noqa: E402
+from learners.analysis.optimum import assignment_makespan, optimal_makespan  # noqa: E402
+from learners.analysis.statistics import censored_summary, median_ratio_interval  # noqa: E402
 from learners.model.settings import RewardSettings  # noqa: E402
 from learners.qlearning.training import format_bytes  # noqa: E402
 from tlkit.errors import BudgetExceededError  # noqa: E402

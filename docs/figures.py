@@ -10,7 +10,7 @@ from pathlib import Path
 import automata
 import learners
 from learners.analysis import figures
-from learners.analysis.measures import automaton_trajectory, greedy_rollout
+from learners.analysis.rollout import automaton_trajectory, greedy_rollout
 
 HERE = Path(__file__).resolve().parent
 

@@ -49,9 +49,9 @@ _HOME = {
     "train_centralized": "learners.qlearning.on_env", "evaluate_policy": "learners.qlearning.on_env",
     "EnvTrainingResult": "learners.qlearning.on_env", "TablePolicy": "learners.qlearning.on_env",
     "Evaluation": "learners.qlearning.on_env",
-    "Rollout": "learners.analysis.measures", "optimal_makespan": "learners.analysis.measures",
-    "greedy_rollout": "learners.analysis.measures", "automaton_trajectory": "learners.analysis.measures",
-    "stable_from": "learners.analysis.measures", "run_metrics": "learners.analysis.measures",
+    "Rollout": "learners.analysis.rollout", "optimal_makespan": "learners.analysis.optimum",
+    "greedy_rollout": "learners.analysis.rollout", "automaton_trajectory": "learners.analysis.rollout",
+    "stable_from": "learners.analysis.convergence", "run_metrics": "learners.analysis.convergence",
     "train_run": "learners.runs.rundir",
 }
 

@@ -8,7 +8,7 @@ import re
 import pytest
 
 from learners import GridGame, Product, load_scenario
-from learners.analysis.measures import assignment_makespan
+from learners.analysis.optimum import assignment_makespan
 from tlkit.cli import main
 from tlkit.commands.demo_plan import DESIGNS, ablation_cells, plan
 

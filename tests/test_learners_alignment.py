@@ -11,7 +11,7 @@ import pytest
 
 from learners import GridGame, Product, load_scenario, parse_scenario
 from learners.analysis.alignment import Alignment, CentralizedModel, alignment_for, check_alignment
-from learners.analysis.measures import optimal_makespan
+from learners.analysis.optimum import optimal_makespan
 from learners.model.settings import RewardSettings
 from tlkit.cli import main
 

@@ -9,7 +9,9 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import learners
-from learners.analysis.measures import automaton_trajectory, greedy_rollout, optimal_makespan, run_metrics
+from learners.analysis.convergence import run_metrics
+from learners.analysis.optimum import optimal_makespan
+from learners.analysis.rollout import automaton_trajectory, greedy_rollout
 from learners.model.scenario import load_scenario, parse_scenario
 from learners.qlearning import kernels
 from tlkit.errors import BudgetExceededError, PolicyError, ScenarioError, ShapeError

@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from learners import GridGame, Product, load_scenario, parse_scenario
-from learners.analysis.measures import assignment_makespan, optimal_makespan
+from learners.analysis.optimum import assignment_makespan, optimal_makespan
 
 
 @st.composite

@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from learners.analysis.measures import censored_median, first_run_of, median_ratio_interval, stable_from
+from learners.analysis.convergence import first_run_of, stable_from
+from learners.analysis.statistics import censored_median, median_ratio_interval
 
 
 def test_median_ratio_interval_brackets_the_ratio_and_is_seeded():
@@ -79,6 +80,17 @@ def test_first_run_of_matches_its_definition(row, k):
 
 @given(st.lists(st.integers(1, 1000), min_size=1, max_size=15))
 def test_censored_quantiles_match_numpy_without_censoring(values):
-    from learners.analysis.measures import censored_quantiles
+    from learners.analysis.statistics import censored_quantiles
 
     np.testing.assert_allclose(censored_quantiles(values), np.percentile(values, [25, 50, 75]))
+
+
+@given(st.lists(st.none() | st.integers(1, 1000), max_size=12), st.lists(st.floats(0, 1), min_size=1, max_size=4))
+def test_the_results_table_reads_the_same_censored_rule(values, qs):
+    # One rule for never-converged seeds: the sweep's table shows "not reached" (inf) as None.
+    from learners.analysis.statistics import censored_quantiles
+    from learners.runs.sweep.results import censored_quantiles as table_quantiles
+
+    expected = [None] * len(qs) if not values else [None if math.isinf(x) else x
+                                                    for x in censored_quantiles(values, qs)]
+    assert table_quantiles(values, qs) == expected

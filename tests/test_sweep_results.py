@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from learners import GridGame, Product, SemiDecentralizedQ, load_scenario
-from learners.analysis.measures import median_ratio_interval
+from learners.analysis.statistics import median_ratio_interval
 from learners.runs.sweep import expand, parse_sweep
 from learners.runs.sweep.results import cell_row, censored_quantiles, convergence_keys, ratios, write_csv
 from learners.runs.sweep.tasks import merge, train_seeds

@@ -1,3 +1,43 @@
-"""What runs show: optimal makespans, greedy rollouts, convergence rules, censored statistics,
-reward alignment and the figures of a run.
+"""What runs show, each concern in its module:
+
+* :mod:`learners.analysis.optimum`: the exact optimal makespan (breadth-first, or by assignment);
+* :mod:`learners.analysis.rollout`: the greedy rollout without slip and its automaton trajectory;
+* :mod:`learners.analysis.convergence`: when a seed's greedy policy satisfies the spec for good (two rules);
+* :mod:`learners.analysis.statistics`: statistics over seeds, never-converged seeds censored (one rule);
+* :mod:`learners.analysis.alignment`: whether the reward design's optimum solves the spec fastest;
+* :mod:`learners.analysis.figures`: the figures of a run (matplotlib, imported when drawing).
+
+The public names of the first five are re-exported here.
 """
+
+from learners.analysis.alignment import (
+    DEFAULT_MAX_ENTRIES,
+    DEFAULT_TOLERANCE,
+    Alignment,
+    CentralizedModel,
+    alignment_for,
+    check_alignment,
+    greedy_satisfaction,
+)
+from learners.analysis.convergence import DEFAULT_CONVERGENCE_K, RULES, first_run_of, run_metrics, stable_from
+from learners.analysis.optimum import DEFAULT_MAX_BFS_STATES, assignment_makespan, optimal_makespan
+from learners.analysis.rollout import Rollout, automaton_trajectory, greedy_rollout
+from learners.analysis.statistics import (
+    RatioEstimate,
+    censored,
+    censored_median,
+    censored_quantiles,
+    censored_summary,
+    curve_bands,
+    median_ratio_interval,
+)
+
+__all__ = [
+    "optimal_makespan", "assignment_makespan", "DEFAULT_MAX_BFS_STATES",
+    "Rollout", "greedy_rollout", "automaton_trajectory",
+    "stable_from", "first_run_of", "run_metrics", "DEFAULT_CONVERGENCE_K", "RULES",
+    "curve_bands", "censored", "censored_quantiles", "censored_median", "censored_summary", "RatioEstimate",
+    "median_ratio_interval",
+    "CentralizedModel", "Alignment", "check_alignment", "alignment_for", "greedy_satisfaction",
+    "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE",
+]

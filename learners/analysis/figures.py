@@ -1,7 +1,7 @@
 """Figures of a run: learning curves (paper Figs. 5, 6) and greedy trajectories on the grid (Figs. 3b, 3c).
 
 Pure renderers: data in, a matplotlib ``Axes`` out (drawn on ``ax`` if given). The statistics
-come from :func:`learners.analysis.measures.curve_bands`; nothing here computes them. matplotlib is
+come from :func:`learners.analysis.statistics.curve_bands`; nothing here computes them. matplotlib is
 imported here only, with the Agg backend, and nothing is shown.
 """
 
@@ -28,7 +28,7 @@ def draw_learning_curves(bands: np.ndarray, labels: Sequence[str], *, title: str
     """Median and inter-quartile band over seeds of each curve.
 
     Args:
-        bands: ``(3, E, k)`` median, 25th and 75th percentile (:func:`learners.analysis.measures.curve_bands`).
+        bands: ``(3, E, k)`` median, 25th and 75th percentile (:func:`learners.analysis.statistics.curve_bands`).
         labels: ``k`` curve names (agents, or ``global``).
         title: axes title.
         ax: axes to draw on (a new figure if None).

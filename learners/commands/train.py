@@ -185,7 +185,7 @@ def _warn(s: dict) -> None:
 
 def _convergence(s: dict) -> list[str]:
     """Episodes and env steps to satisfaction / optimality, stable rule and K-rule (medians, censored)."""
-    from learners.analysis.measures import censored_median, censored_summary
+    from learners.analysis.statistics import censored_median, censored_summary
 
     k, n = s["convergence_k"], len(s["seeds"])
     out = []

@@ -32,14 +32,10 @@ from typing import Any
 import numpy as np
 
 from learners.analysis.alignment import alignment_for, greedy_satisfaction
-from learners.analysis.measures import (
-    DEFAULT_CONVERGENCE_K,
-    automaton_trajectory,
-    curve_bands,
-    greedy_rollout,
-    optimal_makespan,
-    run_metrics,
-)
+from learners.analysis.convergence import DEFAULT_CONVERGENCE_K, run_metrics
+from learners.analysis.optimum import optimal_makespan
+from learners.analysis.rollout import automaton_trajectory, greedy_rollout
+from learners.analysis.statistics import curve_bands
 from learners.model.game import make_game
 from learners.model.policy import Policy, save_policy, versions
 from learners.model.scenario import Scenario
@@ -70,7 +66,7 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
     training loop, while the files are written, abandons the run: ``KeyboardInterrupt`` is
     raised and ``out_dir`` is left as it was (absent, or the old directory untouched), never
     a directory without ``policy.npz``. ``convergence_k`` is the K of the K-rule
-    (:func:`learners.analysis.measures.run_metrics`).
+    (:func:`learners.analysis.convergence.run_metrics`).
 
     Raises:
         BudgetExceededError: the tables and the history would exceed the memory budget.

@@ -58,7 +58,7 @@ def _header(runs: Mapping[str, dict], timings: Mapping[str, float]) -> str:
 
 
 def _iqr(values: Sequence[Any]) -> str:
-    from learners.analysis.measures import censored_summary
+    from learners.analysis.statistics import censored_summary
 
     return censored_summary(values)
 
@@ -103,7 +103,7 @@ def _claims(runs: Mapping[str, dict], checks: Mapping[tuple[str, str], dict]) ->
 
 
 def _ratio_text(numerator: Sequence[Any], denominator: Sequence[Any], *, explain: bool = True) -> str:
-    from learners.analysis.measures import median_ratio_interval
+    from learners.analysis.statistics import median_ratio_interval
 
     if not numerator or not denominator:
         return "no seeds"
@@ -233,7 +233,7 @@ def _scaling(root: Path, scaling: Mapping[str, dict]) -> str:
         "## 5. Larger teams: the semi-decentralized learner beside the exact optimum\n",
         "The optimal makespan is exact: breadth-first search over the product when it fits "
         "(`summary.json` `optimal_makespan`), else the exact assignment search for a conjunction of `F` tasks "
-        "(`learners.analysis.measures.assignment_makespan` on the run's `scenario.json`).\n",
+        "(`learners.analysis.optimum.assignment_makespan` on the run's `scenario.json`).\n",
         "| scenario | agents | table entries | optimal makespan | greedy makespans (seeds) | seeds optimal | "
         "seeds satisfied | env steps to optimality, stable | from |",
         "|---|---|---|---|---|---|---|---|---|",
@@ -255,7 +255,7 @@ def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
     if run["optimal_makespan"] is not None:
         return run["optimal_makespan"], "BFS"
     from learners import GridGame, Product
-    from learners.analysis.measures import assignment_makespan
+    from learners.analysis.optimum import assignment_makespan
     from learners.model.scenario import parse_scenario
 
     scenario = parse_scenario(_json(folder / "scenario.json"), source=str(folder / "scenario.json"))

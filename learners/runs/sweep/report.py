@@ -89,7 +89,7 @@ def format_report(sweep: Sweep, cells: Sequence[Cell], rows: Sequence[Mapping[st
     if ratios:
         lines += ["## Ratios between learners", "",
                   "Median env steps of the first learner over the second's, with a bootstrap interval "
-                  "(`learners.analysis.measures.median_ratio_interval`, each learner's seeds resampled apart).", "",
+                  "(`learners.analysis.statistics.median_ratio_interval`, each learner's seeds resampled apart).", "",
                   *_ratio_table(ratios, sweep.grid_keys), ""]
     if figures:
         lines += ["## Figures", "", *[f"![{name}](figures/{name})" for name in figures], ""]

@@ -7,7 +7,7 @@ reports (:func:`convergence_keys`). For each such key a row has the seeds that g
 counted as later than every other (censored, not dropped): a quantile that falls on such a
 seed is empty ("not reached").
 
-Ratios between learners (:func:`ratios`) use :func:`learners.analysis.measures.median_ratio_interval`,
+Ratios between learners (:func:`ratios`) use :func:`learners.analysis.statistics.median_ratio_interval`,
 per scenario and grid combination, for each ``steps_to_*`` key; none where either learner's
 censored median is not reached (more than half of its seeds never got there).
 
@@ -25,6 +25,7 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from learners.analysis import statistics
 from learners.runs.sweep.cells import Cell
 from tlkit import jsonfile
 
@@ -56,22 +57,10 @@ def convergence_keys(summary: Mapping[str, Any]) -> list[str]:
 
 
 def censored_quantiles(values: Sequence[float | None], quantiles: Sequence[float]) -> list[float | None]:
-    """Linear-interpolated quantiles with None as +infinity; None where the result is infinite."""
-    ordered = sorted(math.inf if v is None else float(v) for v in values)
-    out: list[float | None] = []
-    for q in quantiles:
-        if not ordered:
-            out.append(None)
-            continue
-        position = q * (len(ordered) - 1)
-        low, high = math.floor(position), math.ceil(position)
-        fraction = position - low
-        a, b = ordered[low], ordered[high]
-        if math.isinf(a) or (math.isinf(b) and fraction > 0):
-            out.append(None)
-        else:
-            out.append(a + (b - a) * fraction)
-    return out
+    """:func:`learners.analysis.statistics.censored_quantiles` for the table: "not reached" (inf) as None, no seeds None."""
+    if not values:
+        return [None] * len(quantiles)
+    return [None if math.isinf(x) else x for x in statistics.censored_quantiles(values, quantiles)]
 
 
 def _count(summary: Mapping[str, Any]) -> tuple[int | None, int | None]:
@@ -135,7 +124,6 @@ def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
            ) -> list[dict[str, Any]]:
     """For each scenario and grid combination, each ordered pair of learners and each ``steps_to_*`` key:
     ``median(first) / median(second)`` with its bootstrap interval (None when a side never got there)."""
-    from learners.analysis.measures import median_ratio_interval
 
     by_setting: dict[tuple, dict[str, Cell]] = {}
     for cell in cells:
@@ -160,7 +148,7 @@ def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
                 # a side whose censored median is not reached has no ratio, whatever the seeds that got there say
                 if all(censored_quantiles(flat[key], (0.5,))[0] is not None for flat in (flat_a, flat_b)):
                     entry["ratio"], entry["low"], entry["high"] = _interval(
-                        median_ratio_interval(flat_a[key], flat_b[key]))
+                        statistics.median_ratio_interval(flat_a[key], flat_b[key]))
                 out.append(entry)
     return out
 

@@ -1,0 +1,85 @@
+"""When each seed's greedy policy started to satisfy the spec (or be optimal) for good: the two rules."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["stable_from", "first_run_of", "run_metrics", "DEFAULT_CONVERGENCE_K", "RULES"]
+
+
+def stable_from(flags: np.ndarray) -> list[int | None]:
+    """Per row of ``flags (S, E)``: the first index from which every later entry is True (None if never).
+
+    Example:
+        >>> stable_from(np.array([[False, True, True], [True, False, True], [True, True, False]]))
+        [1, 2, None]
+    """
+    flags = np.asarray(flags, dtype=bool)
+    if flags.shape[1] == 0:
+        return [None] * flags.shape[0]
+    last_bad = np.where(~flags, np.arange(flags.shape[1]), -1).max(axis=1)
+    return [None if b == flags.shape[1] - 1 else int(b + 1) for b in last_bad]
+
+
+def first_run_of(flags: np.ndarray, k: int) -> list[int | None]:
+    """Per row of ``flags (S, E)``: the first index starting ``k`` consecutive True entries (None if none).
+
+    A run must fit: a row whose last ``k`` entries are not all True and that has no earlier such
+    run gives None, however short the training.
+
+    Example:
+        >>> first_run_of(np.array([[True, False, True, True], [True, True, False, False]]), 2)
+        [2, 0]
+    """
+    flags = np.asarray(flags, dtype=bool)
+    k = int(k)
+    if k < 1:
+        raise ValueError(f"k must be >= 1, found {k}")
+    if flags.shape[1] < k:
+        return [None] * flags.shape[0]
+    counts = np.zeros((flags.shape[0], flags.shape[1] + 1), dtype=np.int64)
+    np.cumsum(flags, axis=1, out=counts[:, 1:])
+    full = (counts[:, k:] - counts[:, :-k]) == k  # full[s, e]: entries e .. e+k-1 all True
+    hit = full.any(axis=1)
+    first = full.argmax(axis=1)
+    return [int(f) if h else None for f, h in zip(first, hit, strict=True)]
+
+
+#: Consecutive successful greedy checks of the K-rule (:func:`run_metrics`).
+DEFAULT_CONVERGENCE_K = 20
+#: The two convergence rules: the key suffix in a run's metrics and what it means.
+RULES = {"": "stable to the end (every later greedy check succeeds)",
+         "_k": "first of K consecutive successful greedy checks"}
+
+
+def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
+    """Per seed: final greedy makespan, and episodes / env steps to satisfaction and optimality under both rules.
+
+    The greedy policy is checked after every episode (:class:`~learners.TrainingResult` ``greedy_makespan``).
+    Keys ``episodes_to_X`` / ``steps_to_X`` (X = ``satisfy``, ``optimal``) use the stable rule: the
+    first episode from which every later check succeeds. Keys ``episodes_to_X_k`` / ``steps_to_X_k``
+    use the K-rule: the first episode of K (``convergence_k``) consecutive successful checks.
+    Episodes are counted 1-based (the number of training episodes after which the check ran);
+    steps are that seed's environment steps up to and including that episode. None: never (within
+    the episodes trained); with ``optimal`` None every optimality entry is None.
+    """
+    greedy = result.greedy_makespan
+    cumulative = np.cumsum(result.episode_steps, axis=1)
+    n = len(result.seeds)
+
+    def at(starts: list[int | None]) -> tuple[list, list]:
+        episodes = [None if e is None else e + 1 for e in starts]
+        steps = [None if e is None else int(cumulative[s, e]) for s, e in enumerate(starts)]
+        return episodes, steps
+
+    out: dict[str, Any] = {"greedy_makespan": [None if greedy.shape[1] == 0 or greedy[s, -1] < 0
+                                               else int(greedy[s, -1]) for s in range(n)],
+                           "convergence_k": int(k)}
+    checks = {"satisfy": greedy >= 0, "optimal": None if optimal is None else greedy == optimal}
+    for what, flags in checks.items():
+        for suffix, rule in (("", stable_from), ("_k", lambda f: first_run_of(f, k))):
+            episodes, steps = at(rule(flags)) if flags is not None else ([None] * n, [None] * n)
+            out[f"episodes_to_{what}{suffix}"], out[f"steps_to_{what}{suffix}"] = episodes, steps
+    return out

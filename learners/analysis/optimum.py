@@ -1,0 +1,134 @@
+"""The exact optimal makespan: the fewest steps from the start to acceptance, on nominal moves.
+
+The makespan of a joint trajectory is the number of steps until the automaton first reaches an
+accepting state; it is judged with the team's nominal moves (deterministic: no slip).
+
+Example:
+    >>> from learners import GridGame, Product, load_scenario
+    >>> optimal_makespan(Product(GridGame(load_scenario("paper"))))
+    9
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+__all__ = ["optimal_makespan", "assignment_makespan", "DEFAULT_MAX_BFS_STATES"]
+
+
+#: Largest joint-position x automaton-state space searched by :func:`optimal_makespan`.
+DEFAULT_MAX_BFS_STATES = 50_000_000
+
+
+def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> int | None:
+    """Fewest steps from the start to an accepting state, breadth-first over joint states x automaton states.
+
+    Nominal moves (no slip; :attr:`learners.model.team.AgentMDP.nominal`), every joint action at each
+    step. Returns None when no accepting state is reachable, or when the search space exceeds
+    ``max_states`` (then it is not attempted). Joint states are indexed as
+    :meth:`learners.model.team.Team.joint_index` (agent 0 most significant).
+    """
+    team = product.team
+    n_states = product.n_states
+    size = team.n_joint_states * n_states
+    if size > max_states:
+        return None
+    bits = team.agent_bits()
+    seen = np.zeros(size, dtype=bool)
+    start = int(team.joint_index(team.start[None, :])[0]) * n_states + product.q_start
+    seen[start] = True
+    frontier = np.array([start], dtype=np.int64)
+    for depth in range(1, size + 1):
+        nxt = _successors(frontier, team, product, bits)
+        nxt = np.unique(nxt[~seen[nxt]])
+        if nxt.size == 0:
+            return None
+        if product.accepting[nxt % n_states].any():
+            return depth
+        seen[nxt] = True
+        frontier = nxt[~product.trap[nxt % n_states]]
+    return None  # pragma: no cover - the loop returns once every state is seen
+
+
+def assignment_makespan(product) -> int | None:
+    """The optimal makespan of a conjunction of ``F p`` tasks, by exact search over assignments.
+
+    Per agent, breadth-first search over (own cell, set of its tasks done) gives the fewest steps
+    to complete each subset of the tasks it can serve (en-route visits and multi-cell sites
+    included, the start cells read too); the makespan is the smallest, over every assignment of
+    tasks to capable agents, of the largest of those per-agent times. Agents move independently
+    and may share cells, so this is exact (deterministic moves). Returns None when the spec is not
+    a conjunction of ``F`` of propositions, or a task cannot be done.
+
+    Example:
+        >>> from learners import GridGame, Product, load_scenario
+        >>> assignment_makespan(Product(GridGame(load_scenario("paper"))))
+        9
+    """
+    from tlkit.formula import Eventually, Prop, conjuncts
+    from tlkit.parser import parse
+
+    parts = conjuncts(parse(product.game.scenario.spec))
+    props = [p.arg for p in parts if isinstance(p, Eventually) and isinstance(p.arg, Prop)]
+    if len(props) != len(parts):
+        return None
+    tasks = sorted({product.proposition_names.index(p.name) for p in props})
+    times = [_subset_times(product, i, tasks) for i in range(product.team.n_agents)]
+    best = None
+    for owners in itertools.product(*[np.flatnonzero(product.capable[:, t]) for t in tasks]):
+        masks = [0] * len(times)
+        for k, agent in enumerate(owners):  # bit k: task k is this agent's
+            masks[agent] |= 1 << k
+        span = max(times[i][m] for i, m in enumerate(masks))
+        best = span if best is None else min(best, span)
+    return None if best is None or best == np.iinfo(np.int64).max else int(best)
+
+
+def _subset_times(product, agent: int, tasks: list[int]) -> np.ndarray:
+    """``(2**len(tasks),)`` fewest steps for ``agent`` to have done each subset (int64 max: never)."""
+    mdp = product.team.agents[agent]
+    bits = product.team.agent_bits()[agent]
+    hits = np.zeros(mdp.n_states, dtype=np.int64)  # bit k: the state completes task k for this agent
+    for k, p in enumerate(tasks):
+        hits |= ((bits >> p) & 1) << k
+    never = np.iinfo(np.int64).max
+    depth = np.full((mdp.n_states, 1 << len(tasks)), -1, dtype=np.int64)
+    start = int(mdp.start)
+    cells, masks = np.array([start]), np.array([hits[start]])
+    depth[cells, masks] = 0
+    for d in range(1, depth.size + 1):  # breadth-first over nominal moves, one layer per step
+        nc = mdp.nominal[cells].ravel()
+        nm = np.repeat(masks, mdp.n_actions) | hits[nc]
+        fresh = depth[nc, nm] < 0
+        key = np.unique(nc[fresh] * depth.shape[1] + nm[fresh])
+        if key.size == 0:
+            break
+        cells, masks = np.divmod(key, depth.shape[1])
+        depth[cells, masks] = d
+    reached = np.where(depth >= 0, depth, never).min(axis=0)  # per exact mask
+    subsets = np.arange(depth.shape[1])
+    # A subset is done once any superset mask is reached.
+    return np.array([reached[(subsets & s) == s].min() for s in subsets])
+
+
+def _successors(frontier: np.ndarray, team, product, bits: tuple[np.ndarray, ...], block: int = 1 << 15) -> np.ndarray:
+    n, n_states = team.n_agents, product.n_states
+    out = []
+    block = max(1, block * 4 ** n // max(1, team.n_joint_actions))  # bound memory at ~block * 4**n entries
+    for lo in range(0, frontier.size, block):
+        part = frontier[lo:lo + block]
+        joint, q = np.divmod(part, n_states)
+        cells = team.joint_states(joint)
+        index = np.zeros((part.size,) + (1,) * n, dtype=np.int64)
+        valuation = np.zeros_like(index)
+        for i, agent in enumerate(team.agents):  # per agent: its moves along its own axis
+            shape = [part.size] + [1] * n
+            shape[1 + i] = agent.n_actions
+            moved = agent.nominal[cells[:, i]].reshape(shape)
+            index = index * agent.n_states + moved
+            valuation = valuation | bits[i][moved]
+        q_next = product.delta[q.reshape([-1] + [1] * n), valuation]
+        out.append((index * n_states + q_next).ravel())
+    return np.concatenate(out) if out else np.empty(0, dtype=np.int64)

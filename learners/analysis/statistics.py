@@ -1,0 +1,152 @@
+"""Statistics over seeds: reward-curve bands, and censored quantiles and ratios of convergence times.
+
+The rule for a seed that never converged (None) is one, here: it counts as beyond the budget
+(+inf), later than every seed that converged. It stays in its group (never dropped) and moves
+the quantiles up; a quantile that falls on such a seed, or interpolates towards one, is
+infinite ("not reached").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["curve_bands", "censored", "censored_quantiles", "censored_median", "censored_summary",
+           "RatioEstimate", "median_ratio_interval"]
+
+
+def curve_bands(rewards: np.ndarray, window: int = 1) -> np.ndarray:
+    """``(3, E, k)`` median, 25th and 75th percentile over seeds of ``rewards (S, E, k)``.
+
+    With ``window > 1`` each seed's curve is first smoothed by a trailing moving average.
+    """
+    rewards = np.asarray(rewards, dtype=np.float64)
+    if window > 1 and rewards.shape[1] > 0:
+        cumulative = np.cumsum(rewards, axis=1)
+        lagged = np.zeros_like(cumulative)
+        lagged[:, window:] = cumulative[:, :-window]
+        counts = np.minimum(np.arange(1, rewards.shape[1] + 1), window)
+        rewards = (cumulative - lagged) / counts[None, :, None]
+    return np.percentile(rewards, [50, 25, 75], axis=0) if rewards.size else np.zeros((3, *rewards.shape[1:]))
+
+
+@dataclass(frozen=True, slots=True)
+class RatioEstimate:
+    """``median(numerator) / median(denominator)`` over seeds, never-converged seeds censored.
+
+    A seed that never converged counts as beyond the budget (+inf): it stays in its group and
+    moves the median up. A median is "not reached" (inf) when half or more of its group never
+    converged (with exactly half, the middle pair holds an infinite value).
+
+    Attributes:
+        ratio: the ratio of medians; inf when only the numerator's is not reached, 0 when only the
+            denominator's is, None when neither is reached.
+        low, high: percentile bootstrap interval (seeds resampled with replacement within each group,
+            independently); a resample whose two medians are both not reached counts as 0 for ``low``
+            and inf for ``high`` (unknown, so the interval widens).
+        converged: ``(numerator, denominator)`` seeds that converged; ``seeds``: the group sizes.
+    """
+
+    ratio: float | None
+    low: float
+    high: float
+    converged: tuple[int, int]
+    seeds: tuple[int, int]
+
+    def text(self, digits: int = 2) -> str:
+        """``2.10 [1.80, 2.50] (20/20 vs 19/20 converged)``, or ``not reached (...)``."""
+        counts = (f"{self.converged[0]}/{self.seeds[0]} vs {self.converged[1]}/{self.seeds[1]} converged")
+        if self.ratio is None or math.isinf(self.ratio) or self.ratio == 0:
+            side = "either" if self.ratio is None else ("the numerator" if self.ratio else "the denominator")
+            return f"not reached by {side} ({counts})"
+        return f"{self.ratio:.{digits}f} [{_bound(self.low, digits)}, {_bound(self.high, digits)}] ({counts})"
+
+
+def _bound(x: float, digits: int) -> str:
+    return "inf" if math.isinf(x) else f"{x:.{digits}f}"
+
+
+def censored(values) -> np.ndarray:
+    """Floats with None (never converged) as +inf."""
+    return np.asarray([math.inf if v is None else float(v) for v in values], dtype=float)
+
+
+def censored_quantiles(values, qs=(0.25, 0.5, 0.75)) -> tuple[float, ...]:
+    """Quantiles (numpy's linear rule) with never-converged seeds as +inf; inf where the rule touches one."""
+    a = np.sort(censored(values))
+    if a.size == 0:
+        raise ValueError("the quantiles of no seeds")
+    out = []
+    for q in qs:
+        pos = q * (a.size - 1)
+        lo, hi = int(math.floor(pos)), int(math.ceil(pos))
+        if pos == lo:
+            out.append(float(a[lo]))
+        elif math.isinf(a[hi]):
+            out.append(math.inf)
+        else:
+            out.append(float(a[lo] + (a[hi] - a[lo]) * (pos - lo)))
+    return tuple(out)
+
+
+def censored_median(values) -> float:
+    """The median with never-converged seeds as +inf (inf: not reached)."""
+    return censored_quantiles(values, (0.5,))[0]
+
+
+def censored_summary(values, *, counts: bool = True) -> str:
+    """``1,234 [IQR 1,000–1,500] (19/20 converged)``; ``not reached`` for a median that is not.
+
+    Example:
+        >>> censored_summary([100, 200, None, 300])
+        '250 [IQR 175–inf] (3/4 converged)'
+        >>> censored_summary([100, None, None])
+        'not reached (1/3 converged)'
+    """
+    q25, q50, q75 = censored_quantiles(values)
+    kept = sum(v is not None for v in values)
+    suffix = f" ({kept}/{len(values)} converged)" if counts else ""
+    if math.isinf(q50):
+        return f"not reached{suffix}"
+    return f"{q50:,.0f} [IQR {q25:,.0f}–{'inf' if math.isinf(q75) else f'{q75:,.0f}'}]{suffix}"
+
+
+def median_ratio_interval(
+    numerator, denominator, *, confidence: float = 0.95, resamples: int = 10_000, seed: int = 0,
+) -> RatioEstimate:
+    """The experience ratio of two learners (one value per seed, None = never converged), censored.
+
+    See :class:`RatioEstimate`. Raises ValueError when a group is empty.
+
+    Example:
+        >>> median_ratio_interval([30, 40, None], [10, 10, 10], resamples=200).text()
+        '4.00 [3.00, inf] (2/3 vs 3/3 converged)'
+    """
+    a, b = censored(numerator), censored(denominator)
+    if a.size == 0 or b.size == 0:
+        raise ValueError("both groups need at least one seed")
+    rng = np.random.default_rng(seed)
+    boot_a = _medians(a[rng.integers(0, a.size, (resamples, a.size))])
+    boot_b = _medians(b[rng.integers(0, b.size, (resamples, b.size))])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratios = boot_a / boot_b
+    both = np.isnan(ratios)
+    tail = (1 - confidence) / 2
+    low = float(np.quantile(np.where(both, 0.0, ratios), tail, method="lower"))
+    high = float(np.quantile(np.where(both, math.inf, ratios), 1 - tail, method="higher"))
+    ma, mb = censored_median(numerator), censored_median(denominator)
+    ratio = None if math.isinf(ma) and math.isinf(mb) else (math.inf if math.isinf(ma) else ma / mb)
+    return RatioEstimate(ratio, low, high, (int(np.isfinite(a).sum()), int(np.isfinite(b).sum())),
+                         (int(a.size), int(b.size)))
+
+
+def _medians(samples: np.ndarray) -> np.ndarray:
+    """Row medians with +inf entries (no NaN from inf - inf)."""
+    ordered = np.sort(samples, axis=1)
+    n = ordered.shape[1]
+    if n % 2:
+        return ordered[:, n // 2]
+    lo, hi = ordered[:, n // 2 - 1], ordered[:, n // 2]
+    return np.where(np.isinf(hi), math.inf, (lo + np.where(np.isinf(hi), 0.0, hi)) / 2)
