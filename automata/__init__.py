@@ -17,7 +17,7 @@ from typing import Any
 __all__ = [
     "FSA", "State", "Edge", "Properties",
     "translate", "DEFAULT_MAX_STATES", "MAX_PROPOSITIONS", "DEFAULT_MAX_TABLE_ENTRIES",
-    "to_json", "from_json", "load", "save", "FORMAT", "VERSION",
+    "to_json", "from_json", "load", "save", "FORMAT", "VERSION", "load_spec", "spec_of",
     "to_hoa", "from_hoa", "to_dot", "from_dot",
     "render", "Rendering", "RenderError",
 ]
@@ -29,6 +29,7 @@ _HOME = {
     "MAX_PROPOSITIONS": "automata.translation",
     "to_json": "automata.json_format", "from_json": "automata.json_format", "load": "automata.json_format",
     "save": "automata.json_format", "FORMAT": "automata.json_format", "VERSION": "automata.json_format",
+    "load_spec": "automata.spec", "spec_of": "automata.spec",
     "to_hoa": "automata.hoa_format", "from_hoa": "automata.hoa_format",
     "to_dot": "automata.dot_format", "from_dot": "automata.dot_reader",
     "render": "automata.figures", "Rendering": "automata.figures", "RenderError": "automata.figures",

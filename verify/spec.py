@@ -12,6 +12,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from automata.spec import spec_of
 from tlkit.errors import InvalidAutomatonError, TraceError
 from tlkit.formula import Const, Formula, Predicate, Prop, children, rebuild, subformulas
 from tlkit.parser import parse
@@ -101,12 +102,3 @@ def proposition_signals(fsa, trace: Mapping[str, object]) -> np.ndarray:
         steps = np.atleast_2d(np.asarray(robustness(Const(True), trace, every_step=True), dtype=np.float64))
         return np.zeros(steps.shape + (0,))
     return np.stack(columns, axis=-1)
-
-
-def spec_of(fsa) -> Formula:
-    """The formula an automaton was compiled from (``fsa.formula``, text or formula)."""
-    for attribute in ("formula", "formula_text", "source"):
-        value = getattr(fsa, attribute, None)
-        if value is not None:
-            return parse(value) if isinstance(value, str) else value
-    raise InvalidAutomatonError("the automaton does not record the formula it was compiled from")

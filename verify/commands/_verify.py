@@ -61,17 +61,8 @@ def _check_usage(args: argparse.Namespace) -> None:
 def _load_spec(text: str):
     """A formula text or an FSA file -> (formula, automaton)."""
     import automata
-    from tlkit.parser import parse
-    from verify.spec import spec_of
 
-    path = Path(text)
-    if text.endswith(".json") or path.is_file():
-        if not path.is_file():
-            raise TlkitError(f"FSA file not found: {text}")
-        fsa = automata.load(path)
-        return spec_of(fsa), fsa
-    formula = parse(text)
-    return formula, automata.translate(formula)
+    return automata.load_spec(text)
 
 
 def execute(args: argparse.Namespace):

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from tlkit.errors import EnvError
+from tlkit.parser import parse
 from verify.env.environment import EnvSource, Labelling, Stepper, stepper
 from verify.env.policies import BoundPolicy
 from verify.model import check_automaton, sink_states
@@ -174,15 +175,8 @@ def _source(env: Any, env_args: dict | None) -> EnvSource:
 def _spec(spec: Any) -> tuple[Any, Any]:
     """``(formula, automaton)`` from a formula text, a formula or an automaton."""
     import automata
-    from tlkit.formula import Formula
-    from tlkit.parser import parse
-    from verify.spec import spec_of
 
-    if isinstance(spec, str):
-        spec = parse(spec)
-    if isinstance(spec, Formula):
-        return spec, automata.translate(spec)
-    return spec_of(spec), spec
+    return automata.load_spec(parse(spec) if isinstance(spec, str) else spec)  # text: a formula, never a file
 
 
 def _horizon(source: EnvSource, horizon: int | None) -> tuple[EnvSource, int]:
