@@ -247,4 +247,4 @@ def test_rollout_figure_follows_the_layout():
     ax = figures.draw_rollout(env, states, agent_names=["a", "b"])
     assert ax.get_xlabel() == "step" and [t.get_text() for t in ax.get_legend().get_texts()] == \
         ["a (2 steps)", "b (2 steps)"]
-    figures.plt.close("all")
+    ax.figure.clear()  # the object API: no global figure to close

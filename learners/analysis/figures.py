@@ -1,27 +1,21 @@
 """Figures of a run: learning curves (paper Figs. 5, 6) and greedy trajectories on the grid (Figs. 3b, 3c).
 
 Pure renderers: data in, a matplotlib ``Axes`` out (drawn on ``ax`` if given). The statistics
-come from :func:`learners.analysis.statistics.curve_bands`; nothing here computes them. matplotlib is
-imported here only, with the Agg backend, and nothing is shown.
+come from :func:`learners.analysis.statistics.curve_bands`; nothing here computes them. The grid
+is drawn by :func:`learners.model.drawing.draw_grid_paths` (verify's trace figure draws with it
+too); matplotlib's object API only, imported when a figure is drawn, and nothing is shown.
 """
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-
-from tlkit.files import atomic_write  # noqa: E402
+from learners.model.drawing import colors, draw_grid_paths, new_axes
+from learners.model.drawing import save_figure as _save
 
 __all__ = ["draw_learning_curves", "draw_trajectory", "draw_states", "draw_rollout", "save_figure"]
-
-_COLORS = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]  # tab10 is a ListedColormap
 
 
 def draw_learning_curves(bands: np.ndarray, labels: Sequence[str], *, title: str = "", ax=None):
@@ -37,10 +31,11 @@ def draw_learning_curves(bands: np.ndarray, labels: Sequence[str], *, title: str
         The axes.
     """
     if ax is None:
-        _, ax = plt.subplots(figsize=(6.4, 4.0))
+        ax = new_axes(6.4, 4.0)
     episodes = np.arange(1, bands.shape[1] + 1)
+    palette = colors()
     for k, label in enumerate(labels):
-        color = _COLORS[k % len(_COLORS)]
+        color = palette[k % len(palette)]
         ax.fill_between(episodes, bands[1, :, k], bands[2, :, k], color=color, alpha=0.25, linewidth=0)
         ax.plot(episodes, bands[0, :, k], color=color, label=f"{label} (median, IQR band)")
     ax.set_xlabel("episode")
@@ -66,35 +61,10 @@ def draw_trajectory(width: int, height: int, cells: np.ndarray, *, sites: Mappin
     Returns:
         The axes.
     """
-    if ax is None:
-        _, ax = plt.subplots(figsize=(0.8 * width + 1.5, 0.8 * height + 1.0))
     cells = np.asarray(cells, dtype=np.int64)
-    for name, where in obstacles.items():
-        for c in where:
-            _square(ax, c, width, "0.25", name, "white")
-    for name, where in sites.items():
-        for c in where:
-            _square(ax, c, width, "#f4d58d", name, "black")
-    n = cells.shape[1]
-    for i in range(n):
-        color = _COLORS[i % len(_COLORS)]
-        offset = (i - (n - 1) / 2) * 0.12
-        rows, cols = np.divmod(cells[:, i], width)
-        ax.plot(cols + offset, rows + offset, "-o", color=color, markersize=3, linewidth=2,
-                label=f"{agent_names[i]} ({len(cells) - 1} steps)")
-        ax.annotate(agent_names[i], (cols[0] + offset, rows[0] + offset), color=color, fontweight="bold",
-                    xytext=(4, -10), textcoords="offset points")
-    ax.set_xlim(-0.5, width - 0.5)
-    ax.set_ylim(height - 0.5, -0.5)
-    ax.set_xticks(range(width))
-    ax.set_yticks(range(height))
-    ax.set_xlabel("column")
-    ax.set_ylabel("row")
-    ax.set_aspect("equal")
-    ax.grid(alpha=0.3)
-    ax.set_title(title)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
-    return ax
+    return draw_grid_paths(width, height, cells, sites=sites, obstacles=obstacles, title=title, ax=ax,
+                           labels=[f"{name} ({len(cells) - 1} steps)" for name in agent_names],
+                           start_names=agent_names)
 
 
 def draw_states(states: np.ndarray, *, agent_names: Sequence[str], title: str = "", ax=None):
@@ -110,11 +80,12 @@ def draw_states(states: np.ndarray, *, agent_names: Sequence[str], title: str = 
         The axes.
     """
     if ax is None:
-        _, ax = plt.subplots(figsize=(6.4, 4.0))
+        ax = new_axes(6.4, 4.0)
     states = np.asarray(states, dtype=np.int64)
     steps = np.arange(states.shape[0])
+    palette = colors()
     for i, name in enumerate(agent_names):
-        ax.step(steps, states[:, i], where="post", color=_COLORS[i % len(_COLORS)], marker="o", markersize=3,
+        ax.step(steps, states[:, i], where="post", color=palette[i % len(palette)], marker="o", markersize=3,
                 label=f"{name} ({len(states) - 1} steps)")
     ax.set_xlabel("step")
     ax.set_ylabel("state")
@@ -132,16 +103,6 @@ def draw_rollout(layout, states: np.ndarray, *, agent_names: Sequence[str], titl
     return draw_states(states, agent_names=agent_names, title=title, ax=ax)
 
 
-def _square(ax, cell: int, width: int, face: str, label: str, text_color: str) -> None:
-    row, col = divmod(int(cell), width)
-    ax.add_patch(Rectangle((col - 0.5, row - 0.5), 1, 1, facecolor=face, edgecolor="0.5", zorder=0))
-    ax.text(col, row, label, ha="center", va="center", color=text_color, fontsize=12, zorder=1)
-
-
 def save_figure(ax, path) -> None:
-    """Write the figure of ``ax`` to ``path`` (format from the suffix) atomically, and close it."""
-    figure = ax.figure
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format=str(path).rsplit(".", 1)[-1], bbox_inches="tight", dpi=120)
-    plt.close(figure)
-    atomic_write(path, buffer.getvalue())
+    """Write the figure of ``ax`` to ``path`` (format from the suffix) atomically."""
+    _save(ax, path, dpi=120)
