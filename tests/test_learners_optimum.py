@@ -42,3 +42,31 @@ def test_three_agents_optimum_and_non_conjunctions():
     assert assignment_makespan(product) == optimal_makespan(product) == 7
     other = load_scenario("paper").with_changes(spec="F a & (F b | F c)")
     assert assignment_makespan(Product(GridGame(other))) is None
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(scenarios(), st.integers(0, 2**32 - 1))
+def test_the_search_restricted_to_one_action_is_the_greedy_rollout(data, seed):
+    # One rule for the makespan: a deterministic policy's search and its rollout agree, cap included.
+    import numpy as np
+
+    from learners.analysis.optimum import fewest_steps
+    from learners.analysis.rollout import greedy_rollout
+
+    try:
+        product = Product(GridGame(parse_scenario(data)))
+    except Exception as error:  # the start already accepting: nothing to compare
+        assume("already at the start" not in str(error))
+        raise
+    team = product.team
+    table = np.random.default_rng(seed).integers(0, team.n_joint_actions, (product.n_states, team.n_joint_states))
+
+    class Table:
+        def act(self, cells, q):
+            return team.joint_actions(table[q, team.joint_index(cells)])
+
+    allowed = np.zeros(table.shape + (team.n_joint_actions,), dtype=bool)
+    np.put_along_axis(allowed, table[:, :, None], True, axis=2)
+    for cap in (3, product.game.scenario.horizon):
+        assert fewest_steps(product, allowed, max_depth=cap) == greedy_rollout(Table(), product, cap).makespan
+    assert fewest_steps(product) == optimal_makespan(product)

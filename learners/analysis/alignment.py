@@ -39,11 +39,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from learners.analysis.optimum import fewest_steps
+from learners.analysis.rollout import greedy_rollout
 from learners.spec.rewards import potential, transition_table
 
 __all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "greedy_satisfaction",
@@ -71,6 +73,7 @@ class CentralizedModel:
         terminal, accepting: ``(n_q,)`` bool.
         start: joint index of the start cells; ``q_start``: the automaton state there.
         horizon: the step cap; ``mode``: the reward design's name (for messages).
+        product: the :class:`~learners.Product` it was read from (its makespans are searched there).
     """
 
     successors: tuple[np.ndarray, ...]
@@ -86,6 +89,7 @@ class CentralizedModel:
     q_start: int
     horizon: int
     mode: str
+    product: Any = field(default=None, repr=False, compare=False)
 
     def reward(self, gamma: float) -> np.ndarray:
         """``(n_q, J)`` global reward of entering joint cell ``j`` from ``q`` at discount ``gamma``."""
@@ -139,7 +143,7 @@ class CentralizedModel:
             potential=potential(product) if settings.shaping == "automaton" else None,
             terminal=np.asarray(product.terminal_states), accepting=np.asarray(product.accepting),
             start=int(team.joint_index(team.start[None, :])[0]), q_start=int(product.q_start),
-            horizon=int(game.scenario.horizon), mode=settings.name(),
+            horizon=int(game.scenario.horizon), mode=settings.name(), product=product,
         )
 
     def joint_transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -251,37 +255,15 @@ def _q_values(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma:
     return qv.reshape(shape)
 
 
-def _fewest_steps(model: CentralizedModel, intended: np.ndarray, allowed: np.ndarray | None) -> int | None:
-    """Breadth-first over (joint cell, q) without slip, taking the ``allowed (n_q, J, A)`` actions."""
-    seen = np.zeros((model.n_states, model.n_joint), dtype=bool)
-    q, j = np.array([model.q_start]), np.array([model.start])
-    seen[q, j] = True
-    for depth in range(1, model.n_joint * model.n_states + 1):
-        mask = np.ones((j.size, intended.shape[1]), dtype=bool) if allowed is None else allowed[q, j]
-        rows, acts = np.nonzero(mask)
-        nj = intended[j[rows], acts]
-        nq = model.next_q[q[rows], nj]
-        if model.accepting[nq].any():
-            return depth
-        fresh = ~seen[nq, nj] & ~model.terminal[nq]
-        key = np.unique(nq[fresh] * model.n_joint + nj[fresh])
-        if key.size == 0:
-            return None
-        q, j = np.divmod(key, model.n_joint)
-        seen[q, j] = True
-    return None  # pragma: no cover
+@dataclass(frozen=True, slots=True, eq=False)
+class _TablePolicy:
+    """``act(cells, q)`` of a joint-action table ``(n_q, J)`` on a team."""
 
+    team: Any
+    table: np.ndarray
 
-def _rollout(model: CentralizedModel, intended: np.ndarray, policy: np.ndarray) -> int | None:
-    q, j = model.q_start, model.start
-    for t in range(1, model.horizon + 1):  # one trajectory, one step per iteration
-        j = int(intended[j, policy[q, j]])
-        q = int(model.next_q[q, j])
-        if model.accepting[q]:
-            return t
-        if model.terminal[q]:
-            return None
-    return None
+    def act(self, cells: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return self.team.joint_actions(self.table[q, self.team.joint_index(cells)])
 
 
 def _satisfaction(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, policy: np.ndarray | None,
@@ -307,17 +289,19 @@ def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9
     ``tolerance`` is the shortfall in satisfaction probability still counted as aligned when the
     model has slip.
     """
-    nxt, prob, intended = model.joint_transitions()
+    nxt, prob, _ = model.joint_transitions()
     qv = _q_values(model, nxt, prob, float(gamma))
     best = qv.max(axis=2, keepdims=True)
     allowed = qv >= best - rtol * max(1.0, float(np.abs(qv).max()))
     policy = allowed.argmax(axis=2)  # the lowest-index maximizing joint action
-    optimum = _fewest_steps(model, intended, None)
-    reward_best = _fewest_steps(model, intended, allowed)
+    product = model.product
+    optimum = fewest_steps(product)
+    reward_best = fewest_steps(product, allowed)
     slip = any(p.shape[2] > 1 for p in model.probabilities)
     by_makespan = Alignment(checked=True, aligned=reward_best is not None and reward_best == optimum,
                             criterion="makespan", reward_optimal_makespan=reward_best,
-                            greedy_makespan=_rollout(model, intended, policy), optimal_makespan=optimum,
+                            greedy_makespan=greedy_rollout(_TablePolicy(product.team, policy), product).makespan,
+                            optimal_makespan=optimum,
                             gamma=float(gamma), mode=model.mode)
     if not slip:
         return by_makespan

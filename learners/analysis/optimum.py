@@ -15,7 +15,7 @@ import itertools
 
 import numpy as np
 
-__all__ = ["optimal_makespan", "assignment_makespan", "DEFAULT_MAX_BFS_STATES"]
+__all__ = ["optimal_makespan", "fewest_steps", "assignment_makespan", "DEFAULT_MAX_BFS_STATES"]
 
 
 #: Largest joint-position x automaton-state space searched by :func:`optimal_makespan`.
@@ -30,6 +30,18 @@ def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> in
     ``max_states`` (then it is not attempted). Joint states are indexed as
     :meth:`learners.model.team.Team.joint_index` (agent 0 most significant).
     """
+    return fewest_steps(product, max_states=max_states)
+
+
+def fewest_steps(product, allowed: np.ndarray | None = None, *, max_depth: int | None = None,
+                 max_states: int = DEFAULT_MAX_BFS_STATES) -> int | None:
+    """Fewest steps to acceptance on nominal moves taking only the ``allowed`` joint actions (None: all).
+
+    ``allowed`` is ``(n_q, J, A)`` bool: joint action ``a`` may be taken in joint state ``j`` with
+    the automaton in ``q`` (joint indices agent 0 most significant). With one action allowed per
+    state this is the makespan of that deterministic policy. None when no accepting state is
+    reached within ``max_depth`` steps (None: unbounded), or the search space exceeds ``max_states``.
+    """
     team = product.team
     n_states = product.n_states
     size = team.n_joint_states * n_states
@@ -40,8 +52,8 @@ def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> in
     start = int(team.joint_index(team.start[None, :])[0]) * n_states + product.q_start
     seen[start] = True
     frontier = np.array([start], dtype=np.int64)
-    for depth in range(1, size + 1):
-        nxt = _successors(frontier, team, product, bits)
+    for depth in range(1, (size if max_depth is None else min(size, int(max_depth))) + 1):
+        nxt = _successors(frontier, team, product, bits, allowed)
         nxt = np.unique(nxt[~seen[nxt]])
         if nxt.size == 0:
             return None
@@ -49,7 +61,7 @@ def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> in
             return depth
         seen[nxt] = True
         frontier = nxt[~product.trap[nxt % n_states]]
-    return None  # pragma: no cover - the loop returns once every state is seen
+    return None  # every state seen (unbounded), or max_depth steps taken
 
 
 def assignment_makespan(product) -> int | None:
@@ -113,7 +125,8 @@ def _subset_times(product, agent: int, tasks: list[int]) -> np.ndarray:
     return np.array([reached[(subsets & s) == s].min() for s in subsets])
 
 
-def _successors(frontier: np.ndarray, team, product, bits: tuple[np.ndarray, ...], block: int = 1 << 15) -> np.ndarray:
+def _successors(frontier: np.ndarray, team, product, bits: tuple[np.ndarray, ...], allowed: np.ndarray | None,
+                block: int = 1 << 15) -> np.ndarray:
     n, n_states = team.n_agents, product.n_states
     out = []
     block = max(1, block * 4 ** n // max(1, team.n_joint_actions))  # bound memory at ~block * 4**n entries
@@ -130,5 +143,6 @@ def _successors(frontier: np.ndarray, team, product, bits: tuple[np.ndarray, ...
             index = index * agent.n_states + moved
             valuation = valuation | bits[i][moved]
         q_next = product.delta[q.reshape([-1] + [1] * n), valuation]
-        out.append((index * n_states + q_next).ravel())
+        keys = (index * n_states + q_next).reshape(part.size, -1)  # joint actions agent 0 most significant
+        out.append(keys.ravel() if allowed is None else keys[allowed[q, joint]])
     return np.concatenate(out) if out else np.empty(0, dtype=np.int64)
