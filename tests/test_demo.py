@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 
@@ -9,6 +11,7 @@ import pytest
 
 from learners import GridGame, Product, load_scenario
 from learners.analysis.measures import assignment_makespan
+from tests.test_docs_console import ALL_BLOCKS, is_demo, matches
 from tlkit.cli import main
 from tlkit.commands.demo_plan import DESIGNS, ablation_cells, plan
 
@@ -16,12 +19,34 @@ ARGS = dict(seeds=2, episodes=200, verify_episodes=200)
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory):
+def demo_run(tmp_path_factory):
+    """The one demo run of this module: its exit code, its folder, and what it printed (stdout, stderr)."""
     out = tmp_path_factory.mktemp("demo") / "out"
     out.mkdir()
     (out / "worst.png").write_bytes(b"a stale file of an earlier demo")
-    code = main(["demo", "-o", str(out), "--seeds", "2", "--episodes", "200", "--verify-episodes", "200", "--force"])
-    return code, out
+    printed, progress = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(progress):
+        code = main(["demo", "-o", str(out), "--seeds", "2", "--episodes", "200", "--verify-episodes", "200",
+                     "--force"])
+    return code, out, printed.getvalue(), progress.getvalue()
+
+
+@pytest.fixture(scope="module")
+def demo(demo_run):
+    return demo_run[:2]
+
+
+def test_the_documented_transcript_is_this_run(demo_run):
+    """README's `tlkit demo` transcript is this module's run, as printed (durations masked)."""
+    code, out, printed, progress = demo_run
+    [steps] = [steps for steps in ALL_BLOCKS if is_demo(steps)]
+    [step] = steps
+    argv = step.argv[1:]
+    folder = argv[argv.index("-o") + 1]
+    assert argv == ["demo", "-o", folder, "--seeds", "2", "--episodes", "200", "--verify-episodes", "200"]
+    assert code == 0
+    actual = (progress + printed.replace(str(out), folder)).splitlines()
+    assert matches(actual, step.output), f"{step.where}\n{progress}{printed}"
 
 
 def test_demo_succeeds_and_writes_every_file(demo):

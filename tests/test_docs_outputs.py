@@ -1,4 +1,4 @@
-"""The README's example output folders never shadow a package of tlkit.
+"""The example output folders of README.md and docs/*.md never shadow a package of tlkit.
 
 With an editable install, a folder named like a package in the current directory (say the
 output of ``tlkit compile -o automata``) is imported instead of the package by any Python
@@ -10,7 +10,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCUMENTS = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 PACKAGES = {"tlkit", "automata", "learners", "verify", "tests", "benchmarks", "docs"}
 
 
@@ -24,12 +27,13 @@ def _output_folders(text: str) -> list[str]:
     return found
 
 
-def test_the_readme_names_output_folders():
-    assert len(_output_folders(README.read_text(encoding="utf-8"))) >= 10
+def test_the_docs_name_output_folders():
+    assert len([f for path in DOCUMENTS for f in _output_folders(path.read_text(encoding="utf-8"))]) >= 10
 
 
-def test_no_example_output_folder_is_named_like_a_package():
-    clashes = sorted(set(_output_folders(README.read_text(encoding="utf-8"))) & PACKAGES)
+@pytest.mark.parametrize("path", DOCUMENTS, ids=[str(path.relative_to(ROOT)) for path in DOCUMENTS])
+def test_no_example_output_folder_is_named_like_a_package(path):
+    clashes = sorted(set(_output_folders(path.read_text(encoding="utf-8"))) & PACKAGES)
     assert clashes == []
 
 
