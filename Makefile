@@ -46,9 +46,10 @@ mona:
 	    echo "MONA is missing: run 'sudo apt-get install -y mona'" >&2; exit 1; \
 	  fi; }
 
-# Both cores (pytest-xdist); `-n 0` in PYTEST_ARGS runs in one process.
+# Both cores (pytest-xdist), one file per worker at a time so a module fixture (the demo run) runs once;
+# `-n 0` in PYTEST_ARGS runs in one process.
 test: setup
-	$(PY) -m pytest -n auto $(PYTEST_ARGS)
+	$(PY) -m pytest -n auto --dist loadfile $(PYTEST_ARGS)
 
 # tlkit demo refuses an existing non-empty folder; make demo replaces its own output whole.
 demo: setup
