@@ -189,6 +189,33 @@ def test_with_propositions_reorders_and_flat_concatenates():
         team.with_propositions(["tails"])
 
 
+def test_derived_views_keep_every_field_nominal_included():
+    # a nominal move that is not the most likely one: a view rebuilt by hand would lose it
+    agent = AgentMDP.from_dense("C", np.array([[[0.25, 0.75]], [[0.0, 1.0]]]), start=0, nominal=np.array([[0], [1]]))
+    assert agent.nominal.tolist() == [[0], [1]]
+    for view in (agent.renamed("D"), agent.renamed("D", start=1), agent.replace(start=1), agent.replace(name="E")):
+        assert_array_equal(view.nominal, agent.nominal)
+        assert view.action_names == agent.action_names
+        for key in ("indptr", "successors", "probabilities", "cumulative"):
+            assert_array_equal(getattr(view, key), getattr(agent, key))
+    assert agent.replace(start=1).start == 1 and agent.renamed("D").name == "D"
+    swapped = agent.replace(nominal=np.array([[1], [1]]))
+    assert swapped.nominal.tolist() == [[1], [1]] and agent.nominal.tolist() == [[0], [1]]
+    with pytest.raises(ShapeError, match="nominal move 0 of state 1"):
+        agent.replace(nominal=np.array([[0], [0]]))
+    team = Team((agent, line("L")), ("p",), (np.array([[-1.0, 1.0]]), np.array([[-1.0, -1.0, 1.0]])), layout="here")
+    for view in (team.replace(propositions=("q",)), team.with_propositions(["p"]),
+                 team.replace(agents=(agent.replace(start=1), line("L")))):
+        assert_array_equal(view.agents[0].nominal, agent.nominal) and view.layout == "here"
+        assert view.agent_bits()[1].tolist() == [0, 0, 1]
+    assert team.replace(propositions=("q",)).propositions == ("q",)
+
+
+def test_dense_view_of_the_sparse_transitions():
+    dense = coin().dense()
+    assert dense.shape == (2, 1, 2) and dense[:, 0].tolist() == [[0.25, 0.75], [0.0, 1.0]]
+
+
 BAD_TEAMS = {
     "no agents": (lambda: Team((), (), ()), "at least one AgentMDP"),
     "not an agent": (lambda: Team(("A",), (), ()), "at least one AgentMDP"),

@@ -5,7 +5,7 @@ from collections import defaultdict
 import gymnasium
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from learners.model.labelling import load_labels, parse_labels
 from learners.model.toytext import agent_from_env, has_model, make_env, team_from_env
@@ -87,6 +87,30 @@ def test_team_labels_follow_the_observations():
     assert rob[:, 0].tolist() == [1.0, -1.0, -1.0] and rob[:, 1].tolist() == [-1.0, 1.0, -1.0]
     assert_allclose(rob[:, 2], [1.0, np.linspace(-1, 1, 16)[12], np.linspace(-1, 1, 16)[1]])
     assert team.valuation(np.array([[15, 5]])).tolist() == [0b11 | 0b100]
+
+
+def test_env_teams_derive_their_agents_and_keep_the_nominal_moves():
+    # every agent is the first one's MDP under another name and start; a slippery lake's scenario team
+    # takes the nominal moves of the lake without slip, for every agent; a restarted team keeps them
+    from learners.model.game import env_team
+    from learners.model.scenario import load_scenario
+    from verify.env.exact import _restarted
+
+    env = gymnasium.make("FrozenLake-v1", is_slippery=True)
+    labels = parse_labels({"goal": [15]}, n_states=16)
+    team = team_from_env(env, labels, agents=("a", "b"), starts=(0, 3))
+    for key in ("nominal", "indptr", "successors", "probabilities", "cumulative"):
+        assert_array_equal(getattr(team.agents[1], key), getattr(team.agents[0], key))
+    plain, _ = agent_from_env(gymnasium.make("FrozenLake-v1", is_slippery=False))
+    scenario_team = env_team(load_scenario("frozenlake-two"))
+    assert not np.array_equal(plain.nominal, team.agents[0].nominal)  # the slippery lake's most likely moves differ
+    for agent in scenario_team.agents:
+        assert_array_equal(agent.nominal, plain.nominal)
+        assert_array_equal(agent.successors, team.agents[0].successors)
+    alone = team_from_env(env, labels).replace(agents=(scenario_team.agents[0].renamed("agent"),))
+    moved = _restarted(alone, 6)
+    assert moved.start.tolist() == [6]
+    assert_array_equal(moved.agents[0].nominal, plain.nominal)
 
 
 def test_capabilities_restrict_agents():

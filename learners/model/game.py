@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from learners.model.scenario import Scenario
-from learners.model.team import AgentMDP, Team
+from learners.model.team import Team
 from tlkit.errors import ScenarioError, ShapeError
 
 __all__ = ["TeamGame", "make_game", "env_team", "scenario_team"]
@@ -94,9 +94,7 @@ def _with_nominal(team: Team, scenario: Scenario) -> Team:
         env.close()
     if plain.n_states != team.agents[0].n_states or plain.n_actions != team.agents[0].n_actions:
         return team
-    agents = tuple(AgentMDP(a.name, a.n_states, a.n_actions, a.start, a.indptr, a.successors, a.probabilities,
-                            a.action_names, plain.nominal) for a in team.agents)
-    return Team(agents, team.propositions, team.robustness, team.layout)
+    return team.replace(agents=tuple(a.replace(nominal=plain.nominal) for a in team.agents))
 
 
 def _initial_state(env: Any) -> int:

@@ -277,10 +277,7 @@ class GridGame:
         if agent.n_states ** 2 * agent.n_actions > 10**8:
             raise BudgetExceededError(f"a dense transition of the {self.width}x{self.height} grid would have "
                                       f"{agent.n_states ** 2 * agent.n_actions:,} entries; read game.team instead")
-        out = np.zeros((agent.n_states, agent.n_actions, agent.n_states))
-        rows = np.repeat(np.arange(agent.n_states * agent.n_actions), np.diff(agent.indptr))
-        out.reshape(-1, agent.n_states)[rows, agent.successors] = agent.probabilities
-        return out
+        return agent.dense()
 
     @property
     def product(self) -> Any:

@@ -25,8 +25,14 @@ Conventions, used everywhere in tlkit:
   ``numpy.ravel_multi_index(states, (S_0, ..., S_{n-1}))`` — agent 0 most significant, mixed
   radix when agents differ; joint actions likewise over ``(A_0, ..., A_{n-1})``.
 * **Labels**: proposition ``p`` has robustness ``max_i robustness[i][p, s_i]`` at joint state
-  ``s`` (max over the capable agents); it holds iff that is ``> 0``. A valuation is an int whose
-  bit ``p`` says whether ``propositions[p]`` holds.
+  ``s`` (max over the capable agents); it holds iff that is ``> 0``, so iff it holds for one of
+  the agents. A valuation is an int whose bit ``p`` says whether ``propositions[p]`` holds
+  (:mod:`automata.valuation`).
+* **Derived views** (another name or start, other nominal moves, reordered propositions) come
+  from :meth:`AgentMDP.replace` and :meth:`Team.replace`, which keep every field not changed.
+
+The compiled training kernels (:mod:`learners.qlearning.kernels`) hold twins of the sampling
+rule, the joint index and the labels; the tests replay them against the methods here.
 
 Example:
     >>> import numpy as np
@@ -40,6 +46,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -47,9 +54,10 @@ from typing import Any
 
 import numpy as np
 
+from automata.valuation import valuation_index
 from tlkit.errors import BudgetExceededError, ShapeError
 
-__all__ = ["AgentMDP", "Team", "FlatTeam", "transition_bytes"]
+__all__ = ["AgentMDP", "Team", "FlatTeam", "transition_bytes", "joint_weights", "joint_index", "joint_states"]
 
 #: Bytes per stored transition: an int64 successor, a float64 probability and its cumulative sum.
 _BYTES_PER_TRANSITION = 24
@@ -62,6 +70,31 @@ def transition_bytes(rows: int, transitions: int) -> int:
     :data:`_BYTES_PER_TRANSITION` per transition.
     """
     return 8 * (rows + 1) + 8 * rows + _BYTES_PER_TRANSITION * transitions
+
+
+def joint_weights(shape: Sequence[int]) -> np.ndarray:
+    """``(n,)`` int64 place values of the joint index over sizes ``shape``: agent 0 most significant.
+
+    Example:
+        >>> joint_weights((3, 4, 5)).tolist()
+        [20, 5, 1]
+    """
+    sizes = np.asarray(tuple(shape), dtype=np.int64)
+    return np.concatenate([np.cumprod(sizes[:0:-1])[::-1], [1]]).astype(np.int64)
+
+
+def joint_index(states: np.ndarray, shape: Sequence[int]) -> np.ndarray:
+    """``(...)`` int64 joint indices of in-range ``states (..., n)`` over sizes ``shape`` (unchecked).
+
+    The same as ``numpy.ravel_multi_index(states, shape)``; :meth:`Team.joint_index` checks first.
+    """
+    return np.asarray(states, dtype=np.int64) @ joint_weights(shape)
+
+
+def joint_states(index: np.ndarray, shape: Sequence[int]) -> np.ndarray:
+    """``(..., n)`` int64 states of joint indices ``index (...)`` over sizes ``shape`` (the inverse)."""
+    index = np.asarray(index, dtype=np.int64)
+    return np.stack(np.unravel_index(index, tuple(shape)), axis=-1).astype(np.int64, copy=False)
 
 
 def _most_likely(indptr: np.ndarray, successors: np.ndarray, probabilities: np.ndarray, rows: int) -> np.ndarray:
@@ -120,6 +153,7 @@ class AgentMDP:
     action_names: tuple[str, ...] = ()
     nominal: np.ndarray | None = field(default=None, repr=False)
     cumulative: np.ndarray = field(init=False, repr=False)
+    _width: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -183,7 +217,7 @@ class AgentMDP:
                              f"action {a} is not one of its successors")
         for key, value in (("indptr", indptr), ("successors", successors), ("probabilities", probabilities),
                            ("cumulative", _frozen(cumulative, np.float64)), ("action_names", names),
-                           ("nominal", nominal)):
+                           ("nominal", nominal), ("_width", int(counts.max()))):
             put(self, key, value)
 
     # -- makers ---------------------------------------------------------------------------------
@@ -237,10 +271,20 @@ class AgentMDP:
         return cls.from_entries(name, transition.shape[0], transition.shape[1], s * transition.shape[1] + a, t,
                                 transition[s, a, t], start=start, action_names=action_names, nominal=nominal)
 
+    def replace(self, **changes: Any) -> AgentMDP:
+        """This MDP with ``changes`` to some of its fields (``name``, ``start``, ``nominal``, ...).
+
+        Every field not named is kept as it is (the nominal moves included); the result is
+        validated again. The way to derive an agent from another one: never rebuild it by hand.
+
+        Raises:
+            ShapeError: an inconsistent result (a nominal move that is no successor, ...).
+        """
+        return dataclasses.replace(self, **changes)
+
     def renamed(self, name: str, *, start: int | None = None) -> AgentMDP:
         """The same MDP under another agent name (and, if given, from another start state)."""
-        return AgentMDP(name, self.n_states, self.n_actions, self.start if start is None else start, self.indptr,
-                        self.successors, self.probabilities, self.action_names, self.nominal)
+        return self.replace(name=name) if start is None else self.replace(name=name, start=start)
 
     # -- reading --------------------------------------------------------------------------------
 
@@ -254,7 +298,8 @@ class AgentMDP:
 
     @property
     def max_successors(self) -> int:
-        return int(np.diff(self.indptr).max())
+        """The most successors of a state-action pair (1: deterministic)."""
+        return self._width
 
     @property
     def is_deterministic(self) -> bool:
@@ -285,17 +330,26 @@ class AgentMDP:
         return succ.reshape(shape), prob.reshape(shape), cum.reshape(shape)
 
     def sample(self, states: np.ndarray, actions: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Next states for arrays of states, actions and uniforms in ``[0, 1)`` (the sampling rule)."""
+        """Next states for arrays of states, actions and uniforms in ``[0, 1)`` (the sampling rule).
+
+        The successors whose cumulative probability is ``<= u`` are a prefix of the row (the sums
+        never decrease, and the last is 1), so the first one past ``u`` is the row's start plus
+        their count: one array step per position in the longest row, not per state.
+        """
         rows = np.asarray(states, dtype=np.int64) * self.n_actions + np.asarray(actions, dtype=np.int64)
-        lo, hi = self.indptr[rows], self.indptr[rows + 1]
+        lo = self.indptr[rows]
+        last = self.indptr[rows + 1] - 1
         pick = lo.copy()
-        longer = hi - lo > 1
-        if longer.any():  # a search per multi-successor row, vectorized over the batch
-            width = int((hi - lo).max())
-            for _ in range(width - 1):  # width is the out-degree (4 with slip), not the batch
-                step = longer & (pick < hi - 1) & (self.cumulative[np.minimum(pick, self.successors.size - 1)] <= u)
-                pick = np.where(step, pick + 1, pick)
+        for k in range(self._width - 1):  # the out-degree (4 with slip), not the batch
+            pick += self.cumulative[np.minimum(lo + k, last)] <= u
         return self.successors[pick]
+
+    def dense(self) -> np.ndarray:
+        """``(n_states, n_actions, n_states)`` float64 ``P(next | state, action)``, for small models only."""
+        out = np.zeros((self.n_states, self.n_actions, self.n_states))
+        rows = np.repeat(np.arange(self.n_states * self.n_actions), np.diff(self.indptr))
+        out.reshape(-1, self.n_states)[rows, self.successors] = self.probabilities
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -330,6 +384,10 @@ class Team:
         layout: optional facts about where the team lives, for figures and reports (the grid
             maker puts a :class:`learners.model.grid.GridLayout` here); not part of the dynamics.
 
+    Attributes:
+        bits: per agent ``(n_states_i,)`` int64, the valuation bits the agent makes true in each
+            state (derived from ``robustness``; :meth:`agent_bits`).
+
     Raises:
         ShapeError: inconsistent shapes, duplicate names, NaN robustness.
     """
@@ -338,6 +396,7 @@ class Team:
     propositions: tuple[str, ...]
     robustness: tuple[np.ndarray, ...] = field(repr=False)
     layout: Any = field(default=None, repr=False)
+    bits: tuple[np.ndarray, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -364,6 +423,14 @@ class Team:
         put(self, "agents", agents)
         put(self, "propositions", props)
         put(self, "robustness", tuple(tables))
+        put(self, "bits", tuple(_frozen(valuation_index((t > 0).T), np.int64) for t in tables))
+
+    def replace(self, **changes: Any) -> Team:
+        """This team with ``changes`` to some of its fields (``agents``, ``propositions``, ...), the rest kept.
+
+        The result is validated again. Derive a team from another one this way, never by hand.
+        """
+        return dataclasses.replace(self, **changes)
 
     # -- sizes ----------------------------------------------------------------------------------
 
@@ -416,30 +483,27 @@ class Team:
     # -- joint indices --------------------------------------------------------------------------
 
     def joint_index(self, states: np.ndarray) -> np.ndarray:
-        """``(B,)`` int64 joint index of ``states (B, n)``, agent 0 most significant.
+        """``(B,)`` int64 joint index of ``states (B, n)``, agent 0 most significant (:func:`joint_index`).
 
         Raises:
             ShapeError / ValueError: see :meth:`check_states`.
         """
         states = self.check_states(states)
         self._check_joint_fits()
-        return np.ravel_multi_index(tuple(states.T), self.state_shape).astype(np.int64)
+        return joint_index(states, self.state_shape)
 
     def joint_states(self, index: np.ndarray) -> np.ndarray:
         """``(B, n)`` int64 states of joint indices ``(B,)`` (the inverse of :meth:`joint_index`)."""
         self._check_joint_fits()
-        index = np.asarray(index, dtype=np.int64)
-        return np.stack(np.unravel_index(index, self.state_shape), axis=-1).astype(np.int64)
+        return joint_states(index, self.state_shape)
 
     def joint_action_index(self, actions: np.ndarray) -> np.ndarray:
         """``(B,)`` int64 joint action of ``actions (B, n)``, agent 0 most significant."""
-        actions = self.check_actions(actions)
-        return np.ravel_multi_index(tuple(actions.T), self.action_shape).astype(np.int64)
+        return joint_index(self.check_actions(actions), self.action_shape)
 
     def joint_actions(self, index: np.ndarray) -> np.ndarray:
         """``(B, n)`` int64 actions of joint action indices ``(B,)``."""
-        index = np.asarray(index, dtype=np.int64)
-        return np.stack(np.unravel_index(index, self.action_shape), axis=-1).astype(np.int64)
+        return joint_states(index, self.action_shape)
 
     def _check_joint_fits(self) -> None:
         if self.n_joint_states >= 2**63:
@@ -457,17 +521,24 @@ class Team:
         return out
 
     def valuation(self, states: np.ndarray) -> np.ndarray:
-        """``(B,)`` int64 valuation index: bit p set iff proposition p's robustness is > 0."""
-        holds = self.proposition_robustness(states) > 0
-        return holds.astype(np.int64) @ (np.int64(1) << np.arange(self.n_props, dtype=np.int64))
+        """``(B,)`` int64 valuation index: bit p set iff proposition p's robustness is > 0.
+
+        The max over the agents is > 0 iff one agent's is, so this is the bitwise or of the
+        agents' :attr:`bits`: one gather per agent.
+        """
+        states = self.check_states(states)
+        bits = self.agent_bits()
+        out = bits[0][states[:, 0]]
+        for i in range(1, self.n_agents):
+            out = out | bits[i][states[:, i]]
+        return out
 
     def agent_bits(self) -> tuple[np.ndarray, ...]:
         """Per agent ``(n_states_i,)`` int64: the valuation bits the agent makes true in each state.
 
         The valuation of a joint state is the bitwise or of its agents' bits.
         """
-        weights = np.int64(1) << np.arange(self.n_props, dtype=np.int64)
-        return tuple(((t > 0).astype(np.int64) * weights[:, None]).sum(axis=0) for t in self.robustness)
+        return self.bits
 
     # -- dynamics -------------------------------------------------------------------------------
 
@@ -475,7 +546,18 @@ class Team:
         """Next joint states ``(B, n)``: one uniform per agent and step, drawn as ``rng.random((B, n))``."""
         states = self.check_states(states)
         actions = self.check_actions(actions, states.shape[0])
-        u = rng.random(states.shape)
+        return self._move(states, actions, rng.random(states.shape))
+
+    def move(self, states: np.ndarray, actions: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Next joint states ``(B, n)`` for given uniforms ``u (B, n)`` in ``[0, 1)`` (the sampling rule)."""
+        states = self.check_states(states)
+        actions = self.check_actions(actions, states.shape[0])
+        u = np.asarray(u, dtype=np.float64)
+        if u.shape != states.shape:
+            raise ShapeError(f"u must have the shape of states {states.shape}, found {u.shape}")
+        return self._move(states, actions, u)
+
+    def _move(self, states: np.ndarray, actions: np.ndarray, u: np.ndarray) -> np.ndarray:
         out = np.empty_like(states)
         for i, agent in enumerate(self.agents):  # agents move independently
             out[:, i] = agent.sample(states[:, i], actions[:, i], u[:, i])
@@ -525,7 +607,7 @@ class Team:
             raise ShapeError(f"the team labels no proposition {missing[0]!r} (it labels: "
                              f"{', '.join(self.propositions) or 'none'})")
         order = [self.propositions.index(n) for n in names]
-        return Team(self.agents, tuple(names), tuple(t[order] for t in self.robustness), self.layout)
+        return self.replace(propositions=tuple(names), robustness=tuple(t[order] for t in self.robustness))
 
     def flat(self) -> FlatTeam:
         """The arrays of every agent concatenated, for compiled code (see :class:`FlatTeam`)."""

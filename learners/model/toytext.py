@@ -122,10 +122,8 @@ def team_from_env(env: Any, labels: LabelTable, *, agents: Sequence[str] = ("age
     n_obs = len(getattr(env, "unwrapped", env).P)
     if labels.n_states != n_obs:
         raise ScenarioError(f"labels: the environment has {n_obs} states, the labels {labels.n_states}")
-    members = [base] + [
-        AgentMDP(str(name), base.n_states, base.n_actions, base.start if starts is None else int(starts[k + 1]),
-                 base.indptr, base.successors, base.probabilities, base.action_names)
-        for k, name in enumerate(agents[1:])]
+    members = [base] + [base.renamed(str(name), start=None if starts is None else int(starts[k + 1]))
+                        for k, name in enumerate(agents[1:])]
     tables = tuple(t[:, observation] for t in labels.for_agents([str(a) for a in agents]))
     return Team(tuple(members), labels.propositions, tables, EnvLayout(observation))
 

@@ -75,14 +75,10 @@ def _starts(inner: Any, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _restarted(team: Any, start: int) -> Any:
-    from learners.model.team import AgentMDP, Team
-
     agent = team.agents[0]
     if agent.start == start:
         return team
-    moved = AgentMDP(agent.name, agent.n_states, agent.n_actions, start, agent.indptr, agent.successors,
-                     agent.probabilities, agent.action_names)
-    return Team((moved,), team.propositions, team.robustness, team.layout)
+    return team.replace(agents=(agent.replace(start=start),))
 
 
 def exact_setup(source: EnvSource, policy: BoundPolicy, labelling: Labelling, fsa: Any, spec: Any,
