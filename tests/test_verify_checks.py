@@ -15,7 +15,7 @@ from tlkit.errors import PolicyError, ShapeError, TraceError
 from verify.checks import spec_robustness
 from verify.model import TeamModel
 from verify.report import format_markdown, format_table
-from verify.rollout import Sampler, simulate
+from verify.rollout import simulate
 from verify.verifier import Settings, make_report, verify_policy, verify_traces
 
 
@@ -105,22 +105,22 @@ def test_model_errors_name_the_problem():
         simulate(Unordered(), Right(), 2, np.random.default_rng(0))
 
 
-def test_sampler_draws_the_transition_probabilities():
+def test_sampling_draws_the_transition_probabilities():
     agent = grid_agent("A", 3, 3, 0, slip=0.4, obstacles=[4])
     team = Team((agent,), (), (np.zeros((0, 9)),))
-    sampler = Sampler.from_team(team)
     n = 200_000
     cells = np.full((n, 1), 1)
     actions = np.full((n, 1), DOWN)  # into the obstacle
-    drawn = np.bincount(sampler.sample(cells, actions, np.random.default_rng(1)).ravel(), minlength=9) / n
+    drawn = np.bincount(team.sample(cells, actions, np.random.default_rng(1)).ravel(), minlength=9) / n
     expected = np.zeros(9)
     succ, prob = agent.distribution(1, DOWN)
     expected[succ] = prob
     assert_allclose(drawn, expected, atol=4 * np.sqrt(0.25 / n))
 
 
-def test_sampler_follows_the_teams_rule_on_heterogeneous_agents():
-    # same draws, same moves as Team.sample: one uniform per agent and step, first cumulative above it
+def test_padded_view_follows_the_teams_rule_on_heterogeneous_agents():
+    # AgentMDP.padded() promises (cumulative <= u).sum(-1) picks the successor Team.sample draws:
+    # same draws, same moves; one uniform per agent and step, the first cumulative above it
     rng = np.random.default_rng(5)
     dense = rng.random((3, 2, 3)) * (rng.random((3, 2, 3)) < 0.7) + np.eye(3)[:, None, :]
     small = AgentMDP.from_dense("s", dense / dense.sum(axis=2, keepdims=True), start=0)
@@ -128,8 +128,15 @@ def test_sampler_follows_the_teams_rule_on_heterogeneous_agents():
     team = Team((small, big), (), (np.zeros((0, 3)), np.zeros((0, 6))))
     states = np.column_stack([rng.integers(0, 3, 5000), rng.integers(0, 6, 5000)])
     actions = np.column_stack([rng.integers(0, 2, 5000), rng.integers(0, 4, 5000)])
-    ours = Sampler.from_team(team).sample(states, actions, np.random.default_rng(9))
+    u = np.random.default_rng(9).random(states.shape)
+    ours = np.empty_like(states)
+    for i, agent in enumerate(team.agents):
+        successors, _, cumulative = agent.padded()
+        s, a = states[:, i], actions[:, i]
+        pick = (cumulative[s, a] <= u[:, i, None]).sum(axis=-1)
+        ours[:, i] = np.take_along_axis(successors[s, a], pick[:, None], axis=-1)[:, 0]
     assert_array_equal(ours, team.sample(states, actions, np.random.default_rng(9)))
+    assert_array_equal(ours, team.move(states, actions, u))
 
 
 def test_robustness_per_length_matches_one_by_one():

@@ -8,7 +8,7 @@ import scipy.sparse as sp
 
 import automata
 from learners.model.labelling import parse_labels
-from learners.model.team import AgentMDP, Team
+from learners.model.team import AgentMDP, Team, joint_weights
 from learners.model.toytext import make_env, team_from_env
 from tests.grid_policies import dense
 from tlkit import parse
@@ -16,7 +16,7 @@ from tlkit.errors import AutomatonTooLargeError, PolicyError
 from verify import storm
 from verify.chain import induced_chain
 from verify.export import export_drn
-from verify.model import TeamModel, joint_weights
+from verify.model import TeamModel
 from verify.optimal import optimal_probability
 from verify.reach import bounded_reachability
 from verify.rollout import simulate

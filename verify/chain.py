@@ -10,7 +10,7 @@ verdict, and the chain shrinks by a factor of the number of joint cells for each
 The successors of a layer come from each agent's padded sparse transitions
 (``AgentMDP.padded()``), combined agent by agent (a Kronecker product batched over the
 layer): never a dense transition tensor. Joint indices follow the team's convention, agent
-0 most significant (:func:`verify.model.joint_weights`).
+0 most significant (:func:`learners.model.team.joint_index`).
 
 Two tables keep the layers cheap when they fit in memory (they do for the products that
 exact analysis can afford): the automaton state that entering each joint state leads to
@@ -38,9 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from learners.model.team import joint_index, joint_states, joint_weights
 from tlkit.errors import AutomatonTooLargeError
-from verify.model import check_automaton, check_model, checked_actions, joint_weights, sink_states
-from verify.rollout import Labels, Sampler
+from verify.model import check_automaton, check_model, checked_actions, sink_states
+from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_STATES", "DEFAULT_MAX_TRANSITIONS", "ProductChain", "induced_chain"]
 
@@ -111,10 +112,10 @@ class _Layout:
         return joint_weights(self.shape)
 
     def joint(self, cells: np.ndarray) -> np.ndarray:
-        return cells @ self.weights
+        return joint_index(cells, self.shape)
 
     def cells_of(self, joint: np.ndarray) -> np.ndarray:
-        return (joint[:, None] // self.weights) % np.asarray(self.shape, dtype=np.int64)
+        return joint_states(joint, self.shape)
 
 
 class _DenseIndex:
@@ -169,7 +170,20 @@ def _sink_codes(fsa, table: np.ndarray) -> np.ndarray:
     return np.where(sinks & accepting, _ACCEPT, np.where(sinks, _TRAP, 0))
 
 
-def _successors(sampler: Sampler, weights: np.ndarray, cells: np.ndarray, actions: np.ndarray):
+@dataclass(frozen=True, slots=True)
+class _Branching:
+    """Per agent its padded successors and probabilities ``(S_i, A_i, K_i)`` (``AgentMDP.padded()``)."""
+
+    successors: tuple[np.ndarray, ...]
+    probabilities: tuple[np.ndarray, ...]
+
+    @classmethod
+    def of(cls, team) -> _Branching:
+        padded = [agent.padded() for agent in team.agents]
+        return cls(tuple(p[0] for p in padded), tuple(p[1] for p in padded))
+
+
+def _successors(branching: _Branching, weights: np.ndarray, cells: np.ndarray, actions: np.ndarray):
     """Joint successor indices and probabilities ``(F, K_0 * ... * K_{n-1})`` of ``F`` joint states.
 
     Agent 0 varies slowest, so a row's joint indices increase (padding aside).
@@ -179,7 +193,7 @@ def _successors(sampler: Sampler, weights: np.ndarray, cells: np.ndarray, action
     prob = np.ones((count, 1))
     for agent in range(cells.shape[1]):  # a Kronecker product over agents, batched over states
         c, a = cells[:, agent], actions[:, agent]
-        succ, p = sampler.successors[agent][c, a], sampler.probabilities[agent][c, a]
+        succ, p = branching.successors[agent][c, a], branching.probabilities[agent][c, a]
         joint = (joint[:, :, None] + succ[:, None, :] * weights[agent]).reshape(count, -1)
         prob = (prob[:, :, None] * p[:, None, :]).reshape(count, -1)
     return joint, prob
@@ -238,8 +252,8 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
     encoder = _Encoder(Labels(team), layout, table, codes)
     n_keys = layout.n_joint * layout.n_q
     index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _SortedIndex()
-    sampler = Sampler.from_team(team)
-    budget = _Budget(sampler, max_states, max_transitions)
+    branching = _Branching.of(team)
+    budget = _Budget(branching, max_states, max_transitions)
     action_shape = tuple(int(n) for n in team.action_shape)
     start = np.asarray(team.start, dtype=np.int64)[None, :]
     first = int(encoder.keys(layout.joint(start), np.array([int(model.fsa.initial)]))[0])
@@ -252,7 +266,7 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
         fresh = []
         for part in range(0, frontier.size, budget.chunk):
             where = slice(part, part + budget.chunk)
-            joint, prob = _successors(sampler, layout.weights, cells[where], actions[where])
+            joint, prob = _successors(branching, layout.weights, cells[where], actions[where])
             keys = encoder.keys(joint, q[where, None])
             fresh.append(index.add_new(keys[keys >= 0]))
             budget.states(index.size)
@@ -267,10 +281,10 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
 class _Budget:
     """The chain's limits, checked before each allocation: successor entries per layer, states per chunk."""
 
-    def __init__(self, sampler: Sampler, max_states: int, max_transitions: int) -> None:
-        self.sampler, self.max_states, self.max_transitions = sampler, int(max_states), int(max_transitions)
+    def __init__(self, branching: _Branching, max_states: int, max_transitions: int) -> None:
+        self.branching, self.max_states, self.max_transitions = branching, int(max_states), int(max_transitions)
         self.transitions = 0
-        padded = math.prod(int(s.shape[-1]) for s in sampler.successors)  # one state's expansion, padding included
+        padded = math.prod(int(s.shape[-1]) for s in branching.successors)  # one state's expansion, padding included
         if padded > self.max_transitions:
             raise AutomatonTooLargeError(
                 f"one joint state of the induced chain may have {padded:,} successors (the product of the agents' "
@@ -282,7 +296,7 @@ class _Budget:
         """Count the layer's successor entries (per state, the product of each agent's) before expanding it."""
         count = np.ones(cells.shape[0])
         for agent in range(cells.shape[1]):
-            p = self.sampler.probabilities[agent][cells[:, agent], actions[:, agent]]
+            p = self.branching.probabilities[agent][cells[:, agent], actions[:, agent]]
             count *= (p > 0).sum(axis=1)
         self.transitions += int(count.sum())
         if self.transitions > self.max_transitions:

@@ -13,7 +13,8 @@ Conventions (the product of paper Definition 6; the team's own conventions are t
   ``(B, n_agents)`` int64. Agents move independently, each by its own sparse transitions;
   agents may differ in their numbers of states and actions.
 * The *joint index* of ``(s_0, ..., s_{n-1})`` is ``numpy.ravel_multi_index(states,
-  team.state_shape)``: agent 0 most significant, mixed radix (:func:`joint_weights`).
+  team.state_shape)``: agent 0 most significant, mixed radix
+  (:func:`learners.model.team.joint_index`).
   Rollouts, the induced chain and the optimum all number joint states this way.
 * A *valuation* is an int: bit ``i`` is proposition ``fsa.proposition_names[i]``
   (:class:`TeamModel` puts the team's propositions in that order).
@@ -41,7 +42,6 @@ __all__ = [
     "check_automaton",
     "check_model",
     "checked_actions",
-    "joint_weights",
     "sink_states",
     "state_names",
 ]
@@ -88,8 +88,9 @@ class Model(Protocol):
     Attributes:
         team: a :class:`learners.model.team.Team` (or anything with its ``agents`` — each with
             ``n_states``, ``n_actions``, ``start`` and ``padded()`` — ``state_shape``,
-            ``action_shape``, ``start``, ``propositions``, ``robustness`` and
-            ``agent_bits()``), its propositions in ``fsa.proposition_names`` order.
+            ``action_shape``, ``start``, ``propositions``, ``robustness``, ``sample()``,
+            ``valuation()`` and ``proposition_robustness()``), its propositions in
+            ``fsa.proposition_names`` order.
         horizon: the number of moves ``H`` of an episode (the step cap).
         fsa: the automaton of the specification.
         spec: the specification as a formula over ``fsa.proposition_names``; its robustness
@@ -151,17 +152,6 @@ class TeamModel:
     def proposition_robustness(self, states: np.ndarray) -> np.ndarray:
         """``(B, n_props)`` robustness of each proposition, in ``fsa.proposition_names`` order."""
         return np.asarray(self.team.proposition_robustness(states), dtype=np.float64)
-
-
-def joint_weights(shape: tuple[int, ...]) -> np.ndarray:
-    """``(n,)`` int64 place values of the joint index: ``states @ joint_weights(shape)``, agent 0 most significant.
-
-    Example:
-        >>> joint_weights((3, 4, 5)).tolist()
-        [20, 5, 1]
-    """
-    sizes = np.asarray(shape, dtype=np.int64)
-    return np.concatenate([np.cumprod(sizes[:0:-1])[::-1], [1]]).astype(np.int64)
 
 
 def state_names(fsa: Any) -> tuple[str, ...]:

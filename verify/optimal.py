@@ -21,8 +21,9 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
+from learners.model.team import joint_index, joint_states
 from tlkit.errors import AutomatonTooLargeError
-from verify.model import check_automaton, check_model, joint_weights, sink_states
+from verify.model import check_automaton, check_model, sink_states
 from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "optimal_probabilities", "product_entries"]
@@ -89,7 +90,7 @@ def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAU
         )
     shape = tuple(int(n) for n in team.state_shape)
     joint = np.arange(math.prod(shape), dtype=np.int64)
-    states = (joint[:, None] // joint_weights(shape)) % np.asarray(shape, dtype=np.int64)
+    states = joint_states(joint, shape)
     valuation = Labels(team).valuation(states)
     next_q = table[:, valuation]
     final = np.zeros(table.shape[0], dtype=bool)
@@ -100,6 +101,6 @@ def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAU
     for _ in range(int(model.horizon)):
         values = _backup(values, next_q, matrices, team)
         values[sinks] = final[sinks, None]  # keep sinks exact (no 0.9999999999999999)
-    first = np.asarray(starts, dtype=np.int64).reshape(-1, len(shape)) @ joint_weights(shape)
+    first = joint_index(np.asarray(starts, dtype=np.int64).reshape(-1, len(shape)), shape)
     q = table[int(model.fsa.initial), valuation[first]]
     return np.minimum(1.0, values[q, first])

@@ -2,8 +2,8 @@
 
 All episodes of a batch advance together: the only Python loop runs over time steps (up
 to the horizon), each step a handful of array operations over the whole batch (and one
-gather per agent). Agents move by the team's sampling rule (:mod:`learners.model.team`): one
-uniform ``u`` per agent and step, drawn as ``rng.random((B, n_agents))``, and the first
+gather per agent). Agents move by the team's sampling rule (:meth:`learners.model.team.Team.sample`):
+one uniform ``u`` per agent and step, drawn as ``rng.random((B, n_agents))``, and the first
 successor whose cumulative probability exceeds ``u``. The automaton advances through its
 dense transition table on the valuation of each new joint state (:mod:`verify.model`
 states the conventions). An episode ends when its automaton state is a sink (the
@@ -17,45 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from verify.model import check_automaton, check_model, checked_actions, joint_weights, sink_states
+from learners.model.team import joint_index, joint_states
+from verify.model import check_automaton, check_model, checked_actions, sink_states
 
-__all__ = ["Labels", "Rollouts", "Sampler", "simulate"]
-
-
-@dataclass(frozen=True, slots=True)
-class Sampler:
-    """Per agent and (state, action) the successors, probabilities and cumulative probabilities.
-
-    Attributes:
-        successors: per agent ``(S_i, A_i, K_i)`` int64, padded with the last real successor.
-        probabilities: per agent ``(S_i, A_i, K_i)`` float64, 0 on the padding.
-        cumulative: per agent ``(S_i, A_i, K_i)`` float64; the last real entry is exactly 1 and
-            padding is 2, so ``(cumulative <= u).sum(-1)`` for ``u in [0, 1)`` picks a real one.
-    """
-
-    successors: tuple[np.ndarray, ...]
-    probabilities: tuple[np.ndarray, ...]
-    cumulative: tuple[np.ndarray, ...]
-
-    @classmethod
-    def from_team(cls, team) -> Sampler:
-        """The padded arrays of every agent (``AgentMDP.padded()``); no dense ``(S, A, S)`` tensor."""
-        padded = [agent.padded() for agent in team.agents]
-        return cls(*(tuple(np.asarray(p[k]) for p in padded) for k in range(3)))
-
-    @property
-    def n_agents(self) -> int:
-        return len(self.successors)
-
-    def sample(self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Next states ``(B, n)`` for ``states`` and ``actions`` ``(B, n)``: one ``rng.random((B, n))`` draw."""
-        u = rng.random(states.shape)
-        out = np.empty_like(states)
-        for i in range(self.n_agents):  # agents move independently; one gather each
-            s, a = states[:, i], actions[:, i]
-            pick = (self.cumulative[i][s, a] <= u[:, i, None]).sum(axis=-1)
-            out[:, i] = np.take_along_axis(self.successors[i][s, a], pick[:, None], axis=-1)[:, 0]
-        return out
+__all__ = ["Labels", "Rollouts", "simulate"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,53 +52,45 @@ _TABLE_JOINT = 1 << 16
 
 
 class Labels:
-    """A team's valuation and proposition robustness of joint states, agent by agent.
+    """A team's valuation and proposition robustness of joint states (``team.valuation``,
+    ``team.proposition_robustness``), for batches of any shape ``(..., n_agents)``.
 
-    The valuation of a joint state is the bitwise or of its agents' bits
-    (``team.agent_bits()``) and a proposition's robustness the max of its agents'
-    (``team.robustness``): one gather per agent. When the joint states are few, both are
-    tabulated once over all of them (by joint index) and read with one gather.
+    When the joint states are few, both are tabulated once over all of them (by joint index)
+    and read with one gather; otherwise each batch asks the team.
     """
 
     def __init__(self, team) -> None:
-        self.bits = tuple(np.asarray(b, dtype=np.int64) for b in team.agent_bits())
-        self.tables = tuple(np.ascontiguousarray(np.asarray(t, dtype=np.float64).T) for t in team.robustness)
+        self.team = team
         self.n_props = len(team.propositions)
-        shape = tuple(int(n) for n in team.state_shape)
-        self.weights = joint_weights(shape)
+        self.shape = tuple(int(n) for n in team.state_shape)
         self.joint_valuation = self.joint_robustness = None
-        if float(np.prod(shape, dtype=np.float64)) <= _TABLE_JOINT:
-            joint = np.arange(int(np.prod(shape)), dtype=np.int64)
-            states = (joint[:, None] // self.weights) % np.asarray(shape, dtype=np.int64)
+        if float(np.prod(self.shape, dtype=np.float64)) <= _TABLE_JOINT:
+            states = joint_states(np.arange(int(np.prod(self.shape)), dtype=np.int64), self.shape)
             self.joint_valuation, self.joint_robustness = self._valuation(states), self._robustness(states)
 
     def valuation(self, states: np.ndarray) -> np.ndarray:
         """``(...)`` int64 for states ``(..., n_agents)``."""
         if self.joint_valuation is not None:
-            return self.joint_valuation[states @ self.weights]
+            return self.joint_valuation[joint_index(states, self.shape)]
         return self._valuation(states)
 
     def robustness(self, states: np.ndarray) -> np.ndarray:
         """``(..., n_props)`` for states ``(..., n_agents)``."""
         if self.joint_robustness is not None:
-            return self.joint_robustness[states @ self.weights]
+            return self.joint_robustness[joint_index(states, self.shape)]
         return self._robustness(states)
 
     def _valuation(self, states: np.ndarray) -> np.ndarray:
-        out = self.bits[0][states[..., 0]]
-        for i in range(1, len(self.bits)):
-            out = out | self.bits[i][states[..., i]]
-        return out
+        flat = states.reshape(-1, len(self.shape))
+        return np.asarray(self.team.valuation(flat), dtype=np.int64).reshape(states.shape[:-1])
 
     def _robustness(self, states: np.ndarray) -> np.ndarray:
-        out = self.tables[0][states[..., 0]]
-        for i in range(1, len(self.tables)):
-            np.maximum(out, self.tables[i][states[..., i]], out=out)
-        return out
+        flat = states.reshape(-1, len(self.shape))
+        out = np.asarray(self.team.proposition_robustness(flat), dtype=np.float64)
+        return out.reshape(states.shape[:-1] + (self.n_props,))
 
 
-def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler: Sampler | None = None,
-             labels: Labels | None = None) -> Rollouts:
+def simulate(model, policy, episodes: int, rng: np.random.Generator, *, labels: Labels | None = None) -> Rollouts:
     """Roll out ``policy`` in ``model`` for ``episodes`` episodes.
 
     Args:
@@ -141,7 +98,6 @@ def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler:
         policy: a :class:`verify.model.Policy`.
         episodes: batch size ``N >= 1``.
         rng: the source of randomness (``numpy.random.default_rng(seed)``).
-        sampler: a precomputed :class:`Sampler` of ``model.team`` (built if None).
         labels: precomputed :class:`Labels` of ``model.team`` (built if None).
 
     Raises:
@@ -153,7 +109,6 @@ def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler:
     check_model(model)
     table = check_automaton(model.fsa)
     team = model.team
-    sampler = sampler if sampler is not None else Sampler.from_team(team)
     labels = labels if labels is not None else Labels(team)
     start = np.asarray(team.start, dtype=np.int64)
     sink = sink_states(table)
@@ -172,7 +127,7 @@ def simulate(model, policy, episodes: int, rng: np.random.Generator, *, sampler:
     while t < horizon and live.size:  # episodes in a sink are over; the others move
         now, q = cells[t, live], automaton[t, live]
         actions = checked_actions(policy, now, q, tuple(team.action_shape))
-        nxt = sampler.sample(now, actions, rng)
+        nxt = team.sample(now, actions, rng)
         cells[t + 1], automaton[t + 1], valuations[t + 1] = cells[t], automaton[t], valuations[t]
         cells[t + 1, live] = nxt
         valuations[t + 1, live] = labels.valuation(nxt)

@@ -22,7 +22,7 @@ from verify.model import check_automaton, sink_states, state_names
 from verify.optimal import optimal_probability
 from verify.reach import bounded_reachability
 from verify.results import Report, TraceRecord, Verdict, decide
-from verify.rollout import Labels, Rollouts, Sampler, simulate
+from verify.rollout import Labels, Rollouts, simulate
 from verify.spec import Valuations, proposition_signals
 from verify.stats import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_CONFIDENCE, DEFAULT_INDIFFERENCE, clopper_pearson, sprt
 
@@ -241,11 +241,10 @@ def verify_policy(model, policy, rng: np.random.Generator, settings: Settings = 
     """
     fields = exact_fields(model, policy, settings, optimum=optimum, keep_chain=keep_chain) \
         if settings.exact or keep_chain else {}
-    sampler = Sampler.from_team(model.team)
     labels = Labels(model.team)
 
     def batch(count: int, generator: np.random.Generator) -> Rollouts:
-        return simulate(model, policy, count, generator, sampler=sampler, labels=labels)
+        return simulate(model, policy, count, generator, labels=labels)
 
     verdict = verify_rollouts(batch, model.fsa, model.spec, model.horizon, rng, settings, label=label, progress=progress)
     return replace(verdict, **fields)

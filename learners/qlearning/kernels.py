@@ -10,6 +10,11 @@ successor whose cumulative probability exceeds ``w``), its own numbers of states
 (agents may differ), and its robustness table. Joint indices put agent 0 first (most
 significant), mixed radix over the agents' own sizes, as :meth:`Team.joint_index`.
 
+``_move``, ``_joint_index``/``_decode``, ``_prop_rho``/``_valuation`` and ``_guard`` are the compiled
+twins of the reference rules (:meth:`Team.move`, :func:`learners.model.team.joint_index`,
+:meth:`Team.proposition_robustness`/:meth:`Team.valuation`, :func:`learners.spec.guard_robustness.evaluate`);
+``tests/test_kernel_replay.py`` replays each against its reference on the same inputs.
+
 Random draws, in order, per step of an episode (the test suite replays them in plain Python):
 
 * semi-decentralized: for each agent ``i``: ``u_i`` then ``v_i`` (explore iff ``u_i < epsilon``;
@@ -137,7 +142,8 @@ def _row(m, i, state, action):
 
 @njit(cache=True)
 def _move(m, cells, actions, out, rng, s):
-    """The team's sampling rule: the first successor whose cumulative probability exceeds ``w``."""
+    """The team's sampling rule (twin of :meth:`Team.move`): the first successor whose cumulative
+    probability exceeds ``w``, one ``w`` per agent in agent order."""
     for i in range(cells.shape[0]):
         w = _uniform(rng, s)
         row = _row(m, i, cells[i], actions[i])
@@ -153,6 +159,7 @@ def _move(m, cells, actions, out, rng, s):
 
 @njit(cache=True)
 def _prop_rho(m, cells, out):
+    """Twin of :meth:`Team.proposition_robustness`: per proposition the max over the agents."""
     for p in range(out.shape[0]):
         best = -np.inf
         for i in range(cells.shape[0]):
@@ -164,6 +171,7 @@ def _prop_rho(m, cells, out):
 
 @njit(cache=True)
 def _valuation(rho):
+    """Twin of :meth:`Team.valuation` (:func:`automata.valuation.valuation_index` of ``rho > 0``)."""
     v = 0
     for p in range(rho.shape[0]):
         if rho[p] > 0.0:
@@ -173,6 +181,7 @@ def _valuation(rho):
 
 @njit(cache=True)
 def _guard(m, q, rho, stack):
+    """Twin of :func:`learners.spec.guard_robustness.evaluate`: guard ``q``'s postfix program on ``rho``."""
     top = 0
     for k in range(m.offsets[q], m.offsets[q + 1]):
         op = m.ops[k]
@@ -272,7 +281,7 @@ def _semi_counterfactual(Q, s, m, alpha, gamma, ws, q_real):
 
 @njit(cache=True)
 def _joint_index(cells, m):
-    """Agent 0 most significant, mixed radix over the agents' state counts (``numpy.ravel_multi_index``)."""
+    """Twin of :func:`learners.model.team.joint_index`: agent 0 most significant, mixed radix over the state counts."""
     k = 0
     for i in range(cells.shape[0]):
         k = k * m.agents[_N_STATES, i] + cells[i]
@@ -281,7 +290,7 @@ def _joint_index(cells, m):
 
 @njit(cache=True)
 def _decode(joint, m, out):
-    """Joint action -> per-agent actions (agent 0 most significant, mixed radix over the action counts)."""
+    """Twin of :meth:`Team.joint_actions`: joint action -> per-agent actions (agent 0 most significant)."""
     for i in range(out.shape[0] - 1, -1, -1):
         size = m.agents[_N_ACTIONS, i]
         out[i] = joint % size
