@@ -20,6 +20,7 @@ import numpy.typing as npt
 
 from automata.delta import DenseDelta, LetterDelta, ProductDelta
 from automata.guards import Cube, cubes_formula, cubes_text, guard_cubes, row_guards, shown_names
+from automata.valuation import valuation_index
 from tlkit.errors import AutomatonTooLargeError, TraceError
 from tlkit.formula import FALSE, Formula, Prop, disjoin
 from tlkit.printer import to_text
@@ -290,17 +291,14 @@ class FSA:
         from tlkit.parser import parse
         from tlkit.semantics import satisfies
 
-        index = None
-        for bit, (name, text) in enumerate(self.propositions.items()):
-            atom = Prop(name) if text == name else parse(text)
-            holds = np.asarray(satisfies(atom, trace, every_step=True), dtype=np.int64)
-            index = (holds << bit) if index is None else index | (holds << bit)
-        if index is None:  # no propositions: every step reads the empty valuation
+        holds = [np.asarray(satisfies(Prop(name) if text == name else parse(text), trace, every_step=True), dtype=bool)
+                 for name, text in self.propositions.items()]
+        if not holds:  # no propositions: every step reads the empty valuation
             shapes = [np.shape(value) for value in trace.values()]
             if not shapes or not shapes[0] or shapes[0][-1] == 0:
                 raise TraceError("the trace has no steps")
             return np.zeros(shapes[0], dtype=np.int64)
-        return index
+        return valuation_index(np.stack(np.broadcast_arrays(*holds), axis=-1))
 
     def run_indices(self, valuations: np.ndarray, *, max_entries: int = DEFAULT_MAX_TABLE_ENTRIES) -> np.ndarray:
         """Runs on many words at once, given as valuation integers.

@@ -91,3 +91,18 @@ def test_kernel_guard_is_the_programs_robustness(case):
         which = np.full(rho.shape[0], q)
         expected = evaluate(product.guards, which, rho, rho_max=product.rho_max)
         assert_array_equal([kernels._guard(m, q, r, stack) for r in rho], expected)
+
+
+@pytest.mark.parametrize("formula", ["F a & F b & F c", "!b U (a & X c)", "G (a -> F (b | c)) & F c"])
+def test_monitor_guards_are_the_programs_robustness(formula):
+    # the black-box monitor keeps its own one-step evaluator of the guards: it must agree with the program
+    from learners.spec.guard_robustness import compile_guards
+    from learners.spec.monitor import SpecMonitor
+
+    monitor = SpecMonitor.of(formula, rho_max=2.0)
+    fsa = monitor.fsa
+    program = compile_guards([fsa.progress_guard(q) for q in range(fsa.n_states)], fsa.proposition_names)
+    rho = np.round(np.random.default_rng(6).normal(size=(300, len(fsa.proposition_names))), 1)
+    for q in range(fsa.n_states):
+        expected = evaluate(program, np.full(rho.shape[0], q), rho, rho_max=2.0)
+        assert_array_equal([monitor.guard_robustness(q, r) for r in rho], expected)

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from automata.valuation import valuation_index
 from tlkit.errors import InvalidAutomatonError, TraceError
 from tlkit.formula import Const, Formula, Predicate, Prop, children, rebuild, subformulas
 from tlkit.parser import parse
@@ -49,7 +50,6 @@ class Valuations:
             atom = atoms[name]
             flags.append(isinstance(atom, Predicate) and not atom.strict)
         self.inclusive = np.asarray(flags, dtype=np.bool_)
-        self.bits = np.int64(1) << np.arange(self.inclusive.size, dtype=np.int64)
 
     def holds(self, robustness: np.ndarray) -> np.ndarray:
         """``(..., n_props)`` bool: which propositions hold."""
@@ -58,7 +58,7 @@ class Valuations:
 
     def __call__(self, robustness: np.ndarray) -> np.ndarray:
         """``(...)`` int64 valuation indices of robustness ``(..., n_props)``."""
-        return self.holds(robustness).astype(np.int64) @ self.bits
+        return valuation_index(self.holds(robustness))
 
 
 def over_propositions(spec: Formula, fsa) -> Formula:

@@ -57,7 +57,8 @@ import numpy as np
 from automata.valuation import valuation_index
 from tlkit.errors import BudgetExceededError, ShapeError
 
-__all__ = ["AgentMDP", "Team", "FlatTeam", "transition_bytes", "joint_weights", "joint_index", "joint_states"]
+__all__ = ["AgentMDP", "Team", "FlatTeam", "transition_bytes", "joint_weights", "joint_index", "joint_states",
+           "proposition_robustness"]
 
 #: Bytes per stored transition: an int64 successor, a float64 probability and its cumulative sum.
 _BYTES_PER_TRANSITION = 24
@@ -95,6 +96,19 @@ def joint_states(index: np.ndarray, shape: Sequence[int]) -> np.ndarray:
     """``(..., n)`` int64 states of joint indices ``index (...)`` over sizes ``shape`` (the inverse)."""
     index = np.asarray(index, dtype=np.int64)
     return np.stack(np.unravel_index(index, tuple(shape)), axis=-1).astype(np.int64, copy=False)
+
+
+def proposition_robustness(tables: Sequence[np.ndarray], states: np.ndarray) -> np.ndarray:
+    """``(B, n_props)`` robustness of each proposition at in-range joint states ``states (B, n)`` (unchecked).
+
+    Per proposition ``p`` the max over the agents ``i`` of ``tables[i][p, states[:, i]]`` (paper
+    Problem 5; ``-inf`` where no agent serves it): one gather per agent. :meth:`Team.proposition_robustness`
+    checks the states first.
+    """
+    out = np.full((states.shape[0], tables[0].shape[0]), -np.inf)
+    for i, table in enumerate(tables):
+        np.maximum(out, table[:, states[:, i]].T, out=out)
+    return out
 
 
 def _most_likely(indptr: np.ndarray, successors: np.ndarray, probabilities: np.ndarray, rows: int) -> np.ndarray:
@@ -514,11 +528,7 @@ class Team:
 
     def proposition_robustness(self, states: np.ndarray) -> np.ndarray:
         """``(B, n_props)`` robustness of each proposition, maxed over the agents (Problem 5)."""
-        states = self.check_states(states)
-        out = np.full((states.shape[0], self.n_props), -np.inf)
-        for i, table in enumerate(self.robustness):  # one gather per agent
-            np.maximum(out, table[:, states[:, i]].T, out=out)
-        return out
+        return proposition_robustness(self.robustness, self.check_states(states))
 
     def valuation(self, states: np.ndarray) -> np.ndarray:
         """``(B,)`` int64 valuation index: bit p set iff proposition p's robustness is > 0.

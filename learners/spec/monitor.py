@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from automata.valuation import valuation_of
 from tlkit.errors import InvalidAutomatonError, LabellingError
 from tlkit.formula import And, Const, Formula, Iff, Implies, Not, Or, Predicate, Prop
 from tlkit.parser import parse
@@ -285,12 +286,8 @@ class SpecMonitor:
 
     # -- the automaton and its rewards ----------------------------------------------------
     def valuation(self, holds: Holds) -> int:
-        """The valuation index of a truth row (bit i: proposition i holds)."""
-        index = 0
-        for bit, holding in enumerate(holds):
-            if holding:
-                index |= 1 << bit
-        return index
+        """The valuation index of a truth row (bit i: proposition i holds; :func:`automata.valuation.valuation_of`)."""
+        return valuation_of(holds)
 
     def start(self, holds: Holds) -> int:
         """``delta(q0, L(s0))``: the automaton state once the reset observation is read."""

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from learners.model.team import proposition_robustness
 from tlkit.errors import EnvError, ImportTargetError, LabellingError, SpaceError
 from tlkit.trace import short_repr, signal_number
 
@@ -215,19 +216,22 @@ class Labelling:
 
 
 class TableLabelling(Labelling):
-    """A labels table over discrete observations; per agent the table, max over the agents."""
+    """A labels table over discrete observations; per agent the table, max over the agents
+    (the team's rule, :func:`learners.model.team.proposition_robustness`).
+
+    An agent absent from a step (a PettingZoo agent whose episode is over) reads an extra
+    observation whose robustness is ``-inf``: it serves no proposition.
+    """
 
     def __init__(self, tables: Mapping[str, np.ndarray], names: tuple[str, ...]) -> None:
         self.tables, self.names = dict(tables), names
+        self._padded = [np.concatenate([t, np.full((t.shape[0], 1), -np.inf)], axis=1) for t in self.tables.values()]
 
     def robustness(self, observations, infos) -> np.ndarray:
-        out = np.full((len(observations), len(self.names)), -np.inf)
-        for agent, table in self.tables.items():
-            present = [k for k, obs in enumerate(observations) if agent in obs]
-            if present:
-                index = np.array([int(observations[k][agent]) for k in present], dtype=np.int64)
-                out[present] = np.maximum(out[present], table[:, index].T)
-        return out
+        absent = [t.shape[1] - 1 for t in self._padded]
+        states = np.array([[int(obs[agent]) if agent in obs else absent[i] for i, agent in enumerate(self.tables)]
+                           for obs in observations], dtype=np.int64).reshape(len(observations), len(self._padded))
+        return proposition_robustness(self._padded, states)
 
     def per_observation(self, agent: str) -> np.ndarray:
         """``(n_props, n_obs)`` for one agent (``-inf`` where it cannot serve a proposition)."""
