@@ -48,10 +48,7 @@ def test_grid_team_is_the_dense_formula(width, height, slip, blocked):
     team = grid_team(parse_scenario(data))
     expected = dense_formula(width, height, slip, set(obstacles))
     for agent in team.agents:
-        dense = np.zeros_like(expected)
-        rows = np.repeat(np.arange(agent.n_states * agent.n_actions), np.diff(agent.indptr))
-        dense.reshape(-1, agent.n_states)[rows, agent.successors] = agent.probabilities  # the CSR, densified
-        assert_allclose(dense, expected, atol=1e-12)
+        assert_allclose(agent.dense(), expected, atol=1e-12)  # the CSR, densified
         assert agent.max_successors <= (1 if slip == 0 else 4)
         assert_array_equal(expected[np.arange(width * height)[:, None], np.arange(4)[None, :], agent.nominal]
                            >= 1 - slip + slip / 4 - 1e-12, True)  # the nominal move is the chosen one

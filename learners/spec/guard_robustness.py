@@ -3,7 +3,9 @@
 A guard ``D_phi^q`` (paper eq. 3.10) is a Boolean formula over propositions. Its robustness
 (eq. 2.5) uses only ``-``, ``min`` and ``max``, so it compiles to a postfix program that the
 numpy evaluator here and the compiled training kernels (:mod:`learners.qlearning.kernels`) both run,
-one program per automaton state, concatenated with offsets.
+one program per automaton state, concatenated with offsets. :func:`evaluate` is the reference: the
+kernels' ``_guard`` and the black-box monitor's one-step evaluator (:class:`learners.spec.monitor.SpecMonitor`)
+are replayed against it (``tests/test_kernel_replay.py``).
 
 Example:
     >>> import numpy as np
