@@ -113,7 +113,7 @@ def test_train_reward_option_is_a_whole_design(tmp_path):
     assert main(["train", "paper", "--reward", "sparse", "--shaping", "automaton", "--crm", "--seeds", "1",
                  "--episodes", "10", "-o", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["reward"] == {"mode": "sparse", "threshold": 0.5, "metric": "manhattan", "shaping": "automaton"}
+    assert summary["reward"] == {"mode": "sparse", "shaping": "automaton"}
     assert summary["hyperparameters"]["crm"] is True
 
 

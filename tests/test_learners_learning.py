@@ -281,8 +281,7 @@ def test_paper_tables_unchanged_by_the_team_model(algo, mode):
 def test_three_agent_tables_unchanged_by_the_team_model():
     three = load_scenario("three-agents")
     # The reference ran the advance indicator, and epsilon decayed over 80% of the 100 episodes trained.
-    three = three.with_changes(reward=learners.RewardSettings("indicator", three.reward.threshold, three.reward.metric),
-                               epsilon_decay_episodes=80)
+    three = three.with_changes(reward=learners.RewardSettings("indicator"), epsilon_decay_episodes=80)
     result = learners.SemiDecentralizedQ(learners.GridGame(three)).train(seeds=[5], episodes=100)
     assert_array_equal(result.tables, REFERENCE["three_semi_tables"])
     assert_array_equal(result.episode_steps, REFERENCE["three_semi_steps"])

@@ -86,8 +86,14 @@ BAD = {
     "bad spec text": (lambda d: d["spec"].update(formula="F (a &"), "spec.formula:"),
     "predicate in spec": (lambda d: d["spec"].update(formula="F (x <= 2)"), "spec.formula: predicates"),
     "formula and file": (lambda d: d["spec"].update(file="x.json"), "spec: give exactly one"),
-    "threshold above 1": (lambda d: d["reward"].update(threshold=1.5), "reward.threshold: must be in (0.0, 1.0]"),
-    "unknown metric": (lambda d: d["reward"].update(metric="taxi"), "reward.metric: must be one of"),
+    "threshold above 1": (lambda d: d["grid"].update(threshold=1.5), "grid.threshold: must be in (0.0, 1.0]"),
+    "unknown metric": (lambda d: d["grid"].update(metric="taxi"), "grid.metric: must be one of"),
+    "threshold above 1, in [reward] as before": (lambda d: (d["grid"].pop("threshold"), d["reward"].update(threshold=1.5)),
+                                                 "reward.threshold: must be in (0.0, 1.0]"),
+    "unknown metric, in [reward] as before": (lambda d: (d["grid"].pop("metric"), d["reward"].update(metric="taxi")),
+                                              "reward.metric: must be one of"),
+    "threshold in [grid] and [reward]": (lambda d: d["reward"].update(threshold=0.5),
+                                         "reward.threshold: also given as grid.threshold; keep it in [grid] only"),
     "gamma of 1": (lambda d: d["learning"].update(gamma=1.0), "learning.gamma: must be in (0.0, 1.0)"),
     "bad epsilon schedule": (lambda d: d["learning"]["epsilon"].update(schedule="cosine"),
                              "learning.epsilon.schedule: must be one of"),
@@ -126,3 +132,42 @@ def test_start_already_accepting_is_refused():
     data = _with(lambda d: d["spec"].update(formula="F a") or d["agents"][0].update(start=[0, 3]))
     with pytest.raises(ScenarioError, match="accepting state already at the start"):
         learners.Product(learners.GridGame(parse_scenario(data)))
+
+
+def _legacy(data):
+    """The scenario as files wrote it before the site robustness moved: ``threshold``, ``metric`` in [reward]."""
+    old = copy.deepcopy(data)
+    old["reward"].update(threshold=old["grid"].pop("threshold"), metric=old["grid"].pop("metric"))
+    return old
+
+
+@pytest.mark.parametrize("name", ["paper", "paper-slip", "three-agents", "four-agents", "eight-agents"])
+def test_reward_threshold_and_metric_of_older_files_give_the_same_scenario(name):
+    new = parse_scenario(load_scenario(name).to_dict(), source="s.toml")
+    old = parse_scenario(_legacy(new.to_dict()), source="s.toml")
+    assert old == new
+    for a, b in zip(learners.GridGame(old).team.robustness, learners.GridGame(new).team.robustness, strict=True):
+        assert (a == b).all()
+
+
+def test_the_site_robustness_is_the_grids_and_the_reward_does_not_carry_it():
+    data = copy.deepcopy(PAPER)
+    data["grid"].update(threshold=0.25, metric="geodesic")
+    s = parse_scenario(data)
+    assert (s.site_robustness.threshold, s.site_robustness.metric) == (0.25, "geodesic")
+    assert "threshold" not in s.reward.to_dict() and "metric" not in s.reward.to_dict()
+    assert s.rho_max == 0.25  # rho_max defaults to the site threshold
+    assert parse_scenario(s.to_dict()) == s
+    different_reward = s.with_changes(reward=learners.RewardSettings("dense", step_cost=0.3, rho_max=2.0))
+    for a, b in zip(learners.GridGame(s).team.robustness, learners.GridGame(different_reward).team.robustness,
+                    strict=True):
+        assert (a == b).all()  # the model's labels (what verify checks) do not read the reward
+
+
+def test_an_env_scenarios_reward_threshold_still_sets_rho_max():
+    data = load_scenario("frozenlake-two").to_dict()
+    assert load_scenario("frozenlake-two").rho_max == 0.5
+    data["reward"].update(threshold=0.7, metric="euclidean")
+    s = parse_scenario(data)
+    assert s.rho_max == 0.7 and s.reward.rho_max == 0.7
+    assert parse_scenario(s.to_dict()) == s

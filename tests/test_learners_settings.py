@@ -13,7 +13,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from learners.model.scenario import load_scenario, parse_scenario
-from learners.model.settings import Hyperparameters, RewardSettings
+from learners.model.settings import Hyperparameters, RewardSettings, SiteRobustness
 from tlkit.errors import ScenarioError
 
 PAPER = tomllib.loads((resources.files("learners") / "scenarios" / "paper.toml").read_text())
@@ -72,12 +72,21 @@ def test_hyperparameters_refuse_bad_fields_by_name(kwargs, field):
 
 
 @pytest.mark.parametrize(("kwargs", "field"), [
-    ({"mode": "bogus", "threshold": -3.0}, "mode"), ({"threshold": -3.0}, "threshold"), ({"threshold": 1.5}, "threshold"),
-    ({"metric": "taxi"}, "metric"), ({"rho_max": 0.0}, "rho_max"), ({"rho_max": math.inf}, "rho_max"),
+    ({"mode": "bogus", "rho_max": 0.0}, "mode"), ({"rho_max": 0.0}, "rho_max"), ({"rho_max": math.inf}, "rho_max"),
+    ({"step_cost": -1.0}, "step_cost"), ({"shaping": "potential"}, "shaping"),
 ])
 def test_reward_settings_refuse_bad_fields_by_name(kwargs, field):
     with pytest.raises(ScenarioError, match=f"^{field}: "):
         RewardSettings(**kwargs)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"threshold": -3.0, "metric": "taxi"}, "threshold"), ({"threshold": -3.0}, "threshold"),
+    ({"threshold": 1.5}, "threshold"), ({"metric": "taxi"}, "metric"),
+])
+def test_site_robustness_refuses_bad_fields_by_name(kwargs, field):
+    with pytest.raises(ScenarioError, match=f"^{field}: "):
+        SiteRobustness(**kwargs)
 
 
 def test_with_changes_validates_too():

@@ -15,6 +15,7 @@ import learners
 from learners.model.game import TeamGame, make_game
 from learners.model.grid import ACTION_DELTAS, GridLayout, grid_model_bytes, grid_team
 from learners.model.scenario import load_scenario, parse_scenario
+from learners.model.settings import SiteRobustness
 from learners.model.team import AgentMDP, Team
 from tests.test_learners_learning import LEARNERS, reference
 from tlkit.cli import main
@@ -64,7 +65,7 @@ def test_grid_team_robustness_and_layout():
     assert team.propositions == ("a", "b", "c") and team.layout.width == 5 and team.layout.sites["a"] == (3,)
     assert team.robustness[0][1].tolist() == [-np.inf] * 25  # A1 cannot serve b
     assert team.robustness[1][1, 17] == 0.5 and team.robustness[1][1, 16] == -0.5  # c - manhattan
-    geodesic = grid_team(scenario.with_changes(reward=learners.RewardSettings(metric="geodesic")))
+    geodesic = grid_team(scenario.with_changes(site_robustness=SiteRobustness(metric="geodesic")))
     assert geodesic.robustness[0][0, 1] == 0.5 - 4  # (0, 1) to a at (0, 3) goes around d at (0, 2)
 
 

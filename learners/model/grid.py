@@ -162,7 +162,8 @@ def _robustness(scenario: Scenario, names: Sequence[str], moves: np.ndarray) -> 
     tables = [np.full((len(names), cells), -np.inf) for _ in scenario.agents]
     for p, name in enumerate(names):  # once per proposition, at construction
         server = proposition_servers(scenario, name)
-        robust = scenario.reward.threshold - distances(scenario.width, moves, server.cells, scenario.reward.metric)
+        sites = scenario.site_robustness
+        robust = sites.threshold - distances(scenario.width, moves, server.cells, sites.metric)
         for i in server.agents:
             tables[i][p] = robust
     return tuple(tables)
@@ -187,7 +188,7 @@ def distances(width: int, moves: np.ndarray, targets: Sequence[int], metric: str
         elif metric == "chebyshev":
             d = np.maximum(dr, dc)
         else:
-            raise ScenarioError(f"reward.metric: unknown metric {metric!r}")
+            raise ScenarioError(f"grid.metric: unknown metric {metric!r}")
         np.minimum(out, d, out=out)
     return out
 

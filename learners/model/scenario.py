@@ -11,6 +11,10 @@ weight (each agent is one copy of the environment's MDP), and a ``[labels]`` tab
 :mod:`learners.model.labelling` (``goal_a = { states = [15], agents = ["a"] }``). Distances and metrics
 are grid notions; there the robustness comes from the labels.
 
+On a grid, ``[grid] threshold`` and ``metric`` say what a site proposition means (its robustness
+``threshold - distance``, :class:`~learners.model.settings.SiteRobustness`); files written before
+they moved there give them in ``[reward]``, which is still read with the same result.
+
 Built-in scenarios ship as TOML files in ``learners/scenarios`` (:func:`builtin_names`).
 
 Example:
@@ -29,7 +33,14 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from learners.model.settings import Hyperparameters, RewardSettings, parse_learning, parse_reward
+from learners.model.settings import (
+    Hyperparameters,
+    RewardSettings,
+    SiteRobustness,
+    parse_learning,
+    parse_reward,
+    parse_site_robustness,
+)
 from learners.model.tomlcheck import Table, check_keys, integer, number, text
 from tlkit.errors import ScenarioError
 
@@ -85,7 +96,7 @@ class Scenario:
         slip: probability that the chosen move is replaced by a uniformly random one of the 4.
         spec: the task specification as formula text.
         spec_file: the FSA file the automaton is loaded from, or None to translate ``spec``.
-        reward: reward settings (dense robustness or sparse indicator, threshold, metric).
+        reward: the reward design (mode, step cost, shaping, ``rho_max``).
         learning: learning hyper-parameters (alpha, gamma, epsilon schedule, episodes, ...).
         seeds: the seeds of independent runs.
         learning_by_algo: per learner (``centralized``, ``semi``), the settings with its
@@ -94,6 +105,8 @@ class Scenario:
         env: for a scenario built from an environment, its settings (then ``width``, ``height``,
             ``slip`` are 0 and ``obstacles``, ``sites`` empty); None for a grid scenario.
         labels: an env scenario's ``[labels]`` table, as written (:mod:`learners.model.labelling`).
+        site_robustness: what a site proposition means on the grid (threshold, metric): the model's
+            labels, which verify checks; the default in a scenario without a grid.
     """
 
     name: str
@@ -113,6 +126,12 @@ class Scenario:
     source: str = "<dict>"
     env: EnvSettings | None = None
     labels: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    site_robustness: SiteRobustness = SiteRobustness()
+
+    @property
+    def rho_max(self) -> float:
+        """Robustness of ``true`` in a progress guard (:meth:`RewardSettings.true_robustness`)."""
+        return self.reward.true_robustness(self.site_robustness)
 
     @property
     def horizon(self) -> int:
@@ -170,7 +189,8 @@ class Scenario:
         return {
             "name": self.name, "description": self.description, "seeds": list(self.seeds),
             "grid": {"width": self.width, "height": self.height, "slip": self.slip,
-                     "obstacles": {k: [list(cell(c)) for c in v] for k, v in self.obstacles.items()}},
+                     "obstacles": {k: [list(cell(c)) for c in v] for k, v in self.obstacles.items()},
+                     **self.site_robustness.to_dict()},
             "sites": {k: [list(cell(c)) for c in v] for k, v in self.sites.items()},
             "agents": [{"name": a.name, "start": start_cell(a), "capabilities": list(a.capabilities),
                         "weight": a.weight} for a in self.agents],
@@ -246,7 +266,7 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
         if key in top:
             raise ScenarioError(f"{key}: a grid scenario labels its sites in [sites]; [labels] goes with [env]")
     grid = top.table("grid")
-    check_keys(grid, ("width", "height", "slip", "obstacles"), required=("width", "height"))
+    check_keys(grid, ("width", "height", "slip", "obstacles", "threshold", "metric"), required=("width", "height"))
     width, height = integer(grid, "width", low=1), integer(grid, "height", low=1)
     slip = number(grid, "slip", default=0.0, low=0.0, high=1.0)
     obstacles = _named_cells(grid.sub("obstacles"), width, height, {}) if "obstacles" in grid else {}
@@ -256,13 +276,15 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
         raise ScenarioError("sites: at least one site is needed")
     agents = _agents(top, width, height, blocked, sites)
     spec, spec_file = _spec(top.table("spec"), base)
-    reward = parse_reward(top.sub("reward") if "reward" in top else Table({}, "reward"))
+    reward_table = top.sub("reward") if "reward" in top else Table({}, "reward")
+    reward = parse_reward(reward_table)
+    site_robustness = parse_site_robustness(grid, reward_table)
     learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"))
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=width, height=height,
         obstacles=MappingProxyType(obstacles), sites=MappingProxyType(sites), agents=agents, slip=slip,
         spec=spec, spec_file=spec_file, reward=reward, learning=learning, seeds=_seeds(top),
-        learning_by_algo=MappingProxyType(by_algo), source=source,
+        learning_by_algo=MappingProxyType(by_algo), source=source, site_robustness=site_robustness,
     )
     _check_spec_servable(scenario)
     return scenario
@@ -290,7 +312,11 @@ def _build_env(top: Table, source: str, base: Path | None) -> Scenario:
     if not agents:
         raise ScenarioError("agents: at least one agent is needed")
     spec, spec_file = _spec(top.table("spec"), base)
-    reward = parse_reward(top.sub("reward") if "reward" in top else Table({}, "reward"))
+    reward_table = top.sub("reward") if "reward" in top else Table({}, "reward")
+    reward = parse_reward(reward_table)
+    legacy = parse_site_robustness(Table({}, "grid"), reward_table)  # without a grid, threshold only sets rho_max
+    if "threshold" in reward_table and reward.rho_max is None:
+        reward = replace(reward, rho_max=legacy.threshold)
     learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"))
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=0, height=0,

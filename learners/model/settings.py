@@ -1,6 +1,11 @@
-"""Reward settings and learning hyper-parameters of a scenario (its ``[reward]`` and ``[learning]`` tables).
+"""A scenario's settings: what a site proposition means on the grid (``[grid] threshold, metric``), the
+reward design (``[reward]``) and the learning hyper-parameters (``[learning]``).
 
-Both are frozen dataclasses that validate themselves on construction, so a value built in code
+A site proposition's robustness is part of the model (what verify checks), not of the reward: it
+lives in :class:`SiteRobustness`. Files written before it moved give it in ``[reward]``
+(``threshold``, ``metric``), which is still read, with the same result (:func:`parse_site_robustness`).
+
+All are frozen dataclasses that validate themselves on construction, so a value built in code
 (``Hyperparameters(alpha=7)``) is refused exactly as the same value in a scenario file is; the
 error names the field.
 
@@ -27,15 +32,19 @@ import numpy as np
 from learners.model.tomlcheck import Table, check_keys, choice, integer, number
 from tlkit.errors import ScenarioError
 
-__all__ = ["RewardSettings", "Hyperparameters", "parse_reward", "parse_learning", "parse_bytes",
-           "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
+__all__ = ["SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
+           "parse_learning", "parse_bytes", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "DEFAULT_MEMORY_BUDGET",
+           "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
 #: shortest path around obstacles.
 METRICS = ("manhattan", "euclidean", "chebyshev", "geodesic")
-#: Reward designs (see :class:`RewardSettings` and :mod:`learners.spec.rewards`).
+#: Reward designs, the one list every reader takes (``[reward] mode``, ``tlkit train --reward``, the wrappers'
+#: ``reward=``): ``dense``, the robustness of the progress guard at the new step; ``sparse``, the drop in the
+#: automaton's level (distance to acceptance) on an advance to a non-trap state; ``indicator``, 1 on such an
+#: advance (:mod:`learners.spec.rewards` gives the equations).
 REWARD_MODES = ("dense", "sparse", "indicator")
-#: Potential-based shaping terms (:mod:`learners.spec.rewards`).
+#: Shaping terms: ``none``, or ``automaton``: potential-based shaping ``gamma Phi(q') - Phi(q)``, ``Phi = -level``.
 SHAPINGS = ("none", "automaton")
 #: Exploration schedules and the keys of ``[learning] epsilon`` each one takes.
 SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"),
@@ -60,29 +69,54 @@ def _whole(value: Any) -> bool:
 
 
 @dataclass(frozen=True, slots=True)
+class SiteRobustness:
+    """What a site proposition means on a grid: its robustness at a cell is ``threshold - distance`` to the
+    site (paper Problem 5), so it holds (robustness > 0) exactly on the site when ``threshold`` is in (0, 1].
+
+    A setting of the model (``[grid] threshold, metric``): the labels verify checks and the learners
+    read. The reward reads it only through ``rho_max``'s default (:attr:`RewardSettings.rho_max`).
+
+    Attributes:
+        threshold: ``c`` in ``c - distance``; in (0, 1].
+        metric: distance from a cell to a site (one of :data:`METRICS`).
+
+    Raises:
+        ScenarioError: a field out of range, naming it.
+    """
+
+    threshold: float = 0.5
+    metric: str = "manhattan"
+
+    def __post_init__(self) -> None:
+        _check(_finite(self.threshold) and 0 < self.threshold <= 1, "threshold", "a number in (0, 1]",
+               self.threshold)
+        _check(self.metric in METRICS, "metric", f"one of {', '.join(METRICS)}", self.metric)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True, slots=True)
 class RewardSettings:
-    """How the product turns the automaton and the robustness into rewards (paper eqs. 3.10, 3.11, 4.14).
+    """The reward design of a scenario (paper eqs. 3.10, 3.11, 4.14; :mod:`learners.spec.rewards`).
 
     Attributes:
         mode: ``dense``: robustness of the progress guard ``D_phi^q`` at the new joint state;
             ``sparse``: the drop in the automaton's level (distance to acceptance) when it advances to a
             non-trap state, else 0; ``indicator``: 1 when it advances to a non-trap state, however many
-            levels (:mod:`learners.spec.rewards` gives the equations).
-        threshold: ``c`` in a site proposition's robustness ``c - distance``; in (0, 1], so that the
-            proposition holds (robustness > 0) exactly when a capable agent is on the site.
-        metric: distance from a cell to a site (one of :data:`METRICS`).
-        rho_max: robustness of ``true`` in a guard; None means ``threshold`` (the largest value a
-            proposition can reach), which keeps a ``true`` guard's reward on the scale of a site visit.
+            levels (one of :data:`REWARD_MODES`).
+        rho_max: robustness of ``true`` in a guard; None means the site threshold ``c``
+            (:class:`SiteRobustness`; the largest value a site proposition can reach, 0.5 in a scenario
+            without a grid), which keeps a ``true`` guard's reward on the scale of a site visit.
         step_cost: ``c`` >= 0 subtracted from the global reward on every step.
-        shaping: ``none``, or ``automaton``: add ``gamma Phi(q') - Phi(q)`` with ``Phi = -V`` (Ng et al. 1999).
+        shaping: ``none``, or ``automaton``: add ``gamma Phi(q') - Phi(q)`` with ``Phi = -V`` (Ng et al. 1999);
+            ``gamma`` is the learner's discount (:attr:`Hyperparameters.gamma`).
 
     Raises:
         ScenarioError: a field out of range, naming it.
     """
 
     mode: str = "dense"
-    threshold: float = 0.5
-    metric: str = "manhattan"
     rho_max: float | None = None
     step_cost: float = 0.0
     shaping: str = "none"
@@ -91,15 +125,12 @@ class RewardSettings:
         _check(_finite(self.step_cost) and self.step_cost >= 0, "step_cost", "a number >= 0", self.step_cost)
         _check(self.shaping in SHAPINGS, "shaping", f"one of {', '.join(SHAPINGS)}", self.shaping)
         _check(self.mode in REWARD_MODES, "mode", f"one of {', '.join(REWARD_MODES)}", self.mode)
-        _check(_finite(self.threshold) and 0 < self.threshold <= 1, "threshold", "a number in (0, 1]",
-               self.threshold)
-        _check(self.metric in METRICS, "metric", f"one of {', '.join(METRICS)}", self.metric)
         _check(self.rho_max is None or (_finite(self.rho_max) and self.rho_max > 0), "rho_max",
                "None or a finite number > 0", self.rho_max)
 
-    @property
-    def true_robustness(self) -> float:
-        return self.threshold if self.rho_max is None else self.rho_max
+    def true_robustness(self, sites: SiteRobustness) -> float:
+        """``rho_max``, or when None the site threshold of ``sites``."""
+        return sites.threshold if self.rho_max is None else self.rho_max
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -240,13 +271,32 @@ class Hyperparameters:
         return out
 
 
+#: Keys of ``[reward]`` that belong to :class:`SiteRobustness`, still read there from files written before
+#: they moved to ``[grid]``.
+LEGACY_REWARD_KEYS = ("threshold", "metric")
+
+
+def parse_site_robustness(grid: Table, reward: Table) -> SiteRobustness:
+    """``[grid] threshold, metric``, or for a file written before they moved, ``[reward] threshold, metric``.
+
+    Raises:
+        ScenarioError: a value out of range, or the same key in both tables.
+    """
+    for key in LEGACY_REWARD_KEYS:
+        if key in grid and key in reward:
+            raise ScenarioError(f"{reward.path(key)}: also given as {grid.path(key)}; keep it in [grid] only")
+    where = {key: grid if key in grid else reward for key in LEGACY_REWARD_KEYS}
+    return SiteRobustness(
+        threshold=number(where["threshold"], "threshold", default=0.5, low=0.0, high=1.0, low_open=True),
+        metric=choice(where["metric"], "metric", METRICS, default="manhattan"))
+
+
 def parse_reward(table: Table) -> RewardSettings:
-    check_keys(table, ("mode", "threshold", "metric", "rho_max", "step_cost", "shaping"), required=())
+    """``[reward]``: the design's keys (``threshold`` and ``metric`` are :func:`parse_site_robustness`'s)."""
+    check_keys(table, ("mode", "rho_max", "step_cost", "shaping") + LEGACY_REWARD_KEYS, required=())
     rho_max = number(table, "rho_max", low=0.0, low_open=True) if "rho_max" in table else None
     return RewardSettings(
         mode=choice(table, "mode", REWARD_MODES, default="dense"),
-        threshold=number(table, "threshold", default=0.5, low=0.0, high=1.0, low_open=True),
-        metric=choice(table, "metric", METRICS, default="manhattan"),
         rho_max=rho_max,
         step_cost=number(table, "step_cost", default=0.0, low=0.0),
         shaping=choice(table, "shaping", SHAPINGS, default="none"),

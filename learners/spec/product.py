@@ -110,7 +110,7 @@ class Product:
                             ("guards", compile_guards([fsa.progress_guard(q) for q in range(n_states)], names)),
                             ("accepting", accepting), ("trap", trap), ("terminal_states", terminal),
                             ("weights", np.array([a.weight for a in scenario.agents])),
-                            ("rho_max", float(scenario.reward.true_robustness)),
+                            ("rho_max", float(scenario.rho_max)),
                             ("dense", scenario.reward.mode == "dense")):
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
