@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from learners.spec.rewards import potential, transition_table
+from learners.spec.rewards import RewardDesign
 
 __all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "greedy_satisfaction",
            "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE"]
@@ -66,8 +66,8 @@ class CentralizedModel:
         next_q: ``(n_q, J)`` automaton state after entering joint cell ``j`` from state ``q``.
         reward_cells: ``(n_q, J)`` the part of the global reward of entering joint cell ``j`` from ``q``
             that depends on the cells (dense: the guard's robustness; else 0).
-        reward_states: ``(n_q, n_q)`` the part that depends on ``(q, q')`` only, shaping excluded.
-        potential: ``(n_q,)`` the shaping potential ``Phi``, or None (:mod:`learners.spec.rewards`).
+        design: the reward design (:class:`~learners.spec.rewards.RewardDesign`); the part of the
+            reward that depends on ``(q, q')`` only is its table at the check's discount.
         terminal, accepting: ``(n_q,)`` bool.
         start: joint index of the start cells; ``q_start``: the automaton state there.
         horizon: the step cap; ``mode``: the reward design's name (for messages).
@@ -78,8 +78,7 @@ class CentralizedModel:
     intended: tuple[np.ndarray, ...]
     next_q: np.ndarray
     reward_cells: np.ndarray
-    reward_states: np.ndarray
-    potential: np.ndarray | None
+    design: RewardDesign
     terminal: np.ndarray
     accepting: np.ndarray
     start: int
@@ -89,9 +88,7 @@ class CentralizedModel:
 
     def reward(self, gamma: float) -> np.ndarray:
         """``(n_q, J)`` global reward of entering joint cell ``j`` from ``q`` at discount ``gamma``."""
-        table = self.reward_states
-        if self.potential is not None:
-            table = table + gamma * self.potential[None, :] - self.potential[:, None]
+        table = self.design.with_gamma(gamma).table
         return self.reward_cells + np.take_along_axis(table, self.next_q, axis=1)
 
     @property
@@ -128,18 +125,15 @@ class CentralizedModel:
         q = np.repeat(np.arange(product.n_states), joint)
         tiled = np.tile(cells, (product.n_states, 1))
         shape = (product.n_states, joint)
-        settings = game.scenario.reward
-        plain = replace(settings, shaping="none")
-        dense = product.guard_robustness(q, tiled).reshape(shape) if settings.mode == "dense" else np.zeros(shape)
+        design = product.design
+        dense = product.guard_robustness(q, tiled).reshape(shape) if design.dense else np.zeros(shape)
         return cls(
             successors=tuple(s for s, _ in per_agent), probabilities=tuple(p for _, p in per_agent),
             intended=tuple(np.asarray(agent.nominal) for agent in team.agents),
-            next_q=product.advance(q, tiled).reshape(shape), reward_cells=dense,
-            reward_states=transition_table(product, plain, 0.0),
-            potential=potential(product) if settings.shaping == "automaton" else None,
+            next_q=product.advance(q, tiled).reshape(shape), reward_cells=dense, design=design,
             terminal=np.asarray(product.terminal_states), accepting=np.asarray(product.accepting),
             start=int(team.joint_index(team.start[None, :])[0]), q_start=int(product.q_start),
-            horizon=int(game.scenario.horizon), mode=settings.name(),
+            horizon=int(game.scenario.horizon), mode=design.name,
         )
 
     def joint_transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -331,7 +325,7 @@ def alignment_for(product: Any, gamma: float, *, max_entries: int = DEFAULT_MAX_
     """:func:`check_alignment` of a product, or an unchecked :class:`Alignment` when it is too large."""
     model = CentralizedModel.from_product(product, max_entries=max_entries)
     if model is None:
-        return Alignment(checked=False, gamma=float(gamma), mode=product.game.scenario.reward.name(),
+        return Alignment(checked=False, gamma=float(gamma), mode=product.design.name,
                          reason=f"centralized product larger than {max_entries:,} entries")
     return check_alignment(model, gamma)
 

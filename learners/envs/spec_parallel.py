@@ -47,6 +47,7 @@ from pettingzoo import ParallelEnv
 
 from learners.envs.spec_env import check_labelling, spec_info, spec_observation, spec_space
 from learners.spec.monitor import SpecMonitor
+from learners.spec.rewards import one_moved
 from tlkit.errors import LabellingError
 
 if TYPE_CHECKING:
@@ -65,7 +66,7 @@ class SpecParallelEnv(ParallelEnv):
         labelling: joint or per agent (see the module docstring).
         per_agent: which form ``labelling`` takes.
         weights: ``w_i`` of eq. 4.14, one number for all agents or agent -> number, each in [0, 1].
-        reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.spec.monitor.REWARD_MODES`).
+        reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.model.settings.REWARD_MODES`).
         rho_max: robustness of ``true`` in a progress guard.
         step_cost: ``c >= 0`` subtracted from the spec's reward on every step.
         shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).
@@ -90,7 +91,9 @@ class SpecParallelEnv(ParallelEnv):
         self.observation_kind = observation
         spec_space(spaces.Discrete(1), 1, observation)  # checks the kind
         self.possible_agents = list(env.possible_agents)
-        self.weights = _weights(weights, self.possible_agents)
+        #: The monitor's reward design with these weights ``w_i`` (:class:`~learners.spec.rewards.RewardDesign`).
+        self.design = self.monitor.design.with_weights(_weights(weights, self.possible_agents))
+        self.weights = self.design.weights
         if not self.per_agent and (self.weights < 1).any():
             raise LabellingError("local rewards (eq. 3.11; weights below 1) need the per-agent labelling "
                                  "(per_agent=True): a joint labelling cannot tell one agent's move from the others'")
@@ -152,9 +155,8 @@ class SpecParallelEnv(ParallelEnv):
         index = {a: i for i, a in enumerate(self.possible_agents)}
         rewards, out_infos = {}, {}
         for a in agents:
-            w = self.weights[index[a]]
             r_local = local.get(a, r_global)
-            rewards[a] = float(w * r_global + (1.0 - w) * r_local) if w < 1 else r_global
+            rewards[a] = self.design.agent_reward(index[a], r_global, r_local)
             out_infos[a] = {**infos.get(a, {}), **extra, "env_reward": float(env_rewards.get(a, 0.0))}
             if a in local:
                 out_infos[a]["local_reward"] = r_local
@@ -175,18 +177,14 @@ class SpecParallelEnv(ParallelEnv):
         return rows_rho.max(axis=0), rows_holds.any(axis=0), (rows_rho, rows_holds)
 
     def _local_rewards(self, q: int, rows: tuple[np.ndarray, np.ndarray], present: Mapping) -> dict[str, float]:
-        """Eq. 3.11: the global reward where only agent j's signals are new."""
+        """Eq. 3.11: the global reward where only agent j's signals are new (:func:`~learners.spec.rewards.one_moved`)."""
         new_rho, new_holds = rows
         assert self._rows is not None  # set by reset(), which step() requires
         old_rho, old_holds = self._rows
-        out = {}
-        for j, agent in enumerate(self.possible_agents):
-            if agent not in present:
-                continue
-            rho, holds = old_rho.copy(), old_holds.copy()
-            rho[j], holds[j] = new_rho[j], new_holds[j]
-            out[agent] = self.monitor.global_reward(q, rho.max(axis=0), cast(np.ndarray, holds.any(axis=0)))
-        return out
+        rho = one_moved(old_rho, new_rho).max(axis=1)  # (n_j, n_props): the atoms when only agent j moved
+        holds = cast(np.ndarray, one_moved(old_holds, new_holds).any(axis=1))
+        return {agent: self.monitor.global_reward(q, rho[j], holds[j])
+                for j, agent in enumerate(self.possible_agents) if agent in present}
 
 
 def _weights(weights: float | Mapping[str, float], agents: list[str]) -> np.ndarray:

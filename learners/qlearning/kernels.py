@@ -51,25 +51,23 @@ _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 
 
-def kernel_model(product, horizon: int, *, gamma: float = 0.95, crm: bool = False) -> KernelModel:
+def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
-    ``gamma`` enters the reward's shaping term (:func:`learners.spec.rewards.transition_table`);
-    ``crm`` turns on counterfactual updates across automaton states.
+    The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
+    reward design at the learner's discount ``gamma`` (:meth:`~learners.spec.product.Product.design_at`;
+    None: the design's own); ``crm`` turns on counterfactual updates across automaton states.
     """
-    from learners.spec.rewards import transition_table
-
     g, f = product.guards, product.flat
-    table = transition_table(product, product.game.scenario.reward, float(gamma))
+    design = product.design_at(gamma)
     live = np.flatnonzero(~np.asarray(product.terminal_states)).astype(np.int64)
     flags = np.stack([product.terminal_states, product.accepting, product.trap])
     return KernelModel(
         np.stack([f.n_states, f.n_actions, f.row_offset, f.start]).astype(np.int64), f.indptr, f.successors,
         f.cumulative, f.nominal, np.ascontiguousarray(product.agent_robustness), np.ascontiguousarray(product.delta),
         g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(flags),
-        np.ascontiguousarray(product.weights, dtype=np.float64), int(product.q_start), float(product.rho_max),
-        bool(product.dense), int(horizon), bool(f.indptr.size == f.successors.size + 1),
-        np.ascontiguousarray(table, dtype=np.float64), bool(crm), live,
+        design.weights, int(product.q_start), design.rho_max, design.dense, int(horizon),
+        bool(f.indptr.size == f.successors.size + 1), design.table, bool(crm), live,
     )
 
 
@@ -195,8 +193,10 @@ def _guard(m, q, rho, stack):
 
 @njit(cache=True)
 def _reward_at(m, q, rho, valuation, stack):
-    """The global reward (:mod:`learners.spec.rewards`) from automaton state ``q`` of a joint state with
-    proposition robustness ``rho`` and valuation ``valuation``; returns (reward, next q)."""
+    """The global reward from automaton state ``q`` of a joint state with proposition robustness ``rho`` and
+    valuation ``valuation``; returns (reward, next q). The compiled twin of
+    :meth:`learners.spec.rewards.RewardDesign.global_reward` on the design's arrays (``m.table``, ``m.dense``),
+    replayed against it by the test suite (tests/test_reward_design.py)."""
     nxt = m.delta[q, valuation]
     r = m.table[q, nxt]
     if m.dense:

@@ -26,11 +26,12 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from numbers import Real
-from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from learners.model.settings import REWARD_MODES, SHAPINGS, RewardSettings
+from learners.spec.rewards import RewardDesign
 from tlkit.errors import InvalidAutomatonError, LabellingError
 from tlkit.formula import And, Const, Formula, Iff, Implies, Not, Or, Predicate, Prop
 from tlkit.parser import parse
@@ -43,14 +44,8 @@ if TYPE_CHECKING:
 Holds = Sequence[bool] | np.ndarray
 Rhos = Sequence[float] | np.ndarray
 
+#: ``REWARD_MODES`` and ``SHAPINGS`` are :mod:`learners.model.settings`'s, re-exported.
 __all__ = ["SpecMonitor", "Atom", "REWARD_MODES", "SHAPINGS"]
-
-#: The reward designs of :mod:`learners.spec.rewards`, as in ``[reward] mode``: ``dense``, the robustness of
-#: the progress guard at the new step; ``sparse``, the drop in the automaton's level (distance to
-#: acceptance) on an advance to a non-trap state; ``indicator``, 1 on such an advance.
-REWARD_MODES = ("dense", "sparse", "indicator")
-#: ``none``, or ``automaton``: potential-based shaping ``gamma Phi(q') - Phi(q)``, ``Phi = -level``.
-SHAPINGS = ("none", "automaton")
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,6 +140,7 @@ class SpecMonitor:
         step_cost: ``c >= 0`` subtracted from the reward on every step.
         shaping: ``none`` or ``automaton`` (potential-based, Ng, Harada & Russell 1999).
         gamma: the discount of the learner, in the shaping term ``gamma Phi(q') - Phi(q)`` (in (0, 1]).
+        design: the reward design these make on the automaton (:class:`~learners.spec.rewards.RewardDesign`).
         atoms: one per proposition, in the automaton's bit order.
         signals: every signal the atoms read, in order of first use.
         texts: what each proposition stands for (``goal``, ``d1 < 0.1``), in bit order.
@@ -170,7 +166,7 @@ class SpecMonitor:
     _next: list = field(init=False, repr=False)  # delta, trap and terminal as Python lists: one step at a time
     _trap: list = field(init=False, repr=False)
     _terminal: list = field(init=False, repr=False)
-    _design: list = field(init=False, repr=False)  # (n_q, n_q) reward part of q -> q': level drop, shaping, step cost
+    design: RewardDesign = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.reward not in REWARD_MODES:
@@ -196,14 +192,9 @@ class SpecMonitor:
                 value.setflags(write=False)
             put(self, name, value)
         put(self, "_next", self.delta.tolist())
-        put(self, "_design", self._design_table().tolist())
-
-    def _design_table(self) -> np.ndarray:
-        """The part of the reward that depends on ``(q, q')`` only (:func:`learners.spec.rewards.transition_table`)."""
-        from learners.spec.rewards import transition_table
-
-        design = SimpleNamespace(mode=self.reward, step_cost=self.step_cost, shaping=self.shaping)
-        return transition_table(self, design, float(self.gamma))
+        settings = RewardSettings(self.reward, rho_max=float(self.rho_max), step_cost=float(self.step_cost),
+                                  shaping=self.shaping)
+        put(self, "design", RewardDesign.build(self, settings, gamma=float(self.gamma), rho_max=float(self.rho_max)))
 
     @classmethod
     def of(cls, spec: str | Formula | FSA, *, reward: str = "dense", rho_max: float = 1.0, step_cost: float = 0.0,
@@ -319,7 +310,7 @@ class SpecMonitor:
         if self._terminal[q]:
             return 0.0, q
         nxt = self._next[q][self.valuation(holds)]
-        reward = self._design[q][nxt]
-        if self.reward == "dense":
-            reward += float(self._guards[q](rho))
-        return reward, nxt
+        design = self.design
+        if design.dense:
+            return design.global_reward_one(q, nxt, float(self._guards[q](rho))), nxt
+        return design.global_reward_one(q, nxt), nxt

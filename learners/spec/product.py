@@ -18,6 +18,10 @@ Rewards, for a step from ``(states, q)`` to ``states'``:
 * local (3.11) of agent j: the same at the joint state where only agent j has moved;
 * per agent (4.14): ``r_i = w_i r_g + (1 - w_i) r_{i,l}``.
 
+The design (mode, step cost, shaping, the weights ``w_i``, the discount of the shaping term) is one
+value, :attr:`Product.design` (:class:`learners.spec.rewards.RewardDesign`), built once from the
+scenario's ``[reward]`` and ``[learning] gamma``; every reward here is computed by it.
+
 An episode terminates when the automaton reaches the trap, or an accepting state of a terminal
 automaton (accepting states absorbing, as for co-safe specs); other automata run to the step cap.
 """
@@ -31,6 +35,7 @@ import numpy as np
 
 from learners.model.team import FlatTeam, Team
 from learners.spec.guard_robustness import GuardProgram, compile_guards, evaluate
+from learners.spec.rewards import RewardDesign, one_moved
 from tlkit.errors import BudgetExceededError, ScenarioError, ShapeError
 
 __all__ = ["Product", "ProductStep"]
@@ -70,7 +75,8 @@ class Product:
         delta: ``(n_states, 2**n_props)`` automaton transition table.
         guards: compiled progress guards, one per automaton state.
         accepting, trap: ``(n_states,)`` bool masks; ``terminal_states``: where an episode ends.
-        weights: ``(n_agents,)`` ``w_i``.
+        design: the reward design (:class:`~learners.spec.rewards.RewardDesign`) at the scenario's
+            ``[learning] gamma``; :meth:`design_at` gives it at a learner's own.
         q_start: the automaton state after reading the start states.
     """
 
@@ -86,9 +92,7 @@ class Product:
     accepting: np.ndarray = field(init=False, repr=False)
     trap: np.ndarray = field(init=False, repr=False)
     terminal_states: np.ndarray = field(init=False, repr=False)
-    weights: np.ndarray = field(init=False, repr=False)
-    rho_max: float = field(init=False)
-    dense: bool = field(init=False)
+    design: RewardDesign = field(init=False, repr=False)
     q_start: int = field(init=False)
 
     def __post_init__(self) -> None:
@@ -108,13 +112,12 @@ class Product:
                             ("capable", team.capable), ("agent_robustness", flat.robustness),
                             ("delta", np.asarray(fsa.transition_table(), dtype=np.int64)),
                             ("guards", compile_guards([fsa.progress_guard(q) for q in range(n_states)], names)),
-                            ("accepting", accepting), ("trap", trap), ("terminal_states", terminal),
-                            ("weights", np.array([a.weight for a in scenario.agents])),
-                            ("rho_max", float(scenario.rho_max)),
-                            ("dense", scenario.reward.mode == "dense")):
+                            ("accepting", accepting), ("trap", trap), ("terminal_states", terminal)):
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             put(self, name, value)
+        put(self, "design", RewardDesign.build(self, scenario.reward, gamma=scenario.learning.gamma,
+                                               rho_max=scenario.rho_max, weights=[a.weight for a in scenario.agents]))
         q_start = int(self.delta[fsa.initial, self.valuation(team.start[None, :])[0]])
         if terminal[q_start]:
             what = "the trap" if trap[q_start] else "an accepting state"
@@ -125,6 +128,24 @@ class Product:
     def model_bytes(self) -> int:
         """Bytes of the model the learners read: the team, its flat copy, the automaton tables."""
         return 2 * self.team.nbytes + self.delta.nbytes
+
+    @property
+    def weights(self) -> np.ndarray:
+        """``(n_agents,)`` ``w_i`` of eq. 4.14 (the design's)."""
+        return self.design.weights
+
+    @property
+    def rho_max(self) -> float:
+        """Robustness of ``true`` in a progress guard (the design's)."""
+        return self.design.rho_max
+
+    @property
+    def dense(self) -> bool:
+        return self.design.dense
+
+    def design_at(self, gamma: float | None) -> RewardDesign:
+        """The reward design at a learner's discount ``gamma`` (None: the scenario's ``[learning] gamma``)."""
+        return self.design if gamma is None else self.design.with_gamma(gamma)
 
     @property
     def n_props(self) -> int:
@@ -162,28 +183,22 @@ class Product:
         return evaluate(self.guards, q, self.proposition_robustness(cells), rho_max=self.rho_max)
 
     def global_reward(self, q: np.ndarray, new_cells: np.ndarray, gamma: float | None = None) -> np.ndarray:
-        """``(B,)`` eq. 3.10 in the scenario's reward design (:mod:`learners.spec.rewards`); ``gamma`` (default
-        the scenario's) enters only a shaping term."""
-        from learners.spec.rewards import global_reward
-
-        scenario = self.game.scenario
-        gamma = scenario.learning.gamma if gamma is None else gamma
-        return global_reward(self, scenario.reward, gamma, q, new_cells)
+        """``(B,)`` eq. 3.10 in the reward design (:meth:`RewardDesign.global_reward`); ``gamma`` (default
+        the design's) enters only a shaping term."""
+        return self.design_at(gamma).global_reward_of_cells(self, self._check_q(q, new_cells), new_cells)
 
     def local_rewards(self, q: np.ndarray, cells: np.ndarray, new_cells: np.ndarray) -> np.ndarray:
         """``(B, n)`` eq. 3.11: the global reward at the joint state where only agent j has moved."""
         cells, new_cells = self.game.check_cells(cells), self.game.check_cells(new_cells)
         batch, n = cells.shape
-        only = np.eye(n, dtype=bool)[None, :, :]  # mixed[b, j, i]: agent i's cell when only j moved
-        mixed = np.where(only, new_cells[:, None, :], cells[:, None, :]).reshape(batch * n, n)
+        mixed = one_moved(cells, new_cells, axis=1).reshape(batch * n, n)
         q_rep = np.repeat(self._check_q(q, cells), n)
         return self.global_reward(q_rep, mixed).reshape(batch, n)
 
     def rewards(self, q: np.ndarray, cells: np.ndarray, new_cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per-agent rewards ``(B, n)`` (4.14) and the global reward ``(B,)``."""
+        """Per-agent rewards ``(B, n)`` (4.14, :meth:`RewardDesign.agent_rewards`) and the global reward ``(B,)``."""
         r_global = self.global_reward(q, new_cells)
-        r_local = self.local_rewards(q, cells, new_cells)
-        return self.weights * r_global[:, None] + (1.0 - self.weights) * r_local, r_global
+        return self.design.agent_rewards(r_global, self.local_rewards(q, cells, new_cells)), r_global
 
     def step(self, cells: np.ndarray, q: np.ndarray, actions: np.ndarray, rng: np.random.Generator) -> ProductStep:
         """Move a batch of product states one step (Definition 6, eq. 3.9)."""

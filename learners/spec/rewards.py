@@ -25,70 +25,208 @@ paid on every step, 0 by default):
   others' cells, it is *not* a potential over that agent's own state, and Ng et al.'s
   invariance does not carry over.
 
-Local rewards (3.11) and per-agent rewards (4.14) use the same function at the joint state where
-only agent j has moved, as before.
+Local rewards (3.11): the same function at the joint state where only agent j has moved
+(:func:`one_moved`). Per-agent rewards (4.14): ``r_i = w_i r_g + (1 - w_i) r_{i,l}``
+(:func:`mixed_reward`).
+
+One value carries a design on one automaton: :class:`RewardDesign`, built once from the
+:class:`~learners.model.settings.RewardSettings`, the automaton (its levels and potential), the
+learner's discount ``gamma`` (the shaping term's) and the weights ``w_i``. The product
+(:class:`~learners.spec.product.Product`), the monitor of the wrappers
+(:class:`~learners.spec.monitor.SpecMonitor`), the compiled kernels (their arrays are the design's:
+:func:`learners.qlearning.kernels.kernel_model`) and the alignment check all read it.
+
 
 Example:
     >>> from learners import GridGame, Product, load_scenario
-    >>> automaton_levels(Product(GridGame(load_scenario("paper")))).tolist()
+    >>> product = Product(GridGame(load_scenario("paper")))
+    >>> automaton_levels(product).tolist()
     [3.0, 2.0, 2.0, 2.0, 1.0, 1.0, 1.0, 0.0]
+    >>> design = product.design
+    >>> design.name, design.gamma, design.weights.tolist()
+    ('sparse + step 0.05', 0.95, [0.9, 0.9])
+    >>> round(float(design.global_reward(0, 3)), 2)  # q0 -> q3: one level, minus the step cost
+    0.95
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
 import numpy as np
 
-__all__ = ["automaton_levels", "potential", "transition_table", "global_reward"]
+from learners.model.settings import REWARD_MODES, SHAPINGS, RewardSettings
+
+__all__ = ["RewardDesign", "REWARD_MODES", "SHAPINGS", "automaton_levels", "potential", "transition_table",
+           "global_reward", "one_moved", "mixed_reward"]
 
 
-def automaton_levels(product) -> np.ndarray:
-    """``(n_q,)`` distance to acceptance ``V(q)`` (inf where acceptance is unreachable, e.g. the trap)."""
-    delta = np.asarray(product.delta)
+def automaton_levels(automaton: Any) -> np.ndarray:
+    """``(n_q,)`` distance to acceptance ``V(q)`` (inf where acceptance is unreachable, e.g. the trap).
+
+    ``automaton``: anything with ``delta (n_q, 2**n_props)``, ``accepting`` and ``trap`` (a product, a monitor).
+    """
+    delta = np.asarray(automaton.delta)
     n_q, n_v = delta.shape
     cost = np.maximum(1, np.array([bin(v).count("1") for v in range(n_v)], dtype=np.float64))
     leaves = delta != np.arange(n_q)[:, None]
-    v = np.where(product.accepting, 0.0, np.inf)
+    v = np.where(automaton.accepting, 0.0, np.inf)
     for _ in range(n_q):  # Bellman-Ford: shortest paths have at most n_q - 1 edges
         through = np.where(leaves, cost[None, :] + v[delta], np.inf).min(axis=1)
-        new = np.where(product.accepting, 0.0, np.minimum(v, through))
+        new = np.where(automaton.accepting, 0.0, np.minimum(v, through))
         if np.array_equal(new, v):
             break
         v = new
-    if product.trap.any():
-        v[np.asarray(product.trap)] = np.inf
+    if automaton.trap.any():
+        v[np.asarray(automaton.trap)] = np.inf
     return v
 
 
-def potential(product) -> np.ndarray:
+def potential(automaton: Any) -> np.ndarray:
     """``(n_q,)`` ``Phi(q) = -V(q)``; 0 on accepting states; ``-(max finite V + 1)`` where V is infinite."""
-    v = automaton_levels(product)
+    v = automaton_levels(automaton)
     finite = v[np.isfinite(v)]
     return np.where(np.isfinite(v), -v, -(finite.max(initial=0.0) + 1.0))
 
 
-def transition_table(product, settings, gamma: float) -> np.ndarray:
-    """``(n_q, n_q)`` the part of the reward that depends on ``(q, q')`` only: sparse base, shaping, step cost."""
-    n_q = product.n_states
+def transition_table(automaton: Any, settings: RewardSettings, gamma: float) -> np.ndarray:
+    """``(n_q, n_q)`` the part of the reward that depends on ``(q, q')`` only: sparse or indicator base,
+    shaping (at discount ``gamma``), step cost."""
+    return _table(automaton_levels(automaton), potential(automaton), np.asarray(automaton.trap), settings, gamma)
+
+
+def _table(v: np.ndarray, phi: np.ndarray, trap: np.ndarray, settings: RewardSettings, gamma: float) -> np.ndarray:
+    """:func:`transition_table` from the levels ``v``, the potential ``phi`` and the trap mask."""
+    n_q = v.shape[0]
     table = np.full((n_q, n_q), -float(settings.step_cost))
     if settings.mode == "indicator":
         moved = np.arange(n_q)[:, None] != np.arange(n_q)[None, :]
-        table += (moved & ~np.asarray(product.trap)[None, :]).astype(np.float64)
+        table += (moved & ~trap[None, :]).astype(np.float64)
     if settings.mode == "sparse":
-        v = automaton_levels(product)
         with np.errstate(invalid="ignore"):
             drop = v[:, None] - v[None, :]
-        table += np.where(np.asarray(product.trap)[None, :] | ~np.isfinite(drop), 0.0, drop)
+        table += np.where(trap[None, :] | ~np.isfinite(drop), 0.0, drop)
     if settings.shaping == "automaton":
-        phi = potential(product)
         table += gamma * phi[None, :] - phi[:, None]
-    return table
+    return np.ascontiguousarray(table, dtype=np.float64)
 
 
-def global_reward(product, settings, gamma: float, q: np.ndarray, new_cells: np.ndarray) -> np.ndarray:
-    """``(B,)`` the global reward of entering joint cells ``new_cells (B, n)`` from automaton states ``q (B,)``."""
-    q = np.asarray(q, dtype=np.int64)
-    q_next = product.advance(q, new_cells)
-    out = transition_table(product, settings, gamma)[q, q_next]
-    if settings.mode == "dense":
-        out = out + product.guard_robustness(q, new_cells)
-    return out
+def one_moved(before: np.ndarray, after: np.ndarray, axis: int = 0) -> np.ndarray:
+    """The joint states where only agent ``j`` has moved (eq. 3.11), for every ``j``.
+
+    ``before`` and ``after`` hold one row per agent along ``axis``; the result has a new axis ``j``
+    just before it: entry ``j`` is ``before`` with agent ``j``'s row taken from ``after``. Cells
+    ``(B, n)`` with ``axis=1`` give ``(B, n_j, n)``; signal rows ``(n, P)`` with ``axis=0`` give ``(n_j, n, P)``.
+
+    Example:
+        >>> one_moved(np.array([[1, 2]]), np.array([[5, 6]]), axis=1).tolist()
+        [[[5, 2], [1, 6]]]
+    """
+    b, a = np.moveaxis(np.asarray(before), axis, 0), np.moveaxis(np.asarray(after), axis, 0)
+    n = b.shape[0]
+    only = np.eye(n, dtype=bool).reshape((n, n) + (1,) * (b.ndim - 1))
+    return np.moveaxis(np.where(only, a[None], b[None]), (0, 1), (axis, axis + 1))
+
+
+def mixed_reward(weight: Any, r_global: Any, r_local: Any) -> Any:
+    """Eq. 4.14: ``w_i r_g + (1 - w_i) r_{i,l}`` (numbers or arrays that broadcast)."""
+    return weight * r_global + (1.0 - weight) * r_local
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class RewardDesign:
+    """A reward design on one automaton: the one value every reader of the rewards takes.
+
+    Build one with :meth:`build`. Attributes:
+        settings: the :class:`~learners.model.settings.RewardSettings` (mode, step cost, shaping).
+        gamma: the discount in the shaping term ``gamma Phi(q') - Phi(q)``: the learner's.
+        rho_max: robustness of ``true`` in a progress guard (resolved: never None).
+        dense: the base is the progress guard's robustness (evaluated on every step); else it
+            depends on ``(q, q')`` only.
+        weights: ``(n_agents,)`` ``w_i`` of eq. 4.14 (one 1.0 for a single agent).
+        levels: ``(n_q,)`` ``V(q)``; ``potential``: ``(n_q,)`` ``Phi(q)`` (:func:`automaton_levels`, :func:`potential`);
+            ``trap``: ``(n_q,)`` bool.
+        table: ``(n_q, n_q)`` the part of the global reward that depends on ``(q, q')`` only
+            (:func:`transition_table`); the compiled kernels read this very array.
+    """
+
+    settings: RewardSettings
+    gamma: float
+    rho_max: float
+    dense: bool
+    weights: np.ndarray = field(repr=False)
+    levels: np.ndarray = field(repr=False)
+    potential: np.ndarray = field(repr=False)
+    trap: np.ndarray = field(repr=False)
+    table: np.ndarray = field(repr=False)
+    _rows: list = field(repr=False)  # the table as Python lists: one step of one environment at a time
+
+    @classmethod
+    def build(cls, automaton: Any, settings: RewardSettings, *, gamma: float, rho_max: float,
+              weights: Sequence[float] | np.ndarray = (1.0,)) -> RewardDesign:
+        """The design ``settings`` on ``automaton`` (``delta``, ``accepting``, ``trap``) at discount ``gamma``."""
+        levels, phi, trap = automaton_levels(automaton), potential(automaton), np.array(automaton.trap, dtype=bool)
+        table = _table(levels, phi, trap, settings, float(gamma))
+        arrays = (np.ascontiguousarray(weights, dtype=np.float64), levels, phi, trap, table)
+        for array in arrays:
+            array.setflags(write=False)
+        return cls(settings, float(gamma), float(rho_max), settings.mode == "dense", *arrays, table.tolist())
+
+    @property
+    def mode(self) -> str:
+        return self.settings.mode
+
+    @property
+    def name(self) -> str:
+        return self.settings.name()
+
+    def with_gamma(self, gamma: float) -> RewardDesign:
+        """The same design at another discount (itself when equal)."""
+        if float(gamma) == self.gamma:
+            return self
+        table = _table(self.levels, self.potential, self.trap, self.settings, float(gamma))
+        table.setflags(write=False)
+        return replace(self, gamma=float(gamma), table=table, _rows=table.tolist())
+
+    def global_reward(self, q: Any, q_next: Any, guard: Any = None) -> Any:
+        """Eq. 3.10 of a step from automaton state ``q`` to ``q_next`` (ints or arrays); ``guard``: the
+        robustness of ``D_phi^q`` at the new state, read only by the dense design."""
+        r = self.table[q, q_next]
+        return r + guard if self.dense else r
+
+    def global_reward_of_cells(self, product: Any, q: np.ndarray, new_cells: np.ndarray) -> np.ndarray:
+        """``(B,)`` :meth:`global_reward` of entering joint cells ``new_cells (B, n)`` of ``product`` from
+        automaton states ``q (B,)`` (the product's next state and, dense, its guard's robustness)."""
+        q = np.asarray(q, dtype=np.int64)
+        guard = product.guard_robustness(q, new_cells) if self.dense else None
+        return self.global_reward(q, product.advance(q, new_cells), guard)
+
+    def global_reward_one(self, q: int, q_next: int, guard: float | None = None) -> float:
+        """:meth:`global_reward` for one step of one environment (Python numbers, cheaper there)."""
+        r = self._rows[q][q_next]
+        return r + guard if self.dense else r
+
+    def agent_rewards(self, r_global: np.ndarray, r_local: np.ndarray) -> np.ndarray:
+        """``(B, n)`` eq. 4.14 from the global reward ``(B,)`` and the local ones ``(B, n)``."""
+        return mixed_reward(self.weights, r_global[:, None], r_local)
+
+    def agent_reward(self, i: int, r_global: float, r_local: float) -> float:
+        """Eq. 4.14 for agent ``i`` (its global reward alone when ``w_i = 1``)."""
+        w = float(self.weights[i])
+        return float(mixed_reward(w, r_global, r_local)) if w < 1 else r_global
+
+    def with_weights(self, weights: Sequence[float] | np.ndarray) -> RewardDesign:
+        """The same design with other weights ``w_i``."""
+        array = np.ascontiguousarray(weights, dtype=np.float64)
+        array.setflags(write=False)
+        return replace(self, weights=array)
+
+
+def global_reward(product: Any, settings: RewardSettings, gamma: float, q: np.ndarray,
+                  new_cells: np.ndarray) -> np.ndarray:
+    """``(B,)`` the global reward of entering joint cells ``new_cells (B, n)`` from automaton states ``q (B,)``
+    under ``settings`` at discount ``gamma`` (:meth:`RewardDesign.global_reward` on a product)."""
+    design = RewardDesign.build(product, settings, gamma=gamma, rho_max=product.rho_max)
+    return design.global_reward_of_cells(product, q, new_cells)
