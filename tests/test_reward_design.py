@@ -14,7 +14,9 @@ import pytest
 from numpy.testing import assert_array_equal
 
 import learners
+from learners import GridEnv, SpecEnv, SpecParallelEnv
 from learners.analysis.alignment import CentralizedModel
+from learners.envs import keys
 from learners.model.settings import REWARD_MODES, SHAPINGS, RewardSettings
 from learners.qlearning import kernels
 from learners.spec import monitor as monitor_module
@@ -123,6 +125,24 @@ def test_the_mode_names_live_once():
     assert monitor_module.REWARD_MODES is REWARD_MODES and rewards_module.REWARD_MODES is REWARD_MODES
     assert monitor_module.SHAPINGS is SHAPINGS
     assert not hasattr(monitor_module, "SimpleNamespace")
+
+
+def test_every_environment_face_names_the_automaton_state_alike():
+    import gymnasium as gym
+
+    grid = GridEnv("paper")
+    _, infos = grid.reset(seed=0)
+    assert infos["A1"][keys.AUTOMATON] == infos["A1"][keys.DEPRECATED_AUTOMATON] == grid.product.q_start
+    _, _, _, _, infos = grid.step({"A1": 0, "A2": 0})
+    assert infos["A1"][keys.AUTOMATON] == infos["A1"][keys.DEPRECATED_AUTOMATON]
+    lake = SpecEnv(gym.make("FrozenLake-v1", is_slippery=False), "F goal",
+                   lambda o, i: {"goal": 1.0 if o == 15 else -1.0})
+    observation, info = lake.reset(seed=0)
+    assert info[keys.AUTOMATON] == observation[keys.AUTOMATON] == lake.automaton_state
+    parallel = SpecParallelEnv(GridEnv("paper", observation="local"), "F a",
+                               lambda agent, o, i: {"a": 1.0 if o[0] == 3 else -1.0}, per_agent=True)
+    observations, infos = parallel.reset(seed=0)
+    assert infos["A1"][keys.AUTOMATON] == observations["A1"][keys.AUTOMATON] == parallel.automaton_state
 
 
 def test_a_scenarios_labels_do_not_depend_on_the_reward():

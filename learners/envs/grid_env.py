@@ -5,14 +5,15 @@ Observations, per agent: ``joint`` (default) is every agent's state and the auto
 own state and the automaton state, ``MultiDiscrete([S_i, n_states])``, what a
 semi-decentralized agent sees (Algorithm 1). Actions: ``Discrete(A_i)`` (on a grid 4: up, down,
 left, right). Moves are sampled by the team's rule (:mod:`learners.model.team`).
-Rewards are the per-agent rewards of eq. 4.14; ``infos`` carry the automaton state, the
-valuation index and the global reward. All agents terminate together on acceptance or the trap
-and are truncated together at the step cap.
+Rewards are the per-agent rewards of eq. 4.14 (the product's reward design); ``infos`` carry the
+automaton state (``automaton``, :data:`learners.envs.keys.AUTOMATON`, as in the spec wrappers; ``q``
+is a deprecated alias kept for this release), the valuation index and the global reward. All agents
+terminate together on acceptance or the trap and are truncated together at the step cap.
 
 Example:
     >>> env = GridEnv("paper")
     >>> observations, infos = env.reset(seed=0)
-    >>> observations["A1"].tolist(), infos["A1"]["q"]
+    >>> observations["A1"].tolist(), infos["A1"]["automaton"]
     ([20, 4, 0], 0)
 """
 
@@ -25,6 +26,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from learners.envs.keys import AUTOMATON, DEPRECATED_AUTOMATON
 from learners.model.game import make_game
 from learners.model.scenario import Scenario, load_scenario
 from learners.spec.product import Product
@@ -90,7 +92,7 @@ class GridEnv(ParallelEnv):
         cells, q = self.product.initial(1)
         self._cells, self._q, self._t = cells[0], int(q[0]), 0
         valuation = int(self.product.valuation(cells)[0])
-        infos = {a: {"q": self._q, "valuation": valuation} for a in self.agents}
+        infos = {a: {AUTOMATON: self._q, DEPRECATED_AUTOMATON: self._q, "valuation": valuation} for a in self.agents}
         return self._observations(), infos
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
@@ -107,7 +109,7 @@ class GridEnv(ParallelEnv):
         agents = list(self.agents)
         observations = self._observations(agents)
         rewards = {a: float(out.rewards[0, i]) for i, a in enumerate(self.possible_agents) if a in agents}
-        info = {"q": self._q, "valuation": int(self.product.valuation(out.cells)[0]),
+        info = {AUTOMATON: self._q, DEPRECATED_AUTOMATON: self._q, "valuation": int(self.product.valuation(out.cells)[0]),
                 "global_reward": float(out.global_reward[0]), "accepting": bool(self.product.accepting[self._q])}
         if terminated or truncated:
             self.agents = []

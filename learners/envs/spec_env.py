@@ -12,7 +12,8 @@ that names what the spec talks about; :class:`SpecEnv` runs the spec's automaton
   automaton's level (its distance to acceptance) when it advances to a non-trap state;
   ``indicator``, 1 on such an advance; optionally minus a ``step_cost`` and plus potential-based
   ``shaping`` over the automaton state;
-* in ``info``, beside the environment's own keys: ``automaton`` (the state after the step),
+* in ``info``, beside the environment's own keys: ``automaton`` (the state after the step;
+  :data:`learners.envs.keys.AUTOMATON`, the key every environment face uses),
   ``valuation`` (the texts of the atoms that hold), ``robustness`` (atom text -> value),
   ``accepting`` (whether the word so far satisfies the spec), ``guard_robustness`` (the dense
   reward, in either mode) and, after a step, ``env_reward`` (the environment's own reward).
@@ -47,6 +48,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from learners.envs.keys import AUTOMATON, OBSERVATION
 from learners.spec.monitor import Holds, Rhos, SpecMonitor
 from tlkit.errors import LabellingError
 
@@ -66,20 +68,20 @@ def spec_space(inner: spaces.Space, n_states: int, kind: str) -> spaces.Space:
         raise ValueError(f"observation must be one of {', '.join(OBSERVATION_KINDS)}, found {kind!r}")
     automaton = spaces.Discrete(n_states)
     if kind == "dict":
-        return spaces.Dict({"observation": inner, "automaton": automaton})
+        return spaces.Dict({OBSERVATION: inner, AUTOMATON: automaton})
     return spaces.Tuple((inner, automaton))
 
 
 def spec_observation(observation: Any, q: int, kind: str) -> Any:
     if kind == "dict":
-        return {"automaton": np.int64(q), "observation": observation}
+        return {AUTOMATON: np.int64(q), OBSERVATION: observation}
     return (observation, np.int64(q))
 
 
 def spec_info(monitor: SpecMonitor, q_before: int, q: int, rho: Rhos, holds: Holds) -> dict[str, Any]:
     """The keys the wrappers add to ``info`` (see the module docstring)."""
     texts = monitor.texts
-    return {"automaton": q, "valuation": tuple(t for t, h in zip(texts, holds, strict=True) if h),
+    return {AUTOMATON: q, "valuation": tuple(t for t, h in zip(texts, holds, strict=True) if h),
             "robustness": {t: float(r) for t, r in zip(texts, rho, strict=True)},
             "accepting": bool(monitor.accepting[q]), "guard_robustness": monitor.guard_robustness(q_before, rho)}
 
@@ -99,7 +101,7 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec: formula text, a :class:`tlkit.Formula` or an :class:`automata.FSA`.
         labelling: ``(observation, info) -> {signal: value}``, values finite real numbers; it
             must give every signal the spec reads (others are ignored).
-        reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.spec.monitor.REWARD_MODES`).
+        reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.model.settings.REWARD_MODES`).
         rho_max: robustness of ``true`` in a progress guard.
         step_cost: ``c >= 0`` subtracted from the spec's reward on every step.
         shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).

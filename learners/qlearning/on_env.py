@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from learners.envs.keys import AUTOMATON, OBSERVATION
 from learners.envs.spaces import SpaceIndex, space_index
 from learners.envs.spec_env import SpecEnv
 from learners.envs.spec_parallel import SpecParallelEnv
@@ -139,7 +140,7 @@ class Evaluation:
 
 def _split(observation: Any) -> tuple[Any, int]:
     if isinstance(observation, Mapping):
-        return observation["observation"], int(observation["automaton"])
+        return observation[OBSERVATION], int(observation[AUTOMATON])
     return observation[0], int(observation[1])
 
 
@@ -162,7 +163,7 @@ def _unravel(number: int, indices: tuple[SpaceIndex, ...]) -> list[Any]:
 def _inner_space(space: Any) -> Any:
     from gymnasium import spaces
 
-    return space["observation"] if isinstance(space, spaces.Dict) else space.spaces[0]
+    return space[OBSERVATION] if isinstance(space, spaces.Dict) else space.spaces[0]
 
 
 def _tables(shapes: list[tuple[int, ...]], hp: Hyperparameters, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
@@ -326,7 +327,7 @@ def train_centralized(env: SpecParallelEnv, *, seed: int,
                 dict(zip(agents, _unravel(a, act_idx), strict=True)))
             info = next(iter(infos.values()))
             whole = set(observations) == set(agents)
-            s2, q2 = _joint_index(obs_idx, agents, observations) if whole else (s, info["automaton"])
+            s2, q2 = _joint_index(obs_idx, agents, observations) if whole else (s, info[AUTOMATON])
             done = any(terminations.values()) or not whole
             _update(table, s, q, a, info["global_reward"], s2, q2, done, hp)
             returns[episode, 0] += info["global_reward"]
