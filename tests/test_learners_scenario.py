@@ -88,11 +88,11 @@ BAD = {
     "formula and file": (lambda d: d["spec"].update(file="x.json"), "spec: give exactly one"),
     "threshold above 1": (lambda d: d["grid"].update(threshold=1.5), "grid.threshold: must be in (0.0, 1.0]"),
     "unknown metric": (lambda d: d["grid"].update(metric="taxi"), "grid.metric: must be one of"),
-    "threshold above 1, in [reward] as before": (lambda d: (d["grid"].pop("threshold"), d["reward"].update(threshold=1.5)),
+    "threshold above 1, in [reward] as before": (lambda d: d["reward"].update(threshold=1.5),
                                                  "reward.threshold: must be in (0.0, 1.0]"),
-    "unknown metric, in [reward] as before": (lambda d: (d["grid"].pop("metric"), d["reward"].update(metric="taxi")),
+    "unknown metric, in [reward] as before": (lambda d: d["reward"].update(metric="taxi"),
                                               "reward.metric: must be one of"),
-    "threshold in [grid] and [reward]": (lambda d: d["reward"].update(threshold=0.5),
+    "threshold in [grid] and [reward]": (lambda d: (d["grid"].update(threshold=0.5), d["reward"].update(threshold=0.5)),
                                          "reward.threshold: also given as grid.threshold; keep it in [grid] only"),
     "gamma of 1": (lambda d: d["learning"].update(gamma=1.0), "learning.gamma: must be in (0.0, 1.0)"),
     "bad epsilon schedule": (lambda d: d["learning"]["epsilon"].update(schedule="cosine"),
@@ -137,7 +137,7 @@ def test_start_already_accepting_is_refused():
 def _legacy(data):
     """The scenario as files wrote it before the site robustness moved: ``threshold``, ``metric`` in [reward]."""
     old = copy.deepcopy(data)
-    old["reward"].update(threshold=old["grid"].pop("threshold"), metric=old["grid"].pop("metric"))
+    old["reward"].update(threshold=old["grid"].pop("threshold", 0.5), metric=old["grid"].pop("metric", "manhattan"))
     return old
 
 
@@ -157,7 +157,8 @@ def test_the_site_robustness_is_the_grids_and_the_reward_does_not_carry_it():
     assert (s.site_robustness.threshold, s.site_robustness.metric) == (0.25, "geodesic")
     assert "threshold" not in s.reward.to_dict() and "metric" not in s.reward.to_dict()
     assert s.rho_max == 0.25  # rho_max defaults to the site threshold
-    assert parse_scenario(s.to_dict()) == s
+    assert parse_scenario(s.to_dict()) == s and s.to_dict()["grid"]["metric"] == "geodesic"
+    assert parse_scenario(_legacy(s.to_dict())) == s
     different_reward = s.with_changes(reward=learners.RewardSettings("dense", step_cost=0.3, rho_max=2.0))
     for a, b in zip(learners.GridGame(s).team.robustness, learners.GridGame(different_reward).team.robustness,
                     strict=True):

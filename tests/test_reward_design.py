@@ -28,8 +28,8 @@ DESIGNS = [RewardSettings(mode, step_cost=cost, shaping=shaping)
            for mode in REWARD_MODES for cost in (0.0, 0.05) for shaping in SHAPINGS]
 
 
-def _product(name="paper-slip", formula=None, reward=RewardSettings(), **changes):
-    scenario = learners.load_scenario(name).with_changes(reward=reward, **changes)
+def _product(name="paper-slip", formula=None, reward=None, **changes):
+    scenario = learners.load_scenario(name).with_changes(reward=reward or RewardSettings(), **changes)
     if formula is not None:
         scenario = scenario.with_changes(spec=formula)
     return learners.Product(learners.GridGame(scenario))

@@ -93,7 +93,10 @@ class SiteRobustness:
         _check(self.metric in METRICS, "metric", f"one of {', '.join(METRICS)}", self.metric)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields that differ from the defaults (a file without them, or one written before they moved to
+        ``[grid]`` that gives them in ``[reward]``, reads back the same)."""
+        default = asdict(SiteRobustness())
+        return {k: v for k, v in asdict(self).items() if v != default[k]}
 
 
 @dataclass(frozen=True, slots=True)

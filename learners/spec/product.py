@@ -8,13 +8,16 @@ included: the episode begins in ``delta(q0, L(start))``, and a step from ``(stat
 Labels (paper Problem 5) come from the team (:class:`learners.model.team.Team`): a proposition's
 robustness at a joint state is the max over the agents of their own robustness tables
 (``-inf`` for an agent that cannot serve it), and it holds iff that is > 0. On a grid
-(:mod:`learners.model.grid`) that is ``c - distance`` to the site, with the threshold ``c`` in (0, 1].
+(:mod:`learners.model.grid`) that is ``c - distance`` to the site, with the threshold ``c`` in (0, 1]
+(``[grid] threshold``: a setting of the model, not of the reward).
 
 Rewards, for a step from ``(states, q)`` to ``states'``:
 
 * global (3.10): ``r_g = rho(states', D_phi^q)``, the robustness of the progress guard of ``q``
   (disjunction of the guards of the edges to the non-trap states other than ``q``) at the new
-  joint state (``dense``); or ``1`` if the automaton advances to such a state, else ``0`` (``sparse``);
+  joint state (``dense``); or, read as an indicator, the levels passed (``sparse``) or 1 (``indicator``)
+  when the automaton advances to such a state, else 0; minus a step cost, plus optional shaping
+  (:mod:`learners.spec.rewards`);
 * local (3.11) of agent j: the same at the joint state where only agent j has moved;
 * per agent (4.14): ``r_i = w_i r_g + (1 - w_i) r_{i,l}``.
 
