@@ -36,7 +36,6 @@ learner's discount ``gamma`` (the shaping term's) and the weights ``w_i``. The p
 (:class:`~learners.spec.monitor.SpecMonitor`), the compiled kernels (their arrays are the design's:
 :func:`learners.qlearning.kernels.kernel_model`) and the alignment check all read it.
 
-
 Example:
     >>> from learners import GridGame, Product, load_scenario
     >>> product = Product(GridGame(load_scenario("paper")))
@@ -169,7 +168,7 @@ class RewardDesign:
         """The design ``settings`` on ``automaton`` (``delta``, ``accepting``, ``trap``) at discount ``gamma``."""
         levels, phi, trap = automaton_levels(automaton), potential(automaton), np.array(automaton.trap, dtype=bool)
         table = _table(levels, phi, trap, settings, float(gamma))
-        arrays = (np.ascontiguousarray(weights, dtype=np.float64), levels, phi, trap, table)
+        arrays = (np.array(weights, dtype=np.float64), levels, phi, trap, table)  # copies: frozen here
         for array in arrays:
             array.setflags(write=False)
         return cls(settings, float(gamma), float(rho_max), settings.mode == "dense", *arrays, table.tolist())
@@ -219,7 +218,7 @@ class RewardDesign:
 
     def with_weights(self, weights: Sequence[float] | np.ndarray) -> RewardDesign:
         """The same design with other weights ``w_i``."""
-        array = np.ascontiguousarray(weights, dtype=np.float64)
+        array = np.array(weights, dtype=np.float64)
         array.setflags(write=False)
         return replace(self, weights=array)
 
