@@ -65,11 +65,25 @@ from tlkit.formula import (
 from tlkit.kernels import Workspace, clamp_scan, first_index, first_witness, next_index, shift, suffix
 from tlkit.trace import Signals, as_signals
 
-__all__ = ["DEFAULT_RHO_MAX", "robustness", "satisfies"]
+__all__ = ["DEFAULT_RHO_MAX", "atom_holds", "robustness", "satisfies"]
 
 #: Robustness of ``true``; large enough to dominate any physical signal, finite so that
 #: sums and differences of robustness values stay finite.
 DEFAULT_RHO_MAX = 1e9
+
+
+def atom_holds(rho, inclusive):
+    """Whether an atom holds, from its robustness: ``rho > 0``, or ``rho >= 0`` when ``inclusive``.
+
+    A bare proposition and a strict predicate (``x < 3``) hold where their robustness is
+    positive; a non-strict predicate (``x <= 3``, robustness ``3 - x``) holds at its boundary
+    too, as :func:`satisfies` reads it. Works on Python floats and on arrays alike.
+
+    Example:
+        >>> atom_holds(0.0, False), atom_holds(0.0, True), atom_holds(-0.5, True)
+        (False, True, False)
+    """
+    return (rho > 0) | (inclusive & (rho == 0))
 
 
 def robustness(

@@ -17,7 +17,7 @@ from automata.valuation import valuation_index
 from tlkit.errors import InvalidAutomatonError, TraceError
 from tlkit.formula import Const, Formula, Predicate, Prop, children, rebuild, subformulas
 from tlkit.parser import parse
-from tlkit.semantics import robustness
+from tlkit.semantics import atom_holds, robustness
 
 __all__ = ["proposition_atoms", "proposition_signals", "over_propositions", "spec_of", "Valuations"]
 
@@ -54,8 +54,7 @@ class Valuations:
 
     def holds(self, robustness: np.ndarray) -> np.ndarray:
         """``(..., n_props)`` bool: which propositions hold."""
-        rho = np.asarray(robustness)
-        return (rho > 0) | (self.inclusive & (rho == 0))
+        return atom_holds(np.asarray(robustness), self.inclusive)
 
     def __call__(self, robustness: np.ndarray) -> np.ndarray:
         """``(...)`` int64 valuation indices of robustness ``(..., n_props)``."""

@@ -36,6 +36,7 @@ from learners.spec.rewards import RewardDesign
 from tlkit.errors import InvalidAutomatonError, LabellingError
 from tlkit.formula import And, Const, Formula, Iff, Implies, Not, Or, Predicate, Prop
 from tlkit.parser import parse
+from tlkit.semantics import atom_holds
 from tlkit.trace import signal_number
 
 if TYPE_CHECKING:
@@ -84,9 +85,9 @@ class Atom:
             raise LabellingError(f"{self.text!r}: its left side is not finite in float64 ({lhs}) on signals "
                                  + ", ".join(f"{n} = {signals[n]!r}" for n in self.signals))
         if self.kind == "prop":
-            return lhs, lhs > 0
+            return lhs, atom_holds(lhs, False)
         rho = self.bound - lhs if self.kind == "upper" else lhs - self.bound
-        return rho, (rho > 0 if self.strict else rho >= 0)
+        return rho, atom_holds(rho, not self.strict)
 
 
 def _atom(name: str, text: str) -> Atom:
