@@ -1,6 +1,8 @@
 """Figures of a study: each convergence figure along one grid dimension, and the learner ratios.
 
-Pure renderers: rows in, a matplotlib ``Figure`` out; matplotlib is imported here only (Agg).
+Pure renderers: rows in, a :class:`matplotlib.figure.Figure` out. matplotlib's object API only
+(no pyplot, no global backend switch, as :mod:`learners.model.drawing`); matplotlib is imported
+inside the functions, so importing this module costs nothing.
 """
 
 from __future__ import annotations
@@ -8,17 +10,11 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
-
+from learners.model.drawing import colors, new_axes
 from tlkit import jsonfile
 
 __all__ = ["draw_dimension", "draw_ratios"]
 
-_COLORS = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]  # tab10 is a ListedColormap
 _TICKS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
 
 
@@ -51,7 +47,11 @@ def draw_dimension(rows: Sequence[Mapping[str, Any]], dimension: str, settings: 
     series: dict[str, list[Mapping[str, Any]]] = {}
     for row in rows:
         series.setdefault(", ".join(f"{_text(row.get(s))}" for s in others) or "all", []).append(row)
-    figure, axes = plt.subplots(1, len(metrics), figsize=(5.2 * len(metrics) + 1.5, 3.8), squeeze=False)
+    from matplotlib.figure import Figure
+
+    palette = colors()
+    figure = Figure(figsize=(5.2 * len(metrics) + 1.5, 3.8))
+    axes = figure.subplots(1, len(metrics), squeeze=False)
     figure.subplots_adjust(wspace=0.35)
     for ax, metric in zip(axes[0], metrics, strict=True):
         for k, (label, members) in enumerate(series.items()):
@@ -66,7 +66,7 @@ def draw_dimension(rows: Sequence[Mapping[str, Any]], dimension: str, settings: 
                 ys.append(median)
                 low.append(median - (q25 if q25 is not None else median))
                 high.append((q75 if q75 is not None else median) - median)
-            color = _COLORS[k % len(_COLORS)]
+            color = palette[k % len(palette)]
             ax.errorbar(xs, ys, yerr=[low, high], color=color, marker="o", capsize=3, label=label)
         ax.set_xticks(range(len(values)))
         ax.set_xticklabels(values)
@@ -90,7 +90,10 @@ def draw_ratios(ratios: Sequence[Mapping[str, Any]], grid_keys: Sequence[str]):
         The figure.
     """
     shown = [r for r in ratios if r.get("ratio") is not None]
-    figure, ax = plt.subplots(figsize=(7.5, 0.45 * max(len(shown), 1) + 1.4))
+    ax = new_axes(7.5, 0.45 * max(len(shown), 1) + 1.4)
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+
+    palette = colors()
     labels = []
     for y, entry in enumerate(shown):
         setting = ", ".join([str(entry["scenario"])] + [f"{k}={_text(entry.get(k))}" for k in grid_keys])
@@ -99,7 +102,7 @@ def draw_ratios(ratios: Sequence[Mapping[str, Any]], grid_keys: Sequence[str]):
         low = entry["low"] if entry["low"] is not None else ratio  # unbounded sides drawn without a bar
         high = entry["high"] if entry["high"] is not None else ratio
         ax.errorbar([ratio], [y], xerr=[[ratio - low], [high - ratio]], fmt="o", capsize=3,
-                    color=_COLORS[y % len(_COLORS)])
+                    color=palette[y % len(palette)])
     ax.axvline(1.0, color="0.4", linewidth=1, linestyle="--")
     ax.set_yticks(range(len(shown)))
     ax.set_yticklabels(labels, fontsize="small")
@@ -110,4 +113,4 @@ def draw_ratios(ratios: Sequence[Mapping[str, Any]], grid_keys: Sequence[str]):
     ax.set_xlabel("ratio of median env steps (bootstrap 95% interval)")
     ax.invert_yaxis()
     ax.grid(alpha=0.3, axis="x")
-    return figure
+    return ax.figure
