@@ -143,7 +143,7 @@ def test_the_largest_satisfaction_probability_matches_verify_value_iteration():
     scenario = product.game.scenario
     result = alignment_for(product, scenario.learning.gamma)
     model = scenario_model(scenario)
-    assert result.max_satisfaction_probability == pytest.approx(optimal_probability(model), abs=1e-9)
+    assert result.max_satisfaction_probability == optimal_probability(model)  # one engine: the same number
 
 
 def test_a_shortfall_beyond_the_tolerance_is_misaligned():
@@ -175,9 +175,9 @@ def test_greedy_satisfaction_matches_verify_on_the_induced_chain(algo):
     for policy, value in zip(policies, achieved, strict=True):
         chain = induced_chain(model, policy)
         exact = bounded_reachability(chain.matrix, chain.accepting, scenario.horizon, initial=chain.initial)
-        assert value == pytest.approx(exact.probability, abs=1e-9)
+        assert value == exact.probability  # one engine: verify's number, bit for bit
         assert 0.0 <= value <= best + 1e-12
-    assert best == pytest.approx(alignment_for(result.product, 0.99).max_satisfaction_probability)
+    assert best == alignment_for(result.product, 0.99).max_satisfaction_probability
 
 
 def test_greedy_satisfaction_is_none_without_slip():

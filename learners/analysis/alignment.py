@@ -8,7 +8,10 @@ run) gives the optimal action values ``Q*``. The check then compares
   any policy that takes only ``Q*``-maximizing actions needs -- with the optimal makespan (the
   fewest steps of any policy, breadth-first over the same product);
 * with slip, the probability of acceptance within the step cap of the reward-optimal policy
-  (lowest-index maximizing joint action) with the largest probability any policy reaches.
+  (lowest-index maximizing joint action) with the largest probability any policy reaches. Both
+  come from verify's exact engine (the chain the policy induces and its bounded reachability,
+  :func:`verify.verifier.exact_fields`; :func:`verify.optimal.optimal_probability`), so that the
+  check and ``tlkit verify --exact`` report the same numbers.
 
 Without slip, a design is *misaligned* when no reward-optimal policy reaches the optimal makespan:
 then even a learner that finds the exact return-maximizing policy is not optimal for the spec.
@@ -122,12 +125,11 @@ class CentralizedModel:
     @classmethod
     def from_product(cls, product: Any, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> CentralizedModel | None:
         """The adapter for a :class:`~learners.Product` on its team (None when larger than ``max_entries``)."""
+        if _entries(product) > max_entries:
+            return None
         team, game = product.team, product.game
         per_agent = [_padded(agent) for agent in team.agents]
-        outcomes = math.prod(s.shape[2] for s, _ in per_agent)
         joint = team.n_joint_states
-        if joint * product.n_states * team.n_joint_actions * outcomes > max_entries:
-            return None
         cells = team.joint_states(np.arange(joint))
         q = np.repeat(np.arange(product.n_states), joint)
         tiled = np.tile(cells, (product.n_states, 1))
@@ -158,6 +160,17 @@ class CentralizedModel:
             prob = (prob[:, None, :, None, :, None] * p[None, :, None, :, None, :]).reshape(nxt.shape)
             intended = (intended[:, None, :, None] * c + moves[None, :, None, :]).reshape(nxt.shape[:2])
         return nxt, prob, intended
+
+
+def _outcomes(team: Any) -> int:
+    """The most joint outcomes of one joint action (1: no slip)."""
+    return math.prod(int(np.diff(agent.indptr).max()) for agent in team.agents)
+
+
+def _entries(product: Any) -> int:
+    """Joint cells x automaton states x joint actions x joint outcomes of a product (:meth:`CentralizedModel.entries`)."""
+    team = product.team
+    return team.n_joint_states * product.n_states * team.n_joint_actions * _outcomes(team)
 
 
 def _padded(agent: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -223,9 +236,9 @@ class Alignment:
         return asdict(self)
 
 
-def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop: np.ndarray, gamma: float = 0.0):
-    """Sparse ``(n_q J A) x (J n_q)`` matrix of ``prob`` to the next (cell, q) unless ``stop[q']``,
-    and the ``(n_q J A,)`` expected immediate reward and probability of stopping at an accepting state."""
+def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma: float):
+    """Sparse ``(n_q J A) x (J n_q)`` matrix of ``prob`` to the next (cell, q) unless that q is terminal,
+    and the ``(n_q J A,)`` expected immediate reward."""
     from scipy import sparse
 
     n_q, n_j = model.n_states, model.n_joint
@@ -234,16 +247,16 @@ def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, stop:
     rows = np.broadcast_to(np.arange(n_q * n_j * n_a).reshape(n_q, n_j, n_a, 1), nq.shape).ravel()
     cols = (nxt[None] * n_q + nq).ravel()
     weight = np.broadcast_to(prob[None], nq.shape)
-    matrix = sparse.csr_matrix(((weight * ~stop[nq]).ravel(), (rows, cols)), shape=(n_q * n_j * n_a, n_j * n_q))
+    matrix = sparse.csr_matrix(((weight * ~model.terminal[nq]).ravel(), (rows, cols)),
+                               shape=(n_q * n_j * n_a, n_j * n_q))
     reward = (weight * model.reward(gamma)[:, nxt]).sum(axis=3)
-    accept = (weight * model.accepting[nq]).sum(axis=3)
-    return matrix, reward.ravel(), accept.ravel()
+    return matrix, reward.ravel()
 
 
 def _q_values(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma: float,
               tol: float = 1e-12, max_iterations: int = 100_000) -> np.ndarray:
     """``(n_q, J, A)`` optimal action values of the discounted return (value iteration)."""
-    matrix, reward, _ = _operators(model, nxt, prob, model.terminal, gamma)
+    matrix, reward = _operators(model, nxt, prob, gamma)
     shape = (model.n_states, model.n_joint, nxt.shape[1])
     v = np.zeros(model.n_joint * model.n_states)
     for _ in range(max_iterations):  # contraction: stops once a sweep changes no value by more than tol
@@ -266,20 +279,38 @@ class _TablePolicy:
         return self.team.joint_actions(self.table[q, self.team.joint_index(cells)])
 
 
-def _satisfaction(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, policy: np.ndarray | None,
-                  operators: tuple | None = None) -> float:
-    """Probability of acceptance within the step cap from the start: of ``policy (n_q, J)``, or the largest.
+class _Exact:
+    """Verify's exact engine on a product: the satisfaction probability of a policy and the largest.
 
-    ``operators``: :func:`_operators` stopping at terminal and accepting states, if already built.
+    The probabilities are :func:`verify.verifier.exact_fields`'s (the chain the policy induces,
+    :func:`verify.chain.induced_chain`, and its bounded reachability) and
+    :func:`verify.optimal.optimal_probability`'s, on the model verify builds for the product's
+    scenario: the check reports the numbers ``tlkit verify --exact`` does.
     """
-    matrix, _, accept = operators or _operators(model, nxt, prob, model.terminal | model.accepting)
-    shape = (model.n_states, model.n_joint, nxt.shape[1])
-    p = np.zeros(model.n_joint * model.n_states)
-    for _ in range(model.horizon):  # backward induction, one step of the cap per sweep
-        value = (accept + matrix @ p).reshape(shape)
-        best = value.max(axis=2) if policy is None else np.take_along_axis(value, policy[:, :, None], 2)[:, :, 0]
-        p = best.T.ravel()
-    return float(np.clip(p[model.start * model.n_states + model.q_start], 0.0, 1.0))
+
+    def __init__(self, product: Any, horizon: int) -> None:
+        from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS
+        from verify.sources import scenario_model
+        from verify.verifier import Settings
+
+        self.model = scenario_model(product.game.scenario, int(horizon))
+        # the caller checked the size: let the chain hold every product state and all their successors
+        states = product.team.n_joint_states * product.n_states + 2
+        self.settings = Settings(exact=True, max_states=max(DEFAULT_MAX_STATES, states),
+                                 max_transitions=max(DEFAULT_MAX_TRANSITIONS, states * _outcomes(product.team)))
+
+    def probability(self, policy: Any) -> float:
+        """Exact probability that ``policy`` (a verify policy) satisfies the spec within the step cap."""
+        from verify.verifier import exact_fields
+
+        return float(exact_fields(self.model, policy, self.settings, optimal=False)["exact_probability"])
+
+    def best(self) -> float:
+        """The largest probability any joint policy reaches."""
+        from verify.optimal import optimal_probability, product_entries
+
+        entries = product_entries(self.model.team, int(self.model.fsa.n_states))  # the caller checked the size
+        return optimal_probability(self.model, max_entries=entries)
 
 
 def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9,
@@ -305,7 +336,8 @@ def check_alignment(model: CentralizedModel, gamma: float, *, rtol: float = 1e-9
                             gamma=float(gamma), mode=model.mode)
     if not slip:
         return by_makespan
-    achieved, best_probability = _satisfaction(model, nxt, prob, policy), _satisfaction(model, nxt, prob, None)
+    exact = _Exact(product, model.horizon)
+    achieved, best_probability = exact.probability(_TablePolicy(product.team, policy)), exact.best()
     return replace(by_makespan, aligned=achieved >= best_probability - tolerance, criterion="probability",
                    satisfaction_probability=achieved, max_satisfaction_probability=best_probability,
                    tolerance=float(tolerance))
@@ -327,18 +359,9 @@ def greedy_satisfaction(product: Any, policies: Sequence[Any], *,
     ``policies`` are :class:`~learners.model.policy.Policy` objects acting in ``product``'s team. This is
     what a learned policy achieves with slip, where its makespan without slip says little. None
     when the model has no slip (the makespan then says everything) or is larger than ``max_entries``.
+    The probabilities are verify's exact ones (:class:`_Exact`).
     """
-    model = CentralizedModel.from_product(product, max_entries=max_entries)
-    if model is None or all(p.shape[2] == 1 for p in model.probabilities):
+    if _outcomes(product.team) == 1 or _entries(product) > max_entries:
         return None
-    team = product.team
-    nxt, prob, _ = model.joint_transitions()
-    joint = model.n_joint
-    cells = np.tile(team.joint_states(np.arange(joint)), (model.n_states, 1))
-    q = np.repeat(np.arange(model.n_states), joint)
-    operators = _operators(model, nxt, prob, model.terminal | model.accepting)
-    achieved = []
-    for policy in policies:  # one vectorized table of joint actions per policy
-        actions = team.joint_action_index(policy.act(cells, q)).reshape(model.n_states, joint)
-        achieved.append(_satisfaction(model, nxt, prob, actions, operators))
-    return achieved, _satisfaction(model, nxt, prob, None, operators)
+    exact = _Exact(product, product.game.scenario.horizon)
+    return [exact.probability(policy) for policy in policies], exact.best()
