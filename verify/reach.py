@@ -158,6 +158,13 @@ def _iterate_scipy(plan: _Plan) -> tuple[np.ndarray, int, np.ndarray]:
 _KERNELS: dict[tuple[str, bool], object] = {}
 
 
+#: Below this many matrix entries an iteration runs on one thread: sharing a few thousand rows
+#: out among the cores costs more than it saves, and much more when the cores are busy (a
+#: 3,659-state chain took 0.5-1.0 s on two threads of a loaded machine against 12 ms on one).
+#: The result does not depend on it: each row is summed by one thread in entry order either way.
+PARALLEL_MIN_ENTRIES = 1 << 18
+
+
 def _compiled(name: str, *, parallel: bool = False):
     """The numba version of ``name`` (compiled once per process, cached on disk by numba)."""
     if (name, parallel) not in _KERNELS:
@@ -282,7 +289,8 @@ def _table(data: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ordered = np.sort(data)
         values = ordered[np.concatenate([[True], ordered[1:] != ordered[:-1]])]
     kind = next(t for t in (np.uint8, np.uint16, np.uint32, np.uint64) if values.size <= np.iinfo(t).max + 1)
-    return _compiled("_codes_python", parallel=True)(data, values, np.empty(data.size, dtype=kind)), values
+    return _compiled("_codes_python", parallel=data.size >= PARALLEL_MIN_ENTRIES)(
+        data, values, np.empty(data.size, dtype=kind)), values
 
 
 def _iterate_numba(plan: _Plan) -> tuple[np.ndarray, int, np.ndarray]:
@@ -295,8 +303,9 @@ def _iterate_numba(plan: _Plan) -> tuple[np.ndarray, int, np.ndarray]:
     start = np.where(plan.start == _NEVER, _NEVER, np.maximum(start, 1)).astype(np.int32)
     codes, values = _table(matrix.data)
     buffers = (plan.x0.copy(), plan.x0.copy())
-    done, which = _compiled("_iterate_python", parallel=True)(indptr, indices, codes, values, start, plan.rows,
-                                                              *buffers)
+    parallel = matrix.nnz >= PARALLEL_MIN_ENTRIES
+    done, which = _compiled("_iterate_python", parallel=parallel)(indptr, indices, codes, values, start, plan.rows,
+                                                                  *buffers)
     return buffers[which], int(done), start
 
 
