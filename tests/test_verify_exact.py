@@ -77,6 +77,24 @@ def test_bounded_reachability_matches_dense_iteration(engine):
         assert abs(got.probability - _dense_reach(p, target, h, start)) < 1e-13
 
 
+def test_the_threaded_iteration_gives_the_one_threaded_numbers_bit_for_bit(monkeypatch):
+    import verify.reach
+
+    rng = np.random.default_rng(5)
+    size = 400
+    p = rng.random((size, size)) * (rng.random((size, size)) < 0.05)
+    p[np.arange(size), rng.integers(0, size, size)] += 0.05
+    p /= p.sum(axis=1, keepdims=True)
+    target = rng.random(size) < 0.05
+    matrix = sp.csr_matrix(p)
+    assert matrix.nnz < verify.reach.PARALLEL_MIN_ENTRIES  # so the default runs on one thread
+    one = bounded_reachability(matrix, target, 60, engine="numba")
+    monkeypatch.setattr(verify.reach, "PARALLEL_MIN_ENTRIES", 0)
+    threaded = bounded_reachability(matrix, target, 60, engine="numba")
+    assert threaded.probability == one.probability and threaded.iterations == one.iterations
+    assert abs(one.probability - _dense_reach(p, target, 60, 0)) < 1e-13
+
+
 def test_early_exit_is_exact():
     # a DAG: after 3 steps nothing changes, so 1000 steps stop early with the same value
     p = sp.csr_matrix(np.array([[0, 0.5, 0.5, 0], [0, 0, 0.3, 0.7], [0, 0, 0, 1.0], [0, 0, 0, 1.0]]))
