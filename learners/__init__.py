@@ -20,7 +20,7 @@ import importlib
 from typing import Any
 
 __all__ = [
-    "Scenario", "Agent", "RewardSettings", "Hyperparameters", "load_scenario", "parse_scenario", "builtin_names",
+    "Scenario", "Agent", "RewardSettings", "SiteRobustness", "Hyperparameters", "load_scenario", "parse_scenario", "builtin_names",
     "GridGame", "ACTIONS", "Product", "ProductStep", "GridEnv",
     "CentralizedQ", "SemiDecentralizedQ", "TrainingResult",
     "Policy", "save_policy", "load_policy",
@@ -36,6 +36,7 @@ _HOME = {
     "load_scenario": "learners.model.scenario", "parse_scenario": "learners.model.scenario",
     "builtin_names": "learners.model.scenario",
     "RewardSettings": "learners.model.settings", "Hyperparameters": "learners.model.settings",
+    "SiteRobustness": "learners.model.settings",
     "GridGame": "learners.model.grid", "ACTIONS": "learners.model.grid",
     "Policy": "learners.model.policy", "save_policy": "learners.model.policy", "load_policy": "learners.model.policy",
     "Product": "learners.spec.product", "ProductStep": "learners.spec.product",

@@ -1,7 +1,7 @@
 """Properties of the semantics, each against an oracle that does not share tlkit's code.
 
-The oracles are written here straight from the definitions in issue 2 (and the README
-table): one Python float per time step, plain loops, the empty-min/empty-max rules spelled
+The oracles are written here straight from the definitions in the semantics table of docs/language.md
+(paper eq. 2.5): one Python float per time step, plain loops, the empty-min/empty-max rules spelled
 out. They are slow on purpose; tlkit's vectorized evaluation must agree with them exactly.
 """
 

@@ -109,7 +109,7 @@ def robustness(
         TraceError: a needed signal is missing, shapes differ, values are not finite, or
             the trace is empty.
         PredicateOverflowError: (a TraceError) a predicate's left side overflows float64 on
-            this trace (``1e308*x + 1e308*x``), so it has no robustness; see the README.
+            this trace (``1e308*x + 1e308*x``), so it has no robustness; see docs/language.md.
         TypeError: ``formula`` is not a parsed formula.
 
     Example:
