@@ -56,8 +56,8 @@ from learners.analysis.measures import (  # noqa: E402
     run_metrics,
 )
 from learners.model.settings import RewardSettings  # noqa: E402
-from learners.qlearning.training import format_bytes  # noqa: E402
 from tlkit.errors import BudgetExceededError  # noqa: E402
+from tlkit.units import format_bytes  # noqa: E402
 
 LEARNERS = {"centralized": learners.CentralizedQ, "semi": learners.SemiDecentralizedQ}
 

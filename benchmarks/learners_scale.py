@@ -75,7 +75,7 @@ def main() -> int:
     if args.one is not None:
         print(json.dumps(measure(args.one, args.seeds, args.episodes)))
         return 0
-    from learners.qlearning.training import format_bytes
+    from tlkit.units import format_bytes
 
     rows = []
     for size in [0] + args.sizes:

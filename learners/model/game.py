@@ -146,12 +146,6 @@ class TeamGame:
     def layout(self) -> Any:
         return self.team.layout
 
-    @property
-    def product(self) -> Any:
-        from learners.spec.product import Product
-
-        return Product(self)
-
     def step(self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Next states ``(B, n)`` by the team's sampling rule (one ``rng.random((B, n))`` draw)."""
         states = self.check_cells(states)

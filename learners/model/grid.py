@@ -107,7 +107,7 @@ def grid_model_bytes(scenario: Scenario, n_props: int) -> int:
 def check_model_budget(need: int, budget: int, what: str) -> None:
     """Raise :class:`BudgetExceededError` if building ``what`` (``need`` bytes) exceeds ``budget``."""
     if need > budget:
-        from learners.qlearning.training import format_bytes
+        from tlkit.units import format_bytes
 
         raise BudgetExceededError(
             f"{what} needs about {need:,} bytes ({format_bytes(need)}), over the memory budget of {budget:,} bytes "
@@ -281,13 +281,6 @@ class GridGame:
         rows = np.repeat(np.arange(agent.n_states * agent.n_actions), np.diff(agent.indptr))
         out.reshape(-1, agent.n_states)[rows, agent.successors] = agent.probabilities
         return out
-
-    @property
-    def product(self) -> Any:
-        """The FSA-augmented product of this game (:class:`learners.Product`, paper Definition 6)."""
-        from learners.spec.product import Product
-
-        return Product(self)
 
     def step(self, cells: np.ndarray, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Move every agent of a batch of joint states one step (the team's sampling rule).

@@ -18,7 +18,6 @@ Each schedule takes exactly its keys: a missing one or one of another schedule i
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -26,8 +25,9 @@ import numpy as np
 
 from learners.model.tomlcheck import Table, check_keys, choice, integer, number
 from tlkit.errors import ScenarioError
+from tlkit.units import parse_bytes
 
-__all__ = ["RewardSettings", "Hyperparameters", "parse_reward", "parse_learning", "parse_bytes",
+__all__ = ["RewardSettings", "Hyperparameters", "parse_reward", "parse_learning",
            "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
@@ -42,8 +42,6 @@ SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"
              "exponential": ("start", "end", "rate")}
 #: Default memory budget of one training call's Q-tables (all seeds together): 1 GiB.
 DEFAULT_MEMORY_BUDGET = 1 << 30
-_UNITS = {"": 1, "b": 1, "kb": 10**3, "mb": 10**6, "gb": 10**9, "tb": 10**12,
-          "kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
 
 
 def _check(ok: bool, name: str, expected: str, value: Any) -> None:
@@ -328,21 +326,3 @@ def _flag(table: Table, key: str) -> bool:
     if not isinstance(value, bool):
         raise ScenarioError(f"{table.path(key)}: true or false is expected, found {value!r}")
     return value
-
-
-def parse_bytes(value: Any) -> int:
-    """``1073741824``, ``"1 GiB"``, ``"512MB"`` -> bytes.
-
-    Example:
-        >>> parse_bytes("1.5 GiB"), parse_bytes(4096)
-        (1610612736, 4096)
-    """
-    if isinstance(value, int) and not isinstance(value, bool):
-        if value <= 0:
-            raise ValueError(f"a memory budget must be > 0 bytes, found {value}")
-        return value
-    if isinstance(value, str):
-        match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*([A-Za-z]*)\s*", value)
-        if match and match.group(2).lower() in _UNITS and float(match.group(1)) > 0:
-            return int(float(match.group(1)) * _UNITS[match.group(2).lower()])
-    raise ValueError(f"a memory budget is a number of bytes or text like '1 GiB' or '512 MB', found {value!r}")

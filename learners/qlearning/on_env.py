@@ -46,8 +46,8 @@ from learners.envs.spaces import SpaceIndex, space_index
 from learners.envs.spec_env import SpecEnv
 from learners.envs.spec_parallel import SpecParallelEnv
 from learners.model.settings import Hyperparameters
-from learners.qlearning.training import format_bytes
 from tlkit.errors import BudgetExceededError, SpaceError
+from tlkit.units import format_bytes
 
 __all__ = ["EnvTrainingResult", "TablePolicy", "Evaluation", "train_q", "train_semi", "train_centralized",
            "evaluate_policy"]

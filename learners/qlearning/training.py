@@ -19,18 +19,9 @@ from learners.model.settings import Hyperparameters
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError
+from tlkit.units import format_bytes
 
-__all__ = ["TrainingResult", "TabularQ", "format_bytes"]
-
-
-def format_bytes(n: int) -> str:
-    """``1610612736`` -> ``1.5 GiB``; beyond PiB, scientific notation (``3.4e+23 bytes``)."""
-    value = float(n)
-    for unit in ("bytes", "KiB", "MiB", "GiB", "TiB", "PiB"):
-        if value < 1024:
-            return f"{value:.0f} {unit}" if unit == "bytes" else f"{value:.1f} {unit}"
-        value /= 1024
-    return f"{float(n):.2g} bytes"
+__all__ = ["TrainingResult", "TabularQ"]
 
 
 @dataclass(frozen=True, slots=True)

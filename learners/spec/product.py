@@ -213,7 +213,7 @@ def _check_budget(team: Team, fsa: Any, budget: int) -> None:
     """The product's tables (the team's flat copy, the automaton's table) within ``budget``, before building them."""
     need = 2 * team.nbytes + 8 * int(fsa.n_states) * 2 ** len(fsa.proposition_names)
     if need > budget:
-        from learners.qlearning.training import format_bytes
+        from tlkit.units import format_bytes
 
         raise BudgetExceededError(
             f"the product needs about {need:,} bytes ({format_bytes(need)}: the model and the automaton's "

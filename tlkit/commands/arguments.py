@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 from dataclasses import dataclass
+
+from tlkit.units import parse_bytes
 
 __all__ = [
     "MAX_COUNT",
@@ -101,20 +102,10 @@ probability = FloatRange(0.0, 1.0, "a probability", open_high=True)
 #: The half-width of an interval of probabilities around a threshold.
 half_width = FloatRange(0.0, 0.5, "a half-width", open_high=True)
 
-_UNITS = {"": 1, "b": 1, "kb": 10**3, "mb": 10**6, "gb": 10**9, "tb": 10**12,
-          "kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
-_BYTES = re.compile(r"\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*")
-#: The largest memory budget: 1 PiB, far past any machine, well inside int64.
-MAX_BYTES = 1 << 50
-
 
 def byte_size(text: str) -> int:
-    """A number of bytes: ``4096``, ``512MB``, ``1.5 GiB`` (units B, kB, MB, GB, TB, KiB, MiB, GiB, TiB)."""
-    expected = "a size in bytes such as 4096, 512MB or 2GiB"
-    match = _BYTES.fullmatch(text)
-    if not match or match.group(2).lower() not in _UNITS:
-        raise _fail(expected, text)
-    value = float(match.group(1)) * _UNITS[match.group(2).lower()]
-    if not (math.isfinite(value) and 1 <= value <= MAX_BYTES):
-        raise _fail(f"{expected}, from 1 byte to 1 PiB", text)
-    return int(value)
+    """A number of bytes: ``4096``, ``512MB``, ``1.5 GiB``, 1 byte to 1 PiB (:func:`tlkit.units.parse_bytes`)."""
+    try:
+        return parse_bytes(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
