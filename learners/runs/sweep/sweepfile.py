@@ -73,19 +73,31 @@ class VerifySettings:
             value = getattr(self, name)
             if value is not None and not 0.0 < value < 1.0:
                 raise SweepError(f"sweep.verify.{name}: must be strictly between 0 and 1, found {value}")
+        if self.min_probability is not None:
+            from verify.stats import DEFAULT_INDIFFERENCE as d
+
+            p = self.min_probability
+            if not (p - d >= -1e-12 and p + d <= 1.0 + 1e-12):  # Wald's test compares p + d with p - d
+                raise SweepError(f"sweep.verify.min_probability: must be within [{d:g}, {1 - d:g}] (the SPRT's "
+                                 f"indifference region of {d:g} stays within [0, 1]), found {p:g}")
 
     def to_dict(self) -> dict[str, Any]:
         return {"episodes": self.episodes, "exact": self.exact, "confidence": self.confidence,
                 "min_probability": self.min_probability, "seed": self.seed}
 
-    def arguments(self) -> list[str]:
-        """The ``tlkit verify`` options that ask for these settings."""
-        out = ["--confidence", repr(self.confidence), "--seed", str(self.seed)]
-        if self.episodes is not None:
-            out += ["--episodes", str(self.episodes)]
-        if self.min_probability is not None:
-            out += ["--min-probability", repr(self.min_probability)]
-        return out + (["--exact"] if self.exact else [])
+    def settings(self) -> Any:
+        """The :class:`verify.Settings` of ``tlkit verify`` with these options (its other options at their defaults).
+
+        Without ``episodes``, the Okamoto bound for half-width ``DEFAULT_EPSILON`` at this confidence,
+        as ``tlkit verify`` computes it.
+        """
+        from verify.stats import DEFAULT_EPSILON, okamoto_sample_size
+        from verify.verifier import Settings
+
+        episodes = self.episodes if self.episodes is not None else \
+            okamoto_sample_size(DEFAULT_EPSILON, 1 - self.confidence)
+        return Settings(episodes=episodes, confidence=self.confidence, min_probability=self.min_probability,
+                        exact=self.exact)
 
 
 @dataclass(frozen=True, slots=True)

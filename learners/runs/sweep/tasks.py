@@ -10,9 +10,7 @@ seed only (:mod:`learners.qlearning.kernels`), so :func:`merge` of the parts equ
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import json
 import os
 import socket
@@ -123,16 +121,12 @@ def finish_cell(cell: Cell, parts: Sequence[Any] | None = None) -> CellOutput:
 
 
 def _verify(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
-    """``tlkit verify RUNDIR [options] -o RUNDIR/verify`` on the fresh run directory; its report as a dict."""
+    """Verify the fresh run directory as ``tlkit verify RUNDIR [options] -o RUNDIR/verify`` does; its report as a dict."""
     from learners.runs.sweep.sweepfile import VerifySettings
-    from tlkit.cli import build_parser
-    from verify.commands import _verify as command
+    from verify.report import write_report
+    from verify.runs import verify_run
 
-    options = VerifySettings(**settings).arguments()
-    args = build_parser("verify").parse_args(["verify", str(folder), *options, "-o", str(folder / "verify")])
-    # The verify command draws a progress bar when stderr is a terminal, and a local worker
-    # inherits the terminal of `tlkit sweep`: keep it quiet (the sweep has its own bar).
-    with contextlib.redirect_stderr(io.StringIO()):
-        report, models, _ = command.execute(args)
-    command.write(report, args.output, models)
+    chosen = VerifySettings(**settings)
+    report = verify_run(folder, settings=chosen.settings(), seed=chosen.seed)
+    write_report(report, folder / "verify", report.model)
     return json.loads(strictjson.dumps(report.to_dict()))
