@@ -1,8 +1,8 @@
 """Where the policies and the model of ``tlkit verify RUNDIR|POLICY`` come from: the learners package.
 
-This is the only module of verify that imports learners, and it uses only the public
-names (``load_policy``, ``load_scenario``, ``learners.model.game.make_game`` and the team of
-:mod:`learners.model.team`); everything else in verify sees the :class:`~verify.model.Model`
+The policies and the model come from :mod:`learners.model` (``load_policy``, ``load_scenario``,
+``make_game`` and the team of :mod:`learners.model.team`), the one subpackage of learners verify
+imports; everything else in verify sees the :class:`~verify.model.Model`
 and :class:`~verify.model.Policy` protocols. The model is a
 :class:`~verify.model.TeamModel` over the scenario's team.
 """
@@ -15,7 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from tlkit.errors import InvalidAutomatonError, PolicyError, TlkitError
+from learners.model.game import make_game
+from learners.model.policy import load_policy
+from learners.model.scenario import load_scenario
+from tlkit.errors import InvalidAutomatonError, PolicyError
 from tlkit.formula import Formula
 from tlkit.parser import parse
 from tlkit.printer import to_text
@@ -42,14 +45,6 @@ class Run:
     info: dict
 
 
-def _learners():
-    try:
-        import learners
-    except ImportError as error:  # pragma: no cover - the package ships with tlkit
-        raise TlkitError("verifying a policy needs the learners package (pip install -e .)") from error
-    return learners
-
-
 def _spec(scenario, fsa) -> Formula:
     """The spec over the automaton's propositions: the formula the automaton was compiled from."""
     try:
@@ -67,9 +62,6 @@ def scenario_model(scenario, horizon: int | None = None) -> TeamModel:
 
     The team's ``layout`` (a grid's geometry and sites) goes to the figures and reports.
     """
-    from learners.model.game import make_game
-
-    _learners()
     game = make_game(scenario)
     return TeamModel(game.team, int(scenario.horizon if horizon is None else horizon), game.fsa,
                      _spec(scenario, game.fsa))
@@ -114,14 +106,13 @@ def load_run(target: str | Path, *, scenario: str | None = None, horizon: int | 
     Raises:
         PolicyError: unreadable policy, or one that does not match the scenario.
     """
-    learners = _learners()
     target = Path(target)
     if not target.exists():
         raise PolicyError(f"no run directory or policy file at {str(target)!r}")
-    first = learners.load_policy(target, seed_index=0)
-    chosen = learners.load_scenario(scenario) if scenario is not None else first.scenario
+    first = load_policy(target, seed_index=0)
+    chosen = load_scenario(scenario) if scenario is not None else first.scenario
     model = scenario_model(chosen, horizon)
-    policies = [first] + [learners.load_policy(target, seed_index=i) for i in range(1, _seed_count(first))]
+    policies = [first] + [load_policy(target, seed_index=i) for i in range(1, _seed_count(first))]
     seeds = getattr(first, "seeds", None)
     labels = [f"seed {s}" for s in seeds] if isinstance(seeds, list | tuple) and len(seeds) == len(policies) else \
         [f"seed {i}" for i in range(len(policies))]
