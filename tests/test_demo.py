@@ -9,8 +9,8 @@ import pytest
 
 from learners import GridGame, Product, load_scenario
 from learners.analysis.measures import assignment_makespan
+from learners.runs.demo import DESIGNS, ablation_cells, plan
 from tlkit.cli import main
-from tlkit.commands.demo_plan import DESIGNS, ablation_cells, plan
 
 ARGS = dict(seeds=2, episodes=200, verify_episodes=200)
 

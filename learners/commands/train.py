@@ -57,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from learners.model.scenario import load_scenario
-    from learners.runs.rundir import train_run
+    from learners.runs.rundir import caused_by_interrupt, train_run
     from tlkit.progress import Progress
 
     scenario = load_scenario(args.scenario)
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:  # outside the training loop (in it, the learner stops and the run is written)
         return _abandoned(args.output)
     except Exception as error:  # e.g. an ImportError "initialization failed" of a C extension Ctrl-C hit
-        if not _caused_by_interrupt(error):
+        if not caused_by_interrupt(error):
             raise
         return _abandoned(args.output)
     _report(summary, args.output)
@@ -89,37 +89,17 @@ def _abandoned(output: str) -> int:
     return 130
 
 
-def _caused_by_interrupt(error: BaseException) -> bool:
-    """Whether ``error`` was raised while handling, or because of, a ``KeyboardInterrupt``."""
-    seen: set[int] = set()
-    current: BaseException | None = error
-    while current is not None and id(current) not in seen:
-        if isinstance(current, KeyboardInterrupt):
-            return True
-        seen.add(id(current))
-        current = current.__cause__ or current.__context__
-    return False
-
-
 def _with_options(scenario, args: argparse.Namespace):
     """The scenario with --reward, --step-cost, --shaping and --crm applied (validated as settings)."""
-    from dataclasses import replace
-
+    from learners.runs.rundir import with_design
     from tlkit.errors import ScenarioError
 
-    reward = {k: v for k, v in (("step_cost", args.step_cost), ("shaping", args.shaping)) if v is not None}
-    if args.reward is not None:  # a whole design: the scenario's step cost and shaping are dropped unless given
-        reward = {"mode": args.reward, "step_cost": 0.0, "shaping": "none", **reward}
-    if reward:
-        try:
-            scenario = scenario.with_changes(reward=replace(scenario.reward, **reward))
-        except ScenarioError as error:  # name the option, not the field
-            field = str(error).split(":", 1)[0]
-            option = {"mode": "--reward", "step_cost": "--step-cost", "shaping": "--shaping"}.get(field, field)
-            raise ScenarioError(f"{option}:{str(error).split(':', 1)[1]}") from None
-    if args.crm is not None:
-        scenario = scenario.with_changes(crm=args.crm)
-    return scenario
+    try:
+        return with_design(scenario, mode=args.reward, step_cost=args.step_cost, shaping=args.shaping, crm=args.crm)
+    except ScenarioError as error:  # name the option, not the field
+        field = str(error).split(":", 1)[0]
+        option = {"mode": "--reward", "step_cost": "--step-cost", "shaping": "--shaping"}.get(field, field)
+        raise ScenarioError(f"{option}:{str(error).split(':', 1)[1]}") from None
 
 
 def _report(s: dict, out: str) -> None:

@@ -49,7 +49,7 @@ from learners.qlearning.training import TrainingResult
 from learners.runs import strictjson
 from tlkit.files import atomic_write, staged_directory
 
-__all__ = ["train_run", "write_run", "summarize", "LEARNERS"]
+__all__ = ["train_run", "write_run", "summarize", "with_design", "caused_by_interrupt", "LEARNERS"]
 
 LEARNERS = {"centralized": CentralizedQ, "semi": SemiDecentralizedQ}
 
@@ -92,6 +92,46 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
             result = learner.train(scenario.seeds, interruptible=interruptible)
         summary = write_run(result, stage, convergence_k=convergence_k)
     return summary
+
+
+def with_design(scenario: Scenario, *, mode: str | None = None, step_cost: float | None = None,
+                shaping: str | None = None, crm: bool | None = None) -> Scenario:
+    """``scenario`` with another reward design or CRM setting (None keeps the scenario's).
+
+    A ``mode`` is a whole design: the scenario's step cost and shaping are dropped (0, none)
+    unless given too, as ``tlkit train --reward`` does.
+
+    Raises:
+        ScenarioError: a value the reward settings refuse; the message starts with the field
+            (``mode``, ``step_cost``, ``shaping``).
+    """
+    from dataclasses import replace
+
+    reward: dict[str, Any] = {k: v for k, v in (("step_cost", step_cost), ("shaping", shaping)) if v is not None}
+    if mode is not None:
+        reward = {"mode": mode, "step_cost": 0.0, "shaping": "none", **reward}
+    if reward:
+        scenario = scenario.with_changes(reward=replace(scenario.reward, **reward))
+    if crm is not None:
+        scenario = scenario.with_changes(crm=crm)
+    return scenario
+
+
+def caused_by_interrupt(error: BaseException) -> bool:
+    """Whether ``error`` was raised while handling, or because of, a ``KeyboardInterrupt``.
+
+    Ctrl-C while a C extension initializes (numba's first compilation) can surface as another
+    error, e.g. an ``ImportError`` "initialization failed"; a caller of :func:`train_run` treats
+    such an error as the interrupt it is.
+    """
+    seen: set[int] = set()
+    current: BaseException | None = error
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return True
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return False
 
 
 def summarize(result: TrainingResult, optimal: int | None, trajectory: str,

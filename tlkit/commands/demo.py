@@ -14,7 +14,8 @@ Runs, and writes into OUTDIR:
      claims beside the measured values under both convergence rules, and the commands
      that reproduce each step.
 
-Each step is an ordinary tlkit command; its output is kept in OUTDIR/logs/. OUTDIR is
+Each step calls the library as the tlkit command printed beside it in the report would;
+its output is kept in OUTDIR/logs/. OUTDIR is
 built aside and moved into place when the demo ends: Ctrl-C (exit 130) or a failed step
 leaves no OUTDIR, or the previous one untouched. An existing non-empty OUTDIR is refused
 before anything runs, unless --force replaces it whole.
@@ -47,7 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tlkit.commands.demo_plan import execute
+    from learners.runs.demo import execute
 
     return execute(args.output, seeds=args.seeds, episodes=args.episodes, verify_episodes=args.verify_episodes,
                    ablation_episodes=args.ablation_episodes, force=args.force)

@@ -1,4 +1,4 @@
-"""The demo's ``report.md``, assembled only from the files the demo's commands wrote."""
+"""The demo's ``report.md``, assembled only from the files the demo's steps wrote (:mod:`learners.runs.demo`)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from learners.runs.demo import CRM, DESIGNS, SCALING, ablation_cells
 from tlkit import __version__
-from tlkit.commands.demo_plan import CRM, DESIGNS, SCALING, ablation_cells
 from tlkit.files import atomic_write
 
 __all__ = ["write_report"]
@@ -254,9 +254,10 @@ def _scaling(root: Path, scaling: Mapping[str, dict]) -> str:
 def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
     if run["optimal_makespan"] is not None:
         return run["optimal_makespan"], "BFS"
-    from learners import GridGame, Product
     from learners.analysis.measures import assignment_makespan
+    from learners.model.grid import GridGame
     from learners.model.scenario import parse_scenario
+    from learners.spec.product import Product
 
     scenario = parse_scenario(_json(folder / "scenario.json"), source=str(folder / "scenario.json"))
     found = assignment_makespan(Product(GridGame(scenario)))
