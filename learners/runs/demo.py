@@ -14,14 +14,24 @@ import contextlib
 import shlex
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any
 
+import automata
+from automata.figures import RenderWarning, render
+from learners.model.scenario import load_scenario
+from learners.runs.rundir import caused_by_interrupt, train_run, with_design
 from tlkit.errors import TlkitError
 from tlkit.files import atomic_write, ensure_directory, staged_directory
+from tlkit.progress import Progress
+from verify.report import write_report
+from verify.results import dumps
+from verify.runs import verify_run
+from verify.verifier import Settings
 
 __all__ = ["Step", "plan", "execute", "ablation_cells", "PAPER_SPEC", "EXAMPLE_3", "DESIGNS", "SCALING", "INTERRUPTED"]
 
@@ -132,11 +142,6 @@ _FIGURE_FORMATS = ("json", "dot", "hoa", "svg", "png")
 
 def _compile(formula: str, folder: str) -> int:
     """The automaton of ``formula`` as ``folder/fsa.<format>`` for every format of :data:`_FIGURE_FORMATS`."""
-    import warnings
-
-    import automata
-    from automata.figures import RenderWarning, render
-
     fsa = automata.translate(formula)
     files: dict[str, str | bytes] = {"json": fsa.to_json(), "dot": fsa.to_dot(), "hoa": fsa.to_hoa()}
     for fmt in _FIGURE_FORMATS[3:]:
@@ -152,10 +157,6 @@ def _compile(formula: str, folder: str) -> int:
 def _train(name: str, algo: str, seeds: int, episodes: int | None, folder: str, *,
            design: Mapping[str, Any] | None = None, crm: bool | None = None) -> int:
     """Train ``algo`` on the built-in scenario ``name`` (with another reward design or CRM) into ``folder``."""
-    from learners.model.scenario import load_scenario
-    from learners.runs.rundir import train_run, with_design
-    from tlkit.progress import Progress
-
     scenario = with_design(load_scenario(name), crm=crm, **dict(design or {}))
     summary = train_run(scenario, algo, folder, seeds=list(range(seeds)), episodes=episodes, progress=Progress)
     print(f"{algo} Q-learning on {name}: {len(summary['seeds'])} seeds x {summary['episodes']:,} episodes, greedy "
@@ -165,12 +166,6 @@ def _train(name: str, algo: str, seeds: int, episodes: int | None, folder: str, 
 
 def _verify(run: str, scenario: str, episodes: int, folder: str) -> int:
     """Verify every seed of ``run`` in ``scenario``, exactly too; the report into ``folder`` and as JSON on stdout."""
-    from tlkit.progress import Progress
-    from verify.report import write_report
-    from verify.results import dumps
-    from verify.runs import verify_run
-    from verify.verifier import Settings
-
     settings = Settings(episodes=episodes, exact=True)
     with Progress(settings.episodes, "verify") as bar:
         report = verify_run(run, scenario=scenario, settings=settings, progress=bar)
@@ -189,7 +184,7 @@ def execute(output: str, *, seeds: int, episodes: int | None, verify_episodes: i
         KeyboardInterrupt: Ctrl-C, in a step or between them; nothing is left behind.
         TlkitError: a step failed (its last message quoted); nothing is left behind.
     """
-    from learners.runs.demo_report import write_report
+    from learners.runs.demo_report import write_report as write_demo_report
 
     steps = plan(seeds=seeds, episodes=episodes, verify_episodes=verify_episodes,
                  ablation_episodes=ablation_episodes)
@@ -213,7 +208,7 @@ def execute(output: str, *, seeds: int, episodes: int | None, verify_episodes: i
             if code not in step.ok_codes:
                 raise TlkitError(f"step '{step.command}' failed with exit code {code}: "
                                  f"{_last_line(logs / (step.name + '.log'))}")
-        write_report(root, steps, timings)
+        write_demo_report(root, steps, timings)
     print(f"wrote {Path(output) / 'report.md'}")
     return 0
 
@@ -225,8 +220,6 @@ def _last_line(log: Path) -> str:
 
 def _run_logged(step: Step, root: Path, log: Path) -> int:
     """Run the step in ``root`` with its output in ``log``; an error becomes its message there and exit code 2."""
-    from learners.runs.rundir import caused_by_interrupt
-
     with contextlib.chdir(root), log.open("w", encoding="utf-8") as handle:
         handle.write(f"$ {step.command}\n")
         handle.flush()
