@@ -52,8 +52,8 @@ from learners.analysis.convergence import run_metrics  # noqa: E402
 from learners.analysis.optimum import assignment_makespan, optimal_makespan  # noqa: E402
 from learners.analysis.statistics import censored_summary, median_ratio_interval  # noqa: E402
 from learners.model.settings import RewardSettings  # noqa: E402
-from learners.qlearning.training import format_bytes  # noqa: E402
 from tlkit.errors import BudgetExceededError  # noqa: E402
+from tlkit.units import format_bytes  # noqa: E402
 
 LEARNERS = {"centralized": learners.CentralizedQ, "semi": learners.SemiDecentralizedQ}
 
