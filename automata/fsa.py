@@ -19,11 +19,17 @@ import numpy as np
 import numpy.typing as npt
 
 from automata.delta import DenseDelta, LetterDelta, ProductDelta
+from automata.dot_format import to_dot
+from automata.figures import mimebundle, svg_text
 from automata.guards import Cube, cubes_formula, cubes_text, guard_cubes, row_guards, shown_names
+from automata.validation import check_fsa
 from automata.valuation import valuation_index
 from tlkit.errors import AutomatonTooLargeError, TraceError
 from tlkit.formula import FALSE, Formula, Prop, disjoin
+from tlkit.normal import is_cosafe
+from tlkit.parser import parse
 from tlkit.printer import to_text
+from tlkit.semantics import satisfies
 
 __all__ = ["State", "Edge", "Properties", "FSA", "DEFAULT_MAX_TABLE_ENTRIES"]
 
@@ -127,7 +133,6 @@ class FSA:
         object.__setattr__(self, "sinks", frozenset(self.sinks))
         if self.given_edges is not None:
             object.__setattr__(self, "given_edges", tuple(self.given_edges))
-        from automata.validation import check_fsa
 
         check_fsa(self)
         self._cache["initial"] = next(s.id for s in self.states if s.initial)
@@ -288,8 +293,6 @@ class FSA:
         Returns:
             Int array ``(T,)`` or ``(batch, T)``, ready for :meth:`run_indices`.
         """
-        from tlkit.parser import parse
-        from tlkit.semantics import satisfies
 
         holds = [np.asarray(satisfies(Prop(name) if text == name else parse(text), trace, every_step=True), dtype=bool)
                  for name, text in self.propositions.items()]
@@ -491,7 +494,6 @@ class FSA:
 
     def to_dot(self, *, labels: bool = True) -> str:
         """Graphviz DOT in the paper's style (:mod:`automata.dot_format`)."""
-        from automata.dot_format import to_dot
 
         return to_dot(self, labels=labels)
 
@@ -503,12 +505,10 @@ class FSA:
 
     def _repr_mimebundle_(self, include: Any = None, exclude: Any = None) -> dict[str, str]:
         """Jupyter's display: the figure as SVG (through the ``graphviz`` package) and the repr."""
-        from automata.figures import mimebundle
 
         return mimebundle(self)
 
     def _repr_svg_(self) -> str | None:
-        from automata.figures import svg_text
 
         return svg_text(self)
 
@@ -542,8 +542,6 @@ def _sink_states(delta: DenseDelta | LetterDelta | ProductDelta) -> frozenset[in
 def _formula_cosafe(formula: str | None) -> bool | None:
     if formula is None:
         return None
-    from tlkit.normal import is_cosafe
-    from tlkit.parser import parse
 
     return is_cosafe(parse(formula))
 
