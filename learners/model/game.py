@@ -22,8 +22,11 @@ from typing import Any
 
 import numpy as np
 
+from learners.model.grid import GridGame, _automaton, check_model_budget, grid_team
+from learners.model.labelling import parse_labels
 from learners.model.scenario import Scenario
 from learners.model.team import Team
+from learners.model.toytext import agent_from_env, make_env, team_from_env
 from tlkit.errors import ScenarioError, ShapeError
 
 __all__ = ["TeamGame", "make_game", "env_team", "scenario_team"]
@@ -33,7 +36,6 @@ def scenario_team(scenario: Scenario, *, memory_budget: int | None = None) -> Te
     """The team of a scenario, grid or env, labelled with its spec's propositions."""
     if scenario.env is not None:
         return env_team(scenario, memory_budget=memory_budget)
-    from learners.model.grid import grid_team
 
     return grid_team(scenario, memory_budget=memory_budget)
 
@@ -46,9 +48,6 @@ def env_team(scenario: Scenario, *, memory_budget: int | None = None) -> Team:
             not fit its states, a start outside them.
         BudgetExceededError: the model exceeds the memory budget.
     """
-    from learners.model.grid import check_model_budget
-    from learners.model.labelling import parse_labels
-    from learners.model.toytext import make_env, team_from_env
 
     if scenario.env is None:
         raise ScenarioError(f"{scenario.source}: a grid scenario; its team is made by learners.model.grid.grid_team")
@@ -85,7 +84,6 @@ def _with_nominal(team: Team, scenario: Scenario) -> Team:
     """
     if scenario.env is None or scenario.env.args.get("is_slippery") is not True:
         return team
-    from learners.model.toytext import agent_from_env, make_env
 
     env = make_env(scenario.env.id, **{**dict(scenario.env.args), "is_slippery": False})
     try:
@@ -98,7 +96,6 @@ def _with_nominal(team: Team, scenario: Scenario) -> Team:
 
 
 def _initial_state(env: Any) -> int:
-    from learners.model.toytext import agent_from_env
 
     agent, _ = agent_from_env(env)
     return agent.start
@@ -124,7 +121,6 @@ class TeamGame:
     memory_budget: int | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        from learners.model.grid import _automaton
 
         put = object.__setattr__
         if self.team is None:
@@ -160,6 +156,5 @@ def make_game(scenario: Scenario, *, fsa: Any = None, memory_budget: int | None 
     """The game of a scenario: a :class:`learners.GridGame` for a grid, a :class:`TeamGame` for an env."""
     if scenario.env is not None:
         return TeamGame(scenario, fsa=fsa, memory_budget=memory_budget)
-    from learners.model.grid import GridGame
 
     return GridGame(scenario, fsa=fsa, memory_budget=memory_budget)

@@ -35,9 +35,11 @@ from typing import Any
 
 import numpy as np
 
+import automata
+import tlkit
 from learners.model.scenario import Scenario, parse_scenario
 from tlkit import jsonfile
-from tlkit.errors import PolicyError, ScenarioError, ShapeError
+from tlkit.errors import InvalidAutomatonError, PolicyError, ScenarioError, ShapeError
 from tlkit.files import atomic_write
 
 __all__ = ["Policy", "save_policy", "load_policy", "tables_digest", "POLICY_FORMAT", "POLICY_VERSION", "AXES"]
@@ -174,7 +176,6 @@ def versions() -> dict[str, str]:
     """Versions of the software a result depends on."""
     import numba
 
-    import tlkit
 
     out = {"tlkit": tlkit.__version__, "numpy": np.__version__, "numba": numba.__version__,
            "python": platform.python_version()}
@@ -338,8 +339,6 @@ def _check_fsa(meta: Mapping[str, Any], npz: Path) -> None:
     fsa_path = npz.parent / "fsa.json"
     if not fsa_path.is_file():
         return
-    import automata
-    from tlkit.errors import InvalidAutomatonError
 
     try:
         found = automata.load(fsa_path).content_hash

@@ -33,6 +33,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import automata
 from learners.model.settings import (
     Hyperparameters,
     RewardSettings,
@@ -41,8 +42,11 @@ from learners.model.settings import (
     parse_reward,
     parse_site_robustness,
 )
+from learners.model.sites import proposition_servers
 from learners.model.tomlcheck import Table, check_keys, integer, number, text
-from tlkit.errors import ScenarioError
+from tlkit.errors import InvalidAutomatonError, ParseError, ScenarioError
+from tlkit.formula import Predicate, Prop, atoms
+from tlkit.parser import parse
 
 __all__ = ["Agent", "EnvSettings", "Scenario", "load_scenario", "parse_scenario", "builtin_names",
            "spec_propositions"]
@@ -414,8 +418,6 @@ def _spec(table: Table, base: Path | None) -> tuple[str, str | None]:
         path = base / path
     if not path.is_file():
         raise ScenarioError(f"spec.file: no FSA file at {str(path)!r}")
-    import automata
-    from tlkit.errors import InvalidAutomatonError
 
     try:
         fsa = automata.load(path)
@@ -445,7 +447,6 @@ def _is_int(value: Any) -> bool:
 
 def _check_spec_servable(scenario: Scenario) -> None:
     """Every proposition of the spec names a site some agent can serve (or ``site.agent``)."""
-    from learners.model.sites import proposition_servers
 
     names = spec_propositions(scenario)
     for name in names:
@@ -462,9 +463,6 @@ def spec_propositions(scenario: Scenario) -> tuple[str, ...]:
         import automata
 
         return automata.load(scenario.spec_file).proposition_names
-    from tlkit.errors import ParseError
-    from tlkit.formula import Predicate, Prop, atoms
-    from tlkit.parser import parse
 
     try:
         formula = parse(scenario.spec)
