@@ -15,6 +15,10 @@ from typing import Any
 
 import numpy as np
 
+import automata
+from tlkit.errors import TlkitError
+from verify.model import check_automaton
+
 __all__ = ["language_difference", "disagreement_cause", "MAX_PRODUCT_ENTRIES"]
 
 #: Largest product (state pairs x valuations) searched; beyond it the check is skipped.
@@ -56,9 +60,6 @@ def language_difference(fsa: Any) -> tuple[str, list[list[str]] | None] | None:
         speaks of a proposition the automaton lacks; ``("unchecked", None)`` when the product
         exceeds :data:`MAX_PRODUCT_ENTRIES` or the formula cannot be translated.
     """
-    import automata
-    from tlkit.errors import TlkitError
-    from verify.model import check_automaton
 
     formula = getattr(fsa, "formula", None)
     if formula is None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tlkit.errors import SettingsError
+from tlkit.errors import AutomatonTooLargeError, SettingsError
 from tlkit.semantics import DEFAULT_RHO_MAX, robustness
 from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS, induced_chain
 from verify.checks import TraceChecks, check, run_automaton, spec_robustness
@@ -23,7 +23,7 @@ from verify.optimal import optimal_probability
 from verify.reach import bounded_reachability
 from verify.results import Report, TraceRecord, Verdict, decide
 from verify.rollout import Labels, Rollouts, simulate
-from verify.spec import Valuations, proposition_signals
+from verify.spec import Valuations, over_propositions, proposition_signals
 from verify.stats import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_CONFIDENCE, DEFAULT_INDIFFERENCE, clopper_pearson, sprt
 
 __all__ = ["Settings", "verify_policy", "verify_rollouts", "verify_traces", "exact_analysis", "exact_fields", "optimum_of",
@@ -255,7 +255,6 @@ def optimum_of(model) -> tuple[float | None, str | None]:
 
     It depends on the model only: compute it once for all the policies verified in one model.
     """
-    from tlkit.errors import AutomatonTooLargeError
 
     try:
         return optimal_probability(model), None
@@ -295,7 +294,6 @@ def exact_fields(model, policy, settings: Settings = Settings(), *, optimal: boo
 
 def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings(), *, optimal: bool = True) -> Verdict:
     """``verdict`` with the exact and optimal probabilities (or a note saying why not; ``optimal=False``: exact only)."""
-    from tlkit.errors import AutomatonTooLargeError
 
     try:
         fields = exact_fields(model, policy, replace(settings, exact=True), optimal=optimal)
@@ -334,7 +332,6 @@ def verify_traces(trace: Mapping[str, object], spec, fsa, settings: Settings = S
 
 
 def _over(spec, fsa):
-    from verify.spec import over_propositions
 
     return over_propositions(spec, fsa)
 

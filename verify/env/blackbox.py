@@ -28,13 +28,16 @@ from typing import Any
 
 import numpy as np
 
+import automata
 from tlkit.errors import EnvError
 from tlkit.parser import parse
-from verify.env.environment import EnvSource, Labelling, Stepper, stepper
-from verify.env.policies import BoundPolicy
+from tlkit.printer import to_text
+from verify.budget import check_step_budget
+from verify.env.environment import EnvSource, Labelling, Stepper, _kind, env_source, labelling_of, stepper
+from verify.env.policies import BoundPolicy, as_policy, bind
 from verify.model import check_automaton, sink_states
 from verify.rollout import Rollouts
-from verify.spec import Valuations
+from verify.spec import Valuations, over_propositions
 
 __all__ = ["EnvRunner", "DEFAULT_COPIES", "verify_env"]
 
@@ -157,7 +160,6 @@ def _batch_major(array: np.ndarray | None) -> np.ndarray | None:
 
 
 def _source(env: Any, env_args: dict | None) -> EnvSource:
-    from verify.env.environment import _kind, env_source
 
     if isinstance(env, str):
         return env_source(env, env_args)
@@ -174,14 +176,12 @@ def _source(env: Any, env_args: dict | None) -> EnvSource:
 
 def _spec(spec: Any) -> tuple[Any, Any]:
     """``(formula, automaton)`` from a formula text, a formula or an automaton."""
-    import automata
 
     return automata.load_spec(parse(spec) if isinstance(spec, str) else spec)  # text: a formula, never a file
 
 
 def _horizon(source: EnvSource, horizon: int | None) -> tuple[EnvSource, int]:
     """The horizon (default: the environment's step limit), and a source whose limit is no shorter."""
-    from verify.env.environment import env_source
 
     spec = getattr(source.instance, "spec", None)
     limit = getattr(spec, "max_episode_steps", None) if source.kind == "gymnasium" else None
@@ -228,12 +228,7 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
             (default 10^8, :mod:`verify.budget`), checked before any step.
         AutomatonTooLargeError: with ``exact``, an induced chain over the limits (before any episode).
     """
-    from tlkit.printer import to_text
-    from verify.budget import check_step_budget
-    from verify.env.environment import labelling_of
     from verify.env.exact import exact_setup, exact_values
-    from verify.env.policies import as_policy, bind
-    from verify.spec import over_propositions
     from verify.verifier import Settings, make_report, verify_rollouts
 
     settings = settings if settings is not None else Settings(episodes=episodes, batch=1024)

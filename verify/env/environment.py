@@ -36,9 +36,16 @@ from typing import Any
 
 import numpy as np
 
+from learners.model.labelling import LabelTable, load_labels, parse_labels
 from learners.model.team import proposition_robustness
 from tlkit.errors import EnvError, ImportTargetError, LabellingError, SpaceError
+from tlkit.formula import Prop
+from tlkit.formula import signals as signals_of
+from tlkit.objects import describe_error, load_object
+from tlkit.semantics import robustness
 from tlkit.trace import short_repr, signal_number
+from verify.env.policies import discrete_size
+from verify.spec import proposition_atoms
 
 __all__ = ["EnvSource", "Stepper", "Labelling", "TableLabelling", "FunctionLabelling", "parse_env_arg",
            "env_source", "stepper", "labelling_of"]
@@ -98,7 +105,6 @@ def _kind(env: Any, name: str) -> str:
 
 
 def _call(maker: Callable[..., Any], args: Mapping[str, Any], name: str) -> Any:
-    from tlkit.objects import describe_error
 
     try:
         return maker(**args)
@@ -129,7 +135,6 @@ def env_source(target: str, args: Mapping[str, Any] | None = None) -> EnvSource:
         EnvError: an unknown id, refused arguments, or something that is not an environment.
         ImportTargetError: a module or attribute that does not import.
     """
-    from tlkit.objects import load_object
 
     args = dict(args or {})
     prefix, sep, rest = str(target).partition(":")
@@ -242,8 +247,6 @@ class FunctionLabelling(Labelling):
     """A labelling function; the spec's atoms evaluated on its signals with :func:`tlkit.robustness`."""
 
     def __init__(self, function: Callable[..., Any], fsa: Any, kind: str) -> None:
-        from tlkit.formula import signals as signals_of
-        from verify.spec import proposition_atoms
 
         self.function, self.kind = function, kind
         self.atoms = proposition_atoms(fsa)
@@ -251,7 +254,6 @@ class FunctionLabelling(Labelling):
         self.signals = tuple(dict.fromkeys(s for atom in self.atoms.values() for s in sorted(signals_of(atom))))
 
     def call(self, observation: Any, info: Any) -> Mapping[str, Any]:
-        from tlkit.objects import describe_error
 
         try:
             return self.function(observation, info)
@@ -261,7 +263,6 @@ class FunctionLabelling(Labelling):
             raise LabellingError(f"the labelling function raised {describe_error(error)}") from None
 
     def robustness(self, observations, infos) -> np.ndarray:
-        from tlkit.semantics import robustness
 
         values = np.empty((len(self.signals), len(observations), 1))
         for k, (obs, info) in enumerate(zip(observations, infos, strict=True)):
@@ -298,13 +299,11 @@ def labelling_of(value: Any, fsa: Any, step: Stepper) -> Labelling:
         SpaceError: a labels table for observations that are not ``Discrete(n)``.
         ScenarioError: a bad labels table (the key at fault named).
     """
-    from learners.model.labelling import LabelTable, load_labels, parse_labels
 
     if callable(value) and not isinstance(value, LabelTable):
         return FunctionLabelling(value, fsa, step.kind)
     sizes = {}
     for agent, space in step.observation_spaces.items():
-        from verify.env.policies import discrete_size
 
         sizes[agent] = discrete_size(space, f"a labels table needs discrete observations; the observation space of {agent!r}"
                                      if step.kind == "pettingzoo" else
@@ -325,8 +324,6 @@ def labelling_of(value: Any, fsa: Any, step: Stepper) -> Labelling:
 
 
 def _table_labelling(table: Any, fsa: Any, agents: tuple[str, ...]) -> TableLabelling:
-    from tlkit.formula import Prop
-    from verify.spec import proposition_atoms
 
     rows = []
     for name, atom in proposition_atoms(fsa).items():

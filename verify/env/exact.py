@@ -21,7 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from tlkit.errors import EnvError, ScenarioError
+from learners.model.labelling import LabelTable
+from learners.model.toytext import has_model, team_from_env
+from tlkit.errors import AutomatonTooLargeError, EnvError, ScenarioError
 from verify.env.environment import EnvSource, FunctionLabelling, Labelling, TableLabelling
 from verify.env.policies import BoundPolicy, discrete_size
 from verify.model import TeamModel
@@ -54,7 +56,6 @@ class ExactSetup:
 
 
 def _label_table(labelling: Labelling, n_obs: int) -> Any:
-    from learners.model.labelling import LabelTable
 
     if isinstance(labelling, TableLabelling):
         values = labelling.per_observation("agent")
@@ -88,7 +89,6 @@ def exact_setup(source: EnvSource, policy: BoundPolicy, labelling: Labelling, fs
     Raises:
         EnvError: no explicit model (a PettingZoo environment, or no ``env.unwrapped.P``).
     """
-    from learners.model.toytext import has_model, team_from_env
 
     if source.kind != "gymnasium":
         raise EnvError(f"--exact needs an explicit model: {source.name} is a PettingZoo environment, which exposes "
@@ -120,7 +120,6 @@ def exact_values(setup: ExactSetup, settings: Any) -> dict:
     Raises:
         AutomatonTooLargeError: an induced chain over the limits of ``settings``.
     """
-    from tlkit.errors import AutomatonTooLargeError
     from verify.optimal import optimal_probabilities
     from verify.verifier import exact_fields
 
