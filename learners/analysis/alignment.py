@@ -50,6 +50,7 @@ import numpy as np
 from learners.analysis.optimum import fewest_steps
 from learners.analysis.rollout import greedy_rollout
 from learners.spec.rewards import RewardDesign
+from verify.sources import scenario_model
 
 __all__ = ["CentralizedModel", "Alignment", "check_alignment", "alignment_for", "greedy_satisfaction",
            "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE"]
@@ -284,7 +285,6 @@ class _Exact:
 
     def __init__(self, product: Any, horizon: int) -> None:
         from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS
-        from verify.sources import scenario_model
         from verify.verifier import Settings
 
         self.model = scenario_model(product.game.scenario, int(horizon))
