@@ -9,7 +9,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from learners.analysis.alignment import Alignment
+from learners.analysis.optimum import assignment_makespan
+from learners.analysis.statistics import censored_summary, median_ratio_interval
+from learners.model.grid import GridGame
+from learners.model.scenario import parse_scenario
 from learners.runs.demo import CRM, DESIGNS, SCALING, ablation_cells
+from learners.spec.product import Product
 from tlkit import __version__
 from tlkit.files import atomic_write
 
@@ -58,7 +64,6 @@ def _header(runs: Mapping[str, dict], timings: Mapping[str, float]) -> str:
 
 
 def _iqr(values: Sequence[Any]) -> str:
-    from learners.analysis.statistics import censored_summary
 
     return censored_summary(values)
 
@@ -103,7 +108,6 @@ def _claims(runs: Mapping[str, dict], checks: Mapping[tuple[str, str], dict]) ->
 
 
 def _ratio_text(numerator: Sequence[Any], denominator: Sequence[Any], *, explain: bool = True) -> str:
-    from learners.analysis.statistics import median_ratio_interval
 
     if not numerator or not denominator:
         return "no seeds"
@@ -254,10 +258,6 @@ def _scaling(root: Path, scaling: Mapping[str, dict]) -> str:
 def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
     if run["optimal_makespan"] is not None:
         return run["optimal_makespan"], "BFS"
-    from learners.analysis.optimum import assignment_makespan
-    from learners.model.grid import GridGame
-    from learners.model.scenario import parse_scenario
-    from learners.spec.product import Product
 
     scenario = parse_scenario(_json(folder / "scenario.json"), source=str(folder / "scenario.json"))
     found = assignment_makespan(Product(GridGame(scenario)))
@@ -265,7 +265,6 @@ def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
 
 
 def _alignment(run: Mapping[str, Any]) -> str:
-    from learners.analysis.alignment import Alignment
 
     record = run.get("alignment")
     return "alignment not recorded" if record is None else Alignment(**record).text()

@@ -14,13 +14,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from learners.model.grid import GridGame
 from learners.runs.sweep import results as tables
 from learners.runs.sweep.cells import Cell, expand
+from learners.runs.sweep.report import write_report
+from learners.runs.sweep.schedule import run_cells
 from learners.runs.sweep.store import Store
 from learners.runs.sweep.sweepfile import Sweep
 from learners.runs.sweep.tasks import CellOutput
 from tlkit import jsonfile
-from tlkit.errors import SweepError
+from tlkit.errors import BudgetExceededError, SweepError
 from tlkit.files import atomic_write
 
 __all__ = ["run_sweep", "SweepOutcome", "check_budgets"]
@@ -52,9 +55,7 @@ def check_budgets(cells: list[Cell], seeds_per_task: int | None) -> None:
 
     The tables of one task are what one worker allocates (all the cell's seeds when not split).
     """
-    from learners.model.grid import GridGame
     from learners.runs.rundir import LEARNERS
-    from tlkit.errors import BudgetExceededError
 
     for cell in cells:
         n = min(len(cell.seeds), seeds_per_task or len(cell.seeds))
@@ -125,8 +126,6 @@ def run_sweep(sweep: Sweep, folder: str | Path, *, backend: Callable[[], Any], p
         BudgetExceededError: a cell's tables exceed its memory budget (nothing has run).
         KeyboardInterrupt: never: Ctrl-C returns an outcome with ``interrupted`` set.
     """
-    from learners.runs.sweep.report import write_report
-    from learners.runs.sweep.schedule import run_cells
 
     began = time.perf_counter()
     cells = _unique(expand(sweep))

@@ -34,8 +34,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from learners.model.scenario import builtin_names
 from learners.model.tomlcheck import Table, check_keys, integer, number
 from tlkit.errors import ScenarioError, SweepError
+from verify.stats import DEFAULT_EPSILON, okamoto_sample_size
 
 __all__ = ["Sweep", "VerifySettings", "load_sweep", "parse_sweep", "ALGOS"]
 
@@ -91,7 +93,6 @@ class VerifySettings:
         Without ``episodes``, the Okamoto bound for half-width ``DEFAULT_EPSILON`` at this confidence,
         as ``tlkit verify`` computes it.
         """
-        from verify.stats import DEFAULT_EPSILON, okamoto_sample_size
         from verify.verifier import Settings
 
         episodes = self.episodes if self.episodes is not None else \
@@ -194,7 +195,6 @@ def _names(table: Table, key: str) -> tuple[str, ...]:
 
 
 def _scenarios(table: Table, base: Path | None) -> tuple[str, ...]:
-    from learners.model.scenario import builtin_names
 
     builtin = builtin_names()
     out = []

@@ -22,8 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from learners.model.grid import GridGame
 from learners.runs.sweep.cells import Cell
-from tlkit import jsonfile
+from learners.runs.sweep.sweepfile import VerifySettings
+from learners.spec.product import Product
+from tlkit import __version__, jsonfile
+from tlkit.errors import ClusterError
+from verify.report import write_report
 
 __all__ = ["CellOutput", "train_seeds", "finish_cell", "merge", "check_version"]
 
@@ -55,8 +60,6 @@ def check_version(cell: Cell) -> None:
     Raises:
         ClusterError: the versions differ (this worker runs another tlkit).
     """
-    from tlkit import __version__
-    from tlkit.errors import ClusterError
 
     wanted = cell.settings.get("tlkit")
     if wanted != __version__:
@@ -66,7 +69,6 @@ def check_version(cell: Cell) -> None:
 
 def train_seeds(cell: Cell, seeds: Sequence[int]):
     """Train ``seeds`` of ``cell``; the :class:`~learners.TrainingResult` without its product (rebuilt on merge)."""
-    from learners.model.grid import GridGame
     from learners.runs.rundir import LEARNERS
 
     check_version(cell)
@@ -100,9 +102,7 @@ def finish_cell(cell: Cell, parts: Sequence[Any] | None = None) -> CellOutput:
 
     The directory is written in a private temporary folder and returned as file contents.
     """
-    from learners.model.grid import GridGame
     from learners.runs.rundir import write_run
-    from learners.spec.product import Product
 
     check_version(cell)
     began = time.perf_counter()
@@ -122,8 +122,6 @@ def finish_cell(cell: Cell, parts: Sequence[Any] | None = None) -> CellOutput:
 
 def _verify(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
     """Verify the fresh run directory as ``tlkit verify RUNDIR [options] -o RUNDIR/verify`` does; its report as a dict."""
-    from learners.runs.sweep.sweepfile import VerifySettings
-    from verify.report import write_report
     from verify.runs import verify_run
 
     chosen = VerifySettings(**settings)
