@@ -293,7 +293,6 @@ class FSA:
         Returns:
             Int array ``(T,)`` or ``(batch, T)``, ready for :meth:`run_indices`.
         """
-
         holds = [np.asarray(satisfies(Prop(name) if text == name else parse(text), trace, every_step=True), dtype=bool)
                  for name, text in self.propositions.items()]
         if not holds:  # no propositions: every step reads the empty valuation
@@ -494,7 +493,6 @@ class FSA:
 
     def to_dot(self, *, labels: bool = True) -> str:
         """Graphviz DOT in the paper's style (:mod:`automata.dot_format`)."""
-
         return to_dot(self, labels=labels)
 
     def to_hoa(self) -> str:
@@ -505,11 +503,9 @@ class FSA:
 
     def _repr_mimebundle_(self, include: Any = None, exclude: Any = None) -> dict[str, str]:
         """Jupyter's display: the figure as SVG (through the ``graphviz`` package) and the repr."""
-
         return mimebundle(self)
 
     def _repr_svg_(self) -> str | None:
-
         return svg_text(self)
 
     def to_networkx(self) -> Any:

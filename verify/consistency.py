@@ -60,7 +60,6 @@ def language_difference(fsa: Any) -> tuple[str, list[list[str]] | None] | None:
         speaks of a proposition the automaton lacks; ``("unchecked", None)`` when the product
         exceeds :data:`MAX_PRODUCT_ENTRIES` or the formula cannot be translated.
     """
-
     formula = getattr(fsa, "formula", None)
     if formula is None:
         return ("unchecked", None)

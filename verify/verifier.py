@@ -255,7 +255,6 @@ def optimum_of(model) -> tuple[float | None, str | None]:
 
     It depends on the model only: compute it once for all the policies verified in one model.
     """
-
     try:
         return optimal_probability(model), None
     except AutomatonTooLargeError as error:
@@ -294,7 +293,6 @@ def exact_fields(model, policy, settings: Settings = Settings(), *, optimal: boo
 
 def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings(), *, optimal: bool = True) -> Verdict:
     """``verdict`` with the exact and optimal probabilities (or a note saying why not; ``optimal=False``: exact only)."""
-
     try:
         fields = exact_fields(model, policy, replace(settings, exact=True), optimal=optimal)
     except AutomatonTooLargeError as error:
@@ -332,7 +330,6 @@ def verify_traces(trace: Mapping[str, object], spec, fsa, settings: Settings = S
 
 
 def _over(spec, fsa):
-
     return over_propositions(spec, fsa)
 
 

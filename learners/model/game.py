@@ -48,7 +48,6 @@ def env_team(scenario: Scenario, *, memory_budget: int | None = None) -> Team:
             not fit its states, a start outside them.
         BudgetExceededError: the model exceeds the memory budget.
     """
-
     if scenario.env is None:
         raise ScenarioError(f"{scenario.source}: a grid scenario; its team is made by learners.model.grid.grid_team")
     env = make_env(scenario.env.id, **dict(scenario.env.args))
@@ -96,7 +95,6 @@ def _with_nominal(team: Team, scenario: Scenario) -> Team:
 
 
 def _initial_state(env: Any) -> int:
-
     agent, _ = agent_from_env(env)
     return agent.start
 
@@ -121,7 +119,6 @@ class TeamGame:
     memory_budget: int | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-
         put = object.__setattr__
         if self.team is None:
             put(self, "team", env_team(self.scenario, memory_budget=self.memory_budget))

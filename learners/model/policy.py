@@ -176,7 +176,6 @@ def versions() -> dict[str, str]:
     """Versions of the software a result depends on."""
     import numba
 
-
     out = {"tlkit": tlkit.__version__, "numpy": np.__version__, "numba": numba.__version__,
            "python": platform.python_version()}
     try:

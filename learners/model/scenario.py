@@ -447,7 +447,6 @@ def _is_int(value: Any) -> bool:
 
 def _check_spec_servable(scenario: Scenario) -> None:
     """Every proposition of the spec names a site some agent can serve (or ``site.agent``)."""
-
     names = spec_propositions(scenario)
     for name in names:
         proposition_servers(scenario, name)

@@ -64,7 +64,6 @@ def _header(runs: Mapping[str, dict], timings: Mapping[str, float]) -> str:
 
 
 def _iqr(values: Sequence[Any]) -> str:
-
     return censored_summary(values)
 
 
@@ -108,7 +107,6 @@ def _claims(runs: Mapping[str, dict], checks: Mapping[tuple[str, str], dict]) ->
 
 
 def _ratio_text(numerator: Sequence[Any], denominator: Sequence[Any], *, explain: bool = True) -> str:
-
     if not numerator or not denominator:
         return "no seeds"
     text = median_ratio_interval(numerator, denominator).text()
@@ -265,7 +263,6 @@ def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
 
 
 def _alignment(run: Mapping[str, Any]) -> str:
-
     record = run.get("alignment")
     return "alignment not recorded" if record is None else Alignment(**record).text()
 

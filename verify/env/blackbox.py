@@ -160,7 +160,6 @@ def _batch_major(array: np.ndarray | None) -> np.ndarray | None:
 
 
 def _source(env: Any, env_args: dict | None) -> EnvSource:
-
     if isinstance(env, str):
         return env_source(env, env_args)
     if hasattr(env, "step") or hasattr(env, "possible_agents"):
@@ -176,13 +175,11 @@ def _source(env: Any, env_args: dict | None) -> EnvSource:
 
 def _spec(spec: Any) -> tuple[Any, Any]:
     """``(formula, automaton)`` from a formula text, a formula or an automaton."""
-
     return automata.load_spec(parse(spec) if isinstance(spec, str) else spec)  # text: a formula, never a file
 
 
 def _horizon(source: EnvSource, horizon: int | None) -> tuple[EnvSource, int]:
     """The horizon (default: the environment's step limit), and a source whose limit is no shorter."""
-
     spec = getattr(source.instance, "spec", None)
     limit = getattr(spec, "max_episode_steps", None) if source.kind == "gymnasium" else None
     if horizon is None:

@@ -105,7 +105,6 @@ def _kind(env: Any, name: str) -> str:
 
 
 def _call(maker: Callable[..., Any], args: Mapping[str, Any], name: str) -> Any:
-
     try:
         return maker(**args)
     except TypeError as error:
@@ -135,7 +134,6 @@ def env_source(target: str, args: Mapping[str, Any] | None = None) -> EnvSource:
         EnvError: an unknown id, refused arguments, or something that is not an environment.
         ImportTargetError: a module or attribute that does not import.
     """
-
     args = dict(args or {})
     prefix, sep, rest = str(target).partition(":")
     if sep and prefix == "gymnasium":
@@ -247,14 +245,12 @@ class FunctionLabelling(Labelling):
     """A labelling function; the spec's atoms evaluated on its signals with :func:`tlkit.robustness`."""
 
     def __init__(self, function: Callable[..., Any], fsa: Any, kind: str) -> None:
-
         self.function, self.kind = function, kind
         self.atoms = proposition_atoms(fsa)
         self.names = tuple(self.atoms)
         self.signals = tuple(dict.fromkeys(s for atom in self.atoms.values() for s in sorted(signals_of(atom))))
 
     def call(self, observation: Any, info: Any) -> Mapping[str, Any]:
-
         try:
             return self.function(observation, info)
         except LabellingError:
@@ -263,7 +259,6 @@ class FunctionLabelling(Labelling):
             raise LabellingError(f"the labelling function raised {describe_error(error)}") from None
 
     def robustness(self, observations, infos) -> np.ndarray:
-
         values = np.empty((len(self.signals), len(observations), 1))
         for k, (obs, info) in enumerate(zip(observations, infos, strict=True)):
             output = self.call(obs["agent"], info["agent"]) if self.kind == "gymnasium" else self.call(obs, info)
@@ -299,12 +294,10 @@ def labelling_of(value: Any, fsa: Any, step: Stepper) -> Labelling:
         SpaceError: a labels table for observations that are not ``Discrete(n)``.
         ScenarioError: a bad labels table (the key at fault named).
     """
-
     if callable(value) and not isinstance(value, LabelTable):
         return FunctionLabelling(value, fsa, step.kind)
     sizes = {}
     for agent, space in step.observation_spaces.items():
-
         sizes[agent] = discrete_size(space, f"a labels table needs discrete observations; the observation space of {agent!r}"
                                      if step.kind == "pettingzoo" else
                                      "a labels table needs discrete observations (else give a labelling function); "
@@ -324,7 +317,6 @@ def labelling_of(value: Any, fsa: Any, step: Stepper) -> Labelling:
 
 
 def _table_labelling(table: Any, fsa: Any, agents: tuple[str, ...]) -> TableLabelling:
-
     rows = []
     for name, atom in proposition_atoms(fsa).items():
         if not isinstance(atom, Prop):

@@ -56,7 +56,6 @@ class ExactSetup:
 
 
 def _label_table(labelling: Labelling, n_obs: int) -> Any:
-
     if isinstance(labelling, TableLabelling):
         values = labelling.per_observation("agent")
     elif isinstance(labelling, FunctionLabelling):  # a function of the observation; info is not part of a model
@@ -89,7 +88,6 @@ def exact_setup(source: EnvSource, policy: BoundPolicy, labelling: Labelling, fs
     Raises:
         EnvError: no explicit model (a PettingZoo environment, or no ``env.unwrapped.P``).
     """
-
     if source.kind != "gymnasium":
         raise EnvError(f"--exact needs an explicit model: {source.name} is a PettingZoo environment, which exposes "
                        "none; verify it statistically (without --exact)")

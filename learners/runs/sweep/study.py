@@ -126,7 +126,6 @@ def run_sweep(sweep: Sweep, folder: str | Path, *, backend: Callable[[], Any], p
         BudgetExceededError: a cell's tables exceed its memory budget (nothing has run).
         KeyboardInterrupt: never: Ctrl-C returns an outcome with ``interrupted`` set.
     """
-
     began = time.perf_counter()
     cells = _unique(expand(sweep))
     if not cells:

@@ -195,7 +195,6 @@ def _names(table: Table, key: str) -> tuple[str, ...]:
 
 
 def _scenarios(table: Table, base: Path | None) -> tuple[str, ...]:
-
     builtin = builtin_names()
     out = []
     for name in _names(table, "scenarios"):

@@ -60,7 +60,6 @@ def check_version(cell: Cell) -> None:
     Raises:
         ClusterError: the versions differ (this worker runs another tlkit).
     """
-
     wanted = cell.settings.get("tlkit")
     if wanted != __version__:
         raise ClusterError(f"cell {cell.id} is for tlkit {wanted}, but worker {socket.gethostname()}:{os.getpid()} "
