@@ -35,6 +35,7 @@ from automata.delta import DenseDelta
 from automata.guards import evaluate_guard, formula_cubes
 from automata.tables import fill_table
 from tlkit.errors import DependencyNotInstalled, InvalidAutomatonError, ParseError
+from tlkit.parser import parse
 
 if TYPE_CHECKING:
     from automata.fsa import FSA
@@ -200,7 +201,6 @@ def _cubes(label: str, names: tuple[str, ...], mona: bool, index: dict[str, int]
                     value |= (bit == "1") << i
             cubes.append((mask, value))
         return cubes
-    from tlkit.parser import parse
 
     try:
         guard = parse(label.replace("~", "!"))

@@ -17,6 +17,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from automata.json_format import load
+from automata.translation import translate
 from tlkit.errors import InvalidAutomatonError
 from tlkit.formula import Formula
 from tlkit.parser import parse
@@ -48,9 +50,6 @@ def load_spec(spec: Any) -> tuple[Formula, Any]:
             that does not record its formula.
         ParseError, TranslationError, AutomatonTooLargeError: as :func:`automata.translate`.
     """
-    from automata.json_format import load
-    from automata.translation import translate
-
     if isinstance(spec, str | os.PathLike):
         path = Path(spec)
         if not isinstance(spec, str) or spec.endswith(".json") or path.is_file():

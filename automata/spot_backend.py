@@ -21,7 +21,7 @@ import numpy as np
 from automata.guards import Cube
 from automata.tables import fill_table
 from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
-from tlkit.errors import DependencyNotInstalled, InvalidAutomatonError, TranslationError
+from tlkit.errors import AutomatonTooLargeError, DependencyNotInstalled, InvalidAutomatonError, TranslationError
 
 __all__ = ["Block", "spot_version", "translate_block", "read_hoa"]
 
@@ -120,8 +120,6 @@ def translate_block(
 
 
 def _translate_here(text: str, names: Sequence[str], max_states: int) -> Block:
-    from tlkit.errors import AutomatonTooLargeError
-
     spot, _ = _spot()
     alive = _alive_name(names)
     try:

@@ -23,6 +23,7 @@ import signal
 from collections.abc import Callable
 from typing import Any
 
+import tlkit.errors
 from tlkit.errors import AutomatonTooLargeError, TlkitError, TranslationError
 
 __all__ = ["DEFAULT_MEMORY_LIMIT", "DEFAULT_TIME_LIMIT", "RISKY_SIZE", "ISOLATE", "risky", "run_isolated"]
@@ -106,7 +107,6 @@ def _outcome(kind: str, value: Any, memory_limit: int, what: str) -> Any:
         raise AutomatonTooLargeError(_memory_message(memory_limit, what))
     if kind == "bug":
         raise RuntimeError(f"while {what} in a child process: {value}")
-    import tlkit.errors
 
     raise getattr(tlkit.errors, kind, TranslationError)(value)
 

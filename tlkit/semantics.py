@@ -63,6 +63,7 @@ from tlkit.formula import (
     subformulas,
 )
 from tlkit.kernels import Workspace, clamp_scan, first_index, first_witness, next_index, shift, suffix
+from tlkit.printer import predicate_text
 from tlkit.trace import Signals, as_signals
 
 __all__ = ["DEFAULT_RHO_MAX", "atom_holds", "robustness", "satisfies"]
@@ -154,7 +155,6 @@ def _check_finite(f: Predicate, what: str, values: np.ndarray, batched: bool) ->
     with np.errstate(over="ignore", invalid="ignore"):
         if np.isfinite(values.sum()) or np.isfinite(values).all():
             return values
-    from tlkit.printer import predicate_text
 
     trace, step = np.argwhere(~np.isfinite(values))[0]
     where = f"step {step}" + (f" of trace {trace}" if batched else "")
