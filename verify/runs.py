@@ -17,6 +17,7 @@ import numpy as np
 
 from verify.budget import check_step_budget
 from verify.results import Report
+from verify.sources import load_run
 from verify.verifier import Settings, exact_fields, make_report, optimum_of, verify_policy
 
 __all__ = ["verify_run"]
@@ -63,8 +64,6 @@ def verify_run(path: str | Path, *, scenario: str | None = None, horizon: int | 
         >>> [(v.label, v.episodes, v.exact_probability) for v in report.verdicts]
         [('seed 0', 200, 1.0), ('seed 1', 200, 1.0)]
     """
-    from verify.sources import load_run
-
     settings = Settings() if settings is None else settings
     settings = replace(settings, exact=bool(exact or settings.exact))
     run = load_run(path, scenario=scenario, horizon=horizon)

@@ -15,6 +15,9 @@ import itertools
 
 import numpy as np
 
+from tlkit.formula import Eventually, Prop, conjuncts
+from tlkit.parser import parse
+
 __all__ = ["optimal_makespan", "fewest_steps", "assignment_makespan", "DEFAULT_MAX_BFS_STATES"]
 
 
@@ -79,9 +82,6 @@ def assignment_makespan(product) -> int | None:
         >>> assignment_makespan(Product(GridGame(load_scenario("paper"))))
         9
     """
-    from tlkit.formula import Eventually, Prop, conjuncts
-    from tlkit.parser import parse
-
     parts = conjuncts(parse(product.game.scenario.spec))
     props = [p.arg for p in parts if isinstance(p, Eventually) and isinstance(p.arg, Prop)]
     if len(props) != len(parts):

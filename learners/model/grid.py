@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+import automata
 from learners.model.scenario import Scenario, spec_propositions
 from learners.model.sites import proposition_servers
 from learners.model.team import AgentMDP, Team, transition_bytes
@@ -316,8 +317,6 @@ class GridGame:
 
 
 def _automaton(scenario: Scenario) -> Any:
-    import automata
-
     if scenario.spec_file is not None:
         return automata.load(scenario.spec_file)
     try:

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from learners.model.policy import Policy
 from learners.model.settings import Hyperparameters
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
@@ -83,8 +84,6 @@ class TrainingResult:
 
     def policy(self, seed_index: int = 0):
         """The greedy policy of run ``seed_index`` (:class:`learners.Policy`)."""
-        from learners.model.policy import Policy
-
         return Policy.from_result(self, seed_index)
 
 

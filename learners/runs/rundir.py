@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+import automata
+from learners.analysis import figures
 from learners.analysis.alignment import alignment_for, greedy_satisfaction
 from learners.analysis.convergence import DEFAULT_CONVERGENCE_K, run_metrics
 from learners.analysis.optimum import optimal_makespan
@@ -162,15 +164,12 @@ def _share(values: list, keep) -> float:
 
 def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
     """Write every file of the run directory for ``result``; return the summary."""
-    from learners.analysis import figures
-
     began = time.perf_counter()
     product = result.product
     scenario = product.game.scenario
     optimal = optimal_makespan(product)
     rollout = greedy_rollout(result.policy(0), product)
     trajectory = automaton_trajectory(product, rollout)
-    import automata
 
     automata.save(product.fsa, folder / "fsa.json")
     atomic_write(folder / "scenario.json", jsonfile.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from automata.fsa import FSA
 from automata.valuation import valuation_of
 from learners.model.settings import REWARD_MODES, SHAPINGS, RewardSettings
 from learners.spec.rewards import RewardDesign
@@ -203,8 +204,6 @@ class SpecMonitor:
            shaping: str = "none", gamma: float = 1.0) -> SpecMonitor:
         """A monitor of ``spec``: formula text, a :class:`tlkit.Formula` (translated by
         :func:`automata.translate`) or an :class:`automata.FSA`."""
-        from automata.fsa import FSA
-
         if not isinstance(spec, FSA):
             from automata.translation import translate
 

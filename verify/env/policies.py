@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from tlkit.errors import PolicyError, SpaceError
+from tlkit.objects import describe_error, load_object
 
 __all__ = ["Rule", "UserPolicy", "BoundPolicy", "as_policy", "bind", "load_policy", "check_action", "discrete_size",
            "agents_of"]
@@ -146,7 +147,6 @@ def load_policy(text: str) -> Any:
             raise PolicyError(f"no action table file {text!r}") from None
         except (OSError, ValueError) as error:
             raise PolicyError(f"{text}: not an action table (.npy of integers): {error}") from None
-    from tlkit.objects import load_object
 
     return load_object(text)
 
@@ -249,8 +249,6 @@ def _show(value: Any) -> str:
 
 
 def _describe(error: BaseException) -> str:
-    from tlkit.objects import describe_error
-
     return describe_error(error)
 
 

@@ -21,6 +21,8 @@ import os
 import signal
 from typing import Any
 
+import tlkit
+from tlkit import __version__
 from tlkit.errors import ClusterError, DependencyNotInstalled
 
 __all__ = ["LocalBackend", "DaskBackend", "default_workers"]
@@ -85,8 +87,6 @@ class LocalBackend:
 
 
 def _tlkit_version() -> str:
-    import tlkit
-
     return tlkit.__version__
 
 
@@ -102,7 +102,6 @@ class DaskBackend:
         except ImportError as error:
             raise DependencyNotInstalled(
                 "--cluster needs Dask's distributed scheduler: pip install 'tlkit[dask]'") from error
-        from tlkit import __version__
 
         self.address = address
         if timeout is None:  # Dask's own setting (DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT), 30 s by default

@@ -29,7 +29,7 @@ from typing import Any
 from learners.model.scenario import Scenario, load_scenario, parse_scenario
 from learners.model.settings import ALGOS
 from learners.runs.sweep.sweepfile import Sweep
-from tlkit import jsonfile
+from tlkit import __version__, jsonfile
 from tlkit.errors import ScenarioError, SweepError
 
 __all__ = ["Cell", "expand", "cell_id"]
@@ -94,8 +94,6 @@ def expand(sweep: Sweep) -> list[Cell]:
     Raises:
         SweepError: a grid value the scenario refuses (the message names the grid key and value).
     """
-    from tlkit import __version__
-
     cells = []
     keys = sweep.grid_keys
     for reference in sweep.scenarios:

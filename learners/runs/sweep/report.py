@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from learners.runs.sweep import figures
 from learners.runs.sweep.cells import Cell
 from learners.runs.sweep.results import convergence_keys
 from learners.runs.sweep.sweepfile import Sweep
@@ -107,8 +108,6 @@ def _save(figure, path: Path) -> None:
 
 def _figures(folder: Path, sweep: Sweep, rows: Sequence[Mapping[str, Any]], ratios: Sequence[Mapping[str, Any]],
              keys: Sequence[str]) -> list[str]:
-    from learners.runs.sweep import figures
-
     metrics = [k for k in keys if k.rsplit(".", 1)[-1].startswith("steps_to")] or list(keys)
     names = []
     if rows and metrics:
