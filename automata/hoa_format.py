@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from automata import hoa_text
+from automata import hoa_text, spot_backend
 from automata.canonical import build_fsa
 from automata.delta import DenseDelta
 from tlkit.errors import ParseError
@@ -79,8 +79,6 @@ def from_hoa(text: str, *, max_states: int = DEFAULT_MAX_HOA_STATES) -> FSA:
     header, body = hoa_text.read_header(text)
     found = hoa_text.read_body(header, body, max_states=max_states, max_entries=MAX_HOA_ENTRIES)
     if found is None:
-        from automata import spot_backend
-
         parsed = spot_backend.read_hoa(text, max_entries=MAX_HOA_ENTRIES)
         names, table, accepting = parsed.names, parsed.block.table, parsed.block.accepting
         initial = parsed.block.initial

@@ -34,6 +34,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
+from tlkit.errors import DependencyNotInstalled
+
 __all__ = ["Reachability", "bounded_reachability", "numba_available"]
 
 _numba: ModuleType | None
@@ -350,8 +352,6 @@ def bounded_reachability(
     plan = _plan(matrix, target, int(horizon), int(initial))
     if use_numba:
         if _numba is None:
-            from tlkit.errors import DependencyNotInstalled
-
             raise DependencyNotInstalled("engine='numba' needs numba: pip install numba")
         x, done, start = _iterate_numba(plan)
     else:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from tlkit.files import atomic_write, staged_directory
+from verify.figure import save_trace_figure
 from verify.results import Report, TraceRecord, Verdict, dumps
 
 __all__ = ["format_table", "format_markdown", "write_report", "traces_csv"]
@@ -182,8 +183,6 @@ def _write_files(report: Report, folder: Path, model) -> list[Path]:
     layout = getattr(model, "layout", None) if model is not None else None
     grid = layout is not None and hasattr(layout, "width") and hasattr(layout, "height")
     if worst is not None and worst.positions is not None and grid:
-        from verify.figure import save_trace_figure
-
         written.append(save_trace_figure(worst, layout, folder / "worst.png"))
         figure = "worst.png"
     width = int(layout.width) if grid and layout is not None else None

@@ -18,6 +18,7 @@ from tlkit.errors import AutomatonTooLargeError, SettingsError
 from tlkit.semantics import DEFAULT_RHO_MAX, robustness
 from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS, induced_chain
 from verify.checks import TraceChecks, check, run_automaton, spec_robustness
+from verify.consistency import disagreement_cause
 from verify.model import check_automaton, sink_states, state_names
 from verify.optimal import optimal_probability
 from verify.reach import bounded_reachability
@@ -379,8 +380,6 @@ def make_report(spec: str, source: str, verdicts: tuple[Verdict, ...], settings:
     total = aggregate(tuple(verdicts), settings.confidence)
     cause = None
     if total.disagreements and fsa is not None:
-        from verify.consistency import disagreement_cause
-
         cause = disagreement_cause(fsa, origin)
     return Report(spec, source, tuple(verdicts), total, settings.min_probability, holds, reason, recorded,
                   disagreement_cause=cause)

@@ -40,6 +40,7 @@ from learners.model.scenario import Scenario, spec_propositions
 from learners.model.sites import proposition_servers
 from learners.model.team import AgentMDP, Team, transition_bytes
 from tlkit.errors import BudgetExceededError, ScenarioError, ShapeError, TlkitError
+from tlkit.units import format_bytes
 
 __all__ = ["GridGame", "GridLayout", "grid_team", "grid_moves", "grid_model_bytes", "check_model_budget", "distances",
            "ACTIONS", "ACTION_DELTAS"]
@@ -108,8 +109,6 @@ def grid_model_bytes(scenario: Scenario, n_props: int) -> int:
 def check_model_budget(need: int, budget: int, what: str) -> None:
     """Raise :class:`BudgetExceededError` if building ``what`` (``need`` bytes) exceeds ``budget``."""
     if need > budget:
-        from tlkit.units import format_bytes
-
         raise BudgetExceededError(
             f"{what} needs about {need:,} bytes ({format_bytes(need)}), over the memory budget of {budget:,} bytes "
             f"({format_bytes(budget)}); nothing was allocated; raise the budget (--memory-budget, "

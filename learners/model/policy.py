@@ -37,6 +37,7 @@ import numpy as np
 
 import automata
 import tlkit
+from learners.model.game import scenario_team
 from learners.model.scenario import Scenario, parse_scenario
 from tlkit import jsonfile
 from tlkit.errors import InvalidAutomatonError, PolicyError, ScenarioError, ShapeError
@@ -82,8 +83,6 @@ class Policy:
 
     def __post_init__(self) -> None:
         if self.team is None:
-            from learners.model.game import scenario_team
-
             try:
                 object.__setattr__(self, "team", scenario_team(self.scenario))
             except ScenarioError as error:

@@ -459,8 +459,6 @@ def spec_propositions(scenario: Scenario) -> tuple[str, ...]:
         ScenarioError: the formula does not parse, or uses predicates over signals.
     """
     if scenario.spec_file is not None:
-        import automata
-
         return automata.load(scenario.spec_file).proposition_names
 
     try:

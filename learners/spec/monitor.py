@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from automata.fsa import FSA
+from automata.translation import translate
 from automata.valuation import valuation_of
 from learners.model.settings import REWARD_MODES, SHAPINGS, RewardSettings
 from learners.spec.rewards import RewardDesign
@@ -205,8 +206,6 @@ class SpecMonitor:
         """A monitor of ``spec``: formula text, a :class:`tlkit.Formula` (translated by
         :func:`automata.translate`) or an :class:`automata.FSA`."""
         if not isinstance(spec, FSA):
-            from automata.translation import translate
-
             spec = translate(spec)
         return cls(spec, reward, rho_max, step_cost, shaping, gamma)
 

@@ -40,6 +40,7 @@ from learners.model.team import FlatTeam, Team
 from learners.spec.guard_robustness import GuardProgram, compile_guards, evaluate
 from learners.spec.rewards import RewardDesign, one_moved
 from tlkit.errors import BudgetExceededError, ScenarioError, ShapeError
+from tlkit.units import format_bytes
 
 __all__ = ["Product", "ProductStep"]
 
@@ -231,8 +232,6 @@ def _check_budget(team: Team, fsa: Any, budget: int) -> None:
     """The product's tables (the team's flat copy, the automaton's table) within ``budget``, before building them."""
     need = 2 * team.nbytes + 8 * int(fsa.n_states) * 2 ** len(fsa.proposition_names)
     if need > budget:
-        from tlkit.units import format_bytes
-
         raise BudgetExceededError(
             f"the product needs about {need:,} bytes ({format_bytes(need)}: the model and the automaton's "
             f"{fsa.n_states} x 2^{len(fsa.proposition_names)} table), over the memory budget of {budget:,} bytes "
