@@ -98,11 +98,9 @@ def format_report(sweep: Sweep, cells: Sequence[Cell], rows: Sequence[Mapping[st
 
 
 def _save(figure, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
+    # The figures are pyplot-free (matplotlib.figure.Figure): nothing to close, no backend chosen.
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", bbox_inches="tight", dpi=110)
-    plt.close(figure)
     atomic_write(path, buffer.getvalue())
 
 
