@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -86,6 +87,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 2
 
 
+def entry() -> None:
+    """The ``tlkit`` program: :func:`main` on ``sys.argv``, exiting with its code.
+
+    An interrupted command exits 130 after its one line, and leaves at once: if the Ctrl-C
+    landed while an extension module ran Python code of its own (during an import, say), the
+    interpreter keeps a flag that would turn any later exit into death by SIGINT (status -2),
+    whatever code the command returned. Its files are already whole or absent by then.
+    """
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(code)
+
+
 def _report(prog: str, message: str) -> None:
     first, *rest = message.splitlines() or [""]
     print(f"{prog}: error: {first}", file=sys.stderr)
@@ -94,4 +111,4 @@ def _report(prog: str, message: str) -> None:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

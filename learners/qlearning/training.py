@@ -20,6 +20,7 @@ from learners.model.settings import Hyperparameters
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError
+from tlkit.interrupts import deferred_interrupt
 from tlkit.units import format_bytes
 
 __all__ = ["TrainingResult", "TabularQ"]
@@ -221,8 +222,11 @@ class _RunState:
         while done < self.episodes:
             stop = min(self.episodes, done + chunk)
             began = time.perf_counter()
-            self.learner._kernel(self.tables, self.rng, self.eps, done, stop, self.model, hp.alpha, hp.gamma,
-                                 self.rewards, self.steps, self.greedy)
+            # numba compiles the kernel on its first call; a Ctrl-C then would be dropped in its
+            # callbacks, so it is held back and raised after the chunk (its episodes are kept).
+            with deferred_interrupt():
+                self.learner._kernel(self.tables, self.rng, self.eps, done, stop, self.model, hp.alpha, hp.gamma,
+                                     self.rewards, self.steps, self.greedy)
             elapsed = time.perf_counter() - began
             if progress is not None:
                 progress.advance(stop - done)
