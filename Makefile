@@ -5,8 +5,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# Where PyTorch's CPU wheel lies (requirements/torch-cpu.in)
+TORCH_WHEELS ?= /opt/wheels
 
-.PHONY: setup lock test demo study bench figures lint typecheck graphviz mona clean
+.PHONY: setup setup-sb3 lock test demo study bench figures lint typecheck graphviz mona clean
 
 setup: $(STAMP) graphviz
 
@@ -26,8 +28,22 @@ $(STAMP): requirements/lock.txt pyproject.toml
 # needs only pip.
 lock:
 	$(PYTHON) -m pip install --quiet uv==0.13.15
-	$(PYTHON) -m uv pip compile pyproject.toml requirements/build.in --all-extras \
+	$(PYTHON) -m uv pip compile pyproject.toml requirements/build.in \
+	  --extra test --extra dask --extra dev --extra bench --extra optuna --extra onnx \
 	  --python-version 3.11 --generate-hashes --no-header -o requirements/lock.txt
+	$(PYTHON) -m uv pip compile pyproject.toml requirements/build.in --all-extras \
+	  -c requirements/lock.txt -c requirements/torch-cpu.in --find-links $(TORCH_WHEELS) \
+	  --python-version 3.11 --generate-hashes --no-header -o requirements/lock-sb3.txt
+
+# Stable-Baselines3 and PyTorch's CPU build (about 1 GB installed), a step of its own from
+# requirements/lock-sb3.txt, which repeats lock.txt's versions for everything else.
+STAMP_SB3 := $(VENV)/.installed-sb3
+setup-sb3: $(STAMP_SB3)
+
+$(STAMP_SB3): $(STAMP) requirements/lock-sb3.txt
+	$(PY) -m pip install --quiet --require-hashes --no-deps --find-links $(TORCH_WHEELS) -r requirements/lock-sb3.txt
+	$(PY) -m pip check
+	@touch $(STAMP_SB3)
 
 graphviz:
 	@command -v dot >/dev/null 2>&1 || { \
@@ -48,7 +64,7 @@ mona:
 
 # Both cores (pytest-xdist), one file per worker at a time so a module fixture (the demo run) runs once;
 # `-n 0` in PYTEST_ARGS runs in one process.
-test: setup
+test: setup setup-sb3
 	$(PY) -m pytest -n auto --dist loadfile $(PYTEST_ARGS)
 
 # tlkit demo refuses an existing non-empty folder; make demo replaces its own output whole.
