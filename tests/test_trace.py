@@ -232,6 +232,19 @@ def test_npz_errors(tmp_path, content, message):
 
 
 @pytest.mark.parametrize(
+    ("content", "found"),
+    [(b"", "found an empty file"), (b"a,b\n1,2\n", "found a file starting with b'a,b\\n1,'")],
+)
+def test_a_file_that_is_no_npz_is_named_plainly_without_pickle_advice(tmp_path, content, found):
+    # np.load takes such a file for pickled data and suggests allow_pickle, which is wrong and unsafe.
+    with pytest.raises(TraceError) as caught:
+        load_trace(write(tmp_path, "run.npz", content))
+    assert "expected a zip archive written by np.savez" in str(caught.value)
+    assert found in str(caught.value)
+    assert "pickle" not in str(caught.value)
+
+
+@pytest.mark.parametrize(
     ("array", "message"),
     [
         (np.array([1.0 + 2.0j]), r"signal 'a' in .* holds complex \(complex128\) values, not real numbers"),

@@ -132,10 +132,21 @@ def load_trace(path: str | Path) -> dict[str, np.ndarray]:
     raise TraceError(f"trace file {str(path)!r} must end in .csv, .json or .npz, found {suffix or 'no suffix'!r}")
 
 
+_ZIP_MAGIC = b"PK\x03\x04"
+_NPY_MAGIC = b"\x93NUMPY"
+
+
 def _load_npz(path: Path) -> dict[str, np.ndarray]:
     # Opened here, not by np.load, so that the file is closed on every path (np.load leaks
     # its handle when the archive is damaged).
     with open(path, "rb") as handle:
+        # np.load takes whatever is neither a zip archive nor an .npy file for pickled data and
+        # says so, which would send the user to allow_pickle: look at the magic bytes first.
+        magic = handle.read(len(_NPY_MAGIC))
+        if not magic.startswith(_ZIP_MAGIC) and magic != _NPY_MAGIC:
+            raise TraceError(f"{str(path)!r} is not a readable NPZ file: expected a zip archive written by np.savez, "
+                             f"found {'an empty file' if not magic else f'a file starting with {magic!r}'}")
+        handle.seek(0)
         try:
             loaded = np.load(handle, allow_pickle=False)
         except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
