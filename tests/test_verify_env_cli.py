@@ -54,7 +54,7 @@ def test_frozen_lake_from_the_command_line(here, capsys):
     assert out["ci"][0] <= out["exact_probability"] <= out["ci"][1]
     assert {p.name for p in (here / "out").iterdir()} == {"report.md", "report.json", "failures.json", "traces.csv"}
     rows = (here / "out" / "traces.csv").read_text().splitlines()
-    assert rows[0] == "policy,trace,accepted,robustness,length,first_accept" and len(rows) == 401
+    assert rows[0] == "policy,trace,accepted,robustness,length,first_accept,seed" and len(rows) == 401
     assert "robustness per trace" in (here / "out" / "report.md").read_text()
 
 
@@ -203,8 +203,14 @@ def test_usage_errors(here, capsys):
     _refused(capsys, base + ["--env-arg", "wings=3"], "refuses the arguments {'wings': 3}")
     _refused(capsys, ["verify", "--env", "gymnasium:NoSuchEnv-v0"] + base[3:], "gymnasium:NoSuchEnv-v0")
     _refused(capsys, ["verify", "--env", "FrozenLake"] + base[3:], "--env takes gymnasium:ID")
-    _refused(capsys, ["verify", "--env", "pettingzoo:mpe2.simple_spread_v4", "--policy", "lake.npy", "--labels",
-                      "lake.toml", "--spec", SPEC, "--episodes", "5"], "states no step limit: give the horizon")
+    # simple_spread states its limit (max_cycles, read since); a bare FrozenLakeEnv states none
+    bare = _module(here, """
+        import gymnasium
+        def make():
+            return gymnasium.make("FrozenLake-v1").unwrapped
+    """)
+    _refused(capsys, ["verify", "--env", f"{bare}:make"] + base[3:], "states no step limit",
+             "give the horizon")
 
 
 def test_env_arg_values_are_toml_literals():

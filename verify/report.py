@@ -68,15 +68,18 @@ def _spread(report: Report) -> list[str]:
 
 
 def traces_csv(report: Report) -> str:
-    """One row per trace: ``policy,trace,accepted,robustness,length,first_accept``."""
-    rows = ["policy,trace,accepted,robustness,length,first_accept"]
+    """One row per trace: ``policy,trace,accepted,robustness,length,first_accept``, and ``seed``
+    (the seed its environment was reset with) when the episodes ran in a user's environment."""
+    seeded = any(v.seeds is not None for v in report.verdicts if v.traces is not None)
+    rows = ["policy,trace,accepted,robustness,length,first_accept" + (",seed" if seeded else "")]
     for v in report.verdicts:
         if v.traces is None:
             continue
         t = v.traces
-        rows += [f"{v.label},{i},{int(a)},{r!r},{n},{f}" for i, (a, r, n, f) in
+        seeds = [f",{s}" for s in v.seeds.tolist()] if seeded and v.seeds is not None else [","[:int(seeded)]] * t.accepted.size
+        rows += [f"{v.label},{i},{int(a)},{r!r},{n},{f}{s}" for i, (a, r, n, f, s) in
                  enumerate(zip(t.accepted.tolist(), t.robustness.tolist(), t.lengths.tolist(), t.first_accept.tolist(),
-                               strict=True))]
+                               seeds, strict=True))]
     return "\n".join(rows) + "\n"
 
 

@@ -47,6 +47,18 @@ class TraceRecord:
         proposition_robustness: ``(L, n_props)``.
         spec_robustness: ``(L,)`` the spec's robustness on the suffix from each step.
         proposition_names: column names of ``proposition_robustness``.
+        seed: the seed its environment was reset with, for an episode stepped in a user's
+            environment (:mod:`verify.env.blackbox`), else None.
+        actions: per move ``t`` (from step ``t`` to ``t + 1``), the joint action as one entry
+            per agent in the environment's order (``report.settings["agents"]``), None for an
+            agent that made no move; None at a move nobody made (the environment had
+            terminated and the trace holds its last position). None when not recorded.
+        automaton_ids: per step, the automaton state's number (as :func:`automata.translate`
+            numbers it; ``states`` holds its name); empty when not recorded.
+
+    In ``failures.json`` (:meth:`to_dict`) a trace has ``seed`` (when recorded) and each step
+    ``automaton_id`` and, when a move was made from it, ``action``: the list of the agents' actions
+    (an integer for a ``Discrete`` space, a list for an array action).
     """
 
     index: int
@@ -60,6 +72,9 @@ class TraceRecord:
     proposition_robustness: np.ndarray
     spec_robustness: np.ndarray
     proposition_names: tuple[str, ...]
+    seed: int | None = None
+    actions: tuple[tuple[Any, ...] | None, ...] | None = None
+    automaton_ids: tuple[int, ...] = ()
 
     def to_dict(self) -> dict:
         steps = []
@@ -73,12 +88,33 @@ class TraceRecord:
             }
             if self.positions is not None:
                 step["position"] = [int(c) for c in self.positions[t]]
+            if self.automaton_ids:
+                step["automaton_id"] = int(self.automaton_ids[t])
+            move = self.actions[t] if self.actions is not None and t < len(self.actions) else None
+            if move is not None:
+                step["action"] = [_action(a) for a in move]
             steps.append(step)
-        return {
+        out = {
             "index": self.index, "kind": self.kind, "accepted": self.accepted,
             "robustness": _num(self.robustness), "first_accept": self.first_accept,
             "length": len(self.states), "steps": steps,
         }
+        if self.seed is not None:
+            out["seed"] = int(self.seed)
+        return out
+
+
+def _action(value: Any) -> Any:
+    """An action as JSON: an integer, a number, or a (nested) list of them; None stays None."""
+    if value is None:
+        return None
+    if isinstance(value, np.ndarray | np.generic):
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        return [_action(v) for v in value]
+    if isinstance(value, float):
+        return jsonable(value)
+    return value
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +142,8 @@ class Verdict:
         traces: every trace's checks (:class:`verify.checks.TraceChecks`: verdict, robustness,
             length), or None (an aggregate).
         chain: the induced chain (:class:`verify.ProductChain`) when it was kept, else None.
+        seeds: ``(episodes,)`` int64, each trace's environment seed (in the order of
+            ``traces``) when the episodes ran in a user's environment, else None.
     """
 
     label: str
@@ -127,6 +165,7 @@ class Verdict:
     worst: TraceRecord | None = field(default=None, repr=False)
     traces: Any = field(default=None, repr=False, compare=False)
     chain: Any = field(default=None, repr=False, compare=False)
+    seeds: Any = field(default=None, repr=False, compare=False)
 
     @property
     def probability(self) -> float:

@@ -34,6 +34,19 @@ class Rollouts:
         valuations: ``(N, H+1)`` int64 valuation index of position ``t``.
         robustness: ``(N, H+1, n_props)`` float64 robustness of each proposition at ``t``.
         lengths: ``(N,)`` int64 number of positions of each episode, in ``[1, H+1]``.
+        seeds: ``(N,)`` int64, the seed each episode's environment was reset with
+            (``env.reset(seed=...)``), for episodes stepped in a user's environment
+            (:mod:`verify.env.blackbox`); None for the model's own rollouts, which draw from one
+            generator.
+        actions: ``(N, H, n_agents)``, the joint action made at move ``t`` (from position ``t``
+            to ``t + 1``), agents in the environment's order: int64 with ``-1`` where no move
+            was made (the episode was over, or the agent had left it) when every action space
+            is ``Discrete``, else an object array holding each action as the policy gave it
+            (None where no move was made). None when not recorded.
+
+    With ``seeds`` and ``actions`` an episode can be re-run step by step: reset its
+    environment with its seed and make its actions (the policy's, being deterministic); the
+    automaton states of ``automaton`` and the robustness of ``robustness`` come out again.
     """
 
     cells: np.ndarray | None
@@ -41,6 +54,8 @@ class Rollouts:
     valuations: np.ndarray
     robustness: np.ndarray
     lengths: np.ndarray
+    seeds: np.ndarray | None = None
+    actions: np.ndarray | None = None
 
     @property
     def episodes(self) -> int:

@@ -105,9 +105,15 @@ class _Collector:
         self.records: list[TraceRecord] = []
         self.worst: TraceRecord | None = None
         self.offset = 0
+        self.seeds: list[np.ndarray] | None = []
 
-    def add(self, checks: TraceChecks, record: Callable[[int, str, int], TraceRecord]) -> None:
+    def add(self, checks: TraceChecks, record: Callable[[int, str, int], TraceRecord],
+            seeds: np.ndarray | None = None) -> None:
         self.parts.append(checks)
+        if seeds is None:
+            self.seeds = None
+        elif self.seeds is not None:
+            self.seeds.append(np.asarray(seeds, dtype=np.int64))
         disagree = np.flatnonzero(checks.disagreements)
         rejected = np.flatnonzero(~checks.accepted & ~checks.disagreements)
         for local in disagree[: self.keep]:
@@ -131,6 +137,9 @@ class _Collector:
     def merged(self) -> TraceChecks:
         cat = [np.concatenate([getattr(p, name) for p in self.parts]) for name in TraceChecks.__slots__]
         return TraceChecks(*cat)
+
+    def merged_seeds(self) -> np.ndarray | None:
+        return np.concatenate(self.seeds) if self.seeds else None
 
 
 def _saturated(values: np.ndarray) -> np.ndarray:
@@ -156,12 +165,28 @@ def _record(fsa, spec, rollouts: Rollouts, checks: TraceChecks, names: tuple[str
         suffix = robustness(spec, _signals(props, rob), every_step=True)
         valuations = tuple(tuple(n for i, n in enumerate(props) if v >> i & 1) for v in rollouts.valuations[local, :length])
         cells = None if rollouts.cells is None else rollouts.cells[local, :length].copy()
+        ids = tuple(int(q) for q in rollouts.automaton[local, :length])
+        seed = None if rollouts.seeds is None else int(rollouts.seeds[local])
         return TraceRecord(offset + local, kind, bool(checks.accepted[local]), float(checks.robustness[local]),
-                           int(checks.first_accept[local]), cells, valuations,
-                           tuple(names[q] for q in rollouts.automaton[local, :length]), rob.copy(),
-                           np.asarray(suffix, dtype=np.float64), props)
+                           int(checks.first_accept[local]), cells, valuations, tuple(names[q] for q in ids), rob.copy(),
+                           np.asarray(suffix, dtype=np.float64), props, seed=seed,
+                           actions=_moves(rollouts.actions, local, length), automaton_ids=ids)
 
     return build
+
+
+def _moves(actions: np.ndarray | None, local: int, length: int) -> tuple | None:
+    """The recorded joint actions of one trace's moves (see :class:`TraceRecord`), or None."""
+    if actions is None:
+        return None
+    moves = []
+    for row in actions[local, :max(0, length - 1)]:
+        if actions.dtype == object:
+            entries = tuple(row)
+            moves.append(entries if any(a is not None for a in entries) else None)
+        else:
+            moves.append(tuple(int(a) if a >= 0 else None for a in row) if (row >= 0).any() else None)
+    return tuple(moves)
 
 
 def _check_rollouts(fsa, spec, rollouts: Rollouts, table: np.ndarray) -> TraceChecks:
@@ -178,6 +203,7 @@ def _summarize(label: str, checks: TraceChecks, collector: _Collector, horizon: 
         label, n, k, clopper_pearson(k, n, settings.confidence), float(checks.robustness.mean()),
         float(checks.robustness.min()), int(checks.disagreements.sum()), int(horizon),
         float(firsts.mean()) if firsts.size else None, test, failures=tuple(records), worst=collector.worst, traces=checks,
+        seeds=collector.merged_seeds(),
     )
 
 
@@ -207,7 +233,7 @@ def verify_rollouts(batch: Callable[[int, np.random.Generator], Rollouts], fsa, 
         count = min(settings.batch, (settings.episodes if done < settings.episodes else cap) - done)
         rollouts = batch(count, rng)
         checks = _check_rollouts(fsa, spec, rollouts, table)
-        collector.add(checks, _record(fsa, spec, rollouts, checks, names))
+        collector.add(checks, _record(fsa, spec, rollouts, checks, names), rollouts.seeds)
         done += count
         if progress is not None:
             progress.advance(count)

@@ -9,11 +9,8 @@ that key is still there, with the same value, for this release only (deprecated:
 
 from __future__ import annotations
 
-__all__ = ["AUTOMATON", "OBSERVATION", "DEPRECATED_AUTOMATON"]
+from learners.model.keys import AUTOMATON, OBSERVATION  # defined with the model, which verify reads too
 
-#: ``info`` key and dict-observation key of the automaton state.
-AUTOMATON = "automaton"
-#: Dict-observation key of the wrapped environment's own observation.
-OBSERVATION = "observation"
+__all__ = ["AUTOMATON", "OBSERVATION", "DEPRECATED_AUTOMATON"]
 #: Deprecated alias of :data:`AUTOMATON` in :class:`~learners.GridEnv`'s ``info``; removed in the next release.
 DEPRECATED_AUTOMATON = "q"

@@ -19,6 +19,14 @@ Episode ends, matching the explicit model of :mod:`learners.model.toytext`:
 
 Each episode's environment is reset with a seed drawn from the rollouts' generator, so an
 episode's trace depends only on that seed (and the policy), not on the batch it ran in.
+
+What is recorded, to replay an episode (:class:`verify.rollout.Rollouts`): ``seeds`` (the seed of
+each episode's ``env.reset(seed=...)``), ``actions`` (the joint action of every move, agents in
+:attr:`EnvRunner.agents` order) and ``automaton`` (the automaton state after each position). The
+kept traces carry them into ``failures.json`` (``seed``; per step ``automaton_id`` and ``action``,
+:class:`verify.results.TraceRecord`), and ``traces.csv`` has every trace's ``seed``. Re-running
+an episode is: make the environment as the report's settings say (``env``, ``env_args``), reset
+it with the seed, and step it with the recorded actions; the same policy gives the same actions.
 """
 
 from __future__ import annotations
@@ -33,8 +41,19 @@ from tlkit.errors import EnvError
 from tlkit.parser import parse
 from tlkit.printer import to_text
 from verify.budget import check_step_budget
-from verify.env.environment import EnvSource, Labelling, Stepper, _kind, env_source, labelling_of, stepper
-from verify.env.policies import BoundPolicy, as_policy, bind
+from verify.env.environment import (
+    EnvSource,
+    Labelling,
+    Stepper,
+    _call,
+    env_source,
+    labelling_of,
+    source_of,
+    step_limit,
+    stepper,
+    with_args,
+)
+from verify.env.policies import DEFAULT_TIMEOUT, BoundPolicy, as_policy, bind
 from verify.model import check_automaton, sink_states
 from verify.rollout import Rollouts
 from verify.spec import Valuations, over_propositions
@@ -75,9 +94,12 @@ class EnvRunner:
         from gymnasium import spaces
 
         self.discrete = all(isinstance(s, spaces.Discrete) for s in self._envs[0].observation_spaces.values())
+        self.discrete_actions = all(isinstance(s, spaces.Discrete) for s in self._envs[0].action_spaces.values())
+        self._column = {a: i for i, a in enumerate(self.agents)}
 
     def _copies(self, wanted: int) -> list[Stepper]:
-        limit = 1 if self.source.make is None else max(1, int(self.copies))
+        given = 1 + len(self.source.copies)
+        limit = max(1, int(self.copies)) if self.source.make is not None else min(given, max(1, int(self.copies)))
         while len(self._envs) < min(wanted, limit):
             self._envs.append(stepper(self.source, len(self._envs)))
         return self._envs[:min(wanted, limit)]
@@ -90,9 +112,11 @@ class EnvRunner:
             envs = self._copies(count)
             chunk = seeds[start:start + len(envs)]
             parts.append(self._run(envs[:chunk.size], chunk))
-        # only the cells (field 0, Optional in Rollouts) can be None; mypy cannot follow the unpacking
-        return Rollouts(*[None if parts[0][k] is None else np.concatenate([p[k] for p in parts])  # type: ignore[arg-type]
-                          for k in range(5)])
+        cells, automaton, valuations, rho, lengths, actions = (
+            None if parts[0][k] is None else np.concatenate([p[k] for p in parts]) for k in range(6))
+        # only the cells can be None (no positions for observations that are not discrete)
+        assert automaton is not None and valuations is not None and rho is not None and lengths is not None
+        return Rollouts(cells, automaton, valuations, rho, lengths, seeds=seeds.astype(np.int64), actions=actions)
 
     def _run(self, envs: list[Stepper], seeds: np.ndarray):
         horizon, batch, n_props = int(self.horizon), len(envs), len(self.fsa.proposition_names)
@@ -100,9 +124,11 @@ class EnvRunner:
         q = np.empty((horizon + 1, batch), dtype=np.int64)
         valuations = np.empty((horizon + 1, batch), dtype=np.int64)
         cells = np.zeros((horizon + 1, batch, len(self.agents)), dtype=np.int64) if self.discrete else None
+        actions = np.full((horizon, batch, len(self.agents)), -1, dtype=np.int64) if self.discrete_actions else \
+            np.full((horizon, batch, len(self.agents)), None, dtype=object)
         started = [env.reset(seed) for env, seed in zip(envs, seeds, strict=True)]
         observations, infos = [s[0] for s in started], [s[1] for s in started]
-        rho[0] = self.labelling.robustness(observations, infos)
+        rho[0] = self.labelling.robustness(observations, infos, [env.env for env in envs])
         valuations[0] = self._valuation(rho[0])
         q[0] = self.table[self.initial, valuations[0]]
         if cells is not None:
@@ -118,10 +144,16 @@ class EnvRunner:
                 cells[t + 1] = cells[t]
             stepping = np.flatnonzero(live & moving)
             cut = []
+            asked = [(int(k), a) for k in stepping for a in envs[k].live]  # every live agent of every copy: one batch
+            chosen = self.policy.act_many([a for _, a in asked], [observations[k][a] for k, a in asked],
+                                          q[t, [k for k, _ in asked]])
+            joints: dict[int, dict[str, Any]] = {int(k): {} for k in stepping}
+            for (copy, agent), action in zip(asked, chosen, strict=True):
+                joints[copy][agent] = action
+                actions[t, copy, self._column[agent]] = action
             for k in stepping:
                 env = envs[k]
-                actions = {a: self.policy.act(a, observations[k][a], q[t, k]) for a in env.live}
-                observations[k], infos[k], terminated, truncated = env.step(actions)
+                observations[k], infos[k], terminated, truncated = env.step(joints[int(k)])
                 self.steps += 1
                 if terminated:
                     moving[k] = False
@@ -130,7 +162,8 @@ class EnvRunner:
                     cut.append(k)
             if stepping.size:
                 rho[t + 1, stepping] = self.labelling.robustness([observations[k] for k in stepping],
-                                                                 [infos[k] for k in stepping])
+                                                                 [infos[k] for k in stepping],
+                                                                 [envs[k].env for k in stepping])
                 valuations[t + 1, stepping] = self._valuation(rho[t + 1, stepping])
                 if cells is not None:
                     cells[t + 1, stepping] = self._cells([observations[k] for k in stepping])
@@ -145,7 +178,8 @@ class EnvRunner:
             live &= ~ended
         for array in (rho, q, valuations) + ((cells,) if cells is not None else ()):
             array[t + 1:] = array[t]  # nobody moved after step t: every episode holds its last position
-        return _batch_major(cells), _batch_major(q), _batch_major(valuations), _batch_major(rho), lengths
+        return (_batch_major(cells), _batch_major(q), _batch_major(valuations), _batch_major(rho), lengths,
+                _batch_major(actions))
 
     def _cells(self, observations: list[dict]) -> np.ndarray:
         """Discrete observations ``(B, n_agents)``; -1 for an agent the environment no longer shows."""
@@ -165,11 +199,10 @@ def _source(env: Any, env_args: dict | None) -> EnvSource:
     if hasattr(env, "step") or hasattr(env, "possible_agents"):
         if env_args:
             raise EnvError("env_args need an environment name or a function that makes the environment")
-        return EnvSource(type(getattr(env, "unwrapped", env)).__name__, _kind(env, "the environment"), None, env)
+        return source_of(type(getattr(env, "unwrapped", env)).__name__, None, {}, env)
     if callable(env):
         name = getattr(env, "__name__", type(env).__name__)
-        first = env(**(env_args or {}))
-        return EnvSource(name, _kind(first, name), lambda: env(**(env_args or {})), first, dict(env_args or {}))
+        return source_of(name, env, dict(env_args or {}), _call(env, dict(env_args or {}), name))
     raise EnvError(f"an environment, a function making one, or a name is expected, found {type(env).__name__}")
 
 
@@ -179,32 +212,41 @@ def _spec(spec: Any) -> tuple[Any, Any]:
 
 
 def _horizon(source: EnvSource, horizon: int | None) -> tuple[EnvSource, int]:
-    """The horizon (default: the environment's step limit), and a source whose limit is no shorter."""
-    spec = getattr(source.instance, "spec", None)
-    limit = getattr(spec, "max_episode_steps", None) if source.kind == "gymnasium" else None
+    """The horizon (default: the environment's step limit, :func:`step_limit`), and a source whose
+    limit is no shorter (made again with the limit raised to the horizon, when it can be)."""
+    limit, argument = step_limit(source.instance, source.kind)
     if horizon is None:
         if limit is None:
-            raise EnvError(f"{source.name} states no step limit: give the horizon (moves per episode, --horizon H)")
+            raise EnvError(f"{source.name} states no step limit (no TimeLimit, max_cycles or max_steps): give the "
+                           "horizon (moves per episode, --horizon H)")
         return source, int(limit)
     if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
         raise EnvError(f"the horizon must be a positive integer, found {horizon!r}")
-    if limit is not None and limit < horizon and source.name.startswith("gymnasium:"):
-        # the time limit would truncate first: make the environment with one as long as the horizon
-        return env_source(source.name, dict(source.args, max_episode_steps=int(horizon))), int(horizon)
+    if limit is not None and argument is not None and limit < horizon:
+        # the environment's own limit would truncate first: make it with one as long as the horizon
+        longer = with_args(source, **{argument: int(horizon)})
+        if longer is not None:
+            return longer, int(horizon)
     return source, int(horizon)
 
 
 def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: int = 1000, seed: int = 0,
                horizon: int | None = None, exact: bool = False, settings: Any = None, env_args: dict | None = None,
-               copies: int = DEFAULT_COPIES, label: str = "policy", progress: Any = None) -> Any:
+               copies: int = DEFAULT_COPIES, label: str = "policy", progress: Any = None,
+               policy_timeout: float | None = DEFAULT_TIMEOUT) -> Any:
     """Verify a policy in a Gymnasium or PettingZoo environment against a spec.
 
     Args:
-        env: an environment object, a function (or class) making one, or a name
+        env: an environment object (a vector environment's copies are stepped side by side; an AEC
+            environment is converted), a function (or class) making one, or a name
             (``"gymnasium:FrozenLake-v1"``, ``"pettingzoo:mpe2.simple_spread_v4"``; see :mod:`verify.env.environment`).
-        policy: see :mod:`verify.env.policies` (a callable, per-agent callables, an action table).
+        policy: see :mod:`verify.env.policies` (a callable, a batched callable, per-agent callables, a
+            Stable-Baselines3 model or :class:`~verify.env.policies.SB3Policy`, an
+            :class:`~verify.env.policies.OnnxPolicy`, an action table).
         spec: a formula text, a :class:`tlkit.Formula` or an automaton.
-        labelling: a labels table (file, ``[labels]`` mapping or LabelTable) or a labelling function.
+        labelling: a labels table (file, ``[labels]`` mapping or LabelTable) or a labelling function
+            (``(observation, info)``, per agent ``(agent, observation, info)``, and an ``env`` parameter
+            to read the environment; :mod:`verify.env.environment`).
         episodes: episodes to roll out (``settings.episodes`` when ``settings`` is given).
         seed: the seed of the episodes' environment seeds.
         horizon: moves per episode (default: the environment's step limit).
@@ -214,13 +256,15 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
         copies: environment copies stepped in lockstep.
         label: the verdict's name.
         progress: an object with ``advance(n)`` (e.g. :class:`tlkit.progress.Progress`), or None.
+        policy_timeout: seconds one call of the policy may take (None: no limit).
 
     Returns:
         A :class:`verify.Report` (``report.holds``, ``report.aggregate.probability``, ``.ci``,
         ``.exact_probability``, ``.traces.robustness`` per episode).
 
     Raises:
-        EnvError, PolicyError, LabellingError, SpaceError, ImportTargetError: bad input, one line each.
+        EnvError, PolicyError, LabellingError, SpaceError, ImportTargetError: bad input, one line each
+            (the user's code failing, calling ``sys.exit`` or, for the policy, not returning in time included).
         WorkBudgetError: the episodes would take more than ``settings.max_steps`` agent-steps
             (default 10^8, :mod:`verify.budget`), checked before any step.
         AutomatonTooLargeError: with ``exact``, an induced chain over the limits (before any episode).
@@ -233,7 +277,8 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
     formula, fsa = _spec(spec)
     source, horizon = _horizon(_source(env, env_args), horizon)
     first = stepper(source, 0)
-    bound = bind(as_policy(policy), first.observation_spaces, first.action_spaces, int(fsa.n_states))
+    bound = bind(as_policy(policy), first.observation_spaces, first.action_spaces, int(fsa.n_states),
+                 timeout=policy_timeout)
     labels = labelling_of(labelling, fsa, first)
     over = over_propositions(formula, fsa)
     check_step_budget(settings, seeds=1, horizon=horizon, agents=len(first.agents), env=True)

@@ -56,6 +56,11 @@ class ExactSetup:
 
 
 def _label_table(labelling: Labelling, n_obs: int) -> Any:
+    if labelling.reads_env:
+        raise EnvError("--exact asks the labelling once per observation of the model; a labelling that reads the "
+                       "environment (an env parameter) cannot be asked without one: verify it statistically")
+    if isinstance(labelling, FunctionLabelling) and labelling.form != "single":
+        raise EnvError(f"--exact cannot tabulate a labelling of the {labelling.form} form")
     if isinstance(labelling, TableLabelling):
         values = labelling.per_observation("agent")
     elif isinstance(labelling, FunctionLabelling):  # a function of the observation; info is not part of a model
