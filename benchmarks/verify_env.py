@@ -1,15 +1,29 @@
-"""Black-box verification speed: episodes/s of ``verify_env`` against a bare loop over the same environment.
+"""Black-box verification speed: episodes/s of ``verify_env`` against a bare loop over the same environment,
+and a Stable-Baselines3 policy asked in batches against the same model asked once per observation.
 
-    PYTHONPATH=. python benchmarks/verify_env.py
+    PYTHONPATH=. python benchmarks/verify_env.py            # every case
+    PYTHONPATH=. python benchmarks/verify_env.py --sb3      # only the neural policies (needs make setup-sb3)
+    PYTHONPATH=. python benchmarks/verify_env.py --sb3 --episodes 500
 
 Prints one row per case: episodes, environment steps, CPU seconds and episodes/s (CPU time,
 so that other load on the machine does not count) of verify_env, and of a loop that only
 resets and steps the environment with the same policy (what any rollout costs).
+
+The neural cases: a PPO model (Stable-Baselines3, an MLP of 64 x 64, trained for 4,096 steps on
+FrozenLake 8x8, slippery) verified on 32 copies of the environment in lockstep, once as
+``sb3:PPO:model.zip`` (``model.predict`` on the 32 observations of a step at once), once as the
+same model behind a per-observation callable (``model.predict(observation)``, what a user had to
+write before), and once exported to ONNX (``torch.onnx.export``) and run by onnxruntime in
+batches. The three verdicts are checked equal (same seeds, same actions) before the times are
+printed side by side with wall-clock seconds and the speed-up. PyTorch runs on one thread in
+every case.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -56,7 +70,73 @@ def _timed(fn):
     return out, time.process_time() - start
 
 
+def _timed_wall(fn):
+    wall, cpu = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.process_time() - cpu, time.perf_counter() - wall
+
+
+def neural(episodes: int) -> None:
+    """The SB3 PPO model on FrozenLake 8x8: batched, per observation, and as ONNX, side by side."""
+    import numpy as np
+    import torch
+    from stable_baselines3 import PPO
+
+    from verify.env.policies import load_onnx, load_sb3
+
+    torch.set_num_threads(1)
+    args = {"map_name": "8x8", "is_slippery": True}
+    env8 = gymnasium.make("FrozenLake-v1", **args)
+    labels = lake.labels(env8)
+    with tempfile.TemporaryDirectory() as folder:
+        model = PPO("MlpPolicy", env8, seed=0, device="cpu", n_steps=512, verbose=0)
+        model.learn(4096)
+        model.save(Path(folder) / "ppo.zip")
+        onnx_path = Path(folder) / "ppo.onnx"
+
+        class Actions(torch.nn.Module):
+            def __init__(self, policy):
+                super().__init__()
+                self.policy = policy
+
+            def forward(self, observation):
+                return self.policy(observation, deterministic=True)[0]
+
+        torch.onnx.export(Actions(model.policy), torch.zeros(1), onnx_path, input_names=["observation"],
+                          dynamic_axes={"observation": {0: "batch"}}, dynamo=False)
+        batched = load_sb3("PPO", Path(folder) / "ppo.zip")
+        onnx = load_onnx(onnx_path)
+
+    def one_by_one(observation):
+        return int(batched.model.predict(observation, deterministic=True)[0])
+
+    cases = [("SB3 PPO, sb3:PPO:model.zip (batched)", batched), ("SB3 PPO, per-observation callable", one_by_one),
+             ("SB3 PPO as ONNX, onnx:model.onnx (batched)", onnx)]
+    rows, verdicts = [], []
+    for name, policy in cases:
+        report, cpu, wall = _timed_wall(lambda policy=policy: verify_env(
+            "gymnasium:FrozenLake-v1", policy, "F goal & G !hole", labels, episodes=episodes, horizon=200,
+            env_args=args))
+        rows.append((name, episodes, report.settings["env_steps"], cpu, wall))
+        verdicts.append((report.aggregate.satisfied, report.settings["env_steps"],
+                         np.asarray(report.aggregate.traces.robustness).tobytes()))
+    assert verdicts[0] == verdicts[1] == verdicts[2], "the three ways of asking the same model disagree"
+    print(f"FrozenLake 8x8 (slippery), {episodes} episodes, horizon 200, 32 copies; satisfied "
+          f"{verdicts[0][0]} of {episodes} in every case")
+    print(f"{'case':44s} {'episodes':>8s} {'steps':>7s} {'CPU s':>7s} {'wall s':>7s} {'steps/s':>8s} {'speed-up':>8s}")
+    base = rows[1][4]
+    for name, n, steps, cpu, wall in rows:
+        print(f"{name:44s} {n:8d} {steps:7d} {cpu:7.2f} {wall:7.2f} {steps / wall:8.0f} {base / wall:7.1f}x")
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sb3", action="store_true", help="only the neural policies")
+    parser.add_argument("--episodes", type=int, default=2000, help="episodes of the neural cases (default 2000)")
+    options = parser.parse_args()
+    if options.sb3:
+        neural(options.episodes)
+        return
     rows = []
     env8 = gymnasium.make("FrozenLake-v1", map_name="8x8", is_slippery=True)
     table, labels = lake.greedy_policy(env8), lake.labels(env8)
@@ -80,6 +160,8 @@ def main() -> None:
     print(f"{'case':44s} {'episodes':>8s} {'steps':>7s} {'CPU s':>7s} {'episodes/s':>10s} {'steps/s':>8s}")
     for name, episodes, steps, cpu in rows:
         print(f"{name:44s} {episodes:8d} {steps:7d} {cpu:7.2f} {episodes / cpu:10.0f} {steps / cpu:8.0f}")
+    print()
+    neural(options.episodes)
 
 
 if __name__ == "__main__":

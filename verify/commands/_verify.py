@@ -43,8 +43,9 @@ def _check_usage(args: argparse.Namespace) -> None:
         from verify.commands._verify_env import check_usage
 
         return check_usage(args)
-    if getattr(args, "policy", None) or getattr(args, "labels", None) or getattr(args, "env_arg", None):
-        raise TlkitError("--policy, --labels and --env-arg go with --env ENV")
+    if getattr(args, "policy", None) or getattr(args, "labels", None) or getattr(args, "env_arg", None) \
+            or getattr(args, "policy_timeout", None) is not None:
+        raise TlkitError("--policy, --policy-timeout, --labels and --env-arg go with --env ENV")
     if args.traces and args.target:
         raise TlkitError("give either a run directory / policy or --traces FILE, not both")
     if not args.traces and not args.target:

@@ -39,12 +39,14 @@ def execute(args: argparse.Namespace, settings) -> tuple[Any, list, list]:
     from tlkit.progress import Progress
     from verify.env.blackbox import verify_env
     from verify.env.environment import parse_env_arg
-    from verify.env.policies import load_policy
+    from verify.env.policies import DEFAULT_TIMEOUT, load_policy
 
     env_args = dict(parse_env_arg(text) for text in args.env_arg or ())
     policy = load_policy(args.policy)
     labelling = labelling_from(args.labels)
+    timeout = DEFAULT_TIMEOUT if args.policy_timeout is None else args.policy_timeout
     with Progress(settings.episodes, "verify") as bar:
         report = verify_env(args.env, policy, args.spec, labelling, seed=args.seed, horizon=args.horizon,
-                            settings=settings, env_args=env_args, label="policy", progress=bar)
+                            settings=settings, env_args=env_args, label="policy", progress=bar,
+                            policy_timeout=timeout)
     return report, [], []

@@ -45,13 +45,19 @@ Examples:
       --labels spread:labelling --spec 'F(d0 < 0.1) & F(d1 < 0.1) & G(dmin > 0.05)' --horizon 25
 
 Your environment (--env): a policy is a Python function observation -> action (called with
-(observation, q) when it takes two arguments, q the automaton state), a mapping agent ->
-function for PettingZoo, or a .npy action table indexed by a discrete observation (and q).
-A labels file gives propositions on discrete observations; a labelling function
-(observation, info) -> {signal: value} (for PettingZoo (observations, infos), dicts keyed by
-agent) gives signals for any observation. MODULE:ATTR is imported from the current directory
-or the installed packages. --exact needs an explicit model (env.unwrapped.P: FrozenLake,
-CliffWalking, Taxi) and is refused elsewhere. --horizon defaults to the env's step limit.
+(observation, q) when it takes two arguments, q the automaton state; on all copies' observations
+at once when it has batched = True), a mapping agent -> function for PettingZoo, a .npy action
+table indexed by a discrete observation (and q), a Stable-Baselines3 model (sb3:PPO:model.zip)
+or an ONNX file (onnx:policy.onnx). A policy trained on tlkit's SpecEnv gets the automaton part
+of its observation as the wrapper gave it. A labels file gives propositions on discrete
+observations; a labelling function (observation, info) -> {signal: value} (for PettingZoo
+(observations, infos), dicts keyed by agent, or per agent (agent, observation, info)) gives
+signals for any observation, and is given the environment when it has a parameter env.
+MODULE:ATTR is imported from the current directory or the installed packages. An AEC env is
+converted to a parallel one; a vector env's copies are stepped side by side. --exact needs an
+explicit model (env.unwrapped.P: FrozenLake, CliffWalking, Taxi) and is refused elsewhere.
+--horizon defaults to the env's step limit (TimeLimit, max_cycles, max_steps). A policy call
+that takes longer than --policy-timeout (60 s) is an error, as is one that calls sys.exit.
 """
 
 from __future__ import annotations
@@ -59,7 +65,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tlkit.commands.arguments import half_width, non_negative_int, positive_int, probability
+from tlkit.commands.arguments import half_width, non_negative_int, positive_int, probability, seconds
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -92,10 +98,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "pettingzoo:MODULE[:FUNCTION] or MODULE:ATTRIBUTE")
     parser.add_argument("--env-arg", action="append", metavar="KEY=VALUE",
                         help="an argument for making --env (TOML value: true, 8, \"8x8\"); repeatable")
-    parser.add_argument("--policy", metavar="MODULE:ATTR|TABLE.npy", help="the policy for --env: a function "
-                        "observation -> action (or per agent), or a .npy table of actions (n_obs,) or (n_obs, n_q)")
+    parser.add_argument("--policy", metavar="MODULE:ATTR|TABLE.npy|sb3:ALGO:FILE.zip|onnx:FILE.onnx",
+                        help="the policy for --env: a function observation -> action (or per agent; batched when "
+                        "marked so), a .npy table of actions (n_obs,) or (n_obs, n_q), a Stable-Baselines3 model "
+                        "(sb3:PPO:model.zip) or an ONNX file (onnx:policy.onnx)")
+    parser.add_argument("--policy-timeout", type=seconds, metavar="SECONDS", help="for --env: the longest one call "
+                        "of the policy may take (default 60)")
     parser.add_argument("--labels", metavar="FILE.toml|MODULE:ATTR", help="for --env: a labels file "
-                        "([labels] proposition -> observations) or a labelling function (observation, info) -> {signal: value}")
+                        "([labels] proposition -> observations) or a labelling function (observation, info) -> "
+                        "{signal: value}; per agent (agent, observation, info); with a parameter env, given the env")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -106,91 +106,113 @@ class EnvRunner:
 
     def __call__(self, count: int, rng: np.random.Generator) -> Rollouts:
         """``count`` episodes (see the module docstring)."""
-        seeds = rng.integers(0, 2**31 - 1, size=int(count))
-        parts = []
-        for start in range(0, count, len(self._copies(count))):
-            envs = self._copies(count)
-            chunk = seeds[start:start + len(envs)]
-            parts.append(self._run(envs[:chunk.size], chunk))
-        cells, automaton, valuations, rho, lengths, actions = (
-            None if parts[0][k] is None else np.concatenate([p[k] for p in parts]) for k in range(6))
-        # only the cells can be None (no positions for observations that are not discrete)
-        assert automaton is not None and valuations is not None and rho is not None and lengths is not None
-        return Rollouts(cells, automaton, valuations, rho, lengths, seeds=seeds.astype(np.int64), actions=actions)
+        seeds = rng.integers(0, 2**31 - 1, size=int(count)).astype(np.int64)
+        return self._run(self._copies(count), seeds)
 
-    def _run(self, envs: list[Stepper], seeds: np.ndarray):
-        horizon, batch, n_props = int(self.horizon), len(envs), len(self.fsa.proposition_names)
-        rho = np.empty((horizon + 1, batch, n_props))
-        q = np.empty((horizon + 1, batch), dtype=np.int64)
-        valuations = np.empty((horizon + 1, batch), dtype=np.int64)
-        cells = np.zeros((horizon + 1, batch, len(self.agents)), dtype=np.int64) if self.discrete else None
-        actions = np.full((horizon, batch, len(self.agents)), -1, dtype=np.int64) if self.discrete_actions else \
-            np.full((horizon, batch, len(self.agents)), None, dtype=object)
-        started = [env.reset(seed) for env, seed in zip(envs, seeds, strict=True)]
-        observations, infos = [s[0] for s in started], [s[1] for s in started]
-        rho[0] = self.labelling.robustness(observations, infos, [env.env for env in envs])
-        valuations[0] = self._valuation(rho[0])
-        q[0] = self.table[self.initial, valuations[0]]
-        if cells is not None:
-            cells[0] = self._cells(observations)
-        lengths = np.full(batch, horizon + 1, dtype=np.int64)
-        live = ~self.sink[q[0]]
-        lengths[~live] = 1
-        moving = np.ones(batch, dtype=bool)  # the environment has not terminated
-        t = 0
-        while t < horizon and live.any():
-            rho[t + 1], valuations[t + 1], q[t + 1] = rho[t], valuations[t], q[t]
+    def _run(self, envs: list[Stepper], seeds: np.ndarray) -> Rollouts:
+        """Episode ``e`` is reset with ``seeds[e]``; a copy whose episode ends starts the next one at once,
+        so every step asks the policy for all the copies' agents together."""
+        n, horizon, width = int(seeds.size), int(self.horizon), len(self.agents)
+        rho = np.empty((n, horizon + 1, len(self.fsa.proposition_names)))
+        q = np.empty((n, horizon + 1), dtype=np.int64)
+        valuations = np.empty((n, horizon + 1), dtype=np.int64)
+        cells = np.zeros((n, horizon + 1, width), dtype=np.int64) if self.discrete else None
+        actions = np.full((n, horizon, width), -1, dtype=np.int64) if self.discrete_actions else \
+            np.full((n, horizon, width), None, dtype=object)
+        lengths = np.full(n, horizon + 1, dtype=np.int64)
+        episode = [-1] * len(envs)  # the episode each copy runs, -1 when free
+        clock = [0] * len(envs)  # its position
+        observations: list[Any] = [None] * len(envs)
+        infos: list[Any] = [None] * len(envs)
+        arrays = (rho, q, valuations) + ((cells,) if cells is not None else ())
+
+        def finish(e: int, t: int) -> None:
+            lengths[e] = t + 1
+            for array in arrays:
+                array[e, t + 1:] = array[e, t]  # nobody moves after position t: the trace holds it
+
+        def hold(e: int, t: int) -> None:
+            """The environment terminated at position t: its last state is absorbing, the automaton reads it on."""
+            for array in arrays:
+                array[e, t + 1:] = array[e, t]
+            for u in range(t + 1, horizon + 1):
+                q[e, u] = self.table[q[e, u - 1], valuations[e, t]]
+                if self.sink[q[e, u]]:
+                    lengths[e] = u + 1
+                    q[e, u + 1:] = q[e, u]
+                    return
+                if q[e, u] == q[e, u - 1]:  # the same letter again: the automaton stays for good
+                    q[e, u + 1:] = q[e, u]
+                    break
+            lengths[e] = horizon + 1
+
+        def label(copies: list[int], t: list[int]) -> None:
+            es = [episode[c] for c in copies]
+            rows = self.labelling.robustness([observations[c] for c in copies], [infos[c] for c in copies],
+                                             [envs[c].env for c in copies])
+            rho[es, t] = rows
+            valuations[es, t] = self._valuation(rows)
             if cells is not None:
-                cells[t + 1] = cells[t]
-            stepping = np.flatnonzero(live & moving)
-            cut = []
-            asked = [(int(k), a) for k in stepping for a in envs[k].live]  # every live agent of every copy: one batch
-            chosen = self.policy.act_many([a for _, a in asked], [observations[k][a] for k, a in asked],
-                                          q[t, [k for k, _ in asked]])
-            joints: dict[int, dict[str, Any]] = {int(k): {} for k in stepping}
-            for (copy, agent), action in zip(asked, chosen, strict=True):
-                joints[copy][agent] = action
-                actions[t, copy, self._column[agent]] = action
-            for k in stepping:
-                env = envs[k]
-                observations[k], infos[k], terminated, truncated = env.step(joints[int(k)])
+                cells[es, t] = self._cells([observations[c] for c in copies])
+
+        started = 0
+        while True:
+            free = [c for c in range(len(envs)) if episode[c] < 0]
+            while free and started < n:
+                fresh = free[:n - started]
+                for c in fresh:
+                    episode[c], clock[c] = started, 0
+                    observations[c], infos[c] = envs[c].reset(int(seeds[started]))
+                    started += 1
+                label(fresh, [0] * len(fresh))
+                es = [episode[c] for c in fresh]
+                q[es, 0] = self.table[self.initial, valuations[es, 0]]
+                free = []
+                for c in fresh:
+                    if self.sink[q[episode[c], 0]]:
+                        finish(episode[c], 0)
+                        episode[c] = -1
+                        free.append(c)
+            active = [c for c in range(len(envs)) if episode[c] >= 0]
+            if not active:
+                break
+            asked = [(c, a) for c in active for a in envs[c].live]  # every live agent of every copy: one batch
+            chosen = self.policy.act_many([a for _, a in asked], [observations[c][a] for c, a in asked],
+                                          np.array([q[episode[c], clock[c]] for c, _ in asked], dtype=np.int64))
+            joints: dict[int, dict[str, Any]] = {c: {} for c in active}
+            for (c, agent), action in zip(asked, chosen, strict=True):
+                joints[c][agent] = action
+                actions[episode[c], clock[c], self._column[agent]] = action
+            ends = {}
+            for c in active:
+                observations[c], infos[c], terminated, truncated = envs[c].step(joints[c])
                 self.steps += 1
-                if terminated:
-                    moving[k] = False
-                    self.terminated += t + 1 < horizon
-                elif truncated:
-                    cut.append(k)
-            if stepping.size:
-                rho[t + 1, stepping] = self.labelling.robustness([observations[k] for k in stepping],
-                                                                 [infos[k] for k in stepping],
-                                                                 [envs[k].env for k in stepping])
-                valuations[t + 1, stepping] = self._valuation(rho[t + 1, stepping])
-                if cells is not None:
-                    cells[t + 1, stepping] = self._cells([observations[k] for k in stepping])
-            idx = np.flatnonzero(live)
-            q[t + 1, idx] = self.table[q[t, idx], valuations[t + 1, idx]]
-            t += 1
-            ended = live & self.sink[q[t]]
-            if cut:
-                ended[cut] = True
-                self.truncated += sum(1 for k in cut if t < horizon and not self.sink[q[t, k]])
-            lengths[ended] = t + 1
-            live &= ~ended
-        for array in (rho, q, valuations) + ((cells,) if cells is not None else ()):
-            array[t + 1:] = array[t]  # nobody moved after step t: every episode holds its last position
-        return (_batch_major(cells), _batch_major(q), _batch_major(valuations), _batch_major(rho), lengths,
-                _batch_major(actions))
+                ends[c] = "terminated" if terminated else "truncated" if truncated else None
+            label(active, [clock[c] + 1 for c in active])
+            for c in active:
+                e, t = episode[c], clock[c] + 1
+                q[e, t] = self.table[q[e, t - 1], valuations[e, t]]
+                clock[c] = t
+                if self.sink[q[e, t]]:
+                    finish(e, t)
+                elif ends[c] == "truncated":
+                    self.truncated += t < horizon
+                    finish(e, t)
+                elif ends[c] == "terminated":
+                    self.terminated += t < horizon
+                    hold(e, t)
+                elif t == horizon:
+                    finish(e, t)
+                else:
+                    continue
+                episode[c] = -1
+        return Rollouts(cells, q, valuations, rho, lengths, seeds=seeds, actions=actions)
 
     def _cells(self, observations: list[dict]) -> np.ndarray:
         """Discrete observations ``(B, n_agents)``; -1 for an agent the environment no longer shows."""
         return np.array([[int(obs[a]) if a in obs else -1 for a in self.agents] for obs in observations],
                         dtype=np.int64)
 
-
-
-def _batch_major(array: np.ndarray | None) -> np.ndarray | None:
-    """Time-major while stepping (one slab per step), batch-major in :class:`Rollouts`."""
-    return None if array is None else np.ascontiguousarray(np.swapaxes(array, 0, 1))
 
 
 def _source(env: Any, env_args: dict | None) -> EnvSource:
@@ -224,7 +246,10 @@ def _horizon(source: EnvSource, horizon: int | None) -> tuple[EnvSource, int]:
         raise EnvError(f"the horizon must be a positive integer, found {horizon!r}")
     if limit is not None and argument is not None and limit < horizon:
         # the environment's own limit would truncate first: make it with one as long as the horizon
-        longer = with_args(source, **{argument: int(horizon)})
+        try:
+            longer = with_args(source, **{argument: int(horizon)})
+        except EnvError:  # it takes no such argument: its episodes are cut at its limit (counted as truncated)
+            longer = None
         if longer is not None:
             return longer, int(horizon)
     return source, int(horizon)

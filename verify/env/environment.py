@@ -142,8 +142,10 @@ def _parallel(env: Any, name: str) -> Any:
     try:
         return aec_to_parallel(env)
     except Exception as error:
-        raise EnvError(f"{name} is a PettingZoo AEC environment that PettingZoo's aec_to_parallel cannot convert "
-                       f"({describe_error(error)}); give its parallel_env") from None
+        why = "its metadata does not set is_parallelizable (a game where agents take turns)" \
+            if "is_parallelizable" in str(error) else describe_error(error)
+        raise EnvError(f"{name} is a PettingZoo AEC environment that PettingZoo's aec_to_parallel cannot convert: "
+                       f"{why}; verify --env steps every agent at once, so give a ParallelEnv") from None
 
 
 def _vector_copies(env: Any, name: str) -> list[Any] | None:
