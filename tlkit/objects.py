@@ -78,7 +78,7 @@ def _import(name: str, text: str) -> ModuleType:
             raise ImportTargetError(f"{text}: no module named {missing!r} in the current directory ({here}) "
                                     "or the installed packages") from None
         raise ImportTargetError(f"{text}: importing {name!r} failed: {describe_error(error)}") from None
-    except Exception as error:  # the user's module raised while it ran: say where, in one line
+    except (Exception, SystemExit) as error:  # the user's module raised (or exited) while it ran: say where, in one line
         raise ImportTargetError(f"{text}: importing {name!r} failed: {describe_error(error)}") from None
     finally:
         if added and here in sys.path:
@@ -95,7 +95,7 @@ def _from_file(path_text: str, text: str) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
-    except Exception as error:
+    except (Exception, SystemExit) as error:
         raise ImportTargetError(f"{text}: importing {path_text!r} failed: {describe_error(error)}") from None
     return module
 
