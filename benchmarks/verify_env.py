@@ -9,11 +9,12 @@ Prints one row per case: episodes, environment steps, CPU seconds and episodes/s
 so that other load on the machine does not count) of verify_env, and of a loop that only
 resets and steps the environment with the same policy (what any rollout costs).
 
-The neural cases: a PPO model (Stable-Baselines3, an MLP of 64 x 64, trained for 4,096 steps on
-FrozenLake 8x8, slippery) verified on 32 copies of the environment in lockstep, once as
+The neural cases: a PPO model (Stable-Baselines3, an MLP of 64 x 64, ``examples/lake_sb3.py``:
+trained briefly on FrozenLake 8x8, slippery, then fitted to the greedy table of examples/lake.py,
+so that its episodes are as long as a good policy's) verified on 32 copies of the environment in lockstep, once as
 ``sb3:PPO:model.zip`` (``model.predict`` on the 32 observations of a step at once), once as the
 same model behind a per-observation callable (``model.predict(observation)``, what a user had to
-write before), and once exported to ONNX (``torch.onnx.export``) and run by onnxruntime in
+write before), and once exported to ONNX (``torch.onnx.export``, as ``examples/lake_sb3.py`` does) and run by onnxruntime in
 batches. The three verdicts are checked equal (same seeds, same actions) before the times are
 printed side by side with wall-clock seconds and the speed-up. PyTorch runs on one thread in
 every case.
@@ -78,32 +79,18 @@ def _timed_wall(fn):
 
 def neural(episodes: int) -> None:
     """The SB3 PPO model on FrozenLake 8x8: batched, per observation, and as ONNX, side by side."""
+    import lake_sb3
     import numpy as np
-    import torch
-    from stable_baselines3 import PPO
 
     from verify.env.policies import load_onnx, load_sb3
 
-    torch.set_num_threads(1)
     args = {"map_name": "8x8", "is_slippery": True}
-    env8 = gymnasium.make("FrozenLake-v1", **args)
-    labels = lake.labels(env8)
+    labels = lake.labels(gymnasium.make("FrozenLake-v1", **args))
     with tempfile.TemporaryDirectory() as folder:
-        model = PPO("MlpPolicy", env8, seed=0, device="cpu", n_steps=512, verbose=0)
-        model.learn(4096)
+        model = lake_sb3.train("8x8")  # also puts PyTorch on one thread
         model.save(Path(folder) / "ppo.zip")
         onnx_path = Path(folder) / "ppo.onnx"
-
-        class Actions(torch.nn.Module):
-            def __init__(self, policy):
-                super().__init__()
-                self.policy = policy
-
-            def forward(self, observation):
-                return self.policy(observation, deterministic=True)[0]
-
-        torch.onnx.export(Actions(model.policy), torch.zeros(1), onnx_path, input_names=["observation"],
-                          dynamic_axes={"observation": {0: "batch"}}, dynamo=False)
+        lake_sb3.export_onnx(model, onnx_path)
         batched = load_sb3("PPO", Path(folder) / "ppo.zip")
         onnx = load_onnx(onnx_path)
 

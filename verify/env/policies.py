@@ -370,7 +370,11 @@ def load_policy(text: str) -> Any:
         algorithm, sep, path = rest.partition(":")
         if not sep or not algorithm or not path:
             raise PolicyError(f"--policy sb3: takes sb3:ALGO:PATH.zip (e.g. sb3:PPO:model.zip), found {text!r}")
-        return load_sb3(algorithm, path)
+        policy = load_sb3(algorithm, path)
+        import torch
+
+        torch.set_num_threads(1)  # a step's batch is small: more threads only contend (the command's own process)
+        return policy
     if sep and prefix == "onnx":
         if not rest:
             raise PolicyError(f"--policy onnx: takes onnx:PATH.onnx, found {text!r}")
