@@ -1,12 +1,11 @@
 """``tlkit verify --env``: the user's environment and policy from the command line, and every bad input."""
 
 import json
-import textwrap
-from itertools import count
 
 import numpy as np
 import pytest
 
+from tests.env_cli import refused, user_module
 from tlkit.cli import main
 from tlkit.errors import EnvError, ImportTargetError
 from tlkit.objects import load_object
@@ -14,35 +13,11 @@ from verify.env.environment import parse_env_arg
 
 LAKE = "gymnasium:FrozenLake-v1"
 SPEC = "F goal & G !hole"
-_names = count()
 
 
-@pytest.fixture
-def here(tmp_path, monkeypatch):
-    """A fresh current directory holding a labels file and an action table."""
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "lake.toml").write_text("[labels]\ngoal = [15]\nhole = [5, 7, 11, 12]\n")
-    np.save(tmp_path / "lake.npy", np.array([1, 2, 1, 0, 1, 0, 1, 0, 2, 1, 1, 0, 0, 2, 2, 0]))
-    return tmp_path
 
 
-def _module(folder, source: str) -> str:
-    """A uniquely named module in ``folder`` (imports are cached by name)."""
-    name = f"user_mod_{next(_names)}"
-    (folder / f"{name}.py").write_text(textwrap.dedent(source))
-    return name
-
-
-def _refused(capsys, argv, *needles):
-    code = main(argv)
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert code == 2, captured.err
-    assert len(lines) == 1 and lines[0].startswith("tlkit verify: error: "), captured.err
-    assert "Traceback" not in captured.err and captured.out == ""
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
+_module, _refused = user_module, refused
 
 
 def test_frozen_lake_from_the_command_line(here, capsys):

@@ -2,13 +2,12 @@
 environment or each agent, and user code that fails, exits or hangs (exit 2, never 1, nothing written)."""
 
 import json
-import textwrap
-from itertools import count
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.env_cli import refused, user_module
 from tlkit.cli import main
 from tlkit.errors import EnvError, LabellingError
 from verify.env.blackbox import verify_env
@@ -19,7 +18,6 @@ SPEC = "F goal & G !hole"
 SPREAD = "pettingzoo:mpe2.simple_spread_v4"
 SPREAD_SPEC = "F(d0 < 0.1) & F(d1 < 0.1) & G(dmin > 0.05)"
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-_names = count()
 
 
 def _example(name):
@@ -32,30 +30,9 @@ def _example(name):
     return module
 
 
-@pytest.fixture
-def here(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "lake.toml").write_text("[labels]\ngoal = [15]\nhole = [5, 7, 11, 12]\n")
-    np.save(tmp_path / "lake.npy", np.array([1, 2, 1, 0, 1, 0, 1, 0, 2, 1, 1, 0, 0, 2, 2, 0]))
-    return tmp_path
 
 
-def _module(folder, source):
-    name = f"kinds_mod_{next(_names)}"
-    (folder / f"{name}.py").write_text(textwrap.dedent(source))
-    return name
-
-
-def _refused(capsys, argv, *needles):
-    code = main(argv)
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert code == 2, captured.err
-    assert len(lines) == 1 and lines[0].startswith("tlkit verify: error: "), captured.err
-    assert "Traceback" not in captured.err and captured.out == ""
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
+_module, _refused = user_module, refused
 
 
 def _nothing_written(folder):

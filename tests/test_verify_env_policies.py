@@ -2,8 +2,6 @@
 spec wrapper, and vector environments as the source of copies. The models are made here, once per session."""
 
 import json
-import textwrap
-from itertools import count
 
 import gymnasium
 import numpy as np
@@ -15,6 +13,7 @@ from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from learners import SpecEnv
+from tests.env_cli import refused, user_module
 from tlkit.cli import main
 from tlkit.errors import PolicyError
 from verify.env.blackbox import EnvRunner, verify_env
@@ -26,7 +25,6 @@ SPEC = "F goal & G !hole"
 ENV = "gymnasium:FrozenLake-v1"
 SLIPPERY = {"is_slippery": True}
 TABLE = np.array([1, 2, 1, 0, 1, 0, 1, 0, 2, 1, 1, 0, 0, 2, 2, 0])
-_names = count()
 
 
 def lake_labelling(observation, info):
@@ -100,22 +98,7 @@ def here(tmp_path, monkeypatch):
     return tmp_path
 
 
-def _module(folder, source):
-    name = f"policy_mod_{next(_names)}"
-    (folder / f"{name}.py").write_text(textwrap.dedent(source))
-    return name
-
-
-def _refused(capsys, argv, *needles):
-    code = main(argv)
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert code == 2, captured.err
-    assert len(lines) == 1 and lines[0].startswith("tlkit verify: error: "), captured.err
-    assert "Traceback" not in captured.err and captured.out == ""
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
+_module, _refused = user_module, refused
 
 
 # -- Stable-Baselines3 --------------------------------------------------------------------------------------------
