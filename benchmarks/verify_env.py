@@ -16,7 +16,8 @@ so that its episodes are as long as a good policy's) verified on 32 copies of th
 same model behind a per-observation callable (``model.predict(observation)``, what a user had to
 write before), and once exported to ONNX (``torch.onnx.export``, as ``examples/lake_sb3.py`` does) and run by onnxruntime in
 batches. The three verdicts are checked equal (same seeds, same actions) before the times are
-printed side by side with wall-clock seconds and the speed-up. PyTorch runs on one thread in
+printed side by side, CPU and wall-clock seconds and the speed-up over the per-observation
+callable in each (on a loaded machine the wall clock mostly measures the other load). PyTorch runs on one thread in
 every case.
 """
 
@@ -110,10 +111,11 @@ def neural(episodes: int) -> None:
     assert verdicts[0] == verdicts[1] == verdicts[2], "the three ways of asking the same model disagree"
     print(f"FrozenLake 8x8 (slippery), {episodes} episodes, horizon 200, 32 copies; satisfied "
           f"{verdicts[0][0]} of {episodes} in every case")
-    print(f"{'case':44s} {'episodes':>8s} {'steps':>7s} {'CPU s':>7s} {'wall s':>7s} {'steps/s':>8s} {'speed-up':>8s}")
-    base = rows[1][4]
+    print(f"{'case':44s} {'episodes':>8s} {'steps':>7s} {'CPU s':>7s} {'wall s':>7s} {'CPU speed-up':>12s} "
+          f"{'wall speed-up':>13s}")
+    base_cpu, base_wall = rows[1][3], rows[1][4]
     for name, n, steps, cpu, wall in rows:
-        print(f"{name:44s} {n:8d} {steps:7d} {cpu:7.2f} {wall:7.2f} {steps / wall:8.0f} {base / wall:7.1f}x")
+        print(f"{name:44s} {n:8d} {steps:7d} {cpu:7.2f} {wall:7.2f} {base_cpu / cpu:11.1f}x {base_wall / wall:12.1f}x")
 
 
 def main() -> None:
