@@ -28,6 +28,8 @@ from pathlib import Path
 
 import pytest
 
+from tlkit.progress import LINE as PROGRESS_LINE
+
 ROOT = Path(__file__).resolve().parent.parent
 #: The front page and the manual: every file whose transcripts are run.
 DOCUMENTS = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
@@ -192,5 +194,6 @@ def test_console_transcript(tmp_path, steps):
         is_error = any(line.startswith(f"tlkit {step.argv[1]}: error:") for line in step.output)
         expected_code = step.exit_code if step.exit_code is not None else (2 if is_error else 0)
         assert done.returncode == expected_code, f"{shown}\n{done.stderr}"
-        actual = done.stdout.splitlines() + done.stderr.splitlines()
+        # a progress line (stderr is not a terminal here) comes or not with the machine's speed
+        actual = done.stdout.splitlines() + [line for line in done.stderr.splitlines() if not PROGRESS_LINE.match(line)]
         assert matches(actual, step.output), f"{shown}\n" + "\n".join(actual)

@@ -52,7 +52,8 @@ def test_frozen_lake_from_the_command_line(here, capsys):
     assert code == (0 if out["holds"] else 1) == 1
     assert out["episodes"] == 400 and out["source"] == LAKE and out["settings"]["env_args"] == {"is_slippery": True}
     assert out["ci"][0] <= out["exact_probability"] <= out["ci"][1]
-    assert {p.name for p in (here / "out").iterdir()} == {"report.md", "report.json", "failures.json", "traces.csv"}
+    assert {p.name for p in (here / "out").iterdir()} == {"report.md", "report.json", "failures.json", "traces.csv",
+                                                    "worst.png"}  # the worst trace's robustness step by step
     rows = (here / "out" / "traces.csv").read_text().splitlines()
     assert rows[0] == "policy,trace,accepted,robustness,length,first_accept" and len(rows) == 401
     assert "robustness per trace" in (here / "out" / "report.md").read_text()

@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("learners.commands.train", "train centralized or semi-decentralized Q-learning"),
     "sweep": ("learners.commands.sweep", "a study over scenarios, learners, settings and seeds"),
     "verify": ("verify.commands.verify", "check a policy or traces against a specification"),
+    "replay": ("verify.commands.replay", "re-run a recorded episode of a report and draw its frames"),
     "demo": ("tlkit.commands.demo", "the paper's experiment end to end, with a report"),
 }
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from tlkit.formula import Formula
 from tlkit.semantics import DEFAULT_RHO_MAX, robustness
+from verify.model import sink_states
 
 __all__ = ["TraceChecks", "check", "run_automaton", "spec_robustness"]
 
@@ -30,8 +31,10 @@ class TraceChecks:
 
     Attributes:
         accepted: ``(N,)`` bool, the automaton's verdict.
-        first_accept: ``(N,)`` int64, the first position whose automaton state is
-            accepting, ``-1`` if none.
+        first_accept: ``(N,)`` int64, the first position whose automaton state is an
+            accepting sink (from there the trace is accepted whatever follows), ``-1`` if none:
+            always on rejected traces, and on every trace of a spec whose accepting states can be
+            left (``G p``: its accepting state at position 0 settles nothing).
         robustness: ``(N,)`` float64, the spec's robustness on the whole trace.
         lengths: ``(N,)`` int64 positions per trace.
         final_state: ``(N,)`` int64 automaton state after the last position.
@@ -98,7 +101,8 @@ def check(
     is_accepting[list(accepting)] = True
     positions = np.arange(states.shape[1])
     inside = positions[None, :] < lengths[:, None]
-    hits = is_accepting[states] & inside
+    settled = is_accepting & sink_states(table)  # accepting sinks
+    hits = settled[states] & inside
     first = np.where(hits.any(axis=1), hits.argmax(axis=1), -1)
     final = states[np.arange(states.shape[0]), lengths - 1]
     return TraceChecks(is_accepting[final], first.astype(np.int64), np.asarray(rho, dtype=np.float64), lengths, final)

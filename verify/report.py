@@ -2,8 +2,8 @@
 
 ``write_report(report, folder)`` writes ``report.md``, ``report.json``, ``failures.json``
 (every recorded failing trace, step by step), ``traces.csv`` (every trace's verdict, robustness
-and length) and, when matplotlib is there and the model is a grid, ``worst.png`` (the worst
-trace on the grid), as one folder that appears whole (built aside, then moved into place).
+and length) and ``worst.png`` (the worst trace: on the grid when the model is one, its robustness
+step by step in a user's environment; a trace file's report has none), as one folder that appears whole (built aside, then moved into place).
 The JSON files are strict JSON: a non-finite robustness is ``null``.
 """
 
@@ -14,12 +14,17 @@ from pathlib import Path
 import numpy as np
 
 from tlkit.files import atomic_write, staged_directory
-from verify.figure import save_trace_figure
-from verify.results import Report, TraceRecord, Verdict, dumps
+from verify.figure import save_robustness_figure, save_trace_figure
+from verify.results import Report, TraceRecord, Verdict, ViolationRecord, dumps
 
 __all__ = ["format_table", "format_markdown", "write_report", "traces_csv"]
 
 _COLUMNS = ("", "episodes", "satisfied", "probability", "CI", "mean rho", "min rho", "disagree", "exact", "optimal")
+
+
+def _columns(report: Report, unit: str = "") -> tuple[str, ...]:
+    """The table's header: the optimum is the best any policy achieves within the horizon, and says so."""
+    return _COLUMNS[:-1] + (f"optimal within {report.aggregate.horizon}{unit}",)
 
 
 def _fmt(value: float | None, digits: int = 4) -> str:
@@ -68,13 +73,16 @@ def _spread(report: Report) -> list[str]:
 
 
 def traces_csv(report: Report) -> str:
-    """One row per trace: ``policy,trace,accepted,robustness,length,first_accept``."""
+    """One row per trace: ``policy,trace,accepted,robustness,length,first_accept``.
+
+    ``first_accept`` is empty where it means nothing (:attr:`verify.results.TraceRecord.first_accept`).
+    """
     rows = ["policy,trace,accepted,robustness,length,first_accept"]
     for v in report.verdicts:
         if v.traces is None:
             continue
         t = v.traces
-        rows += [f"{v.label},{i},{int(a)},{r!r},{n},{f}" for i, (a, r, n, f) in
+        rows += [f"{v.label},{i},{int(a)},{r!r},{n},{f if f >= 0 else ''}" for i, (a, r, n, f) in
                  enumerate(zip(t.accepted.tolist(), t.robustness.tolist(), t.lengths.tolist(), t.first_accept.tolist(),
                                strict=True))]
     return "\n".join(rows) + "\n"
@@ -82,7 +90,7 @@ def traces_csv(report: Report) -> str:
 
 def format_table(report: Report) -> str:
     """A fixed-width table with one row per seed (and the aggregate), then the decision."""
-    rows = [_COLUMNS] + _rows(report)
+    rows = [_columns(report)] + _rows(report)
     widths = [max(len(r[i]) for r in rows) for i in range(len(_COLUMNS))]
     lines = [f"spec: {report.spec}    source: {report.source}    horizon: {report.aggregate.horizon}",
              f"confidence: {report.aggregate.ci.confidence:g}"]
@@ -122,6 +130,35 @@ def _cause(report: Report) -> str:
             "its formula's (a file edited by hand), or the valuation or the robustness is wrong")
 
 
+def _violation_table(record: ViolationRecord, width: int | None) -> list[str]:
+    lines = ["| step | position | state | probability of the move |", "|---|---|---|---|"]
+    for t, state in enumerate(record.states):
+        cells = record.positions[t]
+        where = _where(cells, width) if (cells >= 0).all() else "-"
+        lines.append(f"| {t} | {where} | {state} | {record.step_probabilities[t]:.6g} |")
+    return lines
+
+
+def _violation_lines(report: Report, width: int | None) -> list[str]:
+    """The most probable violating path of the induced chain, per verdict with an exact analysis."""
+    lines: list[str] = []
+    for v in report.verdicts:
+        if v.exact_probability is None:
+            continue
+        name = f" ({v.label})" if len(report.verdicts) > 1 else ""
+        if v.violation is None:
+            lines += ["", f"## Most probable violating path{name}", "",
+                      f"None: every path of the induced chain satisfies the spec within {v.horizon} steps."]
+            continue
+        record = v.violation
+        lines += ["", f"## Most probable violating path{name}", "",
+                  f"Probability {record.probability:.6g} (log {record.log_probability:.6g}), {len(record.states)} "
+                  f"positions, of the induced chain's paths of {v.horizon} moves that violate the spec (together "
+                  f"{1 - v.exact_probability:.6g}); a collapsed accept or trap state has no position.", ""]
+        lines += _violation_table(record, width)
+    return lines
+
+
 def format_markdown(report: Report, figure: str | None = None, width: int | None = None) -> str:
     """The Markdown report: summary table, decision, settings, disagreements and the worst trace.
 
@@ -135,7 +172,7 @@ def format_markdown(report: Report, figure: str | None = None, width: int | None
     if any(name != text for name, text in props.items()):
         lines.append("- propositions: " + ", ".join(f"`{name}` = `{text}`" for name, text in props.items()))
     lines.append("")
-    lines += ["| " + " | ".join(c or "policy" for c in _COLUMNS) + " |", "|" + "---|" * len(_COLUMNS)]
+    lines += ["| " + " | ".join(c or "policy" for c in _columns(report, " steps")) + " |", "|" + "---|" * len(_COLUMNS)]
     lines += ["| " + " | ".join(r) + " |" for r in _rows(report)]
     lines += [""] + [f"- {line}" for line in _sprt_lines(report) + _notes(report) + _spread(report)]
     disagreements = [r for v in report.verdicts for r in v.failures if r.kind == "disagreement"]
@@ -145,6 +182,7 @@ def format_markdown(report: Report, figure: str | None = None, width: int | None
         for record in disagreements[:3]:
             lines += [f"### trace {record.index}: rho = {record.robustness:.6g}, accepted = {record.accepted}", ""]
             lines += _trace_table(record, width) + [""]
+    lines += _violation_lines(report, width)
     worst = report.aggregate.worst
     if worst is not None:
         lines += ["", f"## Worst trace (#{worst.index}, {worst.kind}, rho = {worst.robustness:.6g})", ""]
@@ -184,6 +222,9 @@ def _write_files(report: Report, folder: Path, model) -> list[Path]:
     grid = layout is not None and hasattr(layout, "width") and hasattr(layout, "height")
     if worst is not None and worst.positions is not None and grid:
         written.append(save_trace_figure(worst, layout, folder / "worst.png"))
+        figure = "worst.png"
+    elif worst is not None and "env" in report.settings:  # a user's environment: its robustness step by step
+        written.append(save_robustness_figure(worst, folder / "worst.png"))
         figure = "worst.png"
     width = int(layout.width) if grid and layout is not None else None
     written.append(atomic_write(folder / "report.md", format_markdown(report, figure, width)))

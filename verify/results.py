@@ -15,7 +15,11 @@ from tlkit import jsonfile
 from tlkit.jsonfile import jsonable
 from verify.stats import Interval, SprtResult
 
-__all__ = ["TraceRecord", "Verdict", "Report", "decide", "jsonable", "dumps"]
+__all__ = ["TraceRecord", "ViolationRecord", "Verdict", "Report", "decide", "jsonable", "dumps", "REPORT_FORMAT", "REPORT_VERSION"]
+
+#: ``report.json``'s ``format`` and ``version`` (docs/formats.md states the schema).
+REPORT_FORMAT = "tlkit-verify-report"
+REPORT_VERSION = 1
 
 
 def _num(value: float | None) -> float | None:
@@ -40,7 +44,9 @@ class TraceRecord:
         kind: ``"rejected"`` or ``"disagreement"``.
         accepted: the automaton's verdict.
         robustness: the spec's robustness on the whole trace.
-        first_accept: first accepting position, or -1.
+        first_accept: the position from which the trace is accepted whatever follows (its
+            automaton entered an accepting sink), or -1 (JSON ``null``): rejected, or a spec
+            whose accepting states can be left.
         positions: ``(L, n_agents)`` cells, or None for traces read from a file.
         valuations: per step, the propositions that hold.
         states: per step, the automaton state's name after reading it.
@@ -76,9 +82,39 @@ class TraceRecord:
             steps.append(step)
         return {
             "index": self.index, "kind": self.kind, "accepted": self.accepted,
-            "robustness": _num(self.robustness), "first_accept": self.first_accept,
+            "robustness": _num(self.robustness), "first_accept": self.first_accept if self.first_accept >= 0 else None,
             "length": len(self.states), "steps": steps,
         }
+
+
+@dataclass(frozen=True, slots=True)
+class ViolationRecord:
+    """The most probable violating path of the induced chain (:mod:`verify.counterexample`).
+
+    Attributes:
+        log_probability: natural logarithm of its probability (including, in an environment with a
+            random start, the probability of its start state).
+        positions: ``(L, n_agents)`` cells (a user's environment: observations); -1 in a collapsed
+            ``accept`` or ``trap`` state, whose cell the chain does not keep.
+        states: per step, the automaton state's name.
+        step_probabilities: ``(L,)`` the probability of each move (the first entry: of the start).
+    """
+
+    log_probability: float
+    positions: np.ndarray
+    states: tuple[str, ...]
+    step_probabilities: np.ndarray
+
+    @property
+    def probability(self) -> float:
+        return float(np.exp(self.log_probability))
+
+    def to_dict(self) -> dict:
+        steps = [{"step": t, "position": [int(c) for c in self.positions[t]] if (self.positions[t] >= 0).all() else None,
+                  "automaton_state": self.states[t], "probability": float(self.step_probabilities[t])}
+                 for t in range(len(self.states))]
+        return {"probability": self.probability, "log_probability": _num(self.log_probability),
+                "length": len(self.states), "steps": steps}
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,13 +130,16 @@ class Verdict:
         min_robustness: its minimum.
         disagreements: traces where robustness sign and automaton disagree.
         horizon: moves per episode (the longest trace's length minus one for files).
-        mean_first_accept: mean first accepting step of the satisfied traces, or None.
+        mean_first_accept: mean of ``first_accept`` over the traces accepted for good, or None
+            (none was, or the spec's accepting states can be left).
         sprt: the sequential test's outcome when a probability was requested.
         exact_probability: exact ``P(accepted within horizon)`` when computed.
         optimal_probability: the best achievable one, when computed.
         exact_note: why the exact values are missing, or details of how they were computed.
         chain_states: states of the induced chain, when built.
         chain_transitions: its transitions.
+        violation: with the exact analysis, the most probable path of the induced chain that
+            violates the spec within the horizon, or None (none does, or no exact analysis).
         failures: the recorded failing traces (disagreements first).
         worst: the trace with the lowest robustness (a rejected one when any).
         traces: every trace's checks (:class:`verify.checks.TraceChecks`: verdict, robustness,
@@ -123,6 +162,7 @@ class Verdict:
     exact_note: str | None = None
     chain_states: int | None = None
     chain_transitions: int | None = None
+    violation: ViolationRecord | None = None
     failures: tuple[TraceRecord, ...] = field(default=(), repr=False)
     worst: TraceRecord | None = field(default=None, repr=False)
     traces: Any = field(default=None, repr=False, compare=False)
@@ -151,6 +191,8 @@ class Verdict:
             out["exact_note"] = self.exact_note
         if self.chain_states is not None:
             out["chain"] = {"states": self.chain_states, "transitions": self.chain_transitions}
+        if self.exact_probability is not None:
+            out["most_probable_violation"] = None if self.violation is None else self.violation.to_dict()
         if self.sprt is not None:
             s = self.sprt
             out["sprt"] = {"decision": s.decision, "samples": s.samples, "successes": s.successes,
@@ -216,7 +258,8 @@ class Report:
     disagreement_cause: str | None = None
 
     def to_dict(self) -> dict:
-        out = self.aggregate.to_dict()
+        out: dict[str, Any] = {"format": REPORT_FORMAT, "version": REPORT_VERSION}
+        out.update(self.aggregate.to_dict())
         out.pop("label")
         if self.disagreement_cause is not None:
             out["disagreement_cause"] = self.disagreement_cause

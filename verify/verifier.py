@@ -19,6 +19,7 @@ from tlkit.semantics import DEFAULT_RHO_MAX, robustness
 from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS, induced_chain
 from verify.checks import TraceChecks, check, run_automaton, spec_robustness
 from verify.consistency import disagreement_cause
+from verify.counterexample import violation_of
 from verify.model import check_automaton, sink_states, state_names
 from verify.optimal import optimal_probability
 from verify.reach import bounded_reachability
@@ -172,7 +173,7 @@ def _check_rollouts(fsa, spec, rollouts: Rollouts, table: np.ndarray) -> TraceCh
 
 def _summarize(label: str, checks: TraceChecks, collector: _Collector, horizon: int, settings: Settings, test) -> Verdict:
     n, k = int(checks.accepted.size), int(checks.accepted.sum())
-    firsts = checks.first_accept[checks.accepted & (checks.first_accept >= 0)]
+    firsts = checks.first_accept[checks.first_accept >= 0]  # the traces accepted for good, and when
     records = sorted(collector.records, key=lambda r: (r.kind != "disagreement", r.index))
     return Verdict(
         label, n, k, clopper_pearson(k, n, settings.confidence), float(checks.robustness.mean()),
@@ -289,7 +290,8 @@ def exact_fields(model, policy, settings: Settings = Settings(), *, optimal: boo
         exact = float(x[chain.initial])
     best, note = optimum if optimum is not None else (optimum_of(model) if optimal else (None, None))
     return dict(kept, exact_probability=exact, optimal_probability=best, exact_note=note,
-                chain_states=chain.n_states, chain_transitions=chain.n_transitions)
+                chain_states=chain.n_states, chain_transitions=chain.n_transitions,
+                violation=violation_of(chain, int(model.horizon), state_names(model.fsa)))
 
 
 def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings(), *, optimal: bool = True) -> Verdict:
@@ -343,14 +345,17 @@ def aggregate(verdicts: tuple[Verdict, ...], confidence: float) -> Verdict:
     mean = sum(v.mean_robustness * v.episodes for v in verdicts) / n
     exact = [v.exact_probability for v in verdicts]
     optimal = [v.optimal_probability for v in verdicts]
-    firsts = [(v.mean_first_accept, v.satisfied) for v in verdicts if v.mean_first_accept is not None]
-    first = sum(m * w for m, w in firsts) / sum(w for _, w in firsts) if firsts else None  # over satisfied traces
+    firsts = [(v.mean_first_accept, v.satisfied if v.traces is None else int((v.traces.first_accept >= 0).sum()))
+              for v in verdicts if v.mean_first_accept is not None]
+    first = sum(m * w for m, w in firsts) / sum(w for _, w in firsts) if firsts else None  # over settled traces
     return Verdict(
         "aggregate", n, k, clopper_pearson(k, n, confidence), mean, min(v.min_robustness for v in verdicts),
         sum(v.disagreements for v in verdicts), max(v.horizon for v in verdicts), first,
         exact_probability=None if None in exact else float(np.mean([e for e in exact if e is not None])),
         optimal_probability=None if None in optimal else float(np.max([o for o in optimal if o is not None])),
         exact_note="aggregate exact probability: the mean over seeds" if None not in exact else None,
+        violation=max((v.violation for v in verdicts if v.violation is not None), key=lambda r: r.log_probability,
+                      default=None),
         worst=min((v.worst for v in verdicts if v.worst is not None), key=_severity, default=None),
     )
 

@@ -84,10 +84,10 @@ def execute(args: argparse.Namespace):
                  "propositions": dict(getattr(fsa, "propositions", {}) or {})}
         origin = args.spec if Path(args.spec).is_file() else None
         return make_report(to_text(spec), args.traces, (verdict,), settings, extra, fsa=fsa, origin=origin), [], []
-    from tlkit.progress import Progress
+    from tlkit.progress import EVERY, Progress
     from verify.runs import verify_run
 
-    with Progress(settings.episodes, "verify") as bar:  # its total becomes episodes x seeds once the run is read
+    with Progress(settings.episodes, "verify", every=EVERY) as bar:  # its total becomes episodes x seeds once the run is read
         report = verify_run(args.target, scenario=args.scenario, horizon=args.horizon, settings=settings,
                             seed=args.seed, chains=bool(args.export_prism), progress=bar)
     chains = [(v.label, v.chain) for v in report.verdicts] if args.export_prism else []

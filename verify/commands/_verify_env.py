@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +37,7 @@ def labelling_from(text: str) -> Any:
 
 def execute(args: argparse.Namespace, settings) -> tuple[Any, list, list]:
     """Run the verification: ``(report, models, chains)`` as :func:`verify.commands._verify.execute` returns."""
-    from tlkit.progress import Progress
+    from tlkit.progress import EVERY, Progress
     from verify.env.blackbox import verify_env
     from verify.env.environment import parse_env_arg
     from verify.env.policies import load_policy
@@ -44,7 +45,15 @@ def execute(args: argparse.Namespace, settings) -> tuple[Any, list, list]:
     env_args = dict(parse_env_arg(text) for text in args.env_arg or ())
     policy = load_policy(args.policy)
     labelling = labelling_from(args.labels)
-    with Progress(settings.episodes, "verify") as bar:
+    with Progress(settings.episodes, "verify", every=EVERY) as bar:
         report = verify_env(args.env, policy, args.spec, labelling, seed=args.seed, horizon=args.horizon,
                             settings=settings, env_args=env_args, label="policy", progress=bar)
-    return report, [], []
+    # what tlkit replay needs besides the environment: the labelling and the policy, as given
+    recorded = {"labels": _as_given(args.labels), "policy": _as_given(args.policy)}
+    return replace(report, settings={**report.settings, **recorded}), [], []
+
+
+def _as_given(text: str) -> str:
+    """A file as its absolute path (the report may be replayed from elsewhere), ``MODULE:ATTR`` as it is."""
+    path = Path(text)
+    return str(path.resolve()) if path.is_file() else text

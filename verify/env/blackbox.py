@@ -63,6 +63,7 @@ class EnvRunner:
     truncated: int = 0
     terminated: int = 0
     steps: int = 0
+    progress: Any = None  # advanced per chunk of copies: a long batch is not silent
     _envs: list[Stepper] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
@@ -90,6 +91,8 @@ class EnvRunner:
             envs = self._copies(count)
             chunk = seeds[start:start + len(envs)]
             parts.append(self._run(envs[:chunk.size], chunk))
+            if self.progress is not None:
+                self.progress.advance(int(chunk.size))
         # only the cells (field 0, Optional in Rollouts) can be None; mypy cannot follow the unpacking
         return Rollouts(*[None if parts[0][k] is None else np.concatenate([p[k] for p in parts])  # type: ignore[arg-type]
                           for k in range(5)])
@@ -239,9 +242,8 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
     check_step_budget(settings, seeds=1, horizon=horizon, agents=len(first.agents), env=True)
     setup = exact_setup(source, bound, labels, fsa, over, horizon) if settings.exact else None
     fields = exact_values(setup, settings) if setup is not None else {}  # a chain over the limits: refused now
-    runner = EnvRunner(source, bound, labels, fsa, horizon, copies)
-    verdict = verify_rollouts(runner, fsa, over, horizon, np.random.default_rng(seed), settings, label=label,
-                              progress=progress)
+    runner = EnvRunner(source, bound, labels, fsa, horizon, copies, progress=progress)
+    verdict = verify_rollouts(runner, fsa, over, horizon, np.random.default_rng(seed), settings, label=label)
     verdict = replace(verdict, **fields)
     extra = {"env": source.name, "env_args": {k: v for k, v in source.args.items()}, "env_kind": source.kind,
              "agents": list(runner.agents), "seed": int(seed), "horizon": horizon,

@@ -122,18 +122,34 @@ def exact_values(setup: ExactSetup, settings: Any) -> dict:
     from verify.verifier import exact_fields
 
     if len(setup.models) == 1:
-        return exact_fields(setup.models[0], setup.policy, settings)
+        return _observed(exact_fields(setup.models[0], setup.policy, settings), setup, 0.0)
     note = f"averaged over the {len(setup.models)} start states of the environment's initial distribution"
     try:
         starts = np.array([np.asarray(model.team.start) for model in setup.models])
         optimal: float | None = float(np.dot(setup.weights, optimal_probabilities(setup.models[0], starts)))
     except AutomatonTooLargeError as error:
         optimal, note = None, f"{note}; optimal probability skipped: {error}"
-    parts = [exact_fields(model, setup.policy, settings, optimum=(None, None)) for model in setup.models]
-    return {"exact_probability": float(np.dot(setup.weights, [p["exact_probability"] for p in parts])),
+    parts = [_observed(exact_fields(model, setup.policy, settings, optimum=(None, None)), setup, float(np.log(w)))
+             for model, w in zip(setup.models, setup.weights, strict=True)]
+    violations = [p["violation"] for p in parts if p["violation"] is not None]
+    return {"violation": max(violations, key=lambda r: r.log_probability, default=None),
+            "exact_probability": float(np.dot(setup.weights, [p["exact_probability"] for p in parts])),
             "optimal_probability": optimal, "exact_note": note,
             "chain_states": sum(p["chain_states"] for p in parts),
             "chain_transitions": sum(p["chain_transitions"] for p in parts)}
+
+
+def _observed(fields: dict, setup: ExactSetup, log_weight: float) -> dict:
+    """``fields`` with the violating path in the environment's observations, its probability times its start's."""
+    found = fields.get("violation")
+    if found is not None:
+        cells = np.asarray(found.positions)
+        observed = np.where(cells >= 0, setup.policy.observation[np.maximum(cells, 0)], -1)
+        first = found.step_probabilities.copy()
+        first[0] = float(np.exp(log_weight))
+        fields = dict(fields, violation=replace(found, log_probability=found.log_probability + log_weight,
+                                                positions=observed, step_probabilities=first))
+    return fields
 
 
 def exact_verdict(setup: ExactSetup, verdict: Any, settings: Any) -> Any:
