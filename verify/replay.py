@@ -172,6 +172,7 @@ class _Replaying:
     def __init__(self, inner: Any, moves: Sequence[Sequence[Any]] | None, agents: Sequence[str], render: bool) -> None:
         self.inner, self.moves, self.order, self.render = inner, moves, tuple(agents), render
         self.agents, self.observation_spaces, self.action_spaces = inner.agents, inner.observation_spaces, inner.action_spaces
+        self.env = inner.env  # a labelling may read the environment
         self.made: list[dict[str, Any]] = []
         self.frames: list[np.ndarray] = []
 
