@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,7 +127,7 @@ def read_recorded(folder: str | Path, trace: int) -> tuple[dict, RecordedTrace]:
                 (i for i, a in enumerate(actions) if a is None), len(actions)):]):
             raise TlkitError(f"{folder / 'failures.json'}: trace {trace} has a step without its action before "
                              "a step with one")
-        actions = tuple(a for a in actions if a is not None) or None
+        actions = tuple(a for a in actions if a is not None)  # kept: its moves (none when it ended at once)
     robustness = row["robustness"]
     return report, RecordedTrace(trace, row["policy"], row["accepted"], robustness, row["length"], row["seed"],
                                  actions, states)
@@ -175,12 +176,14 @@ class _Replaying:
         self.env = inner.env  # a labelling may read the environment
         self.made: list[dict[str, Any]] = []
         self.frames: list[np.ndarray] = []
+        self.overran = False  # the episode went on past the recorded moves (made the last one again)
 
     def next_action(self, agent: str) -> Any:
         """The recorded action of ``agent`` at the coming move."""
-        t = len(self.made)
-        if self.moves is None or t >= len(self.moves):
-            raise ReplayMismatch(f"the replayed episode goes on past the {len(self.moves or ())} recorded moves")
+        if not self.moves:  # a trace recorded without moves goes on: any action, the replay fails anyway
+            self.overran = True
+            return self.action_spaces[agent].sample()
+        t = min(len(self.made), len(self.moves) - 1)
         return _native(self.moves[t][self.order.index(agent)])
 
     @property
@@ -203,10 +206,9 @@ class _Replaying:
 
     def step(self, actions: Mapping[str, Any]):
         t = len(self.made)
-        if self.moves is not None:
-            if t >= len(self.moves):
-                raise ReplayMismatch(f"the replayed episode goes on past the {len(self.moves)} recorded moves")
-            actions = {a: _native(v) for a, v in zip(self.order, self.moves[t], strict=False)
+        if self.moves:
+            self.overran |= t >= len(self.moves)
+            actions = {a: _native(v) for a, v in zip(self.order, self.moves[min(t, len(self.moves) - 1)], strict=False)
                        if a in self.inner.live and v is not None}
         self.made.append(dict(actions))
         out = self.inner.step(actions)
@@ -250,6 +252,8 @@ def replay_trace(report: Mapping[str, Any], recorded: RecordedTrace, labelling: 
     args = dict(settings.get("env_args") or {})
     if render:
         args["render_mode"] = "rgb_array"
+        # pygame (Gymnasium's toy_text renderer) looks for a display on init; rgb_array frames need none
+        os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     source = env_source(str(settings["env"]), args)
     first = stepper(source, 0)
     agents = tuple(settings.get("agents") or first.agents)
@@ -276,6 +280,9 @@ def replay_trace(report: Mapping[str, Any], recorded: RecordedTrace, labelling: 
         kept = replaying.frames
         frames = tuple(kept[min(t, len(kept) - 1)] for t in range(len(record.states)))
     replayed = Replayed(record, tuple(replaying.made), frames, recorded)
+    if replaying.overran:
+        raise ReplayMismatch(f"trace {recorded.index} does not reproduce: the replayed episode goes on past its "
+                             f"{len(recorded.actions or ())} recorded moves")
     _compare(replayed, agents)
     return replayed
 

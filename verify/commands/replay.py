@@ -62,6 +62,7 @@ def _steps(replayed) -> list[dict]:
     for t, state in enumerate(record.states):
         move = replayed.actions[t - 1] if 0 < t <= len(replayed.actions) else None
         out.append({"step": t, "move": None if move is None else {a: _plain(v) for a, v in move.items()},
+                    "position": None if record.positions is None else [int(c) for c in record.positions[t]],
                     "valuation": list(record.valuations[t]), "automaton_state": state,
                     "spec_robustness": jsonable(float(record.spec_robustness[t]))})
     return out
@@ -72,13 +73,15 @@ def _plain(value):
 
 
 def _table(replayed) -> str:
-    rows = [("step", "move", "holds", "state", "rho spec (suffix)")]
+    positions = replayed.record.positions is not None
+    rows = [("step", "move") + (("observation",) if positions else ()) + ("holds", "state", "rho spec (suffix)")]
     for step in _steps(replayed):
         move = step["move"]
+        where = (" ".join(str(c) for c in step["position"]),) if positions else ()
         shown = "-" if move is None else (str(move["agent"]) if list(move) == ["agent"] else
                                           " ".join(f"{a}={v}" for a, v in move.items()))
         rho = step["spec_robustness"]
-        rows.append((str(step["step"]), shown, " ".join(step["valuation"]) or "-", step["automaton_state"],
+        rows.append((str(step["step"]), shown, *where, " ".join(step["valuation"]) or "-", step["automaton_state"],
                      "-" if rho is None else f"{rho:.3g}"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows)
