@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: The front page and the manual: every file whose transcripts are run.
 DOCUMENTS = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 #: The subcommands whose transcripts are run here (``demo``'s is checked by tests/test_demo.py).
-ENABLED = frozenset({"robustness", "compile", "render", "train", "verify", "sweep"})
+ENABLED = frozenset({"robustness", "compile", "render", "train", "verify", "sweep", "replay"})
 #: Programs a transcript may run besides ``tlkit`` (``cat`` writes a file).
 TOOLS = frozenset({"tlkit", "cat", "python", "head", "grep"})
 #: tlkit's top-level packages: no output folder of an example may be named like one.
