@@ -240,7 +240,6 @@ def replay_trace(report: Mapping[str, Any], recorded: RecordedTrace, labelling: 
     from verify.env.blackbox import EnvRunner, _spec
     from verify.env.environment import env_source, labelling_of, stepper
     from verify.env.policies import as_policy, bind
-    from verify.rollout import Rollouts
     from verify.spec import over_propositions
     from verify.verifier import Settings, verify_rollouts
 
@@ -268,8 +267,7 @@ def replay_trace(report: Mapping[str, Any], recorded: RecordedTrace, labelling: 
     labels = labelling_of(labelling, fsa, first)
     horizon = int(settings["horizon"])
     runner = EnvRunner(source, bound, labels, fsa, horizon, copies=1)
-    parts = runner._run([replaying], np.array([recorded.seed], dtype=np.int64))  # type: ignore[list-item]
-    rollouts = Rollouts(*parts[:5])
+    rollouts = runner._run([replaying], np.array([recorded.seed], dtype=np.int64))  # type: ignore[list-item]
     verdict = verify_rollouts(lambda count, rng: rollouts, fsa, over_propositions(formula, fsa), horizon,
                               np.random.default_rng(0), Settings(episodes=1, batch=1, keep=1))
     record = verdict.worst
