@@ -164,3 +164,18 @@ def test_every_key_of_report_json_is_in_the_documented_schema():
     data["sprt"] = data["disagreement_cause"] = None  # the keys that come with --min-probability, disagreements
     assert set(data) <= documented, set(data) - documented
     assert set(data["seeds"][0]) - {"label"} <= documented
+
+
+def test_a_piped_env_run_writes_progress_lines(tmp_path, monkeypatch, capsys):
+    """stderr is not a terminal under capsys: progress lines (every 5 s; here at once), the table unchanged on stdout."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "lake.toml").write_text("[labels]\ngoal = [15]\nhole = [5, 7, 11, 12]\n")
+    np.save(tmp_path / "lake.npy", TABLE)
+    monkeypatch.setattr("tlkit.progress.EVERY", 0.0)
+    argv = ["verify", "--env", "gymnasium:FrozenLake-v1", "--policy", "lake.npy", "--labels", "lake.toml",
+            "--spec", "F goal & G !hole", "--episodes", "50", "--horizon", "20"]
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert lines and all(LINE.match(line) for line in lines) and lines[-1].startswith("verify: 50/50 (100%), ")
+    assert captured.out.startswith("spec: F goal & G !hole")
