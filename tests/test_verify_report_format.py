@@ -71,22 +71,27 @@ def test_the_optimum_is_said_to_be_within_the_horizon():
 
 def _viterbi_by_hand(P, horizon):
     """Max over H-move paths of FrozenLake under TABLE that do not reach the goal: the holes are one
-    trap (the chain collapses them), goal and trap absorb."""
+    trap (the chain collapses them), goal and trap absorb. A path into the trap shows the most
+    probable hole of the move into it."""
     trap, goal = "trap", 15
     best = {0: (1.0, [0])}
     for _ in range(horizon):
         nxt: dict = {}
         for state, (p, path) in best.items():
             if state in (trap, goal):
-                moves = {state: 1.0}
+                moves, hole = {state: 1.0}, None
             else:
-                moves = {}
+                moves, into = {}, {}
                 for q, t, _r, _d in P[state][int(TABLE[state])]:
                     key = trap if t in LAKE["hole"] else t
                     moves[key] = moves.get(key, 0.0) + q
+                    if key == trap:
+                        into[t] = into.get(t, 0.0) + q
+                hole = max(into, key=lambda cell: (into[cell], -cell)) if into else None
             for t, q in moves.items():
                 if q > 0 and p * q > nxt.get(t, (0.0, None))[0]:
-                    nxt[t] = (p * q, path + [t])
+                    step = hole if t == trap and state != trap else None
+                    nxt[t] = (p * q, path + [step] if step is not None else path + [t])
         best = nxt
     return max(v for k, v in best.items() if k != goal)
 
@@ -97,8 +102,9 @@ def test_the_most_probable_violating_path_is_the_one_found_by_hand(tmp_path):
     probability, path = _viterbi_by_hand(env.unwrapped.P, 8)
     found = report.verdicts[0].violation
     assert found is not None and found.probability == pytest.approx(probability, rel=1e-12)
-    cut = path.index("trap") + 1 if "trap" in path else len(path)
-    assert [int(c[0]) if c[0] >= 0 else "trap" for c in found.positions] == path[:cut]
+    cut = next((i + 1 for i, cell in enumerate(path) if cell in LAKE["hole"]), len(path))
+    assert [int(c[0]) for c in found.positions] == path[:cut]
+    assert (found.states[-1] == "trap") == (cut < len(path) or path[-1] in LAKE["hole"])
     assert math.prod(found.step_probabilities) == pytest.approx(found.probability, rel=1e-12)
     data = report.to_dict()
     assert data["most_probable_violation"]["probability"] == pytest.approx(probability)

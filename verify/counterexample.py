@@ -130,8 +130,12 @@ def most_probable_violation(matrix: sp.csr_matrix, accepting: np.ndarray, horizo
 
 
 
-def violation_of(chain, horizon: int, names: tuple[str, ...]) -> ViolationRecord | None:
+def violation_of(chain, horizon: int, names: tuple[str, ...], model=None, policy=None) -> ViolationRecord | None:
     """The most probable violating path of an induced chain (:class:`verify.ProductChain`) as the report shows it.
+
+    A path that ends in a collapsed sink (the ``trap``) has no cell there in the chain; with the
+    ``model`` and the ``policy`` the chain was induced by, the cell shown is the most probable one
+    of those whose entry led into the sink (the move's probability stays that of all of them).
 
     Args:
         names: the automaton states' names (:func:`verify.model.state_names`).
@@ -139,5 +143,41 @@ def violation_of(chain, horizon: int, names: tuple[str, ...]) -> ViolationRecord
     path = most_probable_violation(chain.matrix, chain.accepting, horizon, initial=chain.initial)
     if path is None:
         return None
-    return ViolationRecord(path.log_probability, np.asarray(chain.cells[path.states]),
-                           tuple(names[int(q)] for q in chain.automaton[path.states]), path.steps)
+    cells = np.array(chain.cells[path.states])
+    if model is not None and policy is not None and cells.shape[0] >= 2 and (cells[-1] < 0).all():
+        entered = _entered(model, policy, cells[-2], int(chain.automaton[path.states[-2]]),
+                           int(chain.automaton[path.states[-1]]))
+        if entered is not None:
+            cells[-1] = entered
+    return ViolationRecord(path.log_probability, cells, tuple(names[int(q)] for q in chain.automaton[path.states]),
+                           path.steps)
+
+
+#: Joint successors looked through for the cell entering a sink (beyond, the cell is not shown).
+_ENTRIES = 1 << 12
+
+
+def _entered(model, policy, cells: np.ndarray, q: int, sink: int) -> np.ndarray | None:
+    """The most probable joint successor of ``cells`` (automaton state ``q``) whose entry leads to ``sink``."""
+    from learners.model.team import joint_states
+    from verify.model import check_automaton, checked_actions
+    from verify.rollout import Labels
+
+    team = model.team
+    actions = checked_actions(policy, cells[None, :], np.array([q]), tuple(int(n) for n in team.action_shape))[0]
+    options = []
+    for agent, (cell, action) in enumerate(zip(cells, actions, strict=True)):
+        successors, probabilities, _ = team.agents[agent].padded()
+        keep = probabilities[cell, action] > 0
+        options.append((successors[cell, action][keep], probabilities[cell, action][keep]))
+    shape = tuple(len(p) for _, p in options)
+    if math.prod(shape) > _ENTRIES:
+        return None
+    picks = joint_states(np.arange(math.prod(shape), dtype=np.int64), shape)  # (M, n_agents) indices into options
+    joint = np.column_stack([s[picks[:, i]] for i, (s, _) in enumerate(options)])
+    prob = np.prod(np.column_stack([p[picks[:, i]] for i, (_, p) in enumerate(options)]), axis=1)
+    table = check_automaton(model.fsa)
+    into = table[q, Labels(team).valuation(joint)] == sink
+    if not into.any():
+        return None
+    return joint[np.flatnonzero(into)[np.argmax(prob[into])]]

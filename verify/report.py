@@ -157,7 +157,7 @@ def _violation_lines(report: Report, width: int | None) -> list[str]:
         lines += ["", f"## Most probable violating path{name}", "",
                   f"Probability {record.probability:.6g} (log {record.log_probability:.6g}), {len(record.states)} "
                   f"positions, of the induced chain's paths of {v.horizon} moves that violate the spec (together "
-                  f"{1 - v.exact_probability:.6g}); a collapsed accept or trap state has no position.", ""]
+                  f"{1 - v.exact_probability:.6g}); in the trap, the most probable cell of those that lead into it.", ""]
         lines += _violation_table(record, width)
     return lines
 

@@ -130,8 +130,9 @@ class ViolationRecord:
     Attributes:
         log_probability: natural logarithm of its probability (including, in an environment with a
             random start, the probability of its start state).
-        positions: ``(L, n_agents)`` cells (a user's environment: observations); -1 in a collapsed
-            ``accept`` or ``trap`` state, whose cell the chain does not keep.
+        positions: ``(L, n_agents)`` cells (a user's environment: observations); in a collapsed
+            ``trap`` at the end, the most probable cell whose entry led there; -1 in a collapsed
+            ``accept`` state, and where that cell is not known.
         states: per step, the automaton state's name.
         step_probabilities: ``(L,)`` the probability of each move (the first entry: of the start).
     """

@@ -317,7 +317,7 @@ def exact_fields(model, policy, settings: Settings = Settings(), *, optimal: boo
     best, note = optimum if optimum is not None else (optimum_of(model) if optimal else (None, None))
     return dict(kept, exact_probability=exact, optimal_probability=best, exact_note=note,
                 chain_states=chain.n_states, chain_transitions=chain.n_transitions,
-                violation=violation_of(chain, int(model.horizon), state_names(model.fsa)))
+                violation=violation_of(chain, int(model.horizon), state_names(model.fsa), model, policy))
 
 
 def exact_analysis(model, policy, verdict: Verdict, settings: Settings = Settings(), *, optimal: bool = True) -> Verdict:
