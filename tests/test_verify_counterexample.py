@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from verify import counterexample
 from verify.counterexample import most_probable_violation
 
 # 0 start, 1 on the way, 2 accept (absorbing), 3 trap (absorbing)
@@ -49,10 +50,14 @@ def _brute(matrix: np.ndarray, accepting: np.ndarray, horizon: int) -> float:
     return best
 
 
+@pytest.mark.parametrize("kept", [True, False])
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("horizon", [1, 2, 4, 5, 7])
-def test_it_is_the_maximum_over_every_path(seed, horizon):
-    """Every path enumerated, on random chains (checkpointed read-back included: H = 5, 7 have several segments)."""
+def test_it_is_the_maximum_over_every_path(seed, horizon, kept, monkeypatch):
+    """Every path enumerated, on random chains, with every step's predecessors kept and with them
+    recomputed from checkpoints (H = 5, 7: several segments)."""
+    if not kept:
+        monkeypatch.setattr(counterexample, "_KEPT", 0)
     rng = np.random.default_rng(seed)
     dense = rng.random((5, 5)) * (rng.random((5, 5)) < 0.6)
     dense[np.arange(5), rng.integers(0, 5, 5)] += 0.05  # every row has an entry

@@ -53,6 +53,10 @@ class ViolatingPath:
         return math.exp(self.log_probability)
 
 
+#: Predecessor entries (H x states) kept from the forward pass; beyond, segments are recomputed from checkpoints.
+_KEPT = 1 << 23
+
+
 class _Steps:
     """One max-product step over a chain's transitions, grouped by target state."""
 
@@ -96,13 +100,16 @@ def most_probable_violation(matrix: sp.csr_matrix, accepting: np.ndarray, horizo
     accepting = np.asarray(accepting, dtype=bool)
     size, horizon = int(matrix.shape[0]), int(horizon)
     step = _Steps(sp.csr_matrix(matrix))
-    every = max(1, math.isqrt(max(horizon - 1, 0)) + 1)
+    keep_all = horizon * size <= _KEPT  # every step's predecessors fit: one pass, no recomputing
+    every = horizon if keep_all else max(1, math.isqrt(max(horizon - 1, 0)) + 1)
     delta = np.full(size, -np.inf)
     delta[int(initial)] = 0.0
-    checkpoints = {0: delta}
+    checkpoints, kept = {0: delta}, []
     for t in range(1, horizon + 1):
-        delta = step(delta)[0]
-        if t % every == 0:
+        delta, back = step(delta)
+        if keep_all:
+            kept.append(back)
+        elif t % every == 0:
             checkpoints[t] = delta
     ending = np.where(accepting, -np.inf, delta)
     last = int(np.argmax(ending))
@@ -112,10 +119,12 @@ def most_probable_violation(matrix: sp.csr_matrix, accepting: np.ndarray, horizo
     for start in sorted(checkpoints, reverse=True):
         if start >= horizon:
             continue
-        delta, best = checkpoints[start], []
-        for _ in range(start, min(start + every, horizon)):
-            delta, back = step(delta)
-            best.append(back)
+        best = kept
+        if not keep_all:
+            delta, best = checkpoints[start], []
+            for _ in range(start, min(start + every, horizon)):
+                delta, back = step(delta)
+                best.append(back)
         for back in reversed(best):
             path.append(int(back[path[-1]]))
     states = np.array(path[::-1], dtype=np.int64)
