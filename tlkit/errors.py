@@ -8,6 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "TlkitError",
+    "ReplayMismatchError",
     "ParseError",
     "TraceError",
     "PredicateOverflowError",
@@ -156,3 +157,8 @@ class WorkBudgetError(TlkitError):
 class SettingsError(TlkitError, ValueError):
     """A settings value out of its range (``verify.Settings(episodes=0)``, say), refused on construction; the
     message names the field, what was expected and what was found."""
+
+
+class ReplayMismatchError(TlkitError):
+    """A re-run episode (``tlkit replay``) that does not come out as its report recorded it: the verdict,
+    robustness, length or automaton states differ; the message says which, and both values."""

@@ -9,7 +9,7 @@ it with the recorded actions (the policy's, re-asked, for a trace whose actions 
 through the same runner that made the report (:class:`verify.env.blackbox.EnvRunner`), and
 judges the trace as the report did (:func:`verify.verifier.verify_rollouts`). The replayed
 verdict and robustness must be those recorded: anything else (an environment or labelling that
-changed, a tampered file) is a :class:`ReplayMismatch` that says what differs.
+changed, a tampered file) is a :class:`~tlkit.errors.ReplayMismatchError` that says what differs.
 
 With ``render`` the environment is made with ``render_mode="rgb_array"`` and its frame is kept
 after the reset and after every move (:func:`verify.figure.replay_frames` draws them beside the
@@ -29,17 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from tlkit.errors import TlkitError
+from tlkit.errors import ReplayMismatchError, TlkitError
 from verify.results import REPORT_FORMAT, TraceRecord
 
-__all__ = ["RecordedTrace", "Replayed", "ReplayMismatch", "read_recorded", "replay_trace"]
+__all__ = ["RecordedTrace", "Replayed", "ReplayMismatchError", "read_recorded", "replay_trace"]
 
 #: Relative tolerance on the robustness (it is recorded as JSON numbers, which round-trip exactly).
 _RTOL = 1e-9
-
-
-class ReplayMismatch(TlkitError):
-    """The replayed episode differs from the recorded one (verdict, robustness, states or actions)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -234,7 +230,7 @@ def replay_trace(report: Mapping[str, Any], recorded: RecordedTrace, labelling: 
         render: keep the frames (``render_mode="rgb_array"``).
 
     Raises:
-        ReplayMismatch: the replayed verdict, robustness, automaton states or actions differ from the record.
+        ReplayMismatchError: the replayed verdict, robustness, length or automaton states differ from the record.
         TlkitError: the environment, spec or labelling cannot be made again.
     """
     from verify.env.blackbox import EnvRunner, _spec
@@ -246,7 +242,7 @@ def replay_trace(report: Mapping[str, Any], recorded: RecordedTrace, labelling: 
     settings = report["settings"]
     formula, fsa = _spec(str(report["spec"]))
     if getattr(fsa, "content_hash", None) != settings["automaton_hash"]:
-        raise ReplayMismatch(f"the spec {report['spec']!r} now translates to another automaton "
+        raise ReplayMismatchError(f"the spec {report['spec']!r} now translates to another automaton "
                              f"({getattr(fsa, 'content_hash', None)} instead of {settings['automaton_hash']})")
     args = dict(settings.get("env_args") or {})
     if render:
@@ -279,7 +275,7 @@ def replay_trace(report: Mapping[str, Any], recorded: RecordedTrace, labelling: 
         frames = tuple(kept[min(t, len(kept) - 1)] for t in range(len(record.states)))
     replayed = Replayed(record, tuple(replaying.made), frames, recorded)
     if replaying.overran:
-        raise ReplayMismatch(f"trace {recorded.index} does not reproduce: the replayed episode goes on past its "
+        raise ReplayMismatchError(f"trace {recorded.index} does not reproduce: the replayed episode goes on past its "
                              f"{len(recorded.actions or ())} recorded moves")
     _compare(replayed, agents)
     return replayed
@@ -295,16 +291,16 @@ def _compare(replayed: Replayed, agents: Sequence[str]) -> None:
     record, recorded = replayed.record, replayed.recorded
     what = f"trace {recorded.index} does not reproduce"
     if record.accepted != recorded.accepted:
-        raise ReplayMismatch(f"{what}: recorded {'accepted' if recorded.accepted else 'rejected'}, replayed "
+        raise ReplayMismatchError(f"{what}: recorded {'accepted' if recorded.accepted else 'rejected'}, replayed "
                              f"{'accepted' if record.accepted else 'rejected'}")
     rho, was = record.robustness, recorded.robustness
     same = (was is None and not math.isfinite(rho)) or (was is not None and math.isclose(rho, was, rel_tol=_RTOL,
                                                                                           abs_tol=1e-12))
     if not same:
-        raise ReplayMismatch(f"{what}: recorded robustness {was!r}, replayed {rho!r}")
+        raise ReplayMismatchError(f"{what}: recorded robustness {was!r}, replayed {rho!r}")
     if len(record.states) != recorded.length:
-        raise ReplayMismatch(f"{what}: recorded {recorded.length} positions, replayed {len(record.states)}")
+        raise ReplayMismatchError(f"{what}: recorded {recorded.length} positions, replayed {len(record.states)}")
     if recorded.states is not None and tuple(record.states) != recorded.states:
         t = next(i for i, (a, b) in enumerate(zip(record.states, recorded.states, strict=True)) if a != b)
-        raise ReplayMismatch(f"{what}: at step {t} the automaton is in {record.states[t]!r}, recorded "
+        raise ReplayMismatchError(f"{what}: at step {t} the automaton is in {record.states[t]!r}, recorded "
                              f"{recorded.states[t]!r}")
