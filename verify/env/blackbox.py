@@ -82,6 +82,7 @@ class EnvRunner:
     truncated: int = 0
     terminated: int = 0
     steps: int = 0
+    progress: Any = None  # advanced as episodes end
     _envs: list[Stepper] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
@@ -173,6 +174,7 @@ class EnvRunner:
                         finish(episode[c], 0)
                         episode[c] = -1
                         free.append(c)
+                        self._ended(1)
             active = [c for c in range(len(envs)) if episode[c] >= 0]
             if not active:
                 break
@@ -206,7 +208,12 @@ class EnvRunner:
                 else:
                     continue
                 episode[c] = -1
+                self._ended(1)
         return Rollouts(cells, q, valuations, rho, lengths, seeds=seeds, actions=actions)
+
+    def _ended(self, count: int) -> None:
+        if self.progress is not None:  # advanced as episodes end: a long batch is not silent
+            self.progress.advance(count)
 
     def _cells(self, observations: list[dict]) -> np.ndarray:
         """Discrete observations ``(B, n_agents)``; -1 for an agent the environment no longer shows."""
@@ -309,9 +316,8 @@ def verify_env(env: Any, policy: Any, spec: Any, labelling: Any, *, episodes: in
     check_step_budget(settings, seeds=1, horizon=horizon, agents=len(first.agents), env=True)
     setup = exact_setup(source, bound, labels, fsa, over, horizon) if settings.exact else None
     fields = exact_values(setup, settings) if setup is not None else {}  # a chain over the limits: refused now
-    runner = EnvRunner(source, bound, labels, fsa, horizon, copies)
-    verdict = verify_rollouts(runner, fsa, over, horizon, np.random.default_rng(seed), settings, label=label,
-                              progress=progress)
+    runner = EnvRunner(source, bound, labels, fsa, horizon, copies, progress=progress)
+    verdict = verify_rollouts(runner, fsa, over, horizon, np.random.default_rng(seed), settings, label=label)
     verdict = replace(verdict, **fields)
     extra = {"env": source.name, "env_args": {k: v for k, v in source.args.items()}, "env_kind": source.kind,
              "agents": list(runner.agents), "seed": int(seed), "horizon": horizon,
