@@ -25,12 +25,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from automata.delta import Factor, ProductDelta
+from automata.worker import DEFAULT_MEMORY_LIMIT, available_memory
 from tlkit.errors import AutomatonTooLargeError
+from tlkit.units import format_bytes
 
 __all__ = ["ProductResult", "minimal_product", "CodeOverflow"]
 
 #: Refuse intermediate level tables larger than this (entries).
 _LEVEL_BUDGET = 1 << 27
+#: Bytes a step needs per entry of the table it makes: the int64 table, and the copies and
+#: index arrays ``np.unique(..., return_inverse=True)`` makes while sorting it (measured peak: 5-6).
+_BYTES_PER_ENTRY = 8 * 6
+
+
+def _check_memory(entries: int, kept: int, budget: int, what: str) -> None:
+    """Refuse, before it is allocated, a table of ``entries`` made beside ``kept`` bytes already held."""
+    needed = entries * _BYTES_PER_ENTRY + kept
+    if needed > budget:
+        raise AutomatonTooLargeError(
+            f"the product needs about {format_bytes(needed)} {what}, over the memory limit of "
+            f"{format_bytes(budget)} (memory_limit)"
+        )
 
 
 class CodeOverflow(Exception):
@@ -55,6 +70,7 @@ def minimal_product(
     n_props: int,
     *,
     max_states: int,
+    memory_limit: int = DEFAULT_MEMORY_LIMIT,
 ) -> ProductResult:
     """Build and minimize the product of complete DFAs over disjoint propositions.
 
@@ -64,6 +80,8 @@ def minimal_product(
         initial: each group's initial state.
         n_props: number of propositions in all.
         max_states: limit on the minimal automaton (and, times 8, on reachable tuples).
+        memory_limit: bytes the product's tables may take (lowered to what the process's own
+            address-space limit leaves); each table is checked before it is made.
 
     Raises:
         CodeOverflow: the product of the groups' sizes does not fit in 63 bits.
@@ -72,13 +90,14 @@ def minimal_product(
     sizes = [f.table.shape[0] for f in factors]
     radices = _radices(sizes)
     start = int(sum(int(s) * int(r) for s, r in zip(initial, radices, strict=True)))
-    tuples = _reachable(factors, radices, start, tuple_limit=8 * max_states)
+    budget = available_memory(memory_limit)
+    tuples = _reachable(factors, radices, start, tuple_limit=8 * max_states, budget=budget)
     final = np.ones(tuples.size, dtype=bool)
     for j, size in enumerate(sizes):
         final &= accepting[j][(tuples // radices[j]) % size]
     # Letters that act alike, once: a group's distinct columns, given or found by sorting.
     tables = [np.unique(f.table, axis=1) if f.distinct is None else f.distinct for f in factors]
-    children, last = _levels(tuples, tables, radices)
+    children, last = _levels(tuples, tables, radices, budget)
     classes = _refine(final.astype(np.int64), children, last)
     n_classes = int(classes.max()) + 1
     if n_classes > max_states:
@@ -113,24 +132,27 @@ def _successor_lists(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return offsets, np.concatenate(lists).astype(np.int64)
 
 
-def _expand(codes: np.ndarray, radix: int, size: int, offsets: np.ndarray, succ: np.ndarray) -> np.ndarray:
+def _expand(codes: np.ndarray, radix: int, size: int, offsets: np.ndarray, succ: np.ndarray,
+            budget: int) -> np.ndarray:
     """Replace one coordinate of every code by each of its distinct successors."""
     here = (codes // radix) % size
     degree = offsets[here + 1] - offsets[here]
+    _check_memory(int(degree.sum()), 0, budget, "to explore the reachable states")
     owner = np.repeat(np.arange(codes.size), degree)
     within = np.arange(owner.size) - np.repeat(np.cumsum(degree) - degree, degree)
     new = succ[offsets[here][owner] + within]
     return np.unique(codes[owner] + (new - here[owner]) * radix)
 
 
-def _reachable(factors: Sequence[Factor], radices: np.ndarray, start: int, *, tuple_limit: int) -> np.ndarray:
+def _reachable(factors: Sequence[Factor], radices: np.ndarray, start: int, *, tuple_limit: int,
+               budget: int) -> np.ndarray:
     csr = [_successor_lists(f.table) for f in factors]
     seen = np.array([start], dtype=np.int64)
     frontier = seen
     while frontier.size:
         keys = frontier
         for j, factor in enumerate(factors):
-            keys = _expand(keys, int(radices[j]), factor.table.shape[0], *csr[j])
+            keys = _expand(keys, int(radices[j]), factor.table.shape[0], *csr[j], budget)
         frontier = np.setdiff1d(keys, seen, assume_unique=True)
         seen = np.union1d(seen, frontier)
         if seen.size > tuple_limit:
@@ -141,11 +163,13 @@ def _reachable(factors: Sequence[Factor], radices: np.ndarray, start: int, *, tu
     return seen
 
 
-def _levels(tuples: np.ndarray, tables: Sequence[np.ndarray], radices: np.ndarray):
+def _levels(tuples: np.ndarray, tables: Sequence[np.ndarray], radices: np.ndarray, budget: int):
     """Child indices of every level, and the position in ``tuples`` of the last level."""
     keys = tuples
-    children = []
+    children: list[np.ndarray] = []
     for j, table in enumerate(tables):
+        # the levels kept so far, and Moore's rounds over them later, live beside this one
+        _check_memory(keys.size * table.shape[1], 2 * sum(c.nbytes for c in children), budget, "to minimize")
         here = (keys // radices[j]) % table.shape[0]
         child = keys[:, None] + (table[here] - here[:, None]) * radices[j]
         if child.size > _LEVEL_BUDGET:

@@ -19,7 +19,7 @@ from automata.canonical import build_fsa
 from automata.delta import Factor, LetterDelta
 from automata.fsa import FSA
 from automata.product import CodeOverflow, minimal_product
-from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE
+from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.formula import Const, Formula, Predicate, Prop, atoms, children, conjoin, conjuncts, rebuild
 from tlkit.normal import is_cosafe
@@ -56,8 +56,10 @@ def translate(
         max_states: refuse automata with more states (AutomatonTooLargeError).
         method: ``"auto"``, ``"monolithic"`` (one Spot call) or ``"compositional"``
             (one Spot call per group of conjuncts sharing propositions, then a product).
-        memory_limit: bytes one Spot call may allocate when it runs in a child process.
-        time_limit: seconds one Spot call may take when it runs in a child process.
+        memory_limit: bytes the translation may allocate: in its child process when it runs
+            in one, and for the product's tables in any case (checked before they are made).
+        time_limit: seconds the translation may take when it runs in a child process (Spot's
+            calls and the product together).
         isolate: run Spot in a child process, where running out of memory cannot abort
             the caller: ``"auto"`` for large formulas only (:mod:`automata.worker`),
             ``"always"`` or ``"never"``.
@@ -120,7 +122,33 @@ def _check_limits(max_states: int, memory_limit: int, time_limit: float, isolate
 
 
 def _minimal_dfa(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int, limits: dict):
-    """``(delta, initial, accepting, sink)`` by one Spot call or by the product of groups."""
+    """``(delta, initial, accepting, sink)``, in a child process under the limits when isolated.
+
+    An isolated translation runs whole in one child, Spot's calls and the product after them,
+    so the time and memory limits hold for all of it; inside, nothing forks again. In process,
+    the product is bounded by the memory limit before it allocates, and running out of memory
+    anyway is an :class:`AutomatonTooLargeError`, never a bare ``MemoryError``.
+    """
+    isolate = limits["isolate"]
+    if isolate == "always" or (isolate == "auto" and risky(spot_formula.text, len(spot_formula.atoms))):
+        spot_backend.spot_version()  # Spot is loaded here, so the child's memory limit is not spent on it
+        inner = {**limits, "isolate": "never"}
+        return run_isolated(
+            _minimal_dfa_here, (parsed, spot_formula, method, max_states, inner),
+            memory_limit=limits["memory_limit"], time_limit=limits["time_limit"],
+            what=f"translating {spot_formula.text!r}"[:200],
+        )
+    try:
+        return _minimal_dfa_here(parsed, spot_formula, method, max_states, limits)
+    except MemoryError:
+        raise AutomatonTooLargeError(
+            f"ran out of memory translating {spot_formula.text!r}"[:200] + " in this process; "
+            "isolate it (a child process under memory_limit) or free memory"
+        ) from None
+
+
+def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int, limits: dict):
+    """:func:`_minimal_dfa` in this process: one Spot call, or the product of the groups'."""
     names = tuple(spot_formula.atoms)
     groups = _groups(parsed, {atom: name for name, atom in spot_formula.atoms.items()})
     if method == "compositional" or (method == "auto" and len(groups) > 1 and len(names) >= _AUTO_MIN_PROPS):
@@ -151,7 +179,8 @@ def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str]
         factors.append(Factor(tuple(position[n] for n in group_names), block.table, block.letter_table, block.letters))
         accepting.append(block.accepting)
         initial.append(block.initial)
-    result = minimal_product(factors, accepting, initial, len(names), max_states=max_states)
+    result = minimal_product(factors, accepting, initial, len(names), max_states=max_states,
+                             memory_limit=limits["memory_limit"])
     return result.delta, result.initial, result.accepting, result.sink
 
 

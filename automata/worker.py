@@ -26,7 +26,8 @@ from typing import Any
 import tlkit.errors
 from tlkit.errors import AutomatonTooLargeError, TlkitError, TranslationError
 
-__all__ = ["DEFAULT_MEMORY_LIMIT", "DEFAULT_TIME_LIMIT", "RISKY_SIZE", "ISOLATE", "risky", "run_isolated"]
+__all__ = ["DEFAULT_MEMORY_LIMIT", "DEFAULT_TIME_LIMIT", "RISKY_SIZE", "ISOLATE", "risky", "run_isolated",
+           "available_memory"]
 
 #: Bytes Spot may allocate in the child, beyond what the process already holds.
 DEFAULT_MEMORY_LIMIT = 4 << 30
@@ -53,19 +54,43 @@ def _virtual_size() -> int:
         return 0
 
 
+def available_memory(memory_limit: int) -> int:
+    """Bytes work may still allocate under ``memory_limit``: less where the process's own
+    address-space limit (``ulimit -v``) leaves less room beside what it already holds."""
+    inherited = _inherited_limit(memory_limit)
+    return memory_limit if inherited is None else max(0, inherited - _virtual_size())
+
+
+def _lowered_limit(wanted: int) -> tuple[int, int]:
+    """``(soft, hard)`` address-space limits for the child: ``wanted``, or the process's own
+    soft limit where that is lower; the hard limit is left as it is. Limits only go down: an
+    unprivileged process may not raise its hard limit (``ulimit -v`` sets both), and a soft
+    limit the user chose is kept."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    return (wanted if soft == resource.RLIM_INFINITY else min(wanted, soft)), hard
+
+
+def _inherited_limit(memory_limit: int) -> int | None:
+    """The address-space limit the process already has, if it is lower than the one the child would get."""
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    return None if soft == resource.RLIM_INFINITY or soft >= _virtual_size() + memory_limit else soft
+
+
 def _child(connection, function: Callable[..., Any], args: tuple, memory_limit: int) -> None:
     faulthandler.disable()  # an abort here is expected and reported by the parent
-    limit = _virtual_size() + memory_limit
-    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     try:
+        resource.setrlimit(resource.RLIMIT_AS, _lowered_limit(_virtual_size() + memory_limit))
         result = ("ok", function(*args))
     except MemoryError:
         result = ("memory", "")
     except TlkitError as error:
         result = (type(error).__name__, str(error))
-    except Exception as error:  # noqa: BLE001 - a bug in the child is reported as itself
+    except BaseException as error:  # noqa: BLE001 - a bug in the child is reported as itself, never printed here
         result = ("bug", f"{type(error).__name__}: {error}")
-    connection.send(result)
+    try:
+        connection.send(result)
+    except MemoryError:  # the answer itself did not fit under the limit
+        connection.send(("memory", ""))
     connection.close()
 
 
@@ -112,6 +137,10 @@ def _outcome(kind: str, value: Any, memory_limit: int, what: str) -> Any:
 
 
 def _memory_message(memory_limit: int, what: str) -> str:
+    inherited = _inherited_limit(memory_limit)
+    if inherited is not None:
+        return (f"Spot ran out of memory {what} (the process's address-space limit of "
+                f"{inherited / (1 << 20):,.0f} MB, ulimit -v, is below memory_limit)")
     return f"Spot ran out of memory {what} (limit {memory_limit / (1 << 20):,.0f} MB) (memory_limit)"
 
 
