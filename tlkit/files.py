@@ -1,4 +1,11 @@
-"""Atomic file output: a failure never leaves a half-written file behind."""
+"""Atomic file output: a failure never leaves a half-written file behind.
+
+Work is staged under a hidden name beside the output (``.NAME.XXXX.tmp``, ``.NAME.XXXX.partial``)
+and renamed into place in one step. The hidden name is this module's business: an error names
+the user's path, never the staged one. A staged folder goes onto a name that does not exist
+(or is an empty folder) in one atomic ``rename``, so of two processes writing the same output
+at once, the second fails instead of silently replacing the first's.
+"""
 
 from __future__ import annotations
 
@@ -25,17 +32,41 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
     """
     target = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
-    fd, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        fd, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as error:
+        raise _naming(error, target, target) from None
     try:
         # mkstemp makes the file private (0600); give it the mode a plain open() would.
         os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as handle:
             handle.write(payload)
         os.replace(temp, target)
-    except BaseException:
+    except BaseException as error:
         Path(temp).unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            raise _naming(error, Path(temp), target) from None
         raise
     return target
+
+
+def _naming(error: OSError, staged: Path, target: Path) -> OSError:
+    """``error`` as the user sees it: a path under the hidden ``staged`` name becomes the one under
+    ``target``, and an error that names no path names ``target`` (same class and errno)."""
+    def user_path(name) -> str | None:
+        if name is None:
+            return None
+        text = os.fspath(name)
+        if text == str(staged) or text.startswith(str(staged) + os.sep):
+            return str(target) + text[len(str(staged)):]
+        if Path(text).name.startswith(f".{target.name}.") and Path(text).parent == target.parent:
+            return str(target)  # a staged name mkstemp/mkdtemp made up
+        return text
+
+    filename = user_path(error.filename) or str(target)
+    renamed = type(error)(error.errno, error.strerror or str(error), filename)
+    renamed.__traceback__ = error.__traceback__
+    return renamed
 
 
 def _umask() -> int:
@@ -70,31 +101,47 @@ def staged_directory(path: str | os.PathLike[str], *, force: bool = False) -> It
             (checked before the block runs).
     """
     target = Path(path)
-    occupied = target.exists() and (not target.is_dir() or any(target.iterdir()))
+    if target.exists() and not target.is_dir():
+        what = "non-empty file" if target.is_file() and target.stat().st_size else "file"
+        raise OutputExistsError(f"{target} already exists (a {what}); choose another output: a folder is written "
+                                "here, and --force replaces a folder, never a file")
+    occupied = target.exists() and any(target.iterdir())
     if occupied and not force:
-        what = "folder" if target.is_dir() else "file"
-        raise OutputExistsError(f"{target} already exists (a non-empty {what}); choose another output or pass "
+        raise OutputExistsError(f"{target} already exists (a non-empty folder); choose another output or pass "
                                 "--force to replace it whole")
     parent = target.parent
     parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".partial"))
+    try:
+        stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".partial"))
+    except OSError as error:
+        raise _naming(error, target, target) from None
     try:
         os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it private; give it a plain mkdir's mode
-        yield stage
-        _replace(stage, target)
+        try:
+            yield stage
+        except OSError as error:
+            if error.filename is None:
+                raise
+            raise _naming(error, stage, target) from None
+        _replace(stage, target, force=force)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
 
 
-def _replace(stage: Path, target: Path) -> None:
-    """Rename ``stage`` to ``target``, putting an existing ``target`` aside first and removing it after."""
-    if not target.exists():
-        os.rename(stage, target)
-        return
-    if target.is_dir() and not any(target.iterdir()):
-        target.rmdir()
-        os.rename(stage, target)
+def _replace(stage: Path, target: Path, *, force: bool) -> None:
+    """Rename ``stage`` to ``target``: onto a name that does not exist or an empty folder in one
+    ``rename``, which fails, atomically, if another process put something there meanwhile (that
+    is never replaced). With ``force``, an existing folder is put aside first and removed after."""
+    if not (force and target.is_dir() and any(target.iterdir())):
+        try:
+            os.rename(stage, target)  # onto nothing or an empty folder; fails on anything else
+        except OSError as error:
+            if target.exists():
+                raise OutputExistsError(
+                    f"{target} appeared while this output was being made (another process wrote it); "
+                    "it is left as it is and nothing was written") from None
+            raise _naming(error, stage, target) from None
         return
     old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".old"))
     old.rmdir()
@@ -105,7 +152,4 @@ def _replace(stage: Path, target: Path) -> None:
         if not target.exists():
             os.rename(old, target)
         raise
-    if old.is_dir():
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        old.unlink(missing_ok=True)
+    shutil.rmtree(old, ignore_errors=True)
