@@ -182,8 +182,9 @@ def test_the_option_the_message_names_raises_the_limit(tmp_path, capsys):
         assert history["episode_steps"].shape == (1, 1000)
 
 
-def _signal_when(tmp_path, marker: str, extra: list[str]):
-    """Run ``tlkit train`` in a fresh interpreter and send it SIGINT once ``marker`` exists in its staging folder."""
+def _signal_when(tmp_path, marker: str, extra: list[str], signum: int | None = None):
+    """Run ``tlkit train`` in a fresh interpreter and send it SIGINT (or ``signum``) once ``marker`` exists in its
+    staging folder."""
     import os
     import signal
     import subprocess
@@ -200,7 +201,7 @@ def _signal_when(tmp_path, marker: str, extra: list[str]):
     sent = False
     while process.poll() is None and time.monotonic() < deadline:
         if list(tmp_path.glob(f".run.*.partial/{marker}".rstrip("/"))):
-            process.send_signal(signal.SIGINT)
+            process.send_signal(signal.SIGINT if signum is None else signum)
             sent = True
             break
         time.sleep(0.002)

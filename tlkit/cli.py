@@ -9,13 +9,16 @@ error becomes one message on stderr and exit code 2, here and nowhere else.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
+import signal
 import sys
 from collections.abc import Sequence
 
 from tlkit import __version__
 from tlkit.errors import TlkitError
+from tlkit.interrupts import Terminated, caused_by_interrupt, terminate_as_interrupt, terminated
 
 __all__ = ["main", "COMMANDS"]
 
@@ -36,6 +39,14 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def _print_message(self, message: str, file=None) -> None:
+        """argparse's, without its silence when the text cannot be written (``--help > /dev/full``)."""
+        if message:
+            try:
+                (file or sys.stderr).write(message)
+            except OSError as error:
+                raise OSError(error.errno, f"cannot write the output: {error.strerror or error}") from None
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
@@ -63,9 +74,36 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
+    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code.
+
+    Ctrl-C at any point, while the command's modules are imported included, is exit code 130
+    and one line (an error that a Ctrl-C caused inside an extension's import counts as one).
+    """
     arguments = list(sys.argv[1:] if argv is None else argv)
     command = next((word for word in arguments if not word.startswith("-")), None)
+    prog = f"tlkit {command}" if command in COMMANDS else "tlkit"
+    try:
+        return _run(arguments, command)
+    except TlkitError as error:
+        _report(prog, str(error))
+    except KeyboardInterrupt as error:
+        print(f"{prog}: {'terminated' if isinstance(error, Terminated) else 'interrupted'}", file=sys.stderr)
+        return 130
+    except OSError as error:
+        if caused_by_interrupt(error):
+            return _interrupted(prog)
+        if error.errno == errno.EPIPE:  # the reader closed the pipe (| head): nothing to say to anyone
+            return 128 + signal.SIGPIPE
+        where = f": {error.filename}" if error.filename else ""
+        _report(prog, f"{error.strerror or error}{where}")
+    except Exception as error:
+        if not caused_by_interrupt(error):
+            raise
+        return _interrupted(prog)
+    return 2
+
+
+def _run(arguments: list[str], command: str | None) -> int:
     parser = build_parser(command if command in COMMANDS else None)
     args, unknown = parser.parse_known_args(arguments)
     if unknown:  # reported by the subcommand, whose usage line is the one that helps
@@ -73,34 +111,70 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
-    prog = f"tlkit {args.command}"
-    try:
-        return int(args._module.run(args))
-    except TlkitError as error:
-        _report(prog, str(error))
-    except OSError as error:
-        where = f": {error.filename}" if error.filename else ""
-        _report(prog, f"{error.strerror or error}{where}")
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
-    return 2
+    return int(args._module.run(args))
+
+
+def _interrupted(prog: str) -> int:
+    print(f"{prog}: {'terminated' if terminated() else 'interrupted'}", file=sys.stderr)
+    return 130
+
+
+#: Exit status of a command stopped by SIGTERM (128 + 15, what a shell reports for a killed job).
+EXIT_TERMINATED = 128 + signal.SIGTERM
 
 
 def entry() -> None:
     """The ``tlkit`` program: :func:`main` on ``sys.argv``, exiting with its code.
 
+    SIGTERM is taken as Ctrl-C (:func:`tlkit.interrupts.terminate_as_interrupt`): the command
+    stops the same way, its files whole or absent, and the program exits 143 instead of 130.
     An interrupted command exits 130 after its one line, and leaves at once: if the Ctrl-C
     landed while an extension module ran Python code of its own (during an import, say), the
     interpreter keeps a flag that would turn any later exit into death by SIGINT (status -2),
     whatever code the command returned. Its files are already whole or absent by then.
+
+    Output that cannot be written (``tlkit --help > /dev/full``, a closed pipe) is an error:
+    one line on stderr and exit code 2 (or the signal's status for a closed pipe, as other
+    tools do), never a silent 0.
     """
-    code = main()
+    terminate_as_interrupt()
+    try:
+        code = main()
+    except SystemExit as leaving:  # argparse's --help, --version and usage errors end this way
+        code = leaving.code if isinstance(leaving.code, int) else (0 if leaving.code is None else 2)
+        if leaving.code is not None and not isinstance(leaving.code, int):
+            print(leaving.code, file=sys.stderr)
+    except KeyboardInterrupt:
+        code = 130
+    code = _flushed(code)
+    if terminated():
+        _leave(EXIT_TERMINATED)
     if code == 130:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(130)
+        _leave(130)
     sys.exit(code)
+
+
+def _flushed(code: int) -> int:
+    """``code`` once what the command printed is written; if it cannot be, leave with 2 after one
+    line on stderr (141, silently, for a reader that closed the pipe, as other tools do)."""
+    try:
+        sys.stdout.flush()
+    except OSError as error:
+        if error.errno == errno.EPIPE:
+            _leave(128 + signal.SIGPIPE)
+        print(f"tlkit: error: cannot write the output: {error.strerror or error}", file=sys.stderr)
+        _leave(code or 2)
+    return code
+
+
+def _leave(code: int) -> None:
+    """Exit with ``code`` at once, after writing what can be written."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except OSError:
+            pass
+    os._exit(code)
 
 
 def _report(prog: str, message: str) -> None:

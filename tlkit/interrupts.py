@@ -1,10 +1,15 @@
-"""Ctrl-C held back across a call that would lose it, then raised when the call returns.
+"""Ctrl-C and SIGTERM: held back across a call that would lose them, and SIGTERM handled as Ctrl-C.
 
 A SIGINT that lands while numba compiles a kernel is raised inside llvmlite's ctypes
 callback, where ctypes prints "Exception ignored" and drops it: the program goes on as if
 nothing had been pressed (a demo that should stop ran every remaining step). Inside
 :func:`deferred_interrupt` the signal only sets a flag; the ``KeyboardInterrupt`` comes when
 the block ends, at a point where the caller's handling sees it.
+
+The command line also takes SIGTERM (``kill``, a job scheduler's stop, a container's shutdown)
+as Ctrl-C (:func:`terminate_as_interrupt`): it raises :class:`Terminated`, a
+``KeyboardInterrupt``, so the same handling runs (staged output removed, training stopped
+between chunks) and the program then exits 143 (128 + SIGTERM) instead of 130.
 """
 
 from __future__ import annotations
@@ -14,7 +19,46 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["deferred_interrupt"]
+__all__ = ["deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "caused_by_interrupt"]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C would be (see :func:`terminate_as_interrupt`)."""
+
+
+_terminated: list[int] = []
+
+
+def _on_sigterm(number, frame) -> None:
+    _terminated.append(number)
+    raise Terminated
+
+
+def terminate_as_interrupt() -> None:
+    """From now on SIGTERM raises :class:`Terminated` (a ``KeyboardInterrupt``) in the main thread."""
+    signal.signal(signal.SIGTERM, _on_sigterm)
+
+
+def terminated() -> bool:
+    """Whether SIGTERM came since :func:`terminate_as_interrupt`, even if what it raised was handled."""
+    return bool(_terminated)
+
+
+def caused_by_interrupt(error: BaseException) -> bool:
+    """Whether ``error`` was raised while handling, or because of, a ``KeyboardInterrupt``.
+
+    Ctrl-C while a C extension initializes (numba's first compilation, an import) can surface
+    as another error, e.g. an ``ImportError`` "initialization failed"; such an error is the
+    interrupt it comes from.
+    """
+    seen: set[int] = set()
+    current: BaseException | None = error
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return True
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return False
 
 
 @contextmanager
@@ -40,10 +84,20 @@ def deferred_interrupt() -> Iterator[None]:
         yield
         return
     pressed: list[int] = []
-    signal.signal(signal.SIGINT, lambda number, frame: pressed.append(number))
+    term = signal.getsignal(signal.SIGTERM) is _on_sigterm  # SIGTERM taken as Ctrl-C is held back too
+    def hold(number, frame) -> None:
+        pressed.append(number)
+        if number == signal.SIGTERM:
+            _terminated.append(number)
+
+    signal.signal(signal.SIGINT, hold)
+    if term:
+        signal.signal(signal.SIGTERM, hold)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        if term:
+            signal.signal(signal.SIGTERM, _on_sigterm)
     if pressed:
-        raise KeyboardInterrupt
+        raise Terminated if signal.SIGTERM in pressed else KeyboardInterrupt

@@ -18,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-from tlkit.commands.arguments import positive_int, seconds
+from tlkit.commands.arguments import output_path, positive_int, seconds
 
 FORMATS = ("json", "dot", "hoa", "svg", "png", "pdf")
 DEFAULT_FORMATS = ("json", "dot", "hoa", "svg")
@@ -43,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("formula", nargs="?", help="the formula, e.g. 'F a & F b & F c'")
     source.add_argument("-f", "--file", type=Path, help="a file of 'name: formula' lines")
-    parser.add_argument("-o", "--output", required=True, type=Path, metavar="OUTDIR", help="output folder")
+    parser.add_argument("-o", "--output", required=True, type=output_path, metavar="OUTDIR", help="output folder")
     parser.add_argument(
         "--format", type=_formats, default=None, metavar="LIST",
         help=f"comma-separated, from {','.join(FORMATS)} (default {','.join(DEFAULT_FORMATS)})",
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     formats = args.format or DEFAULT_FORMATS
     jobs = _read_jobs(args.file) if args.file is not None else [("fsa", args.formula, None)]
     compile_all(
-        jobs, args.output, formats, explicit=args.format is not None, max_states=args.max_states,
+        jobs, Path(args.output), formats, explicit=args.format is not None, max_states=args.max_states,
         labels=args.labels, timeout=args.timeout, out=sys.stdout, err=sys.stderr,
         spot_memory=args.spot_memory, spot_time=args.spot_time,
     )

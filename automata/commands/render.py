@@ -16,12 +16,12 @@ import sys
 import warnings
 from pathlib import Path
 
-from tlkit.commands.arguments import positive_int, seconds
+from tlkit.commands.arguments import output_path, positive_int, seconds
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("fsa", type=Path, metavar="FSA.json", help="an FSA file written by 'tlkit compile'")
-    parser.add_argument("-o", "--output", required=True, type=Path, metavar="FIGURE", help="FIGURE.svg, .png or .pdf")
+    parser.add_argument("-o", "--output", required=True, type=output_path, metavar="FIGURE", help="FIGURE.svg, .png or .pdf")
     parser.add_argument(
         "--labels", choices=("auto", "always", "never"), default="auto",
         help="edge labels: auto draws them up to 64 states (default auto)",
@@ -37,11 +37,12 @@ def run(args: argparse.Namespace) -> int:
     from automata.figures import RenderWarning, figure_format, render
     from automata.json_format import load
 
-    figure_format(args.output)  # a bad suffix fails before any work
+    output = Path(args.output)
+    figure_format(output)  # a bad suffix fails before any work
     fsa = load(args.fsa, max_states=args.max_states)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RenderWarning)
-        drawn = render(fsa, args.output, labels=args.labels, timeout=args.timeout)
+        drawn = render(fsa, output, labels=args.labels, timeout=args.timeout)
     print(f"wrote {drawn.path} ({fsa.n_states:,} states, {fsa.n_edges:,} edges)")
     if drawn.note:
         print(f"tlkit render: note: {drawn.note}", file=sys.stderr)

@@ -20,14 +20,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tlkit.commands.arguments import positive_int
+from tlkit.commands.arguments import output_path, positive_int
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
-    parser.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder of the study")
+    parser.add_argument("-o", "--output", required=True, type=output_path, metavar="DIR", help="output folder of the study")
     parser.add_argument("--cluster", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://host:8786 (default: local)")
     parser.add_argument("--workers", type=positive_int, metavar="N",
                         help="local worker processes (default: the number of cores)")

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import argparse
 
-from tlkit.commands.arguments import FloatRange, byte_size, positive_int
+from tlkit.commands.arguments import FloatRange, byte_size, output_path, positive_int
 
 __all__ = ["add_arguments", "run"]
 
@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="potential-based shaping: none or automaton (overrides [reward] shaping)")
     parser.add_argument("--crm", action=argparse.BooleanOptionalAction, default=None,
                         help="counterfactual updates across automaton states (overrides [learning] crm)")
-    parser.add_argument("-o", "--output", required=True, metavar="RUNDIR",
+    parser.add_argument("-o", "--output", required=True, type=output_path, metavar="RUNDIR",
                         help="run directory to write (refused if it exists and is not empty, unless --force)")
     parser.add_argument("--force", action="store_true",
                         help="replace an existing RUNDIR whole, once the new one is complete")

@@ -46,6 +46,7 @@ from learners.qlearning.semi import SemiDecentralizedQ
 from learners.qlearning.training import TrainingResult
 from tlkit import jsonfile
 from tlkit.files import atomic_write, staged_directory
+from tlkit.interrupts import caused_by_interrupt  # re-exported: callers of train_run use it
 
 __all__ = ["train_run", "write_run", "summarize", "with_design", "caused_by_interrupt", "LEARNERS"]
 
@@ -113,23 +114,6 @@ def with_design(scenario: Scenario, *, mode: str | None = None, step_cost: float
     if crm is not None:
         scenario = scenario.with_changes(crm=crm)
     return scenario
-
-
-def caused_by_interrupt(error: BaseException) -> bool:
-    """Whether ``error`` was raised while handling, or because of, a ``KeyboardInterrupt``.
-
-    Ctrl-C while a C extension initializes (numba's first compilation) can surface as another
-    error, e.g. an ``ImportError`` "initialization failed"; a caller of :func:`train_run` treats
-    such an error as the interrupt it is.
-    """
-    seen: set[int] = set()
-    current: BaseException | None = error
-    while current is not None and id(current) not in seen:
-        if isinstance(current, KeyboardInterrupt):
-            return True
-        seen.add(id(current))
-        current = current.__cause__ or current.__context__
-    return False
 
 
 def summarize(result: TrainingResult, optimal: int | None, trajectory: str,

@@ -28,6 +28,7 @@ __all__ = [
     "probability",
     "half_width",
     "byte_size",
+    "output_path",
 ]
 
 #: The largest count any option takes by default: past it, int64 arithmetic on it (episodes
@@ -109,3 +110,11 @@ def byte_size(text: str) -> int:
         return parse_bytes(text)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def output_path(text: str) -> str:
+    """An output path (``-o``): any text but the empty one, which an unset shell variable gives
+    (``-o "$OUT"``) and which would otherwise mean the current folder, or no output at all."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a path, found '' (an empty value: is a shell variable unset?)")
+    return text

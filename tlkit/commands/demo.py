@@ -29,13 +29,13 @@ from __future__ import annotations
 
 import argparse
 
-from tlkit.commands.arguments import positive_int
+from tlkit.commands.arguments import output_path, positive_int
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("-o", "--output", default="tlkit-demo", metavar="OUTDIR",
+    parser.add_argument("-o", "--output", default="tlkit-demo", type=output_path, metavar="OUTDIR",
                         help="output folder (default: ./tlkit-demo)")
     parser.add_argument("--seeds", type=positive_int, default=20, metavar="N", help="seeds per learner (default 20)")
     parser.add_argument("--episodes", type=positive_int, metavar="N",

@@ -59,7 +59,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tlkit.commands.arguments import half_width, non_negative_int, positive_int, probability
+from tlkit.commands.arguments import half_width, non_negative_int, output_path, positive_int, probability
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -77,9 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-episodes", type=positive_int, metavar="N", help="cap on episodes while the SPRT is undecided")
     parser.add_argument("--horizon", type=positive_int, metavar="H", help="moves per episode (default: the scenario's step cap)")
     parser.add_argument("--exact", action="store_true", help="exact and optimal probability on the induced chain")
-    parser.add_argument("--export-prism", metavar="DIR", help="write the induced chain (PRISM explicit and DRN) to DIR")
+    parser.add_argument("--export-prism", type=output_path, metavar="DIR", help="write the induced chain (PRISM explicit and DRN) to DIR")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("-o", "--output", metavar="DIR", help="write report.md, report.json, failures.json, worst.png")
+    parser.add_argument("-o", "--output", type=output_path, metavar="DIR", help="write report.md, report.json, failures.json, worst.png")
     parser.add_argument("--max-steps", type=positive_int, metavar="N", help="limit of simulated agent-steps "
                         "(episodes x seeds x horizon x agents; default 10^10, with --env 10^8)")
     parser.add_argument("--max-states", type=positive_int, metavar="N", help="limit of the induced chain's states "
