@@ -1,0 +1,194 @@
+"""Translation coverage on the SYNTCOMP LTLf benchmarks (finite-trace track), beside Spot's own pipeline.
+
+Every formula gets one of: translated, refused by a size limit (states, propositions, memory),
+refused by the time limit, another tlkit error, or a failure (a bare ``MemoryError``, any other
+exception, an abort). Spot's monolithic pipeline (``from_ltlf``, ``translate``, ``to_finite``)
+runs on the same text in a subprocess under the same time and memory limits; where both finish,
+the state counts are compared (both are minimal DFAs, so they must be equal).
+
+The formulas are not part of tlkit. They are the TLSF files of
+https://github.com/SYNTCOMP/benchmarks, folder ``tlsf-fin/`` (Random/Lydia, Random/Syft,
+Two-player-Game, Patterns, ...)::
+
+    git clone --depth 1 https://github.com/SYNTCOMP/benchmarks syntcomp
+    python benchmarks/syntcomp.py syntcomp/tlsf-fin --sample 40 --time-limit 10
+
+Files in TLSF's basic form are read (``INPUTS``, ``OUTPUTS``, ``ASSUMPTIONS``, ``GUARANTEES``);
+the spec is ``(assumptions) -> (guarantees)``. In these files ``X[!]`` is strong next (tlkit's
+``X``) and ``X`` weak next (tlkit's ``WX``), as in Spot's LTLf syntax. Parametric files
+(``GLOBAL``: chomp, Scutella) need syfco and are counted as skipped.
+
+Usage:
+    python benchmarks/syntcomp.py PATH... [--sample N] [--seed S] [--time-limit 45] [--memory 4GiB] [--no-spot]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import re
+import resource
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # a clone runs as is
+
+from benchmarks.timing import spot_worker  # noqa: E402
+
+_SECTION = re.compile(r"\b(INPUTS|OUTPUTS|ASSUMPTIONS|ASSUME|GUARANTEES|GUARANTEE)\s*\{([^{}]*)\}", re.S)
+_COMMENT = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
+OUTCOMES = ("translated", "refused: size", "refused: time", "other tlkit error", "failure")
+
+
+class Skipped(ValueError):
+    """A file this reader does not take (parametric TLSF)."""
+
+
+def read_tlsf(path: Path) -> str:
+    """The spec of a TLSF file in its basic form, as tlkit formula text.
+
+    Raises:
+        Skipped: a parametric file (``GLOBAL`` section), or one without guarantees.
+    """
+    text = _COMMENT.sub(" ", path.read_text(encoding="utf-8"))
+    if re.search(r"\bGLOBAL\s*\{", text):
+        raise Skipped(f"{path}: parametric TLSF (GLOBAL): convert it with syfco first")
+    parts: dict[str, list[str]] = {}
+    for name, body in _SECTION.findall(text):
+        key = {"ASSUME": "ASSUMPTIONS", "GUARANTEE": "GUARANTEES"}.get(name, name)
+        parts.setdefault(key, []).extend(f.strip() for f in body.split(";") if f.strip())
+    guarantees = [_tlkit_syntax(f) for f in parts.get("GUARANTEES", [])]
+    if not guarantees:
+        raise Skipped(f"{path}: no GUARANTEES")
+    spec = " & ".join(f"({g})" for g in guarantees)
+    assumptions = [_tlkit_syntax(f) for f in parts.get("ASSUMPTIONS", [])]
+    return f"({' & '.join(f'({a})' for a in assumptions)}) -> ({spec})" if assumptions else spec
+
+
+def _tlkit_syntax(formula: str) -> str:
+    """Spot's LTLf next operators in tlkit's words: ``X[!]`` -> ``X``, ``X`` -> ``WX``."""
+    weak = re.sub(r"\bX\b(?!\s*\[!\])", "WX", formula)
+    return re.sub(r"\bX\s*\[!\]", "X ", weak)
+
+
+def formula_files(paths: list[Path]) -> list[Path]:
+    files: list[Path] = []
+    for path in paths:
+        files += sorted(path.rglob("*.tlsf")) if path.is_dir() else [path]
+    return files
+
+
+def tlkit_outcome(text: str, time_limit: float, memory: int) -> tuple[str, str, int | None]:
+    """``(outcome, detail, states)`` of ``automata.translate`` with its default isolation."""
+    import automata
+    from tlkit import AutomatonTooLargeError, TlkitError
+
+    try:
+        fsa = automata.translate(text, time_limit=time_limit, memory_limit=memory)
+    except AutomatonTooLargeError as error:
+        kind = "refused: time" if "(time_limit)" in str(error) else "refused: size"
+        return kind, str(error)[-160:], None
+    except TlkitError as error:
+        return "other tlkit error", f"{type(error).__name__}: {str(error)[:160]}", None
+    except Exception as error:  # noqa: BLE001 - what the benchmark is there to find
+        return "failure", f"{type(error).__name__}: {str(error)[:160]}", None
+    return "translated", "", fsa.n_states
+
+
+def spot_outcome(text: str, time_limit: float, memory: int) -> tuple[str, int | None]:
+    """Spot's own pipeline on the same formula, in a subprocess under the same limits."""
+    from tlkit import parse, to_spot
+
+    try:
+        spot_text = to_spot(parse(text)).text
+    except Exception:  # noqa: BLE001 - tlkit cannot read it, so neither side is given it
+        return "not run", None
+
+    def limit_memory() -> None:
+        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+        cap = memory + (2 << 30)  # Python, numpy and Spot's own libraries take about 1-2 GB of address space
+        resource.setrlimit(resource.RLIMIT_AS, (cap if soft == resource.RLIM_INFINITY else min(cap, soft), hard))
+
+    command = [sys.executable, __file__, "--spot-worker", "-"]  # the text on stdin: some are longer than argv takes
+    try:
+        done = subprocess.run(command, input=spot_text, capture_output=True, text=True, timeout=time_limit,
+                              preexec_fn=limit_memory)
+    except subprocess.TimeoutExpired:
+        return "no answer in time", None
+    if done.returncode != 0:
+        return f"ended (exit {done.returncode})", None
+    return "translated", int(json.loads(done.stdout.strip().splitlines()[-1])["states"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("paths", nargs="*", type=Path, help="TLSF files or folders (e.g. syntcomp/tlsf-fin)")
+    parser.add_argument("--sample", type=int, help="a random sample of this many files (default: all)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--time-limit", type=float, default=45.0, help="seconds per formula, each side")
+    parser.add_argument("--memory", default="4GiB", help="memory per formula, each side (default 4GiB)")
+    parser.add_argument("--no-spot", action="store_true", help="skip Spot's own pipeline")
+    parser.add_argument("--spot-worker", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.spot_worker is not None:
+        spot_worker(sys.stdin.read() if args.spot_worker == "-" else args.spot_worker, repeats=1, budget=0.0)
+        return 0
+    from tlkit.units import format_bytes, parse_bytes
+
+    memory = parse_bytes(args.memory)
+    files = formula_files(args.paths)
+    if not files:
+        parser.error("no .tlsf files under the paths given")
+    if args.sample is not None and args.sample < len(files):
+        files = sorted(random.Random(args.seed).sample(files, args.sample))
+    import automata
+
+    automata.translate("F a")  # imports and Spot's start-up are not part of any row
+    ours: Counter[str] = Counter()
+    theirs: Counter[str] = Counter()
+    skipped, late, disagree, slowest = 0, 0, [], 0.0
+    print(f"{len(files)} files; {args.time_limit:g} s and {format_bytes(memory)} per formula, each side",
+          file=sys.stderr)
+    for path in files:
+        try:
+            text = read_tlsf(path)
+        except Skipped as why:
+            skipped += 1
+            print(f"skip  {why}", file=sys.stderr)
+            continue
+        began = time.perf_counter()
+        outcome, detail, states = tlkit_outcome(text, args.time_limit, memory)
+        seconds = time.perf_counter() - began
+        slowest = max(slowest, seconds)
+        late += seconds > args.time_limit + 5.0  # the limit, plus the fork, the kill and the answer's way back
+        ours[outcome] += 1
+        spot, spot_states = ("skipped", None) if args.no_spot else spot_outcome(text, args.time_limit, memory)
+        theirs[spot] += 1
+        if states is not None and spot_states is not None and states != spot_states:
+            disagree.append(path)
+        print(f"{seconds:7.2f} s  {outcome:<17}  spot: {spot:<18} {path}  {detail}", file=sys.stderr, flush=True)
+    read = len(files) - skipped
+    answered = ours["translated"] + ours["refused: size"] + ours["refused: time"] + ours["other tlkit error"]
+    print(f"\nSYNTCOMP LTLf: {read} formulas read ({skipped} parametric files skipped), "
+          f"{args.time_limit:g} s and {format_bytes(memory)} each\n")
+    print("| outcome | tlkit (`automata.translate`) | Spot's pipeline alone |")
+    print("|---|---:|---:|")
+    print(f"| translated | {ours['translated']} | {theirs['translated']} |")
+    print(f"| refused by a size limit (states, propositions, memory) | {ours['refused: size']} | |")
+    print(f"| refused by the time limit | {ours['refused: time']} | |")
+    print(f"| another tlkit error | {ours['other tlkit error']} | |")
+    print(f"| no answer in time | | {theirs['no answer in time']} |")
+    print(f"| failure (bare exception, abort) | {ours['failure']} | "
+          f"{sum(n for k, n in theirs.items() if k.startswith('ended'))} |")
+    print(f"\nanswered (a DFA or a tlkit error): {answered}/{read}; translated or refused by size: "
+          f"{ours['translated'] + ours['refused: size']}/{read}; answers later than the limit + 5 s: {late}; "
+          f"slowest {slowest:.1f} s; state counts that differ from Spot's: {len(disagree)}")
+    return 1 if disagree or ours["failure"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
