@@ -92,13 +92,7 @@ def translate(
         )
     _check_limits(max_states, memory_limit, time_limit, isolate)
     limits = {"memory_limit": memory_limit, "time_limit": time_limit, "isolate": isolate}
-    delta, initial, accepting, sink = _minimal_dfa(parsed, spot_formula, method, max_states, limits)
-    return build_fsa(
-        delta, initial=initial, accepting=accepting, sink=sink,
-        propositions=_proposition_table(spot_formula.atoms), formula=text,
-        spot_formula=spot_formula.text, cosafe=is_cosafe(parsed),
-        spot_version=spot_backend.spot_version(),
-    )
+    return _answer((text, parsed, spot_formula, method, max_states), limits)
 
 
 def _coerce(formula: str | Formula) -> tuple[str, Formula]:
@@ -121,25 +115,26 @@ def _check_limits(max_states: int, memory_limit: int, time_limit: float, isolate
         raise ValueError(f"isolate must be one of {', '.join(ISOLATE)}, found {isolate!r}")
 
 
-def _minimal_dfa(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int, limits: dict):
-    """``(delta, initial, accepting, sink)``, in a child process under the limits when isolated.
+def _answer(work: tuple, limits: dict) -> FSA:
+    """:func:`_translate_here` on ``work``, in a child process under the limits when isolated.
 
-    An isolated translation runs whole in one child, Spot's calls and the product after them,
-    so the time and memory limits hold for all of it; inside, nothing forks again. In process,
-    the product is bounded by the memory limit before it allocates, and running out of memory
-    anyway is an :class:`AutomatonTooLargeError`, never a bare ``MemoryError``.
+    An isolated translation runs whole in one child, Spot's calls, the product after them and
+    the canonical numbering, so the time and memory limits hold for all of it; inside, nothing
+    forks again. In process, the product is bounded by the memory limit before it allocates,
+    and running out of memory anyway is an :class:`AutomatonTooLargeError`, never a bare
+    ``MemoryError``.
     """
+    spot_formula: SpotFormula = work[2]
     isolate = limits["isolate"]
     if isolate == "always" or (isolate == "auto" and risky(spot_formula.text, len(spot_formula.atoms))):
         spot_backend.spot_version()  # Spot is loaded here, so the child's memory limit is not spent on it
-        inner = {**limits, "isolate": "never"}
         return run_isolated(
-            _minimal_dfa_here, (parsed, spot_formula, method, max_states, inner),
+            _translate_here, (work, {**limits, "isolate": "never"}),
             memory_limit=limits["memory_limit"], time_limit=limits["time_limit"],
             what=f"translating {spot_formula.text!r}"[:200],
         )
     try:
-        return _minimal_dfa_here(parsed, spot_formula, method, max_states, limits)
+        return _translate_here(work, limits)
     except MemoryError:
         raise AutomatonTooLargeError(
             f"ran out of memory translating {spot_formula.text!r}"[:200] + " in this process; "
@@ -147,8 +142,19 @@ def _minimal_dfa(parsed: Formula, spot_formula: SpotFormula, method: str, max_st
         ) from None
 
 
+def _translate_here(work: tuple, limits: dict) -> FSA:
+    text, parsed, spot_formula, method, max_states = work
+    delta, initial, accepting, sink = _minimal_dfa_here(parsed, spot_formula, method, max_states, limits)
+    return build_fsa(
+        delta, initial=initial, accepting=accepting, sink=sink,
+        propositions=_proposition_table(spot_formula.atoms), formula=text,
+        spot_formula=spot_formula.text, cosafe=is_cosafe(parsed),
+        spot_version=spot_backend.spot_version(),
+    )
+
+
 def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int, limits: dict):
-    """:func:`_minimal_dfa` in this process: one Spot call, or the product of the groups'."""
+    """``(delta, initial, accepting, sink)`` in this process: one Spot call, or the product of the groups'."""
     names = tuple(spot_formula.atoms)
     groups = _groups(parsed, {atom: name for name, atom in spot_formula.atoms.items()})
     if method == "compositional" or (method == "auto" and len(groups) > 1 and len(names) >= _AUTO_MIN_PROPS):
