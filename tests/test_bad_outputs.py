@@ -214,6 +214,25 @@ def test_sigterm_is_held_back_like_ctrl_c_where_it_would_be_dropped():
     finally:
         signal.signal(signal.SIGTERM, previous)
         interrupts._terminated.clear()
+        interrupts._owner.clear()
+
+
+def test_a_forked_worker_still_ends_on_sigterm():
+    previous = signal.getsignal(signal.SIGTERM)
+    terminate_as_interrupt()
+    try:
+        child = os.fork()
+        if child == 0:  # pragma: no cover - the child
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                signal.pause()
+            finally:
+                os._exit(3)  # reached only if SIGTERM raised instead of ending the process
+        _, status = os.waitpid(child, 0)
+        assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGTERM
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        interrupts._owner.clear()
 
 
 # Ctrl-C during start-up
@@ -257,3 +276,15 @@ tlkit.cli.entry()
     assert done.returncode == 130 and _one_line(done.stderr) == "tlkit train: interrupted"
     assert list(tmp_path.iterdir()) == []
 
+
+
+def test_running_out_of_memory_anywhere_in_a_command_is_one_line_and_exit_2(monkeypatch, tmp_path, capsys):
+    import automata.commands._compile
+
+    def exhausted(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(automata.commands._compile, "outputs", exhausted)
+    assert main(["compile", "F a", "-o", str(tmp_path / "o"), "--format", "json"]) == 2
+    assert _one_line(capsys.readouterr().err).startswith("tlkit compile: error: ran out of memory")
+    assert not (tmp_path / "o").exists()

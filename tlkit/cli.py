@@ -2,8 +2,10 @@
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
 ``run(args) -> int``; those modules import their heavy dependencies inside ``run``, so
-``tlkit --help`` stays fast. Every :class:`~tlkit.errors.TlkitError` and every file-system
-error becomes one message on stderr and exit code 2, here and nowhere else.
+``tlkit --help`` stays fast. Every :class:`~tlkit.errors.TlkitError`, every file-system
+error and running out of memory becomes one message on stderr and exit code 2, here and
+nowhere else. Exit codes: 0 done, 1 a verification that does not hold, 2 bad input or an
+error, 130 Ctrl-C, 143 SIGTERM (taken as Ctrl-C).
 """
 
 from __future__ import annotations
@@ -89,6 +91,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as error:
         print(f"{prog}: {'terminated' if isinstance(error, Terminated) else 'interrupted'}", file=sys.stderr)
         return 130
+    except MemoryError:  # what no budget foresaw: still one line, and the staged output is gone
+        _report(prog, "ran out of memory; nothing more was written (a smaller problem, or a lower limit "
+                      "such as --max-states or --memory-budget, is refused before the work starts)")
     except OSError as error:
         if caused_by_interrupt(error):
             return _interrupted(prog)

@@ -14,6 +14,7 @@ between chunks) and the program then exits 143 (128 + SIGTERM) instead of 130.
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -27,15 +28,22 @@ class Terminated(KeyboardInterrupt):
 
 
 _terminated: list[int] = []
+_owner: list[int] = []  # the process that asked; a forked worker dies of SIGTERM as usual
 
 
 def _on_sigterm(number, frame) -> None:
+    if _owner and os.getpid() != _owner[-1]:  # a forked child (a pool's worker): the default, death
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return
     _terminated.append(number)
     raise Terminated
 
 
 def terminate_as_interrupt() -> None:
-    """From now on SIGTERM raises :class:`Terminated` (a ``KeyboardInterrupt``) in the main thread."""
+    """From now on SIGTERM raises :class:`Terminated` (a ``KeyboardInterrupt``) in the main thread
+    of this process; processes forked from it keep SIGTERM's default (they end)."""
+    _owner.append(os.getpid())
     signal.signal(signal.SIGTERM, _on_sigterm)
 
 
