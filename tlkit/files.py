@@ -94,11 +94,15 @@ def staged_directory(path: str | os.PathLike[str], *, force: bool = False) -> It
 
     Args:
         path: the folder to produce.
-        force: replace an existing non-empty ``path`` as a whole (never merge into it).
+        force: replace an existing non-empty folder ``path`` as a whole (never merge into it,
+            never replace a file).
 
     Raises:
-        OutputExistsError: ``path`` exists, is not an empty folder, and ``force`` is false
-            (checked before the block runs).
+        OutputExistsError: ``path`` is a file, or a non-empty folder and ``force`` is false
+            (checked before the block runs); or, without ``force``, another process put
+            something at ``path`` while the block ran (that is kept, this output dropped).
+        OSError: the folder cannot be made; the error names ``path`` (or the file under it),
+            never the hidden staging name.
     """
     target = Path(path)
     if target.exists() and not target.is_dir():
