@@ -19,7 +19,8 @@ the spec is ``(assumptions) -> (guarantees)``. In these files ``X[!]`` is strong
 (``GLOBAL``: chomp, Scutella) need syfco and are counted as skipped.
 
 Usage:
-    python benchmarks/syntcomp.py PATH... [--sample N] [--seed S] [--time-limit 45] [--memory 4GiB] [--no-spot]
+    python benchmarks/syntcomp.py PATH... [--sample N] [--seed S] [--time-limit 45] [--memory 4GiB] [--tabulable]
+                                          [--no-spot]
 """
 
 from __future__ import annotations
@@ -73,6 +74,13 @@ def _tlkit_syntax(formula: str) -> str:
     """Spot's LTLf next operators in tlkit's words: ``X[!]`` -> ``X``, ``X`` -> ``WX``."""
     weak = re.sub(r"\bX\b(?!\s*\[!\])", "WX", formula)
     return re.sub(r"\bX\s*\[!\]", "X ", weak)
+
+
+def _propositions(path: Path) -> int:
+    """How many propositions a TLSF file declares (inputs and outputs); parametric files count as 0."""
+    text = _COMMENT.sub(" ", path.read_text(encoding="utf-8"))
+    return sum(len([x for x in body.split(";") if x.strip()]) for name, body in _SECTION.findall(text)
+               if name in ("INPUTS", "OUTPUTS"))
 
 
 def formula_files(paths: list[Path]) -> list[Path]:
@@ -132,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-limit", type=float, default=45.0, help="seconds per formula, each side")
     parser.add_argument("--memory", default="4GiB", help="memory per formula, each side (default 4GiB)")
     parser.add_argument("--no-spot", action="store_true", help="skip Spot's own pipeline")
+    parser.add_argument("--tabulable", action="store_true",
+                        help="only formulas tlkit can tabulate (at most automata.MAX_PROPOSITIONS propositions), "
+                             "the others counted as skipped")
     parser.add_argument("--spot-worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.spot_worker is not None:
@@ -143,9 +154,12 @@ def main(argv: list[str] | None = None) -> int:
     files = formula_files(args.paths)
     if not files:
         parser.error("no .tlsf files under the paths given")
+    import automata
+
+    if args.tabulable:
+        files = [f for f in files if _propositions(f) <= automata.MAX_PROPOSITIONS]
     if args.sample is not None and args.sample < len(files):
         files = sorted(random.Random(args.seed).sample(files, args.sample))
-    import automata
 
     automata.translate("F a")  # imports and Spot's start-up are not part of any row
     ours: Counter[str] = Counter()
