@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, LetterDelta, ProductDelta
+from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, LetterDelta, ProductDelta, letter_view
 from automata.fsa import FSA, Edge, State
 from automata.guards import valuation_rank
 
@@ -53,14 +53,11 @@ def bfs_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_pr
 
 def _letter_view(delta: DenseDelta | LetterDelta | ProductDelta) -> tuple[np.ndarray, Callable]:
     """The letter of each valuation and a function giving states' rows over letters."""
-    if isinstance(delta, LetterDelta):
-        return delta.letters, delta.table.__getitem__
-    if isinstance(delta, ProductDelta):
-        letters = delta.letter_map()
-        if letters is not None:
-            return letters, delta.letter_rows
-    width = delta.table.shape[1] if isinstance(delta, DenseDelta) else 1 << delta.n_props
-    return np.arange(width, dtype=np.int64), delta.rows
+    letters, rows = letter_view(delta)
+    if letters is None:
+        width = delta.table.shape[1] if isinstance(delta, DenseDelta) else 1 << delta.n_props
+        letters = np.arange(width, dtype=np.int64)
+    return letters, rows
 
 
 def state_names(accepting: np.ndarray, sink: np.ndarray) -> tuple[list[str], int | None]:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DenseDelta", "LetterDelta", "ProductDelta", "Factor", "local_index", "ROW_CHUNK_ENTRIES"]
+__all__ = ["DenseDelta", "LetterDelta", "ProductDelta", "Factor", "local_index", "letter_view", "ROW_CHUNK_ENTRIES"]
 
 #: Rows are computed in batches of at most this many entries, to bound temporary memory.
 ROW_CHUNK_ENTRIES = 1 << 22
@@ -248,3 +248,15 @@ class ProductDelta:
             self.factors, self.radices, self.codes, state_of_code,
             self.representative[old_of_new], self.n_props, direct,
         )
+
+
+def letter_view(delta: DenseDelta | LetterDelta | ProductDelta):
+    """``(letters, rows)``: the letter of each valuation (None when every valuation is its own
+    letter) and a function giving states' rows over those letters."""
+    if isinstance(delta, LetterDelta):
+        return delta.letters, delta.table.__getitem__
+    if isinstance(delta, ProductDelta):
+        letters = delta.letter_map()
+        if letters is not None:
+            return letters, delta.letter_rows
+    return None, delta.rows

@@ -18,10 +18,21 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from automata.delta import DenseDelta, LetterDelta, ProductDelta
+from automata.delta import DenseDelta, LetterDelta, ProductDelta, letter_view
 from automata.dot_format import to_dot
 from automata.figures import mimebundle, svg_text
-from automata.guards import Cube, cubes_formula, cubes_text, guard_cubes, row_guards, shown_names
+from automata.guards import (
+    Cube,
+    EdgeCubes,
+    LetterClasses,
+    cubes_formula,
+    edge_cubes,
+    guard_columns,
+    guard_cubes,
+    guard_texts,
+    row_guards,
+    shown_names,
+)
 from automata.validation import check_fsa
 from automata.valuation import valuation_index
 from tlkit.errors import AutomatonTooLargeError, TraceError
@@ -35,6 +46,8 @@ __all__ = ["State", "Edge", "Properties", "FSA", "DEFAULT_MAX_TABLE_ENTRIES"]
 
 #: Default limit of :meth:`FSA.transition_table` (entries; 8 bytes each).
 DEFAULT_MAX_TABLE_ENTRIES = 1 << 25
+#: How tlkit prints a guard's cubes (:func:`automata.guards.guard_texts`).
+_TLKIT_GUARDS = {"sep": " & ", "empty": "true", "either": " | ", "none": "false"}
 #: A factored automaton with a table up to this size steps through the (cached) table.
 _STEP_TABLE_ENTRIES = 1 << 22
 
@@ -375,8 +388,9 @@ class FSA:
         return cached
 
     def _derive_edges(self) -> Iterable[Edge]:
-        for q, pairs in self._derived_cubes():
-            yield from (Edge(q, t, self._guard(c)) for t, c in pairs)
+        arrays = self.edge_arrays()
+        for e, (q, t) in enumerate(zip(arrays.source.tolist(), arrays.target.tolist(), strict=True)):
+            yield Edge(q, t, self._guard(arrays.cubes(e)))
 
     def state_masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(accepting, trap, terminal)`` boolean ``(n_states,)`` masks.
@@ -427,22 +441,47 @@ class FSA:
         if self.given_edges is not None or "edges" in self._cache:
             yield from ((e.source, e.target, e.text) for e in self.edges)
             return
-        names = self.proposition_names
-        shown = shown_names(names)
-        for q, pairs in self._derived_cubes():
-            yield from ((q, t, cubes_text(c, names, shown=shown)) for t, c in pairs)
+        arrays = self.edge_arrays()
+        yield from zip(arrays.source.tolist(), arrays.target.tolist(), self.guard_texts(), strict=True)
+
+    def guard_texts(self, *, quote=None) -> list[str]:
+        """Every edge's guard in tlkit's syntax, in :meth:`edge_arrays` order (derived from the
+        table, not the edges read from a file). ``quote`` (default: none) is applied to each
+        printed name, e.g. to write the texts inside JSON strings."""
+        return guard_texts(self.edge_arrays(), *self._literals(quote), **_TLKIT_GUARDS)
+
+    def guard_columns(self, *, quote=None) -> list[np.ndarray]:
+        """:meth:`guard_texts` as columns of pieces (:func:`automata.guards.join_columns`)."""
+        return guard_columns(self.edge_arrays(), *self._literals(quote), **_TLKIT_GUARDS)
+
+    def _literals(self, quote) -> tuple[list[str], list[str]]:
+        shown = shown_names(self.proposition_names)
+        if quote is not None:
+            shown = [quote(name) for name in shown]
+        return shown, ["!" + name for name in shown]
 
     def edge_cubes(self) -> Iterable[tuple[int, int, list[Cube]]]:
         """``(source, target, cubes)`` of every edge, guards as irredundant sums of products."""
-        for q, pairs in self._derived_cubes():
-            yield from ((q, t, c) for t, c in pairs)
+        arrays = self.edge_arrays()
+        for e, (q, t) in enumerate(zip(arrays.source.tolist(), arrays.target.tolist(), strict=True)):
+            yield q, t, arrays.cubes(e)
 
-    def _derived_cubes(self) -> Iterable[tuple[int, list[tuple[int, list[Cube]]]]]:
-        width = 1 << len(self.propositions)
-        chunk = max(1, (1 << 20) // width)
-        for start in range(0, self.n_states, chunk):
-            states = np.arange(start, min(start + chunk, self.n_states))
-            yield from zip(states.tolist(), row_guards(self.delta.rows(states)), strict=True)
+    def edge_arrays(self) -> EdgeCubes:
+        """Every edge and its guard's cubes as arrays (:class:`automata.guards.EdgeCubes`),
+        derived from the transition function once, in bounded chunks of rows."""
+        found = self._cache.get("edge_arrays")
+        if found is None:
+            letters, rows = letter_view(self.delta)
+            classes = None if letters is None else LetterClasses.of(letters, len(self.propositions))
+            width = 1 << len(self.propositions) if classes is None else int(classes.size.size)
+            chunk = max(1, (1 << 22) // width)
+            parts = []
+            for start in range(0, self.n_states, chunk):
+                states = np.arange(start, min(start + chunk, self.n_states))
+                parts.append(edge_cubes(rows(states), start, classes))
+            found = self._cache["edge_arrays"] = EdgeCubes.concatenate(parts)
+            self._cache.setdefault("n_edges", found.n_edges)
+        return found
 
     # -- facts -------------------------------------------------------------------------
     @property

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +34,14 @@ __all__ = [
     "evaluate_guard",
     "formula_cubes",
     "cube_valuations",
+    "EdgeCubes",
+    "LetterClasses",
+    "edge_cubes",
+    "cube_texts",
+    "guard_columns",
+    "guard_texts",
+    "join_columns",
+    "int_texts",
 ]
 
 Cube = tuple[int, int]
@@ -244,11 +253,10 @@ def _literal(text: str, index: Mapping[str, int]) -> tuple[Formula, int, bool] |
 def cube_valuations(cube: Cube, n_props: int) -> np.ndarray:
     """Every valuation of ``n_props`` propositions in ``cube``, ascending."""
     mask, value = cube
-    free = [i for i in range(n_props) if not mask >> i & 1]
-    local = np.arange(1 << len(free), dtype=np.int64)
-    out = np.full(local.shape, value, dtype=np.int64)
-    for k, var in enumerate(free):
-        out |= ((local >> k) & 1) << var
+    out = np.array([value & mask], dtype=np.int64)
+    for var in range(n_props):  # doubling: 2**free entries written in all, not free x 2**free
+        if not mask >> var & 1:
+            out = np.concatenate([out, out | (1 << var)])
     return out
 
 
@@ -364,3 +372,274 @@ def _popcount(x: np.ndarray) -> np.ndarray:
         count += x & 1
         x >>= 1
     return count
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class EdgeCubes:
+    """Every edge of an automaton and its guard's cubes, as arrays (no object per edge).
+
+    Edges are sorted by source then target, one per connected pair; edge ``e``'s guard is
+    the sum of cubes ``start[e]:start[e + 1]``, in :func:`cubes_text`'s order (an
+    irredundant sum of products when made by :func:`edge_cubes`).
+
+    Attributes:
+        source, target: ``(n_edges,)`` int64.
+        start: ``(n_edges + 1,)`` int64 offsets into the cube arrays.
+        mask, value: ``(n_cubes,)`` int64; cube ``k`` holds on valuations ``v & mask == value``.
+    """
+
+    source: np.ndarray
+    target: np.ndarray
+    start: np.ndarray
+    mask: np.ndarray
+    value: np.ndarray
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.source.size)
+
+    @property
+    def cube_edge(self) -> np.ndarray:
+        """The edge of each cube."""
+        return np.repeat(np.arange(self.n_edges, dtype=np.int64), np.diff(self.start))
+
+    def single(self) -> bool:
+        """Whether every guard is one cube."""
+        return int(self.start[-1]) == self.n_edges
+
+    def cubes(self, edge: int) -> list[Cube]:
+        lo, hi = int(self.start[edge]), int(self.start[edge + 1])
+        return list(zip(self.mask[lo:hi].tolist(), self.value[lo:hi].tolist(), strict=True))
+
+    @staticmethod
+    def concatenate(parts: Sequence[EdgeCubes]) -> EdgeCubes:
+        if not parts:
+            empty = np.zeros(0, dtype=np.int64)
+            return EdgeCubes(empty, empty, np.zeros(1, dtype=np.int64), empty, empty)
+        offsets = np.cumsum([0] + [int(p.start[-1]) for p in parts[:-1]])
+        total = np.array([sum(int(p.start[-1]) for p in parts)], dtype=np.int64)
+        start = np.concatenate([p.start[:-1] + o for p, o in zip(parts, offsets, strict=True)] + [total])
+        source, target, mask, value = (np.concatenate([getattr(p, f) for p in parts])
+                                       for f in ("source", "target", "mask", "value"))
+        return EdgeCubes(source, target, start, mask, value)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class LetterClasses:
+    """Letters (classes of valuations that no guard tells apart) and what edges need of them.
+
+    Attributes:
+        letters: ``(2**n_props,)`` the letter of each valuation; every letter occurs.
+        both, either: per letter, the AND and the OR of its valuations.
+        size: per letter, its number of valuations.
+        pairs: per proposition ``i``, the distinct pairs ``(a, b)`` of letters of two
+            valuations that differ in bit ``i`` only, as two arrays.
+    """
+
+    letters: np.ndarray
+    both: np.ndarray
+    either: np.ndarray
+    size: np.ndarray
+    pairs: tuple[tuple[np.ndarray, np.ndarray], ...]
+
+    @property
+    def n_props(self) -> int:
+        return int(self.letters.size).bit_length() - 1
+
+    @staticmethod
+    def of(letters: np.ndarray | None, n_props: int) -> LetterClasses:
+        """The classes of ``letters`` (None: every valuation its own letter)."""
+        v = np.arange(1 << n_props, dtype=np.int64)
+        if letters is None:
+            pairs = tuple((v[v >> i & 1 == 0], v[v >> i & 1 == 0] | 1 << i) for i in range(n_props))
+            return LetterClasses(v, v, v, np.ones_like(v), pairs)
+        letters = np.asarray(letters, dtype=np.int64)
+        order = np.argsort(letters, kind="stable")
+        starts = np.flatnonzero(np.r_[True, letters[order][1:] != letters[order][:-1]])
+        both = np.bitwise_and.reduceat(order, starts)
+        either = np.bitwise_or.reduceat(order, starts)
+        size = np.diff(np.r_[starts, v.size])
+        count = int(starts.size)
+        found = []
+        for i in range(n_props):
+            halves = letters.reshape(-1, 2, 1 << i)
+            a, b = halves[:, 0, :].reshape(-1), halves[:, 1, :].reshape(-1)
+            differ = a != b
+            a, b = a[differ], b[differ]
+            codes = np.unique(np.minimum(a, b) * count + np.maximum(a, b))
+            found.append((codes // count, codes % count))
+        return LetterClasses(letters, both, either, size, tuple(found))
+
+
+def edge_cubes(rows: np.ndarray, first_state: int = 0, classes: LetterClasses | None = None) -> EdgeCubes:
+    """The edges of consecutive states ``first_state, first_state + 1, ...`` given their rows,
+    guards as irredundant sums of products.
+
+    Args:
+        rows: next state per valuation, or per letter of ``classes``.
+        classes: the letters the rows are over (None: rows over all valuations).
+
+    Vectorized: the single-cube guards (most of them) are recognized for all rows at once,
+    with no Python object per edge, from the letters' AND, OR and sizes; only the others
+    get their support (from the letter pairs each proposition separates) and an ISOP over
+    it, so no step costs ``2**n_props`` per edge.
+    """
+    n_rows, width = rows.shape
+    if classes is None:
+        classes = _identity_classes(width.bit_length() - 1)
+    n_props = classes.n_props
+    full = (1 << n_props) - 1
+    key = rows + np.arange(n_rows, dtype=np.int64)[:, None] * (int(rows.max(initial=0)) + 1)
+    flat = key.reshape(-1)
+    order = np.argsort(flat)
+    ordered = flat[order]
+    starts = np.flatnonzero(np.r_[True, ordered[1:] != ordered[:-1]])
+    letter = order % width
+    both = np.bitwise_and.reduceat(classes.both[letter], starts)
+    either = np.bitwise_or.reduceat(classes.either[letter], starts)
+    counts = np.add.reduceat(classes.size[letter], starts)
+    fixed = ~(both ^ either) & full
+    is_cube = counts == (np.int64(1) << (n_props - _popcount(fixed)))
+    owner = order[starts] // width
+    target = rows.reshape(-1)[order[starts]]
+    n_cubes = np.ones(starts.size, dtype=np.int64)
+    mask, value = fixed, both
+    others = np.flatnonzero(~is_cube)
+    if others.size:
+        found = _other_guards(rows, owner[others], target[others], classes)
+        n_cubes[others] = [len(c) for c in found]
+        start = np.r_[0, np.cumsum(n_cubes)]
+        mask, value = np.repeat(fixed, n_cubes), np.repeat(both, n_cubes)
+        where = np.concatenate([start[k] + np.arange(len(c)) for k, c in zip(others.tolist(), found, strict=True)])
+        mask[where] = [m for c in found for m, _ in c]
+        value[where] = [v for c in found for _, v in c]
+    return EdgeCubes(owner + first_state, target, np.r_[0, np.cumsum(n_cubes)].astype(np.int64), mask, value)
+
+
+@functools.lru_cache(maxsize=4)
+def _identity_classes(n_props: int) -> LetterClasses:
+    return LetterClasses.of(None, n_props)
+
+
+def _other_guards(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, classes: LetterClasses) -> list[list[Cube]]:
+    """The irredundant sums of products of the guards that are not one cube."""
+    out = []
+    supports: dict[int, dict[int, list[int]]] = {}
+    letters_of: dict[tuple[int, ...], np.ndarray] = {}
+    for row, target in zip(owners.tolist(), targets.tolist(), strict=True):
+        if row not in supports:
+            supports[row] = _row_supports(rows[row], classes)
+        used = tuple(supports[row].get(target, ()))
+        if used not in letters_of:
+            local = np.arange(1 << len(used), dtype=np.int64)
+            index = np.zeros_like(local)
+            for k, var in enumerate(used):
+                index |= ((local >> k) & 1) << var
+            letters_of[used] = classes.letters[index]
+        member = rows[row][letters_of[used]] == target
+        packed = np.packbits(member.astype(np.uint8), bitorder="little")
+        truth = int.from_bytes(packed.tobytes(), "little")
+        cubes, _ = _isop(truth, truth, len(used), {})
+        out.append(sorted(((_spread(m, used), _spread(v, used)) for m, v in cubes), key=_cube_key))
+    return out
+
+
+def _row_supports(row: np.ndarray, classes: LetterClasses) -> dict[int, list[int]]:
+    """For one row (next state per letter), the propositions each target's guard depends on."""
+    found: dict[int, list[int]] = {}
+    for i, (a, b) in enumerate(classes.pairs):
+        x, y = row[a], row[b]
+        differ = x != y
+        for t in np.unique(np.concatenate([x[differ], y[differ]])).tolist():
+            found.setdefault(t, []).append(i)
+    return found
+
+
+#: Propositions per lookup table in :func:`cube_texts` (tables of 4**CHUNK_BITS strings).
+CHUNK_BITS = 4
+
+
+def cube_texts(mask: np.ndarray, value: np.ndarray, positive: Sequence[str], negative: Sequence[str],
+               *, sep: str, empty: str) -> list[np.ndarray]:
+    """The text of each cube, as columns of pieces whose row-wise concatenation is the cube's
+    literals in proposition order joined by ``sep`` (see :func:`join_columns`).
+
+    Args:
+        mask, value: the cubes.
+        positive, negative: each proposition's literal when true and when false.
+        sep: between literals (``" & "``, ``"&"``).
+        empty: the text of the cube with no literal (``true``, ``t``).
+
+    Returns:
+        Object arrays of strings, one per group of :data:`CHUNK_BITS` propositions, looked up
+        in tables of that group's literals: a few array operations in all, none per cube.
+    """
+    n_props = len(positive)
+    columns = []
+    for low in range(0, n_props, CHUNK_BITS):
+        bits = range(low, min(low + CHUNK_BITS, n_props))
+        width = len(bits)
+        table = np.empty(2 << (2 * width), dtype=object)  # [without a leading sep, with one]
+        for m in range(1 << width):
+            for v in range(1 << width):
+                text = sep.join((positive[b] if v >> k & 1 else negative[b]) for k, b in enumerate(bits) if m >> k & 1)
+                table[m << width | v] = text
+                table[(1 << 2 * width) + (m << width | v)] = sep + text if text else ""
+        code = ((mask >> low) & ((1 << width) - 1)) << width | ((value & mask) >> low) & ((1 << width) - 1)
+        after = (mask & ((1 << low) - 1)) != 0  # an earlier literal: this group's text follows a sep
+        columns.append(table[code + after * (1 << 2 * width)])
+    if not columns:
+        return [np.full(mask.shape, empty, dtype=object)]
+    columns[0] = np.where(mask == 0, empty, columns[0])
+    return columns
+
+
+def join_columns(columns: Sequence[np.ndarray | str], *, end: str = "") -> str:
+    """The concatenation, row by row, of equally long columns of strings (or one string
+    repeated), each row followed by ``end``: one ``str.join`` over every piece."""
+    rows = next(len(c) for c in columns if not isinstance(c, str))
+    grid = np.empty((rows, len(columns) + bool(end)), dtype=object)
+    for k, column in enumerate(columns):
+        grid[:, k] = column
+    if end:
+        grid[:, -1] = end
+    return "".join(grid.reshape(-1).tolist())
+
+
+def int_texts(values: np.ndarray) -> np.ndarray:
+    """``str`` of each non-negative integer, as an object array (by table lookup when small)."""
+    top = int(values.max(initial=0))
+    if top < 1 << 20 and top < 4 * values.size:
+        return np.array([str(i) for i in range(top + 1)], dtype=object)[values]
+    return values.astype(str).astype(object)
+
+
+def guard_columns(edges: EdgeCubes, positive: Sequence[str], negative: Sequence[str], *,
+                  sep: str, empty: str, either: str, none: str) -> list[np.ndarray]:
+    """Each edge's guard as columns of pieces (:func:`join_columns`): its cubes' texts joined
+    by ``either`` (``none`` if it has no cube)."""
+    columns = cube_texts(edges.mask, edges.value, positive, negative, sep=sep, empty=empty)
+    if edges.single():
+        return columns
+    first = edges.start[:-1].clip(max=max(edges.mask.size - 1, 0))
+    out = [c[first] if c.size else np.full(edges.n_edges, "", dtype=object) for c in columns]
+    counts = np.diff(edges.start)
+    for e in np.flatnonzero(counts != 1).tolist():
+        lo, hi = int(edges.start[e]), int(edges.start[e + 1])
+        texts = ["".join(c[k] for c in columns) for k in range(lo, hi)]
+        out[0][e] = either.join(texts) if texts else none
+        for c in out[1:]:
+            c[e] = ""
+    return out
+
+
+def guard_texts(edges: EdgeCubes, positive: Sequence[str], negative: Sequence[str], *,
+                sep: str, empty: str, either: str, none: str) -> list[str]:
+    """Each edge's guard as text (see :func:`guard_columns`)."""
+    columns = guard_columns(edges, positive, negative, sep=sep, empty=empty, either=either, none=none)
+    if len(columns) == 1:
+        return columns[0].tolist()
+    out = columns[0]
+    for column in columns[1:]:
+        out = out + column
+    return out.tolist()

@@ -1,32 +1,51 @@
 """The FSA file: deterministic JSON, both ways, validated field by field.
 
-Layout (version 1; keys sorted, one state/edge/proposition per line, UTF-8)::
+Layout (version 2; keys sorted, UTF-8)::
 
     {
-      "content_hash": "<sha256 hex of the content below, provenance excluded>",
-      "edges": [{"guard": "a & !b", "source": 0, "target": 1}, ...],
+      "accepting": [3],                # final states, by id
+      "content_hash": "<sha256 hex: the automaton's identity, see below>",
       "format": "tlkit-fsa",
       "formula": "F a & F b",          # as given (null if unknown)
+      "initial": 0,
       "properties": {"complete": true, "cosafe": true, "deterministic": true,
                      "n_edges": 9, "n_states": 4, "terminal": true},
       "propositions": [{"name": "a", "predicate": "a"}, {"name": "p0", "predicate": "x <= 3"}],
       "spot_formula": "(F \\"a\\") & (F \\"b\\")",   # as sent to Spot (null if unknown)
       "spot_version": "2.13",          # provenance
-      "states": [{"accepting": false, "id": 0, "initial": true, "name": "q0", "trap": false}, ...],
+      "states": ["q0", "q1", "q2", "qf"],   # names, by id
       "tlkit_version": "0.1.0",        # provenance
-      "version": 1
+      "transitions": [                 # one line per state: (target, mask, value) triples
+        [0,3,0,1,3,1,2,3,2,3,3,3],
+        ...
+      ],
+      "trap": null,                    # the rejecting sink's id, or null
+      "version": 2
     }
 
-``propositions`` is a list because its order is the bit order of valuations. Edges are
-sorted by source then target, one per connected pair. The content hash covers every
-field but itself and the two provenance fields (so the same automaton hashes alike
-whichever tool version wrote it); it is SHA-256 over the compact sorted-key JSON of
-those fields.
+``propositions`` is a list because its order is the bit order of valuations. A state's
+transitions are *cubes*: the triple ``(target, mask, value)`` sends the state to ``target``
+on every valuation ``v`` with ``v & mask == value`` (``mask``: the propositions the cube
+mentions, bit ``i`` for ``propositions[i]``; ``value``: those of them that are true), so
+``[1,3,1]`` over ``a, b`` is the guard ``a & !b``. The cubes of one edge come together,
+targets in increasing order; tlkit writes each guard as an irredundant sum of products.
+Guards as numbers keep the file small and fast to read: ``F a1 & ... & F a12`` (4,096
+states, 531,441 edges) is 8 MB and reads in well under a second, where version 1, which
+spells each guard out (``"guard": "a1 & !a2 & ..."``), was 48 MB and took a minute.
+
+The content hash is the automaton's identity, the same whichever version of the file holds
+it and whichever tool version wrote it: SHA-256 over the compact sorted-key JSON of the
+automaton's version-1 content (the version-1 fields but ``content_hash`` and the two
+provenance fields, ``"version": 1``, each edge as ``{"guard": text, "source", "target"}``
+with the guard printed by tlkit), which is what ``FSA.content_hash``, policy files and
+reports record. Version 1 files (``edges`` with guard texts, ``states`` as objects) are
+still read, and written by ``to_json(fsa, version=1)``.
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import os
 from pathlib import Path
@@ -34,10 +53,10 @@ from typing import Any
 
 import numpy as np
 
-from automata.delta import DenseDelta
+from automata.delta import DenseDelta, LetterDelta
 from automata.fsa import FSA, Edge, State
-from automata.guards import evaluate_guard, formula_cubes, parse_sop
-from automata.tables import fill_table
+from automata.guards import EdgeCubes, cubes_formula, evaluate_guard, formula_cubes, int_texts, join_columns, parse_sop
+from automata.tables import distinct_columns, fill_table
 from tlkit import __version__ as TLKIT_VERSION
 from tlkit import jsonfile
 from tlkit.errors import AutomatonTooLargeError, InvalidAutomatonError, ParseError
@@ -47,19 +66,33 @@ from tlkit.normal import is_cosafe
 from tlkit.parser import parse
 
 __all__ = [
-    "FORMAT", "VERSION", "DEFAULT_MAX_FILE_STATES", "to_json", "from_json", "load", "save", "content_hash", "document",
+    "FORMAT", "VERSION", "VERSIONS", "DEFAULT_MAX_FILE_STATES", "to_json", "from_json", "load", "save",
+    "content_hash", "document",
 ]
 
 FORMAT = "tlkit-fsa"
-VERSION = 1
+#: The version written.
+VERSION = 2
+#: The versions read.
+VERSIONS = (1, 2)
+#: The content hash is taken over the version-1 content, whatever version holds it.
+_HASH_VERSION = 1
 #: Default limit on the states of an FSA file read (``max_states`` of :func:`load`).
 DEFAULT_MAX_FILE_STATES = 1_000_000
+#: Rows of at least this many valuations are kept over letters when that halves them.
+LETTERS_FROM = 1 << 14
 #: Largest table (states x valuations) a file may describe.
 MAX_FILE_ENTRIES = 1 << 26
 _PROVENANCE = ("spot_version", "tlkit_version")
 _FIELDS = {
     "format": str, "version": int, "formula": (str, type(None)), "spot_formula": (str, type(None)),
     "propositions": list, "states": list, "edges": list, "properties": dict,
+    "spot_version": (str, type(None)), "tlkit_version": str, "content_hash": str,
+}
+_FIELDS_2 = {
+    "format": str, "version": int, "formula": (str, type(None)), "spot_formula": (str, type(None)),
+    "propositions": list, "states": list, "initial": int, "accepting": list, "trap": (int, type(None)),
+    "transitions": list, "properties": dict,
     "spot_version": (str, type(None)), "tlkit_version": str, "content_hash": str,
 }
 _STATE_FIELDS = {"id": int, "name": str, "initial": bool, "accepting": bool, "trap": bool}
@@ -73,7 +106,7 @@ _PROPERTY_FIELDS = {
 def _content(fsa: FSA) -> dict[str, Any]:
     return {
         "format": FORMAT,
-        "version": VERSION,
+        "version": _HASH_VERSION,
         "formula": fsa.formula,
         "spot_formula": fsa.spot_formula,
         "propositions": [{"name": n, "predicate": p} for n, p in fsa.propositions.items()],
@@ -107,51 +140,70 @@ def _shown(value: Any) -> str:
         return repr(value)
 
 
-def _list_items(fsa: FSA) -> dict[str, tuple[list[str], list[str]]]:
-    """The states' and edges' JSON objects, compact (for the hash) and spaced (for the file).
+def _list_items(fsa: FSA, *, spaced: bool = True) -> dict[str, tuple[str, str]]:
+    """The version-1 states' and edges' JSON objects, each list's items joined: compact (for
+    the hash, joined by ``,``) and spaced (for a version-1 file, one per line; empty unless
+    ``spaced``).
 
     Written by hand rather than by ``json.dumps`` per object: the same text (sorted keys,
     the same separators, tested against ``json.dumps``), at a fraction of the cost for
-    files with 10^5-10^6 objects.
+    files with 10^5-10^6 objects. Edges derived from the table are printed with a few array
+    operations (:meth:`FSA.guard_columns`) and one ``str.join``, not one call per edge.
     """
     flag = {True: "true", False: "false"}
     states = [
         (flag[s.accepting], s.id, flag[s.initial], _dumps(s.name), flag[s.trap]) for s in fsa.states
     ]
-    shown: dict[str, str] = {}
-    edges = []
-    for q, t, g in fsa.edge_records():
-        text = shown.get(g)
-        if text is None:
-            text = shown[g] = _dumps(g)
-        edges.append((text, q, t))
-    out = {}
-    for key, rows, pattern in (("states", states, _STATE_ITEM), ("edges", edges, _EDGE_ITEM)):
-        compact = pattern.replace(", ", ",").replace("{c}", ":")
-        spaced = pattern.replace("{c}", ": ")
-        out[key] = ([compact.format(*r) for r in rows], [spaced.format(*r) for r in rows])
-    return out
+    compact = _STATE_ITEM.replace(", ", ",").replace("{c}", ":")
+    spaced_pattern = _STATE_ITEM.replace("{c}", ": ")
+    return {
+        "states": (",".join(compact.format(*r) for r in states),
+                   _LINE.join(spaced_pattern.format(*r) for r in states) if spaced else ""),
+        "edges": (_edge_items(fsa, ",", ":", ","), _edge_items(fsa, ", ", ": ", _LINE) if spaced else ""),
+    }
+
+
+_LINE = ",\n    "
+
+
+def _edge_items(fsa: FSA, comma: str, colon: str, joiner: str) -> str:
+    if fsa.given_edges is not None or "edges" in fsa._cache:
+        shown: dict[str, str] = {}
+        pattern = _EDGE_ITEM.replace(", ", comma).replace("{c}", colon)
+        items = []
+        for q, t, g in fsa.edge_records():
+            text = shown.get(g)
+            if text is None:
+                text = shown[g] = _dumps(g)
+            items.append(pattern.format(text, q, t))
+        return joiner.join(items)
+    arrays = fsa.edge_arrays()
+    guards = fsa.guard_columns(quote=lambda name: _dumps(name)[1:-1])
+    head, middle, tail = (f'{{"guard"{colon}"', f'"{comma}"source"{colon}', f'{comma}"target"{colon}')
+    text = join_columns([head, *guards, middle, int_texts(arrays.source), tail, int_texts(arrays.target)],
+                        end="}" + joiner)
+    return text[:-len(joiner)]
 
 
 def _scalars(fsa: FSA) -> dict[str, Any]:
     return {
-        "format": FORMAT, "version": VERSION, "formula": fsa.formula, "spot_formula": fsa.spot_formula,
+        "format": FORMAT, "version": _HASH_VERSION, "formula": fsa.formula, "spot_formula": fsa.spot_formula,
         "propositions": [{"name": n, "predicate": p} for n, p in fsa.propositions.items()],
         "properties": fsa.properties.as_dict(),
     }
 
 
-def _compact_text(scalars: dict[str, Any], lists: dict[str, tuple[list[str], list[str]]]) -> str:
+def _compact_text(scalars: dict[str, Any], lists: dict[str, tuple[str, str]]) -> str:
     parts = {k: jsonfile.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
              for k, v in scalars.items()}
-    parts |= {k: "[" + ",".join(compact) + "]" for k, (compact, _) in lists.items()}
+    parts |= {k: "[" + compact + "]" for k, (compact, _) in lists.items()}
     return "{" + ",".join(f"{jsonfile.dumps(k)}:{parts[k]}" for k in sorted(parts)) + "}"
 
 
 def compute_content_hash(fsa: FSA) -> str:
-    """SHA-256 (hex) of the FSA's content as the file stores it (:attr:`FSA.content_hash`
-    keeps it once computed)."""
-    text = _compact_text(_scalars(fsa), _list_items(fsa))
+    """SHA-256 (hex) of the FSA's version-1 content (:attr:`FSA.content_hash` keeps it once
+    computed)."""
+    text = _compact_text(_scalars(fsa), _list_items(fsa, spaced=False))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -162,19 +214,54 @@ def content_hash(fsa: FSA) -> str:
 
 def document(fsa: FSA) -> dict[str, Any]:
     """The FSA file as a dictionary (what :func:`to_json` serializes)."""
-    doc = _content(fsa)
-    doc["spot_version"] = fsa.spot_version
-    doc["tlkit_version"] = TLKIT_VERSION
-    doc["content_hash"] = fsa.content_hash
-    return doc
+    return json.loads(to_json(fsa))
 
 
-def to_json(fsa: FSA) -> str:
+def to_json(fsa: FSA, *, version: int = VERSION) -> str:
     """The FSA file text: deterministic (sorted keys, fixed order), ending in a newline.
 
-    Top-level fields one per line, and each state, edge and proposition on a line of its
-    own, so files read well and diff line by line. Linear in the number of edges.
+    Top-level fields one per line, and each state's transitions (version 2) or each state,
+    edge and proposition (version 1) on a line of its own, so files diff line by line.
+    Linear in the number of edges.
+
+    Args:
+        version: 2 (the default) or 1, the layout earlier tlkit versions read.
     """
+    if version not in VERSIONS:
+        raise ValueError(f"version must be one of {', '.join(map(str, VERSIONS))}, found {version!r}")
+    if version == 1:
+        return _to_json_1(fsa)
+    scalars = _scalars(fsa) | {
+        "version": 2, "spot_version": fsa.spot_version, "tlkit_version": TLKIT_VERSION,
+        "content_hash": fsa.content_hash, "initial": fsa.initial, "accepting": sorted(fsa.accepting),
+        "trap": fsa.trap,
+    }
+    rendered = {k: _compact(v) for k, v in scalars.items() if k != "propositions"}
+    rendered["propositions"] = _lines([_compact(item) for item in scalars["propositions"]])
+    rendered["states"] = "[" + ", ".join(_dumps(s.name) for s in fsa.states) + "]"
+    rendered["transitions"] = _transition_lines(fsa)
+    return "{\n" + ",\n".join(f"  {jsonfile.dumps(key)}: {rendered[key]}" for key in sorted(rendered)) + "\n}\n"
+
+
+def _lines(items: list[str]) -> str:
+    if not items:
+        return "[]"
+    return "[\n" + ",\n".join("    " + item for item in items) + "\n  ]"
+
+
+def _transition_lines(fsa: FSA) -> str:
+    """One line per state: its cubes as ``target,mask,value`` triples (array operations only)."""
+    arrays = fsa.edge_arrays()
+    edge = arrays.cube_edge
+    owner = arrays.source[edge]
+    last = np.r_[owner[1:] != owner[:-1], True]  # a state's last cube
+    ends = np.where(last, "],\n    [", ",").astype(object)
+    text = join_columns([int_texts(arrays.target[edge]), ",", int_texts(arrays.mask), ",", int_texts(arrays.value),
+                         ends])
+    return "[\n    [" + text[:-len(",\n    [")] + "\n  ]"
+
+
+def _to_json_1(fsa: FSA) -> str:
     scalars, lists = _scalars(fsa), _list_items(fsa)
     digest = fsa._memo(
         "content_hash", lambda: hashlib.sha256(_compact_text(scalars, lists).encode("utf-8")).hexdigest()
@@ -182,17 +269,10 @@ def to_json(fsa: FSA) -> str:
     fields: dict[str, Any] = scalars | {
         "spot_version": fsa.spot_version, "tlkit_version": TLKIT_VERSION, "content_hash": digest,
     }
-    rendered = {k: ([_compact(item) for item in v] if isinstance(v, list) else v) for k, v in fields.items()}
-    rendered |= {k: spaced for k, (_, spaced) in lists.items()}
-    lines = []
-    for key in sorted(rendered):
-        value = rendered[key]
-        if isinstance(value, list) and value:
-            items = ",\n".join("    " + item for item in value)
-            lines.append(f"  {jsonfile.dumps(key)}: [\n{items}\n  ]")
-        else:
-            lines.append(f"  {jsonfile.dumps(key)}: {_compact(value)}")
-    return "{\n" + ",\n".join(lines) + "\n}\n"
+    rendered = {k: (_lines([_compact(item) for item in v]) if isinstance(v, list) else _compact(v))
+                for k, v in fields.items()}
+    rendered |= {k: ("[\n    " + spaced + "\n  ]" if spaced else "[]") for k, (_, spaced) in lists.items()}
+    return "{\n" + ",\n".join(f"  {jsonfile.dumps(key)}: {rendered[key]}" for key in sorted(rendered)) + "\n}\n"
 
 
 def _compact(value: Any) -> str:
@@ -233,22 +313,36 @@ def from_json(text: str, *, verify_hash: bool = True, max_states: int = DEFAULT_
         AutomatonTooLargeError: more than ``max_states`` states.
     """
     try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise InvalidAutomatonError(f"not JSON: {error.msg} at line {error.lineno} column {error.colno}") from error
+        doc = jsonfile.loads(text)
+    except jsonfile.JSONError as error:
+        raise InvalidAutomatonError(str(error)) from None
     _check_header(doc)
-    _check_fields(doc, _FIELDS, "")
-    if len(doc["states"]) > max_states:
+    if doc["version"] == 1:
+        return _from_json_1(doc, verify_hash, max_states)
+    return _from_json_2(doc, verify_hash, max_states)
+
+
+def _too_many(count: int, max_states: int) -> None:
+    if count > max_states:
         raise AutomatonTooLargeError(
-            f"states: the file has {len(doc['states']):,} states, over the limit of {max_states:,} for reading "
+            f"states: the file has {count:,} states, over the limit of {max_states:,} for reading "
             "(max_states; --max-states on the command line)"
         )
+
+
+def _hash_mismatch() -> InvalidAutomatonError:
+    return InvalidAutomatonError(
+        "content_hash: does not match the file's content (edited by hand or damaged); "
+        "re-create the file with 'tlkit compile'"
+    )
+
+
+def _from_json_1(doc: dict[str, Any], verify_hash: bool, max_states: int) -> FSA:
+    _check_fields(doc, _FIELDS, "")
+    _too_many(len(doc["states"]), max_states)
     content = {k: v for k, v in doc.items() if k != "content_hash" and k not in _PROVENANCE}
     if verify_hash and _hash(content) != doc["content_hash"]:
-        raise InvalidAutomatonError(
-            "content_hash: does not match the file's content (edited by hand or damaged); "
-            "re-create the file with 'tlkit compile'"
-        )
+        raise _hash_mismatch()
     propositions = _read_propositions(doc["propositions"])
     states = _read_states(doc["states"])
     cosafe = _read_formula(doc["formula"])
@@ -264,6 +358,160 @@ def from_json(text: str, *, verify_hash: bool = True, max_states: int = DEFAULT_
     )
     _check_properties(doc["properties"], fsa)
     return fsa
+
+
+def _from_json_2(doc: dict[str, Any], verify_hash: bool, max_states: int) -> FSA:
+    """Version 2: every check on whole arrays; the edges are kept as arrays (no object per
+    edge) when their guards are the ones tlkit derives from the table, as tlkit writes them."""
+    _check_fields(doc, _FIELDS_2, "")
+    names = doc["states"]
+    n = len(names)
+    _too_many(n, max_states)
+    propositions = _read_propositions(doc["propositions"])
+    states = _read_states_2(names, doc["initial"], doc["accepting"], doc["trap"])
+    cosafe = _read_formula(doc["formula"])
+    arrays = _read_transitions(doc["transitions"], n, len(propositions))
+    table = _tabulate_2(arrays, states, propositions)
+    sinks = frozenset(np.flatnonzero((table == np.arange(n)[:, None]).all(axis=1)).tolist())
+    trap = doc["trap"]
+    if trap is not None and (states[trap].accepting or trap not in sinks):
+        raise InvalidAutomatonError(f"trap: state {states[trap].name!r} is not a rejecting sink")
+    table.setflags(write=False)
+    delta: DenseDelta | LetterDelta = DenseDelta(table)
+    if table.shape[1] >= LETTERS_FROM:  # wide rows: keep the table over letters, if they are few
+        columns, letters = distinct_columns(table)
+        if 2 * columns.shape[1] <= table.shape[1]:
+            delta = LetterDelta(columns, letters)
+    fsa = FSA(doc["formula"], doc["spot_formula"], propositions, states, cosafe, doc["spot_version"],
+              sinks, delta)
+    if arrays.single():  # every guard one cube: the cube is the edge's own set of valuations and its ISOP
+        fsa._cache["edge_arrays"] = arrays
+    elif not _same_edges(fsa.edge_arrays(), arrays):  # guards written otherwise: kept as written
+        given = tuple(
+            Edge(q, t, cubes_formula(arrays.cubes(e), list(propositions)))
+            for e, (q, t) in enumerate(zip(arrays.source.tolist(), arrays.target.tolist(), strict=True))
+        )
+        fsa = FSA(doc["formula"], doc["spot_formula"], propositions, states, cosafe, doc["spot_version"],
+                  sinks, delta, given)
+    fsa._cache["n_edges"] = arrays.n_edges
+    _check_properties(doc["properties"], fsa)
+    if verify_hash and fsa.content_hash != doc["content_hash"]:
+        raise _hash_mismatch()
+    return fsa
+
+
+def _same_edges(a: EdgeCubes, b: EdgeCubes) -> bool:
+    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("source", "target", "start", "mask", "value"))
+
+
+def _read_states_2(names: list[Any], initial: int, accepting: list[Any], trap: int | None) -> tuple[State, ...]:
+    n = len(names)
+    if not n:
+        raise InvalidAutomatonError("states: an automaton has at least one state")
+    if set(map(type, names)) != {str} or len(set(names)) != n or "" in names:
+        seen: set[Any] = set()
+        for i, name in enumerate(names):
+            if not isinstance(name, str):
+                raise InvalidAutomatonError(f"states[{i}]: expected a state name (str), found {_shown(name)[:60]}")
+            if not name or name in seen:
+                raise InvalidAutomatonError(f"states[{i}]: {name!r} is empty or used twice")
+            seen.add(name)
+    if not 0 <= initial < n:
+        raise InvalidAutomatonError(f"initial: {initial} is not a state id (0..{n - 1})")
+    if trap is not None and not 0 <= trap < n:
+        raise InvalidAutomatonError(f"trap: {trap} is not a state id (0..{n - 1})")
+    final = set()
+    for i, q in enumerate(accepting):
+        if type(q) is not int or not 0 <= q < n:
+            raise InvalidAutomatonError(f"accepting[{i}]: expected a state id (0..{n - 1}), found {_shown(q)[:60]}")
+        if q in final:
+            raise InvalidAutomatonError(f"accepting[{i}]: state {q} listed twice")
+        final.add(q)
+    return tuple(State(i, name, i == initial, i in final, i == trap) for i, name in enumerate(names))
+
+
+def _read_transitions(rows: list[Any], n: int, n_props: int) -> EdgeCubes:
+    """The ``transitions`` field as edges and cubes, every check on whole arrays."""
+    if len(rows) != n:
+        raise InvalidAutomatonError(f"transitions: {len(rows):,} rows for {n:,} states (one row per state)")
+    if n << n_props > MAX_FILE_ENTRIES:
+        raise AutomatonTooLargeError(
+            f"the file describes {n:,} states over {n_props} propositions, too large to tabulate "
+            f"({n << n_props:,} entries; limit {MAX_FILE_ENTRIES:,})"
+        )
+    if set(map(type, rows)) != {list}:
+        q = next(i for i, row in enumerate(rows) if type(row) is not list)
+        raise InvalidAutomatonError(f"transitions[{q}]: expected a list of target, mask, value triples, "
+                                    f"found {_shown(rows[q])[:60]}")
+    lengths = np.fromiter(map(len, rows), dtype=np.int64, count=n)
+    bad = np.flatnonzero((lengths % 3 != 0) | (lengths == 0))
+    if bad.size:
+        q = int(bad[0])
+        raise InvalidAutomatonError(f"transitions[{q}]: expected target, mask, value triples (a multiple of 3 "
+                                    f"numbers, at least one triple), found {lengths[q]} numbers")
+    flat = list(itertools.chain.from_iterable(rows))
+    if set(map(type, flat)) != {int}:
+        k = next(i for i, x in enumerate(flat) if type(x) is not int)
+        q, at = _position(lengths, k)
+        raise InvalidAutomatonError(f"transitions[{q}][{at}]: expected an integer, found {_shown(flat[k])[:60]}")
+    try:
+        cubes = np.array(flat, dtype=np.int64).reshape(-1, 3)
+    except OverflowError:
+        k = next(i for i, x in enumerate(flat) if not -(1 << 63) <= x < 1 << 63)
+        q, at = _position(lengths, k)
+        raise InvalidAutomatonError(f"transitions[{q}][{at}]: {flat[k]} is out of range") from None
+    target, mask, value = cubes[:, 0], cubes[:, 1], cubes[:, 2]
+    source = np.repeat(np.arange(n, dtype=np.int64), lengths // 3)
+    width = 1 << n_props
+    checks = (
+        ((target < 0) | (target >= n), 0, lambda x: f"{x} is not a state id (0..{n - 1})"),
+        ((mask < 0) | (mask >= width), 1,
+         lambda x: f"mask {x} names a proposition beyond the {n_props} listed (masks are below {width})"),
+        ((value < 0) | (value & ~mask != 0), 2, lambda x: "value sets propositions outside its mask"),
+    )
+    for wrong, column, message in checks:
+        if wrong.any():
+            k = int(np.flatnonzero(wrong)[0])
+            q, at = _position(lengths, 3 * k + column)
+            raise InvalidAutomatonError(f"transitions[{q}][{at}]: {message(int(cubes[k, column]))}")
+    same = source[1:] == source[:-1]
+    back = np.flatnonzero(same & (target[1:] < target[:-1]))
+    if back.size:
+        q, at = _position(lengths, 3 * int(back[0] + 1))
+        raise InvalidAutomatonError(f"transitions[{q}][{at}]: targets must come in increasing order "
+                                    "(the cubes of one edge together)")
+    new_edge = np.r_[True, ~same | (target[1:] != target[:-1])]
+    start = np.r_[np.flatnonzero(new_edge), target.size].astype(np.int64)
+    first = start[:-1]
+    return EdgeCubes(source[first], target[first], start, mask, value)
+
+
+def _position(lengths: np.ndarray, k: int) -> tuple[int, int]:
+    """Row and index in the row of the ``k``-th number of the flattened transitions."""
+    ends = np.cumsum(lengths)
+    q = int(np.searchsorted(ends, k, side="right"))
+    return q, k - int(ends[q] - lengths[q])
+
+
+def _tabulate_2(arrays: EdgeCubes, states: tuple[State, ...], propositions: dict[str, str]) -> np.ndarray:
+    edge = arrays.cube_edge
+    table, clash = fill_table(len(states), len(propositions), arrays.source[edge], arrays.target[edge],
+                              arrays.mask, arrays.value)
+    if clash is not None:
+        q = int(arrays.source[edge[clash.cube]])
+        raise InvalidAutomatonError(
+            f"transitions[{q}]: the cubes to {states[int(arrays.target[edge[clash.cube]])].name!r} and to "
+            f"{states[clash.other_target].name!r} overlap on {_valuation_text(clash.valuation, propositions)} "
+            "(the automaton must be deterministic)"
+        )
+    missing = np.flatnonzero(table.reshape(-1) < 0)
+    if missing.size:
+        q, v = divmod(int(missing[0]), table.shape[1])
+        raise InvalidAutomatonError(
+            f"transitions[{q}]: no cube of state {states[q].name!r} holds on {_valuation_text(v, propositions)} "
+            "(the automaton must be complete)"
+        )
+    return table
 
 
 def _check_header(doc: Any) -> None:

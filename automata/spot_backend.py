@@ -19,7 +19,7 @@ from types import ModuleType
 import numpy as np
 
 from automata.guards import Cube
-from automata.tables import fill_table
+from automata.tables import distinct_columns, fill_table
 from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
 from tlkit.errors import AutomatonTooLargeError, DependencyNotInstalled, InvalidAutomatonError, TranslationError
 
@@ -248,19 +248,6 @@ def _fill_valuations(aut, var_bit: dict[int, int], n_props: int) -> tuple[np.nda
     if found is not None or not table.shape[0]:
         return table, np.arange(1 << n_props, dtype=np.int64), found
     return (*distinct_columns(table), None)
-
-
-def distinct_columns(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(columns, letters)``: the distinct columns of ``table`` and the index of each column's
-    copy, so ``columns[:, letters] == table``; by hashing columns, checked (sorting on a clash)."""
-    weights = np.random.default_rng(0).integers(1, 1 << 62, size=table.shape[0], dtype=np.int64)
-    with np.errstate(over="ignore"):
-        codes = weights @ table  # wraps modulo 2**64
-    _, first, letters = np.unique(codes, return_index=True, return_inverse=True)
-    columns = np.ascontiguousarray(table[:, first])
-    if not np.array_equal(columns[:, letters], table):
-        columns, letters = np.unique(table, axis=1, return_inverse=True)
-    return columns, letters.reshape(-1).astype(np.int64)
 
 
 def _bdd_cubes(cond, var_bit: dict[int, int], buddy, memo: dict[int, list[Cube]]) -> list[Cube]:

@@ -15,7 +15,7 @@ import numpy as np
 
 from automata.guards import cube_valuations
 
-__all__ = ["Clash", "fill_table", "CHUNK_ENTRIES"]
+__all__ = ["Clash", "fill_table", "distinct_columns", "CHUNK_ENTRIES"]
 
 #: Positions expanded at once (bounds temporary memory to a few hundred MB).
 CHUNK_ENTRIES = 1 << 23
@@ -72,6 +72,8 @@ def fill_table(
     table = np.full(n_states << n_props, -1, dtype=np.int64)
     for cubes, positions in _positions(n_props, source, value, mask):
         table[positions] = target[cubes][:, None]
+    if not (table < 0).any() and _disjoint(n_states, n_props, source, mask):
+        return table.reshape(n_states, -1), None  # every entry written once: no two cubes share one
     for cubes, positions in _positions(n_props, source, value, mask):
         wrong = table[positions] != target[cubes][:, None]
         if wrong.any():
@@ -79,3 +81,34 @@ def fill_table(
             position = int(positions[row, column])
             return table.reshape(n_states, -1), Clash(int(cubes[row]), int(table[position]), position & ((1 << n_props) - 1))
     return table.reshape(n_states, -1), None
+
+
+def _disjoint(n_states: int, n_props: int, source: np.ndarray, mask: np.ndarray) -> bool:
+    """Whether each state's cubes together have exactly as many valuations as the state has:
+    with every entry of the table written, they then cover each valuation once."""
+    free = n_props - _popcount(mask)
+    sizes = np.zeros(n_states, dtype=np.float64)
+    np.add.at(sizes, source, np.exp2(free))
+    return bool((sizes == float(1 << n_props)).all())
+
+
+def _popcount(x: np.ndarray) -> np.ndarray:
+    count = np.zeros_like(x)
+    x = x.copy()
+    while x.any():
+        count += x & 1
+        x >>= 1
+    return count
+
+
+def distinct_columns(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(columns, letters)``: the distinct columns of ``table`` and the index of each column's
+    copy, so ``columns[:, letters] == table``; by hashing columns, checked (sorting on a clash)."""
+    weights = np.random.default_rng(0).integers(1, 1 << 62, size=table.shape[0], dtype=np.int64)
+    with np.errstate(over="ignore"):
+        codes = weights @ table  # wraps modulo 2**64
+    _, first, letters = np.unique(codes, return_index=True, return_inverse=True)
+    columns = np.ascontiguousarray(table[:, first])
+    if not np.array_equal(columns[:, letters], table):
+        columns, letters = np.unique(table, axis=1, return_inverse=True)
+    return columns, letters.reshape(-1).astype(np.int64)

@@ -172,7 +172,7 @@ def test_render_errors(tmp_path, capsys):
     bad.write_text("{oops")
     fails(capsys, ["render", str(bad), "-o", str(tmp_path / "f.svg")], "bad.json: not JSON", prefix="tlkit render")
     doc = json.loads(good.read_text())
-    doc["states"][0]["name"] = "edited"
+    doc["states"][0] = "edited"  # version 2: states are listed by name
     bad.write_text(json.dumps(doc))
     fails(capsys, ["render", str(bad), "-o", str(tmp_path / "f.svg")], "content_hash: does not match", prefix="tlkit render")
     fails(capsys, ["render", str(good), "-o", str(tmp_path / "f.gif")], "expected a .svg, .png or .pdf", prefix="tlkit render")

@@ -43,9 +43,9 @@ def same_behaviour(a, b) -> None:
 # -- JSON ----------------------------------------------------------------------------------
 
 
-def test_json_has_the_documented_fields():
+def test_json_version_1_has_the_documented_fields():
     fsa = fig1()
-    doc = json.loads(fsa.to_json())
+    doc = json.loads(automata.to_json(fsa, version=1))
     assert doc["format"] == "tlkit-fsa" and doc["version"] == 1
     assert doc["formula"] == "F p2 & (!p2 U p1)"
     assert doc["spot_formula"] == fsa.spot_formula and '"p2"' in doc["spot_formula"]
@@ -80,7 +80,7 @@ def test_json_round_trip(f):
 
 
 def _doc() -> dict:
-    return json.loads(fig1().to_json())
+    return json.loads(automata.to_json(fig1(), version=1))
 
 
 def _mutations():
@@ -115,7 +115,7 @@ def _mutations():
 
     return [
         ("format", edit(["format"], "dfa"), "format: expected 'tlkit-fsa'"),
-        ("future", edit(["version"], 2), "version: 2 is newer than this tlkit reads (1)"),
+        ("future", edit(["version"], 3), "version: 3 is newer than this tlkit reads (2)"),
         ("version type", edit(["version"], "1"), "version: expected a positive integer"),
         ("missing", edit(["edges"], KeyError), "edges: missing"),
         ("extra", extra, "colour: unexpected field"),

@@ -26,7 +26,7 @@ from verify.verifier import Settings, make_report, verify_traces
 
 def _edited(fsa, source: int, first: int, second: int) -> str:
     """``fsa``'s JSON with the targets of two edges out of ``source`` swapped and the hash recomputed."""
-    doc = json.loads(fsa.to_json())
+    doc = json.loads(automata.to_json(fsa, version=1))
     edges = [e for e in doc["edges"] if e["source"] == source]
     a, b = edges[first], edges[second]
     a["target"], b["target"] = b["target"], a["target"]
@@ -105,7 +105,7 @@ def test_consistent_automaton_makes_a_disagreement_an_internal_error():
 
 
 def test_formula_over_a_proposition_the_file_lacks():
-    doc = json.loads(automata.translate("F a").to_json())
+    doc = json.loads(automata.to_json(automata.translate("F a"), version=1))
     doc["formula"] = "F a & F b"
     content = {k: v for k, v in doc.items() if k != "content_hash" and k not in _PROVENANCE}
     doc["content_hash"] = _hash(content)

@@ -5,7 +5,11 @@ strict readers refuse the file). Everything written as JSON goes through :func:`
 a number that is not finite becomes ``null`` ("no finite value"; a robustness of ``+inf``, an
 empty median), numpy scalars and arrays become Python numbers and lists, tuples become lists,
 dictionary keys that are not strings become their ``str``, and ``allow_nan=False`` guarantees
-nothing else gets out.
+nothing else gets out. Everything read as JSON from a user's file goes through :func:`loads`,
+which refuses what Python's ``json`` lets through: ``NaN`` and ``Infinity``, numbers too large
+for a float (``1e400``, which ``json`` reads as ``inf``), a key given twice in one object
+(``json`` keeps the last), and nesting deeper than Python's stack allows (``json`` recurses,
+so 100,000 nested lists end in a ``RecursionError``).
 
 Example:
     >>> dumps({"median": float("nan"), "ratio": float("inf"), "steps": [1, 2.5]})
@@ -16,11 +20,19 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from typing import Any
 
 import numpy as np
 
-__all__ = ["dumps", "jsonable"]
+__all__ = ["dumps", "jsonable", "loads", "JSONError"]
+
+_BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
+
+
+class JSONError(ValueError):
+    """Text that is not strict JSON; the message is one line, without the file's name
+    (the caller, which knows the file, puts it in front)."""
 
 
 def jsonable(value: Any) -> Any:
@@ -51,3 +63,51 @@ def jsonable(value: Any) -> Any:
 def dumps(value: Any, **options: Any) -> str:
     """``json.dumps(jsonable(value), allow_nan=False, **options)``: strict JSON text of ``value``."""
     return json.dumps(jsonable(value), allow_nan=False, **options)
+
+
+def loads(text: str) -> Any:
+    """The value of strict JSON ``text``.
+
+    Raises:
+        JSONError: not JSON (with line and column), ``NaN``/``Infinity``, a number out of a
+            float's range, a key twice in one object, or nesting too deep for Python's stack.
+    """
+    try:
+        return json.loads(text, parse_constant=_constant, parse_float=_float, object_pairs_hook=_unique)
+    except json.JSONDecodeError as error:
+        raise JSONError(f"not JSON: {error.msg} at line {error.lineno} column {error.colno}") from None
+    except RecursionError:
+        raise JSONError(f"not JSON that can be read: lists or objects nested {_depth(text):,} levels deep") from None
+
+
+def _depth(text: str) -> int:
+    """The deepest nesting of lists and objects in ``text`` (strings skipped)."""
+    depth = deepest = 0
+    for match in _BRACKETS.finditer(text):
+        token = match.group()
+        if token in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif token in "]}":
+            depth -= 1
+    return deepest
+
+
+def _constant(name: str) -> Any:
+    raise JSONError(f"not strict JSON: {name} is not a number in JSON")
+
+
+def _float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise JSONError(f"not strict JSON: the number {text[:40]} is out of a float's range")
+    return value
+
+
+def _unique(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise JSONError(f"not strict JSON: the key {json.dumps(key, ensure_ascii=False)[:60]} is given twice in one object")
+        out[key] = value
+    return out
