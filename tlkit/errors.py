@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "TlkitError",
     "ParseError",
+    "JSONError",
     "TraceError",
     "PredicateOverflowError",
     "ShapeError",
@@ -48,17 +49,35 @@ class ParseError(TlkitError, ValueError):
         reason: the message without the position and excerpt.
     """
 
-    def __init__(self, reason: str, text: str, position: int) -> None:
+    def __init__(self, reason: str, text: str, position: int, *, excerpt: bool = True) -> None:
         self.reason = reason
         self.text = text
         self.position = max(0, min(position, len(text)))
         self.column = self.position + 1
+        self.excerpt = excerpt
         super().__init__(self._render())
 
+    #: Longest excerpt shown; a longer formula is cut around the offending column.
+    EXCERPT = 72
+
     def _render(self) -> str:
+        if not self.excerpt:
+            return f"{self.reason} at column {self.column}"
         line = self.text.replace("\n", " ").replace("\t", " ")
-        caret = " " * self.position + "^"
+        start = 0
+        if len(line) > self.EXCERPT:
+            half = self.EXCERPT // 2
+            start = max(0, min(self.position - half, len(line) - self.EXCERPT))
+            shown = line[start:start + self.EXCERPT]
+            line = ("..." if start else "") + shown + ("..." if start + self.EXCERPT < len(line) else "")
+            start -= 3 if start else 0
+        caret = " " * (self.position - start) + "^"
         return f"{self.reason} at column {self.column}\n  {line}\n  {caret}"
+
+
+class JSONError(TlkitError, ValueError):
+    """Text that is not strict JSON (:func:`tlkit.jsonfile.loads`); the message is one line,
+    without the file's name (the caller, which knows the file, puts it in front)."""
 
 
 class TraceError(TlkitError, ValueError):

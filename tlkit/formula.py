@@ -58,6 +58,11 @@ __all__ = [
 #: The comparison operators a predicate may use.
 COMPARISONS = ("<=", "<", ">=", ">")
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*\Z")
+#: A lone surrogate: a byte that was not text in the locale it was read in (Python's
+#: ``surrogateescape``); no file, Spot or terminal can hold it.
+SURROGATE = re.compile("[\ud800-\udfff]")
+#: Why a name can hold a byte that is not text, and the cure.
+NOT_UTF8 = " (the command line's locale is not UTF-8: set LC_ALL=C.UTF-8 or PYTHONUTF8=1)"
 
 
 def _check_name(kind: str, name: object) -> None:
@@ -65,6 +70,8 @@ def _check_name(kind: str, name: object) -> None:
         raise ValueError(f"{kind} name must be a non-empty string, found {name!r}")
     if '"' in name or "\n" in name or "\r" in name:
         raise ValueError(f"{kind} name must not contain a double quote or a line break, found {name!r}")
+    if SURROGATE.search(name):
+        raise ValueError(f"{kind} name {name!r} holds a byte that is not UTF-8 text{NOT_UTF8}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -25,14 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from tlkit.errors import JSONError
+
 __all__ = ["dumps", "jsonable", "loads", "JSONError"]
 
 _BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
-
-
-class JSONError(ValueError):
-    """Text that is not strict JSON; the message is one line, without the file's name
-    (the caller, which knows the file, puts it in front)."""
 
 
 def jsonable(value: Any) -> Any:

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from tlkit.errors import ParseError
-from tlkit.formula import CHAINS, COMPARISONS, FALSE, TRUE, Formula, Predicate, Prop
+from tlkit.formula import CHAINS, COMPARISONS, FALSE, NOT_UTF8, SURROGATE, TRUE, Formula, Predicate, Prop
 from tlkit.syntax import ALIASES, BINARY_OPERATORS, KEYWORDS, TOKEN, UNARY_OPERATORS
 
 __all__ = ["parse"]
@@ -100,7 +100,8 @@ class _Parser:
         return ParseError(f"expected {expected}, found {_describe(token)}", self.text, token.position)
 
     def too_deep(self, token: _Token) -> ParseError:
-        return ParseError(f"formula nested deeper than {MAX_DEPTH} levels", self.text, token.position)
+        # one line: an excerpt of hundreds of parentheses shows nothing
+        return ParseError(f"formula nested deeper than {MAX_DEPTH} levels", self.text, token.position, excerpt=False)
 
     def keyword_as_name(self, token: _Token) -> ParseError:
         return ParseError(f'keyword {token.text!r} cannot name a signal; quote it: "{token.text}"', self.text,
@@ -289,4 +290,9 @@ def parse(text: str) -> Formula:
     """
     if not isinstance(text, str):
         raise TypeError(f"parse takes a string, found {type(text).__name__}")
+    undecoded = SURROGATE.search(text)
+    if undecoded is not None:
+        byte = ord(undecoded.group()) - 0xDC00
+        shown = f"byte 0x{byte:02x}" if 0 <= byte < 0x100 else "a character"
+        raise ParseError(f"{shown} is not UTF-8 text{NOT_UTF8}", text, undecoded.start(), excerpt=False)
     return _Parser(text).parse()

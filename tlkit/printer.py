@@ -36,7 +36,7 @@ from tlkit.formula import (
 from tlkit.normal import nnf
 from tlkit.syntax import ATOM_LEVEL, PRECEDENCE, UNARY_LEVEL
 
-__all__ = ["to_text", "format_number", "predicate_text", "SpotFormula", "to_spot"]
+__all__ = ["to_text", "format_number", "predicate_text", "SpotFormula", "to_spot", "spot_name"]
 
 _UNARY_TEXT = {Not: "!", Next: "X ", WeakNext: "WX ", Eventually: "F ", Always: "G "}
 
@@ -158,6 +158,20 @@ def _atom_names(f: Formula) -> dict[Prop | Predicate, str]:
     return names
 
 
+def spot_name(name: str) -> str:
+    r"""A proposition name as Spot's parser reads it: double-quoted, a backslash doubled.
+
+    Spot reads ``\`` inside quotes as an escape (``"a\q"`` is ``aq`` to it); tlkit's names
+    may hold any character but a double quote or a line break, a backslash included
+    (:class:`tlkit.formula.Prop`), so the backslash is escaped and nothing else needs to be.
+
+    Example:
+        >>> print(spot_name(r"a\q"))
+        "a\\q"
+    """
+    return '"' + name.replace("\\", "\\\\") + '"'
+
+
 def to_spot(f: Formula) -> SpotFormula:
     """Translate ``f`` into Spot's LTLf syntax.
 
@@ -179,7 +193,7 @@ def _spot(f: Formula, names: Mapping[Prop | Predicate, str]) -> str:
     if isinstance(f, Const):
         return "1" if f.value else "0"
     if isinstance(f, (Prop, Predicate)):
-        return f'"{names[f]}"'
+        return spot_name(names[f])
     if isinstance(f, Not):  # nnf leaves negation on atoms only
         return "!" + _spot(f.arg, names)
     if isinstance(f, Next):

@@ -28,7 +28,7 @@ def proposition_atoms(fsa) -> dict[str, Prop | Predicate]:
     out: dict[str, Prop | Predicate] = {}
     for name in fsa.proposition_names:
         text = table.get(name, name)
-        atom = parse(text) if isinstance(text, str) else text
+        atom = Prop(name) if text == name else parse(text) if isinstance(text, str) else text  # a name as is
         if not isinstance(atom, (Prop, Predicate)):
             raise InvalidAutomatonError(f"proposition {name!r} stands for {text!r}, which is not a predicate")
         out[name] = atom
