@@ -524,20 +524,16 @@ def _identity_classes(n_props: int) -> LetterClasses:
 def _other_guards(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, classes: LetterClasses) -> list[list[Cube]]:
     """The irredundant sums of products of the guards that are not one cube."""
     out = []
-    supports: dict[int, dict[int, list[int]]] = {}
-    letters_of: dict[tuple[int, ...], np.ndarray] = {}
+    n_props = classes.n_props
+    current, support, full = -1, {}, np.zeros(0)
     for row, target in zip(owners.tolist(), targets.tolist(), strict=True):
-        if row not in supports:
-            supports[row] = _row_supports(rows[row], classes)
-        used = tuple(supports[row].get(target, ()))
-        if used not in letters_of:
-            local = np.arange(1 << len(used), dtype=np.int64)
-            index = np.zeros_like(local)
-            for k, var in enumerate(used):
-                index |= ((local >> k) & 1) << var
-            letters_of[used] = classes.letters[index]
-        member = rows[row][letters_of[used]] == target
-        packed = np.packbits(member.astype(np.uint8), bitorder="little")
+        if row != current:  # owners come in order: one row over all valuations at a time
+            current, support = row, _row_supports(rows[row], classes)
+            full = rows[row][classes.letters].reshape((2,) * n_props)  # axis 0 is the last proposition
+        used = tuple(support.get(target, ()))
+        # the valuations with every other proposition false, as a view: 2**len(used) entries copied
+        member = (full[tuple(slice(None) if b in used else 0 for b in reversed(range(n_props)))] == target)
+        packed = np.packbits(member.reshape(-1).astype(np.uint8), bitorder="little")
         truth = int.from_bytes(packed.tobytes(), "little")
         cubes, _ = _isop(truth, truth, len(used), {})
         out.append(sorted(((_spread(m, used), _spread(v, used)) for m, v in cubes), key=_cube_key))

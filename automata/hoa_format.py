@@ -57,26 +57,30 @@ def to_hoa(fsa: FSA) -> str:
         [s.name for s in fsa.states],
         fsa.initial,
         [s.accepting for s in fsa.states],
-        fsa.edge_cubes(),
+        fsa.edge_arrays(),
         title=fsa.formula,
         headers=headers,
     )
 
 
-def from_hoa(text: str, *, max_states: int = DEFAULT_MAX_HOA_STATES) -> FSA:
-    """Read a deterministic finite automaton from HOA; final states are those marked ``{0}``.
+def from_hoa(text: str, *, max_states: int = DEFAULT_MAX_HOA_STATES, marks: str | None = None) -> FSA:
+    """Read a deterministic finite automaton from HOA (v1 or v1.1); final states are those marked ``{0}``.
 
-    The acceptance condition must be ``Acceptance: 1 Inf(0)`` (the finite-word
-    convention tlkit and Spot's ``to_finite`` write). The formula is taken from
-    ``name:`` when it parses as a tlkit formula. Missing transitions go to an added
-    rejecting state; unreachable states are dropped.
+    The acceptance condition must be ``Acceptance: 1 Inf(0)``, and the file must say that its
+    marks are final states of a finite-word automaton: tlkit's files do (a
+    ``tlkit-acceptance`` header); for another tool's (Spot's ``to_finite``), say so with
+    ``marks="final"``, since to Spot and most tools the same header is Buchi acceptance on
+    infinite words, another language. The formula is taken from ``name:`` when it parses
+    as a tlkit formula. Missing transitions go to an added rejecting state (unless the
+    header claims ``properties: complete``); unreachable states are dropped.
 
     Raises:
         InvalidAutomatonError: not HOA, several or universal initial states, another
-            acceptance condition, not deterministic, or not state-based.
+            acceptance condition or marks of unknown meaning, an ``AP:`` count its names
+            contradict, no ``--END--`` (truncated), not deterministic, or not state-based.
         AutomatonTooLargeError: more than ``max_states`` states.
     """
-    header, body = hoa_text.read_header(text)
+    header, body = hoa_text.read_header(text, marks=marks)
     found = hoa_text.read_body(header, body, max_states=max_states, max_entries=MAX_HOA_ENTRIES)
     if found is None:
         parsed = spot_backend.read_hoa(text, max_entries=MAX_HOA_ENTRIES)

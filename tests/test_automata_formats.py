@@ -237,7 +237,7 @@ State: 1 {0}
 
 
 def test_foreign_hoa_is_completed_and_named():
-    fsa = from_hoa(_FOREIGN)
+    fsa = from_hoa(_FOREIGN, marks="final")
     assert fsa.formula is None and fsa.cosafe is None
     assert [s.name for s in fsa.states] == ["q0", "trap", "q1"]
     assert fsa.accepts([{"go"}, {"go"}]) and not fsa.accepts([{"go"}, set()])
@@ -251,7 +251,7 @@ def test_foreign_hoa_is_completed_and_named():
 ])
 def test_from_hoa_refuses_what_is_not_a_dfa(text, message):
     with pytest.raises(InvalidAutomatonError, match=message):
-        from_hoa(text)
+        from_hoa(text, marks="final")
 
 
 # -- DOT -----------------------------------------------------------------------------------
@@ -325,7 +325,7 @@ def test_from_hoa_reads_spots_to_finite_output(f):
     fsa = translate(f)
     embedded = spot.from_ltlf(spot.formula(fsa.spot_formula), "alive")
     aut = spot.to_finite(spot.translate(embedded, "Buchi", "SBAcc", "Deterministic"), "alive")
-    back = from_hoa(aut.to_str("hoa"))
+    back = from_hoa(aut.to_str("hoa"), marks="final")
     names = fsa.proposition_names
     for length in (1, 2, 3):
         for word in itertools.product(range(1 << len(names)), repeat=length):
@@ -336,9 +336,9 @@ def test_from_hoa_reads_spots_to_finite_output(f):
 
 def test_from_hoa_reads_labels_of_any_boolean_shape_and_bodies_left_to_spot():
     shaped = _FOREIGN.replace("[0] 1\nState: 1", "[(0 | !0) & !(!0)] 1\nState: 1")
-    assert from_hoa(shaped) == from_hoa(_FOREIGN)
+    assert from_hoa(shaped, marks="final") == from_hoa(_FOREIGN, marks="final")
     aliased = _FOREIGN.replace("AP: 1 \"go\"\n", "AP: 1 \"go\"\nAlias: @g 0\n").replace("[0] 1", "[@g] 1")
-    assert from_hoa(aliased) == from_hoa(_FOREIGN)
+    assert from_hoa(aliased, marks="final") == from_hoa(_FOREIGN, marks="final")
     implicit = """HOA: v1
 States: 2
 Start: 0
@@ -351,16 +351,16 @@ State: 1 {0}
 1 1
 --END--
 """
-    fsa = from_hoa(implicit)
+    fsa = from_hoa(implicit, marks="final")
     assert fsa.accepts([set()]) is False and fsa.accepts([{"go"}]) and fsa.accepts([set(), {"go"}, set()])
     with pytest.raises(InvalidAutomatonError, match="uses proposition 3"):
-        from_hoa(_FOREIGN.replace("[0] 1\nState: 1", "[3] 1\nState: 1"))
+        from_hoa(_FOREIGN.replace("[0] 1\nState: 1", "[3] 1\nState: 1"), marks="final")
 
 
 def test_from_hoa_refuses_states_beyond_its_header_and_over_the_limit():
     with pytest.raises(InvalidAutomatonError, match="state 2 is used but 'States: 2'"):
-        from_hoa(_FOREIGN.replace("State: 1 {0}\n[0] 1", "State: 1 {0}\n[0] 2"))
+        from_hoa(_FOREIGN.replace("State: 1 {0}\n[0] 1", "State: 1 {0}\n[0] 2"), marks="final")
     from tlkit import AutomatonTooLargeError
 
     with pytest.raises(AutomatonTooLargeError, match="2 states, over the limit of 1 for reading"):
-        from_hoa(_FOREIGN, max_states=1)
+        from_hoa(_FOREIGN, max_states=1, marks="final")

@@ -1,0 +1,92 @@
+"""HOA input: v1.1, automata on infinite words never read as finite ones, truncated and inconsistent files refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import spot
+
+import automata
+from automata import from_hoa, hoa_text, translate
+from tlkit import InvalidAutomatonError
+
+FOREIGN = """HOA: v1
+States: 2
+Start: 0
+AP: 1 "go"
+Acceptance: 1 Inf(0)
+properties: trans-labels explicit-labels state-acc complete
+--BODY--
+State: 0
+[!0] 0
+[0] 1
+State: 1 {0}
+[t] 1
+--END--
+"""
+
+
+def test_hoa_v1_1_is_read():
+    text = FOREIGN.replace("HOA: v1\n", "HOA: v1.1\n").replace("complete\n", "complete !univ-branch\n")
+    assert from_hoa(text, marks="final") == from_hoa(FOREIGN, marks="final")
+    fsa = translate("F a & G !b")
+    assert from_hoa(fsa.to_hoa().replace("HOA: v1\n", "HOA: v1.1\n")) == fsa
+    with pytest.raises(InvalidAutomatonError, match=r"HOA line 1: expected 'HOA: v1' or 'HOA: v1.1' first, found 'HOA: v2'"):
+        from_hoa(FOREIGN.replace("HOA: v1\n", "HOA: v2\n"), marks="final")
+
+
+def test_a_buchi_automaton_is_not_read_as_a_finite_word_one_unless_the_caller_says_so():
+    text = spot.translate("GF a", "Buchi", "SBAcc", "Deterministic").to_str("hoa")  # no finite-word reading at all
+    with pytest.raises(InvalidAutomatonError) as error:
+        from_hoa(text)
+    message = str(error.value)
+    assert "Buchi acceptance, on infinite words" in message and 'marks="final"' in message and "\n" not in message
+    assert from_hoa(text, marks="final").n_states >= 1  # read, as the caller asked: marked states final
+    fsa = translate("F a")
+    assert from_hoa(fsa.to_hoa()) == fsa  # tlkit's own files say what their marks mean
+    with pytest.raises(ValueError, match="marks must be one of final or None"):
+        from_hoa(FOREIGN, marks="buchi")
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    (FOREIGN.replace("[t] 1\n--END--\n", ""), "HOA line 11: the file ends without '--END--' after its body (truncated)"),
+    (FOREIGN.split("--BODY--")[0] + "--BODY--\n", "the file ends without '--END--'"),
+    (FOREIGN.replace('AP: 1 "go"', 'AP: 2 "go"'), "HOA line 4: 'AP: 2' declares 2 propositions but names 1"),
+    (FOREIGN.replace('AP: 1 "go"', 'AP: 1 "go" "stop"'), "HOA line 4: 'AP: 1' declares 1 propositions but names 2"),
+    (FOREIGN.replace("[t] 1\n", ""), "HOA line 11: state 1 has no edge on valuation 0, but line 6 says "
+                                     "'properties: complete' (a truncated or damaged file)"),
+    (FOREIGN.replace("[!0] 0\n", ""), "HOA line 8: state 0 has no edge on valuation 0, but line 6 says"),
+    (FOREIGN.replace("State: 1 {0}\n[t] 1\n", ""), "HOA state 1 has no 'State:' line: state 1 has no edge"),
+])
+def test_a_truncated_or_inconsistent_file_is_refused_naming_the_line(text, message):
+    with pytest.raises(InvalidAutomatonError) as error:
+        from_hoa(text, marks="final")
+    assert message in str(error.value), str(error.value)
+
+
+def test_without_the_complete_property_missing_edges_go_to_a_rejecting_state():
+    text = FOREIGN.replace(" complete\n", "\n").replace("[t] 1\n", "")
+    fsa = from_hoa(text, marks="final")
+    assert fsa.accepts([{"go"}]) and not fsa.accepts([{"go"}, set()]) and fsa.trap is not None
+
+
+def test_the_array_reader_and_the_line_reader_agree():
+    for formula in ("F p2 & (!p2 U p1)", "a U (b | c & d) & G(e -> X f)", 'F(x <= 3) & "a b" U c', "true", "G a"):
+        for text in (translate(formula).to_hoa(),):
+            header, body = hoa_text.read_header(text)
+            lines = body.partition("--END--")[0]
+            fast, slow = hoa_text._body_arrays(lines, len(header.names)), hoa_text._body_lines(lines, len(header.names))
+            assert fast is not None
+            assert all(np.array_equal(a, b) for a, b in zip(fast[0], slow[0], strict=True))
+            assert fast[1] == slow[1] and fast[3] == slow[3]
+    shaped = FOREIGN.replace("[!0] 0", "[!(0)] 0")  # parentheses: read line by line
+    header, body = hoa_text.read_header(shaped, marks="final")
+    assert hoa_text._body_arrays(body.partition("--END--")[0], 1) is None
+    assert from_hoa(shaped, marks="final") == from_hoa(FOREIGN, marks="final")
+
+
+def test_guards_over_many_propositions_are_written_without_a_pass_over_every_valuation_per_edge():
+    formula = " & ".join(f"G((r{i} | s{i}) -> X (g{i} | !h{i}))" for i in range(4)) + " & F(c1 & (c2 | c3))"
+    fsa = translate(formula)
+    assert len(fsa.propositions) == 19 and not fsa.edge_arrays().single()
+    assert from_hoa(fsa.to_hoa()) == fsa and automata.from_json(fsa.to_json()) == fsa
