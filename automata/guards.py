@@ -42,6 +42,7 @@ __all__ = [
     "guard_texts",
     "join_columns",
     "int_texts",
+    "popcount",
 ]
 
 Cube = tuple[int, int]
@@ -350,7 +351,7 @@ def row_guards(rows: np.ndarray) -> list[list[tuple[int, list[Cube]]]]:
     either = np.bitwise_or.reduceat(members, starts)
     counts = np.diff(np.r_[starts, flat.size])
     fixed = ~(both ^ either) & full
-    free = n_props - _popcount(fixed)
+    free = n_props - popcount(fixed)
     is_cube = counts == (1 << free)
     owner = (order[starts] // width).tolist()
     target = rows.reshape(-1)[order[starts]].tolist()
@@ -365,7 +366,8 @@ def row_guards(rows: np.ndarray) -> list[list[tuple[int, list[Cube]]]]:
     return out
 
 
-def _popcount(x: np.ndarray) -> np.ndarray:
+def popcount(x: np.ndarray) -> np.ndarray:
+    """The number of set bits of each (non-negative) integer."""
     count = np.zeros_like(x)
     x = x.copy()
     while x.any():
@@ -499,7 +501,7 @@ def edge_cubes(rows: np.ndarray, first_state: int = 0, classes: LetterClasses | 
     either = np.bitwise_or.reduceat(classes.either[letter], starts)
     counts = np.add.reduceat(classes.size[letter], starts)
     fixed = ~(both ^ either) & full
-    is_cube = counts == (np.int64(1) << (n_props - _popcount(fixed)))
+    is_cube = counts == (np.int64(1) << (n_props - popcount(fixed)))
     owner = order[starts] // width
     target = rows.reshape(-1)[order[starts]]
     n_cubes = np.ones(starts.size, dtype=np.int64)

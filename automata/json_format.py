@@ -193,18 +193,29 @@ def _scalars(fsa: FSA) -> dict[str, Any]:
     }
 
 
-def _compact_text(scalars: dict[str, Any], lists: dict[str, tuple[str, str]]) -> str:
+def _compact_pieces(scalars: dict[str, Any], lists: dict[str, tuple[str, str]]) -> list[str]:
+    """The compact sorted-key JSON of the content, as pieces whose concatenation is the text
+    (a list's items stay one piece, not copied into a larger string)."""
     parts = {k: jsonfile.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
              for k, v in scalars.items()}
-    parts |= {k: "[" + compact + "]" for k, (compact, _) in lists.items()}
-    return "{" + ",".join(f"{jsonfile.dumps(k)}:{parts[k]}" for k in sorted(parts)) + "}"
+    pieces = ["{"]
+    for k in sorted([*parts, *lists]):
+        pieces += [("," if len(pieces) > 1 else "") + jsonfile.dumps(k) + ":"]
+        pieces += [parts[k]] if k in parts else ["[", lists[k][0], "]"]
+    return [*pieces, "}"]
+
+
+def _digest(scalars: dict[str, Any], lists: dict[str, tuple[str, str]]) -> str:
+    digest = hashlib.sha256()
+    for piece in _compact_pieces(scalars, lists):
+        digest.update(piece.encode("utf-8"))
+    return digest.hexdigest()
 
 
 def compute_content_hash(fsa: FSA) -> str:
     """SHA-256 (hex) of the FSA's version-1 content (:attr:`FSA.content_hash` keeps it once
     computed)."""
-    text = _compact_text(_scalars(fsa), _list_items(fsa, spaced=False))
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return _digest(_scalars(fsa), _list_items(fsa, spaced=False))
 
 
 def content_hash(fsa: FSA) -> str:
@@ -263,9 +274,7 @@ def _transition_lines(fsa: FSA) -> str:
 
 def _to_json_1(fsa: FSA) -> str:
     scalars, lists = _scalars(fsa), _list_items(fsa)
-    digest = fsa._memo(
-        "content_hash", lambda: hashlib.sha256(_compact_text(scalars, lists).encode("utf-8")).hexdigest()
-    )
+    digest = fsa._memo("content_hash", lambda: _digest(scalars, lists))
     fields: dict[str, Any] = scalars | {
         "spot_version": fsa.spot_version, "tlkit_version": TLKIT_VERSION, "content_hash": digest,
     }
@@ -504,14 +513,20 @@ def _tabulate_2(arrays: EdgeCubes, states: tuple[State, ...], propositions: dict
             f"{states[clash.other_target].name!r} overlap on {_valuation_text(clash.valuation, propositions)} "
             "(the automaton must be deterministic)"
         )
-    missing = np.flatnonzero(table.reshape(-1) < 0)
-    if missing.size:
-        q, v = divmod(int(missing[0]), table.shape[1])
+    missing = _missing(table)
+    if missing is not None:
+        q, v = missing
         raise InvalidAutomatonError(
             f"transitions[{q}]: no cube of state {states[q].name!r} holds on {_valuation_text(v, propositions)} "
             "(the automaton must be complete)"
         )
     return table
+
+
+def _missing(table: np.ndarray) -> tuple[int, int] | None:
+    """The first ``(state, valuation)`` no edge covers, or None."""
+    missing = np.flatnonzero(table.reshape(-1) < 0)
+    return None if not missing.size else divmod(int(missing[0]), table.shape[1])
 
 
 def _check_header(doc: Any) -> None:
@@ -684,9 +699,9 @@ def _tabulate(edges, cube_edge, cube_mask, cube_value, states, propositions) -> 
             f"{states[edges[j].target].name!r} on {_valuation_text(clash.valuation, propositions)} "
             "(the automaton must be deterministic)"
         )
-    missing = np.flatnonzero(table.reshape(-1) < 0)
-    if missing.size:
-        q, v = divmod(int(missing[0]), table.shape[1])
+    missing = _missing(table)
+    if missing is not None:
+        q, v = missing
         raise InvalidAutomatonError(
             f"edges: no edge from state {states[q].name!r} on {_valuation_text(v, propositions)} "
             "(the automaton must be complete)"

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from automata.guards import cube_valuations
+from automata.guards import cube_valuations, popcount
 
 __all__ = ["Clash", "fill_table", "distinct_columns", "CHUNK_ENTRIES"]
 
@@ -86,19 +86,10 @@ def fill_table(
 def _disjoint(n_states: int, n_props: int, source: np.ndarray, mask: np.ndarray) -> bool:
     """Whether each state's cubes together have exactly as many valuations as the state has:
     with every entry of the table written, they then cover each valuation once."""
-    free = n_props - _popcount(mask)
+    free = n_props - popcount(mask)
     sizes = np.zeros(n_states, dtype=np.float64)
     np.add.at(sizes, source, np.exp2(free))
     return bool((sizes == float(1 << n_props)).all())
-
-
-def _popcount(x: np.ndarray) -> np.ndarray:
-    count = np.zeros_like(x)
-    x = x.copy()
-    while x.any():
-        count += x & 1
-        x >>= 1
-    return count
 
 
 def distinct_columns(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,129 @@
+"""Benchmark: the file formats (FSA JSON, HOA, DOT), written and read by tlkit beside Spot on the same automata.
+
+Prints a Markdown table (not a timed test): for ``F a1 & ... & F a11`` (2,048 states,
+177,147 edges) and ``F a1 & ... & F a12`` (4,096 states, 531,441 edges), the median
+wall-clock seconds of
+
+* JSON: ``automata.to_json`` (the version-2 file) and ``automata.from_json`` (every check and
+  the content hash); Spot has no such file;
+* HOA: ``automata.to_hoa`` / ``automata.from_hoa`` beside Spot's ``aut.to_str("hoa")`` /
+  ``spot.automaton(text)`` on the same text (tlkit's, which Spot reads);
+* DOT: ``automata.to_dot`` beside Spot's ``aut.to_str("dot")``; Spot reads no DOT, and
+  tlkit's DOT reader (``automata.from_dot``, for MONA's and LTLf2DFA's drawings, through
+  pydot) is timed on ``F a1 & ... & F a6`` only (729 edges), since pydot needs minutes
+  for thousands of edges;
+
+and each file's size. Every write starts from a freshly translated automaton (the
+translation is not timed), so the edges and the content hash are derived inside the
+timed call. The same run also prints CPU seconds (``time.process_time``) of tlkit's calls,
+which a loaded machine inflates less than wall-clock time.
+
+Usage:
+    python benchmarks/formats.py [--repeats 3] [--sizes 11 12] [--version-1]
+
+``--version-1`` adds the version-1 JSON file (guards spelt out) for comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import automata  # noqa: E402
+from benchmarks.timing import median_time  # noqa: E402
+
+
+def conjunction(k: int) -> str:
+    return " & ".join(f"F a{i}" for i in range(1, k + 1))
+
+
+def _seconds(value: float | None) -> str:
+    if value is None:
+        return "—"
+    return f"{value * 1000:.0f} ms" if value < 1 else f"{value:.2f} s"
+
+
+def _cpu(call, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.process_time()
+        call()
+        times.append(time.process_time() - start)
+    return statistics.median(times)
+
+
+def measure(k: int, repeats: int, version_1: bool) -> list[tuple[str, str, float | None, float | None, float, str]]:
+    """Rows ``(format, direction, tlkit seconds, Spot seconds, tlkit CPU seconds, size)``."""
+    import spot
+
+    formula = conjunction(k)
+    reference = automata.translate(formula)
+    rows = []
+
+    def write(call):
+        """Median wall and CPU seconds of ``call`` on a freshly translated automaton (not timed)."""
+        walls, cpus, text = [], [], ""
+        for _ in range(repeats):
+            fsa = automata.translate(formula)
+            wall, cpu = time.perf_counter(), time.process_time()
+            text = call(fsa)
+            walls.append(time.perf_counter() - wall)
+            cpus.append(time.process_time() - cpu)
+        return statistics.median(walls), statistics.median(cpus), text
+
+    layouts = [("JSON", automata.to_json, automata.from_json)]
+    if version_1:
+        layouts.append(("JSON v1", lambda f: automata.to_json(f, version=1), automata.from_json))
+    for name, writer, reader in layouts:
+        wall, cpu, text = write(writer)
+        rows.append((name, "write", wall, None, cpu, f"{len(text.encode()) / 1e6:.1f} MB"))
+        seconds, back = median_time(lambda t=text, r=reader: r(t), repeats, budget=1e9)
+        if back != reference:
+            raise AssertionError(f"{name}: read back another automaton")
+        rows.append((name, "read", seconds, None, _cpu(lambda t=text, r=reader: r(t), 1), ""))
+    wall, cpu, hoa = write(automata.to_hoa)
+    aut = spot.automaton(hoa)
+    spot_write, _ = median_time(lambda: aut.to_str("hoa"), repeats, budget=1e9)
+    rows.append(("HOA", "write", wall, spot_write, cpu, f"{len(hoa.encode()) / 1e6:.1f} MB"))
+    seconds, back = median_time(lambda: automata.from_hoa(hoa), repeats, budget=1e9)
+    if back != reference:
+        raise AssertionError("HOA: read back another automaton")
+    spot_read, _ = median_time(lambda: spot.automaton(hoa), repeats, budget=1e9)
+    rows.append(("HOA", "read", seconds, spot_read, _cpu(lambda: automata.from_hoa(hoa), 1), ""))
+    wall, cpu, dot = write(automata.to_dot)
+    spot_dot, _ = median_time(lambda: aut.to_str("dot"), repeats, budget=1e9)
+    rows.append(("DOT", "write", wall, spot_dot, cpu, f"{len(dot.encode()) / 1e6:.1f} MB"))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[11, 12], help="k of F a1 & ... & F ak")
+    parser.add_argument("--version-1", action="store_true", help="also the version-1 JSON file")
+    args = parser.parse_args(argv)
+    results = {k: measure(k, args.repeats, args.version_1) for k in args.sizes}
+    head = "| format | | " + " | ".join(f"{1 << k:,} states: tlkit | Spot | tlkit CPU | size" for k in args.sizes) + " |"
+    print(head)
+    print("|---|---|" + "---:|---:|---:|---:|" * len(args.sizes))
+    for i, (name, direction, *_rest) in enumerate(results[args.sizes[0]]):
+        cells = []
+        for k in args.sizes:
+            _, _, mine, spots, cpu, size = results[k][i]
+            cells += [_seconds(mine), _seconds(spots), _seconds(cpu), size]
+        print(f"| {name} | {direction} | " + " | ".join(cells) + " |")
+    small = automata.translate(conjunction(6))
+    dot = small.to_dot()
+    seconds, _ = median_time(lambda: automata.from_dot(dot), 1, budget=1e9)
+    print(f"\nDOT read (`automata.from_dot`, through pydot; Spot reads no DOT): `{conjunction(6)}`, "
+          f"{small.n_edges:,} edges: {_seconds(seconds)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
