@@ -30,8 +30,9 @@ mentions, bit ``i`` for ``propositions[i]``; ``value``: those of them that are t
 ``[1,3,1]`` over ``a, b`` is the guard ``a & !b``. The cubes of one edge come together,
 targets in increasing order; tlkit writes each guard as an irredundant sum of products.
 Guards as numbers keep the file small and fast to read: ``F a1 & ... & F a12`` (4,096
-states, 531,441 edges) is 8 MB and reads in well under a second, where version 1, which
-spells each guard out (``"guard": "a1 & !a2 & ..."``), was 48 MB and took a minute.
+states, 531,441 edges) is 7.6 MB and reads in about a second of CPU time, where version 1,
+which spells each guard out (``"guard": "a1 & !a2 & ..."``), is 50 MB and takes 17 s of CPU
+time to read (``benchmarks/formats.py --version-1``).
 
 The content hash is the automaton's identity, the same whichever version of the file holds
 it and whichever tool version wrote it: SHA-256 over the compact sorted-key JSON of the

@@ -13,7 +13,8 @@ wall-clock seconds of
   pydot) is timed on ``F a1 & ... & F a6`` only (729 edges), since pydot needs minutes
   for thousands of edges;
 
-and each file's size. Every write starts from a freshly translated automaton (the
+and each file's size. One small automaton goes through every call first, untimed (imports,
+caches). Every write starts from a freshly translated automaton (the
 translation is not timed), so the edges and the content hash are derived inside the
 timed call. The same run also prints CPU seconds (``time.process_time``) of tlkit's calls,
 which a loaded machine inflates less than wall-clock time.
@@ -107,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=[11, 12], help="k of F a1 & ... & F ak")
     parser.add_argument("--version-1", action="store_true", help="also the version-1 JSON file")
     args = parser.parse_args(argv)
+    warm = automata.translate(conjunction(6))  # first calls pay for imports and caches: not timed
+    automata.from_json(automata.to_json(warm)), automata.from_hoa(automata.to_hoa(warm)), automata.to_dot(warm)
+    automata.from_json(automata.to_json(automata.translate(conjunction(6)), version=1))
     results = {k: measure(k, args.repeats, args.version_1) for k in args.sizes}
     head = "| format | | " + " | ".join(f"{1 << k:,} states: tlkit | Spot | tlkit CPU | size" for k in args.sizes) + " |"
     print(head)
