@@ -16,8 +16,10 @@ Two tables keep the layers cheap when they fit in memory (they do for the produc
 exact analysis can afford): the automaton state that entering each joint state leads to
 from each automaton state (the valuation computed once per joint state), and a dense
 key -> state index table, so that finding the new states of a layer costs a gather rather
-than a sort of everything seen so far. Larger key spaces fall back to sorted
-arrays and to computing the valuations of each layer's successors.
+than a sort of everything seen so far. Larger key spaces fall back to an open-addressing hash
+table of the keys seen (sized by the states found, not by the key space) and to computing the
+valuations of each layer's successors: either way a layer costs time in proportion to its own
+states and successors, so the whole chain costs time in proportion to its reachable part.
 
 Sizes are checked before they are allocated: before a layer is expanded, its successor
 entries are counted from the agents' own branching (a product over agents per state), and the
@@ -41,6 +43,7 @@ import scipy.sparse as sp
 from learners.model.team import joint_index, joint_states, joint_weights
 from tlkit.errors import AutomatonTooLargeError
 from verify.model import check_automaton, check_model, checked_actions, sink_states
+from verify.reach import compiled
 from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_STATES", "DEFAULT_MAX_TRANSITIONS", "ProductChain", "induced_chain"]
@@ -139,25 +142,59 @@ class _DenseIndex:
         return fresh
 
 
-class _SortedIndex:
-    """The same mapping for key spaces too large for a table: sorted keys and their indices."""
+def _probe_python(table, ids, keys, out):  # pragma: no cover - compiled by numba
+    """``out[k]``: the index stored for ``keys[k]`` in the open-addressing table, ``-1`` if absent."""
+    mask = np.uint64(table.size - 1)
+    for k in range(keys.size):
+        key = keys[k]
+        slot = ((np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(17)) & mask
+        while table[slot] != key and table[slot] != -1:
+            slot = (slot + np.uint64(1)) & mask
+        out[k] = ids[slot] if table[slot] == key else -1
+    return out
+
+
+def _insert_python(table, ids, keys, values):  # pragma: no cover - compiled by numba
+    """Store ``keys[k] -> values[k]`` (keys distinct and absent) in the open-addressing table."""
+    mask = np.uint64(table.size - 1)
+    for k in range(keys.size):
+        slot = ((np.uint64(keys[k]) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(17)) & mask
+        while table[slot] != -1:
+            slot = (slot + np.uint64(1)) & mask
+        table[slot] = keys[k]
+        ids[slot] = values[k]
+
+
+class _HashIndex:
+    """The same mapping for key spaces too large for a table: an open-addressing hash table of the keys seen.
+
+    Its size follows the states found (at most half full, doubled when it would pass that), so
+    a lookup costs the same whether the chain has 10^3 states or 10^7, and memory is at most
+    64 bytes per state. New states are numbered as :class:`_DenseIndex` numbers them.
+    """
 
     def __init__(self) -> None:
-        self.keys = np.empty(0, dtype=np.int64)
-        self.ids = np.empty(0, dtype=np.int64)
+        self.table = np.full(1 << 10, -1, dtype=np.int64)
+        self.ids = np.zeros(1 << 10, dtype=np.int64)
         self.size = 0
 
     def lookup(self, keys: np.ndarray) -> np.ndarray:
-        where = np.minimum(np.searchsorted(self.keys, keys), max(self.keys.size - 1, 0))
-        found = self.keys[where] == keys if self.keys.size else np.zeros(keys.shape, dtype=bool)
-        return np.where(found, self.ids[where] if self.keys.size else -1, -1)
+        flat = np.ascontiguousarray(keys, dtype=np.int64).ravel()
+        out = compiled(_probe_python)(self.table, self.ids, flat, np.empty(flat.size, dtype=np.int64))
+        return out.reshape(np.shape(keys))
 
     def add_new(self, keys: np.ndarray) -> np.ndarray:
         fresh = np.unique(keys[self.lookup(keys) < 0])
-        merged = np.concatenate([self.keys, fresh])
-        order = np.argsort(merged, kind="stable")  # two sorted runs: a linear merge
-        self.keys = merged[order]
-        self.ids = np.concatenate([self.ids, np.arange(self.size, self.size + fresh.size)])[order]
+        if 2 * (self.size + fresh.size) > self.table.size:
+            used = self.table >= 0
+            old_keys, old_ids = self.table[used], self.ids[used]
+            capacity = self.table.size
+            while 2 * (self.size + fresh.size) > capacity:
+                capacity *= 2
+            self.table = np.full(capacity, -1, dtype=np.int64)
+            self.ids = np.zeros(capacity, dtype=np.int64)
+            compiled(_insert_python)(self.table, self.ids, old_keys, old_ids)
+        compiled(_insert_python)(self.table, self.ids, fresh, np.arange(self.size, self.size + fresh.size))
         self.size += fresh.size
         return fresh
 
@@ -251,7 +288,7 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
     codes = _sink_codes(model.fsa, table)
     encoder = _Encoder(Labels(team), layout, table, codes)
     n_keys = layout.n_joint * layout.n_q
-    index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _SortedIndex()
+    index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _HashIndex()
     branching = _Branching.of(team)
     budget = _Budget(branching, max_states, max_transitions)
     action_shape = tuple(int(n) for n in team.action_shape)

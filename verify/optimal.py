@@ -6,12 +6,29 @@ Value iteration on the product MDP (paper Definition 6) over joint actions:
 ``V_{k+1}(s, q) = max_a sum_{s'} P(s' | s, a) V_k(s', δ(q, L(s')))``,
 
 the optimum over all (history-dependent, centralized) joint policies of the probability
-that the trace is accepted after ``k`` more moves. Agents move independently, so
-``P(s' | s, a) = prod_i P_i(s'_i | s_i, a_i)`` and the sum is a sequence of one-agent
-contractions, each a sparse ``(S_i * A_i, S_i)`` matrix (agent ``i``'s CSR transitions)
-times the values reshaped along agent ``i``'s axis — never a dense transition tensor and
-never the joint matrix. Joint states are numbered agent 0 first (:mod:`verify.model`);
-agents may differ in their numbers of states and actions.
+that the trace is accepted after ``k`` more moves. Joint states are numbered agent 0 first
+(:mod:`verify.model`); agents may differ in their numbers of states and actions.
+
+Only the reachable part is built and iterated, so the time follows it, not the product of
+the agents' state spaces:
+
+* The product states are explored forward from the start, one breadth-first layer at a time
+  with array operations (every joint action of the whole layer at once, the successors from
+  each agent's padded sparse transitions, the automaton state and the state index as in
+  :mod:`verify.chain`); states ``H`` moves away are reached but not expanded, and product
+  states in a sink of the automaton are two fixed values (1 accepting, 0 the trap).
+* ``V_k`` is needed only at the states at most ``H - k`` moves from the start: in
+  breadth-first order a prefix of the states, so late iterations shrink; the iteration stops
+  once an iterate equals the previous one bit for bit on the states still needed.
+* The backup runs in a compiled kernel (rows shared out among the cores on large models).
+
+Agents move independently, ``P(s' | s, a) = prod_i P_i(s'_i | s_i, a_i)``, and the kernel sums
+agent by agent in the order of the former dense backup (one contraction per agent, agent 0
+innermost, each agent's successors in its transition order), so the numbers are the same
+to the last bit.
+
+The limit is on the entries of the explored MDP (states × joint actions × padded joint
+successors), counted before each layer is expanded: :data:`DEFAULT_MAX_ENTRIES`.
 """
 
 from __future__ import annotations
@@ -19,62 +36,183 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.sparse as sp
 
-from learners.model.team import joint_index, joint_states
 from tlkit.errors import AutomatonTooLargeError
-from verify.model import check_automaton, check_model, sink_states
+from verify.chain import _ACCEPT, _SINKS, _Branching, _DenseIndex, _Encoder, _HashIndex, _Layout, _DENSE_KEYS, _sink_codes
+from verify.model import check_automaton, check_model
+from verify.reach import PARALLEL_MIN_ENTRIES, compiled
 from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "optimal_probabilities", "product_entries"]
 
-#: Limit on the entries of the largest intermediate array, ``n_q * prod_i(S_i * A_i)``.
+#: Limit on the entries of the explored product MDP (states × joint actions × joint successors,
+#: padded): 4 bytes each, and about a nanosecond each per iteration.
 DEFAULT_MAX_ENTRIES = 30_000_000
 
 
+def _width(branching: _Branching, team) -> tuple[int, int]:
+    """Joint actions and padded joint successors of one joint state."""
+    return (math.prod(int(a) for a in team.action_shape),
+            math.prod(int(s.shape[-1]) for s in branching.successors))
+
+
 def product_entries(team, n_q: int) -> int:
-    """Entries of the largest array of one backup: ``n_q * prod_i(S_i * A_i)`` (exact)."""
-    return int(n_q) * math.prod(int(s) * int(a) for s, a in zip(team.state_shape, team.action_shape, strict=True))
-
-
-def _matrices(team) -> list[sp.csr_matrix]:
-    """Per agent the CSR ``(S_i * A_i, S_i)``: row ``s * A_i + a`` is ``P_i(. | s, a)``."""
-    out = []
-    for agent in team.agents:
-        rows = agent.n_states * agent.n_actions
-        out.append(sp.csr_matrix((np.asarray(agent.probabilities), np.asarray(agent.successors),
-                                  np.asarray(agent.indptr)), shape=(rows, agent.n_states)))
-    return out
-
-
-def _backup(values: np.ndarray, next_q: np.ndarray, matrices: list[sp.csr_matrix], team) -> np.ndarray:
-    """One Bellman step: ``values (n_q, J)`` -> ``(n_q, J)``."""
-    n_q, joint = next_q.shape
-    states, actions = tuple(team.state_shape), tuple(team.action_shape)
-    w = values[next_q, np.arange(joint)[None, :]].reshape((n_q,) + states)
-    for i, matrix in enumerate(matrices):  # contract agent i's next state into its (state, action) pair
-        front = np.moveaxis(w, 1 + i, 0)
-        rest = front.shape[1:]
-        w = np.moveaxis(np.asarray(matrix @ front.reshape(front.shape[0], -1)).reshape((-1,) + rest), 0, 1 + i)
-    w = w.reshape((n_q,) + tuple(x for pair in zip(states, actions, strict=True) for x in pair))
-    return w.max(axis=tuple(range(2, 2 + 2 * len(states), 2))).reshape(n_q, joint)
+    """The most entries the optimum may explore: every product state × joint actions × padded joint successors."""
+    branching = _Branching.of(team)
+    actions, successors = _width(branching, team)
+    return int(n_q) * math.prod(int(s) for s in team.state_shape) * actions * successors
 
 
 def optimal_probability(model, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> float:
     """Maximal ``P(accepted within model.horizon)`` over joint policies, from the start.
 
     Raises:
-        AutomatonTooLargeError: one backup's arrays would exceed ``max_entries`` entries
-            (checked before anything is allocated).
+        AutomatonTooLargeError: the reachable product MDP has more than ``max_entries`` entries
+            (checked before each layer is expanded).
     """
     start = np.asarray(model.team.start, dtype=np.int64)[None, :]
     return float(optimal_probabilities(model, start, max_entries=max_entries)[0])
 
 
+def _refuse(count: int, limit: int, what: str) -> AutomatonTooLargeError:
+    return AutomatonTooLargeError(
+        f"the product MDP needs {what}{count:,} entries per iteration, over the limit of {limit:,} (states reachable "
+        "within the horizon x joint actions x joint successors)")
+
+
+class _Explored:
+    """The reachable product MDP in breadth-first order: per expanded state its joint cells and the
+    row of every successor entry (``(R, actions * successors)``; the two sinks are rows ``R`` and ``R + 1``)."""
+
+    def __init__(self, model, table: np.ndarray, starts: np.ndarray, max_entries: int) -> None:
+        team = model.team
+        self.layout = layout = _Layout(tuple(int(n) for n in team.state_shape), table.shape[0])
+        if layout.n_joint * layout.n_q >= 2**62:
+            raise AutomatonTooLargeError("the product state space does not fit 64-bit keys")
+        codes = _sink_codes(model.fsa, table)
+        encoder = _Encoder(Labels(team), layout, table, codes)
+        n_keys = layout.n_joint * layout.n_q
+        index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _HashIndex()
+        self.branching = branching = _Branching.of(team)
+        n_actions, n_successors = _width(branching, team)
+        width = n_actions * n_successors
+        if width > max_entries:
+            raise _refuse(width, max_entries, "")
+        self.actions = np.stack(np.unravel_index(np.arange(n_actions), tuple(int(a) for a in team.action_shape)),
+                                axis=-1).astype(np.int64)
+        start_keys = encoder.keys(layout.joint(starts), np.full(starts.shape[0], int(model.fsa.initial)))
+        frontier = index.add_new(start_keys[start_keys >= 0])
+        layers, parts, entries, horizon = [frontier], [], 0, int(model.horizon)
+        while frontier.size and len(layers) <= horizon:  # states H moves away need no successors
+            entries += frontier.size * width
+            if entries > max_entries:
+                raise _refuse(entries, max_entries, "more than ")
+            cells, q = layout.cells_of(frontier // layout.n_q), frontier % layout.n_q
+            keys = encoder.keys(self._successors(cells), q[:, None, None]).reshape(frontier.size, width)
+            fresh = index.add_new(keys[keys >= 0])
+            parts.append((keys, cells))
+            frontier = fresh
+            layers.append(frontier)
+        self.ordered = np.concatenate(layers)
+        self.depth = np.repeat(np.arange(len(layers)), [layer.size for layer in layers])
+        size = self.ordered.size
+        sink_row = {code: size + offset for offset, code in enumerate(_SINKS)}
+        self.succ = np.empty((sum(p[0].shape[0] for p in parts), width), dtype=np.int32 if size + 2 < 2**31 else np.int64)
+        self.cells = np.empty((self.succ.shape[0], layout.n_agents), dtype=np.int64)
+        row = 0
+        for keys, cells in parts:
+            ids = np.where(keys >= 0, index.lookup(np.where(keys >= 0, keys, 0)),
+                           np.where(keys == _ACCEPT, sink_row[_ACCEPT], sink_row[_SINKS[1]]))
+            self.succ[row:row + keys.shape[0]] = ids
+            self.cells[row:row + keys.shape[0]] = cells
+            row += keys.shape[0]
+        self.start_rows = np.where(start_keys >= 0, index.lookup(np.where(start_keys >= 0, start_keys, 0)),
+                                   np.where(start_keys == _ACCEPT, sink_row[_ACCEPT], sink_row[_SINKS[1]]))
+
+    def _successors(self, cells: np.ndarray) -> np.ndarray:
+        """Joint successor indices ``(F, joint actions, padded joint successors)``, agent 0 varying fastest."""
+        count, weights = cells.shape[0], self.layout.weights
+        joint = np.zeros((count, self.actions.shape[0], 1), dtype=np.int64)
+        for agent in reversed(range(cells.shape[1])):  # the last agent slowest: the order of the sums
+            succ = self.branching.successors[agent][cells[:, agent][:, None], self.actions[None, :, agent]]
+            joint = (joint[:, :, :, None] + succ[:, :, None, :] * weights[agent]).reshape(count, self.actions.shape[0], -1)
+        return joint
+
+
+def _backup_python(succ, cells, actions, probs, offsets, n_actions, widths, rows, x, y, scratch, counters, bases):  # pragma: no cover - compiled by numba
+    """Value iteration in place over the rows ``[0, rows[j])`` at step ``j``; returns (steps, buffer of the last).
+
+    Row ``i``'s entry for joint action ``a`` and successor combination ``c`` (agent 0 fastest)
+    is ``succ[i, a * K + c]``; agent ``t``'s probability of its part is read from its padded
+    table ``probs[offsets[t] + (cell * n_actions[t] + action) * widths[t] + k]``. The sum over
+    the combination is nested, agent 0 innermost, each level starting from 0.0: the order of
+    one sparse product per agent.
+    """
+    agents = widths.size
+    n_joint_actions = actions.shape[0]
+    combos = 1
+    for t in range(agents):
+        combos *= widths[t]
+    for j in range(rows.size):
+        r = rows[j]
+        if r == 0:
+            return j, j % 2
+        changed = 0
+        for i in _prange(r):
+            acc, k, base = scratch[i], counters[i], bases[i]
+            best = -1.0
+            e = 0
+            if agents == 1:  # the same sums without the nesting
+                width = widths[0]
+                for a in range(n_joint_actions):
+                    b = offsets[0] + (cells[i, 0] * n_actions[0] + a) * width
+                    total = 0.0
+                    for kk in range(width):
+                        total += probs[b + kk] * x[succ[i, e]]
+                        e += 1
+                    if total > best:
+                        best = total
+                y[i] = best
+                if best != x[i]:
+                    changed += 1
+                continue
+            for a in range(n_joint_actions):
+                for t in range(agents):
+                    acc[t] = 0.0
+                    k[t] = 0
+                    base[t] = offsets[t] + (cells[i, t] * n_actions[t] + actions[a, t]) * widths[t]
+                for _ in range(combos):
+                    acc[0] += probs[base[0] + k[0]] * x[succ[i, e]]
+                    e += 1
+                    k[0] += 1
+                    t = 0
+                    while t < agents - 1 and k[t] == widths[t]:
+                        k[t] = 0
+                        acc[t + 1] += probs[base[t + 1] + k[t + 1]] * acc[t]
+                        acc[t] = 0.0
+                        t += 1
+                        k[t] += 1
+                if acc[agents - 1] > best:
+                    best = acc[agents - 1]
+            y[i] = best
+            if best != x[i]:
+                changed += 1
+        if changed == 0:
+            return j + 1, (j + 1) % 2
+        x, y = y, x
+    return rows.size, rows.size % 2
+
+
+try:  # the kernel's parallel loop; a plain range where numba is missing (compiled() then refuses)
+    from numba import prange as _prange
+except ImportError:  # pragma: no cover
+    _prange = range
+
+
 def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> np.ndarray:
     """:func:`optimal_probability` from each of ``starts`` ``(k, n_agents)``: one value iteration for all of them.
 
-    The values of every joint state come out of the same backups, so a model verified from
+    The states reachable from any of the starts are explored together, so a model verified from
     several start states (a random initial state) costs one iteration, not one per start.
 
     Raises:
@@ -82,25 +220,25 @@ def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAU
     """
     check_model(model)
     table = check_automaton(model.fsa)
-    team = model.team
-    size = product_entries(team, table.shape[0])
-    if size > max_entries:
-        raise AutomatonTooLargeError(
-            f"the product MDP needs {size:,} entries per iteration, over the limit of {max_entries:,}"
-        )
-    shape = tuple(int(n) for n in team.state_shape)
-    joint = np.arange(math.prod(shape), dtype=np.int64)
-    states = joint_states(joint, shape)
-    valuation = Labels(team).valuation(states)
-    next_q = table[:, valuation]
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1, len(model.team.state_shape))
+    explored = _Explored(model, table, starts, int(max_entries))
     final = np.zeros(table.shape[0], dtype=bool)
     final[list(model.fsa.accepting)] = True
-    sinks = sink_states(table)
-    values = np.repeat(final.astype(np.float64)[:, None], joint.size, axis=1)
-    matrices = _matrices(team)
-    for _ in range(int(model.horizon)):
-        values = _backup(values, next_q, matrices, team)
-        values[sinks] = final[sinks, None]  # keep sinks exact (no 0.9999999999999999)
-    first = joint_index(np.asarray(starts, dtype=np.int64).reshape(-1, len(shape)), shape)
-    q = table[int(model.fsa.initial), valuation[first]]
-    return np.minimum(1.0, values[q, first])
+    x0 = np.concatenate([final[explored.ordered % explored.layout.n_q], [True, False]]).astype(np.float64)
+    horizon = int(model.horizon)
+    # iteration k (1..H) computes the expanded states at most H - k moves away: a prefix in breadth-first order
+    rows = np.searchsorted(explored.depth, horizon - np.arange(1, horizon + 1), side="right")
+    rows = np.minimum(rows, explored.succ.shape[0]).astype(np.int64)
+    branching = explored.branching
+    probs = np.concatenate([p.ravel() for p in branching.probabilities]).astype(np.float64)
+    offsets = np.concatenate([[0], np.cumsum([p.size for p in branching.probabilities])[:-1]]).astype(np.int64)
+    n_actions = np.array([p.shape[1] for p in branching.probabilities], dtype=np.int64)
+    widths = np.array([p.shape[2] for p in branching.probabilities], dtype=np.int64)
+    agents = widths.size
+    count = explored.succ.shape[0]
+    buffers = (x0.copy(), x0.copy())
+    kernel = compiled(_backup_python, parallel=explored.succ.size >= PARALLEL_MIN_ENTRIES)
+    _, which = kernel(explored.succ, explored.cells, explored.actions, probs, offsets, n_actions, widths, rows,
+                      *buffers, np.zeros((count, agents)), np.zeros((count, agents), dtype=np.int64),
+                      np.zeros((count, agents), dtype=np.int64))
+    return np.minimum(1.0, buffers[which][explored.start_rows])

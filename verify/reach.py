@@ -169,10 +169,21 @@ PARALLEL_MIN_ENTRIES = 1 << 18
 
 def _compiled(name: str, *, parallel: bool = False):
     """The numba version of ``name`` (compiled once per process, cached on disk by numba)."""
-    if (name, parallel) not in _KERNELS:
-        assert _numba is not None  # callers check numba_available() first
-        _KERNELS[name, parallel] = _numba.njit(cache=True, nogil=True, parallel=parallel)(globals()[name])
-    return _KERNELS[name, parallel]
+    return compiled(globals()[name], parallel=parallel)
+
+
+def compiled(function, *, parallel: bool = False):
+    """The numba version of a kernel ``function`` of verify (compiled once per process, cached on disk by numba).
+
+    The one place verify's kernels are compiled: the chain's state index (:mod:`verify.chain`),
+    the optimum's value iteration (:mod:`verify.optimal`) and the iterations here.
+    """
+    key = (f"{function.__module__}.{function.__qualname__}", parallel)
+    if key not in _KERNELS:
+        if _numba is None:
+            raise DependencyNotInstalled("exact analysis needs numba: pip install numba")
+        _KERNELS[key] = _numba.njit(cache=True, nogil=True, parallel=parallel)(function)
+    return _KERNELS[key]
 
 
 def _backward_python(indptr, indices, start, target):  # pragma: no cover - compiled by numba
