@@ -57,8 +57,6 @@ SPEC = "(!h U a) & (!h U b) & (!h U c)"
 GOALS = ("a", "b", "c")
 #: Grid sides whose induced chains have about 10^4, 10^5 and 10^6 states.
 SIDES = (6, 11, 20)
-#: Grid sides of the scale table.
-SCALE_SIDES = (50, 100, 150, 200)
 #: Which agents serve which proposition.
 CAPABLE = {"a": (0,), "b": (1,), "c": (0, 1), "h": (0, 1)}
 
@@ -234,50 +232,82 @@ def _train_paper(scratch: str) -> str | None:
     return folder
 
 
-def scale_row(n: int, agents: int, episodes: int, max_states: int = 200_000) -> str:
-    """One row of the scale table, measured in this process (its peak RSS is the row's)."""
+#: Rows of the scale table: (grid side, agents, slip). Two agents without slip walk one path.
+SCALE_CASES = ((50, 1, 0.2), (100, 1, 0.2), (150, 1, 0.2), (100, 2, 0.0), (150, 2, 0.0))
+
+
+def scale_row(n: int, agents: int, slip: float, episodes: int, storm_check: bool = True) -> str:
+    """One row of the scale table, measured in this process (its peak RSS is the row's).
+
+    tlkit's exact analysis (``exact_analysis`` with the default settings: the induced chain, its
+    bounded reachability and the optimum), then Storm on the same chain (``build_dtmc`` +
+    ``check_bounded``) and on the same product MDP's optimum where Storm's MDP is given, side by side.
+    """
     import resource
 
+    from verify import storm
+    from verify.chain import induced_chain
+    from verify.optimal import optimal_probability
+    from verify.reach import bounded_reachability
     from verify.verifier import Settings, exact_analysis, verify_policy
 
-    small = scene(4, agents=agents)  # compile the kernels outside the timings
+    small = scene(4, agents=agents, slip=slip)  # compile the kernels outside the timings
     exact_analysis(small, Courier(small), verify_policy(small, Courier(small), np.random.default_rng(0),
                                                         Settings(episodes=10)))
-    start = time.perf_counter()
-    model = scene(n, agents=agents)
-    t_model = time.perf_counter() - start
+    model = scene(n, agents=agents, slip=slip)
     policy = Courier(model)
     start = time.perf_counter()
     verdict = verify_policy(model, policy, np.random.default_rng(0), Settings(episodes=episodes))
     t_roll = time.perf_counter() - start
     start = time.perf_counter()
-    exact = exact_analysis(model, policy, verdict, Settings(max_states=max_states))
+    exact = exact_analysis(model, policy, verdict, Settings())
     t_exact = time.perf_counter() - start
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    start = time.perf_counter()
+    chain = induced_chain(model, policy) if exact.chain_states is not None else None
+    t_chain = time.perf_counter() - start
+    t_check = t_opt = float("nan")
+    theirs, t_storm = "-", "-"
+    if chain is not None:
+        start = time.perf_counter()
+        bounded_reachability(chain.matrix, chain.accepting, model.horizon, initial=chain.initial)
+        t_check = time.perf_counter() - start
+        if storm_check:
+            start = time.perf_counter()
+            value = storm.check_bounded(storm.build_dtmc(chain.matrix, chain.accepting, chain.initial), model.horizon)
+            t_storm = f"{time.perf_counter() - start:.2f}"
+            theirs = f"{value:.6f}"
+    if exact.optimal_probability is not None:
+        start = time.perf_counter()
+        optimal_probability(model)
+        t_opt = time.perf_counter() - start
     value = "-" if exact.exact_probability is None else f"{exact.exact_probability:.6f}"
+    best = "-" if exact.optimal_probability is None else f"{exact.optimal_probability:.6f}"
     states = "refused" if exact.chain_states is None else f"{exact.chain_states:,}"
+    moves = "-" if exact.chain_transitions is None else f"{exact.chain_transitions:,}"
     note = (exact.exact_note or "").replace("exact analysis skipped: ", "").replace("optimal probability skipped: ", "")
-    return (f"| {n}x{n} | {agents} | {model.horizon} | {model.team.nbytes / 2**20:.1f} MB | {t_model:.2f} | "
-            f"{t_roll:.2f} | {verdict.probability:.4f} | {states} | {value} | {t_exact:.2f} | {rss:,.0f} MB | {note} |")
+    return (f"| {n}x{n} | {agents} | {slip:g} | {model.horizon} | {states} | {moves} | {value} | {best} | "
+            f"{t_exact:.2f} | {t_chain:.2f} + {t_check:.2f} | {t_opt:.2f} | {t_storm} | {theirs} | {t_roll:.2f} | "
+            f"{rss:,.0f} MB | {note[:90]} |")
 
 
-def scale_table(sides, episodes: int) -> None:
+def scale_table(cases, episodes: int, storm_check: bool = True) -> None:
     import subprocess
 
     print()
-    print(f"Sparse model at scale: {episodes:,} rollouts and the exact check (induced chain + bounded reachability; "
-          "the optimum where its arrays fit) of the courier policy, slip 0.2, H = 3x the diameter; "
-          "one process per row (peak RSS)")
+    print(f"Exact verification at scale: the courier policy (H = 3x the diameter), tlkit verify --exact's work with "
+          f"the default budget (exact_analysis: induced chain + bounded reachability + the optimum) beside Storm "
+          f"checking the same chain; {episodes:,} rollouts before; one process per row (peak RSS)")
     print()
-    print("| grid | agents | H | model | model s | rollouts s | P (rollouts) | chain states | exact P | exact s "
-          "| peak RSS | note |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
-    for n in sides:
-        for agents in (1, 2):
-            out = subprocess.run([sys.executable, __file__, "--scale-row", str(n), str(agents), str(episodes)],
-                                 capture_output=True, text=True, check=False)
-            print(out.stdout.strip() or f"| {n}x{n} | {agents} | failed: {out.stderr.strip().splitlines()[-1:]} |",
-                  flush=True)
+    print("| grid | agents | slip | H | chain states | transitions | exact P | optimum | tlkit exact s "
+          "| chain + check s | optimum s | Storm build + check s | Storm P | rollouts s | peak RSS | note |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    for n, agents, slip in cases:
+        argv = [sys.executable, __file__, "--scale-row", str(n), str(agents), str(slip), str(episodes)]
+        out = subprocess.run(argv + ([] if storm_check else ["--no-storm"]), capture_output=True, text=True,
+                             check=False)
+        print(out.stdout.strip() or f"| {n}x{n} | {agents} | failed: {out.stderr.strip().splitlines()[-1:]} |",
+              flush=True)
 
 
 def main(argv=None) -> None:
@@ -287,15 +317,22 @@ def main(argv=None) -> None:
     parser.add_argument("--episodes", type=int, default=100_000)
     parser.add_argument("--run", metavar="DIR", help="a run directory of the paper scenario (default: train one)")
     parser.add_argument("--no-rollouts", action="store_true", help="skip the rollout table")
-    parser.add_argument("--scale", type=int, nargs="*", metavar="N",
-                        help="only the scale table, on N x N grids (default 50 100 150 200)")
-    parser.add_argument("--scale-row", type=int, nargs=3, help=argparse.SUPPRESS)
+    parser.add_argument("--scale", action="store_true",
+                        help="only the scale table (grids of 50x50 to 150x150, one and two agents)")
+    parser.add_argument("--sides", type=int, nargs="+", metavar="N",
+                        help="grid sides of the chain table (default 6 11 20: 10^4 to 10^6 states; 36: 10^7)")
+    parser.add_argument("--no-storm", action="store_true", help="scale table without Storm's columns")
+    parser.add_argument("--scale-row", nargs=4, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.scale_row:
-        print(scale_row(*args.scale_row))
+        n, agents, slip, episodes = args.scale_row
+        print(scale_row(int(n), int(agents), float(slip), int(episodes), not args.no_storm))
         return
-    if args.scale is not None:
-        scale_table(args.scale or SCALE_SIDES, 10_000)
+    if args.scale:
+        scale_table(SCALE_CASES, 1_000, not args.no_storm)
+        return
+    if args.sides:
+        chain_table(args.sides, args.repeats)
         return
     chain_table(SIDES[:2] if args.quick else SIDES, args.repeats)
     if not args.no_rollouts:

@@ -128,7 +128,8 @@ def test_eight_agents_with_slip_refused_before_the_expansion_is_allocated():
     model = _eight_agents()
     tracemalloc.start()
     try:
-        with pytest.raises(AutomatonTooLargeError, match=r"more than 50,000,000 transitions .*--max-transitions"):
+        with pytest.raises(AutomatonTooLargeError, match=r"transitions by breadth-first layer \d+\), over the memory "
+                                                         r"budget of 8\.0 GiB .*--max-transitions"):
             induced_chain(model, Constant(RIGHT))
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -188,3 +189,51 @@ def test_chunked_expansion_is_the_same_chain(monkeypatch, chunk):
     assert (chunked.chain_states, chunked.chain_transitions) == (whole.chain_states, whole.chain_transitions)
     assert chunked.exact_probability == pytest.approx(whole.exact_probability, abs=1e-14)
     assert 0.05 < whole.exact_probability < 1
+
+
+def test_chain_bytes_per_state_and_transition():
+    from verify.budget import (
+        CHAIN_BYTES_PER_AGENT,
+        CHAIN_BYTES_PER_STATE,
+        CHAIN_BYTES_PER_TRANSITION,
+        DEFAULT_EXACT_MEMORY,
+        chain_bytes,
+        chain_limits,
+    )
+
+    assert chain_bytes(10, 100, 2) == 10 * (CHAIN_BYTES_PER_STATE + 2 * CHAIN_BYTES_PER_AGENT) \
+        + 100 * CHAIN_BYTES_PER_TRANSITION
+    # the default budget holds a 10^7-state chain of 15 transitions per state (two agents)
+    assert chain_bytes(10**7, 15 * 10**7, 2) <= DEFAULT_EXACT_MEMORY
+    states, transitions = chain_limits(DEFAULT_EXACT_MEMORY)
+    assert chain_bytes(states, states, 1) <= DEFAULT_EXACT_MEMORY < chain_bytes(states + 1, states + 1, 1)
+    assert transitions * CHAIN_BYTES_PER_TRANSITION <= DEFAULT_EXACT_MEMORY
+    assert (verify.chain.DEFAULT_MAX_STATES, verify.chain.DEFAULT_MAX_TRANSITIONS) == (states, transitions)
+
+
+def test_chain_over_the_memory_budget_is_refused_with_its_size():
+    model = grid_model(6, 6, [0, 35], {"a": (5,), "b": (30,)}, {"a": (0,), "b": (1,)}, slip=0.2, horizon=30,
+                       fsa=automata.translate("F a & F b"), spec=parse("F a & F b"))
+    policy = Toward(6, [5, 30])
+    whole = induced_chain(model, policy)
+    from verify.budget import chain_bytes
+
+    need = chain_bytes(whole.n_states, whole.n_transitions, 2)
+    with pytest.raises(AutomatonTooLargeError, match=r"over the memory budget of 1\.0 KiB .*--max-states N "
+                                                     r"and --max-transitions N"):
+        induced_chain(model, policy, memory_budget=1024)
+    # the successors are counted before a layer is expanded (sink entries not yet merged): some room above the chain
+    assert induced_chain(model, policy, memory_budget=2 * need).n_states == whole.n_states
+    # explicit counts replace the budget
+    assert induced_chain(model, policy, memory_budget=1024, max_states=whole.n_states,
+                         max_transitions=2 * whole.n_transitions).n_states == whole.n_states
+    noted = exact_analysis(model, policy, verify_policy(model, policy, np.random.default_rng(0), Settings(episodes=5)),
+                           Settings(memory_budget=1024))
+    assert noted.exact_probability is None and "memory budget" in noted.exact_note
+
+
+def test_memory_budget_setting_is_checked():
+    from tlkit.errors import SettingsError
+
+    with pytest.raises(SettingsError, match=r"Settings.memory_budget must be an integer >= 1, found 0"):
+        Settings(memory_budget=0)

@@ -246,3 +246,29 @@ def test_bounded_reachability_with_many_distinct_probabilities(engine):
     assert np.unique(p[p > 0]).size > 256
     got = bounded_reachability(sp.csr_matrix(p), target, 25, engine=engine)
     assert abs(got.probability - _dense_reach(p, target, 25, 0)) < 1e-13
+
+
+def _corner(n, horizon=6, slip=0.2):
+    """Two agents near the top-left corner of an n x n grid, sites within reach: the horizon keeps them there."""
+    spec = "F a & F b"
+    return grid_model(n, n, [0, 1], {"a": (2 * n + 2,), "b": (3,)}, {"a": (0,), "b": (1,)}, slip=slip,
+                      horizon=horizon, fsa=automata.translate(spec), spec=parse(spec))
+
+
+def test_optimum_follows_the_reachable_part():
+    # on 60x60 the product MDP has 3600^2 x 4 joint states; within 6 moves of the corner only a few
+    # hundred are reachable, and the far walls make no difference: the same numbers as on 8x8
+    from verify.optimal import product_entries
+
+    big, small = _corner(60), _corner(8)
+    assert product_entries(big.team, big.fsa.n_states) > 100 * 30_000_000
+    assert optimal_probability(big) == optimal_probability(small) > 0.5
+    with pytest.raises(AutomatonTooLargeError, match=r"more than [\d,]+ entries per iteration, over the limit of "
+                                                     r"1,000 \(states reachable within the horizon"):
+        optimal_probability(big, max_entries=1000)
+
+
+def test_optimum_of_a_deterministic_grid_is_the_shortest_tour():
+    # no slip: agent 0 needs 4 moves to a, agent 1 two to b; the best joint policy makes it exactly from H = 4
+    assert optimal_probability(_corner(30, horizon=4, slip=0.0)) == 1.0
+    assert optimal_probability(_corner(30, horizon=3, slip=0.0)) == 0.0

@@ -13,8 +13,22 @@ automaton decided) cost less, so this is an upper bound. The defaults:
 
 ``tlkit verify --max-steps N`` (``Settings.max_steps``) raises either.
 
-The induced chain of ``--exact`` has its own limits, in states and transitions
-(:func:`verify.chain.induced_chain`), checked layer by layer before each expansion is allocated.
+The induced chain of ``--exact`` (and ``--export-prism``) is budgeted in *bytes*: a chain of
+``S`` states and ``T`` transitions holds at its peak about :func:`chain_bytes` =
+``S × (CHAIN_BYTES_PER_STATE + 8 × agents) + T × CHAIN_BYTES_PER_TRANSITION`` bytes, and by default
+may take :data:`DEFAULT_EXACT_MEMORY` (8 GiB, a third of a 24 GiB machine). Per state: its
+64-bit key in the breadth-first layers and the state list (16), the hash index of large key spaces
+(at most 64), the automaton state and flags (10), the row pointer (4), and bounded reachability's
+breadth-first order, depths, join steps and queue (about 90) and its two iterates and the
+initial vector (24): 208 bytes, plus the joint cells (8 per agent). Per transition: the matrix's
+probability and column (12) and, while the rows are assembled, the layers' parts of both (12): 24
+bytes (the check's probability codes and reverse edges, 5 bytes, come after the parts are freed).
+So the default budget holds a 10^7-state chain of the two-agent grids with slip (15 transitions
+per state: 2.3 + 3.6 GB), or about 3.7·10^7 states of a policy's single path.
+Transitions are counted before each breadth-first layer is expanded (from the agents' own
+branching), states as each chunk of a layer is added: a chain over the budget is refused before
+it is allocated. ``Settings.max_states`` / ``Settings.max_transitions`` (``--max-states`` /
+``--max-transitions``) set explicit counts instead; ``Settings.memory_budget`` sets the bytes.
 """
 
 from __future__ import annotations
@@ -23,7 +37,31 @@ from typing import Any
 
 from tlkit.errors import WorkBudgetError
 
-__all__ = ["DEFAULT_MAX_STEPS", "DEFAULT_MAX_ENV_STEPS", "episode_cap", "check_step_budget"]
+__all__ = ["DEFAULT_MAX_STEPS", "DEFAULT_MAX_ENV_STEPS", "DEFAULT_EXACT_MEMORY", "CHAIN_BYTES_PER_STATE",
+           "CHAIN_BYTES_PER_AGENT", "CHAIN_BYTES_PER_TRANSITION", "chain_bytes", "chain_limits", "episode_cap",
+           "check_step_budget"]
+
+#: Default memory the induced chain of the exact analysis may hold (bytes): 8 GiB.
+DEFAULT_EXACT_MEMORY = 8 << 30
+#: Bytes an induced chain holds per state at its peak, besides the joint cells (see the module text).
+CHAIN_BYTES_PER_STATE = 208
+#: Bytes per state and agent: the state's cell of that agent (int64).
+CHAIN_BYTES_PER_AGENT = 8
+#: Bytes an induced chain holds per transition at its peak.
+CHAIN_BYTES_PER_TRANSITION = 24
+
+
+def chain_bytes(states: int, transitions: int, agents: int) -> int:
+    """The peak bytes of an induced chain of ``states`` states and ``transitions`` transitions."""
+    return int(states) * (CHAIN_BYTES_PER_STATE + CHAIN_BYTES_PER_AGENT * int(agents)) \
+        + int(transitions) * CHAIN_BYTES_PER_TRANSITION
+
+
+def chain_limits(memory: int, agents: int = 1) -> tuple[int, int]:
+    """The most states (each with at least one transition, its own loop or a move) and the most
+    transitions a chain may have within ``memory`` bytes."""
+    per_state = CHAIN_BYTES_PER_STATE + CHAIN_BYTES_PER_AGENT * int(agents)
+    return int(memory) // (per_state + CHAIN_BYTES_PER_TRANSITION), int(memory) // CHAIN_BYTES_PER_TRANSITION
 
 #: Default limit of simulated agent-steps of a run's rollouts (all seeds).
 DEFAULT_MAX_STEPS = 10**10

@@ -42,16 +42,18 @@ import scipy.sparse as sp
 
 from learners.model.team import joint_index, joint_states, joint_weights
 from tlkit.errors import AutomatonTooLargeError
+from tlkit.units import format_bytes
+from verify.budget import DEFAULT_EXACT_MEMORY, chain_bytes, chain_limits
 from verify.model import check_automaton, check_model, checked_actions, sink_states
 from verify.reach import compiled
 from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_STATES", "DEFAULT_MAX_TRANSITIONS", "ProductChain", "induced_chain"]
 
-#: Default limit on the number of states of an induced chain.
-DEFAULT_MAX_STATES = 2_000_000
-#: Default limit on its transitions (successor entries, counted before each layer is expanded).
-DEFAULT_MAX_TRANSITIONS = 50_000_000
+#: Default limits on the states and transitions of an induced chain: the most that fit
+#: :data:`verify.budget.DEFAULT_EXACT_MEMORY` (one agent; each state with at least one transition).
+#: A chain is checked against the budget in bytes (:func:`verify.budget.chain_bytes`) unless counts are given.
+DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS = chain_limits(DEFAULT_EXACT_MEMORY)
 #: Successor entries (padded) expanded at once: a layer is expanded in chunks of this many.
 _CHUNK_ENTRIES = 1 << 22
 
@@ -264,19 +266,22 @@ class _Encoder:
         return np.where(code < 0, code, joint * self.layout.n_q + q)
 
 
-def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
-                  max_transitions: int = DEFAULT_MAX_TRANSITIONS) -> ProductChain:
+def induced_chain(model, policy, *, max_states: int | None = None, max_transitions: int | None = None,
+                  memory_budget: int | None = None) -> ProductChain:
     """The chain ``policy`` induces in ``model``, restricted to states reachable from the start.
 
     Args:
         model: a :class:`verify.model.Model`.
         policy: a deterministic :class:`verify.model.Policy`.
-        max_states: refuse larger chains.
-        max_transitions: refuse chains with more transitions (checked before each expansion).
+        max_states: refuse chains with more states (None: the memory budget decides).
+        max_transitions: refuse chains with more transitions (checked before each expansion; None: the budget).
+        memory_budget: bytes the chain may hold (:func:`verify.budget.chain_bytes`; None:
+            :data:`verify.budget.DEFAULT_EXACT_MEMORY`), when neither count is given.
 
     Raises:
-        AutomatonTooLargeError: more than ``max_states`` reachable states or ``max_transitions``
-            transitions (the message names the limit and the option ``--max-states`` / ``--max-transitions``).
+        AutomatonTooLargeError: over the budget, or more than ``max_states`` reachable states or
+            ``max_transitions`` transitions (the message names the limit and the options ``--max-states`` /
+            ``--max-transitions``).
         PolicyError: the policy returns actions of the wrong shape or range.
     """
     check_model(model)
@@ -290,7 +295,7 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
     n_keys = layout.n_joint * layout.n_q
     index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _HashIndex()
     branching = _Branching.of(team)
-    budget = _Budget(branching, max_states, max_transitions)
+    budget = _Budget(branching, max_states, max_transitions, memory_budget)
     action_shape = tuple(int(n) for n in team.action_shape)
     start = np.asarray(team.start, dtype=np.int64)[None, :]
     first = int(encoder.keys(layout.joint(start), np.array([int(model.fsa.initial)]))[0])
@@ -316,11 +321,22 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
 
 
 class _Budget:
-    """The chain's limits, checked before each allocation: successor entries per layer, states per chunk."""
+    """The chain's limits, checked before each allocation: successor entries per layer, states per chunk.
 
-    def __init__(self, branching: _Branching, max_states: int, max_transitions: int) -> None:
-        self.branching, self.max_states, self.max_transitions = branching, int(max_states), int(max_transitions)
-        self.transitions = 0
+    Without explicit counts the limit is the memory budget in bytes (:func:`verify.budget.chain_bytes`);
+    a count given replaces the budget for that count, and the other keeps the budget's own limit.
+    """
+
+    def __init__(self, branching: _Branching, max_states: int | None, max_transitions: int | None,
+                 memory: int | None) -> None:
+        self.branching = branching
+        self.agents = len(branching.successors)
+        self.memory = int(DEFAULT_EXACT_MEMORY if memory is None else memory)
+        self.by_bytes = max_states is None and max_transitions is None
+        states, transitions = chain_limits(self.memory, self.agents)
+        self.max_states = states if max_states is None else int(max_states)
+        self.max_transitions = transitions if max_transitions is None else int(max_transitions)
+        self.transitions = self.size = 0
         padded = math.prod(int(s.shape[-1]) for s in branching.successors)  # one state's expansion, padding included
         if padded > self.max_transitions:
             raise AutomatonTooLargeError(
@@ -336,6 +352,7 @@ class _Budget:
             p = self.branching.probabilities[agent][cells[:, agent], actions[:, agent]]
             count *= (p > 0).sum(axis=1)
         self.transitions += int(count.sum())
+        self._check_bytes(f"by breadth-first layer {layer}")
         if self.transitions > self.max_transitions:
             raise AutomatonTooLargeError(
                 f"the induced chain has more than {self.max_transitions:,} transitions (the limit; "
@@ -343,9 +360,20 @@ class _Budget:
                 "--max-transitions N (Settings.max_transitions)")
 
     def states(self, size: int) -> None:
+        self.size = size
+        self._check_bytes("so far")
         if size > self.max_states:
             raise AutomatonTooLargeError(f"the induced chain has more than {self.max_states:,} states (the limit); "
                                          "raise it with --max-states N (Settings.max_states)")
+
+    def _check_bytes(self, when: str) -> None:
+        need = chain_bytes(self.size, self.transitions, self.agents)
+        if self.by_bytes and need > self.memory:
+            raise AutomatonTooLargeError(
+                f"the induced chain would hold about {format_bytes(need)} ({self.size:,} states and "
+                f"{self.transitions:,} transitions {when}), over the memory budget of {format_bytes(self.memory)} "
+                "for exact analysis (verify.budget); set explicit limits with --max-states N and --max-transitions N "
+                "(Settings.max_states, Settings.max_transitions, Settings.memory_budget)")
 
 
 class _Rows:

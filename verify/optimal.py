@@ -18,8 +18,10 @@ the agents' state spaces:
   :mod:`verify.chain`); states ``H`` moves away are reached but not expanded, and product
   states in a sink of the automaton are two fixed values (1 accepting, 0 the trap).
 * ``V_k`` is needed only at the states at most ``H - k`` moves from the start: in
-  breadth-first order a prefix of the states, so late iterations shrink; the iteration stops
-  once an iterate equals the previous one bit for bit on the states still needed.
+  breadth-first order a prefix of the states, so late iterations shrink; a state ``b`` moves
+  from the accepting states has ``V_k = 0`` exactly for ``k < b`` and joins at ``k = b`` (one
+  backward breadth-first search, :mod:`verify.reach`'s); the iteration stops once an iterate
+  equals the previous one bit for bit on the states still needed.
 * The backup runs in a compiled kernel (rows shared out among the cores on large models).
 
 Agents move independently, ``P(s' | s, a) = prod_i P_i(s'_i | s_i, a_i)``, and the kernel sums
@@ -38,9 +40,19 @@ import math
 import numpy as np
 
 from tlkit.errors import AutomatonTooLargeError
-from verify.chain import _ACCEPT, _SINKS, _Branching, _DenseIndex, _Encoder, _HashIndex, _Layout, _DENSE_KEYS, _sink_codes
+from verify.chain import (
+    _ACCEPT,
+    _DENSE_KEYS,
+    _SINKS,
+    _Branching,
+    _DenseIndex,
+    _Encoder,
+    _HashIndex,
+    _Layout,
+    _sink_codes,
+)
 from verify.model import check_automaton, check_model
-from verify.reach import PARALLEL_MIN_ENTRIES, compiled
+from verify.reach import _NEVER, _backward_python, _prange, _table, compiled
 from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "optimal_probabilities", "product_entries"]
@@ -48,6 +60,12 @@ __all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "optimal_probabilities"
 #: Limit on the entries of the explored product MDP (states × joint actions × joint successors,
 #: padded): 4 bytes each, and about a nanosecond each per iteration.
 DEFAULT_MAX_ENTRIES = 30_000_000
+
+#: From this many entries on, the rows of each backup are shared out among the cores. Each
+#: backup ends at a barrier, so a thread that a busy machine holds back stalls the others: on
+#: 150x150 with one agent (2.4M entries, about 5 ms per backup) two threads of a loaded two-core
+#: machine took 17.8 s against 4.8 s on one. The numbers do not depend on it.
+PARALLEL_ENTRIES = 1 << 24
 
 
 def _width(branching: _Branching, team) -> tuple[int, int]:
@@ -139,14 +157,17 @@ class _Explored:
         return joint
 
 
-def _backup_python(succ, cells, actions, probs, offsets, n_actions, widths, rows, x, y, scratch, counters, bases):  # pragma: no cover - compiled by numba
+def _backup_python(succ, cells, actions, codes, values, offsets, n_actions, widths, rows, join, x, y, scratch, counters,
+                   bases):  # pragma: no cover - compiled by numba
     """Value iteration in place over the rows ``[0, rows[j])`` at step ``j``; returns (steps, buffer of the last).
 
     Row ``i``'s entry for joint action ``a`` and successor combination ``c`` (agent 0 fastest)
     is ``succ[i, a * K + c]``; agent ``t``'s probability of its part is read from its padded
-    table ``probs[offsets[t] + (cell * n_actions[t] + action) * widths[t] + k]``. The sum over
+    table ``values[codes[offsets[t] + (cell * n_actions[t] + action) * widths[t] + k]]`` (the distinct
+    probabilities and per entry its index, as in :mod:`verify.reach`: a table that stays in cache). The sum over
     the combination is nested, agent 0 innermost, each level starting from 0.0: the order of
-    one sparse product per agent.
+    one sparse product per agent. Row ``i`` is computed from step ``join[i]`` on: before, its
+    value is exactly 0 (no accepting state is that few moves away).
     """
     agents = widths.size
     n_joint_actions = actions.shape[0]
@@ -159,36 +180,40 @@ def _backup_python(succ, cells, actions, probs, offsets, n_actions, widths, rows
             return j, j % 2
         changed = 0
         for i in _prange(r):
-            acc, k, base = scratch[i], counters[i], bases[i]
+            if join[i] > j + 1:  # V is 0 until the accepting states are within reach
+                continue
             best = -1.0
-            e = 0
             if agents == 1:  # the same sums without the nesting
-                width = widths[0]
-                for a in range(n_joint_actions):
-                    b = offsets[0] + (cells[i, 0] * n_actions[0] + a) * width
+                width = np.uint64(widths[0])
+                e = np.uint64(i) * np.uint64(n_joint_actions) * width
+                b = np.uint64(offsets[0] + cells[i, 0] * n_actions[0] * widths[0])
+                for _a in range(n_joint_actions):
                     total = 0.0
-                    for kk in range(width):
-                        total += probs[b + kk] * x[succ[i, e]]
-                        e += 1
+                    for _ in range(width):
+                        total += values[codes[b]] * x[succ[e]]
+                        e += np.uint64(1)
+                        b += np.uint64(1)
                     if total > best:
                         best = total
                 y[i] = best
                 if best != x[i]:
                     changed += 1
                 continue
+            acc, k, base = scratch[i], counters[i], bases[i]
+            e = np.uint64(i) * np.uint64(n_joint_actions * combos)
             for a in range(n_joint_actions):
                 for t in range(agents):
                     acc[t] = 0.0
                     k[t] = 0
                     base[t] = offsets[t] + (cells[i, t] * n_actions[t] + actions[a, t]) * widths[t]
                 for _ in range(combos):
-                    acc[0] += probs[base[0] + k[0]] * x[succ[i, e]]
-                    e += 1
+                    acc[0] += values[codes[base[0] + k[0]]] * x[succ[e]]
+                    e += np.uint64(1)
                     k[0] += 1
                     t = 0
                     while t < agents - 1 and k[t] == widths[t]:
                         k[t] = 0
-                        acc[t + 1] += probs[base[t + 1] + k[t + 1]] * acc[t]
+                        acc[t + 1] += values[codes[base[t + 1] + k[t + 1]]] * acc[t]
                         acc[t] = 0.0
                         t += 1
                         k[t] += 1
@@ -202,11 +227,6 @@ def _backup_python(succ, cells, actions, probs, offsets, n_actions, widths, rows
         x, y = y, x
     return rows.size, rows.size % 2
 
-
-try:  # the kernel's parallel loop; a plain range where numba is missing (compiled() then refuses)
-    from numba import prange as _prange
-except ImportError:  # pragma: no cover
-    _prange = range
 
 
 def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> np.ndarray:
@@ -237,8 +257,15 @@ def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAU
     agents = widths.size
     count = explored.succ.shape[0]
     buffers = (x0.copy(), x0.copy())
-    kernel = compiled(_backup_python, parallel=explored.succ.size >= PARALLEL_MIN_ENTRIES)
-    _, which = kernel(explored.succ, explored.cells, explored.actions, probs, offsets, n_actions, widths, rows,
+    kernel = compiled(_backup_python, parallel=explored.succ.size >= PARALLEL_ENTRIES)
+    flat = explored.succ.reshape(-1).view(np.uint32 if explored.succ.dtype == np.int32 else np.uint64)
+    total = x0.size  # the states, then the two sinks; only the expanded ones have entries
+    width = explored.succ.shape[1]
+    indptr = np.minimum(np.arange(total + 1, dtype=np.uint64), np.uint64(count)) * np.uint64(width)
+    expanded = np.where(np.arange(total) < count, 1, _NEVER).astype(np.int32)
+    join = np.maximum(compiled(_backward_python)(indptr, flat, expanded, x0 > 0), 1).astype(np.int32)
+    codes, values = _table(probs)
+    _, which = kernel(flat, explored.cells, explored.actions, codes, values, offsets, n_actions, widths, rows, join,
                       *buffers, np.zeros((count, agents)), np.zeros((count, agents), dtype=np.int64),
                       np.zeros((count, agents), dtype=np.int64))
     return np.minimum(1.0, buffers[which][explored.start_rows])

@@ -16,7 +16,7 @@ import numpy as np
 
 from tlkit.errors import AutomatonTooLargeError, SettingsError
 from tlkit.semantics import DEFAULT_RHO_MAX, robustness
-from verify.chain import DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS, induced_chain
+from verify.chain import induced_chain
 from verify.checks import TraceChecks, check, run_automaton, spec_robustness
 from verify.consistency import disagreement_cause
 from verify.model import check_automaton, sink_states, state_names
@@ -45,8 +45,11 @@ class Settings:
         exact: also build the induced chain and compute exact and optimal probabilities.
         batch: episodes simulated at once (bounds memory).
         keep: failing traces recorded per verdict (disagreements are always recorded first).
-        max_states: limit of the induced chain's states.
-        max_transitions: limit of its transitions (checked before each breadth-first layer is expanded).
+        max_states: limit of the induced chain's states (None: the memory budget decides).
+        max_transitions: limit of its transitions (checked before each breadth-first layer is expanded;
+            None: the memory budget decides).
+        memory_budget: bytes the induced chain may hold when no count is given (None:
+            :data:`verify.budget.DEFAULT_EXACT_MEMORY`; :func:`verify.budget.chain_bytes`).
         max_steps: limit of simulated agent-steps (:mod:`verify.budget`; None: its default,
             10^10 for a run's rollouts, 10^8 in a user's environment).
 
@@ -64,13 +67,14 @@ class Settings:
     exact: bool = False
     batch: int = 16_384
     keep: int = 20
-    max_states: int = DEFAULT_MAX_STATES
-    max_transitions: int = DEFAULT_MAX_TRANSITIONS
+    max_states: int | None = None
+    max_transitions: int | None = None
     max_steps: int | None = None
+    memory_budget: int | None = None
 
     def __post_init__(self) -> None:
-        counts = {"episodes": 1, "batch": 1, "keep": 0, "max_states": 1, "max_transitions": 1}
-        optional = {"max_episodes": 1, "max_steps": 1}
+        counts = {"episodes": 1, "batch": 1, "keep": 0}
+        optional = {"max_states": 1, "max_transitions": 1, "max_episodes": 1, "max_steps": 1, "memory_budget": 1}
         for name, low in list(counts.items()) + list(optional.items()):
             value = getattr(self, name)
             if value is None and name in optional:
@@ -270,9 +274,11 @@ def exact_fields(model, policy, settings: Settings = Settings(), *, optimal: boo
     :func:`optimum` when already computed; else computed here (unless ``optimal`` is false).
 
     Raises:
-        AutomatonTooLargeError: the induced chain is over ``settings.max_states`` or ``settings.max_transitions``.
+        AutomatonTooLargeError: the induced chain is over the memory budget, ``settings.max_states`` or
+            ``settings.max_transitions``.
     """
-    chain = induced_chain(model, policy, max_states=settings.max_states, max_transitions=settings.max_transitions)
+    chain = induced_chain(model, policy, max_states=settings.max_states, max_transitions=settings.max_transitions,
+                          memory_budget=settings.memory_budget)
     kept = {"chain": chain} if keep_chain else {}
     if not settings.exact:
         return kept

@@ -14,8 +14,9 @@ Budgets, checked before the work starts: the rollouts may simulate at most --max
 agent-steps (episodes, or with --min-probability the SPRT's cap --max-episodes, x seeds x
 horizon x agents: an upper bound, as episodes end once the automaton decides; default 10^10,
 minutes of vectorized rollouts; with --env 10^8, as an environment is stepped in Python). The
-induced chain of --exact and --export-prism may have at most --max-states states (default
-2,000,000) and --max-transitions transitions (default 50,000,000); they are counted before
+induced chain of --exact and --export-prism may hold 8 GiB by default (232 bytes per state and
+24 per transition for two agents: a 10^7-state chain of 1.5 x 10^8 transitions fits), or at most
+--max-states states and --max-transitions transitions when they are given; they are counted before
 each breadth-first layer is expanded, and every seed's chain is built before any rollout.
 A request over a limit is refused with its size and the option that raises the limit.
 
@@ -83,9 +84,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-steps", type=positive_int, metavar="N", help="limit of simulated agent-steps "
                         "(episodes x seeds x horizon x agents; default 10^10, with --env 10^8)")
     parser.add_argument("--max-states", type=positive_int, metavar="N", help="limit of the induced chain's states "
-                        "for --exact / --export-prism (default 2,000,000)")
+                        "for --exact / --export-prism (default: what fits 8 GiB)")
     parser.add_argument("--max-transitions", type=positive_int, metavar="N", help="limit of its transitions "
-                        "(default 50,000,000)")
+                        "(default: what fits 8 GiB)")
     parser.add_argument("--force", action="store_true", help="replace an existing -o / --export-prism folder whole")
     parser.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help="seed of the rollouts (default 0)")
     parser.add_argument("--env", metavar="ENV", help="verify in this environment: gymnasium:ID, "
