@@ -1,7 +1,8 @@
 """Benchmark of verify: exact bounded reachability (tlkit vs Storm) and rollouts + checks.
 
 Prints two tables; not a timed test. Run: ``.venv/bin/python benchmarks/verify.py``
-(``--quick`` for the 10^4 and 10^5 chains only, ``--no-rollouts`` to skip table 2).
+(``--quick`` for the 10^4 and 10^5 chains only, ``--no-rollouts`` to skip table 2,
+``--sides 36 --no-rollouts --repeats 1`` for the 10^7-state chain; ``--scale`` for table 3 alone).
 
 1. ``P=? [F<=H "accept"]`` on the chains ``tlkit verify --exact`` analyses: the chain a
    policy induces on a multi-agent grid product, built by :func:`verify.chain.induced_chain`
@@ -30,6 +31,13 @@ Prints two tables; not a timed test. Run: ``.venv/bin/python benchmarks/verify.p
    agreement) of a policy trained on the ``paper`` scenario (``tlkit train paper --algo
    semi --seeds 1``; ``--run DIR`` uses an existing run), in ``paper`` and in ``paper-slip``.
    "mean moves" is the mean first accepting step of the satisfied episodes.
+3. ``--scale``: exact verification at scale, one process per row (:data:`SCALE_CASES`): the
+   same generator (:func:`scene`, any side, one or two agents, any slip; agent 0 serves every
+   site when alone) and courier policy, 10^3 rollouts, then ``exact_analysis`` with the default
+   settings (the memory budget of :mod:`verify.budget`): the induced chain, its bounded
+   reachability and the optimum, timed together and apart, beside Storm building and checking
+   the same chain (``P=? [F<=H "accept"]``). Two agents without slip walk a single path: the
+   chain has H + 1 states and the optimum over the 10^8 joint cells is refused by its limit.
 """
 
 from __future__ import annotations

@@ -266,6 +266,21 @@ class _Encoder:
         return np.where(code < 0, code, joint * self.layout.n_q + q)
 
 
+def _product(model, table: np.ndarray):
+    """How product states of ``model`` are keyed and found: ``(layout, sink codes, encoder, empty index)``.
+
+    Shared by the induced chain and the optimum's exploration (:mod:`verify.optimal`).
+    """
+    layout = _Layout(tuple(int(n) for n in model.team.state_shape), table.shape[0])
+    if layout.n_joint * layout.n_q >= 2**62:
+        raise AutomatonTooLargeError("the product state space does not fit 64-bit keys")
+    codes = _sink_codes(model.fsa, table)
+    encoder = _Encoder(Labels(model.team), layout, table, codes)
+    n_keys = layout.n_joint * layout.n_q
+    index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _HashIndex()
+    return layout, codes, encoder, index
+
+
 def induced_chain(model, policy, *, max_states: int | None = None, max_transitions: int | None = None,
                   memory_budget: int | None = None) -> ProductChain:
     """The chain ``policy`` induces in ``model``, restricted to states reachable from the start.
@@ -287,13 +302,7 @@ def induced_chain(model, policy, *, max_states: int | None = None, max_transitio
     check_model(model)
     table = check_automaton(model.fsa)
     team = model.team
-    layout = _Layout(tuple(int(n) for n in team.state_shape), table.shape[0])
-    if layout.n_joint * layout.n_q >= 2**62:
-        raise AutomatonTooLargeError("the product state space does not fit 64-bit keys")
-    codes = _sink_codes(model.fsa, table)
-    encoder = _Encoder(Labels(team), layout, table, codes)
-    n_keys = layout.n_joint * layout.n_q
-    index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _HashIndex()
+    layout, codes, encoder, index = _product(model, table)
     branching = _Branching.of(team)
     budget = _Budget(branching, max_states, max_transitions, memory_budget)
     action_shape = tuple(int(n) for n in team.action_shape)

@@ -40,20 +40,9 @@ import math
 import numpy as np
 
 from tlkit.errors import AutomatonTooLargeError
-from verify.chain import (
-    _ACCEPT,
-    _DENSE_KEYS,
-    _SINKS,
-    _Branching,
-    _DenseIndex,
-    _Encoder,
-    _HashIndex,
-    _Layout,
-    _sink_codes,
-)
+from verify.chain import _ACCEPT, _SINKS, _Branching, _product
 from verify.model import check_automaton, check_model
 from verify.reach import _NEVER, _backward_python, _prange, _table, compiled
-from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "optimal_probabilities", "product_entries"]
 
@@ -104,13 +93,8 @@ class _Explored:
 
     def __init__(self, model, table: np.ndarray, starts: np.ndarray, max_entries: int) -> None:
         team = model.team
-        self.layout = layout = _Layout(tuple(int(n) for n in team.state_shape), table.shape[0])
-        if layout.n_joint * layout.n_q >= 2**62:
-            raise AutomatonTooLargeError("the product state space does not fit 64-bit keys")
-        codes = _sink_codes(model.fsa, table)
-        encoder = _Encoder(Labels(team), layout, table, codes)
-        n_keys = layout.n_joint * layout.n_q
-        index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _HashIndex()
+        layout, _, encoder, index = _product(model, table)
+        self.layout = layout
         self.branching = branching = _Branching.of(team)
         n_actions, n_successors = _width(branching, team)
         width = n_actions * n_successors
