@@ -267,9 +267,9 @@ def scale_row(n: int, agents: int, slip: float, episodes: int, storm_check: bool
     start = time.perf_counter()
     verdict = verify_policy(model, policy, np.random.default_rng(0), Settings(episodes=episodes))
     t_roll = time.perf_counter() - start
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     exact = exact_analysis(model, policy, verdict, Settings())
-    t_exact = time.perf_counter() - start
+    t_exact, c_exact = time.perf_counter() - start, time.process_time() - cpu
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     start = time.perf_counter()
     chain = induced_chain(model, policy) if exact.chain_states is not None else None
@@ -295,7 +295,7 @@ def scale_row(n: int, agents: int, slip: float, episodes: int, storm_check: bool
     moves = "-" if exact.chain_transitions is None else f"{exact.chain_transitions:,}"
     note = (exact.exact_note or "").replace("exact analysis skipped: ", "").replace("optimal probability skipped: ", "")
     return (f"| {n}x{n} | {agents} | {slip:g} | {model.horizon} | {states} | {moves} | {value} | {best} | "
-            f"{t_exact:.2f} | {t_chain:.2f} + {t_check:.2f} | {t_opt:.2f} | {t_storm} | {theirs} | {t_roll:.2f} | "
+            f"{t_exact:.2f} ({c_exact:.2f}) | {t_chain:.2f} + {t_check:.2f} | {t_opt:.2f} | {t_storm} | {theirs} | {t_roll:.2f} | "
             f"{rss:,.0f} MB | {note[:90]} |")
 
 
@@ -304,11 +304,11 @@ def scale_table(cases, episodes: int, storm_check: bool = True) -> None:
 
     print()
     print(f"Exact verification at scale: the courier policy (H = 3x the diameter), tlkit verify --exact's work with "
-          f"the default budget (exact_analysis: induced chain + bounded reachability + the optimum) beside Storm "
+          f"the default budget (wall and CPU seconds: the wall time includes waiting for a busy machine's cores) (exact_analysis: induced chain + bounded reachability + the optimum) beside Storm "
           f"checking the same chain; {episodes:,} rollouts before; one process per row (peak RSS)")
     print()
     print("| grid | agents | slip | H | chain states | transitions | exact P | optimum | tlkit exact s "
-          "| chain + check s | optimum s | Storm build + check s | Storm P | rollouts s | peak RSS | note |")
+          "(cpu s) | chain + check s | optimum s | Storm build + check s | Storm P | rollouts s | peak RSS | note |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for n, agents, slip in cases:
         argv = [sys.executable, __file__, "--scale-row", str(n), str(agents), str(slip), str(episodes)]

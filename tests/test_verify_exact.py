@@ -263,9 +263,22 @@ def test_optimum_follows_the_reachable_part():
     big, small = _corner(60), _corner(8)
     assert product_entries(big.team, big.fsa.n_states) > 100 * 30_000_000
     assert optimal_probability(big) == optimal_probability(small) > 0.5
-    with pytest.raises(AutomatonTooLargeError, match=r"more than [\d,]+ entries per iteration, over the limit of "
+    # refused at once when the joint cells within the horizon pass the limit, else once the exploration does
+    with pytest.raises(AutomatonTooLargeError, match=r"about [\d,]+ entries per iteration, over the limit of "
                                                      r"1,000 \(states reachable within the horizon"):
         optimal_probability(big, max_entries=1000)
+    import verify.optimal
+
+    spec = "F a & F b"  # sites next to the starts: a joint cell is reached in several automaton states
+    big = grid_model(60, 60, [0, 1], {"a": (60,), "b": (2,)}, {"a": (0,), "b": (1,)}, slip=0.2, horizon=6,
+                     fsa=automata.translate(spec), spec=parse(spec))
+    start = np.asarray(big.team.start)[None, :]
+    branching = verify.optimal._Branching.of(big.team)
+    actions, successors = verify.optimal._width(branching, big.team)
+    cells = verify.optimal._reachable_cells(branching, start, big.horizon) * actions * successors
+    with pytest.raises(AutomatonTooLargeError, match=rf"more than [\d,]+ entries per iteration, over the limit of "
+                                                     rf"{cells:,} "):
+        optimal_probability(big, max_entries=cells)
 
 
 def test_optimum_of_a_deterministic_grid_is_the_shortest_tour():

@@ -30,7 +30,9 @@ innermost, each agent's successors in its transition order), so the numbers are 
 to the last bit.
 
 The limit is on the entries of the explored MDP (states × joint actions × padded joint
-successors), counted before each layer is expanded: :data:`DEFAULT_MAX_ENTRIES`.
+successors), counted before each layer is expanded: :data:`DEFAULT_MAX_ENTRIES`. A model whose
+joint cells within the horizon (the product of the cells each agent reaches alone, one per
+automaton state at least) already pass it is refused at once, before the exploration.
 """
 
 from __future__ import annotations
@@ -87,6 +89,27 @@ def _refuse(count: int, limit: int, what: str) -> AutomatonTooLargeError:
         "within the horizon x joint actions x joint successors)")
 
 
+def _reachable_cells(branching: _Branching, starts: np.ndarray, horizon: int) -> int:
+    """The product over agents of the cells each reaches within ``horizon`` moves on its own (any actions).
+
+    The joint cells reachable within the horizon are about as many (agents move independently);
+    each agent's breadth-first search takes one array step per move.
+    """
+    total = 1
+    for agent, successors in enumerate(branching.successors):
+        seen = np.zeros(successors.shape[0], dtype=bool)
+        frontier = np.unique(starts[:, agent])
+        seen[frontier] = True
+        for _ in range(horizon):
+            nxt = np.unique(successors[frontier].ravel())
+            frontier = nxt[~seen[nxt]]
+            if not frontier.size:
+                break
+            seen[frontier] = True
+        total *= int(seen.sum())
+    return total
+
+
 class _Explored:
     """The reachable product MDP in breadth-first order: per expanded state its joint cells and the
     row of every successor entry (``(R, actions * successors)``; the two sinks are rows ``R`` and ``R + 1``)."""
@@ -100,6 +123,9 @@ class _Explored:
         width = n_actions * n_successors
         if width > max_entries:
             raise _refuse(width, max_entries, "")
+        cells = _reachable_cells(branching, starts, int(model.horizon))
+        if cells * width > max_entries:  # refused at once: the joint cells alone pass the limit
+            raise _refuse(cells * width, max_entries, "about ")
         self.actions = np.stack(np.unravel_index(np.arange(n_actions), tuple(int(a) for a in team.action_shape)),
                                 axis=-1).astype(np.int64)
         start_keys = encoder.keys(layout.joint(starts), np.full(starts.shape[0], int(model.fsa.initial)))
