@@ -285,3 +285,17 @@ def test_optimum_of_a_deterministic_grid_is_the_shortest_tour():
     # no slip: agent 0 needs 4 moves to a, agent 1 two to b; the best joint policy makes it exactly from H = 4
     assert optimal_probability(_corner(30, horizon=4, slip=0.0)) == 1.0
     assert optimal_probability(_corner(30, horizon=3, slip=0.0)) == 0.0
+
+
+def test_optimum_on_every_core_is_the_same_number(monkeypatch):
+    import verify.optimal
+
+    model = two_agents(slip=0.2, horizon=9)
+    one = optimal_probability(model)
+    monkeypatch.setattr(verify.optimal, "PARALLEL_ENTRIES", 0)
+    assert optimal_probability(model) == one
+    single = grid_model(6, 6, [0], {"a": (35,)}, {"a": (0,)}, slip=0.2, horizon=12, fsa=automata.translate("F a"),
+                        spec=parse("F a"))
+    shared = optimal_probability(single)  # one agent: the kernel's unnested sums
+    monkeypatch.setattr(verify.optimal, "PARALLEL_ENTRIES", 1 << 24)
+    assert optimal_probability(single) == shared > 0
