@@ -296,7 +296,7 @@ def scale_row(n: int, agents: int, slip: float, episodes: int, storm_check: bool
     note = (exact.exact_note or "").replace("exact analysis skipped: ", "").replace("optimal probability skipped: ", "")
     return (f"| {n}x{n} | {agents} | {slip:g} | {model.horizon} | {states} | {moves} | {value} | {best} | "
             f"{t_exact:.2f} ({c_exact:.2f}) | {t_chain:.2f} + {t_check:.2f} | {t_opt:.2f} | {t_storm} | {theirs} | {t_roll:.2f} | "
-            f"{rss:,.0f} MB | {note[:90]} |")
+            f"{rss:,.0f} MB | {note.split(' (')[0]} |")
 
 
 def scale_table(cases, episodes: int, storm_check: bool = True) -> None:
