@@ -16,8 +16,10 @@ Two tables keep the layers cheap when they fit in memory (they do for the produc
 exact analysis can afford): the automaton state that entering each joint state leads to
 from each automaton state (the valuation computed once per joint state), and a dense
 key -> state index table, so that finding the new states of a layer costs a gather rather
-than a sort of everything seen so far. Larger key spaces fall back to sorted
-arrays and to computing the valuations of each layer's successors.
+than a sort of everything seen so far. Larger key spaces fall back to an open-addressing hash
+table of the keys seen (sized by the states found, not by the key space) and to computing the
+valuations of each layer's successors: either way a layer costs time in proportion to its own
+states and successors, so the whole chain costs time in proportion to its reachable part.
 
 Sizes are checked before they are allocated: before a layer is expanded, its successor
 entries are counted from the agents' own branching (a product over agents per state), and the
@@ -40,15 +42,18 @@ import scipy.sparse as sp
 
 from learners.model.team import joint_index, joint_states, joint_weights
 from tlkit.errors import AutomatonTooLargeError
+from tlkit.units import format_bytes
+from verify.budget import DEFAULT_EXACT_MEMORY, chain_bytes, chain_limits
 from verify.model import check_automaton, check_model, checked_actions, sink_states
+from verify.reach import compiled
 from verify.rollout import Labels
 
 __all__ = ["DEFAULT_MAX_STATES", "DEFAULT_MAX_TRANSITIONS", "ProductChain", "induced_chain"]
 
-#: Default limit on the number of states of an induced chain.
-DEFAULT_MAX_STATES = 2_000_000
-#: Default limit on its transitions (successor entries, counted before each layer is expanded).
-DEFAULT_MAX_TRANSITIONS = 50_000_000
+#: Default limits on the states and transitions of an induced chain: the most that fit
+#: :data:`verify.budget.DEFAULT_EXACT_MEMORY` (one agent; each state with at least one transition).
+#: A chain is checked against the budget in bytes (:func:`verify.budget.chain_bytes`) unless counts are given.
+DEFAULT_MAX_STATES, DEFAULT_MAX_TRANSITIONS = chain_limits(DEFAULT_EXACT_MEMORY)
 #: Successor entries (padded) expanded at once: a layer is expanded in chunks of this many.
 _CHUNK_ENTRIES = 1 << 22
 
@@ -139,25 +144,59 @@ class _DenseIndex:
         return fresh
 
 
-class _SortedIndex:
-    """The same mapping for key spaces too large for a table: sorted keys and their indices."""
+def _probe_python(table, ids, keys, out):  # pragma: no cover - compiled by numba
+    """``out[k]``: the index stored for ``keys[k]`` in the open-addressing table, ``-1`` if absent."""
+    mask = np.uint64(table.size - 1)
+    for k in range(keys.size):
+        key = keys[k]
+        slot = ((np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(17)) & mask
+        while table[slot] != key and table[slot] != -1:
+            slot = (slot + np.uint64(1)) & mask
+        out[k] = ids[slot] if table[slot] == key else -1
+    return out
+
+
+def _insert_python(table, ids, keys, values):  # pragma: no cover - compiled by numba
+    """Store ``keys[k] -> values[k]`` (keys distinct and absent) in the open-addressing table."""
+    mask = np.uint64(table.size - 1)
+    for k in range(keys.size):
+        slot = ((np.uint64(keys[k]) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(17)) & mask
+        while table[slot] != -1:
+            slot = (slot + np.uint64(1)) & mask
+        table[slot] = keys[k]
+        ids[slot] = values[k]
+
+
+class _HashIndex:
+    """The same mapping for key spaces too large for a table: an open-addressing hash table of the keys seen.
+
+    Its size follows the states found (at most half full, doubled when it would pass that), so
+    a lookup costs the same whether the chain has 10^3 states or 10^7, and memory is at most
+    64 bytes per state. New states are numbered as :class:`_DenseIndex` numbers them.
+    """
 
     def __init__(self) -> None:
-        self.keys = np.empty(0, dtype=np.int64)
-        self.ids = np.empty(0, dtype=np.int64)
+        self.table = np.full(1 << 10, -1, dtype=np.int64)
+        self.ids = np.zeros(1 << 10, dtype=np.int64)
         self.size = 0
 
     def lookup(self, keys: np.ndarray) -> np.ndarray:
-        where = np.minimum(np.searchsorted(self.keys, keys), max(self.keys.size - 1, 0))
-        found = self.keys[where] == keys if self.keys.size else np.zeros(keys.shape, dtype=bool)
-        return np.where(found, self.ids[where] if self.keys.size else -1, -1)
+        flat = np.ascontiguousarray(keys, dtype=np.int64).ravel()
+        out = compiled(_probe_python)(self.table, self.ids, flat, np.empty(flat.size, dtype=np.int64))
+        return out.reshape(np.shape(keys))
 
     def add_new(self, keys: np.ndarray) -> np.ndarray:
         fresh = np.unique(keys[self.lookup(keys) < 0])
-        merged = np.concatenate([self.keys, fresh])
-        order = np.argsort(merged, kind="stable")  # two sorted runs: a linear merge
-        self.keys = merged[order]
-        self.ids = np.concatenate([self.ids, np.arange(self.size, self.size + fresh.size)])[order]
+        if 2 * (self.size + fresh.size) > self.table.size:
+            used = self.table >= 0
+            old_keys, old_ids = self.table[used], self.ids[used]
+            capacity = self.table.size
+            while 2 * (self.size + fresh.size) > capacity:
+                capacity *= 2
+            self.table = np.full(capacity, -1, dtype=np.int64)
+            self.ids = np.zeros(capacity, dtype=np.int64)
+            compiled(_insert_python)(self.table, self.ids, old_keys, old_ids)
+        compiled(_insert_python)(self.table, self.ids, fresh, np.arange(self.size, self.size + fresh.size))
         self.size += fresh.size
         return fresh
 
@@ -227,33 +266,45 @@ class _Encoder:
         return np.where(code < 0, code, joint * self.layout.n_q + q)
 
 
-def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
-                  max_transitions: int = DEFAULT_MAX_TRANSITIONS) -> ProductChain:
+def _product(model, table: np.ndarray):
+    """How product states of ``model`` are keyed and found: ``(layout, sink codes, encoder, empty index)``.
+
+    Shared by the induced chain and the optimum's exploration (:mod:`verify.optimal`).
+    """
+    layout = _Layout(tuple(int(n) for n in model.team.state_shape), table.shape[0])
+    if layout.n_joint * layout.n_q >= 2**62:
+        raise AutomatonTooLargeError("the product state space does not fit 64-bit keys")
+    codes = _sink_codes(model.fsa, table)
+    encoder = _Encoder(Labels(model.team), layout, table, codes)
+    n_keys = layout.n_joint * layout.n_q
+    index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _HashIndex()
+    return layout, codes, encoder, index
+
+
+def induced_chain(model, policy, *, max_states: int | None = None, max_transitions: int | None = None,
+                  memory_budget: int | None = None) -> ProductChain:
     """The chain ``policy`` induces in ``model``, restricted to states reachable from the start.
 
     Args:
         model: a :class:`verify.model.Model`.
         policy: a deterministic :class:`verify.model.Policy`.
-        max_states: refuse larger chains.
-        max_transitions: refuse chains with more transitions (checked before each expansion).
+        max_states: refuse chains with more states (None: the memory budget decides).
+        max_transitions: refuse chains with more transitions (checked before each expansion; None: the budget).
+        memory_budget: bytes the chain may hold (:func:`verify.budget.chain_bytes`; None:
+            :data:`verify.budget.DEFAULT_EXACT_MEMORY`), when neither count is given.
 
     Raises:
-        AutomatonTooLargeError: more than ``max_states`` reachable states or ``max_transitions``
-            transitions (the message names the limit and the option ``--max-states`` / ``--max-transitions``).
+        AutomatonTooLargeError: over the budget, or more than ``max_states`` reachable states or
+            ``max_transitions`` transitions (the message names the limit and the options ``--max-states`` /
+            ``--max-transitions``).
         PolicyError: the policy returns actions of the wrong shape or range.
     """
     check_model(model)
     table = check_automaton(model.fsa)
     team = model.team
-    layout = _Layout(tuple(int(n) for n in team.state_shape), table.shape[0])
-    if layout.n_joint * layout.n_q >= 2**62:
-        raise AutomatonTooLargeError("the product state space does not fit 64-bit keys")
-    codes = _sink_codes(model.fsa, table)
-    encoder = _Encoder(Labels(team), layout, table, codes)
-    n_keys = layout.n_joint * layout.n_q
-    index = _DenseIndex(n_keys) if n_keys <= _DENSE_KEYS else _SortedIndex()
+    layout, codes, encoder, index = _product(model, table)
     branching = _Branching.of(team)
-    budget = _Budget(branching, max_states, max_transitions)
+    budget = _Budget(branching, max_states, max_transitions, memory_budget)
     action_shape = tuple(int(n) for n in team.action_shape)
     start = np.asarray(team.start, dtype=np.int64)[None, :]
     first = int(encoder.keys(layout.joint(start), np.array([int(model.fsa.initial)]))[0])
@@ -279,11 +330,22 @@ def induced_chain(model, policy, *, max_states: int = DEFAULT_MAX_STATES,
 
 
 class _Budget:
-    """The chain's limits, checked before each allocation: successor entries per layer, states per chunk."""
+    """The chain's limits, checked before each allocation: successor entries per layer, states per chunk.
 
-    def __init__(self, branching: _Branching, max_states: int, max_transitions: int) -> None:
-        self.branching, self.max_states, self.max_transitions = branching, int(max_states), int(max_transitions)
-        self.transitions = 0
+    Without explicit counts the limit is the memory budget in bytes (:func:`verify.budget.chain_bytes`);
+    a count given replaces the budget for that count, and the other keeps the budget's own limit.
+    """
+
+    def __init__(self, branching: _Branching, max_states: int | None, max_transitions: int | None,
+                 memory: int | None) -> None:
+        self.branching = branching
+        self.agents = len(branching.successors)
+        self.memory = int(DEFAULT_EXACT_MEMORY if memory is None else memory)
+        self.by_bytes = max_states is None and max_transitions is None
+        states, transitions = chain_limits(self.memory, self.agents)
+        self.max_states = states if max_states is None else int(max_states)
+        self.max_transitions = transitions if max_transitions is None else int(max_transitions)
+        self.transitions = self.size = 0
         padded = math.prod(int(s.shape[-1]) for s in branching.successors)  # one state's expansion, padding included
         if padded > self.max_transitions:
             raise AutomatonTooLargeError(
@@ -299,6 +361,7 @@ class _Budget:
             p = self.branching.probabilities[agent][cells[:, agent], actions[:, agent]]
             count *= (p > 0).sum(axis=1)
         self.transitions += int(count.sum())
+        self._check_bytes(f"by breadth-first layer {layer}")
         if self.transitions > self.max_transitions:
             raise AutomatonTooLargeError(
                 f"the induced chain has more than {self.max_transitions:,} transitions (the limit; "
@@ -306,9 +369,20 @@ class _Budget:
                 "--max-transitions N (Settings.max_transitions)")
 
     def states(self, size: int) -> None:
+        self.size = size
+        self._check_bytes("so far")
         if size > self.max_states:
             raise AutomatonTooLargeError(f"the induced chain has more than {self.max_states:,} states (the limit); "
                                          "raise it with --max-states N (Settings.max_states)")
+
+    def _check_bytes(self, when: str) -> None:
+        need = chain_bytes(self.size, self.transitions, self.agents)
+        if self.by_bytes and need > self.memory:
+            raise AutomatonTooLargeError(
+                f"the induced chain would hold about {format_bytes(need)} ({self.size:,} states and "
+                f"{self.transitions:,} transitions {when}), over the memory budget of {format_bytes(self.memory)} "
+                "for exact analysis (verify.budget); set explicit limits with --max-states N and --max-transitions N "
+                "(Settings.max_states, Settings.max_transitions, Settings.memory_budget)")
 
 
 class _Rows:
