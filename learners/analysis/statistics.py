@@ -1,9 +1,16 @@
-"""Statistics over seeds: reward-curve bands, and censored quantiles and ratios of convergence times.
+"""Statistics over seeds and layouts: reward-curve bands, censored quantiles and ratios of convergence
+times, and interquartile means and medians across layouts with bootstrap intervals.
 
 The rule for a seed that never converged (None) is one, here: it counts as beyond the budget
 (+inf), later than every seed that converged. It stays in its group (never dropped) and moves
 the quantiles up; a quantile that falls on such a seed, or interpolates towards one, is
 infinite ("not reached").
+
+Across layouts (a study's scenarios), the rule is one too: the interquartile mean (IQM, the mean
+of the middle half, Agarwal et al., NeurIPS 2021) of every (layout, seed) value, with a
+percentile bootstrap that resamples layouts, then seeds within each (:func:`iqm_interval`); and
+the median over layouts of one value per layout (a per-layout ratio), resampling layouts
+(:func:`median_interval`).
 """
 
 from __future__ import annotations
@@ -14,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["curve_bands", "censored", "censored_quantiles", "censored_median", "censored_summary",
-           "RatioEstimate", "median_ratio_interval"]
+           "RatioEstimate", "median_ratio_interval", "ratio_of_medians", "Interval", "iqm", "iqm_interval", "median_interval"]
 
 
 def curve_bands(rewards: np.ndarray, window: int = 1) -> np.ndarray:
@@ -136,10 +143,23 @@ def median_ratio_interval(
     tail = (1 - confidence) / 2
     low = float(np.quantile(np.where(both, 0.0, ratios), tail, method="lower"))
     high = float(np.quantile(np.where(both, math.inf, ratios), 1 - tail, method="higher"))
-    ma, mb = censored_median(numerator), censored_median(denominator)
-    ratio = None if math.isinf(ma) and math.isinf(mb) else (math.inf if math.isinf(ma) else ma / mb)
+    ratio = ratio_of_medians(numerator, denominator)
     return RatioEstimate(ratio, low, high, (int(np.isfinite(a).sum()), int(np.isfinite(b).sum())),
                          (int(a.size), int(b.size)))
+
+
+def ratio_of_medians(numerator, denominator) -> float | None:
+    """``censored_median(numerator) / censored_median(denominator)``: inf when only the numerator's is not
+    reached, 0 when only the denominator's is, None when neither is.
+
+    Example:
+        >>> ratio_of_medians([30, 40, None], [10, 10, 10]), ratio_of_medians([None], [None])
+        (4.0, None)
+    """
+    ma, mb = censored_median(numerator), censored_median(denominator)
+    if math.isinf(ma) and math.isinf(mb):
+        return None
+    return math.inf if math.isinf(ma) else ma / mb
 
 
 def _medians(samples: np.ndarray) -> np.ndarray:
@@ -150,3 +170,110 @@ def _medians(samples: np.ndarray) -> np.ndarray:
         return ordered[:, n // 2]
     lo, hi = ordered[:, n // 2 - 1], ordered[:, n // 2]
     return np.where(np.isinf(hi), math.inf, (lo + np.where(np.isinf(hi), 0.0, hi)) / 2)
+
+
+@dataclass(frozen=True, slots=True)
+class Interval:
+    """An estimate with its percentile bootstrap interval (any of them may be inf: not reached).
+
+    Attributes:
+        value: the estimate on the data as given.
+        low, high: the bootstrap interval's bounds.
+        n: how many values (or layouts) it was taken over.
+    """
+
+    value: float
+    low: float
+    high: float
+    n: int
+
+    def text(self, digits: int = 2, *, thousands: bool = False) -> str:
+        """``0.31 [0.25, 0.40]``; ``1,234 [1,000, 1,500]`` with ``thousands``; ``inf`` where not reached."""
+        def show(x: float) -> str:
+            if math.isinf(x):
+                return "inf"
+            return f"{x:,.0f}" if thousands else f"{x:.{digits}f}"
+
+        return f"{show(self.value)} [{show(self.low)}, {show(self.high)}]"
+
+    def to_dict(self) -> dict[str, float | int | None]:
+        """Strict-JSON fields: an infinite bound as None."""
+        return {"value": _json(self.value), "low": _json(self.low), "high": _json(self.high), "n": self.n}
+
+
+def _json(x: float) -> float | None:
+    return None if math.isinf(x) or math.isnan(x) else float(x)
+
+
+def _trimmed_means(samples: np.ndarray) -> np.ndarray:
+    """Row IQMs: the mean of each sorted row without its lowest and highest quarter (``int(n / 4)`` each)."""
+    ordered = np.sort(samples, axis=1)
+    n = ordered.shape[1]
+    cut = int(0.25 * n)
+    return ordered[:, cut:n - cut].mean(axis=1)
+
+
+def iqm(values) -> float:
+    """The interquartile mean: the mean of the middle half (scipy's ``trim_mean(x, 0.25)``), None as +inf.
+
+    It is inf when a never-converged value lies in the middle half (more than a quarter never converged).
+
+    Example:
+        >>> iqm([1, 2, 3, 4, 100, None, 5, 6])
+        4.5
+        >>> iqm([1, None, None, 2])
+        inf
+    """
+    a = censored(values)
+    if a.size == 0:
+        raise ValueError("the IQM of no values")
+    return float(_trimmed_means(a[None, :])[0])
+
+
+def _percentile_bounds(boot: np.ndarray, confidence: float) -> tuple[float, float]:
+    tail = (1 - confidence) / 2
+    return (float(np.quantile(boot, tail, method="lower")), float(np.quantile(boot, 1 - tail, method="higher")))
+
+
+def iqm_interval(groups, *, confidence: float = 0.95, resamples: int = 2000, seed: int = 0) -> Interval:
+    """The IQM of every value of every group (one group per layout, one value per seed, None never converged),
+    with a two-level percentile bootstrap: layouts drawn with replacement, then seeds within each drawn layout.
+
+    Example:
+        >>> iqm_interval([[10, 12, 14], [20, 22, None]], resamples=200).text(1)
+        '17.0 [11.0, inf]'
+    """
+    arrays = [censored(g) for g in groups]
+    if not arrays or any(a.size == 0 for a in arrays):
+        raise ValueError("the IQM needs at least one layout, each with at least one value")
+    value = iqm(np.concatenate(arrays).tolist())
+    rng = np.random.default_rng(seed)
+    boot = np.empty(resamples)
+    sizes = {a.size for a in arrays}
+    if len(sizes) == 1:  # the usual case: the same seeds on every layout, vectorized
+        table, n = np.stack(arrays), sizes.pop()
+        layouts = rng.integers(0, len(arrays), (resamples, len(arrays)))
+        seeds = rng.integers(0, n, (resamples, len(arrays), n))
+        boot = _trimmed_means(table[layouts[..., None], seeds].reshape(resamples, -1))
+    else:
+        for r in range(resamples):
+            picked = [arrays[i] for i in rng.integers(0, len(arrays), len(arrays))]
+            boot[r] = _trimmed_means(np.concatenate([a[rng.integers(0, a.size, a.size)] for a in picked])[None])[0]
+    low, high = _percentile_bounds(boot, confidence)
+    return Interval(value, low, high, len(arrays))
+
+
+def median_interval(values, *, confidence: float = 0.95, resamples: int = 2000, seed: int = 0) -> Interval:
+    """The median of one value per layout (inf allowed: not reached there), resampling layouts.
+
+    Example:
+        >>> median_interval([0.2, 0.3, 0.25, 0.4, float("inf")], resamples=200).text()
+        '0.30 [0.20, inf]'
+    """
+    a = np.asarray([math.inf if v is None else float(v) for v in values], dtype=float)
+    if a.size == 0:
+        raise ValueError("the median of no layouts")
+    rng = np.random.default_rng(seed)
+    boot = _medians(a[rng.integers(0, a.size, (resamples, a.size))])
+    low, high = _percentile_bounds(boot, confidence)
+    return Interval(float(_medians(a[None, :])[0]), low, high, int(a.size))

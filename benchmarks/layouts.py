@@ -1,0 +1,182 @@
+"""Benchmark of learning settings on a set of layouts: both learners on every layout, pooled across them.
+
+The layouts are random two-agent grids drawn from one distribution (``learners/layouts/``, made by
+``learners/layouts/make_layouts.py``: 5-7 x 5-7 grids, 1-4 obstacle cells, sites a/b/c, A1 serves a
+and c, A2 b and c). Their files carry no ``[learning]`` or ``[reward]`` table, so by default this
+measures tlkit's defaults; ``--set KEY=VALUE`` (a dotted scenario key, TOML value) changes a setting
+on every layout. Prints tables; not a timed test. From the repository root:
+
+    .venv/bin/python benchmarks/layouts.py                        # learners/layouts/train, 3 seeds
+    .venv/bin/python benchmarks/layouts.py --layouts learners/layouts/heldout --seeds 5
+    .venv/bin/python benchmarks/layouts.py --set learning.crm=true --set learning.q_init=1
+
+Per layout and learner: the seeds whose final greedy policy is optimal, and the medians over seeds
+of env steps and wall time to optimality (never-converged seeds censored: a median is "-" when
+half or more never got there), under both convergence rules ``tlkit train`` reports (stable: the
+policy stays optimal; K: K optimal checks in a row); then the semi / centralized ratio of those
+medians per layout. Pooled: the share of (layout, seed) optimal per learner, the interquartile
+mean of env steps to optimality over (layout, seed) with a bootstrap interval (layouts, then seeds
+resampled), and the median over layouts of the per-layout ratios with a bootstrap interval over
+layouts, for steps and for wall time. A layout where neither learner's median is reached has no
+ratio and is left out of the median (counted). Wall time to optimality is a seed's env steps to
+optimality times its learner's seconds per env step on that layout (the kernels train all seeds
+of a call together, so a seed's own time is not measured apart).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from learners.analysis.convergence import run_metrics  # noqa: E402
+from learners.analysis.optimum import optimal_makespan  # noqa: E402
+from learners.analysis.statistics import (  # noqa: E402
+    censored_median,
+    iqm_interval,
+    median_interval,
+)
+from learners.model.grid import GridGame  # noqa: E402
+from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
+from learners.runs.rundir import LEARNERS  # noqa: E402
+from learners.runs.sweep.cells import _set  # noqa: E402
+from learners.spec.product import Product  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+ALGOS = ("centralized", "semi")
+RULES = {"stable": "steps_to_optimal", "K": "steps_to_optimal_k"}
+
+
+def _value(text: str):
+    return tomllib.loads(f"v = {text}")["v"]
+
+
+def layout_scenarios(folder: Path, seeds: int, episodes: int | None, changes: list[tuple[str, object]]):
+    """Each layout of ``folder`` as a scenario with ``seeds`` seeds (and ``episodes``, the changes applied)."""
+    out = []
+    for path in sorted(folder.glob("*.toml")):
+        scenario = load_scenario(path)
+        data = scenario.to_dict()
+        for key, value in changes:
+            _set(data, key, value, "--set")
+        scenario = parse_scenario(data, source=str(path), base=path.parent)
+        scenario = scenario.with_changes(seeds=tuple(range(seeds)))
+        if episodes is not None:
+            scenario = scenario.with_changes(episodes=episodes)
+        out.append(scenario)
+    return out
+
+
+def train_layout(scenario) -> dict:
+    """Both learners on one layout: per learner the per-seed metrics and seconds per env step."""
+    game = GridGame(scenario)
+    optimal = optimal_makespan(Product(game))
+    out = {"name": scenario.name, "optimal": optimal}
+    for algo in ALGOS:
+        result = LEARNERS[algo](game).train(list(scenario.seeds))
+        metrics = run_metrics(result, optimal)
+        steps = int(result.episode_steps.sum())
+        out[algo] = {"metrics": metrics, "seconds": result.seconds, "per_step": result.seconds / max(steps, 1),
+                     "optimal": sum(g == optimal for g in metrics["greedy_makespan"]),
+                     "seeds": len(result.seeds)}
+    return out
+
+
+def _median(values) -> float:
+    return censored_median(values)
+
+
+def _times(entry: dict, key: str) -> list:
+    return [None if s is None else s * entry["per_step"] for s in entry["metrics"][key]]
+
+
+def _ratio(a: float, b: float) -> float | None:
+    """``a / b`` of two censored medians: inf when only ``a`` is not reached, 0 when only ``b``, None when neither."""
+    if math.isinf(a) and math.isinf(b):
+        return None
+    if math.isinf(a):
+        return math.inf
+    return a / b
+
+
+def _num(x: float, fmt: str = ",.0f") -> str:
+    return "-" if x is None or math.isinf(x) else format(x, fmt)
+
+
+def report(rows: list[dict], seconds: float, seeds: int) -> None:
+    print(f"\n{len(rows)} layouts x {seeds} seeds, both learners, {seconds:.0f} s\n")
+    head = (f"{'layout':12} {'opt':>3} | {'cen opt':>7} {'semi opt':>8} | rule   {'cen steps':>9} {'semi steps':>10} "
+            f"{'ratio':>6} | {'cen s':>6} {'semi s':>6} {'ratio':>6}")
+    print(head)
+    print("-" * len(head))
+    ratios = {rule: {"steps": [], "time": []} for rule in RULES}
+    for row in rows:
+        for i, (rule, key) in enumerate(RULES.items()):
+            c, s = row["centralized"], row["semi"]
+            mc, ms = _median(c["metrics"][key]), _median(s["metrics"][key])
+            tc, ts = _median(_times(c, key)), _median(_times(s, key))
+            step_ratio, time_ratio = _ratio(ms, mc), _ratio(ts, tc)
+            if step_ratio is not None:
+                ratios[rule]["steps"].append(step_ratio)
+            if time_ratio is not None:
+                ratios[rule]["time"].append(time_ratio)
+            lead = (f"{row['name']:12} {row['optimal'] or '-':>3} | {c['optimal']:>4}/{c['seeds']:<2} "
+                    f"{s['optimal']:>5}/{s['seeds']:<2}") if i == 0 else " " * 12 + " " * 4 + " | " + " " * 16
+            print(f"{lead} | {rule:6} {_num(mc):>9} {_num(ms):>10} {_num(step_ratio, '.2f'):>6} | "
+                  f"{_num(tc, '.2f'):>6} {_num(ts, '.2f'):>6} {_num(time_ratio, '.2f'):>6}")
+    print("\nPooled over layouts (95% bootstrap intervals; IQM over (layout, seed), never-converged seeds as inf):")
+    for algo in ALGOS:
+        done = sum(r[algo]["optimal"] for r in rows)
+        total = sum(r[algo]["seeds"] for r in rows)
+        line = f"  {algo:12} optimal in {done}/{total} (layout, seed) = {done / total:.0%}"
+        for rule, key in RULES.items():
+            steps = iqm_interval([r[algo]["metrics"][key] for r in rows])
+            wall = iqm_interval([_times(r[algo], key) for r in rows])
+            line += f"; {rule}: IQM steps {steps.text(thousands=True)}, s {wall.text(3)}"
+        print(line)
+    never = len(rows) - len(ratios["stable"]["steps"])
+    for rule in RULES:
+        steps, wall = ratios[rule]["steps"], ratios[rule]["time"]
+        left = len(rows) - len(steps)
+        print(f"  semi / centralized, {rule} rule: env steps {median_interval(steps).text() if steps else '-'}, "
+              f"wall time {median_interval(wall).text() if wall else '-'} (median over {len(steps)} layouts"
+              + (f"; {left} where neither learner's median is reached left out" if left else "") + ")")
+    del never
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--layouts", type=Path, default=ROOT / "learners" / "layouts" / "train",
+                        help="a folder of layout scenario files (default: learners/layouts/train)")
+    parser.add_argument("--seeds", type=int, default=3, help="seeds per layout and learner (default 3)")
+    parser.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the scenarios')")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a dotted scenario key and a TOML value applied to every layout, e.g. learning.crm=true")
+    parser.add_argument("--limit", type=int, default=None, help="only the first N layouts")
+    args = parser.parse_args()
+    changes = []
+    for item in args.set:
+        key, _, text = item.partition("=")
+        changes.append((key.strip(), _value(text)))
+    scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, changes)[:args.limit]
+    if not scenarios:
+        sys.exit(f"benchmarks/layouts.py: no *.toml layout in {args.layouts}")
+    began = time.perf_counter()
+    rows = []
+    for scenario in scenarios:
+        rows.append(train_layout(scenario))
+        print(f"  {scenario.name}: {time.perf_counter() - began:.0f} s", file=sys.stderr, flush=True)
+    report(rows, time.perf_counter() - began, args.seeds)
+    np.seterr(all="ignore")
+
+
+if __name__ == "__main__":
+    main()
