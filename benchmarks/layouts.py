@@ -33,8 +33,6 @@ import time
 import tomllib
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from learners.analysis.convergence import run_metrics  # noqa: E402
@@ -43,6 +41,7 @@ from learners.analysis.statistics import (  # noqa: E402
     censored_median,
     iqm_interval,
     median_interval,
+    ratio_of_medians,
 )
 from learners.model.grid import GridGame  # noqa: E402
 from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
@@ -90,21 +89,8 @@ def train_layout(scenario) -> dict:
     return out
 
 
-def _median(values) -> float:
-    return censored_median(values)
-
-
 def _times(entry: dict, key: str) -> list:
     return [None if s is None else s * entry["per_step"] for s in entry["metrics"][key]]
-
-
-def _ratio(a: float, b: float) -> float | None:
-    """``a / b`` of two censored medians: inf when only ``a`` is not reached, 0 when only ``b``, None when neither."""
-    if math.isinf(a) and math.isinf(b):
-        return None
-    if math.isinf(a):
-        return math.inf
-    return a / b
 
 
 def _num(x: float, fmt: str = ",.0f") -> str:
@@ -121,9 +107,10 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
     for row in rows:
         for i, (rule, key) in enumerate(RULES.items()):
             c, s = row["centralized"], row["semi"]
-            mc, ms = _median(c["metrics"][key]), _median(s["metrics"][key])
-            tc, ts = _median(_times(c, key)), _median(_times(s, key))
-            step_ratio, time_ratio = _ratio(ms, mc), _ratio(ts, tc)
+            mc, ms = censored_median(c["metrics"][key]), censored_median(s["metrics"][key])
+            tc, ts = censored_median(_times(c, key)), censored_median(_times(s, key))
+            step_ratio = ratio_of_medians(s["metrics"][key], c["metrics"][key])
+            time_ratio = ratio_of_medians(_times(s, key), _times(c, key))
             if step_ratio is not None:
                 ratios[rule]["steps"].append(step_ratio)
             if time_ratio is not None:
@@ -142,14 +129,12 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
             wall = iqm_interval([_times(r[algo], key) for r in rows])
             line += f"; {rule}: IQM steps {steps.text(thousands=True)}, s {wall.text(3)}"
         print(line)
-    never = len(rows) - len(ratios["stable"]["steps"])
     for rule in RULES:
         steps, wall = ratios[rule]["steps"], ratios[rule]["time"]
         left = len(rows) - len(steps)
         print(f"  semi / centralized, {rule} rule: env steps {median_interval(steps).text() if steps else '-'}, "
               f"wall time {median_interval(wall).text() if wall else '-'} (median over {len(steps)} layouts"
               + (f"; {left} where neither learner's median is reached left out" if left else "") + ")")
-    del never
 
 
 def main() -> None:
@@ -175,7 +160,6 @@ def main() -> None:
         rows.append(train_layout(scenario))
         print(f"  {scenario.name}: {time.perf_counter() - began:.0f} s", file=sys.stderr, flush=True)
     report(rows, time.perf_counter() - began, args.seeds)
-    np.seterr(all="ignore")
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from learners.runs.sweep.backends import DaskBackend, LocalBackend
+    from learners.runs.sweep.backends import DaskBackend, LocalBackend, check_address
     from learners.runs.sweep.console import CellProgress
     from learners.runs.sweep.study import run_sweep
     from learners.runs.sweep.sweepfile import VerifySettings, load_sweep
@@ -44,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.cluster and args.workers:
         raise SweepError("--workers is for local processes; a cluster's workers are its own (drop --workers)")
+    if args.cluster:
+        check_address(args.cluster)  # at once: a malformed address is not worth a connect timeout
     sweep = load_sweep(args.sweep)
     if args.verify and sweep.verify is None:
         sweep = sweep.with_verify(VerifySettings())

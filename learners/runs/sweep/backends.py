@@ -25,7 +25,55 @@ import tlkit
 from tlkit import __version__
 from tlkit.errors import ClusterError, DependencyNotInstalled
 
-__all__ = ["LocalBackend", "DaskBackend", "default_workers"]
+__all__ = ["LocalBackend", "DaskBackend", "default_workers", "check_address"]
+
+#: The address schemes of Dask's communication layers a scheduler listens on.
+SCHEMES = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+
+
+def check_address(address: str) -> str:
+    """A Dask scheduler address, ``[scheme://]host:port`` (an IPv6 host in brackets), checked before connecting.
+
+    Dask's client waits for its connect timeout on some malformed addresses and then complains
+    from its destructor, so they are refused here, at once.
+
+    Raises:
+        ClusterError: the address is malformed (the message names it and what was expected).
+
+    Example:
+        >>> check_address("tcp://10.0.0.5:8786"), check_address("tcp://[::1]:8786")
+        ('tcp://10.0.0.5:8786', 'tcp://[::1]:8786')
+    """
+    expected = "[tcp://]HOST:PORT (e.g. tcp://10.0.0.5:8786, tcp://[::1]:8786)"
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEMES:
+        raise ClusterError(f"--cluster {address!r}: the scheme must be one of {', '.join(SCHEMES)}, "
+                           f"found {scheme!r}; expected {expected}")
+    if scheme == "inproc":
+        if not rest:
+            raise ClusterError(f"--cluster {address!r}: an inproc address names a process, found nothing after "
+                               f"inproc://")
+        return address
+    if rest.startswith("["):
+        host, close, tail = rest[1:].partition("]")
+        if not close or not host:
+            raise ClusterError(f"--cluster {address!r}: an IPv6 host must be closed by ']'; expected {expected}")
+        if not tail.startswith(":"):
+            raise ClusterError(f"--cluster {address!r}: a port is missing after the host; expected {expected}")
+        port = tail[1:]
+    else:
+        host, colon, port = rest.rpartition(":")
+        if not colon or not host:
+            raise ClusterError(f"--cluster {address!r}: HOST:PORT is expected after {scheme}://, found "
+                               f"{rest!r}; expected {expected}")
+        if any(c in host for c in "/[]: ") or "/" in port:
+            raise ClusterError(f"--cluster {address!r}: not a host name or address, found {host!r}; "
+                               f"expected {expected}")
+    if not (port.isdigit() and 0 < int(port) < 65536):
+        raise ClusterError(f"--cluster {address!r}: the port must be an integer in 1..65535, found {port!r}")
+    return address if sep else f"tcp://{address}"
 
 
 def default_workers() -> int:
@@ -103,7 +151,7 @@ class DaskBackend:
             raise DependencyNotInstalled(
                 "--cluster needs Dask's distributed scheduler: pip install 'tlkit[dask]'") from error
 
-        self.address = address
+        self.address = address = check_address(address)
         if timeout is None:  # Dask's own setting (DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT), 30 s by default
             timeout = dask.utils.parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"))
         try:

@@ -9,7 +9,7 @@ from typing import Any
 
 from learners.runs.sweep import figures
 from learners.runs.sweep.cells import Cell
-from learners.runs.sweep.results import convergence_keys
+from learners.runs.sweep.results import POOLED_KEYS, convergence_keys, pooled
 from learners.runs.sweep.sweepfile import Sweep
 from tlkit import jsonfile
 from tlkit.files import atomic_write, ensure_directory
@@ -75,8 +75,44 @@ def _ratio_table(ratios: Sequence[Mapping[str, Any]], grid_keys: Sequence[str]) 
     return lines
 
 
+def _bounds(value: Any, low: Any, high: Any) -> str:
+    if value is None:
+        return "not reached"
+    return f"{_num(value)} [{_num(low) if low is not None else '0'}, {_num(high) if high is not None else 'inf'}]"
+
+
+def pooled_tables(across: Mapping[str, Sequence[Mapping[str, Any]]], grid_keys: Sequence[str]) -> list[str]:
+    """The Markdown tables of :func:`~learners.runs.sweep.results.pooled`: per learner, then the ratios."""
+    head = ["learner", *grid_keys, "scenarios", "optimal (scenario, seed)",
+            *[f"{k}: IQM [95%]" for k in POOLED_KEYS]]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in across["learners"]:
+        share = f"{r['seeds_optimal']}/{r['seeds']} ({r['share_optimal']:.0%})" if r["seeds"] else "-"
+        cells = [r["algo"], *[_show(r.get(k)) for k in grid_keys], r["scenarios"], share,
+                 *[_bounds(r.get(f"{k}_iqm"), r.get(f"{k}_iqm_low"), r.get(f"{k}_iqm_high")) for k in POOLED_KEYS]]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    if across["ratios"]:
+        head = ["ratio", *grid_keys, "of", "median over scenarios [95%]", "scenarios (left out)"]
+        lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in across["ratios"]:
+            value = "-" if not r["scenarios"] else _bounds(r["median"], r["low"], r["high"])
+            cells = [f"{r['numerator']}/{r['denominator']}", *[_show(r.get(k)) for k in grid_keys], r["key"], value,
+                     f"{r['scenarios']} ({r['left_out']})"]
+            lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return lines
+
+
+_POOLED_TEXT = ("Across scenarios: the share of (scenario, seed) whose final greedy policy is optimal; the "
+                "interquartile mean (IQM) of env steps to optimality over (scenario, seed), a never-converged seed "
+                "counted as infinite, with a 95% bootstrap interval resampling scenarios, then seeds within each; "
+                "and the median over scenarios of each scenario's ratio of the learners' median env steps, with a "
+                "95% bootstrap interval resampling scenarios (a scenario where neither median is reached is left "
+                "out). `learners.analysis.statistics` states the rules.")
+
+
 def format_report(sweep: Sweep, cells: Sequence[Cell], rows: Sequence[Mapping[str, Any]],
-                  ratios: Sequence[Mapping[str, Any]], keys: Sequence[str], figures: Sequence[str]) -> str:
+                  ratios: Sequence[Mapping[str, Any]], keys: Sequence[str], figures: Sequence[str],
+                  across: Mapping[str, Sequence[Mapping[str, Any]]] | None = None) -> str:
     """The Markdown text of ``report.md``."""
     seeds = "each scenario's" if sweep.seeds is None else f"{len(sweep.seeds)}"
     episodes = "each scenario's" if sweep.episodes is None else f"{sweep.episodes:,}"
@@ -92,6 +128,8 @@ def format_report(sweep: Sweep, cells: Sequence[Cell], rows: Sequence[Mapping[st
                   "Median env steps of the first learner over the second's, with a bootstrap interval "
                   "(`learners.analysis.statistics.median_ratio_interval`, each learner's seeds resampled apart).", "",
                   *_ratio_table(ratios, sweep.grid_keys), ""]
+    if across is not None and across["learners"] and len(sweep.scenarios) > 1:
+        lines += ["## Across scenarios", "", _POOLED_TEXT, "", *pooled_tables(across, sweep.grid_keys), ""]
     if figures:
         lines += ["## Figures", "", *[f"![{name}](figures/{name})" for name in figures], ""]
     return "\n".join(lines)
@@ -129,4 +167,6 @@ def write_report(folder: Path, sweep: Sweep, cells: Sequence[Cell], rows: Sequen
         if cell.id in summaries:
             keys.update(dict.fromkeys(convergence_keys(summaries[cell.id])))
     names = _figures(folder, sweep, rows, ratios, list(keys))
-    return atomic_write(folder / "report.md", format_report(sweep, cells, rows, ratios, list(keys), names) + "\n")
+    across = pooled(cells, summaries, sweep.algos)
+    return atomic_write(folder / "report.md",
+                        format_report(sweep, cells, rows, ratios, list(keys), names, across) + "\n")

@@ -29,7 +29,11 @@ from learners.analysis import statistics
 from learners.runs.sweep.cells import Cell
 from tlkit import jsonfile
 
-__all__ = ["convergence_keys", "censored_quantiles", "cell_row", "ratios", "write_csv", "results_document"]
+__all__ = ["convergence_keys", "censored_quantiles", "cell_row", "ratios", "pooled", "POOLED_KEYS", "write_csv",
+           "results_document"]
+
+#: The convergence lists pooled across scenarios (:func:`pooled`): env steps to optimality, stable and K-rule.
+POOLED_KEYS = ("steps_to_optimal", "steps_to_optimal_k")
 
 _CONVERGENCE = re.compile(r"(^|_)(episodes|steps)_to_")
 
@@ -153,6 +157,80 @@ def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
     return out
 
 
+def pooled(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], algos: Sequence[str], *,
+           intervals: bool = True) -> dict[str, list[dict[str, Any]]]:
+    """Each grid combination across the study's scenarios (layouts), from the complete cells.
+
+    ``learners``: one row per combination and learner: the scenarios and (scenario, seed) pairs,
+    those whose final greedy policy is optimal and their share, and for each of :data:`POOLED_KEYS`
+    the interquartile mean over (scenario, seed) with its bootstrap interval (scenarios, then seeds
+    resampled; never-converged seeds as inf, an IQM or bound that is not reached as None).
+    ``ratios``: one row per combination, ordered pair of learners and key: the median over scenarios
+    of the ratio of the two learners' censored medians, with its bootstrap interval over scenarios;
+    a scenario where neither median is reached has no ratio and is counted in ``left_out``.
+    With ``intervals`` False only the estimates are computed (the bounds are None).
+    """
+    groups: dict[str, dict[str, Any]] = {}
+    for cell in cells:
+        summary = summaries.get(cell.id)
+        if summary is None:
+            continue
+        group = groups.setdefault(jsonfile.dumps(cell.changes), {"changes": dict(cell.changes), "by": {}})
+        group["by"].setdefault(cell.algo, {})[cell.scenario] = summary
+    learners, ratio_rows = [], []
+    for group in groups.values():
+        for algo in algos:
+            by_scenario = group["by"].get(algo)
+            if not by_scenario:
+                continue
+            seeds = optimal = 0
+            for summary in by_scenario.values():
+                satisfied, good = _count(summary)
+                seeds += len(summary.get("seeds", []))
+                optimal += good or 0
+            row: dict[str, Any] = {**group["changes"], "algo": algo, "scenarios": len(by_scenario), "seeds": seeds,
+                                   "seeds_optimal": optimal, "share_optimal": optimal / seeds if seeds else None}
+            for key in POOLED_KEYS:
+                lists = [summary[key] for summary in by_scenario.values() if _per_seed(summary.get(key), len(
+                    summary.get("seeds", []))) and summary[key]]
+                estimate = _pooled_iqm(lists, intervals)
+                row.update({f"{key}_iqm": estimate[0], f"{key}_iqm_low": estimate[1],
+                            f"{key}_iqm_high": estimate[2]})
+            learners.append(row)
+        present = [a for a in algos if group["by"].get(a)]
+        for i, a in enumerate(present):
+            for b in present[i + 1:]:
+                shared = [s for s in group["by"][a] if s in group["by"][b]]
+                for key in POOLED_KEYS:
+                    values = []
+                    for scenario in shared:
+                        first, second = group["by"][a][scenario].get(key), group["by"][b][scenario].get(key)
+                        if isinstance(first, list) and isinstance(second, list) and first and second:
+                            ratio = statistics.ratio_of_medians(first, second)
+                            if ratio is not None:
+                                values.append(ratio)
+                    entry: dict[str, Any] = {**group["changes"], "numerator": a, "denominator": b, "key": key,
+                                             "scenarios": len(values), "left_out": len(shared) - len(values),
+                                             "median": None, "low": None, "high": None}
+                    if values:
+                        if intervals:
+                            interval = statistics.median_interval(values).to_dict()
+                            entry.update(median=interval["value"], low=interval["low"], high=interval["high"])
+                        else:
+                            entry["median"] = _finite(statistics.median_interval(values, resamples=1).value)
+                    ratio_rows.append(entry)
+    return {"learners": learners, "ratios": ratio_rows}
+
+
+def _pooled_iqm(lists: list[list[Any]], intervals: bool) -> tuple[float | None, float | None, float | None]:
+    if not lists:
+        return None, None, None
+    if not intervals:
+        return _finite(statistics.iqm([v for values in lists for v in values])), None, None
+    interval = statistics.iqm_interval(lists).to_dict()
+    return interval["value"], interval["low"], interval["high"]
+
+
 def _cell_text(value: Any) -> str:
     if value is None:
         return ""
@@ -180,8 +258,9 @@ def write_csv(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def results_document(source: str, cells: Sequence[Cell], rows: Sequence[Mapping[str, Any]],
                      summaries: Mapping[str, Mapping[str, Any]], ratio_rows: Sequence[Mapping[str, Any]],
-                     grid_keys: Sequence[str], total: int) -> dict[str, Any]:
-    """``results.json``: the rows, each cell's per-seed convergence lists, and the ratios."""
+                     grid_keys: Sequence[str], total: int,
+                     across: Mapping[str, list[dict[str, Any]]] | None = None) -> dict[str, Any]:
+    """``results.json``: the rows, each cell's per-seed convergence lists, the ratios, and :func:`pooled`."""
     per_seed = {}
     for cell in cells:
         summary = summaries.get(cell.id)
@@ -191,4 +270,4 @@ def results_document(source: str, cells: Sequence[Cell], rows: Sequence[Mapping[
                                  **{key: flat[key] for key in convergence_keys(summary)}}
     return {"format": "tlkit-sweep-results", "version": 1, "sweep": source, "grid": list(grid_keys),
             "cells_total": total, "cells_complete": len(rows), "cells": list(rows), "per_seed": per_seed,
-            "ratios": list(ratio_rows)}
+            "ratios": list(ratio_rows), "across_scenarios": across or {"learners": [], "ratios": []}}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -92,14 +92,15 @@ class _Recorder:
         ratios = tables.ratios(self.cells, self.summaries, self.sweep.algos)
         folder = self.store.folder
         atomic_write(folder / "results.csv", tables.write_csv(rows))
+        across = tables.pooled(self.cells, self.summaries, self.sweep.algos)
         document = tables.results_document(self.sweep.source, self.cells, rows, self.summaries, ratios,
-                                           self.sweep.grid_keys, len(self.cells))
+                                           self.sweep.grid_keys, len(self.cells), across)
         atomic_write(folder / "results.json", jsonfile.dumps(document, indent=1) + "\n")
         return ratios
 
 
 def _describe(sweep: Sweep, cells: list[Cell]) -> dict[str, Any]:
-    return {"format": "tlkit-sweep", "version": 1, "source": sweep.source, "scenarios": list(sweep.scenarios),
+    return {"search": sweep.search.to_dict() if sweep.search else None, "format": "tlkit-sweep", "version": 1, "source": sweep.source, "scenarios": list(sweep.scenarios),
             "algos": list(sweep.algos), "seeds": list(sweep.seeds) if sweep.seeds is not None else None,
             "episodes": sweep.episodes, "seeds_per_task": sweep.seeds_per_task,
             "verify": sweep.verify.to_dict() if sweep.verify else None,
@@ -127,6 +128,8 @@ def run_sweep(sweep: Sweep, folder: str | Path, *, backend: Callable[[], Any], p
         KeyboardInterrupt: never: Ctrl-C returns an outcome with ``interrupted`` set.
     """
     began = time.perf_counter()
+    if sweep.search is not None:
+        return _run_search(sweep, Path(folder), backend=backend, progress=progress, began=began)
     cells = _unique(expand(sweep))
     if not cells:
         raise SweepError(f"{sweep.source}: the sweep has no cell")
@@ -168,5 +171,72 @@ def run_sweep(sweep: Sweep, folder: str | Path, *, backend: Callable[[], Any], p
             runner.close()
         ratios = recorder.write()
         write_report(store.folder, sweep, cells, recorder.rows(), ratios, recorder.summaries)
+    return SweepOutcome(tuple(cells), tuple(recorder.summaries), tuple(c.id for c in skipped), interrupted,
+                        time.perf_counter() - began, store.folder)
+
+
+def _as_grid(sweep: Sweep, cells: list[Cell]) -> Sweep:
+    """The search as the grid of the settings its trials tried, for the tables and the report."""
+    assert sweep.search is not None
+    tried: dict[str, list[Any]] = {p.key: [] for p in sweep.search.space}
+    for cell in cells:
+        for key, value in cell.changes:
+            if value not in tried[key]:
+                tried[key].append(value)
+    return replace(sweep, grid=tuple((key, tuple(values)) for key, values in tried.items()), search=None)
+
+
+def _run_search(sweep: Sweep, folder: Path, *, backend: Callable[[], Any], progress: Any, began: float,
+                ) -> SweepOutcome:
+    """A ``[search]`` study (:mod:`learners.runs.sweep.search`): trials until ``search.trials`` are finished."""
+    from learners.runs.sweep import search as searching
+
+    assert sweep.search is not None
+    searching.check_space(sweep)  # a range end or choice the scenario refuses, before anything is written
+    store = Store(folder)
+    study_exists = (folder / searching.STUDY_FILE).is_file()
+    runner = backend()
+    try:
+        store.open()
+        study = searching.open_study(sweep, folder)
+    except BaseException:
+        runner.close()
+        if not study_exists:
+            (folder / searching.STUDY_FILE).unlink(missing_ok=True)
+        raise
+    cells = searching.all_trial_cells(sweep, study)
+    recorder = _Recorder(_as_grid(sweep, cells), cells, store)
+    skipped = [c for c in cells if store.complete(c)]
+    for cell in skipped:
+        recorder.add(cell, *store.load(cell))
+    bar = progress(max(0, sweep.search.trials - len(searching.finished_trials(study))) * len(sweep.scenarios)
+                   * len(sweep.algos)) if progress is not None else None
+
+    def done(cell: Cell, output: CellOutput) -> None:
+        store.commit(cell, output)
+        recorder.add(cell, output.summary, output.verify)
+        recorder.sweep = _as_grid(sweep, cells)
+        recorder.write()
+        if bar is not None:
+            bar.cell(cell.label, cell.id, output.summary, output.seconds, output.worker)
+
+    interrupted = False
+    try:
+        state = searching.run_search(sweep, folder, study=study, runner=runner, store=store, on_done=done,
+                                     summaries=recorder.summaries, workers=runner.workers, cells=cells)
+        interrupted = state.interrupted
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+        if not interrupted:
+            runner.close()
+        view = _as_grid(sweep, cells)
+        recorder.sweep = view
+        atomic_write(store.folder / "sweep.json", jsonfile.dumps(_describe(sweep, cells), indent=1) + "\n")
+        ratios = recorder.write()
+        write_report(store.folder, view, cells, recorder.rows(), ratios, recorder.summaries)
+        searching.write_search(store.folder, sweep, study, cells, recorder.summaries)
     return SweepOutcome(tuple(cells), tuple(recorder.summaries), tuple(c.id for c in skipped), interrupted,
                         time.perf_counter() - began, store.folder)

@@ -17,7 +17,24 @@ A sweep file is TOML, validated in full like a scenario file; every
 
 Each ``[grid]`` key is a dotted path into the scenario file's structure (``reward.mode``,
 ``learning.epsilon.end``, ``learning.semi.alpha``, ``grid.slip``); the study covers the cross
-product of the lists. Scenario paths are relative to the sweep file.
+product of the lists, at most :data:`MAX_CELLS` cells. Scenario paths are relative to the sweep
+file; a folder stands for every ``*.toml`` scenario in it (a set of layouts), in name order.
+
+Instead of a grid, a ``[search]`` table asks Optuna for the settings to try
+(:mod:`learners.runs.sweep.search`)::
+
+    [search]
+    trials = 20                                  # trials to finish (complete or pruned)
+    objective = "ratio"                          # see OBJECTIVES
+    direction = "minimize"                       # optional: the objective's natural one
+    algo = "semi"                                # the learner of a steps_to_* objective
+    seed = 0                                     # the TPE sampler's seed
+    startup_trials = 5                           # random trials before TPE, and before pruning
+
+    [search.space]                               # dotted scenario keys -> a range or choices
+    "learning.alpha" = { low = 0.05, high = 1.0, log = true }
+    "learning.epsilon.decay_episodes" = { low = 100, high = 2000, step = 100 }   # integers
+    "learning.crm" = { choices = [false, true] }
 
 Example:
     >>> sweep = parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": 2},
@@ -28,6 +45,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -39,13 +57,24 @@ from learners.model.tomlcheck import Table, check_keys, integer, number
 from tlkit.errors import ScenarioError, SweepError
 from verify.stats import DEFAULT_EPSILON, okamoto_sample_size
 
-__all__ = ["Sweep", "VerifySettings", "load_sweep", "parse_sweep", "ALGOS"]
+__all__ = ["Sweep", "VerifySettings", "Search", "Param", "load_sweep", "parse_sweep", "ALGOS", "OBJECTIVES",
+           "MAX_CELLS"]
 
 #: The learners a sweep can train.
 ALGOS = ("centralized", "semi")
 
 _SWEEP_KEYS = ("scenarios", "algos", "seeds", "episodes", "seeds_per_task", "verify")
 _VERIFY_KEYS = ("episodes", "exact", "confidence", "min_probability", "seed")
+#: The most cells a sweep may have: more is refused before any scenario is parsed.
+MAX_CELLS = 100_000
+#: What a search optimizes, and its natural direction. ``optimal_share``: the share of (layout, seed,
+#: learner) whose final greedy policy is optimal; ``steps_to_optimal[_k]``: the interquartile mean over
+#: (layout, seed) of ``algo``'s env steps to optimality (stable / K-rule; never-converged seeds as inf);
+#: ``ratio[_k]``: the median over layouts of the ratio of the two learners' median env steps to
+#: optimality (the first in ``algos`` over the second).
+OBJECTIVES = {"optimal_share": "maximize", "steps_to_optimal": "minimize", "steps_to_optimal_k": "minimize",
+              "ratio": "minimize", "ratio_k": "minimize"}
+_SEARCH_KEYS = ("trials", "objective", "direction", "algo", "seed", "startup_trials", "space")
 #: Scenario keys the grid may change (seeds belong to ``[sweep]``; names identify the scenario).
 _GRID_TOP = ("grid", "sites", "spec", "reward", "learning", "description")
 
@@ -102,6 +131,67 @@ class VerifySettings:
 
 
 @dataclass(frozen=True, slots=True)
+class Param:
+    """One searched setting: a float or integer range (``log``: sampled on a log scale) or choices.
+
+    Attributes:
+        key: the dotted scenario key.
+        low, high: the range (None for choices); integers when both are integers.
+        log: sample the range on a log scale.
+        step: integer ranges only: the spacing of the values (None: 1).
+        choices: the values to choose among (None for a range).
+    """
+
+    key: str
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: int | None = None
+    choices: tuple[Any, ...] | None = None
+
+    @property
+    def integer(self) -> bool:
+        return self.choices is None and all(isinstance(v, int) and not isinstance(v, bool)
+                                            for v in (self.low, self.high))
+
+    def to_dict(self) -> dict[str, Any]:
+        if self.choices is not None:
+            return {"choices": list(self.choices)}
+        out: dict[str, Any] = {"low": self.low, "high": self.high, "log": self.log}
+        if self.step is not None:
+            out["step"] = self.step
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class Search:
+    """A ``[search]`` table: what Optuna optimizes over the sweep's scenarios, learners and seeds.
+
+    Attributes:
+        trials: trials to finish (complete or pruned); a re-run continues the stored study up to it.
+        objective: one of :data:`OBJECTIVES`.
+        direction: ``minimize`` or ``maximize``.
+        algo: the learner of a ``steps_to_*`` objective (None: every learner for ``optimal_share``).
+        seed: the TPE sampler's seed.
+        startup_trials: random trials before TPE starts, and trials before the median pruner prunes.
+        space: the searched settings, in the file's order.
+    """
+
+    trials: int
+    objective: str
+    direction: str
+    space: tuple[Param, ...]
+    algo: str | None = None
+    seed: int = 0
+    startup_trials: int = 5
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"trials": self.trials, "objective": self.objective, "direction": self.direction, "algo": self.algo,
+                "seed": self.seed, "startup_trials": self.startup_trials,
+                "space": {p.key: p.to_dict() for p in self.space}}
+
+
+@dataclass(frozen=True, slots=True)
 class Sweep:
     """A validated sweep file (build one with :func:`load_sweep` or :func:`parse_sweep`).
 
@@ -114,6 +204,7 @@ class Sweep:
         verify: verification of each cell, or None.
         grid: ``(dotted key, values)`` pairs; the cells cover their cross product.
         source: where the sweep came from.
+        search: the ``[search]`` table, or None (a grid study).
     """
 
     scenarios: tuple[str, ...]
@@ -124,6 +215,7 @@ class Sweep:
     verify: VerifySettings | None = None
     grid: tuple[tuple[str, tuple[Any, ...]], ...] = ()
     source: str = "<dict>"
+    search: Search | None = None
 
     def __post_init__(self) -> None:
         if not self.scenarios:
@@ -171,15 +263,25 @@ def parse_sweep(data: Mapping[str, Any], *, source: str = "<dict>", base: Path |
     """
     try:
         top = Table(data, "")
-        check_keys(top, ("sweep", "grid"), required=("sweep",))
+        check_keys(top, ("sweep", "grid", "search"), required=("sweep",))
+        if "grid" in top and "search" in top:
+            raise SweepError("search: a sweep has a [grid] or a [search] table, not both (found both)")
         table = top.table("sweep")
         check_keys(table, _SWEEP_KEYS, required=("scenarios", "algos"))
+        grid = _grid(top.table("grid")) if "grid" in top else ()
+        scenarios, algos = _scenarios(table, base), _names(table, "algos")
+        cells = len(scenarios) * len(algos) * math.prod(len(values) for _, values in grid)
+        if cells > MAX_CELLS:
+            sizes = " x ".join(str(len(values)) for _, values in grid)
+            raise SweepError(f"grid: {sizes} values over {len(scenarios)} scenario(s) and {len(algos)} learner(s) "
+                             f"make {cells:,} cells; at most {MAX_CELLS:,} are allowed (use a [search] table)")
+        search = _search(top.table("search"), algos) if "search" in top else None
         return Sweep(
-            scenarios=_scenarios(table, base), algos=_names(table, "algos"), seeds=_seeds(table),
+            scenarios=scenarios, algos=algos, seeds=_seeds(table),
             episodes=integer(table, "episodes", low=1) if "episodes" in table else None,
             seeds_per_task=integer(table, "seeds_per_task", low=1) if "seeds_per_task" in table else None,
             verify=_verify(table.table("verify")) if "verify" in table else None,
-            grid=_grid(top.table("grid")) if "grid" in top else (), source=source,
+            grid=grid, source=source, search=search,
         )
     except (ScenarioError, SweepError) as error:
         raise SweepError(f"{source}: {error}") from None
@@ -194,6 +296,96 @@ def _names(table: Table, key: str) -> tuple[str, ...]:
     return tuple(value)
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _search(table: Table, algos: tuple[str, ...]) -> Search:
+    check_keys(table, _SEARCH_KEYS, required=("trials", "objective", "space"))
+    objective = table["objective"]
+    if objective not in OBJECTIVES:
+        raise SweepError(f"{table.path('objective')}: one of {', '.join(OBJECTIVES)} is expected, found {objective!r}")
+    direction = table.data.get("direction", OBJECTIVES[objective])
+    if direction not in ("minimize", "maximize"):
+        raise SweepError(f"{table.path('direction')}: minimize or maximize is expected, found {direction!r}")
+    algo = table.data.get("algo")
+    if algo is not None and algo not in algos:
+        raise SweepError(f"{table.path('algo')}: one of the sweep's learners ({', '.join(algos)}) is expected, "
+                         f"found {algo!r}")
+    if objective.startswith("steps_to") and algo is None:
+        if len(algos) != 1:
+            raise SweepError(f"{table.path('algo')}: missing (the learner whose steps {objective} counts, one of "
+                             f"{', '.join(algos)})")
+        algo = algos[0]
+    if objective.startswith("ratio") and len(algos) != 2:
+        raise SweepError(f"{table.path('objective')}: {objective} needs two learners in sweep.algos, found "
+                         f"{len(algos)}")
+    space = table.table("space")
+    params = tuple(_param(Table(value, f'{space.prefix}."{key}"') if isinstance(value, Mapping) else value, key)
+                   for key, value in _flatten_space(space.data))
+    if not params:
+        raise SweepError(f"{space.prefix}: at least one setting to search is needed, found none")
+    return Search(trials=integer(table, "trials", low=1), objective=objective, direction=direction, space=params,
+                  algo=algo, seed=integer(table, "seed", default=0, low=0),
+                  startup_trials=integer(table, "startup_trials", default=5, low=0))
+
+
+def _flatten_space(data: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """Dotted keys down to the tables that hold ``low``/``high`` or ``choices`` (TOML's unquoted keys nest)."""
+    out = []
+    for key, value in data.items():
+        if isinstance(value, Mapping) and not ({"low", "high", "choices"} & set(value)):
+            out += _flatten_space(value, f"{prefix}{key}.")
+        else:
+            out.append((prefix + key, value))
+    return out
+
+
+def _param(table: Any, key: str) -> Param:
+    where = f'search.space."{key}"'
+    parts = key.split(".")
+    if not all(parts) or parts[0] not in _GRID_TOP:
+        raise SweepError(f"{where}: a dotted scenario key starting with one of {', '.join(_GRID_TOP)} is "
+                         f"expected, found {key!r}")
+    if not isinstance(table, Table):
+        raise SweepError(f"{where}: a table {{ low = .., high = .. }} or {{ choices = [..] }} is expected, "
+                         f"found {table!r}")
+    if "choices" in table:
+        check_keys(table, ("choices",), required=())
+        choices = table["choices"]
+        if not (isinstance(choices, list) and choices):
+            raise SweepError(f"{where}.choices: a non-empty list of values is expected, found {choices!r}")
+        if any(not isinstance(c, bool | int | float | str) for c in choices):
+            raise SweepError(f"{where}.choices: numbers, strings or booleans are expected, found {choices!r}")
+        if any(isinstance(c, float) and not math.isfinite(c) for c in choices):
+            raise SweepError(f"{where}.choices: finite numbers are expected, found {choices!r}")
+        if any(choices[i] == choices[j] and type(choices[i]) is type(choices[j])
+               for i in range(len(choices)) for j in range(i)):
+            raise SweepError(f"{where}.choices: each value must appear once, found {choices!r}")
+        return Param(key, choices=tuple(choices))
+    check_keys(table, ("low", "high", "log", "step"), required=("low", "high"))
+    low, high = table["low"], table["high"]
+    for name, value in (("low", low), ("high", high)):
+        if not (_is_number(value) and math.isfinite(value)):
+            raise SweepError(f"{where}.{name}: a finite number is expected, found {value!r}")
+    if not low < high:
+        raise SweepError(f"{where}: low must be below high, found low = {low!r}, high = {high!r}")
+    log = table.data.get("log", False)
+    if not isinstance(log, bool):
+        raise SweepError(f"{where}.log: true or false is expected, found {log!r}")
+    if log and low <= 0:
+        raise SweepError(f"{where}.low: a log range needs low > 0, found {low!r}")
+    step = None
+    if "step" in table:
+        step = table["step"]
+        both = all(isinstance(v, int) and not isinstance(v, bool) for v in (low, high))
+        if not (both and isinstance(step, int) and not isinstance(step, bool) and step >= 1):
+            raise SweepError(f"{where}.step: an integer >= 1 on an integer range is expected, found {step!r}")
+        if log and step != 1:
+            raise SweepError(f"{where}.step: a log range takes no step, found {step!r}")
+    return Param(key, low=low, high=high, log=log, step=step)
+
+
 def _scenarios(table: Table, base: Path | None) -> tuple[str, ...]:
     builtin = builtin_names()
     out = []
@@ -201,6 +393,11 @@ def _scenarios(table: Table, base: Path | None) -> tuple[str, ...]:
         path = Path(name) if base is None or Path(name).is_absolute() else base / name
         if path.is_file():
             out.append(str(path.resolve()))
+        elif path.is_dir():
+            found = sorted(path.glob("*.toml"))
+            if not found:
+                raise SweepError(f"sweep.scenarios: the folder {str(path)!r} holds no *.toml scenario file")
+            out.extend(str(p.resolve()) for p in found)
         elif name in builtin:
             out.append(name)
         else:
@@ -257,6 +454,9 @@ def _grid(table: Table) -> tuple[tuple[str, tuple[Any, ...]], ...]:
                              f"expected, found {key!r}")
         if not (isinstance(values, list) and values):
             raise SweepError(f"{where}: a non-empty list of values is expected, found {values!r}")
+        bad = [v for v in values if isinstance(v, float) and not math.isfinite(v)]
+        if bad:
+            raise SweepError(f"{where}: a finite number is expected, found {bad[0]!r}")
         if any(values[i] == values[j] for i in range(len(values)) for j in range(i)):
             raise SweepError(f"{where}: each value must appear once, found {values!r}")
         out.append((key, tuple(values)))
