@@ -1,7 +1,7 @@
 """Benchmark of learning settings on a set of layouts: both learners on every layout, pooled across them.
 
 The layouts are random two-agent grids drawn from one distribution (``learners/layouts/``, made by
-``learners/layouts/make_layouts.py``: 5-7 x 5-7 grids, 1-4 obstacle cells, sites a/b/c, A1 serves a
+``benchmarks/make_layouts.py``, a copy of the generator in ``../shared/layouts/``: 5-7 x 5-7 grids, 1-4 obstacle cells, sites a/b/c, A1 serves a
 and c, A2 b and c). Their files carry no ``[learning]`` or ``[reward]`` table, so by default this
 measures tlkit's defaults; ``--set KEY=VALUE`` (a dotted scenario key, TOML value) changes a setting
 on every layout. Prints tables; not a timed test. From the repository root:

@@ -90,6 +90,31 @@ def test_the_cluster_gives_the_results_of_a_local_run(cluster, local, tmp_path):
     assert "4/4 cells complete (4 already there, 0 run" in again.stdout
 
 
+def test_a_search_runs_its_trials_on_the_cluster_as_it_does_locally(cluster, tmp_path):
+    import optuna
+
+    from learners.runs.sweep.search import STUDY_FILE, STUDY_NAME
+
+    address, _, _ = cluster
+    layouts = tmp_path / "layouts"
+    layouts.mkdir()
+    for name in ("layout-0004", "layout-0006"):
+        (layouts / f"{name}.toml").write_text((ROOT / "learners" / "layouts" / "train" / f"{name}.toml").read_text())
+    path = tmp_path / "search.toml"
+    path.write_text(f'[sweep]\nscenarios = ["{layouts}"]\nalgos = ["semi", "centralized"]\nseeds = 1\n'
+                    f'episodes = 40\n[search]\ntrials = 2\nobjective = "optimal_share"\nstartup_trials = 1\n'
+                    f'[search.space]\n"learning.alpha" = {{ low = 0.2, high = 1.0 }}\n')
+    outputs = {}
+    for where, args in (("local", ["--workers", "1"]), ("dask", ["--cluster", address])):
+        done = tlkit("sweep", str(path), "-o", str(tmp_path / where), *args)
+        assert done.returncode == 0, done.stderr
+        study = optuna.load_study(study_name=STUDY_NAME, storage=f"sqlite:///{tmp_path / where / STUDY_FILE}")
+        outputs[where] = [(t.state.name, t.params, t.value) for t in study.get_trials()]
+    assert outputs["dask"] == outputs["local"] and len(outputs["local"]) == 2
+    for cell in {p.name for p in (tmp_path / "local" / "runs").iterdir()}:
+        np.testing.assert_array_equal(tables(tmp_path / "dask", cell), tables(tmp_path / "local", cell))
+
+
 def test_a_worker_killed_mid_sweep_loses_nothing(cluster, local, tmp_path):
     address, client, workers = cluster
     path, reference = local
