@@ -124,10 +124,14 @@ def _interval(value: Any) -> tuple[float | None, float | None, float | None]:
     return (ratio, _finite(low), _finite(high)) if ratio is not None and ratio > 0 else (None, None, None)
 
 
-def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], algos: Sequence[str],
-           ) -> list[dict[str, Any]]:
+def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], algos: Sequence[str], *,
+           cache: dict[tuple[str, str], list[dict[str, Any]]] | None = None) -> list[dict[str, Any]]:
     """For each scenario and grid combination, each ordered pair of learners and each ``steps_to_*`` key:
-    ``median(first) / median(second)`` with its bootstrap interval (None when a side never got there)."""
+    ``median(first) / median(second)`` with its bootstrap interval (None when a side never got there).
+
+    ``cache`` keeps each pair of cells' entries (a cell's summary does not change once complete), so a
+    study that rewrites its tables as each cell completes bootstraps each pair once.
+    """
 
     by_setting: dict[tuple, dict[str, Cell]] = {}
     for cell in cells:
@@ -139,21 +143,35 @@ def ratios(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
             first, second = summaries.get(group[a].id), summaries.get(group[b].id)
             if first is None or second is None:
                 continue
-            flat_a, flat_b = _flatten(first), _flatten(second)
-            for key in convergence_keys(first):
-                if not key.rsplit(".", 1)[-1].startswith("steps_to") or key not in flat_b:
-                    continue
-                entry = {"scenario": group[a].scenario_name, **dict(group[a].changes), "numerator": a,
-                         "denominator": b, "key": key, "numerator_cell": group[a].id,
-                         "denominator_cell": group[b].id,
-                         "numerator_reached": sum(v is not None for v in flat_a[key]),
-                         "denominator_reached": sum(v is not None for v in flat_b[key]), "seeds": len(flat_a[key])}
-                entry["ratio"] = entry["low"] = entry["high"] = None
-                # a side whose censored median is not reached has no ratio, whatever the seeds that got there say
-                if all(censored_quantiles(flat[key], (0.5,))[0] is not None for flat in (flat_a, flat_b)):
-                    entry["ratio"], entry["low"], entry["high"] = _interval(
-                        statistics.median_ratio_interval(flat_a[key], flat_b[key]))
-                out.append(entry)
+            key_pair = (group[a].id, group[b].id)
+            if cache is not None and key_pair in cache:
+                out += cache[key_pair]
+                continue
+            entries = _pair_ratios(group[a], group[b], first, second)
+            if cache is not None:
+                cache[key_pair] = entries
+            out += entries
+    return out
+
+
+def _pair_ratios(cell_a: Cell, cell_b: Cell, first: Mapping[str, Any], second: Mapping[str, Any],
+                 ) -> list[dict[str, Any]]:
+    flat_a, flat_b = _flatten(first), _flatten(second)
+    out = []
+    for key in convergence_keys(first):
+        if not key.rsplit(".", 1)[-1].startswith("steps_to") or key not in flat_b:
+            continue
+        entry = {"scenario": cell_a.scenario_name, **dict(cell_a.changes), "numerator": cell_a.algo,
+                 "denominator": cell_b.algo, "key": key, "numerator_cell": cell_a.id,
+                 "denominator_cell": cell_b.id,
+                 "numerator_reached": sum(v is not None for v in flat_a[key]),
+                 "denominator_reached": sum(v is not None for v in flat_b[key]), "seeds": len(flat_a[key])}
+        entry["ratio"] = entry["low"] = entry["high"] = None
+        # a side whose censored median is not reached has no ratio, whatever the seeds that got there say
+        if all(censored_quantiles(flat[key], (0.5,))[0] is not None for flat in (flat_a, flat_b)):
+            entry["ratio"], entry["low"], entry["high"] = _interval(
+                statistics.median_ratio_interval(flat_a[key], flat_b[key]))
+        out.append(entry)
     return out
 
 

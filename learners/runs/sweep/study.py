@@ -79,6 +79,7 @@ class _Recorder:
         self.sweep, self.cells, self.store = sweep, cells, store
         self.summaries: dict[str, dict[str, Any]] = {}
         self.reports: dict[str, dict[str, Any] | None] = {}
+        self.ratio_cache: dict[tuple[str, str], list[dict[str, Any]]] = {}
 
     def add(self, cell: Cell, summary: dict[str, Any], report: dict[str, Any] | None) -> None:
         self.summaries[cell.id], self.reports[cell.id] = summary, report
@@ -87,12 +88,14 @@ class _Recorder:
         return [tables.cell_row(c, self.summaries[c.id], self.reports[c.id]) for c in self.cells
                 if c.id in self.summaries]
 
-    def write(self) -> list[dict[str, Any]]:
+    def write(self, *, final: bool = True) -> list[dict[str, Any]]:
+        """Rewrite the results files; with ``final`` False (a cell just completed) the pooled figures are
+        estimates without bootstrap intervals, which the final write adds."""
         rows = self.rows()
-        ratios = tables.ratios(self.cells, self.summaries, self.sweep.algos)
+        ratios = tables.ratios(self.cells, self.summaries, self.sweep.algos, cache=self.ratio_cache)
         folder = self.store.folder
         atomic_write(folder / "results.csv", tables.write_csv(rows))
-        across = tables.pooled(self.cells, self.summaries, self.sweep.algos)
+        across = tables.pooled(self.cells, self.summaries, self.sweep.algos, intervals=final)
         document = tables.results_document(self.sweep.source, self.cells, rows, self.summaries, ratios,
                                            self.sweep.grid_keys, len(self.cells), across)
         atomic_write(folder / "results.json", jsonfile.dumps(document, indent=1) + "\n")
@@ -154,7 +157,7 @@ def run_sweep(sweep: Sweep, folder: str | Path, *, backend: Callable[[], Any], p
     def done(cell: Cell, output: CellOutput) -> None:
         store.commit(cell, output)
         recorder.add(cell, output.summary, output.verify)
-        recorder.write()
+        recorder.write(final=False)
         if bar is not None:
             bar.cell(cell.label, cell.id, output.summary, output.seconds, output.worker)
 
@@ -216,7 +219,7 @@ def _run_search(sweep: Sweep, folder: Path, *, backend: Callable[[], Any], progr
         store.commit(cell, output)
         recorder.add(cell, output.summary, output.verify)
         recorder.sweep = _as_grid(sweep, cells)
-        recorder.write()
+        recorder.write(final=False)
         if bar is not None:
             bar.cell(cell.label, cell.id, output.summary, output.seconds, output.worker)
 
