@@ -18,6 +18,22 @@ Exploration schedules (``[learning] epsilon = {...}``), episode ``k`` counted fr
   ``rate``).
 
 Each schedule takes exactly its keys: a missing one or one of another schedule is an error naming it.
+
+Update rules (``[learning] update``), for a table entry holding ``Q`` and a step's TD target ``y``
+(``delta = y - Q``); the others are remedies for the miscoordination of independent learners in
+cooperative games, and apply to either learner:
+
+* ``plain`` (the default): ``Q += alpha delta``, Algorithm 1 and eq. 4.13 as written;
+* ``hysteretic`` (Matignon, Laurent & Le Fort-Piat 2007): ``alpha_negative`` in place of ``alpha`` when
+  ``delta < 0`` (key ``alpha_negative``, in (0, alpha]; default ``alpha / 10``);
+* ``lenient`` (Wei & Luke 2016): a negative ``delta`` is ignored with probability
+  ``1 - exp(-leniency T)``, where the entry's temperature ``T`` starts at 1 and is multiplied by
+  ``leniency_decay`` after each of its updates (keys ``leniency`` > 0, default 5, and ``leniency_decay``
+  in (0, 1), default 0.995): early on an agent forgives its partners' exploration, later it does not;
+* ``optimistic`` (distributed Q-learning, Lauer & Riedmiller 2000): ``Q = max(Q, y)``; the tables start
+  below every return (``-inf``), so ``q_init`` does not apply; for deterministic moves only.
+
+A key of a rule other than the one chosen is an error naming it, as for the epsilon schedules.
 """
 
 from __future__ import annotations
@@ -33,7 +49,7 @@ from tlkit.errors import ScenarioError
 from tlkit.units import parse_bytes
 
 __all__ = ["SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
-           "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
+           "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
 #: shortest path around obstacles.
@@ -48,6 +64,9 @@ SHAPINGS = ("none", "automaton")
 #: Exploration schedules and the keys of ``[learning] epsilon`` each one takes.
 SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"),
              "exponential": ("start", "end", "rate")}
+#: Update rules of a table entry (module docstring) and the keys each one takes.
+UPDATES = {"plain": (), "hysteretic": ("alpha_negative",), "lenient": ("leniency", "leniency_decay"),
+           "optimistic": ()}
 #: Default memory budget of one training call's Q-tables (all seeds together): 1 GiB.
 DEFAULT_MEMORY_BUDGET = 1 << 30
 
@@ -170,6 +189,12 @@ class Hyperparameters:
         crm: counterfactual updates across automaton states (Toro Icarte et al., JAIR 2022): each
             step's experience also updates the table at every other non-terminal automaton state,
             with that state's reward and next automaton state.
+        update: the update rule of a table entry (one of :data:`UPDATES`, module docstring); ``plain``
+            is Algorithm 1 as written.
+        alpha_negative: hysteretic only: the learning rate of negative TD errors, in (0, alpha]
+            (None: ``alpha / 10``).
+        leniency: lenient only: ``K`` in the leniency ``1 - exp(-K T)``, > 0 (None: 5).
+        leniency_decay: lenient only: per-update factor of an entry's temperature, in (0, 1) (None: 0.995).
 
     Raises:
         ScenarioError: a field out of range, or an epsilon field the schedule does not take or misses.
@@ -188,6 +213,10 @@ class Hyperparameters:
     q_init_noise: float = 0.0
     memory_budget: int = DEFAULT_MEMORY_BUDGET
     crm: bool = False
+    update: str = "plain"
+    alpha_negative: float | None = None
+    leniency: float | None = None
+    leniency_decay: float | None = None
 
     def __post_init__(self) -> None:
         _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
@@ -201,6 +230,38 @@ class Hyperparameters:
         _check(_whole(self.memory_budget) and self.memory_budget > 0, "memory_budget", "an integer > 0 (bytes)",
                self.memory_budget)
         self._check_schedule()
+        self._check_update()
+
+    def _check_update(self) -> None:
+        rule = self.update
+        _check(rule in UPDATES, "update", f"one of {', '.join(UPDATES)}", rule)
+        for key in ("alpha_negative", "leniency", "leniency_decay"):
+            value = getattr(self, key)
+            if value is not None and key not in UPDATES[rule]:
+                raise ScenarioError(f"{key}: the {rule} update does not take it, found {value!r} "
+                                    f"(it belongs to the {next(r for r, keys in UPDATES.items() if key in keys)} "
+                                    f"update)")
+        if self.alpha_negative is not None:
+            _check(_finite(self.alpha_negative) and 0 < self.alpha_negative <= self.alpha, "alpha_negative",
+                   f"a number in (0, alpha = {self.alpha:g}]", self.alpha_negative)
+        if self.leniency is not None:
+            _check(_finite(self.leniency) and self.leniency > 0, "leniency", "a number > 0", self.leniency)
+        if self.leniency_decay is not None:
+            _check(_finite(self.leniency_decay) and 0 < self.leniency_decay < 1, "leniency_decay",
+                   "a number in (0, 1)", self.leniency_decay)
+        if rule == "optimistic" and (self.q_init != 0 or self.q_init_noise != 0):
+            raise ScenarioError(f"q_init: the optimistic update starts every entry below every return (-inf), "
+                                f"so it takes no q_init or q_init_noise, found q_init {self.q_init!r}, "
+                                f"q_init_noise {self.q_init_noise!r}")
+
+    def update_parameters(self) -> dict[str, Any]:
+        """The update rule and its parameters with their defaults filled in (the kernels' arguments)."""
+        return {"update": self.update,
+                "alpha_negative": (self.alpha / 10 if self.alpha_negative is None else self.alpha_negative)
+                if self.update == "hysteretic" else 0.0,
+                "leniency": (5.0 if self.leniency is None else self.leniency) if self.update == "lenient" else 0.0,
+                "leniency_decay": (0.995 if self.leniency_decay is None else self.leniency_decay)
+                if self.update == "lenient" else 1.0}
 
     def _check_schedule(self) -> None:
         schedule = self.epsilon_schedule
@@ -264,6 +325,9 @@ class Hyperparameters:
     def to_dict(self) -> dict[str, Any]:
         """The settings in the TOML file's structure (``epsilon`` a table of the schedule's keys)."""
         out = {k: v for k, v in asdict(self).items() if not k.startswith("epsilon_")}
+        for key in ("update",) + UPDATE_KEYS:  # absent when unused: files and hashes of plain runs stay as they were
+            if out[key] in (None, "plain"):
+                del out[key]
         eps: dict[str, Any] = {"schedule": self.epsilon_schedule}
         for key in SCHEDULES[self.epsilon_schedule]:
             eps[key] = getattr(self, f"epsilon_{key}")
@@ -305,8 +369,10 @@ def parse_reward(table: Table) -> RewardSettings:
 
 #: Learners that may override the shared ``[learning]`` settings in ``[learning.ALGO]``.
 ALGOS = ("centralized", "semi")
+#: The update rules' parameters (:data:`UPDATES`).
+UPDATE_KEYS = ("alpha_negative", "leniency", "leniency_decay")
 _LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget",
-                  "crm")
+                  "crm", "update") + UPDATE_KEYS
 
 
 def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
@@ -369,7 +435,17 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         q_init_noise=number(table, "q_init_noise", default=0.0, low=0.0),
         memory_budget=budget_bytes,
         crm=_flag(table, "crm"),
+        update=choice(table, "update", tuple(UPDATES), default="plain"),
     )
+    rule = fields["update"]
+    for key in UPDATE_KEYS:
+        if key not in table:
+            continue
+        if key not in UPDATES[rule]:
+            owner = next(r for r, keys in UPDATES.items() if key in keys)
+            raise ScenarioError(f"{table.path(key)}: a parameter of the {owner} update, but update is {rule!r}")
+        high = {"alpha_negative": fields["alpha"], "leniency": None, "leniency_decay": 1.0}[key]
+        fields[key] = number(table, key, low=0.0, high=high, low_open=True, high_open=key == "leniency_decay")
     return Hyperparameters(**fields, **_epsilon(table))
 
 

@@ -45,6 +45,7 @@ __all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centrali
 KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
     "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
+    "update", "alpha_negative", "leniency", "leniency_decay", "temperature",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -54,14 +55,21 @@ _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+#: The update rules, numbered in the order of :data:`learners.model.settings.UPDATES`.
+_PLAIN, _HYSTERETIC, _LENIENT, _OPTIMISTIC = 0, 1, 2, 3
 
 
-def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False) -> KernelModel:
+def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False, update: str = "plain",
+                 alpha_negative: float = 0.0, leniency: float = 0.0, leniency_decay: float = 1.0,
+                 temperature: np.ndarray | None = None) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
     The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
     reward design at the learner's discount ``gamma`` (:meth:`~learners.spec.product.Product.design_at`;
     None: the design's own); ``crm`` turns on counterfactual updates across automaton states.
+    ``update`` is the update rule (one of :data:`learners.model.settings.UPDATES`, :func:`_learn`) with
+    its parameters; ``temperature`` is the lenient rule's ``(runs, table entries)`` per-entry temperatures
+    (updated in place; unused by the other rules).
     """
     g, f = product.guards, product.flat
     design = product.design_at(gamma)
@@ -73,7 +81,13 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
         g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(flags),
         design.weights, int(product.q_start), design.rho_max, design.dense, int(horizon),
         bool(f.indptr.size == f.successors.size + 1), design.table, bool(crm), live,
+        UPDATE_CODES[update], float(alpha_negative), float(leniency), float(leniency_decay),
+        np.ones((1, 1)) if temperature is None else temperature,
     )
+
+
+#: Update rule name -> the kernels' number.
+UPDATE_CODES = {"plain": _PLAIN, "hysteretic": _HYSTERETIC, "lenient": _LENIENT, "optimistic": _OPTIMISTIC}
 
 
 def seed_states(seeds) -> np.ndarray:
@@ -131,6 +145,38 @@ def _rowmax(row, n):
         if row[k] > best:
             best = row[k]
     return best
+
+
+@njit(cache=True, inline="always")
+def _learn(old, target, alpha, m, entry, rng, s):
+    """The new value of a table entry holding ``old`` after a step whose TD target is ``target``.
+
+    ``plain`` (Algorithm 1, eq. 4.17): ``old + alpha (target - old)``. ``hysteretic`` (Matignon et al.
+    2007): the same with ``alpha_negative`` when the TD error is negative. ``lenient`` (Wei & Luke 2016):
+    a negative TD error is ignored with probability ``1 - exp(-leniency T)``, one uniform drawn for it
+    (only then), where the entry's temperature ``T`` starts at 1 and is multiplied by ``leniency_decay``
+    after each of its updates; ``entry`` is its flat index in the run's table. ``optimistic``
+    (distributed Q-learning, Lauer & Riedmiller 2000): ``max(old, target)``, values only increase.
+    """
+    rule = m.update
+    if rule == _PLAIN:
+        return old + alpha * (target - old)
+    delta = target - old
+    if rule == _HYSTERETIC:
+        return old + (alpha if delta >= 0.0 else m.alpha_negative) * delta
+    if rule == _OPTIMISTIC:
+        return target if target > old else old
+    t = m.temperature[s, entry]
+    m.temperature[s, entry] = t * m.leniency_decay
+    if delta >= 0.0 or _uniform(rng, s) >= 1.0 - np.exp(-m.leniency * t):
+        return old + alpha * delta
+    return old
+
+
+@njit(cache=True, inline="always")
+def _semi_entry(Q, i, state, q, action):
+    """Flat index of ``Q[s, i, state, q, action]`` in run ``s``'s table."""
+    return ((i * Q.shape[2] + state) * Q.shape[3] + q) * Q.shape[4] + action
 
 
 @njit(cache=True, inline="always")
@@ -241,10 +287,11 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         for i in range(n):  # eq. 4.17 with the reward of eq. 4.14
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * loc[i]
             target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
-            Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
+            Q[s, i, cells[i], q, act[i]] = _learn(Q[s, i, cells[i], q, act[i]], target, alpha, m,
+                                                  _semi_entry(Q, i, cells[i], q, act[i]), rng, s)
             totals[i] += r
         if m.crm:
-            _semi_counterfactual(Q, s, m, alpha, gamma, ws, q)
+            _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q)
         cells[:] = new
         q = q2
         steps += 1
@@ -254,7 +301,7 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
 
 
 @njit(cache=True)
-def _semi_counterfactual(Q, s, m, alpha, gamma, ws, q_real):
+def _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q_real):
     """CRM: the step's experience replayed from every other non-terminal automaton state."""
     cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     n = cells.shape[0]
@@ -276,7 +323,8 @@ def _semi_counterfactual(Q, s, m, alpha, gamma, ws, q_real):
             r_local = _reward_at(m, q, rho_mixed[i], val_mixed[i], stack)[0]
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * r_local
             target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
-            Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
+            Q[s, i, cells[i], q, act[i]] = _learn(Q[s, i, cells[i], q, act[i]], target, alpha, m,
+                                                  _semi_entry(Q, i, cells[i], q, act[i]), rng, s)
 
 
 @njit(cache=True)
@@ -313,7 +361,8 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         there = _joint_index(new, m)
         done = m.flags[_TERMINAL, q2]
         target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
-        Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
+        Q[s, here, q, joint] = _learn(Q[s, here, q, joint], target, alpha, m, (here * Q.shape[2] + q) * Q.shape[3]
+                                      + joint, rng, s)
         totals[0] += r
         if m.crm:  # CRM: the same step from every other non-terminal automaton state (rho is the new state's)
             valuation = _valuation(rho)
@@ -323,7 +372,8 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
                     continue
                 rc, qc2 = _reward_at(m, qc, rho, valuation, stack)
                 tc = rc if m.flags[_TERMINAL, qc2] else rc + gamma * _rowmax(Q[s, there, qc2], Q.shape[3])
-                Q[s, here, qc, joint] += alpha * (tc - Q[s, here, qc, joint])
+                Q[s, here, qc, joint] = _learn(Q[s, here, qc, joint], tc, alpha, m,
+                                               (here * Q.shape[2] + qc) * Q.shape[3] + joint, rng, s)
         cells[:] = new
         here = there
         q = q2

@@ -19,7 +19,7 @@ from learners.model.policy import Policy
 from learners.model.settings import Hyperparameters
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
-from tlkit.errors import BudgetExceededError
+from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.interrupts import deferred_interrupt
 from tlkit.units import format_bytes
 
@@ -101,6 +101,9 @@ class TabularQ:
         self.team = self.product.team
         self.hyperparameters = hyperparameters or self.scenario.learning_for(self.algo)
         self.memory_budget = int(memory_budget if memory_budget is not None else self.hyperparameters.memory_budget)
+        if self.hyperparameters.update == "optimistic" and not all(a.is_deterministic for a in self.team.agents):
+            raise ScenarioError("update: the optimistic update (distributed Q-learning) assumes deterministic moves, "
+                                f"found a team whose moves slip ({self.scenario.name}); use hysteretic or lenient")
 
     @property
     def table_shape(self) -> tuple[int, ...]:  # pragma: no cover - defined by subclasses
@@ -112,7 +115,8 @@ class TabularQ:
         return math.prod(self.table_shape)
 
     def table_bytes(self, n_seeds: int = 1) -> int:
-        return self.table_entries * 8 * int(n_seeds)
+        """Bytes of ``n_seeds`` tables, and under the lenient update their entries' temperatures as many again."""
+        return self.table_entries * 8 * int(n_seeds) * (2 if self.hyperparameters.update == "lenient" else 1)
 
     @property
     def history_width(self) -> int:
@@ -140,7 +144,9 @@ class TabularQ:
         if need + model > budget:
             raise BudgetExceededError(
                 f"{self.algo} Q-tables need {need:,} bytes ({format_bytes(need)}: {self.table_entries:,} float64 "
-                f"entries x {n_seeds} seed(s)) beside the model's {model:,}, over the memory budget of "
+                f"entries x {n_seeds} seed(s)"
+                f"{', x 2 for the lenient update temperatures' if self.hyperparameters.update == 'lenient' else ''}"
+                f") beside the model's {model:,}, over the memory budget of "
                 f"{budget:,} bytes ({format_bytes(budget)}); use fewer seeds, the "
                 f"semi-decentralized learner, or a larger budget (--memory-budget, learning.memory_budget)")
         n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
@@ -162,7 +168,8 @@ class TabularQ:
         """
         self.check_budget(len(seeds), episodes)
         hp = self.hyperparameters
-        tables = np.full((len(seeds), *self.table_shape), hp.q_init, dtype=np.float64)
+        start = -np.inf if hp.update == "optimistic" else hp.q_init  # optimistic: below every return
+        tables = np.full((len(seeds), *self.table_shape), start, dtype=np.float64)
         if hp.q_init_noise > 0:
             for k, seed in enumerate(seeds):  # once per run, before training
                 tables[k] += np.random.default_rng(int(seed)).random(self.table_shape) * hp.q_init_noise
@@ -208,7 +215,9 @@ class _RunState:
         self.seeds = seeds
         self.episodes = episodes
         hp = learner.hyperparameters
-        self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm)
+        temperature = np.ones((len(seeds), learner.table_entries)) if hp.update == "lenient" else None
+        self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm,
+                                  temperature=temperature, **hp.update_parameters())
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.epsilons(episodes))
         width = learner.history_width

@@ -1,0 +1,189 @@
+"""The update rules for independent learners (``[learning] update``): each replayed in plain Python against the
+kernels, their settings refused with the field named, and an example of the miscoordination each one remedies."""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+import learners
+from learners.model.scenario import load_scenario, parse_scenario
+from learners.model.settings import Hyperparameters
+from learners.qlearning import kernels
+from tests.test_learners_learning import SplitMix
+from tlkit.errors import ScenarioError
+
+
+def reference_update(hp: Hyperparameters, old: float, target: float, temperature: np.ndarray, entry: int,
+                     rng: SplitMix) -> float:
+    """One entry's update under ``hp.update`` (learners/model/settings.py's module docstring), in plain Python."""
+    p = hp.update_parameters()
+    if hp.update == "plain":
+        return old + hp.alpha * (target - old)
+    if hp.update == "optimistic":
+        return max(old, target)
+    delta = target - old
+    if hp.update == "hysteretic":
+        return old + (hp.alpha if delta >= 0 else p["alpha_negative"]) * delta
+    t = temperature[entry]
+    temperature[entry] = t * p["leniency_decay"]
+    if delta >= 0 or rng.uniform() >= 1.0 - math.exp(-p["leniency"] * t):
+        return old + hp.alpha * delta
+    return old
+
+
+def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int) -> np.ndarray:
+    """Algorithm 1 with ``hp.update`` in place of its line 13, one step at a time (CRM off)."""
+    team = product.team
+    n, actions = team.n_agents, team.action_shape
+    shape = (n, max(team.state_shape), product.n_states, max(actions))
+    Q = np.full(shape, -np.inf if hp.update == "optimistic" else hp.q_init)
+    temperature = np.ones(Q.size)
+    rng = SplitMix(seed)
+    for eps in hp.epsilons(episodes):
+        cells, q = team.start.copy(), product.q_start
+        for _ in range(hp.horizon):
+            acts = [rng.choose(Q[i, cells[i], q, :actions[i]], eps) for i in range(n)]
+            new = rng.move(team, cells, acts)
+            r_agents, _ = product.rewards(np.array([q]), cells[None], new[None])
+            q2 = int(product.advance(np.array([q]), new[None])[0])
+            done = product.terminal_states[q2]
+            for i in range(n):
+                target = r_agents[0, i] + (0.0 if done else hp.gamma * Q[i, new[i], q2, :actions[i]].max())
+                entry = int(np.ravel_multi_index((i, cells[i], q, acts[i]), shape))
+                Q[i, cells[i], q, acts[i]] = reference_update(hp, Q[i, cells[i], q, acts[i]], target, temperature,
+                                                              entry, rng)
+            cells, q = new, q2
+            if done:
+                break
+    return Q
+
+
+def reference_centralized(product, hp: Hyperparameters, seed: int, episodes: int) -> np.ndarray:
+    """Eq. 4.13 with ``hp.update`` (CRM off)."""
+    team = product.team
+    shape = (team.n_joint_states, product.n_states, team.n_joint_actions)
+    Q = np.full(shape, -np.inf if hp.update == "optimistic" else hp.q_init)
+    temperature = np.ones(Q.size)
+    rng = SplitMix(seed)
+    for eps in hp.epsilons(episodes):
+        cells, q = team.start.copy(), product.q_start
+        for _ in range(hp.horizon):
+            here = np.ravel_multi_index(tuple(cells), team.state_shape)
+            joint = rng.choose(Q[here, q], eps)
+            new = rng.move(team, cells, list(np.unravel_index(joint, team.action_shape)))
+            _, r_global = product.rewards(np.array([q]), cells[None], new[None])
+            q2 = int(product.advance(np.array([q]), new[None])[0])
+            done = product.terminal_states[q2]
+            there = np.ravel_multi_index(tuple(new), team.state_shape)
+            target = r_global[0] + (0.0 if done else hp.gamma * Q[there, q2].max())
+            entry = int(np.ravel_multi_index((here, q, joint), shape))
+            Q[here, q, joint] = reference_update(hp, Q[here, q, joint], target, temperature, entry, rng)
+            cells, q = new, q2
+            if done:
+                break
+    return Q
+
+
+RULES = [("hysteretic", {"alpha_negative": 0.02}), ("lenient", {"leniency": 2.0, "leniency_decay": 0.9}),
+         ("optimistic", {}), ("plain", {})]
+
+
+@pytest.mark.parametrize(("rule", "keys"), RULES, ids=[r for r, _ in RULES])
+@pytest.mark.parametrize("algo", ["semi", "centralized"])
+def test_each_update_rule_is_its_reference(rule, keys, algo):
+    # paper-slip for the rules that take slips; the optimistic rule is for deterministic moves (paper)
+    name = "paper" if rule == "optimistic" else "paper-slip"
+    changes = {"q_init": 0.0, "q_init_noise": 0.0} if rule == "optimistic" else {}
+    episodes = 30 if rule == "optimistic" else 12  # until some episodes reach acceptance (values above -inf)
+    scenario = load_scenario(name).with_changes(horizon=40, alpha=0.3, crm=False, update=rule, **keys, **changes)
+    product = learners.Product(learners.GridGame(scenario))
+    learner = (learners.SemiDecentralizedQ if algo == "semi" else learners.CentralizedQ)(product)
+    hp = learner.hyperparameters
+    assert hp.update == rule
+    result = learner.train(seeds=[5], episodes=episodes)
+    expected = (reference_semi if algo == "semi" else reference_centralized)(product, hp, 5, episodes)
+    assert_allclose(result.tables[0], expected, rtol=0, atol=1e-12)
+    assert np.isfinite(expected).sum() > 0
+
+
+def test_lenient_update_draws_only_for_negative_errors_and_cools_the_entry():
+    scenario = load_scenario("paper").with_changes(update="lenient", leniency=3.0, leniency_decay=0.5)
+    m = kernels.kernel_model(learners.Product(learners.GridGame(scenario)), 10, temperature=np.ones((1, 4)),
+                             **scenario.learning.update_parameters())
+    rng = kernels.seed_states([1])
+    before = rng.copy()
+    assert kernels._learn(0.0, 1.0, 0.5, m, 2, rng, 0) == 0.5  # a positive error: no draw, the full step
+    assert rng[0] == before[0] and m.temperature[0, 2] == 0.5
+    reference = SplitMix(1)
+    u = reference.uniform()
+    kept = kernels._learn(0.0, -1.0, 0.5, m, 2, rng, 0)  # a negative one: one draw against 1 - exp(-3 * 0.5)
+    assert kept == (-0.5 if u >= 1 - math.exp(-1.5) else 0.0)
+    assert rng[0] != before[0] and m.temperature[0, 2] == 0.25
+
+
+def test_hysteretic_and_optimistic_updates_by_hand():
+    m = kernels.kernel_model(learners.Product(learners.GridGame(load_scenario("paper"))), 10, update="hysteretic",
+                             alpha_negative=0.01)
+    rng = kernels.seed_states([1])
+    assert kernels._learn(1.0, 2.0, 0.5, m, 0, rng, 0) == 1.5
+    assert kernels._learn(1.0, 0.0, 0.5, m, 0, rng, 0) == 0.99
+    m = kernels.kernel_model(learners.Product(learners.GridGame(load_scenario("paper"))), 10, update="optimistic")
+    assert kernels._learn(1.0, 0.0, 0.5, m, 0, rng, 0) == 1.0
+    assert kernels._learn(-np.inf, -3.0, 0.5, m, 0, rng, 0) == -3.0
+
+
+BAD = [
+    ({"update": "greedy"}, r"learning.update: must be one of plain, hysteretic, lenient, optimistic, found 'greedy'"),
+    ({"alpha_negative": 0.01}, r"learning.alpha_negative: a parameter of the hysteretic update, but update is 'plain'"),
+    ({"update": "hysteretic", "alpha_negative": 0.5},
+     r"learning.alpha_negative: must be in \(0.0, 0.1\], found 0.5"),
+    ({"update": "hysteretic", "leniency": 2}, r"learning.leniency: a parameter of the lenient update, but update is "
+                                              r"'hysteretic'"),
+    ({"update": "lenient", "leniency_decay": 1.0}, r"learning.leniency_decay: must be in \(0.0, 1.0\), found 1.0"),
+    ({"update": "lenient", "leniency": 0}, r"learning.leniency: must be in \(0.0, inf\], found 0"),
+    ({"update": "optimistic", "q_init": 0.5}, r"q_init: the optimistic update starts every entry below every "
+                                              r"return \(-inf\), so it takes no q_init"),
+]
+
+
+@pytest.mark.parametrize(("learning", "message"), BAD)
+def test_bad_update_settings_are_refused_naming_the_key(learning, message):
+    data = load_scenario("paper").to_dict()
+    data["learning"] = {"alpha": 0.1, **learning}
+    with pytest.raises(ScenarioError, match=message):
+        parse_scenario(data)
+
+
+def test_bad_update_settings_in_code_are_refused_too():
+    with pytest.raises(ScenarioError, match=r"^alpha_negative: the plain update does not take it, found 0.01"):
+        Hyperparameters(alpha_negative=0.01)
+    with pytest.raises(ScenarioError, match=r"^update: must be one of plain, hysteretic, lenient, optimistic"):
+        Hyperparameters(update="Hysteretic")
+
+
+def test_optimistic_update_is_refused_on_slippery_moves():
+    scenario = load_scenario("paper-slip").with_changes(update="optimistic", q_init=0.0, q_init_noise=0.0)
+    with pytest.raises(ScenarioError, match=r"update: the optimistic update .* assumes deterministic moves, found a "
+                                            r"team whose moves slip \(paper-slip\)"):
+        learners.SemiDecentralizedQ(learners.GridGame(scenario))
+
+
+def test_plain_settings_write_no_update_keys_and_others_round_trip():
+    assert "update" not in Hyperparameters().to_dict()
+    hp = Hyperparameters(update="lenient", leniency=2.0)
+    assert hp.to_dict()["update"] == "lenient" and hp.to_dict()["leniency"] == 2.0
+    assert "leniency_decay" not in hp.to_dict()
+    data = load_scenario("paper").to_dict()
+    data["learning"] = {**data["learning"], "update": "hysteretic", "alpha_negative": 0.01}
+    scenario = parse_scenario(data)
+    assert parse_scenario(scenario.to_dict()).learning == scenario.learning
+
+
+def test_lenient_tables_count_their_temperatures_in_the_budget():
+    game = learners.GridGame(load_scenario("paper").with_changes(update="lenient"))
+    learner = learners.SemiDecentralizedQ(game)
+    assert learner.table_bytes(3) == 2 * 3 * 8 * learner.table_entries
+    assert_array_equal(learners.SemiDecentralizedQ(learners.GridGame(load_scenario("paper"))).table_bytes(3),
+                       3 * 8 * learner.table_entries)
