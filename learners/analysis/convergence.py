@@ -1,26 +1,55 @@
-"""When each seed's greedy policy started to satisfy the spec (or be optimal) for good: the two rules."""
+"""When each seed's greedy policy started to satisfy the spec (or be optimal) for good: the two rules.
+
+The stable rule asks for more than "until the run ends": the checks must also succeed over a settled
+window at the end of the run, the last :func:`settled_window` episodes (``max(200, 5%)`` of the
+episodes planned). A seed whose greedy policy fails a check within that window has not settled and
+counts as never converged (censored), however late its last failure.
+"""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-__all__ = ["stable_from", "first_run_of", "run_metrics", "DEFAULT_CONVERGENCE_K", "RULES"]
+__all__ = ["stable_from", "first_run_of", "run_metrics", "settled_window", "DEFAULT_CONVERGENCE_K", "RULES",
+           "MIN_SETTLED_WINDOW", "SETTLED_SHARE"]
+
+#: The settled window of the stable rule: at least this many episodes ...
+MIN_SETTLED_WINDOW = 200
+#: ... or this share of the episodes planned, whichever is more.
+SETTLED_SHARE = 0.05
 
 
-def stable_from(flags: np.ndarray) -> list[int | None]:
-    """Per row of ``flags (S, E)``: the first index from which every later entry is True (None if never).
+def settled_window(episodes: int) -> int:
+    """Episodes at the end of a run of ``episodes`` (planned) over which the stable rule's checks must all succeed.
+
+    Example:
+        >>> settled_window(2000), settled_window(6000), settled_window(100)
+        (200, 300, 200)
+    """
+    return max(MIN_SETTLED_WINDOW, math.ceil(SETTLED_SHARE * int(episodes)))
+
+
+def stable_from(flags: np.ndarray, window: int = 1) -> list[int | None]:
+    """Per row of ``flags (S, E)``: the first index from which every later entry is True, provided at least the
+    last ``window`` entries are (None if not: never converged, or not settled).
 
     Example:
         >>> stable_from(np.array([[False, True, True], [True, False, True], [True, True, False]]))
         [1, 2, None]
+        >>> stable_from(np.array([[False, True, True], [True, False, True], [True, True, True]]), window=2)
+        [1, None, 0]
     """
     flags = np.asarray(flags, dtype=bool)
-    if flags.shape[1] == 0:
+    window = int(window)
+    if window < 1:
+        raise ValueError(f"window must be >= 1, found {window}")
+    if flags.shape[1] < window:
         return [None] * flags.shape[0]
     last_bad = np.where(~flags, np.arange(flags.shape[1]), -1).max(axis=1)
-    return [None if b == flags.shape[1] - 1 else int(b + 1) for b in last_bad]
+    return [None if b >= flags.shape[1] - window else int(b + 1) for b in last_bad]
 
 
 def first_run_of(flags: np.ndarray, k: int) -> list[int | None]:
@@ -50,7 +79,7 @@ def first_run_of(flags: np.ndarray, k: int) -> list[int | None]:
 #: Consecutive successful greedy checks of the K-rule (:func:`run_metrics`).
 DEFAULT_CONVERGENCE_K = 20
 #: The two convergence rules: the key suffix in a run's metrics and what it means.
-RULES = {"": "stable to the end (every later greedy check succeeds)",
+RULES = {"": "stable to the end (every later greedy check succeeds, the last max(200, 5%) episodes included)",
          "_k": "first of K consecutive successful greedy checks"}
 
 
@@ -59,7 +88,9 @@ def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> 
 
     The greedy policy is checked after every episode (:class:`~learners.TrainingResult` ``greedy_makespan``).
     Keys ``episodes_to_X`` / ``steps_to_X`` (X = ``satisfy``, ``optimal``) use the stable rule: the
-    first episode from which every later check succeeds. Keys ``episodes_to_X_k`` / ``steps_to_X_k``
+    first episode from which every later check succeeds, which must include the settled window (the
+    last :func:`settled_window` of the episodes planned, ``settled_window`` in the result; a seed
+    trained for fewer episodes than the window, or failing within it, gets None). Keys ``episodes_to_X_k`` / ``steps_to_X_k``
     use the K-rule: the first episode of K (``convergence_k``) consecutive successful checks.
     Episodes are counted 1-based (the number of training episodes after which the check ran);
     steps are that seed's environment steps up to and including that episode. None: never (within
@@ -74,12 +105,13 @@ def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> 
         steps = [None if e is None else int(cumulative[s, e]) for s, e in enumerate(starts)]
         return episodes, steps
 
+    window = settled_window(result.episodes_planned)
     out: dict[str, Any] = {"greedy_makespan": [None if greedy.shape[1] == 0 or greedy[s, -1] < 0
                                                else int(greedy[s, -1]) for s in range(n)],
-                           "convergence_k": int(k)}
+                           "convergence_k": int(k), "settled_window": window}
     checks = {"satisfy": greedy >= 0, "optimal": None if optimal is None else greedy == optimal}
     for what, flags in checks.items():
-        for suffix, rule in (("", stable_from), ("_k", lambda f: first_run_of(f, k))):
+        for suffix, rule in (("", lambda f: stable_from(f, window)), ("_k", lambda f: first_run_of(f, k))):
             episodes, steps = at(rule(flags)) if flags is not None else ([None] * n, [None] * n)
             out[f"episodes_to_{what}{suffix}"], out[f"steps_to_{what}{suffix}"] = episodes, steps
     return out
