@@ -335,3 +335,20 @@ def test_a_grid_sweep_over_layouts_reports_across_them(tmp_path):
         expected = statistics.iqm([v for values in lists for v in values])
         assert row["steps_to_optimal_iqm"] == (None if math.isinf(expected) else pytest.approx(expected))
     assert "## Across scenarios" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_a_combination_the_scenario_refuses_fails_its_trial_and_the_search_goes_on(tmp_path):
+    # each value alone is valid; together they are not (the optimistic update takes no initial value)
+    path = tmp_path / "s.toml"
+    layout = LAYOUTS / "train" / "layout-0004.toml"  # no [learning] table: q_init 0 unless searched
+    path.write_text(f'[sweep]\nscenarios = ["{layout}"]\nalgos = ["semi"]\nseeds = 1\nepisodes = 5\n[search]\n'
+                    'trials = 2\nobjective = "optimal_share"\nstartup_trials = 1\n[search.space]\n'
+                    '"learning.update" = { choices = ["optimistic"] }\n"learning.q_init" = { low = 0.5, high = 1.0 }\n')
+    done = tlkit("sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    trials = _trials(tmp_path / "out")
+    assert [t.state.name for t in trials] == ["FAIL", "FAIL"]
+    assert all("optimistic update" in t.user_attrs["refused"] for t in trials)
+    document = json.loads((tmp_path / "out" / "search.json").read_text())
+    assert [t["state"] for t in document["trials"]] == ["refused", "refused"] and document["best"] is None
+    assert not list((tmp_path / "out" / "runs").iterdir())

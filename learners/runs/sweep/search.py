@@ -34,7 +34,7 @@ from tlkit import jsonfile
 from tlkit.errors import DependencyNotInstalled, SweepError
 from tlkit.files import atomic_write
 
-__all__ = ["STUDY_FILE", "STUDY_NAME", "objective_value", "trial_cells", "run_search", "SearchState",
+__all__ = ["STUDY_FILE", "STUDY_NAME", "REFUSED", "objective_value", "trial_cells", "run_search", "SearchState",
            "trial_rows"]
 
 #: The study's storage inside the sweep folder, and the study's name in it.
@@ -129,14 +129,23 @@ def open_study(sweep: Sweep, folder: Path) -> Any:
                          f"search.trials may change between runs); use another -o folder")
     states = optuna.trial.TrialState
     for trial in study.get_trials(deepcopy=False, states=(states.RUNNING,)):  # stopped mid-trial: try it again
+        if REFUSED in trial.user_attrs:
+            continue
         storage.set_trial_state_values(trial._trial_id, state=states.FAIL)
         study.enqueue_trial(trial.params, skip_if_exists=False)
     return study
 
 
+#: The user attribute of a trial whose settings the scenario refused (it failed, and counts as finished).
+REFUSED = "refused"
+
+
 def finished_trials(study: Any) -> list[Any]:
+    """Trials that count towards ``trials``: complete, pruned, or refused by the scenario (a combination of
+    settings it does not take, e.g. an initial value with the optimistic update)."""
     states = _optuna().trial.TrialState
-    return study.get_trials(deepcopy=False, states=(states.COMPLETE, states.PRUNED))
+    return [t for t in study.get_trials(deepcopy=False)
+            if t.state in (states.COMPLETE, states.PRUNED) or (t.state == states.FAIL and REFUSED in t.user_attrs)]
 
 
 def all_trial_cells(sweep: Sweep, study: Any) -> list[Cell]:
@@ -144,7 +153,7 @@ def all_trial_cells(sweep: Sweep, study: Any) -> list[Cell]:
     assert sweep.search is not None
     out: dict[str, Cell] = {}
     for trial in study.get_trials(deepcopy=False):
-        if all(p.key in trial.params for p in sweep.search.space):
+        if all(p.key in trial.params for p in sweep.search.space) and REFUSED not in trial.user_attrs:
             for cell in trial_cells(sweep, trial.params):
                 out.setdefault(cell.id, cell)
     return list(out.values())
@@ -184,7 +193,13 @@ def run_search(sweep: Sweep, folder: Path, *, study: Any, runner: Any, store: An
     while len(finished_trials(study)) < search.trials:
         trial = study.ask()
         params = {p.key: _suggest(trial, p) for p in search.space}
-        mine = trial_cells(sweep, params)
+        try:
+            mine = trial_cells(sweep, params)
+        except SweepError as error:  # a combination the scenario refuses: the trial fails, the search goes on
+            trial.set_user_attr(REFUSED, str(error).split(": ", 1)[-1])
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            state.finished += 1
+            continue
         known = {c.id for c in state.cells}
         state.cells.extend(c for c in mine if c.id not in known)
         done_cells: list[Cell] = []
@@ -220,12 +235,15 @@ def trial_rows(sweep: Sweep, study: Any) -> list[dict[str, Any]]:
     for trial in study.get_trials(deepcopy=False):
         if not all(p.key in trial.params for p in sweep.search.space):
             continue
-        row: dict[str, Any] = {"trial": trial.number, "state": trial.state.name.lower(),
+        state = "refused" if REFUSED in trial.user_attrs else trial.state.name.lower()
+        row: dict[str, Any] = {"trial": trial.number, "state": state,
                                "value": None if trial.value is None or not math.isfinite(trial.value)
                                else trial.value}
         row.update({p.key: trial.params[p.key] for p in sweep.search.space})
         steps = sorted(trial.intermediate_values)
         row["scenarios_done"] = steps[-1] if steps else 0
+        if REFUSED in trial.user_attrs:
+            row["refused"] = trial.user_attrs[REFUSED]
         rows.append(row)
     return rows
 
