@@ -6,6 +6,12 @@ results.csv, results.json and report.md with figures. Re-running the same comman
 complete cells; a changed setting makes a new cell. Ctrl-C stops at once and keeps only
 complete cells (exit 130); run the command again to continue.
 
+With a [search] table in place of [grid], Optuna's TPE sampler picks the settings of each
+trial and the median pruner stops trials that fall behind (pip install 'tlkit[optuna]'); the
+study is stored in DIR/search.db, so the same command continues it, and DIR gets search.md,
+search.csv and search.json beside the cells' tables. A scenario entry that is a folder stands
+for every *.toml scenario in it (a set of layouts, e.g. learners/layouts/train).
+
 Without --cluster the cells run on local processes (--workers, default: the cores). With
 --cluster ADDRESS they run on an existing Dask scheduler (pip install 'tlkit[dask]'), whose
 workers must run the same tlkit version; a lost worker's cells run again elsewhere.
