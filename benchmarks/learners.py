@@ -28,8 +28,11 @@ Prints tables; not a timed test. Run from the repository root:
 both learners) in another checkout of the repository and in this one, alternating rounds in
 fresh processes (so both see the same machine load), and prints the medians side by side:
 
-    git archive 13b5713 | tar -x -C /tmp/before     # the code before the team model
-    .venv/bin/python benchmarks/learners.py --compare /tmp/before
+    git worktree add /tmp/tree-13b5713 13b5713      # the code before the team model
+    .venv/bin/python benchmarks/learners.py --compare /tmp/tree-13b5713 --rounds 5
+
+The other tree runs on this tree's interpreter and packages (``PYTHONPATH`` puts its own code first), and
+both do the same work: the settings are spelled out (``_KERNEL_RATES``), not read from either tree's files.
 """
 
 from __future__ import annotations
@@ -270,17 +273,26 @@ def scaling(quick: bool) -> None:
     print()
 
 
-#: Measured in a child process with only the public API both trees share.
+#: Measured in a child process with only the public API both trees share, at settings spelled out so that both
+#: trees do the same work whatever their scenario files say: paper's layout, the dense reward (eq. 3.10), no CRM,
+#: alpha 0.1, gamma 0.95, horizon 50, Q0 = 0 without noise, the plain update, epsilon linear from 1 to 0.05 over
+#: the run's episodes (fields a tree does not have are left out: their absence is that setting).
 _KERNEL_RATES = """
 import json, statistics, learners
-from learners.model.scenario import load_scenario
-product = learners.Product(learners.GridGame(load_scenario("paper")))
+fields = learners.Hyperparameters.__dataclass_fields__
+def settings(episodes):
+    chosen = dict(alpha=0.1, gamma=0.95, horizon=50, q_init=0.0, q_init_noise=0.0, epsilon_schedule="linear",
+                  epsilon_start=1.0, epsilon_end=0.05, epsilon_decay_episodes=episodes, epsilon_rate=None,
+                  crm=False, update="plain", episodes=episodes)
+    return {k: v for k, v in chosen.items() if k in fields}
+base = learners.load_scenario("paper").with_changes(reward=learners.RewardSettings("dense"))
 classes = {"centralized": learners.CentralizedQ, "semi": learners.SemiDecentralizedQ}
 for cls in classes.values():
-    cls(product).train(seeds=[0], episodes=2)
+    cls(learners.Product(learners.GridGame(base.with_changes(**settings(2))))).train(seeds=[0], episodes=2)
 out = {}
-for algo, cls in classes.items():
-    for seeds, episodes in ((1, 3000), (100, 200)):
+for seeds, episodes in ((1, 3000), (100, 200)):
+    product = learners.Product(learners.GridGame(base.with_changes(**settings(episodes))))
+    for algo, cls in classes.items():
         rates = [cls(product).train(seeds=range(seeds), episodes=episodes).env_steps_per_second for _ in range(5)]
         out[f"{algo} {seeds}"] = statistics.median(rates)
 print(json.dumps(out))
@@ -299,10 +311,13 @@ def compare(other: str, rounds: int) -> None:
     rows = []
     for key in rates["this"]:
         a, b = statistics.median(rates["other"][key]), statistics.median(rates["this"][key])
-        rows.append(key.split() + [f"{a:,.0f}", f"{b:,.0f}", f"{b / a:.2f}"])
-    print(f"## Compiled kernels on paper, env steps/s: {other} vs this tree (median of {rounds} alternating rounds "
-          f"x 5 repeats; {os.cpu_count()} cores)\n")
-    print(table(rows, ["learner", "seeds", "other tree", "this tree", "this / other"]))
+        ratio = statistics.median(t / o for t, o in zip(rates["this"][key], rates["other"][key], strict=True))
+        rows.append(key.split() + [f"{a:,.0f}", f"{b:,.0f}", f"{ratio:.2f}"])
+    print(f"## Compiled kernels on paper, env steps/s: {other} vs this tree ({rounds} alternating rounds x 5 "
+          f"repeats; dense reward, no CRM, alpha 0.1, gamma 0.95, horizon 50, Q0 0, epsilon linear 1 -> 0.05 over "
+          f"the episodes: 1 seed x 3,000 and 100 seeds x 200; {os.cpu_count()} cores; ratio = median over rounds "
+          f"of this / other)\n")
+    print(table(rows, ["learner", "seeds", "other tree (median)", "this tree (median)", "this / other"]))
     print()
 
 

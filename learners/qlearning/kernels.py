@@ -105,7 +105,7 @@ def _uniform(rng, s):
     return float(z >> _S11) * _TO_UNIT
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _choose(row, n, eps, rng, s):
     """epsilon-greedy over ``row[:n]`` with uniform tie-breaking; always two draws."""
     u = _uniform(rng, s)
@@ -129,7 +129,7 @@ def _choose(row, n, eps, rng, s):
     return n - 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _argmax(row, n):
     best = 0
     for k in range(1, n):
@@ -138,7 +138,7 @@ def _argmax(row, n):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rowmax(row, n):
     best = row[0]
     for k in range(1, n):
@@ -166,9 +166,19 @@ def _learn(old, target, alpha, m, entry, rng, s):
         return old + (alpha if delta >= 0.0 else m.alpha_negative) * delta
     if rule == _OPTIMISTIC:
         return target if target > old else old
+    return _lenient(old, delta, alpha, m, entry, rng, s)
+
+
+@njit(cache=True)
+def _lenient(old, delta, alpha, m, entry, rng, s):
+    """The lenient rule of :func:`_learn` (not inlined: inlined into the parallel loop it misread the
+    temperatures)."""
     t = m.temperature[s, entry]
     m.temperature[s, entry] = t * m.leniency_decay
-    if delta >= 0.0 or _uniform(rng, s) >= 1.0 - np.exp(-m.leniency * t):
+    if delta >= 0.0:
+        return old + alpha * delta
+    forgive = 1.0 - np.exp(-m.leniency * t)
+    if _uniform(rng, s) >= forgive:
         return old + alpha * delta
     return old
 
@@ -184,7 +194,7 @@ def _row(m, i, state, action):
     return m.agents[_ROW_OFFSET, i] + state * m.agents[_N_ACTIONS, i] + action
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _move(m, cells, actions, out, rng, s):
     """The team's sampling rule (twin of :meth:`Team.move`): the first successor whose cumulative
     probability exceeds ``w``, one ``w`` per agent in agent order."""
@@ -201,7 +211,7 @@ def _move(m, cells, actions, out, rng, s):
         out[i] = m.successors[k]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _prop_rho(m, cells, out):
     """Twin of :meth:`Team.proposition_robustness`: per proposition the max over the agents."""
     for p in range(out.shape[0]):
@@ -213,7 +223,7 @@ def _prop_rho(m, cells, out):
         out[p] = best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _valuation(rho):
     """Twin of :meth:`Team.valuation` (:func:`automata.valuation.valuation_index` of ``rho > 0``)."""
     v = 0
@@ -223,7 +233,7 @@ def _valuation(rho):
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _guard(m, q, rho, stack):
     """Twin of :func:`learners.spec.guard_robustness.evaluate`: guard ``q``'s postfix program on ``rho``."""
     top = 0
@@ -246,7 +256,7 @@ def _guard(m, q, rho, stack):
     return stack[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _reward_at(m, q, rho, valuation, stack):
     """The global reward from automaton state ``q`` of a joint state with proposition robustness ``rho`` and
     valuation ``valuation``; returns (reward, next q). The compiled twin of
@@ -259,14 +269,14 @@ def _reward_at(m, q, rho, valuation, stack):
     return r, nxt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _reward(m, q, cells, rho, stack):
     """The global reward of entering joint state ``cells`` from automaton state ``q``; returns (reward, next q)."""
     _prop_rho(m, cells, rho)
     return _reward_at(m, q, rho, _valuation(rho), stack)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     n = cells.shape[0]
@@ -300,7 +310,7 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     return steps
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q_real):
     """CRM: the step's experience replayed from every other non-terminal automaton state."""
     cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
@@ -327,7 +337,7 @@ def _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q_real):
                                                   _semi_entry(Q, i, cells[i], q, act[i]), rng, s)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _joint_index(cells, m):
     """Twin of :func:`learners.model.team.joint_index`: agent 0 most significant, mixed radix over the state counts."""
     k = 0
@@ -336,7 +346,7 @@ def _joint_index(cells, m):
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _decode(joint, m, out):
     """Twin of :meth:`Team.joint_actions`: joint action -> per-agent actions (agent 0 most significant)."""
     for i in range(out.shape[0] - 1, -1, -1):
@@ -345,7 +355,7 @@ def _decode(joint, m, out):
         joint //= size
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     cells[:] = m.agents[_START]
@@ -383,14 +393,14 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     return steps
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _workspace(m, n):
     return (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
             np.empty(n, np.float64), np.empty(m.agent_rho.shape[1], np.float64), np.empty(m.depth + 1, np.float64),
             np.empty((n + 1, m.agent_rho.shape[1]), np.float64), np.empty(n + 1, np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy_semi(Q, s, m):
     """Makespan of run ``s``'s greedy joint policy on nominal moves (-1: no acceptance within the cap)."""
     n = m.agents.shape[1]
@@ -409,7 +419,7 @@ def greedy_semi(Q, s, m):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy_centralized(Q, s, m):
     """As :func:`greedy_semi` for a centralized table."""
     n = m.agents.shape[1]
