@@ -18,7 +18,13 @@ import numpy as np
 from tlkit.formula import Eventually, Prop, conjuncts
 from tlkit.parser import parse
 
-__all__ = ["optimal_makespan", "fewest_steps", "assignment_makespan", "DEFAULT_MAX_BFS_STATES"]
+__all__ = ["optimal_makespan", "fewest_steps", "assignment_makespan", "known_optimum", "DEFAULT_MAX_BFS_STATES",
+           "OPTIMUM_METHODS"]
+
+#: How :func:`known_optimum` found the optimum: its key -> what the output says.
+OPTIMUM_METHODS = {"exact": "exact search over joint states",
+                   "assignment": "exact assignment search over the agents' task sets; joint space too large to search",
+                   None: "not known (joint space too large, and the spec is not a conjunction of F tasks)"}
 
 
 #: Largest joint-position x automaton-state space searched by :func:`optimal_makespan`.
@@ -34,6 +40,22 @@ def optimal_makespan(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> in
     :meth:`learners.model.team.Team.joint_index` (agent 0 most significant).
     """
     return fewest_steps(product, max_states=max_states)
+
+
+def known_optimum(product, *, max_states: int = DEFAULT_MAX_BFS_STATES) -> tuple[int | None, str | None]:
+    """The optimal makespan and how it was found: ``"exact"`` (breadth-first over joint states x automaton
+    states, when that space fits ``max_states``), else ``"assignment"`` (:func:`assignment_makespan`, exact for
+    a conjunction of ``F`` tasks), else ``(None, None)``.
+
+    Example:
+        >>> from learners import GridGame, Product, load_scenario
+        >>> known_optimum(Product(GridGame(load_scenario("paper"))))
+        (9, 'exact')
+    """
+    if product.team.n_joint_states * product.n_states <= max_states:
+        return fewest_steps(product, max_states=max_states), "exact"
+    found = assignment_makespan(product)
+    return (found, "assignment") if found is not None else (None, None)
 
 
 def fewest_steps(product, allowed: np.ndarray | None = None, *, max_depth: int | None = None,

@@ -112,7 +112,7 @@ def _report(s: dict, out: str) -> None:
         + (f" (interrupted; {s['episodes_planned']:,} planned)" if s["interrupted"] else ""),
         f"  table entries per seed: {s['table_entries']:,}",
         f"  env steps: {s['env_steps']:,} in {s['train_seconds']:.2f} s ({s['env_steps_per_second']:,.0f} steps/s)",
-        f"  optimal makespan: {optimal if optimal is not None else 'not computed (joint space too large)'}",
+        f"  optimal makespan: {_optimum(s)}",
         f"  greedy makespan{' without slip' if s.get('greedy_satisfaction_probability') else ''}: "
         f"{_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
         + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else ""),
@@ -126,6 +126,17 @@ def _report(s: dict, out: str) -> None:
         "curves.png trajectory.png",
     ]
     print("\n".join(lines))
+
+
+def _optimum(s: dict) -> str:
+    """The optimum and how it was found: a bare number is the exact search's; the assignment search, used where the
+    joint space is too large, is named."""
+    from learners.analysis.optimum import OPTIMUM_METHODS
+
+    method = s.get("optimal_method", "exact" if s["optimal_makespan"] is not None else None)
+    if s["optimal_makespan"] is None:
+        return OPTIMUM_METHODS[None]
+    return str(s["optimal_makespan"]) if method == "exact" else f"{s['optimal_makespan']} ({OPTIMUM_METHODS[method]})"
 
 
 def _satisfaction(s: dict) -> list[str]:

@@ -35,7 +35,7 @@ import automata
 from learners.analysis import figures
 from learners.analysis.alignment import alignment_for, greedy_satisfaction
 from learners.analysis.convergence import DEFAULT_CONVERGENCE_K, run_metrics
-from learners.analysis.optimum import optimal_makespan
+from learners.analysis.optimum import known_optimum
 from learners.analysis.rollout import automaton_trajectory, greedy_rollout
 from learners.analysis.statistics import curve_bands
 from learners.model.game import make_game
@@ -167,7 +167,7 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
     began = time.perf_counter()
     product = result.product
     scenario = product.game.scenario
-    optimal = optimal_makespan(product)
+    optimal, method = known_optimum(product)
     rollout = greedy_rollout(result.policy(0), product)
     trajectory = automaton_trajectory(product, rollout)
 
@@ -186,6 +186,7 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
         product.team.layout, rollout.cells, agent_names=scenario.agent_names,
         title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"), folder / "trajectory.png")
     summary = summarize(result, optimal, trajectory, convergence_k)
+    summary["optimal_method"] = method
     summary["write_seconds"] = round(time.perf_counter() - began, 3)
     atomic_write(folder / "summary.json", jsonfile.dumps(summary, indent=2) + "\n")
     return summary
