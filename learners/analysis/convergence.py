@@ -8,29 +8,14 @@ counts as never converged (censored), however late its last failure.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
+from learners.model.settings import MIN_SETTLED_WINDOW, SETTLED_SHARE, settled_window
+
 __all__ = ["stable_from", "first_run_of", "run_metrics", "settled_window", "DEFAULT_CONVERGENCE_K", "RULES",
            "MIN_SETTLED_WINDOW", "SETTLED_SHARE"]
-
-#: The settled window of the stable rule: at least this many episodes ...
-MIN_SETTLED_WINDOW = 200
-#: ... or this share of the episodes planned, whichever is more.
-SETTLED_SHARE = 0.05
-
-
-def settled_window(episodes: int) -> int:
-    """Episodes at the end of a run of ``episodes`` (planned) over which the stable rule's checks must all succeed.
-
-    Example:
-        >>> settled_window(2000), settled_window(6000), settled_window(100)
-        (200, 300, 200)
-    """
-    return max(MIN_SETTLED_WINDOW, math.ceil(SETTLED_SHARE * int(episodes)))
-
 
 def stable_from(flags: np.ndarray, window: int = 1) -> list[int | None]:
     """Per row of ``flags (S, E)``: the first index from which every later entry is True, provided at least the

@@ -29,7 +29,7 @@ def curve_bands(rewards: np.ndarray, window: int = 1) -> np.ndarray:
         lagged[:, window:] = cumulative[:, :-window]
         counts = np.minimum(np.arange(1, rewards.shape[1] + 1), window)
         rewards = (cumulative - lagged) / counts[None, :, None]
-    return np.percentile(rewards, [50, 25, 75], axis=0) if rewards.size else np.zeros((3, *rewards.shape[1:]))
+    return np.nanpercentile(rewards, [50, 25, 75], axis=0) if rewards.size else np.zeros((3, *rewards.shape[1:]))
 
 
 @dataclass(frozen=True, slots=True)

@@ -23,6 +23,7 @@ Example:
 from __future__ import annotations
 
 import argparse
+import statistics
 
 from tlkit.commands.arguments import FloatRange, byte_size, positive_int
 
@@ -51,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="counterfactual updates across automaton states (overrides [learning] crm)")
     parser.add_argument("-o", "--output", required=True, metavar="RUNDIR",
                         help="run directory to write (refused if it exists and is not empty, unless --force)")
+    parser.add_argument("--full", action="store_true",
+                        help="train every episode (default: each seed stops once its greedy policy has been optimal, "
+                             "or satisfying and unchanged, for the settled window, max(200, 5%% of the episodes))")
     parser.add_argument("--force", action="store_true",
                         help="replace an existing RUNDIR whole, once the new one is complete")
 
@@ -67,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
                             memory_budget=budget, progress=Progress, convergence_k=args.convergence_k,
-                            force=args.force)
+                            force=args.force, full=args.full)
     except KeyboardInterrupt:  # outside the training loop (in it, the learner stops and the run is written)
         return _abandoned(args.output)
     except Exception as error:  # e.g. an ImportError "initialization failed" of a C extension Ctrl-C hit
@@ -109,7 +113,8 @@ def _report(s: dict, out: str) -> None:
     hp = s["hyperparameters"]
     lines = [
         f"{s['algo']} Q-learning on {s['scenario']} ({s['spec']}): {n} seeds x {s['episodes']:,} episodes"
-        + (f" (interrupted; {s['episodes_planned']:,} planned)" if s["interrupted"] else ""),
+        + (f" (interrupted; {s['episodes_planned']:,} planned)" if s["interrupted"] else "")
+        + _stopped(s),
         f"  table entries per seed: {s['table_entries']:,}",
         f"  env steps: {s['env_steps']:,} in {s['train_seconds']:.2f} s ({s['env_steps_per_second']:,.0f} steps/s)",
         f"  optimal makespan: {_optimum(s)}",
@@ -126,6 +131,15 @@ def _report(s: dict, out: str) -> None:
         "curves.png trajectory.png",
     ]
     print("\n".join(lines))
+
+
+def _stopped(s: dict) -> str:
+    """How many seeds stopped at convergence, and after how many episodes (median)."""
+    after = [e for e in s.get("stopped_after", []) if e is not None]
+    if not after:
+        return ""
+    return (f"; {len(after)}/{len(s['seeds'])} seeds stopped once settled ({s['settled_window']} episodes in a row), "
+            f"after {int(statistics.median(after)):,} episodes (median) of {s['episodes_planned']:,} (--full: all)")
 
 
 def _optimum(s: dict) -> str:

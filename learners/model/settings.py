@@ -49,7 +49,8 @@ from tlkit.errors import ScenarioError
 from tlkit.units import parse_bytes
 
 __all__ = ["SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
-           "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
+           "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "STOPS", "settled_window", "MIN_SETTLED_WINDOW", "SETTLED_SHARE", "DEFAULT_MEMORY_BUDGET",
+           "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
 #: shortest path around obstacles.
@@ -67,6 +68,24 @@ SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"
 #: Update rules of a table entry (module docstring) and the keys each one takes.
 UPDATES = {"plain": (), "hysteretic": ("alpha_negative",), "lenient": ("leniency", "leniency_decay"),
            "optimistic": ()}
+#: When a seed's training stops (:attr:`Hyperparameters.stop`).
+STOPS = ("auto", "never", "converged")
+#: The settled window of the stable rule: at least this many episodes ...
+MIN_SETTLED_WINDOW = 200
+#: ... or this share of the episodes planned, whichever is more.
+SETTLED_SHARE = 0.05
+
+
+def settled_window(episodes: int) -> int:
+    """Episodes at the end of a run of ``episodes`` (planned) over which the stable rule's checks must all succeed.
+
+    Example:
+        >>> settled_window(2000), settled_window(6000), settled_window(100)
+        (200, 300, 200)
+    """
+    return max(MIN_SETTLED_WINDOW, math.ceil(SETTLED_SHARE * int(episodes)))
+
+
 #: Default memory budget of one training call's Q-tables (all seeds together): 1 GiB.
 DEFAULT_MEMORY_BUDGET = 1 << 30
 
@@ -195,6 +214,11 @@ class Hyperparameters:
             (None: ``alpha / 10``).
         leniency: lenient only: ``K`` in the leniency ``1 - exp(-K T)``, > 0 (None: 5).
         leniency_decay: lenient only: per-update factor of an entry's temperature, in (0, 1) (None: 0.995).
+        stop: when a seed stops (one of :data:`STOPS`): ``never`` trains every episode; ``converged`` stops a
+            seed once its greedy policy has been optimal (the optimum known), else satisfying with the same
+            makespan, for the settled window (:func:`learners.analysis.convergence.settled_window`) in a row;
+            ``auto``, the default: ``tlkit train`` stops at convergence (``--full`` trains every episode), the
+            library's ``train`` calls train every episode unless told otherwise.
 
     Raises:
         ScenarioError: a field out of range, or an epsilon field the schedule does not take or misses.
@@ -217,6 +241,7 @@ class Hyperparameters:
     alpha_negative: float | None = None
     leniency: float | None = None
     leniency_decay: float | None = None
+    stop: str = "auto"
 
     def __post_init__(self) -> None:
         _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
@@ -231,6 +256,7 @@ class Hyperparameters:
                self.memory_budget)
         self._check_schedule()
         self._check_update()
+        _check(self.stop in STOPS, "stop", f"one of {', '.join(STOPS)}", self.stop)
 
     def _check_update(self) -> None:
         rule = self.update
@@ -325,6 +351,8 @@ class Hyperparameters:
     def to_dict(self) -> dict[str, Any]:
         """The settings in the TOML file's structure (``epsilon`` a table of the schedule's keys)."""
         out = {k: v for k, v in asdict(self).items() if not k.startswith("epsilon_")}
+        if out["stop"] == "auto":
+            del out["stop"]
         for key in ("update",) + UPDATE_KEYS:  # absent when unused: files and hashes of plain runs stay as they were
             if out[key] in (None, "plain"):
                 del out[key]
@@ -372,7 +400,7 @@ ALGOS = ("centralized", "semi")
 #: The update rules' parameters (:data:`UPDATES`).
 UPDATE_KEYS = ("alpha_negative", "leniency", "leniency_decay")
 _LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget",
-                  "crm", "update") + UPDATE_KEYS
+                  "crm", "update", "stop") + UPDATE_KEYS
 
 
 def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
@@ -436,6 +464,7 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         memory_budget=budget_bytes,
         crm=_flag(table, "crm"),
         update=choice(table, "update", tuple(UPDATES), default="plain"),
+        stop=choice(table, "stop", STOPS, default="auto"),
     )
     rule = fields["update"]
     for key in UPDATE_KEYS:

@@ -45,7 +45,8 @@ __all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centrali
 KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
     "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
-    "update", "alpha_negative", "leniency", "leniency_decay", "temperature",
+    "update", "alpha_negative", "leniency", "leniency_decay", "temperature", "stop_window", "stop_target",
+    "stop_state",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -61,7 +62,8 @@ _PLAIN, _HYSTERETIC, _LENIENT, _OPTIMISTIC = 0, 1, 2, 3
 
 def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False, update: str = "plain",
                  alpha_negative: float = 0.0, leniency: float = 0.0, leniency_decay: float = 1.0,
-                 temperature: np.ndarray | None = None) -> KernelModel:
+                 temperature: np.ndarray | None = None, stop_window: int = 0, stop_target: int = -1,
+                 stop_state: np.ndarray | None = None) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
     The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
@@ -69,7 +71,10 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
     None: the design's own); ``crm`` turns on counterfactual updates across automaton states.
     ``update`` is the update rule (one of :data:`learners.model.settings.UPDATES`, :func:`_learn`) with
     its parameters; ``temperature`` is the lenient rule's ``(runs, table entries)`` per-entry temperatures
-    (updated in place; unused by the other rules).
+    (updated in place; unused by the other rules). With ``stop_window`` > 0 a run stops once its greedy
+    makespan has been ``stop_target`` (the optimum; -1: any satisfying makespan, the same one) after
+    ``stop_window`` consecutive episodes; ``stop_state`` is ``(runs, 3)`` int64 per run: the current streak,
+    the last greedy makespan and the episode it stopped after (-1: running), updated in place (:func:`_track`).
     """
     g, f = product.guards, product.flat
     design = product.design_at(gamma)
@@ -82,7 +87,8 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
         design.weights, int(product.q_start), design.rho_max, design.dense, int(horizon),
         bool(f.indptr.size == f.successors.size + 1), design.table, bool(crm), live,
         UPDATE_CODES[update], float(alpha_negative), float(leniency), float(leniency_decay),
-        np.ones((1, 1)) if temperature is None else temperature,
+        np.ones((1, 1)) if temperature is None else temperature, int(stop_window), int(stop_target),
+        np.zeros((1, 3), np.int64) if stop_state is None else stop_state,
     )
 
 
@@ -440,6 +446,35 @@ def greedy_centralized(Q, s, m):
     return -1
 
 
+@njit(cache=True)
+def _track(m, s, makespan, e):
+    """Run ``s``'s stopping rule after episode ``e`` whose greedy makespan is ``makespan``."""
+    st = m.stop_state
+    if m.stop_target >= 0:
+        ok = makespan == m.stop_target
+        st[s, 0] = st[s, 0] + 1 if ok else 0
+    elif makespan >= 0:
+        st[s, 0] = st[s, 0] + 1 if makespan == st[s, 1] else 1
+    else:
+        st[s, 0] = 0
+    st[s, 1] = makespan
+    if st[s, 0] >= m.stop_window:
+        st[s, 2] = e
+
+
+@njit(cache=True)
+def _stopped(m, s, e, rewards, steps, greedy):
+    """Whether run ``s`` has stopped; if so, episode ``e`` of its history is filled: no steps, no reward
+    (NaN), the greedy makespan of its frozen tables. (Called, not inlined, as :func:`_lenient`: they write
+    arrays of the model.)"""
+    if m.stop_state[s, 2] < 0:
+        return False
+    steps[s, e] = 0
+    rewards[s, e, :] = np.nan
+    greedy[s, e] = m.stop_state[s, 1]
+    return True
+
+
 @njit(cache=True, parallel=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
     """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``."""
@@ -448,9 +483,13 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
         ws = _workspace(m, n)
         totals = np.empty(n)
         for e in range(e0, e1):
+            if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
+                continue
             steps[s, e] = _semi_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
             rewards[s, e, :] = totals
             greedy[s, e] = greedy_semi(Q, s, m)
+            if m.stop_window > 0:
+                _track(m, s, greedy[s, e], e)
 
 
 @njit(cache=True, parallel=True)
@@ -461,6 +500,10 @@ def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, gree
         ws = _workspace(m, n)
         totals = np.empty(1)
         for e in range(e0, e1):
+            if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
+                continue
             steps[s, e] = _centralized_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
             rewards[s, e, :] = totals
             greedy[s, e] = greedy_centralized(Q, s, m)
+            if m.stop_window > 0:
+                _track(m, s, greedy[s, e], e)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from learners.model.policy import Policy
-from learners.model.settings import Hyperparameters
+from learners.model.settings import Hyperparameters, settled_window
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
@@ -45,6 +45,11 @@ class TrainingResult:
         episodes_planned: episodes asked for (more than ``episodes`` if interrupted).
         seconds: wall-clock training time.
         interrupted: stopped early by Ctrl-C.
+        stopped_after: per seed, the episodes it trained before it stopped at convergence (``stop``
+            ``converged``), or None: it trained every episode. A stopped seed's later history holds no
+            steps, NaN rewards and its frozen greedy makespan; the arrays end when every seed has stopped.
+        stop_target: the makespan a seed had to hold to stop (the optimum), -1: any satisfying one
+            unchanged, None: no stopping.
     """
 
     algo: str
@@ -58,6 +63,8 @@ class TrainingResult:
     episodes_planned: int
     seconds: float
     interrupted: bool
+    stopped_after: tuple[int | None, ...] = ()
+    stop_target: int | None = None
 
     @property
     def team(self) -> Any:
@@ -176,7 +183,8 @@ class TabularQ:
         return tables
 
     def train(self, seeds: Sequence[int] | None = None, *, episodes: int | None = None, progress: Any = None,
-              interruptible: bool = False, on_chunk: Callable[[int], None] | None = None) -> TrainingResult:
+              interruptible: bool = False, on_chunk: Callable[[int], None] | None = None,
+              stop: str | None = None, optimum: int | None = None) -> TrainingResult:
         """Train one independent run per seed, all in one compiled computation.
 
         Args:
@@ -186,6 +194,11 @@ class TabularQ:
             interruptible: on Ctrl-C, stop after the finished episodes and return them
                 (``interrupted=True``) instead of raising ``KeyboardInterrupt``.
             on_chunk: called with the number of finished episodes after each chunk.
+            stop: ``converged`` stops each seed once its greedy makespan has been ``optimum`` (None: any
+                satisfying makespan, the same one) for the settled window of ``episodes`` in a row
+                (:func:`learners.analysis.convergence.settled_window`); ``never`` trains every episode;
+                None: the hyper-parameters' ``stop`` (``auto`` trains every episode here).
+            optimum: the optimal makespan, if known.
 
         Raises:
             BudgetExceededError: the tables and the per-episode history would exceed the memory
@@ -194,7 +207,11 @@ class TabularQ:
         seeds = tuple(int(s) for s in (self.scenario.seeds if seeds is None else seeds))
         n_episodes = int(episodes if episodes is not None else self.hyperparameters.episodes)
         tables = self.initial_tables(seeds, n_episodes)
-        state = _RunState(self, tables, seeds, n_episodes)
+        rule = self.hyperparameters.stop if stop is None else stop
+        if rule not in ("auto", "never", "converged"):
+            raise ValueError(f"stop must be auto, never or converged, found {rule!r}")
+        state = _RunState(self, tables, seeds, n_episodes,
+                          stop_target=(-1 if optimum is None else int(optimum)) if rule == "converged" else None)
         start = time.perf_counter()
         interrupted = False
         try:
@@ -209,15 +226,21 @@ class TabularQ:
 class _RunState:
     """The arrays one training call fills, and its chunk loop."""
 
-    def __init__(self, learner: TabularQ, tables: np.ndarray, seeds: tuple[int, ...], episodes: int) -> None:
+    def __init__(self, learner: TabularQ, tables: np.ndarray, seeds: tuple[int, ...], episodes: int,
+                 stop_target: int | None = None) -> None:
         self.learner = learner
         self.tables = tables
         self.seeds = seeds
         self.episodes = episodes
         hp = learner.hyperparameters
         temperature = np.ones((len(seeds), learner.table_entries)) if hp.update == "lenient" else None
+        self.stop_target = stop_target
+        self.stop_state = np.zeros((len(seeds), 3), dtype=np.int64)
+        self.stop_state[:, 1:] = -1
         self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm,
-                                  temperature=temperature, **hp.update_parameters())
+                                  temperature=temperature, **hp.update_parameters(),
+                                  stop_window=0 if stop_target is None else settled_window(episodes),
+                                  stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.epsilons(episodes))
         width = learner.history_width
@@ -243,13 +266,22 @@ class _RunState:
             done, chunk = stop, int(min(max(1, 0.25 / per_episode), 4 * chunk + 1))
             if on_chunk is not None:
                 on_chunk(done)
+            if self.stop_target is not None and (self.stop_state[:, 2] >= 0).all():
+                if progress is not None:
+                    progress.advance(self.episodes - done)
+                break
 
     def result(self, seconds: float, interrupted: bool) -> TrainingResult:
         finished = self.steps >= 0
         done = int(np.argmin(finished.all(axis=0))) if not finished.all() else self.episodes
+        stopped = self.stop_state[:, 2]
+        if self.stop_target is not None and (stopped >= 0).all():
+            done = min(done, int(stopped.max()) + 1)
         return TrainingResult(
             algo=self.learner.algo, product=self.learner.product, seeds=self.seeds, tables=self.tables,
             episode_rewards=self.rewards[:, :done], episode_steps=self.steps[:, :done],
             greedy_makespan=self.greedy[:, :done], hyperparameters=self.learner.hyperparameters,
             episodes_planned=self.episodes, seconds=seconds, interrupted=interrupted,
+            stopped_after=tuple(int(e) + 1 if e >= 0 and self.stop_target is not None else None for e in stopped),
+            stop_target=self.stop_target,
         )

@@ -55,7 +55,7 @@ LEARNERS = {"centralized": CentralizedQ, "semi": SemiDecentralizedQ}
 def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list[int] | None = None,
               episodes: int | None = None, memory_budget: int | None = None, progress: Any = None,
               interruptible: bool = True, convergence_k: int = DEFAULT_CONVERGENCE_K,
-              force: bool = False) -> dict[str, Any]:
+              force: bool = False, full: bool = False) -> dict[str, Any]:
     """Train ``algo`` on ``scenario`` and write the run directory ``out_dir``; return the summary.
 
     Before training starts, the memory budget is checked (the tables, the per-episode history
@@ -70,6 +70,11 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
     a directory without ``policy.npz``. ``convergence_k`` is the K of the K-rule
     (:func:`learners.analysis.convergence.run_metrics`).
 
+    Each seed stops once its greedy policy has been optimal (the optimum known, :func:`known_optimum`), else
+    satisfying with an unchanged makespan, for the settled window in a row, unless ``full`` or the
+    scenario's ``[learning] stop = "never"``: that changes none of the summary's convergence figures under the
+    settled-window rule, only the curves end where the last seed stopped (``summary["stopped_after"]``).
+
     Raises:
         BudgetExceededError: the tables and the history would exceed the memory budget.
         OutputExistsError: ``out_dir`` exists and is not empty, and ``force`` is false.
@@ -80,15 +85,18 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
         scenario = scenario.with_changes(seeds=seeds)
     learner = LEARNERS[algo](make_game(scenario, memory_budget=memory_budget), memory_budget=memory_budget)
     learner.check_budget(len(scenario.seeds))
+    stop = "never" if full or learner.hyperparameters.stop == "never" else "converged"
+    optimum = known_optimum(learner.product)
     with staged_directory(out_dir, force=force) as stage:
         bar = progress(learner.hyperparameters.episodes, f"train {algo} ({len(scenario.seeds)} seeds)") \
             if callable(progress) else None
         if bar is not None:
             with bar:
-                result = learner.train(scenario.seeds, progress=bar, interruptible=interruptible)
+                result = learner.train(scenario.seeds, progress=bar, interruptible=interruptible, stop=stop,
+                                       optimum=optimum[0])
         else:
-            result = learner.train(scenario.seeds, interruptible=interruptible)
-        summary = write_run(result, stage, convergence_k=convergence_k)
+            result = learner.train(scenario.seeds, interruptible=interruptible, stop=stop, optimum=optimum[0])
+        summary = write_run(result, stage, convergence_k=convergence_k, optimum=optimum)
     return summary
 
 
@@ -149,6 +157,8 @@ def summarize(result: TrainingResult, optimal: int | None, trajectory: str,
         "max_satisfaction_probability": None if with_slip is None else with_slip[1],
         "episodes": result.episodes, "episodes_planned": result.episodes_planned,
         "interrupted": result.interrupted, "env_steps": result.env_steps,
+        "stop": "never" if result.stop_target is None else "converged",
+        "stopped_after": list(result.stopped_after) if result.stopped_after else [None] * len(result.seeds),
         "env_steps_per_seed": [int(x) for x in result.episode_steps.sum(axis=1)],
         "env_steps_per_second": round(result.env_steps_per_second, 1), "train_seconds": round(result.seconds, 3),
         "automaton_trajectory": trajectory,
@@ -162,12 +172,14 @@ def _share(values: list, keep) -> float:
     return sum(1 for v in values if keep(v)) / len(values) if values else 0.0
 
 
-def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
-    """Write every file of the run directory for ``result``; return the summary."""
+def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFAULT_CONVERGENCE_K,
+              optimum: tuple[int | None, str | None] | None = None) -> dict[str, Any]:
+    """Write every file of the run directory for ``result``; return the summary. ``optimum``: the optimal
+    makespan and its method (:func:`known_optimum`), if already found."""
     began = time.perf_counter()
     product = result.product
     scenario = product.game.scenario
-    optimal, method = known_optimum(product)
+    optimal, method = known_optimum(product) if optimum is None else optimum
     rollout = greedy_rollout(result.policy(0), product)
     trajectory = automaton_trajectory(product, rollout)
 
