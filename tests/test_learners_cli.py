@@ -19,7 +19,7 @@ FILES = {"summary.json", "policy.npz", "policy.json", "fsa.json", "scenario.json
 
 def test_train_writes_a_complete_run_directory(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["train", "paper", "--algo", "semi", "--seeds", "3", "--episodes", "6000", "-o", str(out)]) == 0
+    assert main(["train", "paper", "--algo", "semi", "--seeds", "3", "--episodes", "6000", "--full", "-o", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "automaton trajectory (seed 0): q0 -c/A1-> q3 -b/A2-> q6 -a/A1-> qf" in printed
     assert "to optimality, first of 20 in a row: episodes " in printed and "(3/3 converged)" in printed

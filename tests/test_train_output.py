@@ -173,7 +173,7 @@ def test_the_cli_refuses_a_trillion_episodes_before_work(tmp_path, monkeypatch, 
 
 def test_the_option_the_message_names_raises_the_limit(tmp_path, capsys):
     # 1 seed x 1,000 episodes: tables 12,800 + model 18,944 bytes fit 40 KiB, the 40,000-byte history does not
-    argv = ["train", "paper", "--seeds", "1", "--episodes", "1000", "-o", str(tmp_path / "run")]
+    argv = ["train", "paper", "--seeds", "1", "--episodes", "1000", "--full", "-o", str(tmp_path / "run")]
     assert main([*argv, "--memory-budget", "40KiB"]) == 2
     assert "keeps a per-episode history of 40,000 bytes" in _one_line(capsys.readouterr().err)
     assert not (tmp_path / "run").exists()
