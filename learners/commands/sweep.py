@@ -6,6 +6,12 @@ results.csv, results.json and report.md with figures. Re-running the same comman
 complete cells; a changed setting makes a new cell. Ctrl-C stops at once and keeps only
 complete cells (exit 130); run the command again to continue.
 
+With a [search] table in place of [grid], Optuna's TPE sampler picks the settings of each
+trial and the median pruner stops trials that fall behind (pip install 'tlkit[optuna]'); the
+study is stored in DIR/search.db, so the same command continues it, and DIR gets search.md,
+search.csv and search.json beside the cells' tables. A scenario entry that is a folder stands
+for every *.toml scenario in it (a set of layouts, e.g. learners/layouts/train).
+
 Without --cluster the cells run on local processes (--workers, default: the cores). With
 --cluster ADDRESS they run on an existing Dask scheduler (pip install 'tlkit[dask]'), whose
 workers must run the same tlkit version; a lost worker's cells run again elsewhere.
@@ -36,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from learners.runs.sweep.backends import DaskBackend, LocalBackend
+    from learners.runs.sweep.backends import DaskBackend, LocalBackend, check_address
     from learners.runs.sweep.console import CellProgress
     from learners.runs.sweep.study import run_sweep
     from learners.runs.sweep.sweepfile import VerifySettings, load_sweep
@@ -44,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.cluster and args.workers:
         raise SweepError("--workers is for local processes; a cluster's workers are its own (drop --workers)")
+    if args.cluster:
+        check_address(args.cluster)  # at once: a malformed address is not worth a connect timeout
     sweep = load_sweep(args.sweep)
     if args.verify and sweep.verify is None:
         sweep = sweep.with_verify(VerifySettings())

@@ -45,6 +45,8 @@ __all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centrali
 KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
     "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
+    "update", "alpha_negative", "leniency", "leniency_decay", "temperature", "stop_window", "stop_target",
+    "stop_state",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -54,14 +56,25 @@ _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+#: The update rules, numbered in the order of :data:`learners.model.settings.UPDATES`.
+_PLAIN, _HYSTERETIC, _LENIENT, _OPTIMISTIC = 0, 1, 2, 3
 
 
-def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False) -> KernelModel:
+def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False, update: str = "plain",
+                 alpha_negative: float = 0.0, leniency: float = 0.0, leniency_decay: float = 1.0,
+                 temperature: np.ndarray | None = None, stop_window: int = 0, stop_target: int = -1,
+                 stop_state: np.ndarray | None = None) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
     The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
     reward design at the learner's discount ``gamma`` (:meth:`~learners.spec.product.Product.design_at`;
     None: the design's own); ``crm`` turns on counterfactual updates across automaton states.
+    ``update`` is the update rule (one of :data:`learners.model.settings.UPDATES`, :func:`_learn`) with
+    its parameters; ``temperature`` is the lenient rule's ``(runs, table entries)`` per-entry temperatures
+    (updated in place; unused by the other rules). With ``stop_window`` > 0 a run stops once its greedy
+    makespan has been ``stop_target`` (the optimum; -1: any satisfying makespan, the same one) after
+    ``stop_window`` consecutive episodes; ``stop_state`` is ``(runs, 3)`` int64 per run: the current streak,
+    the last greedy makespan and the episode it stopped after (-1: running), updated in place (:func:`_track`).
     """
     g, f = product.guards, product.flat
     design = product.design_at(gamma)
@@ -73,7 +86,14 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
         g.ops, g.args, g.offsets, int(g.depth), np.ascontiguousarray(flags),
         design.weights, int(product.q_start), design.rho_max, design.dense, int(horizon),
         bool(f.indptr.size == f.successors.size + 1), design.table, bool(crm), live,
+        UPDATE_CODES[update], float(alpha_negative), float(leniency), float(leniency_decay),
+        np.ones((1, 1)) if temperature is None else temperature, int(stop_window), int(stop_target),
+        np.zeros((1, 3), np.int64) if stop_state is None else stop_state,
     )
+
+
+#: Update rule name -> the kernels' number.
+UPDATE_CODES = {"plain": _PLAIN, "hysteretic": _HYSTERETIC, "lenient": _LENIENT, "optimistic": _OPTIMISTIC}
 
 
 def seed_states(seeds) -> np.ndarray:
@@ -91,7 +111,7 @@ def _uniform(rng, s):
     return float(z >> _S11) * _TO_UNIT
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _choose(row, n, eps, rng, s):
     """epsilon-greedy over ``row[:n]`` with uniform tie-breaking; always two draws."""
     u = _uniform(rng, s)
@@ -115,7 +135,7 @@ def _choose(row, n, eps, rng, s):
     return n - 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _argmax(row, n):
     best = 0
     for k in range(1, n):
@@ -124,7 +144,7 @@ def _argmax(row, n):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rowmax(row, n):
     best = row[0]
     for k in range(1, n):
@@ -134,11 +154,53 @@ def _rowmax(row, n):
 
 
 @njit(cache=True, inline="always")
+def _learn(old, target, alpha, m, entry, rng, s):
+    """The new value of a table entry holding ``old`` after a step whose TD target is ``target``.
+
+    ``plain`` (Algorithm 1, eq. 4.17): ``old + alpha (target - old)``. ``hysteretic`` (Matignon et al.
+    2007): the same with ``alpha_negative`` when the TD error is negative. ``lenient`` (Wei & Luke 2016):
+    a negative TD error is ignored with probability ``1 - exp(-leniency T)``, one uniform drawn for it
+    (only then), where the entry's temperature ``T`` starts at 1 and is multiplied by ``leniency_decay``
+    after each of its updates; ``entry`` is its flat index in the run's table. ``optimistic``
+    (distributed Q-learning, Lauer & Riedmiller 2000): ``max(old, target)``, values only increase.
+    """
+    rule = m.update
+    if rule == _PLAIN:
+        return old + alpha * (target - old)
+    delta = target - old
+    if rule == _HYSTERETIC:
+        return old + (alpha if delta >= 0.0 else m.alpha_negative) * delta
+    if rule == _OPTIMISTIC:
+        return target if target > old else old
+    return _lenient(old, delta, alpha, m, entry, rng, s)
+
+
+@njit(cache=True)
+def _lenient(old, delta, alpha, m, entry, rng, s):
+    """The lenient rule of :func:`_learn` (not inlined: inlined into the parallel loop it misread the
+    temperatures)."""
+    t = m.temperature[s, entry]
+    m.temperature[s, entry] = t * m.leniency_decay
+    if delta >= 0.0:
+        return old + alpha * delta
+    forgive = 1.0 - np.exp(-m.leniency * t)
+    if _uniform(rng, s) >= forgive:
+        return old + alpha * delta
+    return old
+
+
+@njit(cache=True, inline="always")
+def _semi_entry(Q, i, state, q, action):
+    """Flat index of ``Q[s, i, state, q, action]`` in run ``s``'s table."""
+    return ((i * Q.shape[2] + state) * Q.shape[3] + q) * Q.shape[4] + action
+
+
+@njit(cache=True, inline="always")
 def _row(m, i, state, action):
     return m.agents[_ROW_OFFSET, i] + state * m.agents[_N_ACTIONS, i] + action
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _move(m, cells, actions, out, rng, s):
     """The team's sampling rule (twin of :meth:`Team.move`): the first successor whose cumulative
     probability exceeds ``w``, one ``w`` per agent in agent order."""
@@ -155,7 +217,7 @@ def _move(m, cells, actions, out, rng, s):
         out[i] = m.successors[k]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _prop_rho(m, cells, out):
     """Twin of :meth:`Team.proposition_robustness`: per proposition the max over the agents."""
     for p in range(out.shape[0]):
@@ -167,7 +229,7 @@ def _prop_rho(m, cells, out):
         out[p] = best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _valuation(rho):
     """Twin of :meth:`Team.valuation` (:func:`automata.valuation.valuation_index` of ``rho > 0``)."""
     v = 0
@@ -177,7 +239,7 @@ def _valuation(rho):
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _guard(m, q, rho, stack):
     """Twin of :func:`learners.spec.guard_robustness.evaluate`: guard ``q``'s postfix program on ``rho``."""
     top = 0
@@ -200,7 +262,7 @@ def _guard(m, q, rho, stack):
     return stack[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _reward_at(m, q, rho, valuation, stack):
     """The global reward from automaton state ``q`` of a joint state with proposition robustness ``rho`` and
     valuation ``valuation``; returns (reward, next q). The compiled twin of
@@ -213,14 +275,14 @@ def _reward_at(m, q, rho, valuation, stack):
     return r, nxt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _reward(m, q, cells, rho, stack):
     """The global reward of entering joint state ``cells`` from automaton state ``q``; returns (reward, next q)."""
     _prop_rho(m, cells, rho)
     return _reward_at(m, q, rho, _valuation(rho), stack)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     n = cells.shape[0]
@@ -241,10 +303,11 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         for i in range(n):  # eq. 4.17 with the reward of eq. 4.14
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * loc[i]
             target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
-            Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
+            Q[s, i, cells[i], q, act[i]] = _learn(Q[s, i, cells[i], q, act[i]], target, alpha, m,
+                                                  _semi_entry(Q, i, cells[i], q, act[i]), rng, s)
             totals[i] += r
         if m.crm:
-            _semi_counterfactual(Q, s, m, alpha, gamma, ws, q)
+            _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q)
         cells[:] = new
         q = q2
         steps += 1
@@ -253,8 +316,8 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     return steps
 
 
-@njit(cache=True)
-def _semi_counterfactual(Q, s, m, alpha, gamma, ws, q_real):
+@njit(cache=True, inline="always")
+def _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q_real):
     """CRM: the step's experience replayed from every other non-terminal automaton state."""
     cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     n = cells.shape[0]
@@ -276,10 +339,11 @@ def _semi_counterfactual(Q, s, m, alpha, gamma, ws, q_real):
             r_local = _reward_at(m, q, rho_mixed[i], val_mixed[i], stack)[0]
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * r_local
             target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
-            Q[s, i, cells[i], q, act[i]] += alpha * (target - Q[s, i, cells[i], q, act[i]])
+            Q[s, i, cells[i], q, act[i]] = _learn(Q[s, i, cells[i], q, act[i]], target, alpha, m,
+                                                  _semi_entry(Q, i, cells[i], q, act[i]), rng, s)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _joint_index(cells, m):
     """Twin of :func:`learners.model.team.joint_index`: agent 0 most significant, mixed radix over the state counts."""
     k = 0
@@ -288,7 +352,7 @@ def _joint_index(cells, m):
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _decode(joint, m, out):
     """Twin of :meth:`Team.joint_actions`: joint action -> per-agent actions (agent 0 most significant)."""
     for i in range(out.shape[0] - 1, -1, -1):
@@ -297,7 +361,7 @@ def _decode(joint, m, out):
         joint //= size
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
     cells[:] = m.agents[_START]
@@ -313,7 +377,8 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         there = _joint_index(new, m)
         done = m.flags[_TERMINAL, q2]
         target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
-        Q[s, here, q, joint] += alpha * (target - Q[s, here, q, joint])
+        Q[s, here, q, joint] = _learn(Q[s, here, q, joint], target, alpha, m, (here * Q.shape[2] + q) * Q.shape[3]
+                                      + joint, rng, s)
         totals[0] += r
         if m.crm:  # CRM: the same step from every other non-terminal automaton state (rho is the new state's)
             valuation = _valuation(rho)
@@ -323,7 +388,8 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
                     continue
                 rc, qc2 = _reward_at(m, qc, rho, valuation, stack)
                 tc = rc if m.flags[_TERMINAL, qc2] else rc + gamma * _rowmax(Q[s, there, qc2], Q.shape[3])
-                Q[s, here, qc, joint] += alpha * (tc - Q[s, here, qc, joint])
+                Q[s, here, qc, joint] = _learn(Q[s, here, qc, joint], tc, alpha, m,
+                                               (here * Q.shape[2] + qc) * Q.shape[3] + joint, rng, s)
         cells[:] = new
         here = there
         q = q2
@@ -333,14 +399,14 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     return steps
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _workspace(m, n):
     return (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
             np.empty(n, np.float64), np.empty(m.agent_rho.shape[1], np.float64), np.empty(m.depth + 1, np.float64),
             np.empty((n + 1, m.agent_rho.shape[1]), np.float64), np.empty(n + 1, np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy_semi(Q, s, m):
     """Makespan of run ``s``'s greedy joint policy on nominal moves (-1: no acceptance within the cap)."""
     n = m.agents.shape[1]
@@ -359,7 +425,7 @@ def greedy_semi(Q, s, m):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy_centralized(Q, s, m):
     """As :func:`greedy_semi` for a centralized table."""
     n = m.agents.shape[1]
@@ -380,6 +446,35 @@ def greedy_centralized(Q, s, m):
     return -1
 
 
+@njit(cache=True)
+def _track(m, s, makespan, e):
+    """Run ``s``'s stopping rule after episode ``e`` whose greedy makespan is ``makespan``."""
+    st = m.stop_state
+    if m.stop_target >= 0:
+        ok = makespan == m.stop_target
+        st[s, 0] = st[s, 0] + 1 if ok else 0
+    elif makespan >= 0:
+        st[s, 0] = st[s, 0] + 1 if makespan == st[s, 1] else 1
+    else:
+        st[s, 0] = 0
+    st[s, 1] = makespan
+    if st[s, 0] >= m.stop_window:
+        st[s, 2] = e
+
+
+@njit(cache=True)
+def _stopped(m, s, e, rewards, steps, greedy):
+    """Whether run ``s`` has stopped; if so, episode ``e`` of its history is filled: no steps, no reward
+    (NaN), the greedy makespan of its frozen tables. (Called, not inlined, as :func:`_lenient`: they write
+    arrays of the model.)"""
+    if m.stop_state[s, 2] < 0:
+        return False
+    steps[s, e] = 0
+    rewards[s, e, :] = np.nan
+    greedy[s, e] = m.stop_state[s, 1]
+    return True
+
+
 @njit(cache=True, parallel=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
     """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``."""
@@ -388,9 +483,13 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
         ws = _workspace(m, n)
         totals = np.empty(n)
         for e in range(e0, e1):
+            if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
+                continue
             steps[s, e] = _semi_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
             rewards[s, e, :] = totals
             greedy[s, e] = greedy_semi(Q, s, m)
+            if m.stop_window > 0:
+                _track(m, s, greedy[s, e], e)
 
 
 @njit(cache=True, parallel=True)
@@ -401,6 +500,10 @@ def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, gree
         ws = _workspace(m, n)
         totals = np.empty(1)
         for e in range(e0, e1):
+            if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
+                continue
             steps[s, e] = _centralized_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
             rewards[s, e, :] = totals
             greedy[s, e] = greedy_centralized(Q, s, m)
+            if m.stop_window > 0:
+                _track(m, s, greedy[s, e], e)
