@@ -33,18 +33,22 @@ def reference_update(hp: Hyperparameters, old: float, target: float, temperature
     return old
 
 
-def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int) -> np.ndarray:
-    """Algorithm 1 with ``hp.update`` in place of its line 13, one step at a time (CRM off)."""
+def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
+                   epsilons: np.ndarray | None = None) -> np.ndarray:
+    """Algorithm 1 with ``hp.update`` in place of its line 13, one step at a time (CRM off); ``epsilons``
+    ``(episodes, n)`` is each agent's exploration rate per episode (default: the schedule's, for every agent)."""
     team = product.team
     n, actions = team.n_agents, team.action_shape
     shape = (n, max(team.state_shape), product.n_states, max(actions))
     Q = np.full(shape, -np.inf if hp.update == "optimistic" else hp.q_init)
     temperature = np.ones(Q.size)
     rng = SplitMix(seed)
-    for eps in hp.epsilons(episodes):
+    if epsilons is None:
+        epsilons = np.repeat(hp.epsilons(episodes)[:, None], n, axis=1)
+    for eps in epsilons:
         cells, q = team.start.copy(), product.q_start
         for _ in range(hp.horizon):
-            acts = [rng.choose(Q[i, cells[i], q, :actions[i]], eps) for i in range(n)]
+            acts = [rng.choose(Q[i, cells[i], q, :actions[i]], eps[i]) for i in range(n)]
             new = rng.move(team, cells, acts)
             r_agents, _ = product.rewards(np.array([q]), cells[None], new[None])
             q2 = int(product.advance(np.array([q]), new[None])[0])

@@ -125,9 +125,9 @@ def test_ctrl_c_while_forcing_keeps_the_old_directory(tmp_path, monkeypatch, cap
 def test_history_bytes_are_the_arrays_training_allocates():
     learner = SemiDecentralizedQ(GridGame(load_scenario("paper")))
     result = learner.train(seeds=[0, 1, 2], episodes=17)
-    eps = learner.hyperparameters.epsilons(17)
+    eps = learner.hyperparameters.agent_epsilons(2, 17)  # each agent's epsilon per episode
     allocated = result.episode_rewards.nbytes + result.episode_steps.nbytes + result.greedy_makespan.nbytes + eps.nbytes
-    assert learner.history_bytes(3, 17) == allocated == 3 * 17 * (8 * 2 + 16) + 8 * 17
+    assert learner.history_bytes(3, 17) == allocated == 3 * 17 * (8 * 2 + 16) + 8 * 17 * 2
 
 
 def test_the_budget_is_exact_at_its_edge():

@@ -34,6 +34,15 @@ cooperative games, and apply to either learner:
   below every return (``-inf``), so ``q_init`` does not apply; for deterministic moves only.
 
 A key of a rule other than the one chosen is an error naming it, as for the epsilon schedules.
+
+Joint exploration (``[learning] exploration``), how the semi-decentralized learner's agents share the
+schedule's ``eps_k`` (the centralized learner has one chooser of the joint action and always uses ``eps_k``):
+
+* ``joint`` (the default, Algorithm 1 as written): every agent explores with ``eps_k``;
+* ``turns``: the agents explore in turns of ``turn_episodes`` episodes (key ``turn_episodes``, an integer
+  >= 1, default 50): in episode ``k`` agent ``(k // turn_episodes) mod n`` explores with ``eps_k`` and the
+  others act greedily (epsilon 0), so each agent explores against partners that do not, and a better
+  response of one agent to the others' current plan can be found and kept.
 """
 
 from __future__ import annotations
@@ -49,7 +58,7 @@ from tlkit.errors import ScenarioError
 from tlkit.units import parse_bytes
 
 __all__ = ["SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
-           "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
+           "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "EXPLORATIONS", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
 #: shortest path around obstacles.
@@ -67,6 +76,10 @@ SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"
 #: Update rules of a table entry (module docstring) and the keys each one takes.
 UPDATES = {"plain": (), "hysteretic": ("alpha_negative",), "lenient": ("leniency", "leniency_decay"),
            "optimistic": ()}
+#: Joint exploration modes of the semi-decentralized learner (module docstring) and the keys each one takes.
+EXPLORATIONS = {"joint": (), "turns": ("turn_episodes",)}
+#: Episodes of one agent's turn when ``turn_episodes`` is not given.
+DEFAULT_TURN_EPISODES = 50
 #: Default memory budget of one training call's Q-tables (all seeds together): 1 GiB.
 DEFAULT_MEMORY_BUDGET = 1 << 30
 
@@ -195,6 +208,9 @@ class Hyperparameters:
             (None: ``alpha / 10``).
         leniency: lenient only: ``K`` in the leniency ``1 - exp(-K T)``, > 0 (None: 5).
         leniency_decay: lenient only: per-update factor of an entry's temperature, in (0, 1) (None: 0.995).
+        exploration: how the semi learner's agents share ``eps_k`` (one of :data:`EXPLORATIONS`, module
+            docstring); ``joint`` is Algorithm 1 as written.
+        turn_episodes: ``turns`` only: episodes of one agent's turn, an integer >= 1 (None: 50).
 
     Raises:
         ScenarioError: a field out of range, or an epsilon field the schedule does not take or misses.
@@ -217,6 +233,8 @@ class Hyperparameters:
     alpha_negative: float | None = None
     leniency: float | None = None
     leniency_decay: float | None = None
+    exploration: str = "joint"
+    turn_episodes: int | None = None
 
     def __post_init__(self) -> None:
         _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
@@ -231,6 +249,13 @@ class Hyperparameters:
                self.memory_budget)
         self._check_schedule()
         self._check_update()
+        _check(self.exploration in EXPLORATIONS, "exploration", f"one of {', '.join(EXPLORATIONS)}", self.exploration)
+        if self.turn_episodes is not None:
+            if self.exploration != "turns":
+                raise ScenarioError(f"turn_episodes: the {self.exploration} exploration does not take it, found "
+                                    f"{self.turn_episodes!r} (it belongs to the turns exploration)")
+            _check(_whole(self.turn_episodes) and self.turn_episodes >= 1, "turn_episodes", "an integer >= 1",
+                   self.turn_episodes)
 
     def _check_update(self) -> None:
         rule = self.update
@@ -308,6 +333,23 @@ class Hyperparameters:
         assert end is not None and rate is not None  # the exponential schedule's keys, checked on construction
         return np.maximum(end, start * rate ** k)
 
+    def agent_epsilons(self, n_agents: int, episodes: int | None = None) -> np.ndarray:
+        """Each agent's exploration rate in each episode, shape ``(episodes, n_agents)``: the schedule's
+        ``eps_k`` shared as :attr:`exploration` says (module docstring).
+
+        Example:
+            >>> Hyperparameters(epsilon_schedule="constant", epsilon_end=None, epsilon_rate=None, epsilon_start=0.5,
+            ...                 exploration="turns", turn_episodes=2).agent_epsilons(2, 5).tolist()
+            [[0.5, 0.0], [0.5, 0.0], [0.0, 0.5], [0.0, 0.5], [0.5, 0.0]]
+        """
+        eps = self.epsilons(episodes)
+        out = np.repeat(eps[:, None], int(n_agents), axis=1)
+        if self.exploration == "turns":
+            block = DEFAULT_TURN_EPISODES if self.turn_episodes is None else self.turn_episodes
+            explorer = (np.arange(eps.size) // block) % int(n_agents)
+            out[np.arange(int(n_agents))[None, :] != explorer[:, None]] = 0.0
+        return out
+
     def epsilon_text(self) -> str:
         """The schedule as its equation with the values filled in.
 
@@ -327,6 +369,9 @@ class Hyperparameters:
         out = {k: v for k, v in asdict(self).items() if not k.startswith("epsilon_")}
         for key in ("update",) + UPDATE_KEYS:  # absent when unused: files and hashes of plain runs stay as they were
             if out[key] in (None, "plain"):
+                del out[key]
+        for key in ("exploration", "turn_episodes"):  # likewise for the default joint exploration
+            if out[key] in (None, "joint"):
                 del out[key]
         eps: dict[str, Any] = {"schedule": self.epsilon_schedule}
         for key in SCHEDULES[self.epsilon_schedule]:
@@ -372,7 +417,7 @@ ALGOS = ("centralized", "semi")
 #: The update rules' parameters (:data:`UPDATES`).
 UPDATE_KEYS = ("alpha_negative", "leniency", "leniency_decay")
 _LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget",
-                  "crm", "update") + UPDATE_KEYS
+                  "crm", "update", "exploration", "turn_episodes") + UPDATE_KEYS
 
 
 def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
@@ -436,7 +481,13 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         memory_budget=budget_bytes,
         crm=_flag(table, "crm"),
         update=choice(table, "update", tuple(UPDATES), default="plain"),
+        exploration=choice(table, "exploration", tuple(EXPLORATIONS), default="joint"),
     )
+    if "turn_episodes" in table:
+        if fields["exploration"] != "turns":
+            raise ScenarioError(f"{table.path('turn_episodes')}: a parameter of the turns exploration, but "
+                                f"exploration is {fields['exploration']!r}")
+        fields["turn_episodes"] = integer(table, "turn_episodes", low=1)
     rule = fields["update"]
     for key in UPDATE_KEYS:
         if key not in table:

@@ -17,7 +17,7 @@ twins of the reference rules (:meth:`Team.move`, :func:`learners.model.team.join
 
 Random draws, in order, per step of an episode (the test suite replays them in plain Python):
 
-* semi-decentralized: for each agent ``i``: ``u_i`` then ``v_i`` (explore iff ``u_i < epsilon``;
+* semi-decentralized: for each agent ``i``: ``u_i`` then ``v_i`` (explore iff ``u_i < epsilon_i``;
   the action is ``floor(A_i v_i)`` when exploring, else the ``floor(m v_i)``-th of the ``m``
   maximizing actions among the agent's ``A_i``); then for each agent one transition draw ``w_i``.
 * centralized: one ``u``, one ``v`` for the joint action (over ``A_0 ... A_{n-1}``), then one
@@ -276,7 +276,7 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     steps = 0
     for _ in range(m.horizon):
         for i in range(n):  # padded actions (past A_i) are never chosen
-            act[i] = _choose(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i], eps, rng, s)
+            act[i] = _choose(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i], eps[i], rng, s)
         _move(m, cells, act, new, rng, s)
         for j in range(n):  # local rewards (3.11): only agent j moved
             mixed[:] = cells
@@ -432,7 +432,8 @@ def greedy_centralized(Q, s, m):
 
 @njit(cache=True, parallel=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
-    """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``."""
+    """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``,
+    ``eps`` ``(episodes, n)``: each agent's epsilon per episode."""
     n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
         ws = _workspace(m, n)

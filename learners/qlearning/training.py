@@ -127,10 +127,10 @@ class TabularQ:
         """Bytes of the per-episode arrays one training call allocates (exact, even when too large).
 
         Per seed and episode: the reward of each curve (float64), the environment steps and the
-        greedy makespan (int64 each); per episode: its epsilon (float64).
+        greedy makespan (int64 each); per episode and curve: its epsilon (float64; semi: each agent's).
         """
         n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
-        return int(n_seeds) * n_episodes * (8 * self.history_width + 16) + 8 * n_episodes
+        return int(n_seeds) * n_episodes * (8 * self.history_width + 16) + 8 * n_episodes * self.history_width
 
     def check_budget(self, n_seeds: int = 1, episodes: int | None = None) -> None:
         """Raise :class:`BudgetExceededError` if ``n_seeds`` tables, their per-episode history over
@@ -219,7 +219,8 @@ class _RunState:
         self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm,
                                   temperature=temperature, **hp.update_parameters())
         self.rng = seed_states(seeds)
-        self.eps = np.ascontiguousarray(hp.epsilons(episodes))
+        self.eps = np.ascontiguousarray(hp.agent_epsilons(learner.team.n_agents, episodes) if learner.algo == "semi"
+                                        else hp.epsilons(episodes))
         width = learner.history_width
         self.rewards = np.zeros((len(seeds), episodes, width))
         self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
