@@ -127,7 +127,7 @@ def _automata(fsas: Mapping[str, dict]) -> str:
     for name, fsa in fsas.items():
         props = fsa["properties"]
         lines.append(
-            f"| `{fsa['formula']}` | {props['n_states']} ({', '.join(s['name'] for s in fsa['states'])}) | "
+            f"| `{fsa['formula']}` | {props['n_states']} ({', '.join(s if isinstance(s, str) else s['name'] for s in fsa['states'])}) | "
             f"{props['n_edges']} | {_yes(props['cosafe'])} | {_yes(props['terminal'])} | `automata/{name}/fsa.json` |"
         )
     lines += [
