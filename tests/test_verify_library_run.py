@@ -133,20 +133,20 @@ LAKE = {"goal": [15], "hole": [5, 7, 11, 12]}
 
 
 def test_random_start_optimum_from_one_value_iteration(monkeypatch):
-    # three start states, horizon 20: 20 backups in all (it was 20 per start); the values themselves
-    # are checked against value iteration on Gymnasium's own P in test_verify_env
+    # three start states, horizon 20: one exploration and one value iteration for all of them (it was one
+    # per start); the values themselves are checked against value iteration on Gymnasium's own P in test_verify_env
     import verify.optimal
 
-    backups, real = [], verify.optimal._backup
+    backups, real = [], verify.optimal._Explored
 
     def counting(*args):
         backups.append(1)
         return real(*args)
 
-    monkeypatch.setattr(verify.optimal, "_backup", counting)
+    monkeypatch.setattr(verify.optimal, "_Explored", counting)
     report = verify.verify_env(_lake_with_three_starts(), np.ones(16, dtype=np.int64), "F goal & G !hole", LAKE,
                                episodes=50, horizon=20, exact=True)
-    assert "3 start states" in report.aggregate.exact_note and len(backups) == 20
+    assert "3 start states" in report.aggregate.exact_note and len(backups) == 1
 
 
 def test_optimal_probabilities_of_several_starts_are_each_starts_optimum():
