@@ -7,7 +7,7 @@ import os
 import pytest
 
 from tlkit.errors import OutputExistsError, TlkitError
-from tlkit.files import staged_directory
+from tlkit.files import atomic_write, staged_directory
 
 
 def test_folder_appears_only_when_the_block_ends(tmp_path):
@@ -85,3 +85,26 @@ def test_missing_parents_are_created_and_mode_is_a_plain_mkdirs(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert (target.stat().st_mode & 0o777) == 0o777 & ~mask
+
+
+@pytest.mark.parametrize("make", ["mkdtemp", "mkstemp"])
+def test_ctrl_c_as_the_staging_name_appears_leaves_nothing(tmp_path, monkeypatch, make):
+    # the signal lands once the folder (file) exists but before the call has returned its name
+    import signal
+    import tempfile
+
+    real = getattr(tempfile, make)
+
+    def signalled(*args, **kwargs):
+        made = real(*args, **kwargs)
+        os.kill(os.getpid(), signal.SIGINT)
+        return made
+
+    monkeypatch.setattr(tempfile, make, signalled)
+    with pytest.raises(KeyboardInterrupt):
+        if make == "mkdtemp":
+            with staged_directory(tmp_path / "out") as stage:
+                (stage / "a.txt").write_text("a")
+        else:
+            atomic_write(tmp_path / "a.txt", "a")
+    assert list(tmp_path.iterdir()) == []

@@ -10,6 +10,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from tlkit.errors import OutputExistsError
+from tlkit.interrupts import deferred_interrupt
 
 __all__ = ["atomic_write", "ensure_directory", "staged_directory"]
 
@@ -25,15 +26,19 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
     """
     target = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
-    fd, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    temp: str | None = None
     try:
+        # held back until the name is known, so that a Ctrl-C as the file appears cannot leave it behind
+        with deferred_interrupt():
+            fd, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
         # mkstemp makes the file private (0600); give it the mode a plain open() would.
         os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as handle:
             handle.write(payload)
         os.replace(temp, target)
     except BaseException:
-        Path(temp).unlink(missing_ok=True)
+        if temp is not None:
+            Path(temp).unlink(missing_ok=True)
         raise
     return target
 
@@ -77,13 +82,17 @@ def staged_directory(path: str | os.PathLike[str], *, force: bool = False) -> It
                                 "--force to replace it whole")
     parent = target.parent
     parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".partial"))
+    stage: Path | None = None
     try:
+        # held back until the name is known, so that a Ctrl-C as the folder appears cannot leave it behind
+        with deferred_interrupt():
+            stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".partial"))
         os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it private; give it a plain mkdir's mode
         yield stage
         _replace(stage, target)
     except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
         raise
 
 
