@@ -253,3 +253,37 @@ def test_an_unrelated_error_while_writing_is_not_an_interruption(tmp_path, monke
     with pytest.raises(ImportError, match="a real import failure"):
         main([*SMALL, "-o", str(tmp_path / "run")])
     assert list(tmp_path.iterdir()) == []
+
+
+def _tlkit(tmp_path, *argv: str):
+    """``tlkit argv`` in a fresh interpreter run in ``tmp_path`` (a refusal must come before any allocation)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    return subprocess.run([sys.executable, "-m", "tlkit", *argv], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_a_billion_seeds_are_refused_before_they_are_listed(tmp_path):
+    done = _tlkit(tmp_path, "train", "paper", "--seeds", "1000000000", "-o", "run")
+    assert done.returncode == 2, done.stderr
+    line = _one_line(done.stderr)
+    assert "1,600 float64 entries x 1000000000 seed(s)" in line and "(--memory-budget" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_horizon_of_a_trillion_steps_is_refused_before_training(tmp_path):
+    from pathlib import Path
+
+    paper = (Path(learners.__file__).parent / "scenarios" / "paper.toml").read_text()
+    assert "\nhorizon = 50\n" in paper
+    (tmp_path / "long.toml").write_text(paper.replace("\nhorizon = 50\n", "\nhorizon = 1000000000000\n"))
+    done = _tlkit(tmp_path, "train", "long.toml", "--seeds", "1", "--episodes", "2", "-o", "run")
+    assert done.returncode == 2, done.stderr
+    line = _one_line(done.stderr)
+    assert "1 seed(s) x 2 episodes x a horizon of 1,000,000,000,000 steps may take 2,000,000,000,000" in line
+    assert "smaller learning.horizon" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]

@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     scenario = _with_options(scenario, args)
     budget = args.memory_budget  # bytes already: the option's type (tlkit.commands.arguments.byte_size)
-    seeds = list(range(args.seeds)) if args.seeds is not None else None
+    seeds = range(args.seeds) if args.seeds is not None else None  # listed once the budget allows them
     try:
         summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
                             memory_budget=budget, progress=Progress, convergence_k=args.convergence_k,

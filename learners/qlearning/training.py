@@ -23,6 +23,10 @@ from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.interrupts import deferred_interrupt
 from tlkit.units import format_bytes
 
+MAX_STEPS = 10**12
+"""The most environment steps a training call may take in the worst case (seeds x episodes x horizon):
+about 6 hours at the kernels' 5e7 steps per second, and far above any run of the paper (100 x 6,000 x 50)."""
+
 __all__ = ["TrainingResult", "TabularQ"]
 
 
@@ -141,7 +145,8 @@ class TabularQ:
 
     def check_budget(self, n_seeds: int = 1, episodes: int | None = None) -> None:
         """Raise :class:`BudgetExceededError` if ``n_seeds`` tables, their per-episode history over
-        ``episodes`` (default: the hyper-parameters') and the model exceed the memory budget.
+        ``episodes`` (default: the hyper-parameters') and the model exceed the memory budget, or if
+        their worst-case environment steps (seeds x episodes x horizon) exceed :data:`MAX_STEPS`.
 
         Checked from the sizes alone, before anything is allocated.
         """
@@ -166,6 +171,13 @@ class TabularQ:
                 f"{need:,} and the model's {model:,}, over the memory budget of {budget:,} bytes "
                 f"({format_bytes(budget)}); use fewer seeds or episodes, or a larger budget "
                 f"(--memory-budget, learning.memory_budget)")
+        horizon = int(self.hyperparameters.horizon)
+        worst = n_seeds * n_episodes * horizon
+        if worst > MAX_STEPS:
+            raise BudgetExceededError(
+                f"{self.algo} training of {n_seeds:,} seed(s) x {n_episodes:,} episodes x a horizon of {horizon:,} "
+                f"steps may take {worst:,} environment steps, over the time budget of {MAX_STEPS:,} (hours of "
+                f"computation); use fewer seeds or episodes, or a smaller learning.horizon")
 
     def initial_tables(self, seeds: Sequence[int], episodes: int | None = None) -> np.ndarray:
         """``(n_seeds, *table_shape)`` tables: ``q_init``, plus the seeded noise if configured.

@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import io
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,7 @@ __all__ = ["train_run", "write_run", "summarize", "with_design", "caused_by_inte
 LEARNERS = {"centralized": CentralizedQ, "semi": SemiDecentralizedQ}
 
 
-def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list[int] | None = None,
+def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequence[int] | None = None,
               episodes: int | None = None, memory_budget: int | None = None, progress: Any = None,
               interruptible: bool = True, convergence_k: int = DEFAULT_CONVERGENCE_K,
               force: bool = False, full: bool = False) -> dict[str, Any]:
@@ -81,10 +82,10 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: list
     """
     if episodes is not None:
         scenario = scenario.with_changes(episodes=int(episodes))
+    learner = LEARNERS[algo](make_game(scenario, memory_budget=memory_budget), memory_budget=memory_budget)
+    learner.check_budget(len(scenario.seeds if seeds is None else seeds))  # before a billion seeds are listed
     if seeds is not None:
         scenario = scenario.with_changes(seeds=seeds)
-    learner = LEARNERS[algo](make_game(scenario, memory_budget=memory_budget), memory_budget=memory_budget)
-    learner.check_budget(len(scenario.seeds))
     stop = "never" if full or learner.hyperparameters.stop == "never" else "converged"
     optimum = known_optimum(learner.product)
     with staged_directory(out_dir, force=force) as stage:
