@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from tlkit.errors import OutputExistsError
+from tlkit.interrupts import deferred_interrupt
 
 __all__ = ["atomic_write", "ensure_directory", "staged_directory"]
 
@@ -32,20 +33,24 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
     """
     target = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
+    temp: str | None = None
     try:
-        fd, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    except OSError as error:
-        raise _naming(error, target, target) from None
-    try:
+        # held back until the name is known, so that a Ctrl-C as the file appears cannot leave it behind
+        with deferred_interrupt():
+            try:
+                fd, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+            except OSError as error:
+                raise _naming(error, target, target) from None
         # mkstemp makes the file private (0600); give it the mode a plain open() would.
         os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as handle:
             handle.write(payload)
         os.replace(temp, target)
     except BaseException as error:
-        Path(temp).unlink(missing_ok=True)
-        if isinstance(error, OSError):
-            raise _naming(error, Path(temp), target) from None
+        if temp is not None:
+            Path(temp).unlink(missing_ok=True)
+            if isinstance(error, OSError):
+                raise _naming(error, Path(temp), target) from None
         raise
     return target
 
@@ -115,11 +120,14 @@ def staged_directory(path: str | os.PathLike[str], *, force: bool = False) -> It
                                 "--force to replace it whole")
     parent = target.parent
     parent.mkdir(parents=True, exist_ok=True)
+    stage: Path | None = None
     try:
-        stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".partial"))
-    except OSError as error:
-        raise _naming(error, target, target) from None
-    try:
+        # held back until the name is known, so that a Ctrl-C as the folder appears cannot leave it behind
+        with deferred_interrupt():
+            try:
+                stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".partial"))
+            except OSError as error:
+                raise _naming(error, target, target) from None
         os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it private; give it a plain mkdir's mode
         try:
             yield stage
@@ -129,7 +137,8 @@ def staged_directory(path: str | os.PathLike[str], *, force: bool = False) -> It
             raise _naming(error, stage, target) from None
         _replace(stage, target, force=force)
     except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
         raise
 
 
