@@ -152,7 +152,7 @@ def test_a_trillion_episodes_are_refused_without_allocating():
         tracemalloc.stop()
     assert peak < 8 * 2**20
     message = str(caught.value)
-    assert "20 seed(s) x 1,000,000,000,000 episodes" in message and "648,000,000,000,000 bytes" in message
+    assert "20 seed(s) x 1,000,000,000,000 episodes" in message and "656,000,000,000,000 bytes" in message
     assert "--memory-budget" in message
 
 
@@ -167,15 +167,15 @@ def test_the_cli_refuses_a_trillion_episodes_before_work(tmp_path, monkeypatch, 
         tracemalloc.stop()
     assert code == 2 and calls == [] and peak < 64 * 2**20
     line = _one_line(capsys.readouterr().err)
-    assert "bytes (589.4 TiB" in line and "(--memory-budget, learning.memory_budget)" in line
+    assert "bytes (596.6 TiB" in line and "(--memory-budget, learning.memory_budget)" in line
     assert list(tmp_path.iterdir()) == []
 
 
 def test_the_option_the_message_names_raises_the_limit(tmp_path, capsys):
-    # 1 seed x 1,000 episodes: tables 12,800 + model 18,944 bytes fit 40 KiB, the 40,000-byte history does not
+    # 1 seed x 1,000 episodes: tables 12,800 + model 18,944 bytes fit 40 KiB, the 48,000-byte history (each agent's epsilon per episode included) does not
     argv = ["train", "paper", "--seeds", "1", "--episodes", "1000", "-o", str(tmp_path / "run")]
     assert main([*argv, "--memory-budget", "40KiB"]) == 2
-    assert "keeps a per-episode history of 40,000 bytes" in _one_line(capsys.readouterr().err)
+    assert "keeps a per-episode history of 48,000 bytes" in _one_line(capsys.readouterr().err)
     assert not (tmp_path / "run").exists()
     assert main([*argv, "--memory-budget", "80KiB"]) == 0
     with np.load(tmp_path / "run" / "history.npz", allow_pickle=False) as history:
