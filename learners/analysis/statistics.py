@@ -36,7 +36,36 @@ def curve_bands(rewards: np.ndarray, window: int = 1) -> np.ndarray:
         lagged[:, window:] = cumulative[:, :-window]
         counts = np.minimum(np.arange(1, rewards.shape[1] + 1), window)
         rewards = (cumulative - lagged) / counts[None, :, None]
-    return np.nanpercentile(rewards, [50, 25, 75], axis=0) if rewards.size else np.zeros((3, *rewards.shape[1:]))
+    return _nan_percentiles(rewards, (50, 25, 75)) if rewards.size else np.zeros((3, *rewards.shape[1:]))
+
+
+def _nan_percentiles(values: np.ndarray, percents: tuple[float, ...]) -> np.ndarray:
+    """``np.nanpercentile(values, percents, axis=0)`` (linear interpolation, bit for bit) in array
+    operations: numpy's own loops over every column in Python once a NaN is present (a seed that
+    stopped early has NaN from then on), about 65 µs a column.
+
+    Example:
+        >>> _nan_percentiles(np.array([[1.0, np.nan], [3.0, 2.0], [np.nan, np.nan]]), (50, 25))
+        array([[2. , 2. ],
+               [1.5, 2. ]])
+    """
+    ordered = np.sort(values, axis=0)  # NaN last
+    valid = np.count_nonzero(~np.isnan(values), axis=0)
+    out = np.full((len(percents), *values.shape[1:]), np.nan)
+    for row, percent in enumerate(percents):
+        position = (valid - 1) * (percent / 100.0)
+        below = np.floor(position).astype(np.intp)
+        above = np.minimum(below + 1, np.maximum(valid - 1, 0))
+        below = np.clip(below, 0, None)
+        a = np.take_along_axis(ordered, below[None], axis=0)[0]
+        b = np.take_along_axis(ordered, above[None], axis=0)[0]
+        t = position - below
+        step = b - a
+        # numpy's _lerp: a + (b - a) t, from the far end when t >= 0.5, and a itself where a == b
+        value = np.where(t >= 0.5, b - step * (1 - t), a + step * t)
+        value = np.where(a == b, a, value)
+        out[row] = np.where(valid > 0, value, np.nan)
+    return out
 
 
 @dataclass(frozen=True, slots=True)
