@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from verify.reach import _absorbing
+from verify.reach import _absorbing, compiled
 from verify.results import ViolationRecord
 
 __all__ = ["ViolatingPath", "most_probable_violation", "violation_of"]
@@ -58,30 +58,38 @@ _KEPT = 1 << 23
 
 
 class _Steps:
-    """One max-product step over a chain's transitions, grouped by target state."""
+    """One max-product step over a chain's transitions, grouped by target state (a compiled kernel)."""
 
     def __init__(self, matrix: sp.csr_matrix) -> None:
         by_target = sp.csr_matrix(matrix.T)  # row j: the transitions into j
         by_target.sort_indices()
+        self.indptr = by_target.indptr.astype(np.int64)
         self.sources = by_target.indices.astype(np.int64)
         self.logs = np.log(by_target.data)
-        counts = np.diff(by_target.indptr)
-        self.targets = np.flatnonzero(counts)
-        self.starts = by_target.indptr[:-1][self.targets]
-        self.counts = counts[self.targets]
         self.size = matrix.shape[0]
+        self._kernel = compiled(_max_product_python)
 
     def __call__(self, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``delta_t`` and each state's best predecessor from ``delta_{t-1}``."""
-        values = delta[self.sources] + self.logs
-        out = np.full(self.size, -np.inf)
-        best = np.full(self.size, -1, dtype=np.int64)
-        if self.targets.size:
-            top = np.maximum.reduceat(values, self.starts)
-            out[self.targets] = top
-            where = np.where(values == np.repeat(top, self.counts), np.arange(values.size), values.size)
-            best[self.targets] = self.sources[np.minimum.reduceat(where, self.starts)]
+        out = np.empty(self.size)
+        best = np.empty(self.size, dtype=np.int64)
+        self._kernel(self.indptr, self.sources, self.logs, delta, out, best)
         return out, best
+
+
+def _max_product_python(indptr, sources, logs, delta, out, best):  # pragma: no cover - compiled by numba
+    """``out[j] = max_k delta[sources[k]] + logs[k]`` over the transitions ``k`` into ``j``, and
+    ``best[j]`` the source of the first (lowest) of the maxima; -inf and -1 for a state nothing enters."""
+    for j in range(indptr.size - 1):
+        top = -np.inf
+        arg = -1
+        for k in range(indptr[j], indptr[j + 1]):
+            value = delta[sources[k]] + logs[k]
+            if arg == -1 or value > top:
+                top = value
+                arg = sources[k]
+        out[j] = top
+        best[j] = arg
 
 
 def most_probable_violation(matrix: sp.csr_matrix, accepting: np.ndarray, horizon: int, *,
