@@ -133,7 +133,7 @@ def test_larger_teams_are_reported_beside_the_exact_optimum(demo):
     four = json.loads((out / "runs/four-agents-semi/summary.json").read_text())
     exact = assignment_makespan(Product(GridGame(load_scenario("four-agents"))))
     found = four["optimal_makespan"]
-    assert f"| `four-agents` | 4 | 32,768 | {exact if found is None else found} " in section
+    assert f"| `four-agents` | 4 | 32,768 | {exact} (assignment search) |" in section
     assert exact is not None and (found is None or found == exact)
 
 

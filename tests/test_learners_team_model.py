@@ -201,7 +201,7 @@ def test_train_frozenlake_two_semi(tmp_path, capsys):
     assert main(["train", "frozenlake-two", "--algo", "semi", "--seeds", "2", "--episodes", "20000",
                  "-o", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "semi Q-learning on frozenlake-two" in printed and "optimal makespan: 6" in printed
+    assert "semi Q-learning on frozenlake-two" in printed and "optimal makespan without slip: 6 (exact search over joint states)" in printed
     summary = json.loads((out / "summary.json").read_text())
     assert summary["table_entries"] == 2 * 16 * 5 * 4 and summary["seeds"] == [0, 1]
     policy = learners.load_policy(out, seed_index=0)

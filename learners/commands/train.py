@@ -117,7 +117,7 @@ def _report(s: dict, out: str) -> None:
         + _stopped(s),
         f"  table entries per seed: {s['table_entries']:,}",
         f"  env steps: {s['env_steps']:,} in {s['train_seconds']:.2f} s ({s['env_steps_per_second']:,.0f} steps/s)",
-        f"  optimal makespan: {_optimum(s)}",
+        f"  optimal makespan{' without slip' if s.get('greedy_satisfaction_probability') else ''}: {_optimum(s)}",
         f"  greedy makespan{' without slip' if s.get('greedy_satisfaction_probability') else ''}: "
         f"{_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
         + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else ""),
@@ -143,14 +143,14 @@ def _stopped(s: dict) -> str:
 
 
 def _optimum(s: dict) -> str:
-    """The optimum and how it was found: a bare number is the exact search's; the assignment search, used where the
-    joint space is too large, is named."""
+    """The optimum and how it was found, named either way: the exact search over joint states, or the assignment
+    search where the joint space is too large."""
     from learners.analysis.optimum import OPTIMUM_METHODS
 
     method = s.get("optimal_method", "exact" if s["optimal_makespan"] is not None else None)
     if s["optimal_makespan"] is None:
         return OPTIMUM_METHODS[None]
-    return str(s["optimal_makespan"]) if method == "exact" else f"{s['optimal_makespan']} ({OPTIMUM_METHODS[method]})"
+    return f"{s['optimal_makespan']} ({OPTIMUM_METHODS[method]})"
 
 
 def _satisfaction(s: dict) -> list[str]:

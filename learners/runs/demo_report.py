@@ -254,8 +254,8 @@ def _scaling(root: Path, scaling: Mapping[str, dict]) -> str:
 
 
 def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
-    if run["optimal_makespan"] is not None:
-        return run["optimal_makespan"], "BFS"
+    if run["optimal_makespan"] is not None:  # summary.json names its method (runs written before it: BFS only)
+        return run["optimal_makespan"], "assignment search" if run.get("optimal_method") == "assignment" else "BFS"
 
     scenario = parse_scenario(_json(folder / "scenario.json"), source=str(folder / "scenario.json"))
     found = assignment_makespan(Product(GridGame(scenario)))
