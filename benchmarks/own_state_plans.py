@@ -6,11 +6,17 @@ visits of the same (own cell, automaton state), e.g. wait one step by bumping in
 move on. An agent of Algorithm 1 holds one greedy action per (own cell, automaton state), so it
 cannot follow such a plan. This script searches, depth first on nominal moves, for a plan of the
 optimum's length in which every agent's action is a function of (own cell, automaton state), and
-prints per layout whether there is one (``unknown`` when the search passes ``--nodes``). From the
-repository root:
+prints per layout whether there is one (``unknown`` when the search passes ``--nodes``).
+
+Teams whose joint space is too large for that search (``--scenarios``) are judged on the plan of
+:func:`learners.analysis.optimum.assignment_plan` instead: each agent takes a fastest route through its
+tasks of the best assignment, which reaches the assignment optimum (itself exact). If, rolled out, no agent
+meets one (own cell, automaton state) twice with two different actions, Algorithm 1's tables can hold it.
+From the repository root:
 
     .venv/bin/python benchmarks/own_state_plans.py --limit 8
     .venv/bin/python benchmarks/own_state_plans.py --layouts learners/layouts/heldout
+    .venv/bin/python benchmarks/own_state_plans.py --scenarios three-agents four-agents eight-agents
 """
 
 from __future__ import annotations
@@ -25,7 +31,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from learners.analysis.optimum import optimal_makespan  # noqa: E402
+from learners.analysis.optimum import assignment_plan, known_optimum, optimal_makespan  # noqa: E402
+from learners.model.game import make_game  # noqa: E402
 from learners.model.grid import GridGame  # noqa: E402
 from learners.model.scenario import load_scenario  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
@@ -66,12 +73,50 @@ def own_state_plan(product: Product, depth: int, nodes: int) -> bool:
     return search(cells, q, 0, [{} for _ in range(team.n_agents)])
 
 
+def assignment_plan_is_own_state(product: Product) -> tuple[int, bool] | None:
+    """The assignment plan's makespan, and whether it reaches acceptance then with each agent's action a function
+    of its (own cell, automaton state) along the way; None where there is no assignment plan."""
+    found = assignment_plan(product)
+    if found is None:
+        return None
+    span, actions = found
+    chosen: list[dict] = [{} for _ in range(product.team.n_agents)]
+    cells, q = product.initial(1)
+    for t in range(span):
+        for i in range(product.team.n_agents):
+            key = (int(cells[0, i]), int(q[0]))
+            if chosen[i].setdefault(key, int(actions[t, i])) != actions[t, i]:
+                return span, False
+        cells = product.nominal_step(cells, actions[t:t + 1])
+        q = product.advance(q, cells)
+    return span, bool(product.accepting[q[0]])
+
+
+def scenarios(names: list[str]) -> None:
+    for name in names:
+        product = Product(make_game(load_scenario(name)))
+        optimum, method = known_optimum(product)
+        found = assignment_plan_is_own_state(product)
+        if found is None:
+            print(f"{name:14} optimum {optimum} ({method}): no assignment plan (not a conjunction of F tasks)")
+            continue
+        span, own = found
+        print(f"{name:14} optimum {optimum} ({method}); the assignment plan takes {span} steps: "
+              + ("an own-state plan, Algorithm 1 can be optimal" if own else
+                 "not an own-state plan as it stands (unknown whether another is)"))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--layouts", type=Path, default=ROOT / "learners" / "layouts" / "train")
     parser.add_argument("--limit", type=int, default=None, help="only the first N layouts")
     parser.add_argument("--nodes", type=int, default=200_000, help="search nodes per layout (default 200,000)")
+    parser.add_argument("--scenarios", nargs="+", metavar="NAME",
+                        help="scenarios (built-in names or TOML files) judged on their assignment plan instead")
     args = parser.parse_args()
+    if args.scenarios:
+        scenarios(args.scenarios)
+        return
     reachable = unreachable = unknown = 0
     for path in sorted(args.layouts.glob("*.toml"))[:args.limit]:
         product = Product(GridGame(load_scenario(path)))

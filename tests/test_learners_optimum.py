@@ -70,3 +70,57 @@ def test_the_search_restricted_to_one_action_is_the_greedy_rollout(data, seed):
     for cap in (3, product.game.scenario.horizon):
         assert fewest_steps(product, allowed, max_depth=cap) == greedy_rollout(Table(), product, cap).makespan
     assert fewest_steps(product) == optimal_makespan(product)
+
+
+def _plan_makespan(product, actions):
+    """Steps of ``actions`` (one joint action per step, nominal moves) to the first accepting state, or None."""
+    cells, q = product.initial(1)
+    for t in range(actions.shape[0]):
+        cells = product.nominal_step(cells, actions[t:t + 1])
+        q = product.advance(q, cells)
+        if product.accepting[q[0]]:
+            return t + 1
+    return None
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(scenarios())
+def test_the_assignment_plan_reaches_the_breadth_first_optimum(data):
+    from learners.analysis.optimum import assignment_plan
+
+    try:
+        product = Product(GridGame(parse_scenario(data)))
+    except Exception as error:  # the start already accepting: nothing to compare
+        assume("already at the start" not in str(error))
+        raise
+    span, actions = assignment_plan(product)
+    assert span == optimal_makespan(product) and actions.shape == (span, product.team.n_agents)
+    assert _plan_makespan(product, actions) == span
+
+
+def test_every_shipped_team_has_its_optimum_and_the_method_named():
+    from learners.analysis.optimum import assignment_plan, known_optimum
+    from learners.model.game import make_game
+
+    found = {name: known_optimum(Product(make_game(load_scenario(name))))
+             for name in ("paper", "paper-slip", "three-agents", "four-agents", "eight-agents", "frozenlake-two")}
+    assert found == {"paper": (9, "exact"), "paper-slip": (9, "exact"), "three-agents": (7, "exact"),
+                     "four-agents": (10, "assignment"), "eight-agents": (5, "assignment"),
+                     "frozenlake-two": (6, "exact")}
+    for name in ("four-agents", "eight-agents"):  # a true optimum, not only a lower bound: a plan reaches it
+        product = Product(GridGame(load_scenario(name)))
+        span, actions = assignment_plan(product)
+        assert _plan_makespan(product, actions) == span == found[name][0]
+    other = load_scenario("paper").with_changes(spec="F a & (F b | F c)")
+    assert assignment_plan(Product(GridGame(other))) is None
+
+
+def test_train_prints_the_assignment_optimum_and_its_method(tmp_path, capsys):
+    from tlkit.cli import main
+
+    out = tmp_path / "run"
+    assert main(["train", "eight-agents", "--seeds", "1", "--episodes", "2", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert ("  optimal makespan: 5 (exact assignment search over the agents' task sets; joint space too large to "
+            "search)\n") in printed
+    assert '"optimal_method": "assignment"' in (out / "summary.json").read_text()

@@ -18,8 +18,8 @@ import numpy as np
 from tlkit.formula import Eventually, Prop, conjuncts
 from tlkit.parser import parse
 
-__all__ = ["optimal_makespan", "fewest_steps", "assignment_makespan", "known_optimum", "DEFAULT_MAX_BFS_STATES",
-           "OPTIMUM_METHODS"]
+__all__ = ["optimal_makespan", "fewest_steps", "assignment_makespan", "assignment_plan", "known_optimum",
+           "DEFAULT_MAX_BFS_STATES", "OPTIMUM_METHODS"]
 
 #: How :func:`known_optimum` found the optimum: its key -> what the output says.
 OPTIMUM_METHODS = {"exact": "exact search over joint states",
@@ -95,33 +95,77 @@ def assignment_makespan(product) -> int | None:
     Per agent, breadth-first search over (own cell, set of its tasks done) gives the fewest steps
     to complete each subset of the tasks it can serve (en-route visits and multi-cell sites
     included, the start cells read too); the makespan is the smallest, over every assignment of
-    tasks to capable agents, of the largest of those per-agent times. Agents move independently
-    and may share cells, so this is exact (deterministic moves). Returns None when the spec is not
-    a conjunction of ``F`` of propositions, or a task cannot be done.
+    tasks to capable agents, of the largest of those per-agent times. It is a lower bound (in any
+    plan, give each task to the agent that first does it: each agent then does its tasks within
+    the plan's length) and it is reached (each agent takes its own fastest route: agents move
+    independently and may share cells, on deterministic moves), so it is exact;
+    :func:`assignment_plan` gives such a plan. Returns None when the spec is not a conjunction of
+    ``F`` of propositions, or a task cannot be done.
 
     Example:
         >>> from learners import GridGame, Product, load_scenario
         >>> assignment_makespan(Product(GridGame(load_scenario("paper"))))
         9
     """
+    found = _best_assignment(product)
+    return None if found is None else found[0]
+
+
+def assignment_plan(product) -> tuple[int, np.ndarray] | None:
+    """A plan that reaches :func:`assignment_makespan`: ``(makespan, actions)``, ``actions`` ``(makespan, n)``
+    the joint actions of each step, on nominal moves from the start.
+
+    Each agent follows a fastest route through the tasks of the best assignment (the first found), then
+    repeats action 0 (as an agent without tasks does from the start). None where
+    :func:`assignment_makespan` is None.
+
+    Example:
+        >>> from learners import GridGame, Product, load_scenario
+        >>> span, actions = assignment_plan(Product(GridGame(load_scenario("paper"))))
+        >>> span, actions.shape
+        (9, (9, 2))
+    """
+    found = _best_assignment(product)
+    if found is None:
+        return None
+    span, masks, searches = found
+    actions = np.zeros((span, product.team.n_agents), dtype=np.int64)
+    for i, (mask, search) in enumerate(zip(masks, searches, strict=True)):
+        route = _route(product.team.agents[i], search, mask)
+        actions[:len(route), i] = route
+    return span, actions
+
+
+def _best_assignment(product) -> tuple[int, list[int], list[tuple]] | None:
+    """The assignment search: (makespan, each agent's task mask, each agent's :func:`_subset_search`)."""
     parts = conjuncts(parse(product.game.scenario.spec))
     props = [p.arg for p in parts if isinstance(p, Eventually) and isinstance(p.arg, Prop)]
     if len(props) != len(parts):
         return None
     tasks = sorted({product.proposition_names.index(p.name) for p in props})
-    times = [_subset_times(product, i, tasks) for i in range(product.team.n_agents)]
-    best = None
+    searches = [_subset_search(product, i, tasks) for i in range(product.team.n_agents)]
+    times = [search[2] for search in searches]
+    best: tuple[int, list[int]] | None = None
     for owners in itertools.product(*[np.flatnonzero(product.capable[:, t]) for t in tasks]):
         masks = [0] * len(times)
         for k, agent in enumerate(owners):  # bit k: task k is this agent's
             masks[agent] |= 1 << k
         span = max(times[i][m] for i, m in enumerate(masks))
-        best = span if best is None else min(best, span)
-    return None if best is None or best == np.iinfo(np.int64).max else int(best)
+        if best is None or span < best[0]:
+            best = (int(span), masks)
+    if best is None or best[0] == np.iinfo(np.int64).max:
+        return None
+    return best[0], best[1], searches
 
 
 def _subset_times(product, agent: int, tasks: list[int]) -> np.ndarray:
     """``(2**len(tasks),)`` fewest steps for ``agent`` to have done each subset (int64 max: never)."""
+    return _subset_search(product, agent, tasks)[2]
+
+
+def _subset_search(product, agent: int, tasks: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Breadth-first over (own cell, mask of tasks done): ``depth`` ``(n_states, 2**len(tasks))`` (-1: never),
+    ``hits`` (per state, the tasks it completes for this agent) and the subset times of :func:`_subset_times`."""
     mdp = product.team.agents[agent]
     bits = product.team.agent_bits()[agent]
     hits = np.zeros(mdp.n_states, dtype=np.int64)  # bit k: the state completes task k for this agent
@@ -144,7 +188,27 @@ def _subset_times(product, agent: int, tasks: list[int]) -> np.ndarray:
     reached = np.where(depth >= 0, depth, never).min(axis=0)  # per exact mask
     subsets = np.arange(depth.shape[1])
     # A subset is done once any superset mask is reached.
-    return np.array([reached[(subsets & s) == s].min() for s in subsets])
+    return depth, hits, np.array([reached[(subsets & s) == s].min() for s in subsets])
+
+
+def _route(mdp, search: tuple[np.ndarray, np.ndarray, np.ndarray], mask: int) -> list[int]:
+    """The actions of one fastest route from the start that does the tasks of ``mask`` (back from its end)."""
+    depth, hits, times = search
+    steps = int(times[mask])
+    if steps == 0:
+        return []
+    ends = np.argwhere((depth == steps) & ((np.arange(depth.shape[1]) & mask) == mask)[None, :])
+    cell, done = (int(v) for v in ends[0])
+    route = []
+    for d in range(steps, 0, -1):  # a predecessor one layer earlier that moves here
+        before = np.argwhere(depth == d - 1)
+        for c, m in before:
+            moves = np.flatnonzero((mdp.nominal[c] == cell) & ((m | hits[cell]) == done))
+            if moves.size:
+                route.append(int(moves[0]))
+                cell, done = int(c), int(m)
+                break
+    return route[::-1]
 
 
 def _successors(frontier: np.ndarray, team, product, bits: tuple[np.ndarray, ...], allowed: np.ndarray | None,
