@@ -1,4 +1,5 @@
-"""The semi-decentralized learner on the shipped teams, beside each team's optimum. Not a timed test.
+"""The semi-decentralized learner (or, ``--algo centralized``, the other) on the shipped teams, beside each team's
+optimum. Not a timed test.
 
 Per scenario: the optimum and how it was found (:func:`learners.analysis.optimum.known_optimum`), the
 final greedy makespans of seeds ``--first`` .. ``--first + --seeds - 1`` trained every episode with the
@@ -10,6 +11,7 @@ reaches. From the repository root:
     .venv/bin/python benchmarks/teams.py --first 3000 --seeds 100
     .venv/bin/python benchmarks/teams.py --scenarios eight-agents --set learning.crm=false --seeds 20
     .venv/bin/python benchmarks/teams.py --scenarios frozenlake-two --first 100 --seeds 10 --set learning.alpha=0.05
+    .venv/bin/python benchmarks/teams.py --scenarios frozenlake-two --seeds 10 --algo centralized
 """
 
 from __future__ import annotations
@@ -29,14 +31,14 @@ from learners.analysis.optimum import known_optimum  # noqa: E402
 from learners.model.game import make_game  # noqa: E402
 from learners.model.policy import Policy  # noqa: E402
 from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
-from learners.qlearning.semi import SemiDecentralizedQ  # noqa: E402
+from learners.runs.rundir import LEARNERS  # noqa: E402
 from learners.runs.sweep.cells import _set  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
 
 TEAMS = ("three-agents", "four-agents", "eight-agents", "frozenlake-two")
 
 
-def measure(name: str, seeds: range, changes: list[tuple[str, object]]) -> str:
+def measure(name: str, seeds: range, changes: list[tuple[str, object]], algo: str = "semi") -> str:
     scenario = load_scenario(name)
     data = scenario.to_dict()
     for key, value in changes:
@@ -45,12 +47,12 @@ def measure(name: str, seeds: range, changes: list[tuple[str, object]]) -> str:
     product = Product(make_game(scenario))
     optimum, method = known_optimum(product)
     began = time.perf_counter()
-    result = SemiDecentralizedQ(product).train(seeds=seeds, stop="never")
+    result = LEARNERS[algo](product).train(seeds=seeds, stop="never")
     seconds = time.perf_counter() - began
     spans = [int(g) for g in result.greedy_makespan[:, -1]]
     counts = ", ".join(f"{'none' if g < 0 else g} ({n})" for g, n in sorted(Counter(spans).items()))
     within = sum(0 < g <= 1.1 * optimum for g in spans) if optimum is not None else 0
-    line = (f"{name}: optimum {optimum} ({method}); greedy makespans {counts}; within 1.1x {within}/{len(spans)}; "
+    line = (f"{name} ({algo}): optimum {optimum} ({method}); greedy makespans {counts}; within 1.1x {within}/{len(spans)}; "
             f"{result.episodes:,} episodes, {seconds:.0f} s")
     found = greedy_satisfaction(product, [Policy.from_result(result, i) for i in range(len(spans))])
     if found is not None:
@@ -64,6 +66,7 @@ def measure(name: str, seeds: range, changes: list[tuple[str, object]]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+", default=list(TEAMS), metavar="NAME")
+    parser.add_argument("--algo", choices=sorted(LEARNERS), default="semi")
     parser.add_argument("--first", type=int, default=0, help="first seed (default 0)")
     parser.add_argument("--seeds", type=int, default=20, help="number of seeds (default 20)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -74,7 +77,7 @@ def main() -> None:
         key, _, text = item.partition("=")
         changes.append((key, tomllib.loads(f"v = {text}")["v"]))
     for name in args.scenarios:
-        print(measure(name, range(args.first, args.first + args.seeds), changes), flush=True)
+        print(measure(name, range(args.first, args.first + args.seeds), changes, args.algo), flush=True)
 
 
 if __name__ == "__main__":
