@@ -26,15 +26,24 @@ def scenarios(draw):
             "reward": {"mode": "sparse"}, "learning": {"horizon": 30}}
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
-@given(scenarios())
-def test_assignment_search_matches_breadth_first_search(data):
+def _product(data):
     try:
-        product = Product(GridGame(parse_scenario(data)))
+        return Product(GridGame(parse_scenario(data)))
     except Exception as error:  # the start already accepting: nothing to compare
         assume("already at the start" not in str(error))
         raise
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(scenarios())
+def test_assignment_search_matches_breadth_first_search(data):
+    from learners.analysis.optimum import assignment_plan
+
+    product = _product(data)
     assert assignment_makespan(product) == optimal_makespan(product)
+    span, actions = assignment_plan(product)  # and its plan reaches that optimum
+    assert span == optimal_makespan(product) and actions.shape == (span, product.team.n_agents)
+    assert _plan_makespan(product, actions) == span
 
 
 def test_three_agents_optimum_and_non_conjunctions():
@@ -53,11 +62,7 @@ def test_the_search_restricted_to_one_action_is_the_greedy_rollout(data, seed):
     from learners.analysis.optimum import fewest_steps
     from learners.analysis.rollout import greedy_rollout
 
-    try:
-        product = Product(GridGame(parse_scenario(data)))
-    except Exception as error:  # the start already accepting: nothing to compare
-        assume("already at the start" not in str(error))
-        raise
+    product = _product(data)
     team = product.team
     table = np.random.default_rng(seed).integers(0, team.n_joint_actions, (product.n_states, team.n_joint_states))
 
@@ -81,21 +86,6 @@ def _plan_makespan(product, actions):
         if product.accepting[q[0]]:
             return t + 1
     return None
-
-
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
-@given(scenarios())
-def test_the_assignment_plan_reaches_the_breadth_first_optimum(data):
-    from learners.analysis.optimum import assignment_plan
-
-    try:
-        product = Product(GridGame(parse_scenario(data)))
-    except Exception as error:  # the start already accepting: nothing to compare
-        assume("already at the start" not in str(error))
-        raise
-    span, actions = assignment_plan(product)
-    assert span == optimal_makespan(product) and actions.shape == (span, product.team.n_agents)
-    assert _plan_makespan(product, actions) == span
 
 
 def test_every_shipped_team_has_its_optimum_and_the_method_named():
