@@ -188,7 +188,7 @@ def test_the_checker_catches_a_command_that_drives_another_by_argv(module: str) 
     assert len(found) == 1 and found[0].startswith(f"{module} line 2 imports tlkit.cli")
 
 
-@pytest.mark.parametrize("package", ["automata", "learners", "verify"])
+@pytest.mark.parametrize("package", ["tlkit", "automata", "learners", "verify"])
 def test_lazy_maps_name_modules_that_define_the_names(package: str) -> None:
     home = lazy_map((ROOT / package / "__init__.py").read_text(encoding="utf-8"))
     assert home, f"{package}/__init__.py has no _HOME map"

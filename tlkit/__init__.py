@@ -6,9 +6,15 @@ Example:
     >>> f = tlkit.parse("F(x >= 2) & G(y <= 1)")
     >>> float(tlkit.robustness(f, {"x": np.array([0.0, 3.0]), "y": np.array([0.5, 0.0])}))
     0.5
+
+The errors load with the package; the other names on first use, so ``tlkit --help`` and the
+commands that need no formula do not pay for numpy.
 """
 
 from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
@@ -31,33 +37,48 @@ from tlkit.errors import (
     TraceError,
     TranslationError,
 )
-from tlkit.formula import (
-    FALSE,
-    TRUE,
-    Always,
-    And,
-    Const,
-    Eventually,
-    Formula,
-    Iff,
-    Implies,
-    Next,
-    Not,
-    Or,
-    Predicate,
-    Prop,
-    Release,
-    Then,
-    Until,
-    WeakNext,
-    atoms,
-    conjuncts,
-    signals,
-)
-from tlkit.normal import is_cosafe, is_nnf, nnf
-from tlkit.parser import parse
-from tlkit.printer import SpotFormula, to_spot, to_text
-from tlkit.semantics import DEFAULT_RHO_MAX, robustness, satisfies
+
+_HOME = {
+    "FALSE": "tlkit.formula", "TRUE": "tlkit.formula", "Always": "tlkit.formula", "And": "tlkit.formula",
+    "Const": "tlkit.formula", "Eventually": "tlkit.formula", "Formula": "tlkit.formula", "Iff": "tlkit.formula",
+    "Implies": "tlkit.formula", "Next": "tlkit.formula", "Not": "tlkit.formula", "Or": "tlkit.formula",
+    "Predicate": "tlkit.formula", "Prop": "tlkit.formula", "Release": "tlkit.formula", "Then": "tlkit.formula",
+    "Until": "tlkit.formula", "WeakNext": "tlkit.formula", "atoms": "tlkit.formula", "conjuncts": "tlkit.formula",
+    "signals": "tlkit.formula",
+    "is_cosafe": "tlkit.normal", "is_nnf": "tlkit.normal", "nnf": "tlkit.normal",
+    "parse": "tlkit.parser",
+    "SpotFormula": "tlkit.printer", "to_spot": "tlkit.printer", "to_text": "tlkit.printer",
+    "DEFAULT_RHO_MAX": "tlkit.semantics", "robustness": "tlkit.semantics", "satisfies": "tlkit.semantics",
+}
+
+if TYPE_CHECKING:  # what the names are, for type checkers; at run time they load on first use (__getattr__)
+    from tlkit.formula import (
+        FALSE,
+        TRUE,
+        Always,
+        And,
+        Const,
+        Eventually,
+        Formula,
+        Iff,
+        Implies,
+        Next,
+        Not,
+        Or,
+        Predicate,
+        Prop,
+        Release,
+        Then,
+        Until,
+        WeakNext,
+        atoms,
+        conjuncts,
+        signals,
+    )
+    from tlkit.normal import is_cosafe, is_nnf, nnf
+    from tlkit.parser import parse
+    from tlkit.printer import SpotFormula, to_spot, to_text
+    from tlkit.semantics import DEFAULT_RHO_MAX, robustness, satisfies
 
 __all__ = [
     "__version__",
@@ -74,3 +95,15 @@ __all__ = [
     # semantics
     "robustness", "satisfies", "DEFAULT_RHO_MAX",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _HOME:
+        value = getattr(importlib.import_module(_HOME[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'tlkit' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

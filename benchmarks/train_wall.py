@@ -1,0 +1,122 @@
+"""Wall time of one tlkit command in this tree beside another checkout, the two run alternately.
+
+Each round runs the command once in each tree, in turn (the order swapped every round, so a
+load that drifts over the run falls on both alike), each time a new process with warm caches:
+one run per tree is made first and not counted (it fills numba's cache and the OS file cache).
+A tree runs as ``python -P -m tlkit ...`` with its own folder first on ``PYTHONPATH`` and as the
+working directory, on this tree's interpreter and packages; ``-P`` keeps the working directory
+of this script off the path (without it, ``python -m`` run from a checkout imports that checkout,
+whatever ``PYTHONPATH`` says). ``{out}`` in the command is a new, not yet existing folder each run.
+
+Usage (the issue's measure, and the start-up of two other commands)::
+
+    nice -n 10 .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7
+    .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- --help
+    .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- compile "F a & F b" -o {out}.json
+
+``--learners`` instead times this tree's ``tlkit train paper --algo semi`` beside ``--algo centralized``
+(alternately, 20 seeds) and prints, beside the wall ratio, the ratio of their median env steps to
+optimality (stable and K-rule) and of their training seconds, from the runs' ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent
+TRAIN = ["train", "paper", "--algo", "semi", "--seeds", "20", "-o", "{out}"]
+
+
+def run_once(tree: Path, command: list[str], scratch: Path) -> tuple[float, Path]:
+    """Seconds of one ``tlkit`` process in ``tree`` and the folder ``{out}`` stood for."""
+    out = Path(tempfile.mkdtemp(dir=scratch)) / "run"
+    argv = [sys.executable, "-P", "-m", "tlkit", *(a.replace("{out}", str(out)) for a in command)]
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    start = time.perf_counter()
+    child = subprocess.run(argv, cwd=tree, env=env, capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    if child.returncode != 0:
+        raise SystemExit(f"{tree}: {' '.join(command)} exited {child.returncode}:\n{child.stderr[-2000:]}")
+    return seconds, out
+
+
+def compare(trees: dict[str, Path], command: list[str], rounds: int) -> dict[str, list[float]]:
+    """Median wall of ``command`` in each tree over ``rounds`` alternating rounds; prints a table."""
+    times: dict[str, list[float]] = {name: [] for name in trees}
+    with tempfile.TemporaryDirectory(prefix="train-wall-") as scratch:
+        for tree in trees.values():  # warm-up, not counted
+            run_once(tree, command, Path(scratch))
+        names = list(trees)
+        for r in range(rounds):
+            for name in names if r % 2 == 0 else names[::-1]:
+                times[name].append(run_once(trees[name], command, Path(scratch))[0])
+    print(f"command: tlkit {' '.join(command)}   ({rounds} rounds, alternating)")
+    for name, values in times.items():
+        print(f"  {name:<44} median {statistics.median(values):6.3f} s   "
+              f"runs {' '.join(f'{v:.2f}' for v in values)}")
+    first, second = (statistics.median(times[n]) for n in names)
+    print(f"  ratio {names[0]} / {names[1]}: {first / second:.3f}")
+    return times
+
+
+def learners(rounds: int) -> None:
+    """This tree's semi and centralized learners on ``paper``: wall, training seconds and env-step ratios."""
+    rows: dict[str, dict[str, list[float]]] = {}
+    with tempfile.TemporaryDirectory(prefix="train-wall-") as scratch:
+        for algo in ("semi", "centralized"):  # warm-up, not counted
+            run_once(HERE, _train(algo), Path(scratch))
+        for r in range(rounds):
+            for algo in ("semi", "centralized") if r % 2 == 0 else ("centralized", "semi"):
+                seconds, out = run_once(HERE, _train(algo), Path(scratch))
+                summary = json.loads((out / "summary.json").read_text())
+                row = rows.setdefault(algo, {"wall": [], "train": [], "stable": [], "k": []})
+                row["wall"].append(seconds)
+                row["train"].append(summary["train_seconds"])
+                row["stable"].append(_median_censored(summary["steps_to_optimal"]))
+                row["k"].append(_median_censored(summary["steps_to_optimal_k"]))
+    print(f"tlkit train paper --seeds 20, this tree ({rounds} rounds, alternating)")
+    for algo, row in rows.items():
+        print(f"  {algo:<12} wall {statistics.median(row['wall']):6.3f} s   train_seconds "
+              f"{statistics.median(row['train']):6.3f} s   median env steps to optimality: stable "
+              f"{row['stable'][0]:.0f}, K-rule {row['k'][0]:.0f}")
+    semi, cent = rows["semi"], rows["centralized"]
+    print("  centralized / semi: wall {:.2f}x   train_seconds {:.2f}x   env steps to optimality {:.2f}x (stable), "
+          "{:.2f}x (K-rule)".format(*(statistics.median(cent[k]) / statistics.median(semi[k])
+                                      for k in ("wall", "train", "stable", "k"))))
+
+
+def _train(algo: str) -> list[str]:
+    return ["train", "paper", "--algo", algo, "--seeds", "20", "-o", "{out}"]
+
+
+def _median_censored(values: list) -> float:
+    """Median with never-converged seeds (None) counted as infinitely late."""
+    return statistics.median([float("inf") if v is None else v for v in values])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--peer", metavar="TREE", help="the other checkout (e.g. a worktree of commit 13b5713)")
+    parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (default 5)")
+    parser.add_argument("--learners", action="store_true", help="semi beside centralized in this tree instead")
+    parser.add_argument("command", nargs="*", help="the tlkit arguments after --, default: " + " ".join(TRAIN))
+    args = parser.parse_args()
+    if args.learners:
+        learners(args.rounds)
+        return
+    if not args.peer:
+        parser.error("--peer TREE is needed (or --learners)")
+    trees = {f"this tree ({HERE})": HERE, f"peer ({args.peer})": Path(args.peer).resolve()}
+    compare(trees, args.command or TRAIN, args.rounds)
+
+
+if __name__ == "__main__":
+    main()
