@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -35,36 +36,47 @@ HERE = Path(__file__).resolve().parent.parent
 TRAIN = ["train", "paper", "--algo", "semi", "--seeds", "20", "-o", "{out}"]
 
 
-def run_once(tree: Path, command: list[str], scratch: Path) -> tuple[float, Path]:
-    """Seconds of one ``tlkit`` process in ``tree`` and the folder ``{out}`` stood for."""
+def run_once(tree: Path, command: list[str], scratch: Path) -> tuple[float, float, Path]:
+    """Wall seconds and CPU seconds (user + system, its child processes included) of one ``tlkit`` process in
+    ``tree``, and the folder ``{out}`` stood for."""
     out = Path(tempfile.mkdtemp(dir=scratch)) / "run"
     argv = [sys.executable, "-P", "-m", "tlkit", *(a.replace("{out}", str(out)) for a in command)]
     env = {**os.environ, "PYTHONPATH": str(tree)}
+    cpu = _children_cpu()
     start = time.perf_counter()
     child = subprocess.run(argv, cwd=tree, env=env, capture_output=True, text=True)
     seconds = time.perf_counter() - start
+    cpu = _children_cpu() - cpu
     if child.returncode != 0:
         raise SystemExit(f"{tree}: {' '.join(command)} exited {child.returncode}:\n{child.stderr[-2000:]}")
-    return seconds, out
+    return seconds, cpu, out
 
 
-def compare(trees: dict[str, Path], command: list[str], rounds: int) -> dict[str, list[float]]:
-    """Median wall of ``command`` in each tree over ``rounds`` alternating rounds; prints a table."""
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def compare(trees: dict[str, Path], command: list[str], rounds: int) -> None:
+    """Median wall and CPU seconds of ``command`` in each tree over ``rounds`` alternating rounds; prints a table."""
     times: dict[str, list[float]] = {name: [] for name in trees}
+    cpus: dict[str, list[float]] = {name: [] for name in trees}
     with tempfile.TemporaryDirectory(prefix="train-wall-") as scratch:
         for tree in trees.values():  # warm-up, not counted
             run_once(tree, command, Path(scratch))
         names = list(trees)
         for r in range(rounds):
             for name in names if r % 2 == 0 else names[::-1]:
-                times[name].append(run_once(trees[name], command, Path(scratch))[0])
+                wall, cpu, _ = run_once(trees[name], command, Path(scratch))
+                times[name].append(wall)
+                cpus[name].append(cpu)
     print(f"command: tlkit {' '.join(command)}   ({rounds} rounds, alternating)")
     for name, values in times.items():
-        print(f"  {name:<44} median {statistics.median(values):6.3f} s   "
-              f"runs {' '.join(f'{v:.2f}' for v in values)}")
-    first, second = (statistics.median(times[n]) for n in names)
-    print(f"  ratio {names[0]} / {names[1]}: {first / second:.3f}")
-    return times
+        print(f"  {name:<40} wall median {statistics.median(values):6.3f} s (runs {' '.join(f'{v:.2f}' for v in values)})"
+              f"   CPU median {statistics.median(cpus[name]):6.3f} s")
+    wall = statistics.median(times[names[0]]) / statistics.median(times[names[1]])
+    cpu = statistics.median(cpus[names[0]]) / statistics.median(cpus[names[1]])
+    print(f"  ratio this tree / peer: wall {wall:.3f}, CPU {cpu:.3f}")
 
 
 def learners(rounds: int) -> None:
@@ -75,7 +87,7 @@ def learners(rounds: int) -> None:
             run_once(HERE, _train(algo), Path(scratch))
         for r in range(rounds):
             for algo in ("semi", "centralized") if r % 2 == 0 else ("centralized", "semi"):
-                seconds, out = run_once(HERE, _train(algo), Path(scratch))
+                seconds, _, out = run_once(HERE, _train(algo), Path(scratch))
                 summary = json.loads((out / "summary.json").read_text())
                 row = rows.setdefault(algo, {"wall": [], "train": [], "stable": [], "k": []})
                 row["wall"].append(seconds)

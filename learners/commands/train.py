@@ -60,6 +60,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from learners.runs.train_figures import FigureProcess
+
+    with FigureProcess.start() as drawer:  # matplotlib loads in a child process while this one loads numba
+        return _train(args, drawer)
+
+
+def _train(args: argparse.Namespace, drawer) -> int:
     from learners.model.scenario import load_scenario
     from learners.runs.rundir import caused_by_interrupt, train_run
     from tlkit.progress import Progress
@@ -71,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
                             memory_budget=budget, progress=Progress, convergence_k=args.convergence_k,
-                            force=args.force, full=args.full)
+                            force=args.force, full=args.full, drawer=drawer)
     except KeyboardInterrupt:  # outside the training loop (in it, the learner stops and the run is written)
         return _abandoned(args.output)
     except Exception as error:  # e.g. an ImportError "initialization failed" of a C extension Ctrl-C hit

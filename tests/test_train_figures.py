@@ -1,0 +1,90 @@
+"""The run's figures drawn in a child process (``learners.runs.train_figures``) are the in-process ones, byte
+for byte; a child that fails in any way leaves the figures to the parent, and an abandoned run's child is killed."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from learners import GridGame, load_scenario
+from learners.qlearning.semi import SemiDecentralizedQ
+from learners.runs import train_figures
+from learners.runs.rundir import write_run
+from learners.runs.train_figures import FigureProcess
+from tlkit.cli import main
+
+CHILD = [sys.executable, "-m", "learners.runs.train_figures"]
+FIGURES = ("curves.png", "trajectory.png")
+
+
+@pytest.fixture(scope="module")
+def result():
+    scenario = load_scenario("paper").with_changes(episodes=30)
+    return SemiDecentralizedQ(GridGame(scenario)).train([0, 1])
+
+
+@pytest.fixture(scope="module")
+def drawn_here(result, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("here")
+    write_run(result, folder)
+    return {name: (folder / name).read_bytes() for name in FIGURES}
+
+
+def test_the_child_draws_the_same_figures(result, drawn_here, tmp_path, monkeypatch):
+    monkeypatch.setattr(train_figures, "draw_here", lambda jobs: pytest.fail("the parent drew the figures"))
+    with FigureProcess.start(CHILD) as drawer:
+        assert drawer.in_child
+        write_run(result, tmp_path, drawer=drawer)
+        assert not drawer.in_child  # waited for before write_run returned
+    assert {name: (tmp_path / name).read_bytes() for name in FIGURES} == drawn_here
+
+
+@pytest.mark.parametrize("argv", [
+    [sys.executable, "-c", "import sys; sys.stdin.buffer.read(); sys.exit(3)"],  # fails after reading the data
+    [sys.executable, "-c", "pass"],  # exits at once, successfully, drawing nothing
+    [sys.executable, "-c", "import sys; sys.stdin.buffer.read()"],  # reads the data, draws nothing, exits 0
+])
+def test_a_child_that_does_not_draw_leaves_the_figures_to_the_parent(result, drawn_here, tmp_path, argv):
+    with FigureProcess.start(argv) as drawer:
+        assert drawer.in_child
+        write_run(result, tmp_path, drawer=drawer)
+    assert {name: (tmp_path / name).read_bytes() for name in FIGURES} == drawn_here
+
+
+def test_a_child_that_cannot_start_leaves_the_figures_to_the_parent(result, drawn_here, tmp_path):
+    drawer = FigureProcess.start([str(tmp_path / "no-such-program")])
+    assert not drawer.in_child
+    write_run(result, tmp_path, drawer=drawer)
+    assert {name: (tmp_path / name).read_bytes() for name in FIGURES} == drawn_here
+
+
+def test_closing_kills_a_child_still_waiting(tmp_path):
+    drawer = FigureProcess.start(CHILD)
+    child = drawer._child
+    assert child is not None and child.poll() is None
+    drawer.close()
+    assert child.poll() is not None and not drawer.in_child
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_no_child_once_matplotlib_is_imported_here():
+    import matplotlib.figure  # noqa: F401
+
+    assert not FigureProcess.start().in_child
+
+
+def test_the_environment_chooses_where_the_figures_are_drawn(monkeypatch):
+    monkeypatch.setenv("TLKIT_FIGURES", "here")
+    assert not FigureProcess.start().in_child
+    monkeypatch.setenv("TLKIT_FIGURES", "child")
+    with FigureProcess.start() as drawer:
+        assert drawer.in_child
+
+
+def test_a_bad_choice_in_the_environment_is_refused_before_anything_is_written(monkeypatch, tmp_path, capsys):
+    monkeypatch.setenv("TLKIT_FIGURES", "elsewhere")
+    assert main(["train", "paper", "--seeds", "1", "--episodes", "5", "-o", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err == "tlkit train: error: TLKIT_FIGURES: expected auto, here or child, found 'elsewhere'\n"
+    assert list(tmp_path.iterdir()) == []
