@@ -36,12 +36,13 @@ HERE = Path(__file__).resolve().parent.parent
 TRAIN = ["train", "paper", "--algo", "semi", "--seeds", "20", "-o", "{out}"]
 
 
-def run_once(tree: Path, command: list[str], scratch: Path) -> tuple[float, float, Path]:
+def run_once(tree: Path, command: list[str], scratch: Path, extra_env: dict[str, str] | None = None
+             ) -> tuple[float, float, Path]:
     """Wall seconds and CPU seconds (user + system, its child processes included) of one ``tlkit`` process in
     ``tree``, and the folder ``{out}`` stood for."""
     out = Path(tempfile.mkdtemp(dir=scratch)) / "run"
     argv = [sys.executable, "-P", "-m", "tlkit", *(a.replace("{out}", str(out)) for a in command)]
-    env = {**os.environ, "PYTHONPATH": str(tree)}
+    env = {**os.environ, **(extra_env or {}), "PYTHONPATH": str(tree)}
     cpu = _children_cpu()
     start = time.perf_counter()
     child = subprocess.run(argv, cwd=tree, env=env, capture_output=True, text=True)
@@ -57,20 +58,24 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def compare(trees: dict[str, Path], command: list[str], rounds: int) -> None:
+def compare(trees: dict[str, Path], command: list[str], rounds: int, here_env: dict[str, str]) -> None:
     """Median wall and CPU seconds of ``command`` in each tree over ``rounds`` alternating rounds; prints a table."""
     times: dict[str, list[float]] = {name: [] for name in trees}
     cpus: dict[str, list[float]] = {name: [] for name in trees}
     with tempfile.TemporaryDirectory(prefix="train-wall-") as scratch:
-        for tree in trees.values():  # warm-up, not counted
-            run_once(tree, command, Path(scratch))
+        envs = {name: here_env if tree == HERE else {} for name, tree in trees.items()}
+        for name, tree in trees.items():  # warm-up, not counted
+            run_once(tree, command, Path(scratch), envs[name])
         names = list(trees)
         for r in range(rounds):
             for name in names if r % 2 == 0 else names[::-1]:
-                wall, cpu, _ = run_once(trees[name], command, Path(scratch))
+                wall, cpu, _ = run_once(trees[name], command, Path(scratch), envs[name])
                 times[name].append(wall)
                 cpus[name].append(cpu)
-    print(f"command: tlkit {' '.join(command)}   ({rounds} rounds, alternating)")
+    print(f"command: tlkit {' '.join(command)}   ({rounds} rounds, alternating; "
+          f"load average {os.getloadavg()[0]:.1f} at the end)")
+    if here_env:
+        print(f"  this tree with {' '.join(f'{k}={v}' for k, v in here_env.items())}")
     for name, values in times.items():
         print(f"  {name:<40} wall median {statistics.median(values):6.3f} s (runs {' '.join(f'{v:.2f}' for v in values)})"
               f"   CPU median {statistics.median(cpus[name]):6.3f} s")
@@ -94,7 +99,8 @@ def learners(rounds: int) -> None:
                 row["train"].append(summary["train_seconds"])
                 row["stable"].append(_median_censored(summary["steps_to_optimal"]))
                 row["k"].append(_median_censored(summary["steps_to_optimal_k"]))
-    print(f"tlkit train paper --seeds 20, this tree ({rounds} rounds, alternating)")
+    print(f"tlkit train paper --seeds 20, this tree ({rounds} rounds, alternating; "
+          f"load average {os.getloadavg()[0]:.1f} at the end)")
     for algo, row in rows.items():
         print(f"  {algo:<12} wall {statistics.median(row['wall']):6.3f} s   train_seconds "
               f"{statistics.median(row['train']):6.3f} s   median env steps to optimality: stable "
@@ -119,6 +125,8 @@ def main() -> None:
     parser.add_argument("--peer", metavar="TREE", help="the other checkout (e.g. a worktree of commit 13b5713)")
     parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (default 5)")
     parser.add_argument("--learners", action="store_true", help="semi beside centralized in this tree instead")
+    parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
+                        help="set in this tree's runs only, e.g. TLKIT_FIGURES=child (repeatable)")
     parser.add_argument("command", nargs="*", help="the tlkit arguments after --, default: " + " ".join(TRAIN))
     args = parser.parse_args()
     if args.learners:
@@ -127,7 +135,7 @@ def main() -> None:
     if not args.peer:
         parser.error("--peer TREE is needed (or --learners)")
     trees = {f"this tree ({HERE})": HERE, f"peer ({args.peer})": Path(args.peer).resolve()}
-    compare(trees, args.command or TRAIN, args.rounds)
+    compare(trees, args.command or TRAIN, args.rounds, dict(item.split("=", 1) for item in args.env))
 
 
 if __name__ == "__main__":

@@ -216,9 +216,11 @@ def _write_curves(result: TrainingResult, bands: np.ndarray, labels: list[str], 
     writer.writerow(["episode", "env_steps_median"] + [f"{label}_{stat}" for label in labels
                                                        for stat in ("median", "q25", "q75")]
                     + ["share_satisfied", "share_optimal"])
-    for e in range(result.episodes):  # one row per episode of the file being written
-        row = [e + 1, f"{steps[e]:.1f}"]
-        for k in range(len(labels)):
-            row += [f"{bands[0, e, k]:.6g}", f"{bands[1, e, k]:.6g}", f"{bands[2, e, k]:.6g}"]
-        writer.writerow(row + [f"{satisfied[e]:.4g}", f"{best[e]:.4g}"])
+    # one row per episode of the file being written, each a single %-format of its numbers (none holds a
+    # comma or a quote, so this is what csv.writer would write, in a tenth of the time)
+    n = result.episodes
+    columns = [np.arange(1, n + 1), steps[:n]] + [bands[b, :n, k] for k in range(len(labels)) for b in range(3)]
+    row = ",".join(["%d", "%.1f"] + ["%.6g"] * (3 * len(labels)) + ["%.4g", "%.4g"])
+    rows = zip(*(c.tolist() for c in columns + [satisfied[:n], best[:n]]), strict=True)
+    out.writelines(row % values + "\n" for values in rows)
     atomic_write(path, out.getvalue())
