@@ -14,7 +14,7 @@ from learners.runs.rundir import write_run
 from learners.runs.train_figures import FigureProcess
 from tlkit.cli import main
 
-CHILD = [sys.executable, "-m", "learners.runs.train_figures"]
+CHILD = [sys.executable, "-P", "-m", "learners.runs.train_figures"]
 FIGURES = ("curves.png", "trajectory.png")
 
 
@@ -88,3 +88,17 @@ def test_a_bad_choice_in_the_environment_is_refused_before_anything_is_written(m
     err = capsys.readouterr().err
     assert err == "tlkit train: error: TLKIT_FIGURES: expected auto, here or child, found 'elsewhere'\n"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_child_imports_the_parents_packages_wherever_it_runs(result, drawn_here, tmp_path, monkeypatch):
+    shadow = tmp_path / "learners"
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("raise ImportError('not the learners package')\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("TLKIT_FIGURES", "child")
+    monkeypatch.setattr(train_figures, "draw_here", lambda jobs: pytest.fail("the parent drew the figures"))
+    out = tmp_path / "run"
+    out.mkdir()
+    with FigureProcess.start() as drawer:
+        write_run(result, out, drawer=drawer)
+    assert {name: (out / name).read_bytes() for name in FIGURES} == drawn_here

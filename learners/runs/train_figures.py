@@ -43,7 +43,9 @@ Figure = tuple[str, tuple, dict, Path]
 #: The environment variable that chooses where the figures are drawn: auto (default), here or child.
 ENV = "TLKIT_FIGURES"
 
-_ROOT = Path(__file__).resolve().parents[2]  # the folder holding the learners package the child must import
+#: The folder holding the learners package: first on the child's path, which has no working directory on it
+#: (``-P``), so the child imports the parent's packages, not a folder of the same name where it runs.
+_ROOT = Path(__file__).resolve().parents[2]
 
 
 def draw_here(jobs: Sequence[Figure]) -> None:
@@ -101,7 +103,7 @@ class FigureProcess:
                 return cls()
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, (str(_ROOT), os.environ.get("PYTHONPATH"))))}
         try:
-            child = subprocess.Popen(list(argv or [sys.executable, "-m", __name__]), stdin=subprocess.PIPE,
+            child = subprocess.Popen(list(argv or [sys.executable, "-P", "-m", __name__]), stdin=subprocess.PIPE,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
         except OSError:
             return cls()
