@@ -15,8 +15,10 @@ Usage (the issue's measure, and the start-up of two other commands)::
     .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- compile "F a & F b" -o {out}.json
 
 ``--learners`` instead times this tree's ``tlkit train paper --algo semi`` beside ``--algo centralized``
-(alternately, 20 seeds) and prints, beside the wall ratio, the ratio of their median env steps to
-optimality (stable and K-rule) and of their training seconds, from the runs' ``summary.json``.
+(alternately, 20 seeds) and prints, from the runs' ``summary.json``, the ratio of their median env steps
+to optimality (stable and K-rule rules), of their training seconds per env step, the time to optimality
+these two give (steps to optimality x seconds per step: the seeds train together in one kernel, so no
+seed's own time is measured), of their training seconds and of the whole command's wall time.
 """
 
 from __future__ import annotations
@@ -86,29 +88,33 @@ def compare(trees: dict[str, Path], command: list[str], rounds: int, here_env: d
 
 def learners(rounds: int) -> None:
     """This tree's semi and centralized learners on ``paper``: wall, training seconds and env-step ratios."""
-    rows: dict[str, dict[str, list[float]]] = {}
+    keys = ("wall", "train", "steps", "stable", "k")
+    rows: dict[str, dict[str, list[float]]] = {algo: {k: [] for k in keys} for algo in ("semi", "centralized")}
     with tempfile.TemporaryDirectory(prefix="train-wall-") as scratch:
-        for algo in ("semi", "centralized"):  # warm-up, not counted
+        for algo in rows:  # warm-up, not counted
             run_once(HERE, _train(algo), Path(scratch))
         for r in range(rounds):
             for algo in ("semi", "centralized") if r % 2 == 0 else ("centralized", "semi"):
                 seconds, _, out = run_once(HERE, _train(algo), Path(scratch))
                 summary = json.loads((out / "summary.json").read_text())
-                row = rows.setdefault(algo, {"wall": [], "train": [], "stable": [], "k": []})
-                row["wall"].append(seconds)
-                row["train"].append(summary["train_seconds"])
-                row["stable"].append(_median_censored(summary["steps_to_optimal"]))
-                row["k"].append(_median_censored(summary["steps_to_optimal_k"]))
+                for key, value in zip(keys, (seconds, summary["train_seconds"], summary["env_steps"],
+                                             _median_censored(summary["steps_to_optimal"]),
+                                             _median_censored(summary["steps_to_optimal_k"])), strict=True):
+                    rows[algo][key].append(value)
     print(f"tlkit train paper --seeds 20, this tree ({rounds} rounds, alternating; "
           f"load average {os.getloadavg()[0]:.1f} at the end)")
-    for algo, row in rows.items():
-        print(f"  {algo:<12} wall {statistics.median(row['wall']):6.3f} s   train_seconds "
-              f"{statistics.median(row['train']):6.3f} s   median env steps to optimality: stable "
-              f"{row['stable'][0]:.0f}, K-rule {row['k'][0]:.0f}")
-    semi, cent = rows["semi"], rows["centralized"]
-    print("  centralized / semi: wall {:.2f}x   train_seconds {:.2f}x   env steps to optimality {:.2f}x (stable), "
-          "{:.2f}x (K-rule)".format(*(statistics.median(cent[k]) / statistics.median(semi[k])
-                                      for k in ("wall", "train", "stable", "k"))))
+    med = {algo: {k: statistics.median(v) for k, v in row.items()} for algo, row in rows.items()}
+    for algo, m in med.items():
+        per_step = m["train"] / m["steps"]
+        print(f"  {algo:<12} command wall {m['wall']:6.2f} s   training {m['train']:6.3f} s for {m['steps']:,.0f} env "
+              f"steps ({per_step * 1e6:.2f} us/step)   median env steps to optimality: stable {m['stable']:,.0f}, "
+              f"K-rule {m['k']:,.0f}")
+    semi, cent = med["semi"], med["centralized"]
+    cost = (cent["train"] / cent["steps"]) / (semi["train"] / semi["steps"])
+    print(f"  centralized / semi: env steps to optimality {cent['stable'] / semi['stable']:.2f}x (stable), "
+          f"{cent['k'] / semi['k']:.2f}x (K-rule); time per env step {cost:.2f}x; so time to optimality "
+          f"{cost * cent['stable'] / semi['stable']:.2f}x (stable), {cost * cent['k'] / semi['k']:.2f}x (K-rule); "
+          f"training seconds {cent['train'] / semi['train']:.2f}x; command wall {cent['wall'] / semi['wall']:.2f}x")
 
 
 def _train(algo: str) -> list[str]:

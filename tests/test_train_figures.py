@@ -9,7 +9,7 @@ import pytest
 
 from learners import GridGame, load_scenario
 from learners.qlearning.semi import SemiDecentralizedQ
-from learners.runs import train_figures
+from learners.runs import rundir, train_figures
 from learners.runs.rundir import write_run
 from learners.runs.train_figures import FigureProcess
 from tlkit.cli import main
@@ -102,3 +102,47 @@ def test_the_child_imports_the_parents_packages_wherever_it_runs(result, drawn_h
     with FigureProcess.start() as drawer:
         write_run(result, out, drawer=drawer)
     assert {name: (out / name).read_bytes() for name in FIGURES} == drawn_here
+
+
+@pytest.mark.parametrize("writer", ["save_policy", "_write_curves", "summarize"])
+def test_ctrl_c_while_the_child_draws_leaves_nothing(tmp_path, monkeypatch, capsys, writer):
+    real = getattr(rundir, writer)
+    children = []
+
+    def interrupted(*args, **kwargs):
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    real_start = FigureProcess.start.__func__
+
+    def start(cls, argv=None):
+        drawer = real_start(cls, argv)
+        children.append(drawer._child)
+        return drawer
+
+    monkeypatch.setenv("TLKIT_FIGURES", "child")
+    monkeypatch.setattr(rundir, writer, interrupted)
+    monkeypatch.setattr(FigureProcess, "start", classmethod(start))
+    out = tmp_path / "run"
+    assert main(["train", "paper", "--seeds", "2", "--episodes", "40", "-o", str(out)]) == 130
+    assert capsys.readouterr().err == f"tlkit train: interrupted before {out} was complete; nothing was written\n"
+    assert list(tmp_path.iterdir()) == []
+    assert len(children) == 1 and children[0] is not None and children[0].poll() is not None
+
+
+def test_ctrl_c_during_training_still_gets_the_childs_figures(tmp_path, monkeypatch):
+    calls = []
+    real = SemiDecentralizedQ._kernel
+
+    def interrupted_after_two_chunks(*args):
+        calls.append(1)
+        if len(calls) > 2:
+            raise KeyboardInterrupt
+        real(*args)
+
+    monkeypatch.setenv("TLKIT_FIGURES", "child")
+    monkeypatch.setattr(SemiDecentralizedQ, "_kernel", staticmethod(interrupted_after_two_chunks))
+    monkeypatch.setattr(train_figures, "draw_here", lambda jobs: pytest.fail("the parent drew the figures"))
+    out = tmp_path / "run"
+    assert main(["train", "paper", "--seeds", "2", "-o", str(out)]) == 130
+    assert all((out / name).stat().st_size > 0 for name in FIGURES)
