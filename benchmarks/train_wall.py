@@ -15,10 +15,11 @@ Usage (the issue's measure, and the start-up of two other commands)::
     .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- compile "F a & F b" -o {out}.json
 
 ``--learners`` instead times this tree's ``tlkit train paper --algo semi`` beside ``--algo centralized``
-(alternately, 20 seeds) and prints, from the runs' ``summary.json``, the ratio of their median env steps
-to optimality (stable and K-rule rules), of their training seconds per env step, the time to optimality
-these two give (steps to optimality x seconds per step: the seeds train together in one kernel, so no
-seed's own time is measured), of their training seconds and of the whole command's wall time.
+(alternately, 20 seeds) and prints the ratio of their median env steps to optimality (stable and K-rule,
+from the runs' ``summary.json``), of their kernels' seconds per env step (the same training in this
+process, the kernel loaded beforehand), the time to optimality these two give (steps to optimality x
+seconds per step: the seeds train together in one kernel, so no seed's own time is measured), of their
+``train_seconds`` (numba's cache load included) and of the whole command's wall time.
 """
 
 from __future__ import annotations
@@ -101,20 +102,49 @@ def learners(rounds: int) -> None:
                                              _median_censored(summary["steps_to_optimal"]),
                                              _median_censored(summary["steps_to_optimal_k"])), strict=True):
                     rows[algo][key].append(value)
+        for r in range(rounds):  # the kernels alone, loaded beforehand, in this process
+            for algo in ("semi", "centralized") if r % 2 == 0 else ("centralized", "semi"):
+                rows[algo].setdefault("kernel", []).append(_kernel_seconds(algo, rows[algo]["steps"][0]))
     print(f"tlkit train paper --seeds 20, this tree ({rounds} rounds, alternating; "
           f"load average {os.getloadavg()[0]:.1f} at the end)")
     med = {algo: {k: statistics.median(v) for k, v in row.items()} for algo, row in rows.items()}
     for algo, m in med.items():
-        per_step = m["train"] / m["steps"]
-        print(f"  {algo:<12} command wall {m['wall']:6.2f} s   training {m['train']:6.3f} s for {m['steps']:,.0f} env "
-              f"steps ({per_step * 1e6:.2f} us/step)   median env steps to optimality: stable {m['stable']:,.0f}, "
-              f"K-rule {m['k']:,.0f}")
+        print(f"  {algo:<12} command wall {m['wall']:6.2f} s   train_seconds {m['train']:6.3f} s (numba's cache load "
+              f"included)   kernel alone {m['kernel']:6.3f} s for {m['steps']:,.0f} env steps "
+              f"({m['kernel'] / m['steps'] * 1e6:.2f} us/step)   median env steps to optimality: stable "
+              f"{m['stable']:,.0f}, K-rule {m['k']:,.0f}")
     semi, cent = med["semi"], med["centralized"]
-    cost = (cent["train"] / cent["steps"]) / (semi["train"] / semi["steps"])
+    cost = (cent["kernel"] / cent["steps"]) / (semi["kernel"] / semi["steps"])
     print(f"  centralized / semi: env steps to optimality {cent['stable'] / semi['stable']:.2f}x (stable), "
-          f"{cent['k'] / semi['k']:.2f}x (K-rule); time per env step {cost:.2f}x; so time to optimality "
+          f"{cent['k'] / semi['k']:.2f}x (K-rule); kernel time per env step {cost:.2f}x; so time to optimality "
           f"{cost * cent['stable'] / semi['stable']:.2f}x (stable), {cost * cent['k'] / semi['k']:.2f}x (K-rule); "
           f"training seconds {cent['train'] / semi['train']:.2f}x; command wall {cent['wall'] / semi['wall']:.2f}x")
+
+
+_KERNEL = """
+import json, sys, time
+from learners.analysis.optimum import known_optimum
+from learners.model.game import make_game
+from learners.model.scenario import load_scenario
+from learners.runs.rundir import LEARNERS
+
+learner = LEARNERS[sys.argv[1]](make_game(load_scenario("paper")))
+learner.train([0], episodes=1)  # numba's cache load, not counted
+start = time.perf_counter()
+result = learner.train(list(range(20)), stop="converged", optimum=known_optimum(learner.product)[0])
+print(json.dumps({"seconds": time.perf_counter() - start, "env_steps": result.env_steps}))
+"""
+
+
+def _kernel_seconds(algo: str, env_steps: float) -> float:
+    """Seconds of the training ``tlkit train paper --algo ALGO --seeds 20`` does, its kernel loaded beforehand
+    (in a new process of this tree)."""
+    child = subprocess.run([sys.executable, "-P", "-c", _KERNEL, algo], cwd=HERE, capture_output=True, text=True,
+                           check=True, env={**os.environ, "PYTHONPATH": str(HERE)})
+    measured = json.loads(child.stdout)
+    if measured["env_steps"] != env_steps:
+        raise SystemExit(f"{algo}: {measured['env_steps']} env steps here, {env_steps:.0f} in the command")
+    return measured["seconds"]
 
 
 def _train(algo: str) -> list[str]:

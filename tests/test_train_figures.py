@@ -131,17 +131,15 @@ def test_ctrl_c_while_the_child_draws_leaves_nothing(tmp_path, monkeypatch, caps
 
 
 def test_ctrl_c_during_training_still_gets_the_childs_figures(tmp_path, monkeypatch):
-    calls = []
-    real = SemiDecentralizedQ._kernel
+    chunk, real = iter(range(10)), SemiDecentralizedQ._kernel
 
-    def interrupted_after_two_chunks(*args):
-        calls.append(1)
-        if len(calls) > 2:
+    def kernel(*args):  # Ctrl-C in the third chunk
+        if next(chunk) >= 2:
             raise KeyboardInterrupt
         real(*args)
 
     monkeypatch.setenv("TLKIT_FIGURES", "child")
-    monkeypatch.setattr(SemiDecentralizedQ, "_kernel", staticmethod(interrupted_after_two_chunks))
+    monkeypatch.setattr(SemiDecentralizedQ, "_kernel", staticmethod(kernel))
     monkeypatch.setattr(train_figures, "draw_here", lambda jobs: pytest.fail("the parent drew the figures"))
     out = tmp_path / "run"
     assert main(["train", "paper", "--seeds", "2", "-o", str(out)]) == 130

@@ -14,7 +14,7 @@ commands that need no formula do not pay for numpy.
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 __version__ = "0.1.0"
 
@@ -50,35 +50,6 @@ _HOME = {
     "SpotFormula": "tlkit.printer", "to_spot": "tlkit.printer", "to_text": "tlkit.printer",
     "DEFAULT_RHO_MAX": "tlkit.semantics", "robustness": "tlkit.semantics", "satisfies": "tlkit.semantics",
 }
-
-if TYPE_CHECKING:  # what the names are, for type checkers; at run time they load on first use (__getattr__)
-    from tlkit.formula import (
-        FALSE,
-        TRUE,
-        Always,
-        And,
-        Const,
-        Eventually,
-        Formula,
-        Iff,
-        Implies,
-        Next,
-        Not,
-        Or,
-        Predicate,
-        Prop,
-        Release,
-        Then,
-        Until,
-        WeakNext,
-        atoms,
-        conjuncts,
-        signals,
-    )
-    from tlkit.normal import is_cosafe, is_nnf, nnf
-    from tlkit.parser import parse
-    from tlkit.printer import SpotFormula, to_spot, to_text
-    from tlkit.semantics import DEFAULT_RHO_MAX, robustness, satisfies
 
 __all__ = [
     "__version__",
