@@ -14,6 +14,9 @@ Usage (the issue's measure, and the start-up of two other commands)::
     .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- --help
     .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- compile "F a & F b" -o {out}.json
 
+``--profile`` runs one ``tlkit train paper --algo semi --seeds 20`` of this tree under cProfile and
+prints where its time goes (imports, numba's cache load, the kernel, the figures, the summary).
+
 ``--learners`` instead times this tree's ``tlkit train paper --algo semi`` beside ``--algo centralized``
 (alternately, 20 seeds) and prints the ratio of their median env steps to optimality (stable and K-rule,
 from the runs' ``summary.json``), of their kernels' seconds per env step (the same training in this
@@ -147,6 +150,52 @@ def _kernel_seconds(algo: str, env_steps: float) -> float:
     return measured["seconds"]
 
 
+#: The parts of ``tlkit train`` the profile table shows: name -> the function whose cumulative time it is.
+PHASES = {
+    "the whole command": r"tlkit/cli.py:\d+\(main\)",
+    "imports of learners.runs.rundir": r"learners/runs/rundir.py:1\(<module>\)",
+    "  of which numba": r"numba/__init__.py:1\(<module>\)",
+    "scenario and game (Spot translation)": r"learners/model/game.py:\d+\(make_game\)",
+    "  of which translation": r"automata/translation.py:\d+\(translate\)",
+    "training": r"learners/qlearning/training.py:\d+\(train\)",
+    "  numba's cache load": r"numba/core/caching.py:\d+\(load_overload\)",
+    "    of which SciPy (numba's BLAS check)": r"numba/np/arraymath.py:\d+\(_check_blas\)",
+    "  the kernel": r"learners/qlearning/kernels.py:\d+\(semi_chunk\)",
+    "writing the run directory": r"learners/runs/rundir.py:\d+\(write_run\)",
+    "  figures, drawn here (import, draw, save)": r"learners/runs/train_figures.py:\d+\(draw_here\)",
+    "    of which importing matplotlib": r"matplotlib/figure.py:1\(<module>\)",
+    "  waiting for the figure process": r"learners/runs/train_figures.py:\d+\(wait\)",
+    "  the summary (reward alignment, ...)": r"learners/runs/rundir.py:\d+\(summarize\)",
+}
+
+
+def profile(here_env: dict[str, str]) -> None:
+    """One ``tlkit train paper --algo semi --seeds 20`` of this tree under cProfile: where its time goes."""
+    import io
+    import pstats
+    import re
+
+    with tempfile.TemporaryDirectory(prefix="train-wall-") as scratch:
+        stats = Path(scratch) / "train.prof"
+        command = [a.replace("{out}", str(Path(scratch) / "run")) for a in TRAIN]
+        subprocess.run([sys.executable, "-P", "-m", "cProfile", "-o", str(stats), "-m", "tlkit", *command], cwd=HERE,
+                       env={**os.environ, **here_env, "PYTHONPATH": str(HERE)}, check=True, capture_output=True)
+        text = io.StringIO()
+        pstats.Stats(str(stats), stream=text).sort_stats("cumulative").print_stats()
+    lines = text.getvalue().splitlines()
+    print(f"tlkit {' '.join(TRAIN)} under cProfile, this tree"
+          + (f" with {' '.join(f'{k}={v}' for k, v in here_env.items())}" if here_env else "")
+          + f" (load average {os.getloadavg()[0]:.1f}; cProfile slows Python code more than compiled code)")
+    total = None
+    for name, pattern in PHASES.items():
+        seconds = next((float(line.split()[3]) for line in lines if re.search(pattern, line)), None)
+        if seconds is None:
+            print(f"  {name:<46}      -")
+            continue
+        total = total or seconds
+        print(f"  {name:<46} {seconds:6.2f} s  {100 * seconds / total:5.1f}%")
+
+
 def _train(algo: str) -> list[str]:
     return ["train", "paper", "--algo", algo, "--seeds", "20", "-o", "{out}"]
 
@@ -161,17 +210,22 @@ def main() -> None:
     parser.add_argument("--peer", metavar="TREE", help="the other checkout (e.g. a worktree of commit 13b5713)")
     parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (default 5)")
     parser.add_argument("--learners", action="store_true", help="semi beside centralized in this tree instead")
+    parser.add_argument("--profile", action="store_true", help="where one train's time goes in this tree instead")
     parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
                         help="set in this tree's runs only, e.g. TLKIT_FIGURES=child (repeatable)")
     parser.add_argument("command", nargs="*", help="the tlkit arguments after --, default: " + " ".join(TRAIN))
     args = parser.parse_args()
+    here_env = dict(item.split("=", 1) for item in args.env)
     if args.learners:
         learners(args.rounds)
+        return
+    if args.profile:
+        profile(here_env)
         return
     if not args.peer:
         parser.error("--peer TREE is needed (or --learners)")
     trees = {f"this tree ({HERE})": HERE, f"peer ({args.peer})": Path(args.peer).resolve()}
-    compare(trees, args.command or TRAIN, args.rounds, dict(item.split("=", 1) for item in args.env))
+    compare(trees, args.command or TRAIN, args.rounds, here_env)
 
 
 if __name__ == "__main__":
