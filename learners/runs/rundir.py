@@ -217,7 +217,7 @@ def _write_curves(result: TrainingResult, bands: np.ndarray, labels: list[str], 
                                                        for stat in ("median", "q25", "q75")]
                     + ["share_satisfied", "share_optimal"])
     # one row per episode of the file being written, each a single %-format of its numbers (none holds a
-    # comma or a quote, so this is what csv.writer would write, in a tenth of the time)
+    # comma or a quote, so this is what csv.writer would write, in a third of the time)
     n = result.episodes
     columns = [np.arange(1, n + 1), steps[:n]] + [bands[b, :n, k] for k in range(len(labels)) for b in range(3)]
     row = ",".join(["%d", "%.1f"] + ["%.6g"] * (3 * len(labels)) + ["%.4g", "%.4g"])

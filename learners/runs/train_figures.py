@@ -20,12 +20,12 @@ parent kills it when the run is abandoned.
 
 from __future__ import annotations
 
+import io
 import os
 import pickle
 import signal
 import subprocess
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from types import SimpleNamespace
@@ -160,13 +160,14 @@ class FigureProcess:
 
 
 def _warm_up() -> None:
-    """Import matplotlib and draw one small figure of each kind (fonts, text layout), thrown away."""
-    with tempfile.TemporaryDirectory(prefix="tlkit-figures-") as folder:
-        draw_here([("draw_learning_curves", (np.zeros((3, 2, 1)), ["warm-up"]), {"title": "warm-up"},
-                    Path(folder, "curves.png")),
-                   ("draw_trajectory", (2, 2, np.zeros((2, 1), dtype=np.int64)),
-                    {"sites": {"a": [1]}, "obstacles": {"o": [3]}, "agent_names": ["A1"], "title": "warm-up"},
-                    Path(folder, "trajectory.png"))])
+    """Import matplotlib and draw one small figure of each kind (fonts, text layout), thrown away: no file is
+    written, so a child killed meanwhile leaves nothing behind."""
+    from learners.analysis import figures
+
+    for ax in (figures.draw_learning_curves(np.zeros((3, 2, 1)), ["warm-up"], title="warm-up"),
+               figures.draw_trajectory(2, 2, np.zeros((2, 1), dtype=np.int64), sites={"a": [1]}, obstacles={"o": [3]},
+                                       agent_names=["A1"], title="warm-up")):
+        ax.figure.savefig(io.BytesIO(), format="png")
 
 
 def _child() -> int:
