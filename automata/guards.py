@@ -456,19 +456,26 @@ class LetterClasses:
             pairs = tuple((v[v >> i & 1 == 0], v[v >> i & 1 == 0] | 1 << i) for i in range(n_props))
             return LetterClasses(v, v, v, np.ones_like(v), pairs)
         letters = np.asarray(letters, dtype=np.int64)
-        order = np.argsort(letters, kind="stable")
-        starts = np.flatnonzero(np.r_[True, letters[order][1:] != letters[order][:-1]])
+        count = int(letters.max(initial=0)) + 1
+        small = letters.astype(np.uint16) if count <= 1 << 16 else letters  # numpy sorts 16 bits by radix
+        order = np.argsort(small, kind="stable")
+        starts = np.flatnonzero(np.r_[True, small[order][1:] != small[order][:-1]])
         both = np.bitwise_and.reduceat(order, starts)
         either = np.bitwise_or.reduceat(order, starts)
         size = np.diff(np.r_[starts, v.size])
-        count = int(starts.size)
         found = []
         for i in range(n_props):
             halves = letters.reshape(-1, 2, 1 << i)
-            a, b = halves[:, 0, :].reshape(-1), halves[:, 1, :].reshape(-1)
+            a, b = halves[:, 0, :], halves[:, 1, :]
             differ = a != b
             a, b = a[differ], b[differ]
-            codes = np.unique(np.minimum(a, b) * count + np.maximum(a, b))
+            codes = np.minimum(a, b) * count + np.maximum(a, b)
+            if count * count <= 8 * codes.size:  # a table of every pair is smaller than a sort
+                seen = np.zeros(count * count, dtype=bool)
+                seen[codes] = True
+                codes = np.flatnonzero(seen)
+            else:
+                codes = np.unique(codes)
             found.append((codes // count, codes % count))
         return LetterClasses(letters, both, either, size, tuple(found))
 
@@ -508,13 +515,12 @@ def edge_cubes(rows: np.ndarray, first_state: int = 0, classes: LetterClasses | 
     mask, value = fixed, both
     others = np.flatnonzero(~is_cube)
     if others.size:
-        found = _other_guards(rows, owner[others], target[others], classes)
-        n_cubes[others] = [len(c) for c in found]
+        counts, other_mask, other_value = _other_guards(rows, owner[others], target[others], classes)
+        n_cubes[others] = counts
         start = np.r_[0, np.cumsum(n_cubes)]
         mask, value = np.repeat(fixed, n_cubes), np.repeat(both, n_cubes)
-        where = np.concatenate([start[k] + np.arange(len(c)) for k, c in zip(others.tolist(), found, strict=True)])
-        mask[where] = [m for c in found for m, _ in c]
-        value[where] = [v for c in found for _, v in c]
+        where = np.repeat(start[others] - np.r_[0, np.cumsum(counts)[:-1]], counts) + np.arange(int(counts.sum()))
+        mask[where], value[where] = other_mask, other_value
     return EdgeCubes(owner + first_state, target, np.r_[0, np.cumsum(n_cubes)].astype(np.int64), mask, value)
 
 
@@ -523,34 +529,300 @@ def _identity_classes(n_props: int) -> LetterClasses:
     return LetterClasses.of(None, n_props)
 
 
-def _other_guards(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, classes: LetterClasses) -> list[list[Cube]]:
-    """The irredundant sums of products of the guards that are not one cube."""
-    out = []
-    n_props = classes.n_props
-    current, support, full = -1, {}, np.zeros(0)
-    for row, target in zip(owners.tolist(), targets.tolist(), strict=True):
-        if row != current:  # owners come in order: one row over all valuations at a time
-            current, support = row, _row_supports(rows[row], classes)
-            full = rows[row][classes.letters].reshape((2,) * n_props)  # axis 0 is the last proposition
-        used = tuple(support.get(target, ()))
-        # the valuations with every other proposition false, as a view: 2**len(used) entries copied
-        member = (full[tuple(slice(None) if b in used else 0 for b in reversed(range(n_props)))] == target)
-        packed = np.packbits(member.reshape(-1).astype(np.uint8), bitorder="little")
-        truth = int.from_bytes(packed.tobytes(), "little")
-        cubes, _ = _isop(truth, truth, len(used), {})
-        out.append(sorted(((_spread(m, used), _spread(v, used)) for m, v in cubes), key=_cube_key))
-    return out
+def _other_guards(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, classes: LetterClasses,
+                  compiled: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The irredundant sums of products of the guards that are not one cube: per guard its
+    number of cubes, and the cubes, each guard's in :func:`cubes_text`'s order.
+
+    Each guard's ISOP is taken over its own support (from the letter pairs each proposition
+    separates, for all rows at once); many guards, or large supports, go through the
+    compiled twin of :func:`_isop` (:func:`_isops_python`), a few small ones through
+    :func:`_isop` itself (``compiled``: which one, None to decide by the work).
+    """
+    if compiled is None:
+        compiled = owners.size * ((1 << classes.n_props) + 1024) > COMPILED_FROM
+    if compiled:
+        letters = classes.letters
+        pair_start = np.r_[0, np.cumsum([a.size for a, _ in classes.pairs])].astype(np.int64)
+        pair_a = np.concatenate([a for a, _ in classes.pairs] + [np.zeros(0, dtype=np.int64)])
+        pair_b = np.concatenate([b for _, b in classes.pairs] + [np.zeros(0, dtype=np.int64)])
+        counts = np.zeros(owners.size, dtype=np.int64)
+        out_mask = np.zeros(max(1 << 12, 16 * owners.size), dtype=np.int64)
+        out_value = np.zeros_like(out_mask)
+        kernel, table = _compiled_isops(), np.ascontiguousarray(rows, dtype=np.int64)
+        edge = total = 0
+        while True:
+            edge, total = kernel(table, owners, targets, letters, pair_a, pair_b, pair_start, classes.n_props,
+                                 out_mask, out_value, counts, edge, total)
+            if edge == owners.size:
+                break
+            out_mask, out_value = (np.r_[x, np.zeros(3 * x.size, dtype=x.dtype)] for x in (out_mask, out_value))
+        out_mask, out_value = out_mask[:total], out_value[:total]
+    else:
+        support = _supports(rows, owners, targets, classes)
+        found: list[list[Cube]] = []
+        n_props = classes.n_props
+        current, full = -1, np.zeros(0)
+        for row, target, bits in zip(owners.tolist(), targets.tolist(), support.tolist(), strict=True):
+            if row != current:  # owners come in order: one row over all valuations at a time
+                current = row
+                full = rows[row][classes.letters].reshape((2,) * n_props)  # axis 0 is the last proposition
+            used = tuple(i for i in range(n_props) if bits >> i & 1)
+            # the valuations with every other proposition false, as a view: 2**len(used) entries copied
+            member = (full[tuple(slice(None) if b in used else 0 for b in reversed(range(n_props)))] == target)
+            packed = np.packbits(member.reshape(-1).astype(np.uint8), bitorder="little")
+            truth = int.from_bytes(packed.tobytes(), "little")
+            cubes, _ = _isop(truth, truth, len(used), {})
+            found.append([(_spread(m, used), _spread(v, used)) for m, v in cubes])
+        counts = np.array([len(c) for c in found], dtype=np.int64)
+        out_mask = np.array([m for c in found for m, _ in c], dtype=np.int64)
+        out_value = np.array([v for c in found for _, v in c], dtype=np.int64)
+    order = _text_order(np.repeat(np.arange(owners.size), counts), out_mask, out_value, classes.n_props)
+    return counts, out_mask[order], out_value[order]
 
 
-def _row_supports(row: np.ndarray, classes: LetterClasses) -> dict[int, list[int]]:
-    """For one row (next state per letter), the propositions each target's guard depends on."""
-    found: dict[int, list[int]] = {}
+def _supports(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, classes: LetterClasses) -> np.ndarray:
+    """Per guard (``owners[e]``'s valuations to ``targets[e]``, in increasing (owner, target)
+    order), the bit mask of the propositions it depends on: bit ``i`` when two letters that
+    some pair of valuations differing in bit ``i`` only falls into lead one to the target
+    and the other elsewhere."""
+    distinct = np.unique(owners)
+    sub = rows[distinct]
+    span = int(rows.max(initial=0)) + 1
+    keys = owners * span + targets
+    support = np.zeros(owners.size, dtype=np.int64)
     for i, (a, b) in enumerate(classes.pairs):
-        x, y = row[a], row[b]
+        x, y = sub[:, a], sub[:, b]
         differ = x != y
-        for t in np.unique(np.concatenate([x[differ], y[differ]])).tolist():
-            found.setdefault(t, []).append(i)
-    return found
+        where, _ = np.nonzero(differ)
+        if not where.size:
+            continue
+        row = distinct[where]
+        found = np.unique(np.r_[row * span + x[differ], row * span + y[differ]])
+        at = np.searchsorted(keys, found)
+        hit = at < keys.size
+        hit[hit] = keys[at[hit]] == found[hit]
+        support[at[hit]] |= np.int64(1) << i
+    return support
+
+
+def _text_order(edge: np.ndarray, mask: np.ndarray, value: np.ndarray, n_props: int) -> np.ndarray:
+    """The order that sorts the cubes of each edge as :func:`cubes_text` prints them
+    (:func:`_cube_key`: fewer literals first, then by their propositions and signs in order)."""
+    count = np.zeros(mask.size, dtype=np.int64)  # literals so far: the column of the next one
+    literals = np.zeros((mask.size, max(n_props, 1)), dtype=np.int16)
+    for i in range(n_props):
+        has = np.flatnonzero(mask >> i & 1)
+        literals[has, count[has]] = 2 * i + 1 - (value[has] >> i & 1)
+        count[has] += 1
+    keys = np.vstack([literals.T[::-1], count[None, :], edge[None, :]])  # lexsort: the last key first
+    return np.lexsort(keys)
+
+
+# -- the ISOPs of many guards at once, compiled ---------------------------------------------
+#: Above this much work (the guards times the valuations, plus a constant per guard),
+#: :func:`_other_guards` uses the compiled twin of the ISOP (numba) instead of
+#: :func:`_isop`; below it, the import and start-up of numba cost more than they save.
+COMPILED_FROM = 1 << 22
+_KERNEL: list = []
+
+
+def _compiled_isops():
+    if not _KERNEL:
+        import numba  # only when there is much work: importing numba takes longer than small automata
+
+        _KERNEL.append(numba.njit(cache=True, nogil=True)(_isops_python))
+    return _KERNEL[0]
+
+
+def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_props, out_mask, out_value,
+                  counts, first_edge, first_position):  # pragma: no cover - compiled by numba
+    """The irredundant sums of products of many guards: guard ``e`` is the valuations ``v``
+    with ``rows[owners[e], letters[v]] == targets[e]`` (owners in increasing order). Its cubes, over the original
+    propositions, go to ``out_mask``/``out_value`` from the end of the previous guard's (in
+    Minato-Morreale's order, unsorted), and their number to ``counts[e]``, from guard
+    ``first_edge`` and position ``first_position`` on. Returns ``(e, position)``: the guard
+    reached and where its cubes start; ``e < owners.size`` when the arrays are too short
+    for guard ``e``'s cubes, so that the caller continues from there with longer ones.
+
+    The same steps as :func:`_isop` (the reference, replayed against this in the tests): the
+    supports of a row's guards from the letter pairs ``pair_a[p], pair_b[p]`` that
+    proposition ``i`` separates (``pair_start[i] <= p < pair_start[i + 1]``), as
+    :func:`_supports` finds them; each guard's truth table over its support (bit ``j`` for the valuation spreading ``j`` over the support, every other
+    proposition false), then the recursion on the top variable with one frame per level
+    held in arrays, truth tables as 64-bit words (one word up to 6 variables).
+    """
+    one = np.uint64(1)
+    ones = ~np.uint64(0)
+    top = n_props
+    width = (1 if top <= 6 else 1 << (top - 6))
+    lower = np.zeros((top + 1, width), dtype=np.uint64)
+    upper = np.zeros((top + 1, width), dtype=np.uint64)
+    r0 = np.zeros((top + 1, width), dtype=np.uint64)
+    r1 = np.zeros((top + 1, width), dtype=np.uint64)
+    rs = np.zeros((top + 1, width), dtype=np.uint64)
+    result = np.zeros((top + 1, width), dtype=np.uint64)
+    phase = np.zeros(top + 1, dtype=np.int64)
+    prefix_mask = np.zeros(top + 1, dtype=np.int64)
+    prefix_value = np.zeros(top + 1, dtype=np.int64)
+    used = np.zeros(top + 1, dtype=np.int64)
+    on = np.zeros(letters.size, dtype=rows.dtype)
+    supports = np.zeros(rows.max() + 1, dtype=np.int64)
+    row = rows[0]
+    tabulated = False
+    current = -1
+    capacity = out_mask.size
+    position = first_position
+    for e in range(first_edge, owners.size):
+        if owners[e] != current:  # the supports of the row's guards, and its target per valuation
+            current = owners[e]
+            row = rows[current]
+            for x in range(supports.size):
+                supports[x] = 0
+            for i in range(n_props):
+                for p in range(pair_start[i], pair_start[i + 1]):
+                    a, b = row[pair_a[p]], row[pair_b[p]]
+                    if a != b:
+                        supports[a] |= 1 << i
+                        supports[b] |= 1 << i
+            work = 0
+            for x in range(e, owners.size):
+                if owners[x] != current:
+                    break
+                bits, size = supports[targets[x]], 0
+                while bits:
+                    bits &= bits - 1
+                    size += 1
+                work += 1 << size
+            tabulated = work > letters.size
+            if tabulated:
+                for v in range(letters.size):
+                    on[v] = row[letters[v]]
+        target = targets[e]
+        support = supports[target]
+        k = 0
+        for i in range(n_props):
+            if support >> i & 1:
+                used[k] = i
+                k += 1
+        w = (1 if k <= 6 else 1 << (k - 6))
+        v = 0
+        for x in range(w):
+            word = np.uint64(0)
+            for b in range(min(64, 1 << k)):
+                if (on[v] if tabulated else row[letters[v]]) == target:
+                    word |= one << np.uint64(b)
+                v = ((v | ~support) + 1) & support
+            lower[k, x] = word
+        for x in range(w):
+            upper[k, x] = lower[k, x]
+        first = position
+        level = k
+        prefix_mask[k] = 0
+        prefix_value[k] = 0
+        state = 0  # 0: enter the frame at level, 1: call its next child, 2: return from it
+        while True:
+            if state == 0:
+                w = (1 if level <= 6 else 1 << (level - 6))
+                empty = True
+                for x in range(w):
+                    if lower[level, x] != 0:
+                        empty = False
+                        break
+                if empty:
+                    for x in range(w):
+                        result[level, x] = 0
+                    state = 2
+                    continue
+                if level >= 6:
+                    full = True
+                    for x in range(w):
+                        if upper[level, x] != ones:
+                            full = False
+                            break
+                    all_ones = ones
+                else:
+                    all_ones = (one << np.uint64(1 << level)) - one
+                    full = upper[level, 0] == all_ones
+                if full:
+                    if position == capacity:
+                        return e, first
+                    out_mask[position] = prefix_mask[level]
+                    out_value[position] = prefix_value[level]
+                    position += 1
+                    for x in range(w):
+                        result[level, x] = all_ones
+                    state = 2
+                    continue
+                phase[level] = 0
+                state = 1
+            if state == 1:
+                n = level
+                child = n - 1
+                bit = 1 << used[child]
+                f = phase[n]
+                if n > 6:
+                    h = 1 << (n - 7)
+                    for x in range(h):
+                        l0, l1 = lower[n, x], lower[n, h + x]
+                        u0, u1 = upper[n, x], upper[n, h + x]
+                        if f == 0:
+                            lower[child, x] = l0 & ~u1
+                            upper[child, x] = u0
+                        elif f == 1:
+                            lower[child, x] = l1 & ~u0
+                            upper[child, x] = u1
+                        else:
+                            lower[child, x] = (l0 & ~r0[n, x]) | (l1 & ~r1[n, x])
+                            upper[child, x] = u0 & u1
+                else:
+                    half = np.uint64(1 << (n - 1))
+                    low = (one << half) - one
+                    l0, l1 = lower[n, 0] & low, lower[n, 0] >> half
+                    u0, u1 = upper[n, 0] & low, upper[n, 0] >> half
+                    if f == 0:
+                        lower[child, 0] = l0 & ~u1 & low
+                        upper[child, 0] = u0
+                    elif f == 1:
+                        lower[child, 0] = l1 & ~u0 & low
+                        upper[child, 0] = u1
+                    else:
+                        lower[child, 0] = ((l0 & ~r0[n, 0]) | (l1 & ~r1[n, 0])) & low
+                        upper[child, 0] = u0 & u1
+                prefix_mask[child] = prefix_mask[n] | (bit if f < 2 else 0)
+                prefix_value[child] = prefix_value[n] | (bit if f == 1 else 0)
+                level = child
+                state = 0
+                continue
+            # state 2: the frame at level has its result
+            if level == k:
+                break
+            parent = level + 1
+            w = (1 if level <= 6 else 1 << (level - 6))
+            f = phase[parent]
+            for x in range(w):
+                if f == 0:
+                    r0[parent, x] = result[level, x]
+                elif f == 1:
+                    r1[parent, x] = result[level, x]
+                else:
+                    rs[parent, x] = result[level, x]
+            phase[parent] = f + 1
+            level = parent
+            if f < 2:
+                state = 1
+                continue
+            if level > 6:
+                h = 1 << (level - 7)
+                for x in range(h):
+                    result[level, x] = r0[level, x] | rs[level, x]
+                    result[level, h + x] = r1[level, x] | rs[level, x]
+            else:
+                half = np.uint64(1 << (level - 1))
+                result[level, 0] = (r0[level, 0] | rs[level, 0]) | ((r1[level, 0] | rs[level, 0]) << half)
+            state = 2
+        counts[e] = position - first
+    return owners.size, position
 
 
 #: Propositions per lookup table in :func:`cube_texts` (tables of 4**CHUNK_BITS strings).

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import spot
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import automata
 from automata import from_hoa, hoa_text, translate
@@ -90,3 +92,74 @@ def test_guards_over_many_propositions_are_written_without_a_pass_over_every_val
     fsa = translate(formula)
     assert len(fsa.propositions) == 19 and not fsa.edge_arrays().single()
     assert from_hoa(fsa.to_hoa()) == fsa and automata.from_json(fsa.to_json()) == fsa
+
+
+# -- guards over many propositions: the compiled ISOP beside the reference ------------------
+
+
+@st.composite
+def rows_over_many_propositions(draw, max_props=11):
+    """A few rows over all valuations of 6-11 propositions, each painted by random cubes, so
+    guards have several cubes and supports of many propositions."""
+    n_props = draw(st.integers(6, max_props))
+    n_rows = draw(st.integers(1, 3))
+    n_targets = draw(st.integers(1, 4))
+    v = np.arange(1 << n_props, dtype=np.int64)
+    rows = np.zeros((n_rows, v.size), dtype=np.int64)
+    full = (1 << n_props) - 1
+    for r in range(n_rows):
+        rows[r] = draw(st.integers(0, n_targets - 1))
+        for _ in range(draw(st.integers(0, 8))):
+            mask = draw(st.integers(0, full))
+            value = draw(st.integers(0, full)) & mask
+            rows[r, (v & mask) == value] = draw(st.integers(0, n_targets - 1))
+    return rows
+
+
+@settings(max_examples=60, deadline=None)
+@given(rows_over_many_propositions())
+def test_the_compiled_isop_is_the_reference_on_every_guard(rows):
+    from automata import guards
+
+    n_props = rows.shape[1].bit_length() - 1
+    classes = guards.LetterClasses.of(None, n_props)
+    key = rows + np.arange(rows.shape[0])[:, None] * (int(rows.max()) + 1)
+    pairs = np.unique(key)
+    owners, targets = pairs // (int(rows.max()) + 1), pairs % (int(rows.max()) + 1)
+    fast = guards._other_guards(rows, owners, targets, classes, compiled=True)
+    slow = guards._other_guards(rows, owners, targets, classes, compiled=False)
+    assert all(np.array_equal(a, b) for a, b in zip(fast, slow, strict=True))
+    counts, mask, value = fast
+    start = np.r_[0, np.cumsum(counts)]
+    for e, (row, target) in enumerate(zip(owners.tolist(), targets.tolist(), strict=True)):
+        cubes = list(zip(mask[start[e]:start[e + 1]].tolist(), value[start[e]:start[e + 1]].tolist(), strict=True))
+        assert cubes == sorted(guards.guard_cubes(rows[row] == target), key=guards._cube_key)
+
+
+@settings(max_examples=40, deadline=None)
+@given(rows_over_many_propositions(max_props=10), st.booleans())
+def test_spot_reads_the_hoa_of_random_automata_over_many_propositions_as_the_automaton(rows, compiled):
+    from automata import guards
+    from automata.canonical import build_fsa
+    from automata.delta import DenseDelta
+    from automata.spot_backend import read_hoa
+
+    n_rows, width = rows.shape
+    n = max(n_rows, int(rows.max()) + 1)
+    table = np.vstack([rows, np.tile(np.arange(n_rows, n)[:, None], (1, width))])  # added states loop
+    n_props = width.bit_length() - 1
+    fsa = build_fsa(DenseDelta(table), initial=0, accepting=np.arange(n) % 2 == 1,
+                    sink=(table == np.arange(n)[:, None]).all(axis=1),
+                    propositions={f"p{i}": f"p{i}" for i in range(n_props)}, formula=None, spot_formula=None,
+                    cosafe=None, spot_version=None)
+    saved = guards.COMPILED_FROM
+    guards.COMPILED_FROM = -1 if compiled else 1 << 62
+    try:
+        text = fsa.to_hoa()
+    finally:
+        guards.COMPILED_FROM = saved
+    read = read_hoa(text, max_entries=1 << 20)  # Spot's own parser and its BDDs
+    assert read.names == tuple(fsa.proposition_names)
+    assert np.array_equal(read.block.table, fsa.transition_table())
+    assert read.block.accepting.tolist() == [s.accepting for s in fsa.states]
+    assert from_hoa(text) == fsa
