@@ -48,6 +48,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import operator
 import os
 from pathlib import Path
 from typing import Any
@@ -56,7 +57,16 @@ import numpy as np
 
 from automata.delta import DenseDelta, LetterDelta
 from automata.fsa import FSA, Edge, State
-from automata.guards import EdgeCubes, cubes_formula, evaluate_guard, formula_cubes, int_texts, join_columns, parse_sop
+from automata.guards import (
+    EdgeCubes,
+    cubes_formula,
+    evaluate_guard,
+    formula_cubes,
+    int_texts,
+    join_columns,
+    parse_sop,
+    shown_names,
+)
 from automata.tables import distinct_columns, fill_table
 from tlkit import __version__ as TLKIT_VERSION
 from tlkit import jsonfile
@@ -350,6 +360,9 @@ def _hash_mismatch() -> InvalidAutomatonError:
 def _from_json_1(doc: dict[str, Any], verify_hash: bool, max_states: int) -> FSA:
     _check_fields(doc, _FIELDS, "")
     _too_many(len(doc["states"]), max_states)
+    fast = _from_json_1_arrays(doc, verify_hash)
+    if fast is not None:
+        return fast
     content = {k: v for k, v in doc.items() if k != "content_hash" and k not in _PROVENANCE}
     if verify_hash and _hash(content) != doc["content_hash"]:
         raise _hash_mismatch()
@@ -368,6 +381,165 @@ def _from_json_1(doc: dict[str, Any], verify_hash: bool, max_states: int) -> FSA
     )
     _check_properties(doc["properties"], fsa)
     return fsa
+
+
+def _from_json_1_arrays(doc: dict[str, Any], verify_hash: bool) -> FSA | None:
+    """Version 1 with array operations, for a file whose edges are the ones tlkit derives from
+    its table (every file tlkit wrote): the guard texts are parsed all at once on their bytes
+    (:func:`_guard_arrays`), the table filled cube by cube, and the file's edges then compared
+    with those derived from the table, text for text. None when anything differs or is wrong
+    (a field, a range, a clash, a guard of another shape): :func:`_from_json_1` then reads the
+    file edge by edge, finding and naming what is wrong, or keeping guards as written."""
+    try:
+        propositions = _read_propositions(doc["propositions"])
+        states = _read_states(doc["states"])
+        cosafe = _read_formula(doc["formula"])
+    except InvalidAutomatonError:
+        return None
+    n, n_props = len(states), len(propositions)
+    columns = _edge_columns(doc["edges"], n)
+    if columns is None or n << n_props > MAX_FILE_ENTRIES:
+        return None
+    source, target, texts, order = columns
+    distinct = dict(zip(dict.fromkeys(texts), itertools.count()))  # each distinct text parsed once
+    code = np.fromiter(map(distinct.__getitem__, texts), dtype=np.int64, count=len(texts))
+    literals = shown_names(list(propositions))
+    parsed = _guard_arrays(list(distinct), literals)
+    if parsed is None:
+        return None
+    start, mask, value = parsed  # the cubes of distinct text k are start[k]:start[k + 1]
+    counts = np.diff(start)[code]
+    cube = np.repeat(start[code] - np.r_[0, np.cumsum(counts)[:-1]], counts) + np.arange(int(counts.sum()))
+    table, clash = fill_table(n, n_props, np.repeat(source, counts), np.repeat(target, counts), mask[cube], value[cube])
+    if clash is not None or _missing(table) is not None:
+        return None
+    sinks = frozenset(np.flatnonzero((table == np.arange(n)[:, None]).all(axis=1)).tolist())
+    if any(s.trap and (s.accepting or s.id not in sinks) for s in states):
+        return None
+    table.setflags(write=False)
+    fsa = FSA(doc["formula"], doc["spot_formula"], propositions, states, cosafe, doc["spot_version"],
+              sinks, DenseDelta(table))
+    in_order = bool((order == np.arange(order.size)).all())
+    if (counts == 1).all():  # every guard one cube: the cube is the edge's own set of valuations and its ISOP
+        first = cube[np.r_[0, np.cumsum(counts)[:-1]]] if in_order else cube[np.r_[0, np.cumsum(counts)[:-1]]][order]
+        fsa._cache["edge_arrays"] = EdgeCubes(source[order], target[order], np.arange(order.size + 1, dtype=np.int64),
+                                              mask[first], value[first])
+    derived = fsa.edge_arrays()
+    if not (np.array_equal(source[order], derived.source) and np.array_equal(target[order], derived.target)):
+        return None
+    shown = fsa.guard_texts()
+    if shown != (texts if in_order else [texts[i] for i in order.tolist()]):
+        return None
+    fsa._cache["n_edges"] = derived.n_edges
+    if verify_hash:
+        canonical = in_order and _scalars(fsa) == {
+            key: doc[key] for key in ("format", "version", "formula", "spot_formula", "propositions", "properties")
+        } and doc["states"] == _content_states(fsa)
+        # a file in tlkit's order holds exactly the content the hash is taken over
+        digest = fsa.content_hash if canonical else _hash(
+            {k: v for k, v in doc.items() if k != "content_hash" and k not in _PROVENANCE}
+        )
+        if digest != doc["content_hash"]:
+            raise _hash_mismatch()
+    _check_properties(doc["properties"], fsa)
+    return fsa
+
+
+def _content_states(fsa: FSA) -> list[dict[str, Any]]:
+    return [{"id": s.id, "name": s.name, "initial": s.initial, "accepting": s.accepting, "trap": s.trap}
+            for s in fsa.states]
+
+
+def _edge_columns(items: list[Any], n: int) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray] | None:
+    """The edges' sources, targets and guard texts, checked on whole columns, and the order
+    that sorts them by source and target; None when any item is not exactly ``{"guard":
+    str, "source": int, "target": int}`` with states in range and no pair twice (the
+    edge-by-edge reader names it)."""
+    if set(map(type, items)) - {dict} or set(map(len, items)) - {len(_EDGE_FIELDS)}:
+        return None
+    try:
+        rows = list(map(_EDGE_GETTER, items))
+    except KeyError:
+        return None
+    if not rows:
+        return None
+    sources, targets, texts = zip(*rows, strict=True)
+    if set(map(type, sources)) != {int} or set(map(type, targets)) != {int} or set(map(type, texts)) != {str}:
+        return None
+    try:
+        source, target = np.array(sources, dtype=np.int64), np.array(targets, dtype=np.int64)
+    except OverflowError:
+        return None
+    if min(source.min(), target.min()) < 0 or max(source.max(), target.max()) >= n:
+        return None
+    pair = source * n + target
+    order = np.argsort(pair, kind="stable")
+    if (pair[order][1:] == pair[order][:-1]).any():
+        return None
+    return source, target, list(texts), order
+
+
+_EDGE_GETTER = operator.itemgetter("source", "target", "guard")
+
+
+def _guard_arrays(texts: list[str], literals: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The cubes of guard texts in the shape tlkit prints (``l & l | l & l``, literals
+    ``name`` / ``!name`` with the names as :func:`automata.guards.shown_names` prints them,
+    or ``true``), from array operations on the bytes of all texts at once: ``(start, mask,
+    value)`` with text ``k``'s cubes at ``start[k]:start[k + 1]``. None for any other shape
+    (a literal that is not a proposition, ``false``, a proposition twice in a cube, a line
+    break in a text), which the edge-by-edge reader parses."""
+    if not texts:
+        return np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    joined = "\n".join(texts)
+    if joined.count("\n") != len(texts) - 1:
+        return None
+    data = np.frombuffer(joined.encode("utf-8"), dtype=np.uint8)
+    space = data == 32
+    sign = (data == ord("&")) | (data == ord("|"))
+    # a separator " & " or " | ": its sign, with a space on either side
+    at = np.flatnonzero(sign[1:-1] & space[:-2] & space[2:]) + 1 if data.size > 2 else np.zeros(0, np.int64)
+    bar = at[data[at] == ord("|")]
+    newline = np.flatnonzero(data == 10)
+    # tokens run between separators (" & ", " | ", a line break)
+    token_end = np.sort(np.r_[at - 1, newline, data.size])
+    token_start = np.sort(np.r_[0, at + 2, newline + 1])
+    length = token_end - token_start
+    if (length <= 0).any():
+        return None
+    width = int(length.max())
+    words = sorted({*literals, *("!" + x for x in literals), "true"}, key=lambda x: x.encode("utf-8"))
+    encoded = [x.encode("utf-8") for x in words]
+    if width > 256 or max(map(len, encoded)) > 256:
+        return None
+    width = max(width, max(map(len, encoded)))
+    grid = np.zeros((length.size, width), dtype=np.uint8)
+    for j in range(int(length.max())):
+        has = length > j
+        grid[has, j] = data[token_start[has] + j]
+    tokens = grid.view(f"S{width}").reshape(-1)
+    known = np.array(encoded, dtype=f"S{width}")
+    where = np.searchsorted(known, tokens).clip(max=known.size - 1)
+    if (known[where] != tokens).any():
+        return None  # not a literal of these propositions
+    meaning = [(0, 0) if x == "true" else (1 << literals.index(x.lstrip("!")), 0 if x.startswith("!") else 1)
+               for x in words]
+    bit = np.array([m[0] for m in meaning], dtype=np.int64)[where]
+    positive = np.array([m[1] for m in meaning], dtype=np.int64)[where]
+    # each token's cube: the separators " | " and line breaks before it
+    boundary = np.sort(np.r_[bar, newline])
+    cube_of = np.searchsorted(boundary, token_start)
+    n_cubes = boundary.size + 1
+    per_cube = np.bincount(cube_of, minlength=n_cubes)  # at least one token each: tokens are not empty
+    if (bit == 0).any() and (per_cube[cube_of[bit == 0]] != 1).any():
+        return None  # "true" beside a literal
+    first = np.r_[0, np.cumsum(per_cube)[:-1]]  # tokens come in order, so each cube's are consecutive
+    mask = np.bitwise_or.reduceat(bit, first)
+    value = np.bitwise_or.reduceat(bit * positive, first)
+    if (np.add.reduceat(bit, first) != mask).any():
+        return None  # a proposition twice in one cube
+    start = np.r_[np.searchsorted(boundary, np.r_[0, newline + 1]), n_cubes].astype(np.int64)
+    return start, mask, value
 
 
 def _from_json_2(doc: dict[str, Any], verify_hash: bool, max_states: int) -> FSA:

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
 
 import automata
 from automata import from_json, load, translate
+from tests.strategies import formulas
 from tlkit import InvalidAutomatonError
 from tlkit.cli import main
 
@@ -65,6 +67,56 @@ def test_guards_written_otherwise_are_kept_as_written():
     assert np.array_equal(fsa.transition_table(), fig1().transition_table())
     with pytest.raises(InvalidAutomatonError, match="content_hash: does not match"):
         from_json(json.dumps(doc))
+
+
+@pytest.mark.parametrize("formula", [
+    "a U (b | c & d) & G(e -> X f)", "F(x <= 3) & \"a b\" U c", "true", "false", "F a1 & F a2 & F a3 & F a4",
+    "G((r1 | r2) -> F(g1 & !g2 | g3)) & F(c1 & (c2 | c3))",
+])
+def test_version_1_files_tlkit_wrote_are_read_from_arrays(formula):
+    from automata import json_format
+
+    fsa = translate(formula)
+    text = automata.to_json(fsa, version=1)
+    doc = json.loads(text)
+    back = json_format._from_json_1_arrays(doc, True)  # the files tlkit writes take the array path
+    assert back is not None and back.given_edges is None
+    assert back == fsa == from_json(text) and automata.to_json(back, version=1) == text
+    assert [(e.source, e.target, e.text) for e in back.edges] == [(e.source, e.target, e.text) for e in fsa.edges]
+    assert np.array_equal(back.transition_table(), fsa.transition_table())
+
+
+@settings(max_examples=40, deadline=None)
+@given(formulas(max_leaves=6, with_predicates=True))
+def test_every_version_1_file_tlkit_writes_reads_from_arrays(f):
+    from automata import json_format
+
+    fsa = translate(f)
+    text = automata.to_json(fsa, version=1)
+    fast = json_format._from_json_1_arrays(json.loads(text), True)
+    assert fast is not None and fast == fsa == from_json(fsa.to_json()) and automata.to_json(fast, version=1) == text
+    assert [e.text for e in fast.edges] == [e.text for e in fsa.edges]
+
+
+def test_a_version_1_file_in_another_order_or_spelling_is_read_edge_by_edge_as_before():
+    from automata import json_format
+    from tests.test_automata_formats import rehash
+
+    fsa = translate("a U (b | c & d) & G(e -> X f)")
+    doc = json.loads(automata.to_json(fsa, version=1))
+    doc["edges"].reverse()  # another order: the same automaton, its hash over this content
+    shuffled = rehash(doc)
+    assert from_json(json.dumps(shuffled)) == fsa
+    with pytest.raises(InvalidAutomatonError, match="content_hash: does not match"):
+        from_json(json.dumps({**shuffled, "content_hash": fsa.content_hash}))
+    spelt = json.loads(automata.to_json(fsa, version=1))
+    k, edge = next((k, e) for k, e in enumerate(spelt["edges"]) if " & " in e["guard"] and " | " not in e["guard"])
+    edge["guard"] = " & ".join(reversed(edge["guard"].split(" & ")))  # the same cube, spelt otherwise
+    assert json_format._from_json_1_arrays(rehash(spelt), True) is None
+    kept = from_json(json.dumps(rehash(spelt)))
+    assert kept.given_edges is not None and edge["guard"] in [e.text for e in kept.edges]
+    assert np.array_equal(kept.transition_table(), fsa.transition_table())
+    assert kept.content_hash == rehash(spelt)["content_hash"] != fsa.content_hash  # its identity is the file's
 
 
 def _edited(path, value):
