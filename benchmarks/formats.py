@@ -13,16 +13,17 @@ wall-clock seconds of
   pydot) is timed on ``F a1 & ... & F a6`` only (729 edges), since pydot needs minutes
   for thousands of edges;
 
-and each file's size. One small automaton goes through every call first, untimed (imports,
-caches). Every write starts from a freshly translated automaton (the
+and each file's size; the version-1 JSON file (guards spelt out, still read) gets its own
+rows. A second table times ``to_hoa`` / ``from_hoa`` beside Spot on automata whose guards range
+over 18-20 propositions, most of them several cubes (:data:`MANY`): there the write is the
+guards' irredundant sums of products, which Spot takes from its BDDs. One small automaton
+goes through every call first, untimed (imports, caches, compiled kernels). Every write starts from a freshly translated automaton (the
 translation is not timed), so the edges and the content hash are derived inside the
 timed call. The same run also prints CPU seconds (``time.process_time``) of tlkit's calls,
 which a loaded machine inflates less than wall-clock time.
 
 Usage:
-    python benchmarks/formats.py [--repeats 3] [--sizes 11 12] [--version-1]
-
-``--version-1`` adds the version-1 JSON file (guards spelt out) for comparison.
+    python benchmarks/formats.py [--repeats 3] [--sizes 11 12] [--no-many]
 """
 
 from __future__ import annotations
@@ -37,6 +38,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import automata  # noqa: E402
 from benchmarks.timing import median_time  # noqa: E402
+
+#: Formulas whose automata have guards over many propositions (the first three from
+#: benchmarks/translate_paths.py).
+MANY = [
+    "F(a1 & a2 & a3 & a4) & G(b1 -> X(b2 | b3 | b4 | b5)) & (c1 U (c2 | c3 | c4)) & G(d1 | d2 | d3 | !d4)"
+    " & F(e1 & X e2)",
+    "G(r1 -> F(g1 & g2 & g3)) & G(r2 -> X(h1 | h2 | h3 | h4)) & (w1 U (w2 & w3 & w4 & w5))"
+    " & F(x1 & X(x2 & X x3)) & G(y1 -> X y2)",
+    "(!g U (a1 & a2 & a3 & a4 & a5 & a6 & a7 & a8)) & F(g & X(b1 | b2 | b3 | b4 | b5 | b6 | b7 | b8))"
+    " & G(c -> X !c)",
+    "G((r1 | r2 | r3) -> F(g1 & !g2 | g3)) & G((s1 | s2) -> F(h1 | h2 & !h3)) & F(a1 & (a2 | a3) & (a4 | a5 | a6))"
+    " & G(b1 | b2 | !b3)",
+]
 
 
 def conjunction(k: int) -> str:
@@ -58,7 +72,7 @@ def _cpu(call, repeats: int) -> float:
     return statistics.median(times)
 
 
-def measure(k: int, repeats: int, version_1: bool) -> list[tuple[str, str, float | None, float | None, float, str]]:
+def measure(k: int, repeats: int) -> list[tuple[str, str, float | None, float | None, float, str]]:
     """Rows ``(format, direction, tlkit seconds, Spot seconds, tlkit CPU seconds, size)``."""
     import spot
 
@@ -77,9 +91,8 @@ def measure(k: int, repeats: int, version_1: bool) -> list[tuple[str, str, float
             cpus.append(time.process_time() - cpu)
         return statistics.median(walls), statistics.median(cpus), text
 
-    layouts = [("JSON", automata.to_json, automata.from_json)]
-    if version_1:
-        layouts.append(("JSON v1", lambda f: automata.to_json(f, version=1), automata.from_json))
+    layouts = [("JSON", automata.to_json, automata.from_json),
+               ("JSON v1", lambda f: automata.to_json(f, version=1), automata.from_json)]
     for name, writer, reader in layouts:
         wall, cpu, text = write(writer)
         rows.append((name, "write", wall, None, cpu, f"{len(text.encode()) / 1e6:.1f} MB"))
@@ -102,16 +115,49 @@ def measure(k: int, repeats: int, version_1: bool) -> list[tuple[str, str, float
     return rows
 
 
+def many(formulas: list[str], repeats: int) -> list[str]:
+    """Markdown rows: HOA written and read by tlkit beside Spot, guards over many propositions."""
+    import spot
+
+    rows = ["| formula | states | props | edges | cubes | to_hoa | Spot write | from_hoa | Spot read |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for formula in formulas:
+        reference = automata.translate(formula)
+        cubes = int(reference.edge_arrays().start[-1])
+        walls, hoa = [], ""
+        for _ in range(repeats):
+            fsa = automata.translate(formula)  # fresh: the edges and their guards are derived inside the timed call
+            start = time.perf_counter()
+            hoa = automata.to_hoa(fsa)
+            walls.append(time.perf_counter() - start)
+        aut = spot.automaton(hoa)
+        spot_write, _ = median_time(lambda a=aut: a.to_str("hoa"), repeats, budget=1e9)
+        read, back = median_time(lambda h=hoa: automata.from_hoa(h), repeats, budget=1e9)
+        if back != reference:
+            raise AssertionError(f"{formula}: HOA read back another automaton")
+        spot_read, _ = median_time(lambda h=hoa: spot.automaton(h), repeats, budget=1e9)
+        shown = (formula if len(formula) <= 50 else formula[:47] + "...").replace("|", "\\|")
+        rows.append(f"| `{shown}` | {reference.n_states:,} | {len(reference.propositions)} | {reference.n_edges:,} | "
+                    f"{cubes:,} | {_seconds(statistics.median(walls))} | {_seconds(spot_write)} | {_seconds(read)} | "
+                    f"{_seconds(spot_read)} |")
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--sizes", type=int, nargs="+", default=[11, 12], help="k of F a1 & ... & F ak")
-    parser.add_argument("--version-1", action="store_true", help="also the version-1 JSON file")
+    parser.add_argument("--sizes", type=int, nargs="*", default=[11, 12],
+                        help="k of F a1 & ... & F ak (none: only the table of guards over many propositions)")
+    parser.add_argument("--no-many", action="store_true", help="skip the table of guards over many propositions")
     args = parser.parse_args(argv)
     warm = automata.translate(conjunction(6))  # first calls pay for imports and caches: not timed
     automata.from_json(automata.to_json(warm)), automata.from_hoa(automata.to_hoa(warm)), automata.to_dot(warm)
     automata.from_json(automata.to_json(automata.translate(conjunction(6)), version=1))
-    results = {k: measure(k, args.repeats, args.version_1) for k in args.sizes}
+    automata.to_hoa(automata.translate(MANY[0]))  # the compiled ISOP kernel: loaded once per process
+    results = {k: measure(k, args.repeats) for k in args.sizes}
+    if not args.sizes:
+        print("\n".join(many(MANY, args.repeats)))
+        return 0
     head = "| format | | " + " | ".join(f"{1 << k:,} states: tlkit | Spot | tlkit CPU | size" for k in args.sizes) + " |"
     print(head)
     print("|---|---|" + "---:|---:|---:|---:|" * len(args.sizes))
@@ -126,6 +172,9 @@ def main(argv: list[str] | None = None) -> int:
     seconds, _ = median_time(lambda: automata.from_dot(dot), 1, budget=1e9)
     print(f"\nDOT read (`automata.from_dot`, through pydot; Spot reads no DOT): `{conjunction(6)}`, "
           f"{small.n_edges:,} edges: {_seconds(seconds)}")
+    if not args.no_many:
+        print("\nHOA with guards over many propositions (wall-clock medians):\n")
+        print("\n".join(many(MANY, args.repeats)))
     return 0
 
 
