@@ -457,6 +457,10 @@ class LetterClasses:
             return LetterClasses(v, v, v, np.ones_like(v), pairs)
         letters = np.asarray(letters, dtype=np.int64)
         count = int(letters.max(initial=0)) + 1
+        if n_props >= COMPILED_LETTERS_FROM and count * count <= MAX_PAIR_TABLE:
+            both, either, size, codes, starts = _compiled(_letter_classes_python)(letters, count, n_props)
+            split = np.split(codes, starts[1:-1])
+            return LetterClasses(letters, both, either, size, tuple((c // count, c % count) for c in split))
         small = letters.astype(np.uint16) if count <= 1 << 16 else letters  # numpy sorts 16 bits by radix
         order = np.argsort(small, kind="stable")
         starts = np.flatnonzero(np.r_[True, small[order][1:] != small[order][:-1]])
@@ -624,15 +628,63 @@ def _text_order(edge: np.ndarray, mask: np.ndarray, value: np.ndarray, n_props: 
 #: :func:`_other_guards` uses the compiled twin of the ISOP (numba) instead of
 #: :func:`_isop`; below it, the import and start-up of numba cost more than they save.
 COMPILED_FROM = 1 << 22
-_KERNEL: list = []
+#: From this many propositions (2**17 valuations), :meth:`LetterClasses.of` uses its compiled
+#: twin (:func:`_letter_classes_python`) when a table of every pair of letters fits
+#: :data:`MAX_PAIR_TABLE` entries: numpy's passes over every valuation, one per
+#: proposition, then take longer than importing numba.
+COMPILED_LETTERS_FROM = 17
+MAX_PAIR_TABLE = 1 << 26
+_KERNELS: dict = {}
+
+
+def _compiled(function):
+    """The numba version of a kernel of this module (compiled once per process, cached on disk)."""
+    if function.__name__ not in _KERNELS:
+        import numba  # only when there is much work: importing numba takes longer than small automata
+
+        _KERNELS[function.__name__] = numba.njit(cache=True, nogil=True)(function)
+    return _KERNELS[function.__name__]
 
 
 def _compiled_isops():
-    if not _KERNEL:
-        import numba  # only when there is much work: importing numba takes longer than small automata
+    return _compiled(_isops_python)
 
-        _KERNEL.append(numba.njit(cache=True, nogil=True)(_isops_python))
-    return _KERNEL[0]
+
+def _letter_classes_python(letters, count, n_props):  # pragma: no cover - compiled by numba
+    """:meth:`LetterClasses.of`'s ``both``, ``either`` and ``size``, and its pairs as codes
+    ``a * count + b`` (``a < b``), sorted, proposition ``i``'s at ``starts[i]:starts[i + 1]``:
+    one pass over the valuations, and one per proposition, marking pairs in a table."""
+    both = np.full(count, -1, dtype=np.int64)
+    either = np.zeros(count, dtype=np.int64)
+    size = np.zeros(count, dtype=np.int64)
+    for v in range(letters.size):
+        letter = letters[v]
+        both[letter] &= v
+        either[letter] |= v
+        size[letter] += 1
+    seen = np.zeros(count * count, dtype=np.bool_)
+    found = np.zeros(min(count * count, max(letters.size >> 1, 1)), dtype=np.int64)  # one proposition's pairs
+    codes = np.zeros(0, dtype=np.int64)
+    starts = np.zeros(n_props + 1, dtype=np.int64)
+    for i in range(n_props):
+        bit = 1 << i
+        m = 0
+        for v in range(letters.size):
+            if v & bit:
+                continue
+            a, b = letters[v], letters[v | bit]
+            if a != b:
+                code = a * count + b if a < b else b * count + a
+                if not seen[code]:
+                    seen[code] = True
+                    found[m] = code
+                    m += 1
+        mine = np.sort(found[:m])
+        for k in range(m):
+            seen[mine[k]] = False
+        codes = np.concatenate((codes, mine))
+        starts[i + 1] = codes.size
+    return both, either, size, codes, starts
 
 
 def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_props, out_mask, out_value,
@@ -668,7 +720,6 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
     used = np.zeros(top + 1, dtype=np.int64)
     on = np.zeros(letters.size, dtype=rows.dtype)
     supports = np.zeros(rows.max() + 1, dtype=np.int64)
-    row = rows[0]
     tabulated = False
     current = -1
     capacity = out_mask.size
@@ -676,12 +727,11 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
     for e in range(first_edge, owners.size):
         if owners[e] != current:  # the supports of the row's guards, and its target per valuation
             current = owners[e]
-            row = rows[current]
             for x in range(supports.size):
                 supports[x] = 0
             for i in range(n_props):
                 for p in range(pair_start[i], pair_start[i + 1]):
-                    a, b = row[pair_a[p]], row[pair_b[p]]
+                    a, b = rows[current, pair_a[p]], rows[current, pair_b[p]]
                     if a != b:
                         supports[a] |= 1 << i
                         supports[b] |= 1 << i
@@ -697,7 +747,7 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
             tabulated = work > letters.size
             if tabulated:
                 for v in range(letters.size):
-                    on[v] = row[letters[v]]
+                    on[v] = rows[current, letters[v]]
         target = targets[e]
         support = supports[target]
         k = 0
@@ -710,7 +760,7 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
         for x in range(w):
             word = np.uint64(0)
             for b in range(min(64, 1 << k)):
-                if (on[v] if tabulated else row[letters[v]]) == target:
+                if (on[v] if tabulated else rows[current, letters[v]]) == target:
                     word |= one << np.uint64(b)
                 v = ((v | ~support) + 1) & support
             lower[k, x] = word

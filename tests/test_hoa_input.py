@@ -163,3 +163,25 @@ def test_spot_reads_the_hoa_of_random_automata_over_many_propositions_as_the_aut
     assert np.array_equal(read.block.table, fsa.transition_table())
     assert read.block.accepting.tolist() == [s.accepting for s in fsa.states]
     assert from_hoa(text) == fsa
+
+
+@settings(max_examples=40, deadline=None)
+@given(rows_over_many_propositions())
+def test_the_compiled_letter_classes_are_numpys(rows):
+    from automata import guards
+
+    n_props = rows.shape[1].bit_length() - 1
+    _, letters = np.unique(rows, axis=1, return_inverse=True)  # valuations no row tells apart
+    letters = letters.reshape(-1).astype(np.int64)
+    saved = guards.COMPILED_LETTERS_FROM
+    try:
+        guards.COMPILED_LETTERS_FROM = 1
+        fast = guards.LetterClasses.of(letters, n_props)
+        guards.COMPILED_LETTERS_FROM = 99
+        slow = guards.LetterClasses.of(letters, n_props)
+    finally:
+        guards.COMPILED_LETTERS_FROM = saved
+    for name in ("letters", "both", "either", "size"):
+        assert np.array_equal(getattr(fast, name), getattr(slow, name))
+    assert len(fast.pairs) == len(slow.pairs) == n_props
+    assert all(np.array_equal(a, b) for p, q in zip(fast.pairs, slow.pairs, strict=True) for a, b in zip(p, q, strict=True))
