@@ -551,7 +551,7 @@ def _other_guards(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, cla
         pair_a = np.concatenate([a for a, _ in classes.pairs] + [np.zeros(0, dtype=np.int64)])
         pair_b = np.concatenate([b for _, b in classes.pairs] + [np.zeros(0, dtype=np.int64)])
         counts = np.zeros(owners.size, dtype=np.int64)
-        out_mask = np.zeros(max(1 << 12, 16 * owners.size), dtype=np.int64)
+        out_mask = np.zeros(max(1 << 14, 64 * owners.size), dtype=np.int64)
         out_value = np.zeros_like(out_mask)
         kernel, table = _compiled_isops(), np.ascontiguousarray(rows, dtype=np.int64)
         edge = total = 0
