@@ -38,16 +38,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import automata  # noqa: E402
 from benchmarks.timing import median_time  # noqa: E402
+from benchmarks.translate_paths import FORMULAS  # noqa: E402
 
-#: Formulas whose automata have guards over many propositions (the first three from
-#: benchmarks/translate_paths.py).
+#: Formulas whose automata have guards over many propositions: three of
+#: benchmarks/translate_paths.py's (19, 19 and 18 propositions) and one over 20.
 MANY = [
-    "F(a1 & a2 & a3 & a4) & G(b1 -> X(b2 | b3 | b4 | b5)) & (c1 U (c2 | c3 | c4)) & G(d1 | d2 | d3 | !d4)"
-    " & F(e1 & X e2)",
-    "G(r1 -> F(g1 & g2 & g3)) & G(r2 -> X(h1 | h2 | h3 | h4)) & (w1 U (w2 & w3 & w4 & w5))"
-    " & F(x1 & X(x2 & X x3)) & G(y1 -> X y2)",
-    "(!g U (a1 & a2 & a3 & a4 & a5 & a6 & a7 & a8)) & F(g & X(b1 | b2 | b3 | b4 | b5 | b6 | b7 | b8))"
-    " & G(c -> X !c)",
+    *FORMULAS[1:4],
     "G((r1 | r2 | r3) -> F(g1 & !g2 | g3)) & G((s1 | s2) -> F(h1 | h2 & !h3)) & F(a1 & (a2 | a3) & (a4 | a5 | a6))"
     " & G(b1 | b2 | !b3)",
 ]
