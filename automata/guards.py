@@ -550,18 +550,19 @@ def _other_guards(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, cla
         pair_start = np.r_[0, np.cumsum([a.size for a, _ in classes.pairs])].astype(np.int64)
         pair_a = np.concatenate([a for a, _ in classes.pairs] + [np.zeros(0, dtype=np.int64)])
         pair_b = np.concatenate([b for _, b in classes.pairs] + [np.zeros(0, dtype=np.int64)])
-        counts = np.zeros(owners.size, dtype=np.int64)
-        out_mask = np.zeros(max(1 << 14, 64 * owners.size), dtype=np.int64)
-        out_value = np.zeros_like(out_mask)
+        out_mask = np.zeros(max(_MIN_CAPACITY, _CUBES_PER_GUARD * owners.size), dtype=np.int64)
+        out_value, out_edge = np.zeros_like(out_mask), np.zeros_like(out_mask)
         kernel, table = _compiled_isops(), np.ascontiguousarray(rows, dtype=np.int64)
         edge = total = 0
         while True:
             edge, total = kernel(table, owners, targets, letters, pair_a, pair_b, pair_start, classes.n_props,
-                                 out_mask, out_value, counts, edge, total)
+                                 out_mask, out_value, out_edge, edge, total)
             if edge == owners.size:
                 break
-            out_mask, out_value = (np.r_[x, np.zeros(3 * x.size, dtype=x.dtype)] for x in (out_mask, out_value))
-        out_mask, out_value = out_mask[:total], out_value[:total]
+            out_mask, out_value, out_edge = (np.r_[x, np.zeros(3 * x.size, dtype=x.dtype)]
+                                             for x in (out_mask, out_value, out_edge))
+        out_mask, out_value, out_edge = out_mask[:total], out_value[:total], out_edge[:total]
+        counts = np.bincount(out_edge, minlength=owners.size)
     else:
         support = _supports(rows, owners, targets, classes)
         found: list[list[Cube]] = []
@@ -581,7 +582,8 @@ def _other_guards(rows: np.ndarray, owners: np.ndarray, targets: np.ndarray, cla
         counts = np.array([len(c) for c in found], dtype=np.int64)
         out_mask = np.array([m for c in found for m, _ in c], dtype=np.int64)
         out_value = np.array([v for c in found for _, v in c], dtype=np.int64)
-    order = _text_order(np.repeat(np.arange(owners.size), counts), out_mask, out_value, classes.n_props)
+        out_edge = np.repeat(np.arange(owners.size), counts)
+    order = _text_order(out_edge, out_mask, out_value, classes.n_props)
     return counts, out_mask[order], out_value[order]
 
 
@@ -634,6 +636,8 @@ COMPILED_FROM = 1 << 22
 #: proposition, then take longer than importing numba.
 COMPILED_LETTERS_FROM = 17
 MAX_PAIR_TABLE = 1 << 26
+#: The ISOP kernel's first output arrays (grown fourfold while too short).
+_MIN_CAPACITY, _CUBES_PER_GUARD = 1 << 14, 64
 _KERNELS: dict = {}
 
 
@@ -688,21 +692,23 @@ def _letter_classes_python(letters, count, n_props):  # pragma: no cover - compi
 
 
 def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_props, out_mask, out_value,
-                  counts, first_edge, first_position):  # pragma: no cover - compiled by numba
+                  out_edge, first_edge, first_position):  # pragma: no cover - compiled by numba
     """The irredundant sums of products of many guards: guard ``e`` is the valuations ``v``
-    with ``rows[owners[e], letters[v]] == targets[e]`` (owners in increasing order). Its cubes, over the original
-    propositions, go to ``out_mask``/``out_value`` from the end of the previous guard's (in
-    Minato-Morreale's order, unsorted), and their number to ``counts[e]``, from guard
-    ``first_edge`` and position ``first_position`` on. Returns ``(e, position)``: the guard
-    reached and where its cubes start; ``e < owners.size`` when the arrays are too short
-    for guard ``e``'s cubes, so that the caller continues from there with longer ones.
+    with ``rows[owners[e], letters[v]] == targets[e]`` (owners in increasing order). Its
+    cubes, over the original propositions, go to ``out_mask``/``out_value`` with ``e`` in
+    ``out_edge`` (in Minato-Morreale's order, unsorted), from guard ``first_edge`` (a row's
+    first) and position ``first_position`` on. Returns ``(e, position)``: where it stopped;
+    ``e < owners.size`` when the arrays are too short for the cubes of the row of guard
+    ``e``, so that the caller continues from there with longer ones.
 
     The same steps as :func:`_isop` (the reference, replayed against this in the tests): the
     supports of a row's guards from the letter pairs ``pair_a[p], pair_b[p]`` that
     proposition ``i`` separates (``pair_start[i] <= p < pair_start[i + 1]``), as
-    :func:`_supports` finds them; each guard's truth table over its support (bit ``j`` for the valuation spreading ``j`` over the support, every other
-    proposition false), then the recursion on the top variable with one frame per level
-    held in arrays, truth tables as 64-bit words (one word up to 6 variables).
+    :func:`_supports` finds them; the row's target on the valuations that spread each
+    distinct support (every other proposition false), gathered once per support; each
+    guard's truth table over its support from it (bit ``j`` for the valuation spreading
+    ``j``); then the recursion on the top variable with one frame per level held in arrays,
+    truth tables as 64-bit words (one word up to 6 variables).
     """
     one = np.uint64(1)
     ones = ~np.uint64(0)
@@ -718,160 +724,159 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
     prefix_mask = np.zeros(top + 1, dtype=np.int64)
     prefix_value = np.zeros(top + 1, dtype=np.int64)
     used = np.zeros(top + 1, dtype=np.int64)
-    on = np.zeros(letters.size, dtype=rows.dtype)
+    gathered = np.zeros(letters.size, dtype=rows.dtype)
     supports = np.zeros(rows.max() + 1, dtype=np.int64)
-    tabulated = False
-    current = -1
     capacity = out_mask.size
     position = first_position
-    for e in range(first_edge, owners.size):
-        if owners[e] != current:  # the supports of the row's guards, and its target per valuation
-            current = owners[e]
-            for x in range(supports.size):
-                supports[x] = 0
-            for i in range(n_props):
-                for p in range(pair_start[i], pair_start[i + 1]):
-                    a, b = rows[current, pair_a[p]], rows[current, pair_b[p]]
-                    if a != b:
-                        supports[a] |= 1 << i
-                        supports[b] |= 1 << i
-            work = 0
-            for x in range(e, owners.size):
-                if owners[x] != current:
-                    break
-                bits, size = supports[targets[x]], 0
-                while bits:
-                    bits &= bits - 1
-                    size += 1
-                work += 1 << size
-            tabulated = work > letters.size
-            if tabulated:
-                for v in range(letters.size):
-                    on[v] = rows[current, letters[v]]
-        target = targets[e]
-        support = supports[target]
-        k = 0
+    row_first = first_edge
+    while row_first < owners.size:
+        current = owners[row_first]
+        row_end = row_first
+        while row_end < owners.size and owners[row_end] == current:
+            row_end += 1
+        row_position = position
+        for x in range(supports.size):
+            supports[x] = 0
         for i in range(n_props):
-            if support >> i & 1:
-                used[k] = i
-                k += 1
-        w = (1 if k <= 6 else 1 << (k - 6))
-        v = 0
-        for x in range(w):
-            word = np.uint64(0)
-            for b in range(min(64, 1 << k)):
-                if (on[v] if tabulated else rows[current, letters[v]]) == target:
-                    word |= one << np.uint64(b)
-                v = ((v | ~support) + 1) & support
-            lower[k, x] = word
-        for x in range(w):
-            upper[k, x] = lower[k, x]
-        first = position
-        level = k
-        prefix_mask[k] = 0
-        prefix_value[k] = 0
-        state = 0  # 0: enter the frame at level, 1: call its next child, 2: return from it
-        while True:
-            if state == 0:
-                w = (1 if level <= 6 else 1 << (level - 6))
-                empty = True
-                for x in range(w):
-                    if lower[level, x] != 0:
-                        empty = False
-                        break
-                if empty:
-                    for x in range(w):
-                        result[level, x] = 0
-                    state = 2
-                    continue
-                if level >= 6:
-                    full = True
-                    for x in range(w):
-                        if upper[level, x] != ones:
-                            full = False
-                            break
-                    all_ones = ones
-                else:
-                    all_ones = (one << np.uint64(1 << level)) - one
-                    full = upper[level, 0] == all_ones
-                if full:
-                    if position == capacity:
-                        return e, first
-                    out_mask[position] = prefix_mask[level]
-                    out_value[position] = prefix_value[level]
-                    position += 1
-                    for x in range(w):
-                        result[level, x] = all_ones
-                    state = 2
-                    continue
-                phase[level] = 0
-                state = 1
-            if state == 1:
-                n = level
-                child = n - 1
-                bit = 1 << used[child]
-                f = phase[n]
-                if n > 6:
-                    h = 1 << (n - 7)
-                    for x in range(h):
-                        l0, l1 = lower[n, x], lower[n, h + x]
-                        u0, u1 = upper[n, x], upper[n, h + x]
-                        if f == 0:
-                            lower[child, x] = l0 & ~u1
-                            upper[child, x] = u0
-                        elif f == 1:
-                            lower[child, x] = l1 & ~u0
-                            upper[child, x] = u1
-                        else:
-                            lower[child, x] = (l0 & ~r0[n, x]) | (l1 & ~r1[n, x])
-                            upper[child, x] = u0 & u1
-                else:
-                    half = np.uint64(1 << (n - 1))
-                    low = (one << half) - one
-                    l0, l1 = lower[n, 0] & low, lower[n, 0] >> half
-                    u0, u1 = upper[n, 0] & low, upper[n, 0] >> half
-                    if f == 0:
-                        lower[child, 0] = l0 & ~u1 & low
-                        upper[child, 0] = u0
-                    elif f == 1:
-                        lower[child, 0] = l1 & ~u0 & low
-                        upper[child, 0] = u1
-                    else:
-                        lower[child, 0] = ((l0 & ~r0[n, 0]) | (l1 & ~r1[n, 0])) & low
-                        upper[child, 0] = u0 & u1
-                prefix_mask[child] = prefix_mask[n] | (bit if f < 2 else 0)
-                prefix_value[child] = prefix_value[n] | (bit if f == 1 else 0)
-                level = child
-                state = 0
-                continue
-            # state 2: the frame at level has its result
-            if level == k:
-                break
-            parent = level + 1
-            w = (1 if level <= 6 else 1 << (level - 6))
-            f = phase[parent]
+            for p in range(pair_start[i], pair_start[i + 1]):
+                a, b = rows[current, pair_a[p]], rows[current, pair_b[p]]
+                if a != b:
+                    supports[a] |= 1 << i
+                    supports[b] |= 1 << i
+        edge_support = np.zeros(row_end - row_first, dtype=np.int64)
+        for x in range(row_first, row_end):
+            edge_support[x - row_first] = supports[targets[x]]
+        by_support = np.argsort(edge_support)  # guards of one support share its gathered targets
+        held = -1
+        for y in range(by_support.size):
+            e = row_first + by_support[y]
+            target = targets[e]
+            support = edge_support[by_support[y]]
+            k = 0
+            for i in range(n_props):
+                if support >> i & 1:
+                    used[k] = i
+                    k += 1
+            if support != held:
+                held = support
+                v = 0
+                for j in range(1 << k):
+                    gathered[j] = rows[current, letters[v]]
+                    v = ((v | ~support) + 1) & support
+            w = (1 if k <= 6 else 1 << (k - 6))
             for x in range(w):
-                if f == 0:
-                    r0[parent, x] = result[level, x]
-                elif f == 1:
-                    r1[parent, x] = result[level, x]
+                word = np.uint64(0)
+                for b in range(min(64, 1 << k)):
+                    word |= np.uint64(gathered[(x << 6) + b] == target) << np.uint64(b)
+                lower[k, x] = word
+            for x in range(w):
+                upper[k, x] = lower[k, x]
+            level = k
+            prefix_mask[k] = 0
+            prefix_value[k] = 0
+            state = 0  # 0: enter the frame at level, 1: call its next child, 2: return from it
+            while True:
+                if state == 0:
+                    w = (1 if level <= 6 else 1 << (level - 6))
+                    empty = True
+                    for x in range(w):
+                        if lower[level, x] != 0:
+                            empty = False
+                            break
+                    if empty:
+                        for x in range(w):
+                            result[level, x] = 0
+                        state = 2
+                        continue
+                    if level >= 6:
+                        full = True
+                        for x in range(w):
+                            if upper[level, x] != ones:
+                                full = False
+                                break
+                        all_ones = ones
+                    else:
+                        all_ones = (one << np.uint64(1 << level)) - one
+                        full = upper[level, 0] == all_ones
+                    if full:
+                        if position == capacity:
+                            return row_first, row_position
+                        out_mask[position] = prefix_mask[level]
+                        out_value[position] = prefix_value[level]
+                        out_edge[position] = e
+                        position += 1
+                        for x in range(w):
+                            result[level, x] = all_ones
+                        state = 2
+                        continue
+                    phase[level] = 0
+                    state = 1
+                if state == 1:
+                    n = level
+                    child = n - 1
+                    bit = 1 << used[child]
+                    f = phase[n]
+                    if n > 6:
+                        h = 1 << (n - 7)
+                        for x in range(h):
+                            l0, l1 = lower[n, x], lower[n, h + x]
+                            u0, u1 = upper[n, x], upper[n, h + x]
+                            if f == 0:
+                                lower[child, x] = l0 & ~u1
+                                upper[child, x] = u0
+                            elif f == 1:
+                                lower[child, x] = l1 & ~u0
+                                upper[child, x] = u1
+                            else:
+                                lower[child, x] = (l0 & ~r0[n, x]) | (l1 & ~r1[n, x])
+                                upper[child, x] = u0 & u1
+                    else:
+                        half = np.uint64(1 << (n - 1))
+                        low = (one << half) - one
+                        l0, l1 = lower[n, 0] & low, lower[n, 0] >> half
+                        u0, u1 = upper[n, 0] & low, upper[n, 0] >> half
+                        if f == 0:
+                            lower[child, 0] = l0 & ~u1 & low
+                            upper[child, 0] = u0
+                        elif f == 1:
+                            lower[child, 0] = l1 & ~u0 & low
+                            upper[child, 0] = u1
+                        else:
+                            lower[child, 0] = ((l0 & ~r0[n, 0]) | (l1 & ~r1[n, 0])) & low
+                            upper[child, 0] = u0 & u1
+                    prefix_mask[child] = prefix_mask[n] | (bit if f < 2 else 0)
+                    prefix_value[child] = prefix_value[n] | (bit if f == 1 else 0)
+                    level = child
+                    state = 0
+                    continue
+                # state 2: the frame at level has its result
+                if level == k:
+                    break
+                parent = level + 1
+                w = (1 if level <= 6 else 1 << (level - 6))
+                f = phase[parent]
+                for x in range(w):
+                    if f == 0:
+                        r0[parent, x] = result[level, x]
+                    elif f == 1:
+                        r1[parent, x] = result[level, x]
+                    else:
+                        rs[parent, x] = result[level, x]
+                phase[parent] = f + 1
+                level = parent
+                if f < 2:
+                    state = 1
+                    continue
+                if level > 6:
+                    h = 1 << (level - 7)
+                    for x in range(h):
+                        result[level, x] = r0[level, x] | rs[level, x]
+                        result[level, h + x] = r1[level, x] | rs[level, x]
                 else:
-                    rs[parent, x] = result[level, x]
-            phase[parent] = f + 1
-            level = parent
-            if f < 2:
-                state = 1
-                continue
-            if level > 6:
-                h = 1 << (level - 7)
-                for x in range(h):
-                    result[level, x] = r0[level, x] | rs[level, x]
-                    result[level, h + x] = r1[level, x] | rs[level, x]
-            else:
-                half = np.uint64(1 << (level - 1))
-                result[level, 0] = (r0[level, 0] | rs[level, 0]) | ((r1[level, 0] | rs[level, 0]) << half)
-            state = 2
-        counts[e] = position - first
+                    half = np.uint64(1 << (level - 1))
+                    result[level, 0] = (r0[level, 0] | rs[level, 0]) | ((r1[level, 0] | rs[level, 0]) << half)
+                state = 2
+        row_first = row_end
     return owners.size, position
 
 

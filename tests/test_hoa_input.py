@@ -129,6 +129,13 @@ def test_the_compiled_isop_is_the_reference_on_every_guard(rows):
     fast = guards._other_guards(rows, owners, targets, classes, compiled=True)
     slow = guards._other_guards(rows, owners, targets, classes, compiled=False)
     assert all(np.array_equal(a, b) for a, b in zip(fast, slow, strict=True))
+    saved = guards._MIN_CAPACITY, guards._CUBES_PER_GUARD
+    try:  # output arrays of one cube: the kernel stops at each row that does not fit, and goes on in longer ones
+        guards._MIN_CAPACITY, guards._CUBES_PER_GUARD = 1, 0
+        grown = guards._other_guards(rows, owners, targets, classes, compiled=True)
+    finally:
+        guards._MIN_CAPACITY, guards._CUBES_PER_GUARD = saved
+    assert all(np.array_equal(a, b) for a, b in zip(grown, slow, strict=True))
     counts, mask, value = fast
     start = np.r_[0, np.cumsum(counts)]
     for e, (row, target) in enumerate(zip(owners.tolist(), targets.tolist(), strict=True)):
