@@ -56,6 +56,8 @@ def conjunction(k: int) -> str:
 def _seconds(value: float | None) -> str:
     if value is None:
         return "—"
+    if value < 0.01:
+        return f"{value * 1000:.1f} ms"
     return f"{value * 1000:.0f} ms" if value < 1 else f"{value:.2f} s"
 
 
@@ -115,26 +117,30 @@ def many(formulas: list[str], repeats: int) -> list[str]:
     """Markdown rows: HOA written and read by tlkit beside Spot, guards over many propositions."""
     import spot
 
-    rows = ["| formula | states | props | edges | cubes | to_hoa | Spot write | from_hoa | Spot read |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    rows = ["| formula | states | props | edges | cubes | to_hoa | Spot write | to_hoa CPU | Spot write CPU "
+            "| from_hoa | Spot read |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for formula in formulas:
         reference = automata.translate(formula)
         cubes = int(reference.edge_arrays().start[-1])
-        walls, hoa = [], ""
+        walls, cpus, hoa = [], [], ""
         for _ in range(repeats):
             fsa = automata.translate(formula)  # fresh: the edges and their guards are derived inside the timed call
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             hoa = automata.to_hoa(fsa)
             walls.append(time.perf_counter() - start)
+            cpus.append(time.process_time() - cpu)
         aut = spot.automaton(hoa)
         spot_write, _ = median_time(lambda a=aut: a.to_str("hoa"), repeats, budget=1e9)
+        spot_cpu = _cpu(lambda a=aut: a.to_str("hoa"), repeats)
         read, back = median_time(lambda h=hoa: automata.from_hoa(h), repeats, budget=1e9)
         if back != reference:
             raise AssertionError(f"{formula}: HOA read back another automaton")
         spot_read, _ = median_time(lambda h=hoa: spot.automaton(h), repeats, budget=1e9)
         shown = (formula if len(formula) <= 50 else formula[:47] + "...").replace("|", "\\|")
         rows.append(f"| `{shown}` | {reference.n_states:,} | {len(reference.propositions)} | {reference.n_edges:,} | "
-                    f"{cubes:,} | {_seconds(statistics.median(walls))} | {_seconds(spot_write)} | {_seconds(read)} | "
+                    f"{cubes:,} | {_seconds(statistics.median(walls))} | {_seconds(spot_write)} | "
+                    f"{_seconds(statistics.median(cpus))} | {_seconds(spot_cpu)} | {_seconds(read)} | "
                     f"{_seconds(spot_read)} |")
     return rows
 
