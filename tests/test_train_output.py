@@ -14,7 +14,7 @@ import learners.runs.rundir
 from learners import GridGame, load_scenario
 from learners.qlearning.semi import SemiDecentralizedQ
 from tlkit.cli import main
-from tlkit.errors import BudgetExceededError, OutputExistsError
+from tlkit.errors import BudgetExceededError, OutputExistsError, ScenarioError
 
 FILES = {"summary.json", "policy.npz", "policy.json", "fsa.json", "scenario.json", "history.npz", "curves.csv",
          "curves.png", "trajectory.png"}
@@ -288,3 +288,90 @@ def test_a_horizon_of_a_trillion_steps_is_refused_before_training(tmp_path):
     assert "1 seed(s) x 2 episodes x a horizon of 1,000,000,000,000 steps may take 2,000,000,000,000" in line
     assert "smaller learning.horizon" in line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
+
+
+def _paper_with(tmp_path, name: str, old: str, new: str):
+    from pathlib import Path
+
+    paper = (Path(learners.__file__).parent / "scenarios" / "paper.toml").read_text()
+    assert old in paper
+    path = tmp_path / name
+    path.write_text(paper.replace(old, new, 1))
+    return path
+
+
+def test_a_billion_seeds_in_a_scenario_file_are_refused_before_they_are_listed(tmp_path):
+    # a tuple of 10**9 seeds is 36 GB: under a 2 GB address space only a refusal from the count can answer
+    _paper_with(tmp_path, "many.toml", "\nseeds = 20\n", "\nseeds = 1000000000\n")
+    done = _tlkit_limited(tmp_path, "train", "many.toml", "-o", "run")
+    assert done.returncode == 2, done.stderr
+    line = _one_line(done.stderr)
+    assert line == ("tlkit train: error: many.toml: seeds: 1,000,000,000 seeds x 1 episode(s) keep a per-episode "
+                    "history of at least 24,000,000,008 bytes (22.4 GiB: 24 per seed and episode), over the memory "
+                    "budget of 1,073,741,824 bytes (1.0 GiB); use fewer seeds, or a larger learning.memory_budget")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["many.toml"]
+
+
+def test_a_seed_count_is_held_to_the_memory_budget_from_the_count_alone(tmp_path):
+    # within the time budget (10**8 x 1 episode x 50 steps) but 24 bytes of history per seed and episode
+    # already exceed the 1 GiB budget: refused before the 10**8 seeds are listed
+    from learners.model.scenario import parse_scenario
+
+    scenario = load_scenario("paper")
+    data = scenario.to_dict()
+    data["seeds"] = 10**8
+    tracemalloc.start()
+    try:
+        with pytest.raises(ScenarioError) as caught:
+            parse_scenario(data, source="many.toml")
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 8 * 2**20
+    assert str(caught.value) == (
+        "many.toml: seeds: 100,000,000 seeds x 1 episode(s) keep a per-episode history of at least 2,400,000,008 "
+        "bytes (2.2 GiB: 24 per seed and episode), over the memory budget of 1,073,741,824 bytes (1.0 GiB); use "
+        "fewer seeds, or a larger learning.memory_budget")
+    data["learning"]["memory_budget"] = "4 GiB"  # the limit the message names raises it
+    assert len(parse_scenario(data, source="many.toml").seeds) == 10**8
+
+
+def test_a_billion_seeds_in_a_sweep_file_are_refused_before_they_are_listed(tmp_path):
+    (tmp_path / "many.toml").write_text('[sweep]\nscenarios = ["paper"]\nalgos = ["semi"]\nseeds = 1000000000\n')
+    done = _tlkit_limited(tmp_path, "sweep", "many.toml", "-o", "study")
+    assert done.returncode == 2, done.stderr
+    line = _one_line(done.stderr)
+    assert line.startswith("tlkit sweep: error: many.toml: sweep.seeds: ") and "1,000,000,000 seed(s)" in line
+    assert line.endswith("(scenario paper)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["many.toml"]
+
+
+def test_a_billion_seeds_through_the_python_api_are_refused_before_they_are_listed():
+    scenario = load_scenario("paper")
+    learner = SemiDecentralizedQ(GridGame(scenario))
+    tracemalloc.start()
+    try:
+        with pytest.raises(BudgetExceededError, match=r"x 1000000000 seed\(s\)"):
+            learner.train(range(10**9), episodes=1)
+        with pytest.raises(ScenarioError, match=r"^seeds: training of 1,000,000,000 seed\(s\) x 6,000"):
+            scenario.with_changes(seeds=range(10**9))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 8 * 2**20
+
+
+def _tlkit_limited(tmp_path, *argv: str):
+    """:func:`_tlkit` under a 2 GiB address space: what lists a billion seeds dies of it instead of answering."""
+    import os
+    import resource
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2 << 30, resource.RLIM_INFINITY))
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    return subprocess.run([sys.executable, "-m", "tlkit", *argv], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=120, preexec_fn=limit)

@@ -38,13 +38,14 @@ from learners.model.settings import (
     Hyperparameters,
     RewardSettings,
     SiteRobustness,
+    check_seed_count,
     parse_learning,
     parse_reward,
     parse_site_robustness,
 )
 from learners.model.sites import proposition_servers
 from learners.model.tomlcheck import Table, check_keys, integer, number, text
-from tlkit.errors import InvalidAutomatonError, ParseError, ScenarioError
+from tlkit.errors import BudgetExceededError, InvalidAutomatonError, ParseError, ScenarioError
 from tlkit.formula import Predicate, Prop, atoms
 from tlkit.parser import parse
 
@@ -166,12 +167,15 @@ class Scenario:
         """A copy with top-level fields or learning fields (``episodes=``, ``horizon=``...) replaced."""
         learning_fields = set(Hyperparameters.__dataclass_fields__)
         learning = {k: changes.pop(k) for k in list(changes) if k in learning_fields}
-        if "seeds" in changes:
-            changes["seeds"] = tuple(int(s) for s in changes["seeds"])
         if learning:
             changes["learning"] = replace(self.learning, **learning)
             changes["learning_by_algo"] = MappingProxyType(
                 {algo: replace(hp, **learning) for algo, hp in self.learning_by_algo.items()})
+        if "seeds" in changes:
+            if not isinstance(changes["seeds"], tuple | list):  # a range(10**9): refused before it is listed
+                _check_seed_count(len(changes["seeds"]), changes.get("learning", self.learning),
+                                  changes.get("learning_by_algo", self.learning_by_algo))
+            changes["seeds"] = tuple(int(s) for s in changes["seeds"])
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -287,7 +291,7 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=width, height=height,
         obstacles=MappingProxyType(obstacles), sites=MappingProxyType(sites), agents=agents, slip=slip,
-        spec=spec, spec_file=spec_file, reward=reward, learning=learning, seeds=_seeds(top),
+        spec=spec, spec_file=spec_file, reward=reward, learning=learning, seeds=_seeds(top, learning, by_algo),
         learning_by_algo=MappingProxyType(by_algo), source=source, site_robustness=site_robustness,
     )
     _check_spec_servable(scenario)
@@ -325,7 +329,7 @@ def _build_env(top: Table, source: str, base: Path | None) -> Scenario:
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=0, height=0,
         obstacles=MappingProxyType({}), sites=MappingProxyType({}), agents=tuple(agents), slip=0.0, spec=spec,
-        spec_file=spec_file, reward=reward, learning=learning, seeds=_seeds(top),
+        spec_file=spec_file, reward=reward, learning=learning, seeds=_seeds(top, learning, by_algo),
         learning_by_algo=MappingProxyType(by_algo), source=source, env=env,
         labels=MappingProxyType(dict(top.table("labels").data)))
     from learners.model.game import env_team
@@ -426,19 +430,34 @@ def _spec(table: Table, base: Path | None) -> tuple[str, str | None]:
     return (fsa.formula or ""), str(path.resolve())
 
 
-def _seeds(top: Table) -> tuple[int, ...]:
+def _seeds(top: Table, learning: Hyperparameters, by_algo: Mapping[str, Hyperparameters]) -> tuple[int, ...]:
     if "seeds" not in top:
         return (0,)
     value = top["seeds"]
     if _is_int(value):
         if value < 1:
             raise ScenarioError(f"seeds: a count must be >= 1, found {value}")
+        _check_seed_count(value, learning, by_algo, episodes=1, steps=False)  # --seeds, --episodes may lower them
         return tuple(range(value))
     if isinstance(value, list) and value and all(_is_int(v) and v >= 0 for v in value):
         if len(set(value)) != len(value):
             raise ScenarioError(f"seeds: each seed must appear once, found {value!r}")
         return tuple(value)
     raise ScenarioError(f"seeds: a count or a non-empty list of non-negative integers is expected, found {value!r}")
+
+
+def _check_seed_count(count: int, learning: Hyperparameters, by_algo: Mapping[str, Hyperparameters],
+                      episodes: int | None = None, steps: bool = True) -> None:
+    """Refuse a count of seeds that no learner's settings could train over ``episodes`` (default: theirs),
+    before the seeds are listed (:func:`~learners.model.settings.check_seed_count`)."""
+    first = None
+    for settings in (learning, *by_algo.values()):
+        try:
+            check_seed_count(count, settings, episodes, steps=steps)
+            return
+        except BudgetExceededError as error:
+            first = first or error
+    raise ScenarioError(f"seeds: {first}")
 
 
 def _is_int(value: Any) -> bool:

@@ -54,10 +54,10 @@ from typing import Any
 import numpy as np
 
 from learners.model.tomlcheck import Table, check_keys, choice, integer, number
-from tlkit.errors import ScenarioError
-from tlkit.units import parse_bytes
+from tlkit.errors import BudgetExceededError, ScenarioError
+from tlkit.units import format_bytes, parse_bytes
 
-__all__ = ["SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
+__all__ = ["MAX_STEPS", "history_bytes", "check_steps", "check_seed_count", "SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
            "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "EXPLORATIONS", "STOPS",
            "settled_window", "MIN_SETTLED_WINDOW", "SETTLED_SHARE", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
@@ -101,6 +101,68 @@ EXPLORATIONS = {"joint": (), "turns": ("turn_episodes",)}
 DEFAULT_TURN_EPISODES = 50
 #: Default memory budget of one training call's Q-tables (all seeds together): 1 GiB.
 DEFAULT_MEMORY_BUDGET = 1 << 30
+
+
+#: The most environment steps a training call may take in the worst case (seeds x episodes x horizon):
+#: about 6 hours at the kernels' 5e7 steps per second, and far above any run of the paper (100 x 6,000 x 50).
+MAX_STEPS = 10**12
+
+
+def history_bytes(n_seeds: int, episodes: int, curves: int) -> int:
+    """Bytes of the per-episode arrays of a training call (exact, even when too large to allocate).
+
+    Per seed and episode: the reward of each of ``curves`` curves (float64), the environment steps and
+    the greedy makespan (int64 each); per episode and curve: its epsilon (float64).
+
+    Example:
+        >>> history_bytes(20, 2000, 2)
+        1312000
+    """
+    return int(n_seeds) * int(episodes) * (8 * int(curves) + 16) + 8 * int(episodes) * int(curves)
+
+
+def check_steps(n_seeds: int, episodes: int, horizon: int, who: str = "training") -> None:
+    """Raise :class:`BudgetExceededError` if ``n_seeds`` x ``episodes`` x ``horizon`` (the worst-case
+    environment steps of a training call) exceeds the time budget :data:`MAX_STEPS`."""
+    worst = int(n_seeds) * int(episodes) * int(horizon)
+    if worst > MAX_STEPS:
+        raise BudgetExceededError(
+            f"{who} of {n_seeds:,} seed(s) x {episodes:,} episodes x a horizon of {horizon:,} steps may take "
+            f"{worst:,} environment steps, over the time budget of {MAX_STEPS:,} (hours of computation); use "
+            f"fewer seeds or episodes, or a smaller learning.horizon")
+
+
+def check_seed_count(n_seeds: int, learning: Hyperparameters, episodes: int | None = None, *,
+                     steps: bool = True) -> None:
+    """Refuse a count of seeds no training under ``learning`` could afford, from the numbers alone: before
+    a seed is listed or anything allocated.
+
+    The worst-case steps of ``episodes`` (default: the settings') must be within :data:`MAX_STEPS`
+    (:func:`check_steps`; not with ``steps=False``) and the smallest per-episode history (one reward
+    curve, :func:`history_bytes`) within ``learning.memory_budget``. The learner checks the rest (its
+    tables, its curves) once the model is built. A scenario file's count is checked for its memory over
+    one episode only: ``--seeds`` and ``--episodes`` may lower both before training.
+
+    Example:
+        >>> check_seed_count(10**9, Hyperparameters(), episodes=1)
+        Traceback (most recent call last):
+        ...
+        tlkit.errors.BudgetExceededError: 1,000,000,000 seeds x 1 episode(s) keep a per-episode history of at least \
+24,000,000,008 bytes (22.4 GiB: 24 per seed and episode), over the memory budget of 1,073,741,824 bytes (1.0 GiB); \
+use fewer seeds, or a larger learning.memory_budget
+    """
+    n = int(n_seeds)
+    n_episodes = int(learning.episodes if episodes is None else episodes)
+    if steps:
+        check_steps(n, n_episodes, learning.horizon)
+    least = history_bytes(n, n_episodes, 1)
+    budget = learning.memory_budget
+    if least > budget:
+        raise BudgetExceededError(
+            f"{n:,} seeds x {n_episodes:,} episode(s) keep a per-episode history of at least {least:,} bytes "
+            f"({format_bytes(least)}: 24 per seed and episode), over the memory budget of {budget:,} bytes "
+            f"({format_bytes(budget)}); use fewer seeds{' or episodes' if n_episodes > 1 else ''}, or a larger "
+            f"learning.memory_budget")
 
 
 def _check(ok: bool, name: str, expected: str, value: Any) -> None:

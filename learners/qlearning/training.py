@@ -16,16 +16,12 @@ from typing import Any
 import numpy as np
 
 from learners.model.policy import Policy
-from learners.model.settings import Hyperparameters, settled_window
+from learners.model.settings import Hyperparameters, check_steps, history_bytes, settled_window
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.interrupts import deferred_interrupt
 from tlkit.units import format_bytes
-
-MAX_STEPS = 10**12
-"""The most environment steps a training call may take in the worst case (seeds x episodes x horizon):
-about 6 hours at the kernels' 5e7 steps per second, and far above any run of the paper (100 x 6,000 x 50)."""
 
 __all__ = ["TrainingResult", "TabularQ"]
 
@@ -140,13 +136,13 @@ class TabularQ:
         Per seed and episode: the reward of each curve (float64), the environment steps and the
         greedy makespan (int64 each); per episode and curve: its epsilon (float64; semi: each agent's).
         """
-        n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
-        return int(n_seeds) * n_episodes * (8 * self.history_width + 16) + 8 * n_episodes * self.history_width
+        return history_bytes(n_seeds, self.hyperparameters.episodes if episodes is None else episodes,
+                             self.history_width)
 
     def check_budget(self, n_seeds: int = 1, episodes: int | None = None) -> None:
         """Raise :class:`BudgetExceededError` if ``n_seeds`` tables, their per-episode history over
         ``episodes`` (default: the hyper-parameters') and the model exceed the memory budget, or if
-        their worst-case environment steps (seeds x episodes x horizon) exceed :data:`MAX_STEPS`.
+        their worst-case environment steps (seeds x episodes x horizon) exceed :data:`learners.model.settings.MAX_STEPS`.
 
         Checked from the sizes alone, before anything is allocated.
         """
@@ -171,13 +167,7 @@ class TabularQ:
                 f"{need:,} and the model's {model:,}, over the memory budget of {budget:,} bytes "
                 f"({format_bytes(budget)}); use fewer seeds or episodes, or a larger budget "
                 f"(--memory-budget, learning.memory_budget)")
-        horizon = int(self.hyperparameters.horizon)
-        worst = n_seeds * n_episodes * horizon
-        if worst > MAX_STEPS:
-            raise BudgetExceededError(
-                f"{self.algo} training of {n_seeds:,} seed(s) x {n_episodes:,} episodes x a horizon of {horizon:,} "
-                f"steps may take {worst:,} environment steps, over the time budget of {MAX_STEPS:,} (hours of "
-                f"computation); use fewer seeds or episodes, or a smaller learning.horizon")
+        check_steps(n_seeds, n_episodes, int(self.hyperparameters.horizon), f"{self.algo} training")
 
     def initial_tables(self, seeds: Sequence[int], episodes: int | None = None) -> np.ndarray:
         """``(n_seeds, *table_shape)`` tables: ``q_init``, plus the seeded noise if configured.
@@ -216,8 +206,10 @@ class TabularQ:
             BudgetExceededError: the tables and the per-episode history would exceed the memory
                 budget (checked before allocating).
         """
-        seeds = tuple(int(s) for s in (self.scenario.seeds if seeds is None else seeds))
         n_episodes = int(episodes if episodes is not None else self.hyperparameters.episodes)
+        if seeds is not None and hasattr(seeds, "__len__"):  # a range(10**9) is refused before it is listed
+            self.check_budget(len(seeds), n_episodes)
+        seeds = tuple(int(s) for s in (self.scenario.seeds if seeds is None else seeds))
         tables = self.initial_tables(seeds, n_episodes)
         rule = self.hyperparameters.stop if stop is None else stop
         if rule not in ("auto", "never", "converged"):

@@ -119,10 +119,13 @@ def _base(sweep: Sweep, reference: str) -> dict[str, Any]:
         scenario = load_scenario(reference)
     except ScenarioError as error:
         raise SweepError(f"{sweep.source}: sweep.scenarios: {error}") from None
-    if sweep.seeds is not None:
-        scenario = scenario.with_changes(seeds=sweep.seeds)
-    if sweep.episodes is not None:
-        scenario = scenario.with_changes(episodes=sweep.episodes)
+    try:
+        if sweep.episodes is not None:
+            scenario = scenario.with_changes(episodes=sweep.episodes)
+        if sweep.seeds is not None:  # a count is checked against the scenario's budgets before it is listed
+            scenario = scenario.with_changes(seeds=sweep.seeds)
+    except ScenarioError as error:
+        raise SweepError(f"{sweep.source}: sweep.{error} (scenario {reference})") from None
     return {"data": scenario.to_dict(), "source": scenario.source,
             "base": Path(reference).parent if scenario.source != f"builtin:{reference}" else None}
 

@@ -40,14 +40,14 @@ Example:
     >>> sweep = parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": 2},
     ...                      "grid": {"reward.mode": ["sparse", "dense"]}})
     >>> sweep.seeds, sweep.grid
-    ((0, 1), (('reward.mode', ('sparse', 'dense')),))
+    (range(0, 2), (('reward.mode', ('sparse', 'dense')),))
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -209,7 +209,7 @@ class Sweep:
 
     scenarios: tuple[str, ...]
     algos: tuple[str, ...]
-    seeds: tuple[int, ...] | None = None
+    seeds: Sequence[int] | None = None
     episodes: int | None = None
     seeds_per_task: int | None = None
     verify: VerifySettings | None = None
@@ -406,12 +406,12 @@ def _scenarios(table: Table, base: Path | None) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _seeds(table: Table) -> tuple[int, ...] | None:
+def _seeds(table: Table) -> Sequence[int] | None:
     if "seeds" not in table:
         return None
     value = table["seeds"]
-    if isinstance(value, int) and not isinstance(value, bool):
-        return tuple(range(integer(table, "seeds", low=1)))
+    if isinstance(value, int) and not isinstance(value, bool):  # listed once each scenario's budget allows them
+        return range(integer(table, "seeds", low=1))
     if (isinstance(value, list) and value and len(set(value)) == len(value)
             and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value)):
         return tuple(value)
