@@ -47,6 +47,7 @@ def test_a_worker_that_ignores_sigint_keeps_ignoring_it():
 def test_ctrl_c_while_the_kernel_compiles_stops_training_after_the_chunk(monkeypatch):
     learner = learners.SemiDecentralizedQ(learners.GridGame(learners.load_scenario("paper")))
     kernel = type(learner)._kernel
+    learner.train([0, 1], episodes=1)  # compiled here: the chunk below ends well within the interrupt's grace
 
     def compiling(*args):
         _ctrl_c_in_a_ctypes_callback()

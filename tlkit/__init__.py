@@ -10,6 +10,10 @@ Example:
 
 from __future__ import annotations
 
+from tlkit.interrupts import quiet_start as _quiet_start
+
+_quiet_start()  # the tlkit program only: Ctrl-C while it starts is one line and exit 130, not a traceback
+
 __version__ = "0.1.0"
 
 from tlkit.errors import (

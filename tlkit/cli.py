@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 from tlkit import __version__
 from tlkit.errors import TlkitError
-from tlkit.interrupts import Terminated, caused_by_interrupt, terminate_as_interrupt, terminated
+from tlkit.interrupts import Terminated, caused_by_interrupt, end_quiet_start, terminate_as_interrupt, terminated
 
 __all__ = ["main", "COMMANDS"]
 
@@ -143,6 +143,7 @@ def entry() -> None:
     one line on stderr and exit code 2 (or the signal's status for a closed pipe, as other
     tools do), never a silent 0.
     """
+    end_quiet_start()
     terminate_as_interrupt()
     try:
         code = main()

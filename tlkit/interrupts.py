@@ -10,17 +10,57 @@ The command line also takes SIGTERM (``kill``, a job scheduler's stop, a contain
 as Ctrl-C (:func:`terminate_as_interrupt`): it raises :class:`Terminated`, a
 ``KeyboardInterrupt``, so the same handling runs (staged output removed, training stopped
 between chunks) and the program then exits 143 (128 + SIGTERM) instead of 130.
+
+Compiled work that runs for seconds without returning to Python (a numba kernel over a long
+episode, numba's first compilation) is run by :func:`call_interruptibly` in a thread of its own
+while the main thread waits, so Ctrl-C and SIGTERM are seen at once: the work is given a short
+grace to finish, then asked to stop (the kernels read a flag at every step), and a compilation,
+which cannot be stopped, is left to end in the background.
 """
 
 from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import Any
 
-__all__ = ["deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "caused_by_interrupt"]
+__all__ = ["quiet_start", "end_quiet_start", "deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "caused_by_interrupt",
+           "call_interruptibly", "GRACE_SECONDS"]
+
+
+def quiet_start() -> None:
+    """When this process is the ``tlkit`` program (its console script or ``python -m tlkit``), make a Ctrl-C
+    or SIGTERM before its entry point takes over end it at once: one line, exit 130 (143), no traceback.
+
+    Called by ``tlkit/__init__.py`` first, so it covers the imports of the program's start (numpy is
+    among them); :func:`tlkit.cli.entry` then puts the usual handling back. Nothing is written before
+    then, so leaving at once loses nothing. An import of tlkit by any other program changes nothing.
+    """
+    argv, orig = sys.argv, getattr(sys, "orig_argv", [])
+    script = bool(argv) and os.path.basename(argv[0]) == "tlkit"
+    module = argv[:1] == ["-m"] and "-m" in orig and orig[orig.index("-m") + 1:orig.index("-m") + 2] == ["tlkit"]
+    if not (script or module) or threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return
+    signal.signal(signal.SIGINT, _leave_at_start)
+    signal.signal(signal.SIGTERM, _leave_at_start)
+
+
+def _leave_at_start(number, frame) -> None:
+    os.write(2, b"tlkit: terminated\n" if number == signal.SIGTERM else b"tlkit: interrupted\n")
+    os._exit(128 + number)
+
+
+def end_quiet_start() -> None:
+    """Python's own Ctrl-C (``KeyboardInterrupt``) back, where :func:`quiet_start` had replaced it."""
+    if signal.getsignal(signal.SIGINT) is _leave_at_start:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if signal.getsignal(signal.SIGTERM) is _leave_at_start:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 class Terminated(KeyboardInterrupt):
@@ -109,3 +149,59 @@ def deferred_interrupt() -> Iterator[None]:
             signal.signal(signal.SIGTERM, _on_sigterm)
     if pressed:
         raise Terminated if signal.SIGTERM in pressed else KeyboardInterrupt
+
+
+#: How long work running when Ctrl-C or SIGTERM comes may take to finish on its own (its result kept)
+#: before :func:`call_interruptibly` asks it to stop.
+GRACE_SECONDS = 0.5
+#: How long a stop is then awaited; work still running after it (a compilation) is left behind.
+_STOP_SECONDS = 0.3
+
+
+def call_interruptibly(function: Callable[..., Any], *args: Any, stop: Callable[[], None] | None) -> Any:
+    """``function(*args)`` in a thread of its own, with Ctrl-C and SIGTERM seen in the main thread at once.
+
+    For compiled code that holds no GIL (a numba kernel with ``nogil=True``, numba's compilation,
+    which releases it): a signal then interrupts the wait, not the work. On ``KeyboardInterrupt``
+    (or :class:`Terminated`) the work gets :data:`GRACE_SECONDS` to finish, then ``stop()`` is called
+    (it must make the work return soon, e.g. set a flag a kernel reads); the interrupt is re-raised
+    after at most a further 0.3 s, whether or not the work has returned. With ``stop=None`` (work that
+    cannot be stopped and whose result is not needed once interrupted, such as a compilation) the
+    interrupt is re-raised at once and the work goes on in the background, in a daemon thread; it
+    must touch nothing the caller reads. Outside the main thread ``function`` is simply called.
+
+    Example:
+        >>> call_interruptibly(sum, [1, 2, 3], stop=lambda: None)
+        6
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return function(*args)
+    outcome: list[Any] = []
+    failure: list[BaseException] = []
+    finished = threading.Event()  # not Thread.join: an interrupted join marks a live thread stopped (3.11)
+
+    def work() -> None:
+        try:
+            outcome.append(function(*args))
+        except BaseException as error:  # re-raised in the caller's thread
+            failure.append(error)
+        finally:
+            finished.set()
+
+    thread = threading.Thread(target=work, name=getattr(function, "__name__", "work"), daemon=True)
+    try:
+        thread.start()  # the work may already raise a signal before start() returns
+        while not finished.wait(0.05):  # a signal's handler runs here, in the main thread
+            pass
+    except KeyboardInterrupt:
+        if stop is None:
+            raise
+        try:
+            finished.wait(GRACE_SECONDS)
+        finally:
+            stop()
+            finished.wait(_STOP_SECONDS)
+        raise
+    if failure:
+        raise failure[0]
+    return outcome[0] if outcome else None

@@ -30,11 +30,20 @@ class Rollout:
     makespan: int | None
 
 
+#: Past this step cap a rollout ends at its first repeated (cells, automaton state): a deterministic policy on
+#: nominal moves then repeats the same loop to the cap (a horizon of 10^12 steps would never end).
+LOOP_CHECK_HORIZON = 10**6
+
+
 def greedy_rollout(policy, product, horizon: int | None = None) -> Rollout:
-    """Roll ``policy`` (anything with ``act(states, q)``) out from the start on nominal moves (no slip)."""
+    """Roll ``policy`` (anything with ``act(states, q)``) out from the start on nominal moves (no slip).
+
+    A policy that acts on the cells and the automaton state alone (every greedy policy) repeats itself
+    once a state repeats; past :data:`LOOP_CHECK_HORIZON` steps of cap the rollout ends there."""
     horizon = product.game.scenario.horizon if horizon is None else int(horizon)
     cells, q = product.initial(1)
     path, states = [cells[0]], [int(q[0])]
+    seen = set() if horizon > LOOP_CHECK_HORIZON else None
     for t in range(1, horizon + 1):  # one joint step per iteration (a single trajectory)
         actions = policy.act(cells, q)
         cells = product.nominal_step(cells, actions)
@@ -45,6 +54,11 @@ def greedy_rollout(policy, product, horizon: int | None = None) -> Rollout:
             return Rollout(np.array(path), np.array(states), t)
         if product.trap[q[0]]:
             break
+        if seen is not None:
+            here = (*(int(c) for c in cells[0]), int(q[0]))
+            if here in seen:
+                break
+            seen.add(here)
     return Rollout(np.array(path), np.array(states), None)
 
 

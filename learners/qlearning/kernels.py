@@ -46,7 +46,7 @@ KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
     "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
     "update", "alpha_negative", "leniency", "leniency_decay", "temperature", "stop_window", "stop_target",
-    "stop_state",
+    "stop_state", "abort",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -63,7 +63,7 @@ _PLAIN, _HYSTERETIC, _LENIENT, _OPTIMISTIC = 0, 1, 2, 3
 def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False, update: str = "plain",
                  alpha_negative: float = 0.0, leniency: float = 0.0, leniency_decay: float = 1.0,
                  temperature: np.ndarray | None = None, stop_window: int = 0, stop_target: int = -1,
-                 stop_state: np.ndarray | None = None) -> KernelModel:
+                 stop_state: np.ndarray | None = None, abort: np.ndarray | None = None) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
     The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
@@ -75,6 +75,9 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
     makespan has been ``stop_target`` (the optimum; -1: any satisfying makespan, the same one) after
     ``stop_window`` consecutive episodes; ``stop_state`` is ``(runs, 3)`` int64 per run: the current streak,
     the last greedy makespan and the episode it stopped after (-1: running), updated in place (:func:`_track`).
+    ``abort`` is a ``(1,)`` int64 array the kernels read at every step: once another thread sets it
+    non-zero they return at their next step, leaving the episode under way unrecorded (its ``steps``
+    stay -1; the tables keep its updates so far).
     """
     g, f = product.guards, product.flat
     design = product.design_at(gamma)
@@ -89,6 +92,7 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
         UPDATE_CODES[update], float(alpha_negative), float(leniency), float(leniency_decay),
         np.ones((1, 1)) if temperature is None else temperature, int(stop_window), int(stop_target),
         np.zeros((1, 3), np.int64) if stop_state is None else stop_state,
+        np.zeros(1, np.int64) if abort is None else abort,
     )
 
 
@@ -291,6 +295,8 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     totals[:] = 0.0
     steps = 0
     for _ in range(m.horizon):
+        if m.abort[0] != 0:
+            break
         for i in range(n):  # padded actions (past A_i) are never chosen
             act[i] = _choose(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i], eps[i], rng, s)
         _move(m, cells, act, new, rng, s)
@@ -370,6 +376,8 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
     steps = 0
     here = _joint_index(cells, m)
     for _ in range(m.horizon):
+        if m.abort[0] != 0:
+            break
         joint = _choose(Q[s, here, q], Q.shape[3], eps, rng, s)
         _decode(joint, m, act)
         _move(m, cells, act, new, rng, s)
@@ -414,6 +422,8 @@ def greedy_semi(Q, s, m):
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
+        if m.abort[0] != 0:
+            return -1
         for i in range(n):
             cells[i] = m.nominal[_row(m, i, cells[i], _argmax(Q[s, i, cells[i], q], m.agents[_N_ACTIONS, i]))]
         _prop_rho(m, cells, rho)
@@ -434,6 +444,8 @@ def greedy_centralized(Q, s, m):
     rho = np.empty(m.agent_rho.shape[1])
     q = m.q_start
     for t in range(1, m.horizon + 1):
+        if m.abort[0] != 0:
+            return -1
         _decode(_argmax(Q[s, _joint_index(cells, m), q], Q.shape[3]), m, act)
         for i in range(n):
             cells[i] = m.nominal[_row(m, i, cells[i], act[i])]
@@ -475,36 +487,50 @@ def _stopped(m, s, e, rewards, steps, greedy):
     return True
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
     """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``,
-    ``eps`` ``(episodes, n)``: each agent's epsilon per episode."""
+    ``eps`` ``(episodes, n)``: each agent's epsilon per episode. Without the GIL: another thread may
+    stop it through ``m.abort``."""
     n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
         ws = _workspace(m, n)
         totals = np.empty(n)
         for e in range(e0, e1):
+            if m.abort[0] != 0:
+                break
             if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
                 continue
-            steps[s, e] = _semi_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            taken = _semi_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            makespan = greedy_semi(Q, s, m)
+            if m.abort[0] != 0:  # stopped inside the episode or its greedy rollout: not recorded
+                break
+            steps[s, e] = taken
             rewards[s, e, :] = totals
-            greedy[s, e] = greedy_semi(Q, s, m)
+            greedy[s, e] = makespan
             if m.stop_window > 0:
                 _track(m, s, greedy[s, e], e)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
-    """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``."""
+    """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``.
+    Without the GIL, stopped through ``m.abort`` as :func:`semi_chunk`."""
     n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
         ws = _workspace(m, n)
         totals = np.empty(1)
         for e in range(e0, e1):
+            if m.abort[0] != 0:
+                break
             if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
                 continue
-            steps[s, e] = _centralized_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            taken = _centralized_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            makespan = greedy_centralized(Q, s, m)
+            if m.abort[0] != 0:  # stopped inside the episode or its greedy rollout: not recorded
+                break
+            steps[s, e] = taken
             rewards[s, e, :] = totals
-            greedy[s, e] = greedy_centralized(Q, s, m)
+            greedy[s, e] = makespan
             if m.stop_window > 0:
                 _track(m, s, greedy[s, e], e)

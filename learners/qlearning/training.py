@@ -1,8 +1,15 @@
 """What the two Q-learners share: the memory budget, table allocation, the chunked training loop.
 
 Training runs in chunks of whole episodes (about a quarter second each), so a progress bar
-advances and Ctrl-C stops between chunks with every finished episode kept. Splitting into
-chunks does not change the result: each run's state is its table and its random stream.
+advances between them. Splitting into chunks does not change the result: each run's state is
+its table and its random stream.
+
+Each chunk runs in a thread of its own (:func:`tlkit.interrupts.call_interruptibly`; the kernels
+hold no GIL), so Ctrl-C and SIGTERM are seen at once, numba's first compilation included. A chunk
+that ends within half a second of the interrupt keeps every episode; one that does not (a long
+episode, a horizon of 10^12 steps) is stopped at the kernel's next step: the episodes finished
+are kept, the one under way is not recorded (its updates stay in the table). The interrupt is
+honoured within a second wherever it lands.
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from learners.model.settings import Hyperparameters, check_steps, history_bytes,
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
-from tlkit.interrupts import deferred_interrupt
+from tlkit.interrupts import call_interruptibly
 from tlkit.units import format_bytes
 
 __all__ = ["TrainingResult", "TabularQ"]
@@ -241,10 +248,12 @@ class _RunState:
         self.stop_target = stop_target
         self.stop_state = np.zeros((len(seeds), 3), dtype=np.int64)
         self.stop_state[:, 1:] = -1
+        self.abort = np.zeros(1, dtype=np.int64)  # set by an interrupt: the kernel returns at its next step
         self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm,
                                   temperature=temperature, **hp.update_parameters(),
                                   stop_window=0 if stop_target is None else settled_window(episodes),
-                                  stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state)
+                                  stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state,
+                                  abort=self.abort)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.agent_epsilons(learner.team.n_agents, episodes) if learner.algo == "semi"
                                         else hp.epsilons(episodes))
@@ -253,17 +262,24 @@ class _RunState:
         self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
         self.greedy = np.full((len(seeds), episodes), -1, dtype=np.int64)
 
+    def _abort(self) -> None:
+        self.abort[0] = 1
+
     def run(self, progress: Any, on_chunk: Callable[[int], None] | None) -> None:
         hp = self.learner.hyperparameters
         done, chunk = 0, 1
+        # numba compiles (or loads from its cache) on the first call, seconds on a cold cache: done first,
+        # in a thread, so Ctrl-C then ends training at once (the compilation finishes in the background)
+        call_interruptibly(_compile, self.learner._kernel, (self.tables, self.rng, self.eps, 0, 0, self.model,
+                                                            hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy),
+                           stop=None)
         while done < self.episodes:
             stop = min(self.episodes, done + chunk)
             began = time.perf_counter()
-            # numba compiles the kernel on its first call; a Ctrl-C then would be dropped in its
-            # callbacks, so it is held back and raised after the chunk (its episodes are kept).
-            with deferred_interrupt():
-                self.learner._kernel(self.tables, self.rng, self.eps, done, stop, self.model, hp.alpha, hp.gamma,
-                                     self.rewards, self.steps, self.greedy)
+            # In a thread of its own (numba's first compilation included), so Ctrl-C is seen at once: a
+            # chunk that ends within the grace keeps its episodes, else the kernel stops at its next step.
+            call_interruptibly(self.learner._kernel, self.tables, self.rng, self.eps, done, stop, self.model,
+                               hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy, stop=self._abort)
             elapsed = time.perf_counter() - began
             if progress is not None:
                 progress.advance(stop - done)
@@ -290,3 +306,10 @@ class _RunState:
             stopped_after=tuple(int(e) + 1 if e >= 0 and self.stop_target is not None else None for e in stopped),
             stop_target=self.stop_target,
         )
+
+
+def _compile(kernel: Any, args: tuple[Any, ...]) -> None:
+    """Compile ``kernel`` for ``args`` (or load it from numba's cache) without running it; a plain
+    function (a test's stand-in) is left as it is."""
+    if hasattr(kernel, "typeof_pyval") and hasattr(kernel, "compile"):
+        kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))

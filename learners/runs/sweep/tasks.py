@@ -73,7 +73,32 @@ def train_seeds(cell: Cell, seeds: Sequence[int]):
     check_version(cell)
     learner = LEARNERS[cell.algo](GridGame(cell.build_scenario()))
     # the product is rebuilt on merge, so it is not shipped back from the worker
-    return dataclasses.replace(learner.train(list(seeds)), product=None)  # type: ignore[arg-type]
+    return dataclasses.replace(learner.train(list(seeds), on_chunk=_cancellation()),  # type: ignore[arg-type]
+                               product=None)
+
+
+class TaskCancelled(Exception):
+    """The sweep that sent this task has stopped (Ctrl-C, SIGTERM) and its scheduler cancelled the task."""
+
+
+def _cancellation():
+    """In a Dask task, a check between training chunks that ends the task once the scheduler has cancelled it:
+    a worker cannot stop a running task itself, and the training would go on for nothing. None elsewhere (a
+    local pool's processes are ended with the sweep)."""
+    try:
+        from distributed import get_worker
+        from distributed.worker import thread_state
+
+        worker, key = get_worker(), thread_state.key
+    except (ImportError, ValueError, AttributeError):
+        return None
+
+    def check(done: int) -> None:
+        task = worker.state.tasks.get(key)
+        if task is None or task.state in ("cancelled", "forgotten"):
+            raise TaskCancelled(f"task {key} was cancelled after {done} episodes")
+
+    return check
 
 
 def merge(parts: Sequence[Any], product) -> Any:
