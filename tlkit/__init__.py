@@ -10,9 +10,7 @@ Example:
 
 from __future__ import annotations
 
-from tlkit.interrupts import quiet_start as _quiet_start
-
-_quiet_start()  # the tlkit program only: Ctrl-C while it starts is one line and exit 130, not a traceback
+from tlkit import _start  # noqa: F401  (first: Ctrl-C while the tlkit program starts is one line and exit 130)
 
 __version__ = "0.1.0"
 

@@ -21,6 +21,7 @@ which cannot be stopped, is left to end in the background.
 from __future__ import annotations
 
 import os
+import queue
 import signal
 import sys
 import threading
@@ -36,7 +37,7 @@ def quiet_start() -> None:
     """When this process is the ``tlkit`` program (its console script or ``python -m tlkit``), make a Ctrl-C
     or SIGTERM before its entry point takes over end it at once: one line, exit 130 (143), no traceback.
 
-    Called by ``tlkit/__init__.py`` first, so it covers the imports of the program's start (numpy is
+    Called by ``tlkit/_start.py``, the first import of ``tlkit/__init__.py``, so it covers the imports of the program's start (numpy is
     among them); :func:`tlkit.cli.entry` then puts the usual handling back. Nothing is written before
     then, so leaving at once loses nothing. An import of tlkit by any other program changes nothing.
     """
@@ -159,7 +160,7 @@ _STOP_SECONDS = 0.3
 
 
 def call_interruptibly(function: Callable[..., Any], *args: Any, stop: Callable[[], None] | None) -> Any:
-    """``function(*args)`` in a thread of its own, with Ctrl-C and SIGTERM seen in the main thread at once.
+    """``function(*args)`` in the process's work thread, with Ctrl-C and SIGTERM seen in the main thread at once.
 
     For compiled code that holds no GIL (a numba kernel with ``nogil=True``, numba's compilation,
     which releases it): a signal then interrupts the wait, not the work. On ``KeyboardInterrupt``
@@ -167,8 +168,8 @@ def call_interruptibly(function: Callable[..., Any], *args: Any, stop: Callable[
     (it must make the work return soon, e.g. set a flag a kernel reads); the interrupt is re-raised
     after at most a further 0.3 s, whether or not the work has returned. With ``stop=None`` (work that
     cannot be stopped and whose result is not needed once interrupted, such as a compilation) the
-    interrupt is re-raised at once and the work goes on in the background, in a daemon thread; it
-    must touch nothing the caller reads. Outside the main thread ``function`` is simply called.
+    interrupt is re-raised at once and the work goes on in the background (a later call waits for it);
+    it must touch nothing the caller reads. Outside the main thread ``function`` is simply called.
 
     Example:
         >>> call_interruptibly(sum, [1, 2, 3], stop=lambda: None)
@@ -176,21 +177,10 @@ def call_interruptibly(function: Callable[..., Any], *args: Any, stop: Callable[
     """
     if threading.current_thread() is not threading.main_thread():
         return function(*args)
-    outcome: list[Any] = []
-    failure: list[BaseException] = []
+    box: list[tuple[bool, Any]] = []
     finished = threading.Event()  # not Thread.join: an interrupted join marks a live thread stopped (3.11)
-
-    def work() -> None:
-        try:
-            outcome.append(function(*args))
-        except BaseException as error:  # re-raised in the caller's thread
-            failure.append(error)
-        finally:
-            finished.set()
-
-    thread = threading.Thread(target=work, name=getattr(function, "__name__", "work"), daemon=True)
     try:
-        thread.start()  # the work may already raise a signal before start() returns
+        _worker().put((function, args, box, finished))
         while not finished.wait(0.05):  # a signal's handler runs here, in the main thread
             pass
     except KeyboardInterrupt:
@@ -202,6 +192,34 @@ def call_interruptibly(function: Callable[..., Any], *args: Any, stop: Callable[
             stop()
             finished.wait(_STOP_SECONDS)
         raise
-    if failure:
-        raise failure[0]
-    return outcome[0] if outcome else None
+    done, value = box[0]
+    if not done:
+        raise value
+    return value
+
+
+_queue: list[tuple[int, queue.SimpleQueue]] = []  # (the process it serves, the calls it takes)
+
+
+def _worker() -> queue.SimpleQueue:
+    """The calls' queue of this process's one work thread, started on first use (again in a forked child).
+
+    One thread for every call, so a parallel numba kernel keeps its OpenMP threads from call to call
+    (each new calling thread would make a new team). A daemon: a compilation left running never
+    holds up the interpreter's exit."""
+    if not _queue or _queue[-1][0] != os.getpid():
+        calls: queue.SimpleQueue = queue.SimpleQueue()
+        threading.Thread(target=_serve, args=(calls,), name="tlkit-work", daemon=True).start()
+        _queue.append((os.getpid(), calls))
+    return _queue[-1][1]
+
+
+def _serve(calls: queue.SimpleQueue) -> None:
+    while True:
+        function, args, box, finished = calls.get()
+        try:
+            box.append((True, function(*args)))
+        except BaseException as error:  # re-raised in the caller's thread
+            box.append((False, error))
+        finally:
+            finished.set()

@@ -43,7 +43,7 @@ def greedy_rollout(policy, product, horizon: int | None = None) -> Rollout:
     horizon = product.game.scenario.horizon if horizon is None else int(horizon)
     cells, q = product.initial(1)
     path, states = [cells[0]], [int(q[0])]
-    seen = set() if horizon > LOOP_CHECK_HORIZON else None
+    seen: set[tuple[int, ...]] | None = set() if horizon > LOOP_CHECK_HORIZON else None
     for t in range(1, horizon + 1):  # one joint step per iteration (a single trajectory)
         actions = policy.act(cells, q)
         cells = product.nominal_step(cells, actions)

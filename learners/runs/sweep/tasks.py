@@ -73,8 +73,8 @@ def train_seeds(cell: Cell, seeds: Sequence[int]):
     check_version(cell)
     learner = LEARNERS[cell.algo](GridGame(cell.build_scenario()))
     # the product is rebuilt on merge, so it is not shipped back from the worker
-    return dataclasses.replace(learner.train(list(seeds), on_chunk=_cancellation()),  # type: ignore[arg-type]
-                               product=None)
+    return dataclasses.replace(learner.train(list(seeds), on_chunk=_cancellation()),
+                               product=None)  # type: ignore[arg-type]
 
 
 class TaskCancelled(Exception):

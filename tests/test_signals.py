@@ -1,0 +1,152 @@
+"""Ctrl-C and SIGTERM from outside, in real processes: a training whose one episode would run for hours,
+numba's cold compilation, the program's start-up and a sweep's workers all give way at once.
+
+Each test sends a real signal to a fresh ``tlkit`` process and checks its exit status, its one line
+and that nothing is left behind. None measures latency (benchmarks/interrupts.py does, beside the
+code before); they rely on what never ends without the handling instead: an episode of a horizon of
+10^12 steps, a compilation whose cache files would exist had it finished.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+import learners
+
+ROOT = Path(__file__).resolve().parents[1]
+#: ``F (a & b & c)`` asks two agents to be at three sites at once: no episode ever ends before its horizon.
+NEVER = "F (a & b & c)"
+
+
+def _scenario(folder: Path, horizon: int, name: str = "never.toml", formula: str = NEVER) -> Path:
+    paper = (Path(learners.__file__).parent / "scenarios" / "paper.toml").read_text()
+    assert "\nhorizon = 50\n" in paper and '\nformula = "F a & F b & F c"\n' in paper
+    text = paper.replace("\nhorizon = 50\n", f"\nhorizon = {horizon}\n")
+    path = folder / name
+    path.write_text(text.replace('\nformula = "F a & F b & F c"\n', f'\nformula = "{formula}"\n'))
+    return path
+
+
+def _start(folder: Path, *argv: str, env: dict | None = None, program: list[str] | None = None) -> subprocess.Popen:
+    environment = {**os.environ, "PYTHONPATH": str(ROOT), **(env or {})}
+    return subprocess.Popen([*(program or [sys.executable, "-m", "tlkit"]), *argv], cwd=folder, env=environment,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(condition, process: subprocess.Popen, seconds: float = 120) -> None:
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert process.poll() is None, process.communicate()[1]
+        assert time.monotonic() < deadline, "the condition never came"
+        time.sleep(0.01)
+
+
+def _training(folder: Path) -> bool:
+    """Whether the staged run directory exists (training is under way or about to be)."""
+    return bool(list(folder.glob(".run.*.partial")))
+
+
+@pytest.mark.parametrize(("signum", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_an_episode_that_would_run_for_hours(tmp_path, signum, status):
+    # one seed, one episode of 10^12 steps (the time budget's limit): before, the kernel ran it to the end
+    _scenario(tmp_path, 10**12)
+    process = _start(tmp_path, "train", "never.toml", "--seeds", "1", "--episodes", "1", "-o", "run")
+    _wait_for(lambda: _training(tmp_path), process)
+    time.sleep(1.5)  # into the episode (or still compiling: either must give way)
+    process.send_signal(signum)
+    out, err = process.communicate(timeout=90)  # the episode alone would take hours
+    assert process.returncode == status, err
+    assert "Traceback" not in err
+    assert "0 episodes (interrupted; 1 planned)" in out  # the episode under way is not recorded
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["episodes"] == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["never.toml", "run"]  # no staging folder left
+    assert all(line.startswith("tlkit train: warning: ") for line in err.strip().splitlines()), err
+
+
+def test_ctrl_c_during_numba_s_cold_compilation_does_not_wait_for_it(tmp_path):
+    # an empty numba cache: the training kernel compiles for seconds (minutes on a busy machine). The
+    # process must end before the compilation does, which writes the kernel's cache index when it ends.
+    cache = tmp_path / "numba-cache"
+    cache.mkdir()
+    process = _start(tmp_path, "train", "paper", "--seeds", "1", "--episodes", "5", "-o", "run",
+                     env={"NUMBA_CACHE_DIR": str(cache)})
+    _wait_for(lambda: _training(tmp_path), process)
+    time.sleep(0.3)
+    assert not list(cache.rglob("*semi_chunk*.nbi"))  # still compiling when the signal goes
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err
+    assert not list(cache.rglob("*semi_chunk*.nbi"))  # it ended before the compilation did
+    assert "1 seeds x 0 episodes (interrupted; 5 planned)" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["numba-cache", "run"]
+
+
+def _importing_numpy(pid: int) -> bool:
+    """Whether the process has loaded numpy's core library (it is inside ``import tlkit``'s imports, or past)."""
+    try:
+        return "_multiarray_umath" in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("how", ["console script", "python -m tlkit"])
+def test_ctrl_c_while_the_program_starts_is_one_line_and_130(tmp_path, how):
+    program = [str(Path(sys.executable).parent / "tlkit")] if how == "console script" else None
+    if program is not None and not Path(program[0]).exists():
+        pytest.skip("the console script is not installed in this environment")
+    process = _start(tmp_path, "train", "paper", "-o", "run", program=program)
+    _wait_for(lambda: _importing_numpy(process.pid), process, seconds=60)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert err.strip() in ("tlkit: interrupted", "tlkit train: interrupted",
+                           f"tlkit train: interrupted before {'run'} was complete; nothing was written"), err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_importing_tlkit_in_another_program_leaves_its_signals_alone():
+    done = subprocess.run([sys.executable, "-c", "import signal, tlkit; "
+                           "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler, "
+                           "signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)"],
+                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=60)
+    assert done.stdout.split() == ["True", "True"], done.stderr
+
+
+def _sweep(folder: Path, horizon: int, episodes: int) -> Path:
+    _scenario(folder, horizon)
+    path = folder / "long.toml"
+    path.write_text(f'[sweep]\nscenarios = ["never.toml"]\nalgos = ["semi", "centralized"]\nseeds = 1\n'
+                    f'episodes = {episodes}\n')
+    return path
+
+
+def _workers(parent: int) -> list[psutil.Process]:
+    return [p for p in psutil.Process(parent).children(recursive=True) if "spawn_main" in " ".join(p.cmdline())]
+
+
+def test_sigterm_to_a_local_sweep_ends_its_workers_and_leaves_no_partial_cell(tmp_path):
+    from tests.test_sweep_local import assert_only_complete_cells
+
+    path = _sweep(tmp_path, 100_000, 100_000)  # 10^10 steps per cell: hours
+    process = _start(tmp_path, "sweep", str(path), "-o", "study", "--workers", "2")
+    _wait_for(lambda: len(_workers(process.pid)) == 2, process)
+    workers = _workers(process.pid)
+    time.sleep(2)  # the workers are training
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=90)
+    assert process.returncode == 143, err
+    assert "Traceback" not in err and "interrupted; run the same command to continue" in err
+    gone, alive = psutil.wait_procs(workers, timeout=30)
+    assert alive == []
+    assert assert_only_complete_cells(tmp_path / "study") == []
