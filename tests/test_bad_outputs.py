@@ -144,6 +144,17 @@ def test_render_into_a_missing_folder_names_it(tmp_path, capsys):
     assert line == f"tlkit render: error: No such file or directory: {tmp_path / 'nope' / 'fig.svg'}"
 
 
+def test_a_relative_path_into_a_missing_folder_is_named_as_the_user_gave_it(tmp_path, monkeypatch, capsys):
+    # mkstemp names its file by an absolute path: the user's relative one must still replace it
+    main(["compile", "F a", "-o", str(tmp_path), "--format", "json"])
+    capsys.readouterr()
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", "fsa.json", "-o", os.path.join("nope", "fig.svg")]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert line == f"tlkit render: error: No such file or directory: {os.path.join('nope', 'fig.svg')}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fsa.json"]
+
+
 def test_an_unwritable_parent_is_named_by_the_users_path(tmp_path, monkeypatch):
     def refused(*, dir, prefix, suffix):  # what mkdtemp raises in a read-only folder (root is never refused)
         raise PermissionError(errno.EACCES, "Permission denied", os.path.join(dir, f"{prefix}dlehp1f8{suffix}"))

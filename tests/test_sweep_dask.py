@@ -137,3 +137,31 @@ def test_a_worker_killed_mid_sweep_loses_nothing(cluster, local, tmp_path):
     _same_results(out, reference, path)
     with open(out / "results.csv", newline="") as handle:
         assert len(list(csv.DictReader(handle))) == 4  # one row per cell: nothing duplicated
+
+
+def test_sigterm_to_a_sweep_ends_its_tasks_on_the_cluster_and_leaves_no_partial_cell(cluster, tmp_path):
+    from tests.test_signals import _sweep
+
+    address, client, _ = cluster
+    path = _sweep(tmp_path, 100_000, 100_000)  # 10^10 steps per cell: hours on a worker
+    process = subprocess.Popen([sys.executable, "-m", "tlkit", "sweep", str(path), "-o", str(tmp_path / "study"),
+                                "--cluster", address], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    deadline = time.monotonic() + 120
+    while sum(len(keys) for keys in client.processing().values()) < 2 and time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()[1]
+        time.sleep(0.05)
+    time.sleep(2)  # both workers are training
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=90)
+    assert process.returncode == 143, err
+    assert "Traceback" not in err and "interrupted; run the same command to continue" in err
+    assert assert_only_complete_cells(tmp_path / "study") == []
+
+    def held() -> dict:
+        return client.run(lambda dask_worker: {str(k): t.state for k, t in dask_worker.state.tasks.items()})
+
+    deadline = time.monotonic() + 30  # each task ends at its next training chunk, not hours later
+    while any(held().values()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(held().values()), held()

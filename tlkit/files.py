@@ -64,7 +64,8 @@ def _naming(error: OSError, staged: Path, target: Path) -> OSError:
         text = os.fspath(name)
         if text == str(staged) or text.startswith(str(staged) + os.sep):
             return str(target) + text[len(str(staged)):]
-        if Path(text).name.startswith(f".{target.name}.") and Path(text).parent == target.parent:
+        if Path(text).name.startswith(f".{target.name}.") and \
+                os.path.abspath(Path(text).parent) == os.path.abspath(target.parent):  # mkstemp's names are absolute
             return str(target)  # a staged name mkstemp/mkdtemp made up
         return text
 
