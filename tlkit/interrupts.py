@@ -12,7 +12,7 @@ as Ctrl-C (:func:`terminate_as_interrupt`): it raises :class:`Terminated`, a
 between chunks) and the program then exits 143 (128 + SIGTERM) instead of 130.
 
 Compiled work that runs for seconds without returning to Python (a numba kernel over a long
-episode, numba's first compilation) is run by :func:`call_interruptibly` in a thread of its own
+episode, numba's first compilation) is run by :func:`call_interruptibly` on a work thread
 while the main thread waits, so Ctrl-C and SIGTERM are seen at once: the work is given a short
 grace to finish, then asked to stop (the kernels read a flag at every step), and a compilation,
 which cannot be stopped, is left to end in the background.

@@ -4,8 +4,9 @@ Training runs in chunks of whole episodes (about a quarter second each), so a pr
 advances between them. Splitting into chunks does not change the result: each run's state is
 its table and its random stream.
 
-Each chunk runs in a thread of its own (:func:`tlkit.interrupts.call_interruptibly`; the kernels
-hold no GIL), so Ctrl-C and SIGTERM are seen at once, numba's first compilation included. A chunk
+Each chunk runs on the process's work thread while the main thread waits
+(:func:`tlkit.interrupts.call_interruptibly`; the kernels hold no GIL), so Ctrl-C and SIGTERM are
+seen at once, numba's first compilation (done before the first chunk) included. A chunk
 that ends within half a second of the interrupt keeps every episode; one that does not (a long
 episode, a horizon of 10^12 steps) is stopped at the kernel's next step: the episodes finished
 are kept, the one under way is not recorded (its updates stay in the table). The interrupt is
@@ -268,16 +269,16 @@ class _RunState:
     def run(self, progress: Any, on_chunk: Callable[[int], None] | None) -> None:
         hp = self.learner.hyperparameters
         done, chunk = 0, 1
-        # numba compiles (or loads from its cache) on the first call, seconds on a cold cache: done first,
-        # in a thread, so Ctrl-C then ends training at once (the compilation finishes in the background)
+        # numba compiles (or loads from its cache) on the first call, seconds on a cold cache: done first, on
+        # the work thread, so Ctrl-C then ends training at once (the compilation finishes in the background)
         call_interruptibly(_compile, self.learner._kernel, (self.tables, self.rng, self.eps, 0, 0, self.model,
                                                             hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy),
                            stop=None)
         while done < self.episodes:
             stop = min(self.episodes, done + chunk)
             began = time.perf_counter()
-            # In a thread of its own (numba's first compilation included), so Ctrl-C is seen at once: a
-            # chunk that ends within the grace keeps its episodes, else the kernel stops at its next step.
+            # On the work thread, so Ctrl-C is seen at once: a chunk that ends within the grace keeps its
+            # episodes, else the kernel stops at its next step.
             call_interruptibly(self.learner._kernel, self.tables, self.rng, self.eps, done, stop, self.model,
                                hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy, stop=self._abort)
             elapsed = time.perf_counter() - began
