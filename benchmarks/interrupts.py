@@ -47,12 +47,17 @@ print(f"returned {time.time():.6f} {time.time() - began:.3f} {result.episodes}",
 """
 
 
+def _sigint_default() -> None:
+    """In the child: Ctrl-C's default back (a shell's background job inherits SIGINT ignored, and Python keeps that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _case(tree: str, case: str, delay: float | None, timeout: float, cache: str | None) -> tuple[str, str]:
     env = {**os.environ, "PYTHONPATH": tree}
     if cache is not None:
         env["NUMBA_CACHE_DIR"] = cache
     child = subprocess.Popen([sys.executable, "-c", _CHILD, case], cwd=tree, env=env, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
     assert child.stdout is not None
     if child.stdout.readline().strip() != "ready":
         child.kill()
@@ -81,7 +86,8 @@ def _startup(tree: str) -> str:
     env = {**os.environ, "PYTHONPATH": tree}
     with tempfile.TemporaryDirectory() as folder:
         child = subprocess.Popen([sys.executable, "-m", "tlkit", "train", "paper", "-o", "run"], cwd=folder, env=env,
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                 preexec_fn=_sigint_default)
         time.sleep(0.3)
         child.send_signal(signal.SIGINT)
         err = child.communicate(timeout=60)[1]

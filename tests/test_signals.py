@@ -39,7 +39,12 @@ def _scenario(folder: Path, horizon: int, name: str = "never.toml", formula: str
 def _start(folder: Path, *argv: str, env: dict | None = None, program: list[str] | None = None) -> subprocess.Popen:
     environment = {**os.environ, "PYTHONPATH": str(ROOT), **(env or {})}
     return subprocess.Popen([*(program or [sys.executable, "-m", "tlkit"]), *argv], cwd=folder, env=environment,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
+
+
+def _sigint_default() -> None:
+    """In the child: Ctrl-C's default, even if this test runs as a shell's background job (SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_for(condition, process: subprocess.Popen, seconds: float = 120) -> None:

@@ -375,3 +375,11 @@ def _tlkit_limited(tmp_path, *argv: str):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
     return subprocess.run([sys.executable, "-m", "tlkit", *argv], cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=120, preexec_fn=limit)
+
+
+def test_a_billion_seeds_for_the_demo_are_refused_before_its_first_step(tmp_path):
+    done = _tlkit_limited(tmp_path, "demo", "--seeds", "1000000000", "-o", "demo")
+    assert done.returncode == 2, done.stderr
+    line = _one_line(done.stderr)
+    assert line.startswith("tlkit demo: error: seeds: training of 1,000,000,000 seed(s) x 6,000 episodes")
+    assert list(tmp_path.iterdir()) == []

@@ -158,7 +158,7 @@ def _train(name: str, algo: str, seeds: int, episodes: int | None, folder: str, 
            design: Mapping[str, Any] | None = None, crm: bool | None = None) -> int:
     """Train ``algo`` on the built-in scenario ``name`` (with another reward design or CRM) into ``folder``."""
     scenario = with_design(load_scenario(name), crm=crm, **dict(design or {}))
-    summary = train_run(scenario, algo, folder, seeds=list(range(seeds)), episodes=episodes, progress=Progress)
+    summary = train_run(scenario, algo, folder, seeds=range(seeds), episodes=episodes, progress=Progress)
     print(f"{algo} Q-learning on {name}: {len(summary['seeds'])} seeds x {summary['episodes']:,} episodes, greedy "
           f"makespans {summary['greedy_makespan']} (optimal {summary['optimal_makespan']}); wrote {folder}/")
     return INTERRUPTED if summary["interrupted"] else 0
@@ -186,6 +186,8 @@ def execute(output: str, *, seeds: int, episodes: int | None, verify_episodes: i
     """
     from learners.runs.demo_report import write_report as write_demo_report
 
+    scenario = load_scenario("paper")  # the seeds against its budgets before any step (not listed if refused)
+    scenario.with_changes(seeds=range(seeds), **({"episodes": episodes} if episodes else {}))
     steps = plan(seeds=seeds, episodes=episodes, verify_episodes=verify_episodes,
                  ablation_episodes=ablation_episodes)
     with staged_directory(output, force=force) as stage:
