@@ -377,9 +377,12 @@ def _tlkit_limited(tmp_path, *argv: str):
                           text=True, timeout=120, preexec_fn=limit)
 
 
-def test_a_billion_seeds_for_the_demo_are_refused_before_its_first_step(tmp_path):
+def test_a_billion_seeds_for_the_demo_are_refused_by_its_training_step_before_they_are_listed(tmp_path):
+    # its training steps pass the count as a range: refused from the count, not killed by a billion-seed list
     done = _tlkit_limited(tmp_path, "demo", "--seeds", "1000000000", "-o", "demo")
     assert done.returncode == 2, done.stderr
-    line = _one_line(done.stderr)
-    assert line.startswith("tlkit demo: error: seeds: training of 1,000,000,000 seed(s) x 6,000 episodes")
+    assert "Traceback" not in done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("tlkit demo: error: step 'tlkit train paper --algo centralized --seeds 1000000000 ")
+    assert "x 1000000000 seed(s)" in last and "(--memory-budget, learning.memory_budget)" in last
     assert list(tmp_path.iterdir()) == []

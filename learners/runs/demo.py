@@ -186,8 +186,6 @@ def execute(output: str, *, seeds: int, episodes: int | None, verify_episodes: i
     """
     from learners.runs.demo_report import write_report as write_demo_report
 
-    scenario = load_scenario("paper")  # the seeds against its budgets before any step (not listed if refused)
-    scenario.with_changes(seeds=range(seeds), **({"episodes": episodes} if episodes else {}))
     steps = plan(seeds=seeds, episodes=episodes, verify_episodes=verify_episodes,
                  ablation_episodes=ablation_episodes)
     with staged_directory(output, force=force) as stage:
