@@ -16,6 +16,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from tlkit import _start  # noqa: F401  (first: Ctrl-C while the tlkit program starts is one line and exit 130)
+
 __version__ = "0.1.0"
 
 from tlkit.errors import (

@@ -1,8 +1,16 @@
 """What the two Q-learners share: the memory budget, table allocation, the chunked training loop.
 
 Training runs in chunks of whole episodes (about a quarter second each), so a progress bar
-advances and Ctrl-C stops between chunks with every finished episode kept. Splitting into
-chunks does not change the result: each run's state is its table and its random stream.
+advances between them. Splitting into chunks does not change the result: each run's state is
+its table and its random stream.
+
+Each chunk runs on the process's work thread while the main thread waits
+(:func:`tlkit.interrupts.call_interruptibly`; the kernels hold no GIL), so Ctrl-C and SIGTERM are
+seen at once, numba's first compilation (done before the first chunk) included. A chunk
+that ends within half a second of the interrupt keeps every episode; one that does not (a long
+episode, a horizon of 10^12 steps) is stopped at the kernel's next step: the episodes finished
+are kept, the one under way is not recorded (its updates stay in the table). The interrupt is
+honoured within a second wherever it lands.
 """
 
 from __future__ import annotations
@@ -16,16 +24,12 @@ from typing import Any
 import numpy as np
 
 from learners.model.policy import Policy
-from learners.model.settings import Hyperparameters, settled_window
+from learners.model.settings import Hyperparameters, check_steps, history_bytes, settled_window
 from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
-from tlkit.interrupts import deferred_interrupt
+from tlkit.interrupts import call_interruptibly
 from tlkit.units import format_bytes
-
-MAX_STEPS = 10**12
-"""The most environment steps a training call may take in the worst case (seeds x episodes x horizon):
-about 6 hours at the kernels' 5e7 steps per second, and far above any run of the paper (100 x 6,000 x 50)."""
 
 __all__ = ["TrainingResult", "TabularQ"]
 
@@ -140,13 +144,13 @@ class TabularQ:
         Per seed and episode: the reward of each curve (float64), the environment steps and the
         greedy makespan (int64 each); per episode and curve: its epsilon (float64; semi: each agent's).
         """
-        n_episodes = int(self.hyperparameters.episodes if episodes is None else episodes)
-        return int(n_seeds) * n_episodes * (8 * self.history_width + 16) + 8 * n_episodes * self.history_width
+        return history_bytes(n_seeds, self.hyperparameters.episodes if episodes is None else episodes,
+                             self.history_width)
 
     def check_budget(self, n_seeds: int = 1, episodes: int | None = None) -> None:
         """Raise :class:`BudgetExceededError` if ``n_seeds`` tables, their per-episode history over
         ``episodes`` (default: the hyper-parameters') and the model exceed the memory budget, or if
-        their worst-case environment steps (seeds x episodes x horizon) exceed :data:`MAX_STEPS`.
+        their worst-case environment steps (seeds x episodes x horizon) exceed :data:`learners.model.settings.MAX_STEPS`.
 
         Checked from the sizes alone, before anything is allocated.
         """
@@ -171,13 +175,7 @@ class TabularQ:
                 f"{need:,} and the model's {model:,}, over the memory budget of {budget:,} bytes "
                 f"({format_bytes(budget)}); use fewer seeds or episodes, or a larger budget "
                 f"(--memory-budget, learning.memory_budget)")
-        horizon = int(self.hyperparameters.horizon)
-        worst = n_seeds * n_episodes * horizon
-        if worst > MAX_STEPS:
-            raise BudgetExceededError(
-                f"{self.algo} training of {n_seeds:,} seed(s) x {n_episodes:,} episodes x a horizon of {horizon:,} "
-                f"steps may take {worst:,} environment steps, over the time budget of {MAX_STEPS:,} (hours of "
-                f"computation); use fewer seeds or episodes, or a smaller learning.horizon")
+        check_steps(n_seeds, n_episodes, int(self.hyperparameters.horizon), f"{self.algo} training")
 
     def initial_tables(self, seeds: Sequence[int], episodes: int | None = None) -> np.ndarray:
         """``(n_seeds, *table_shape)`` tables: ``q_init``, plus the seeded noise if configured.
@@ -216,8 +214,10 @@ class TabularQ:
             BudgetExceededError: the tables and the per-episode history would exceed the memory
                 budget (checked before allocating).
         """
-        seeds = tuple(int(s) for s in (self.scenario.seeds if seeds is None else seeds))
         n_episodes = int(episodes if episodes is not None else self.hyperparameters.episodes)
+        if seeds is not None and hasattr(seeds, "__len__"):  # a range(10**9) is refused before it is listed
+            self.check_budget(len(seeds), n_episodes)
+        seeds = tuple(int(s) for s in (self.scenario.seeds if seeds is None else seeds))
         tables = self.initial_tables(seeds, n_episodes)
         rule = self.hyperparameters.stop if stop is None else stop
         if rule not in ("auto", "never", "converged"):
@@ -249,10 +249,12 @@ class _RunState:
         self.stop_target = stop_target
         self.stop_state = np.zeros((len(seeds), 3), dtype=np.int64)
         self.stop_state[:, 1:] = -1
+        self.abort = np.zeros(1, dtype=np.int64)  # set by an interrupt: the kernel returns at its next step
         self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm,
                                   temperature=temperature, **hp.update_parameters(),
                                   stop_window=0 if stop_target is None else settled_window(episodes),
-                                  stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state)
+                                  stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state,
+                                  abort=self.abort)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.agent_epsilons(learner.team.n_agents, episodes) if learner.algo == "semi"
                                         else hp.epsilons(episodes))
@@ -261,17 +263,24 @@ class _RunState:
         self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
         self.greedy = np.full((len(seeds), episodes), -1, dtype=np.int64)
 
+    def _abort(self) -> None:
+        self.abort[0] = 1
+
     def run(self, progress: Any, on_chunk: Callable[[int], None] | None) -> None:
         hp = self.learner.hyperparameters
         done, chunk = 0, 1
+        # numba compiles (or loads from its cache) on the first call, seconds on a cold cache: done first, on
+        # the work thread, so Ctrl-C then ends training at once (the compilation finishes in the background)
+        call_interruptibly(_compile, self.learner._kernel, (self.tables, self.rng, self.eps, 0, 0, self.model,
+                                                            hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy),
+                           stop=None)
         while done < self.episodes:
             stop = min(self.episodes, done + chunk)
             began = time.perf_counter()
-            # numba compiles the kernel on its first call; a Ctrl-C then would be dropped in its
-            # callbacks, so it is held back and raised after the chunk (its episodes are kept).
-            with deferred_interrupt():
-                self.learner._kernel(self.tables, self.rng, self.eps, done, stop, self.model, hp.alpha, hp.gamma,
-                                     self.rewards, self.steps, self.greedy)
+            # On the work thread, so Ctrl-C is seen at once: a chunk that ends within the grace keeps its
+            # episodes, else the kernel stops at its next step.
+            call_interruptibly(self.learner._kernel, self.tables, self.rng, self.eps, done, stop, self.model,
+                               hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy, stop=self._abort)
             elapsed = time.perf_counter() - began
             if progress is not None:
                 progress.advance(stop - done)
@@ -298,3 +307,10 @@ class _RunState:
             stopped_after=tuple(int(e) + 1 if e >= 0 and self.stop_target is not None else None for e in stopped),
             stop_target=self.stop_target,
         )
+
+
+def _compile(kernel: Any, args: tuple[Any, ...]) -> None:
+    """Compile ``kernel`` for ``args`` (or load it from numba's cache) without running it; a plain
+    function (a test's stand-in) is left as it is."""
+    if hasattr(kernel, "typeof_pyval") and hasattr(kernel, "compile"):
+        kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))

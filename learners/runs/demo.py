@@ -158,7 +158,7 @@ def _train(name: str, algo: str, seeds: int, episodes: int | None, folder: str, 
            design: Mapping[str, Any] | None = None, crm: bool | None = None) -> int:
     """Train ``algo`` on the built-in scenario ``name`` (with another reward design or CRM) into ``folder``."""
     scenario = with_design(load_scenario(name), crm=crm, **dict(design or {}))
-    summary = train_run(scenario, algo, folder, seeds=list(range(seeds)), episodes=episodes, progress=Progress)
+    summary = train_run(scenario, algo, folder, seeds=range(seeds), episodes=episodes, progress=Progress)
     print(f"{algo} Q-learning on {name}: {len(summary['seeds'])} seeds x {summary['episodes']:,} episodes, greedy "
           f"makespans {summary['greedy_makespan']} (optimal {summary['optimal_makespan']}); wrote {folder}/")
     return INTERRUPTED if summary["interrupted"] else 0
