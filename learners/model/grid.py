@@ -1,12 +1,15 @@
 """The Markov game of the paper's §V as a maker of a :class:`~learners.model.team.Team`: agents on a grid.
 
 Every agent has the same four actions, ``0 up, 1 down, 2 left, 3 right`` (row 0 is the top
-row). A move that would leave the grid or enter an obstacle keeps the agent where it is.
+row). A move that would leave the grid or enter an obstacle keeps the agent where it is. With
+``[grid] stay = true`` there is a fifth action, ``4 stay``, which keeps the agent where it is
+anywhere (off by default: the paper's game has the four moves, so an agent can wait only by
+bumping into a wall or an obstacle).
 Agents do not collide: any number may share a cell (the paper's Fig. 3 trajectories cross,
 and the table sizes it states count every joint position, shared cells included).
 
 Slip: with probability ``1 - slip`` the chosen move happens; otherwise one of the four moves,
-chosen uniformly (the chosen one included), happens instead. So the chosen move happens with
+chosen uniformly (the chosen one included), happens instead (one of the five actions with ``stay``). So the chosen move happens with
 probability ``1 - slip + slip / 4`` and each other move with ``slip / 4`` (moves that end in
 the same cell add up). The team stores these distributions sparsely (at most four successors
 per cell and action) and samples them by its rule (:mod:`learners.model.team`): one uniform per
@@ -43,12 +46,14 @@ from tlkit.errors import BudgetExceededError, ScenarioError, ShapeError, TlkitEr
 from tlkit.units import format_bytes
 
 __all__ = ["GridGame", "GridLayout", "grid_team", "grid_moves", "grid_model_bytes", "check_model_budget", "distances",
-           "ACTIONS", "ACTION_DELTAS"]
+           "ACTIONS", "ACTION_DELTAS", "STAY_ACTIONS", "grid_actions"]
 
 #: Action names, by action index.
 ACTIONS = ("up", "down", "left", "right")
 #: ``(d_row, d_col)`` of each action.
 ACTION_DELTAS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+#: The action names with ``[grid] stay = true`` (the stay action last, so the four moves keep their indices).
+STAY_ACTIONS = ACTIONS + ("stay",)
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,11 +81,18 @@ class GridLayout:
         return divmod(int(cell), self.width)
 
 
-def grid_moves(width: int, height: int, obstacles: Sequence[int] = ()) -> np.ndarray:
-    """``(width * height, 4)`` int64: the cell each action leads to without slip."""
+def grid_actions(stay: bool) -> tuple[str, ...]:
+    """The action names of a grid agent: the four moves, and ``stay`` last when the grid has it."""
+    return STAY_ACTIONS if stay else ACTIONS
+
+
+def grid_moves(width: int, height: int, obstacles: Sequence[int] = (), *, stay: bool = False) -> np.ndarray:
+    """``(width * height, 4)`` int64 (5 with ``stay``): the cell each action leads to without slip."""
     n_cells = width * height
     rows, cols = np.divmod(np.arange(n_cells), width)
-    out = np.empty((n_cells, len(ACTIONS)), dtype=np.int64)
+    out = np.empty((n_cells, len(grid_actions(stay))), dtype=np.int64)
+    if stay:
+        out[:, len(ACTIONS)] = np.arange(n_cells)
     blocked = np.zeros(n_cells, dtype=bool)
     blocked[list(obstacles)] = True
     for a, (dr, dc) in enumerate(ACTION_DELTAS):
@@ -100,8 +112,9 @@ def grid_model_bytes(scenario: Scenario, n_props: int) -> int:
     compiled kernels read (:meth:`Team.flat`).
     """
     cells = scenario.width * scenario.height
-    rows = cells * len(ACTIONS)
-    nnz = rows * (len(ACTIONS) if scenario.slip > 0 else 1)
+    n_actions = len(grid_actions(scenario.stay))
+    rows = cells * n_actions
+    nnz = rows * (n_actions if scenario.slip > 0 else 1)
     agent = transition_bytes(rows, nnz) + 8 * n_props * cells
     return 2 * scenario.n_agents * agent + 8 * rows + 40 * nnz
 
@@ -135,18 +148,18 @@ def grid_team(scenario: Scenario, propositions: Sequence[str] | None = None, *,
     budget = scenario.learning.memory_budget if memory_budget is None else int(memory_budget)
     check_model_budget(grid_model_bytes(scenario, len(names)), budget,
                        f"the {scenario.width}x{scenario.height} grid model of {scenario.n_agents} agent{'s' * (scenario.n_agents != 1)}")
-    moves = grid_moves(scenario.width, scenario.height, sorted(scenario.obstacle_cells))
+    moves = grid_moves(scenario.width, scenario.height, sorted(scenario.obstacle_cells), stay=scenario.stay)
     start = scenario.agents[0].start
     assert start is not None  # a grid agent always has a start cell
-    base = _grid_agent(scenario.agents[0].name, moves, scenario.slip, start)
+    base = _grid_agent(scenario.agents[0].name, moves, scenario.slip, start, grid_actions(scenario.stay))
     agents = (base,) + tuple(base.renamed(a.name, start=a.start) for a in scenario.agents[1:])
     layout = GridLayout(scenario.width, scenario.height, scenario.obstacles, scenario.sites, scenario.slip)
     return Team(agents, names, _robustness(scenario, names, moves), layout)
 
 
-def _grid_agent(name: str, moves: np.ndarray, slip: float, start: int) -> AgentMDP:
+def _grid_agent(name: str, moves: np.ndarray, slip: float, start: int, names: tuple[str, ...]) -> AgentMDP:
     if slip == 0:
-        return AgentMDP.deterministic(name, moves, start=start, action_names=ACTIONS)
+        return AgentMDP.deterministic(name, moves, start=start, action_names=names)
     n_cells, n_actions = moves.shape
     rows = np.arange(n_cells * n_actions, dtype=np.int64)
     chosen = rows % n_actions
@@ -154,7 +167,7 @@ def _grid_agent(name: str, moves: np.ndarray, slip: float, start: int) -> AgentM
     prob = np.where(effective == chosen[:, None], 1.0 - slip + slip / n_actions, slip / n_actions)
     succ = moves[(rows // n_actions)[:, None], effective]
     return AgentMDP.from_entries(name, n_cells, n_actions, np.repeat(rows, n_actions), succ.ravel(), prob.ravel(),
-                                 start=start, action_names=ACTIONS, nominal=moves)
+                                 start=start, action_names=names, nominal=moves)
 
 
 def _robustness(scenario: Scenario, names: Sequence[str], moves: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -221,11 +234,11 @@ class GridGame:
     Attributes:
         team: the :class:`~learners.model.team.Team` (agents, transitions, robustness; ``team.layout``
             the :class:`GridLayout`).
-        width, height, n_cells, n_agents, n_actions: sizes (cell = row * width + col).
+        width, height, n_cells, n_agents, n_actions: sizes (cell = row * width + col; 5 actions with ``stay``).
         start: ``(n_agents,)`` start cells.
         obstacles: obstacle cells, sorted.
         slip: slip probability.
-        moves: ``(n_cells, n_actions)`` next cell of each move without slip (a grid fact).
+        moves: ``(n_cells, n_actions)`` next cell of each action without slip (a grid fact).
         fsa: the automaton.
     """
 
@@ -253,6 +266,7 @@ class GridGame:
         put(self, "height", s.height)
         put(self, "n_cells", s.width * s.height)
         put(self, "n_agents", s.n_agents)
+        put(self, "n_actions", len(grid_actions(s.stay)))
         put(self, "slip", s.slip)
         put(self, "obstacles", tuple(sorted(s.obstacle_cells)))
         put(self, "start", self.team.start)
@@ -263,7 +277,7 @@ class GridGame:
 
     @property
     def moves(self) -> np.ndarray:
-        """``(n_cells, 4)`` the cell each action leads to without slip (the team's nominal moves)."""
+        """``(n_cells, n_actions)`` the cell each action leads to without slip (the team's nominal moves)."""
         nominal = self.team.agents[0].nominal
         assert nominal is not None  # filled in on construction
         return nominal

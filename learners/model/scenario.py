@@ -43,7 +43,7 @@ from learners.model.settings import (
     parse_site_robustness,
 )
 from learners.model.sites import proposition_servers
-from learners.model.tomlcheck import Table, check_keys, integer, number, text
+from learners.model.tomlcheck import Table, check_keys, flag, integer, number, text
 from tlkit.errors import InvalidAutomatonError, ParseError, ScenarioError
 from tlkit.formula import Predicate, Prop, atoms
 from tlkit.parser import parse
@@ -98,6 +98,8 @@ class Scenario:
         sites: site name -> its cell indices (a site proposition holds on any of them).
         agents: the agents, in the order of the policy's agent axis.
         slip: probability that the chosen move is replaced by a uniformly random one of the 4.
+        stay: whether grid agents have a fifth action, ``stay`` (``[grid] stay``, default false: the
+            paper's four moves; :mod:`learners.model.grid`).
         spec: the task specification as formula text.
         spec_file: the FSA file the automaton is loaded from, or None to translate ``spec``.
         reward: the reward design (mode, step cost, shaping, ``rho_max``).
@@ -128,6 +130,7 @@ class Scenario:
     seeds: tuple[int, ...]
     learning_by_algo: Mapping[str, Hyperparameters] = field(default_factory=lambda: MappingProxyType({}))
     source: str = "<dict>"
+    stay: bool = False
     env: EnvSettings | None = None
     labels: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     site_robustness: SiteRobustness = SiteRobustness()
@@ -192,7 +195,7 @@ class Scenario:
 
         return {
             "name": self.name, "description": self.description, "seeds": list(self.seeds),
-            "grid": {"width": self.width, "height": self.height, "slip": self.slip,
+            "grid": {"width": self.width, "height": self.height, "slip": self.slip, **({"stay": True} if self.stay else {}),
                      "obstacles": {k: [list(cell(c)) for c in v] for k, v in self.obstacles.items()},
                      **self.site_robustness.to_dict()},
             "sites": {k: [list(cell(c)) for c in v] for k, v in self.sites.items()},
@@ -270,9 +273,11 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
         if key in top:
             raise ScenarioError(f"{key}: a grid scenario labels its sites in [sites]; [labels] goes with [env]")
     grid = top.table("grid")
-    check_keys(grid, ("width", "height", "slip", "obstacles", "threshold", "metric"), required=("width", "height"))
+    check_keys(grid, ("width", "height", "slip", "stay", "obstacles", "threshold", "metric"),
+               required=("width", "height"))
     width, height = integer(grid, "width", low=1), integer(grid, "height", low=1)
     slip = number(grid, "slip", default=0.0, low=0.0, high=1.0)
+    stay = flag(grid, "stay")
     obstacles = _named_cells(grid.sub("obstacles"), width, height, {}) if "obstacles" in grid else {}
     blocked = {c: name for name, cells in obstacles.items() for c in cells}
     sites = _named_cells(top.table("sites"), width, height, blocked)
@@ -288,7 +293,7 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
         name=text(top, "name"), description=text(top, "description", default=""), width=width, height=height,
         obstacles=MappingProxyType(obstacles), sites=MappingProxyType(sites), agents=agents, slip=slip,
         spec=spec, spec_file=spec_file, reward=reward, learning=learning, seeds=_seeds(top),
-        learning_by_algo=MappingProxyType(by_algo), source=source, site_robustness=site_robustness,
+        learning_by_algo=MappingProxyType(by_algo), source=source, site_robustness=site_robustness, stay=stay,
     )
     _check_spec_servable(scenario)
     return scenario

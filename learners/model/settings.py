@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from learners.model.tomlcheck import Table, check_keys, choice, integer, number
+from learners.model.tomlcheck import Table, check_keys, choice, flag, integer, number
 from tlkit.errors import ScenarioError
 from tlkit.units import parse_bytes
 
@@ -507,7 +507,7 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         q_init=number(table, "q_init", default=0.0),
         q_init_noise=number(table, "q_init_noise", default=0.0, low=0.0),
         memory_budget=budget_bytes,
-        crm=_flag(table, "crm"),
+        crm=flag(table, "crm"),
         update=choice(table, "update", tuple(UPDATES), default="plain"),
         stop=choice(table, "stop", STOPS, default="auto"),
         exploration=choice(table, "exploration", tuple(EXPLORATIONS), default="joint"),
@@ -529,8 +529,3 @@ def _hyperparameters(table: Table) -> Hyperparameters:
     return Hyperparameters(**fields, **_epsilon(table))
 
 
-def _flag(table: Table, key: str) -> bool:
-    value = table.data.get(key, False)
-    if not isinstance(value, bool):
-        raise ScenarioError(f"{table.path(key)}: true or false is expected, found {value!r}")
-    return value

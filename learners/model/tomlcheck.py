@@ -8,7 +8,7 @@ from typing import Any
 
 from tlkit.errors import ScenarioError
 
-__all__ = ["Table", "check_keys", "integer", "number", "text", "choice"]
+__all__ = ["Table", "check_keys", "integer", "number", "text", "choice", "flag"]
 
 _MISSING = object()
 
@@ -100,6 +100,13 @@ def text(table: Table, key: str, *, default: Any = _MISSING) -> str:
         raise ScenarioError(f"{table.path(key)}: missing")
     if not isinstance(value, str):
         raise ScenarioError(f"{table.path(key)}: a string is expected, found {value!r}")
+    return value
+
+
+def flag(table: Table, key: str, *, default: bool = False) -> bool:
+    value = table.data.get(key, default)
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{table.path(key)}: true or false is expected, found {value!r}")
     return value
 
 
