@@ -20,7 +20,12 @@ resampled), and the median over layouts of the per-layout ratios with a bootstra
 layouts, for steps and for wall time. A layout where neither learner's median is reached has no
 ratio and is left out of the median (counted). Wall time to optimality is a seed's env steps to
 optimality times its learner's seconds per env step on that layout (the kernels train all seeds
-of a call together, so a seed's own time is not measured apart).
+of a call together, so a seed's own time is not measured apart). Beside the joint optimum, each layout's best own-state plan (``benchmarks/own_state_plans.py``:
+the shortest plan in which each agent's action depends only on its own cell and the automaton
+state, the best a table of Algorithm 1 can hold) and the semi seeds that end at it; "optimal"
+stays the joint optimum. Each learner first trains one
+episode of the first layout untimed, so the compilation of its kernels is not counted in the
+first layout's seconds.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from benchmarks.own_state_plans import JointGraph, best_own_plan  # noqa: E402
 from learners.analysis.convergence import run_metrics  # noqa: E402
 from learners.analysis.optimum import optimal_makespan  # noqa: E402
 from learners.analysis.statistics import (  # noqa: E402
@@ -77,16 +83,26 @@ def layout_scenarios(folder: Path, seeds: int, episodes: int | None, changes: li
 def train_layout(scenario) -> dict:
     """Both learners on one layout: per learner the per-seed metrics and seconds per env step."""
     game = GridGame(scenario)
-    optimal = optimal_makespan(Product(game))
-    out = {"name": scenario.name, "optimal": optimal}
+    product = Product(game)
+    optimal = optimal_makespan(product)
+    own = None if optimal is None else best_own_plan(JointGraph(product), optimal, 2_000_000, 4)
+    out = {"name": scenario.name, "optimal": optimal, "own": own[0] if own is not None and own[1] else None}
     for algo in ALGOS:
-        result = LEARNERS[algo](game).train(list(scenario.seeds))
+        result = LEARNERS[algo](game).train(list(scenario.seeds), optimum=optimal)  # a stop = "converged" target
         metrics = run_metrics(result, optimal)
         steps = int(result.episode_steps.sum())
         out[algo] = {"metrics": metrics, "seconds": result.seconds, "per_step": result.seconds / max(steps, 1),
                      "optimal": sum(g == optimal for g in metrics["greedy_makespan"]),
+                     "own": sum(g == out["own"] for g in metrics["greedy_makespan"]),
                      "seeds": len(result.seeds)}
     return out
+
+
+def warm_up(scenario) -> None:
+    """Train each learner one episode of ``scenario``, so its kernels are compiled before anything is timed."""
+    game = GridGame(scenario.with_changes(episodes=1))
+    for algo in ALGOS:
+        LEARNERS[algo](game).train([0])
 
 
 def _times(entry: dict, key: str) -> list:
@@ -99,7 +115,7 @@ def _num(x: float, fmt: str = ",.0f") -> str:
 
 def report(rows: list[dict], seconds: float, seeds: int) -> None:
     print(f"\n{len(rows)} layouts x {seeds} seeds, both learners, {seconds:.0f} s\n")
-    head = (f"{'layout':12} {'opt':>3} | {'cen opt':>7} {'semi opt':>8} | rule   {'cen steps':>9} {'semi steps':>10} "
+    head = (f"{'layout':12} {'opt':>3} {'own':>3} | {'cen opt':>7} {'semi opt':>8} {'at own':>6} | rule   {'cen steps':>9} {'semi steps':>10} "
             f"{'ratio':>6} | {'cen s':>6} {'semi s':>6} {'ratio':>6}")
     print(head)
     print("-" * len(head))
@@ -115,8 +131,9 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
                 ratios[rule]["steps"].append(step_ratio)
             if time_ratio is not None:
                 ratios[rule]["time"].append(time_ratio)
-            lead = (f"{row['name']:12} {row['optimal'] or '-':>3} | {c['optimal']:>4}/{c['seeds']:<2} "
-                    f"{s['optimal']:>5}/{s['seeds']:<2}") if i == 0 else " " * 12 + " " * 4 + " | " + " " * 16
+            lead = (f"{row['name']:12} {row['optimal'] or '-':>3} {row['own'] or '?':>3} | "
+                    f"{c['optimal']:>4}/{c['seeds']:<2} {s['optimal']:>5}/{s['seeds']:<2} {s['own']:>3}/{s['seeds']:<2}"
+                    ) if i == 0 else " " * 12 + " " * 8 + " | " + " " * 23
             print(f"{lead} | {rule:6} {_num(mc):>9} {_num(ms):>10} {_num(step_ratio, '.2f'):>6} | "
                   f"{_num(tc, '.2f'):>6} {_num(ts, '.2f'):>6} {_num(time_ratio, '.2f'):>6}")
     print("\nPooled over layouts (95% bootstrap intervals; IQM over (layout, seed), never-converged seeds as inf):")
@@ -129,6 +146,12 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
             wall = iqm_interval([_times(r[algo], key) for r in rows])
             line += f"; {rule}: IQM steps {steps.text(thousands=True)}, s {wall.text(3)}"
         print(line)
+    unknown = sum(r["own"] is None for r in rows)
+    own = sum(r["semi"]["own"] for r in rows if r["own"] is not None)
+    total = sum(r["semi"]["seeds"] for r in rows if r["own"] is not None)
+    print(f"  semi at the best own-state plan in {own}/{total} (layout, seed) = {own / max(total, 1):.0%}; own-state "
+          f"plans reach the joint optimum on {sum(r['own'] == r['optimal'] for r in rows)}/{len(rows)} layouts"
+          + (f" ({unknown} unknown, left out)" if unknown else ""))
     for rule in RULES:
         steps, wall = ratios[rule]["steps"], ratios[rule]["time"]
         left = len(rows) - len(steps)
@@ -154,6 +177,7 @@ def main() -> None:
     scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, changes)[:args.limit]
     if not scenarios:
         sys.exit(f"benchmarks/layouts.py: no *.toml layout in {args.layouts}")
+    warm_up(scenarios[0])
     began = time.perf_counter()
     rows = []
     for scenario in scenarios:
