@@ -40,7 +40,6 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from benchmarks.own_state_plans import JointGraph, best_own_plan  # noqa: E402
 from learners.analysis.convergence import run_metrics  # noqa: E402
 from learners.analysis.optimum import optimal_makespan  # noqa: E402
 from learners.analysis.statistics import (  # noqa: E402
@@ -64,6 +63,15 @@ def _value(text: str):
     return tomllib.loads(f"v = {text}")["v"]
 
 
+def parse_changes(items: list[str]) -> list[tuple[str, object]]:
+    """``--set KEY=VALUE`` arguments as (dotted key, TOML value) pairs."""
+    out = []
+    for item in items:
+        key, _, text = item.partition("=")
+        out.append((key.strip(), _value(text)))
+    return out
+
+
 def layout_scenarios(folder: Path, seeds: int, episodes: int | None, changes: list[tuple[str, object]]):
     """Each layout of ``folder`` as a scenario with ``seeds`` seeds (and ``episodes``, the changes applied)."""
     out = []
@@ -82,6 +90,8 @@ def layout_scenarios(folder: Path, seeds: int, episodes: int | None, changes: li
 
 def train_layout(scenario) -> dict:
     """Both learners on one layout: per learner the per-seed metrics and seconds per env step."""
+    from benchmarks.own_state_plans import JointGraph, best_own_plan  # here: that module imports this one
+
     game = GridGame(scenario)
     product = Product(game)
     optimal = optimal_makespan(product)
@@ -170,11 +180,7 @@ def main() -> None:
                         help="a dotted scenario key and a TOML value applied to every layout, e.g. learning.crm=true")
     parser.add_argument("--limit", type=int, default=None, help="only the first N layouts")
     args = parser.parse_args()
-    changes = []
-    for item in args.set:
-        key, _, text = item.partition("=")
-        changes.append((key.strip(), _value(text)))
-    scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, changes)[:args.limit]
+    scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, parse_changes(args.set))[:args.limit]
     if not scenarios:
         sys.exit(f"benchmarks/layouts.py: no *.toml layout in {args.layouts}")
     warm_up(scenarios[0])

@@ -22,13 +22,13 @@ import argparse
 import itertools
 import os
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from benchmarks.layouts import parse_changes  # noqa: E402
 from learners.model.grid import GridGame  # noqa: E402
 from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
 from learners.runs.sweep.cells import _set  # noqa: E402
@@ -124,10 +124,6 @@ def best_own_plan(graph: JointGraph, optimum: int, nodes: int, slack: int) -> tu
     return None, True
 
 
-def _value(text: str):
-    return tomllib.loads(f"v = {text}")["v"]
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--layouts", type=Path, default=ROOT / "learners" / "layouts" / "train")
@@ -140,9 +136,8 @@ def main() -> None:
     reachable = unreachable = unknown = 0
     for path in sorted(args.layouts.glob("*.toml"))[:args.limit]:
         data = load_scenario(path).to_dict()
-        for item in args.set:
-            key, _, text = item.partition("=")
-            _set(data, key.strip(), _value(text), "--set")
+        for key, value in parse_changes(args.set):
+            _set(data, key, value, "--set")
         graph = JointGraph(Product(GridGame(parse_scenario(data, source=str(path), base=path.parent))))
         if np.isinf(graph.dist[graph.start]):
             print(f"{path.stem:12} no optimum")
