@@ -24,12 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from automata.delta import Factor, ProductDelta
+from automata.delta import Factor, ProductDelta, local_index
 from automata.worker import DEFAULT_MEMORY_LIMIT, available_memory
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.units import format_bytes
 
-__all__ = ["ProductResult", "minimal_product", "CodeOverflow"]
+__all__ = ["ProductResult", "minimal_product", "CodeOverflow", "LetterDFA", "letter_dfa", "boolean_product", "OPERATORS"]
 
 #: Refuse intermediate level tables larger than this (entries).
 _LEVEL_BUDGET = 1 << 27
@@ -216,3 +216,201 @@ def _sinks(classes: np.ndarray, children: list[np.ndarray], last: np.ndarray, n_
     sink = np.zeros(n_classes, dtype=bool)
     sink[classes] = member_sink
     return sink
+
+
+# --- Boolean combinations over shared propositions --------------------------------------------
+#
+# ``phi op psi`` for any Boolean ``op``, whatever propositions the two sides share: the product
+# of their minimal complete DFAs over the union of their propositions, minimized at once. Each
+# side's transitions are kept over its letters (classes of valuations its guards treat alike),
+# so a product's letters are the distinct pairs of the sides' letters that some valuation of
+# the union takes, usually far fewer than the valuations. Complement is free on a complete DFA.
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class LetterDFA:
+    """A minimal complete DFA over some propositions, transitions given per letter.
+
+    Attributes:
+        bits: the propositions it reads (global indices, ascending); others do not matter.
+        table: ``(n_states, n_letters)`` int64 next states.
+        letters: ``(2**len(bits),)`` the letter of each valuation of ``bits`` (bit ``k`` of
+            the index is proposition ``bits[k]``); every letter occurs.
+        accepting: ``(n_states,)`` final states.
+        initial: the initial state.
+    """
+
+    bits: tuple[int, ...]
+    table: np.ndarray
+    letters: np.ndarray
+    accepting: np.ndarray
+    initial: int
+
+    @property
+    def n_states(self) -> int:
+        return int(self.table.shape[0])
+
+    def complement(self) -> LetterDFA:
+        return LetterDFA(self.bits, self.table, self.letters, ~self.accepting, self.initial)
+
+    def global_letters(self, n_props: int) -> np.ndarray:
+        """The letter of each valuation of all ``n_props`` propositions."""
+        return self.letters[local_index(np.arange(1 << n_props, dtype=np.int64), self.bits)]
+
+
+#: The Boolean operators :func:`boolean_product` combines, as functions of the two sides' finality.
+OPERATORS = {
+    "and": np.logical_and,
+    "or": np.logical_or,
+    "iff": np.equal,
+    "implies": lambda a, b: ~a | b,
+}
+
+
+def letter_dfa(bits: Sequence[int], table: np.ndarray, letters: np.ndarray, accepting: np.ndarray,
+               initial: int) -> LetterDFA:
+    """A complete DFA (not necessarily minimal) as a minimal :class:`LetterDFA`."""
+    return _reduced(tuple(bits), *_minimize(np.asarray(table, dtype=np.int64), np.asarray(accepting, dtype=bool),
+                                           int(initial)), np.asarray(letters, dtype=np.int64))
+
+
+def boolean_product(a: LetterDFA, b: LetterDFA, operator: str, *, max_states: int,
+                    memory_limit: int = DEFAULT_MEMORY_LIMIT) -> LetterDFA:
+    """The minimal DFA of ``a operator b`` (``operator`` one of :data:`OPERATORS`).
+
+    Raises:
+        AutomatonTooLargeError: more than ``8 * max_states`` reachable pairs, or tables over
+            the memory limit (checked before they are made).
+    """
+    budget = available_memory(memory_limit)
+    bits, pair_a, pair_b, letters = _pair_letters(a, b, budget)
+    step_a, step_b = a.table[:, pair_a], b.table[:, pair_b]
+    pairs = _reachable_pairs(step_a, step_b, a.initial * b.n_states + b.initial, b.n_states,
+                             tuple_limit=8 * max_states, budget=budget)
+    _check_memory(pairs.size * pair_a.size, 0, budget, "to minimize")
+    left, right = pairs // b.n_states, pairs % b.n_states
+    targets = step_a[left] * b.n_states + step_b[right]
+    table = _index_of(pairs, targets, a.n_states * b.n_states)
+    accepting = OPERATORS[operator](a.accepting[left], b.accepting[right])
+    start = int(np.searchsorted(pairs, a.initial * b.n_states + b.initial))
+    return _reduced(bits, *_minimize(table, accepting, start), letters)
+
+
+def _pair_letters(a: LetterDFA, b: LetterDFA, budget: int):
+    """The union's propositions, the two sides' letter of each product letter, and the
+    product letter of each valuation of the union."""
+    bits = tuple(sorted(set(a.bits) | set(b.bits)))
+    position = {bit: k for k, bit in enumerate(bits)}
+    _check_memory(3 << len(bits), 0, budget, f"to tabulate the letters of {len(bits)} propositions")
+    valuations = np.arange(1 << len(bits), dtype=np.int64)
+    width = int(b.table.shape[1])
+    pair = (a.letters[local_index(valuations, [position[x] for x in a.bits])] * width
+            + b.letters[local_index(valuations, [position[x] for x in b.bits])])
+    space = int(a.table.shape[1]) * width
+    if space <= 1 << 24:  # rank the pairs that occur through a flat array: no sort
+        used = np.zeros(space, dtype=bool)
+        used[pair] = True
+        codes = np.flatnonzero(used)
+        rank = np.cumsum(used) - 1
+        letters = rank[pair]
+    else:
+        codes, letters = np.unique(pair, return_inverse=True)
+    return bits, codes // width, codes % width, letters.reshape(-1).astype(np.int64)
+
+
+def _reachable_pairs(step_a: np.ndarray, step_b: np.ndarray, start: int, n_b: int, *, tuple_limit: int,
+                     budget: int) -> np.ndarray:
+    """Sorted codes ``a * n_b + b`` of the pairs reachable from ``start``."""
+    space = step_a.shape[0] * n_b
+    flat = space <= 1 << 26
+    seen_mask = np.zeros(space if flat else 0, dtype=bool)
+    seen = np.array([start], dtype=np.int64)
+    if flat:
+        seen_mask[start] = True
+    frontier, count = seen, 1
+    while frontier.size:
+        _check_memory(frontier.size * step_a.shape[1], seen.nbytes, budget, "to explore the reachable states")
+        targets = np.unique(step_a[frontier // n_b] * n_b + step_b[frontier % n_b])
+        if flat:
+            frontier = targets[~seen_mask[targets]]
+            seen_mask[frontier] = True
+        else:
+            frontier = np.setdiff1d(targets, seen, assume_unique=True)
+            seen = np.union1d(seen, frontier)
+        count += frontier.size
+        if count > tuple_limit:
+            raise AutomatonTooLargeError(
+                f"the product of two sub-formulas' automata has more than {tuple_limit:,} reachable states "
+                f"before minimization (limit: 8 x max_states)"
+            )
+    return np.flatnonzero(seen_mask) if flat else seen
+
+
+def _index_of(sorted_codes: np.ndarray, codes: np.ndarray, space: int) -> np.ndarray:
+    if space <= 1 << 26:
+        direct = np.full(space, -1, dtype=np.int64)
+        direct[sorted_codes] = np.arange(sorted_codes.size)
+        return direct[codes]
+    return np.searchsorted(sorted_codes, codes)
+
+
+def _minimize(table: np.ndarray, accepting: np.ndarray, initial: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Moore's partition refinement of a complete DFA whose states are all reachable:
+    the quotient's table, final states and initial state."""
+    classes = accepting.astype(np.int64)
+    if classes.size and not classes.all():
+        classes = np.unique(classes, return_inverse=True)[1].reshape(-1)
+    else:
+        classes = np.zeros(classes.size, dtype=np.int64)
+    count = int(classes.max(initial=-1)) + 1
+    while True:
+        signature = np.concatenate([classes[:, None], classes[table]], axis=1)
+        refined = _row_ids(signature) if signature.shape[1] > 1 else classes
+        refined_count = int(refined.max(initial=-1)) + 1
+        if refined_count == count:
+            break
+        classes, count = refined, refined_count
+    first = np.unique(classes, return_index=True)[1]
+    return classes[table[first]], accepting[first], int(classes[initial])
+
+
+def _reduced(bits: tuple[int, ...], table: np.ndarray, accepting: np.ndarray, initial: int,
+             letters: np.ndarray) -> LetterDFA:
+    """Merge letters that act alike and drop the propositions no letter depends on."""
+    columns, inverse = np.unique(table, axis=1, return_inverse=True)
+    letters = inverse.reshape(-1)[letters]
+    kept = list(bits)
+    if columns.shape[1] == 1:
+        letters, kept = np.zeros(1, dtype=np.int64), []
+    else:
+        for k in reversed(range(len(bits))):
+            valuations = np.arange(letters.size, dtype=np.int64)
+            if np.array_equal(letters, letters[valuations ^ (1 << k)]):
+                letters = letters[(valuations & (1 << k)) == 0]
+                del kept[k]
+    columns.setflags(write=False)
+    return LetterDFA(tuple(kept), columns, letters, accepting, initial)
+
+
+def rejecting_empty_word(dfa: LetterDFA) -> LetterDFA:
+    """The minimal DFA of the same non-empty words that rejects the empty one.
+
+    LTLf has no empty trace, and Spot's DFAs reject it; a complement or a product may make
+    the initial state final. Then the initial state gets a non-final copy (its own row),
+    which becomes the initial state, and the result is minimized again.
+    """
+    if not dfa.accepting[dfa.initial]:
+        return dfa
+    n = dfa.n_states
+    table = np.concatenate([dfa.table, dfa.table[dfa.initial][None, :]])
+    accepting = np.concatenate([dfa.accepting, [False]])
+    reached = np.zeros(n + 1, dtype=bool)
+    reached[n] = True
+    frontier = np.array([n])
+    while frontier.size:
+        targets = np.unique(table[frontier])
+        frontier = targets[~reached[targets]]
+        reached[frontier] = True
+    kept = np.flatnonzero(reached)
+    new_of_old = np.cumsum(reached) - 1
+    return _reduced(dfa.bits, *_minimize(new_of_old[table[kept]], accepting[kept], int(new_of_old[n])), dfa.letters)

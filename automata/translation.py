@@ -10,6 +10,7 @@ DFA, numbered canonically (:mod:`automata.canonical`), so both ways give the sam
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -18,10 +19,26 @@ from automata import spot_backend
 from automata.canonical import build_fsa
 from automata.delta import Factor, LetterDelta
 from automata.fsa import FSA
-from automata.product import CodeOverflow, minimal_product
+from automata.product import CodeOverflow, LetterDFA, boolean_product, letter_dfa, minimal_product, rejecting_empty_word
 from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
 from tlkit.errors import AutomatonTooLargeError
-from tlkit.formula import Const, Formula, Predicate, Prop, atoms, children, conjoin, conjuncts, rebuild
+from tlkit.formula import (
+    CHAINS,
+    And,
+    Const,
+    Formula,
+    Iff,
+    Implies,
+    Not,
+    Or,
+    Predicate,
+    Prop,
+    atoms,
+    children,
+    conjoin,
+    conjuncts,
+    rebuild,
+)
 from tlkit.normal import is_cosafe
 from tlkit.parser import parse
 from tlkit.printer import SpotFormula, predicate_text, to_spot, to_text
@@ -34,6 +51,8 @@ DEFAULT_MAX_STATES = 100_000
 MAX_PROPOSITIONS = 20
 #: ``auto`` goes compositional from this many propositions (below, one Spot call is faster).
 _AUTO_MIN_PROPS = 3
+#: ``auto`` builds a group of conjuncts bottom-up from this many Boolean leaves.
+_AUTO_MIN_LEAVES = 2
 METHODS = ("auto", "monolithic", "compositional")
 
 
@@ -154,15 +173,37 @@ def _translate_here(work: tuple, limits: dict) -> FSA:
 
 
 def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int, limits: dict):
-    """``(delta, initial, accepting, sink)`` in this process: one Spot call, or the product of the groups'."""
+    """``(delta, initial, accepting, sink)`` in this process: one Spot call, or built from the parts'.
+
+    Compositionally, the top-level conjuncts are first grouped by shared propositions; each
+    group is built bottom-up over its Boolean structure (:func:`_boolean_dfa`), and groups
+    over disjoint propositions are combined by :func:`automata.product.minimal_product`.
+    """
     names = tuple(spot_formula.atoms)
     groups = _groups(parsed, {atom: name for name, atom in spot_formula.atoms.items()})
-    if method == "compositional" or (method == "auto" and len(groups) > 1 and len(names) >= _AUTO_MIN_PROPS):
-        try:
-            return _compose(groups, names, max_states, limits)
-        except CodeOverflow:  # too many groups to code a tuple in 63 bits
-            pass
+    if method == "monolithic" or (method == "auto" and not _worth_composing(groups, len(names))):
+        return _monolithic(spot_formula.text, names, max_states, limits)
+    try:
+        return _compose(groups, names, max_states, limits)
+    except CodeOverflow:  # too many groups to code a tuple in 63 bits
+        return _monolithic(spot_formula.text, names, max_states, limits)
+    except AutomatonTooLargeError as error:
+        if method != "auto" or "(max_states)" not in str(error) and "max_states)" not in str(error):
+            raise
+    # a part's product outgrew max_states where the whole may not: Spot on the whole, in what time is left
     return _monolithic(spot_formula.text, names, max_states, limits)
+
+
+def _worth_composing(groups: list[tuple[Formula, tuple[str, ...]]], n_props: int) -> bool:
+    """``method="auto"``: compositional when there is more than one part to build from.
+
+    Parts are the groups of conjuncts over disjoint propositions and, within a group, the
+    leaves of its Boolean structure (:func:`_leaves`). Below :data:`_AUTO_MIN_PROPS`
+    propositions one Spot call is faster than any composition.
+    """
+    if n_props < _AUTO_MIN_PROPS:
+        return False
+    return len(groups) > 1 or len(_leaves(groups[0][0])) >= _AUTO_MIN_LEAVES
 
 
 def _proposition_table(table: Mapping[str, Prop | Predicate]) -> dict[str, str]:
@@ -179,15 +220,69 @@ def _monolithic(text: str, names: Sequence[str], max_states: int, limits: dict):
 
 def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str], max_states: int, limits: dict):
     position = {name: i for i, name in enumerate(names)}
-    factors, accepting, initial = [], [], []
-    for group, group_names in groups:
-        block = spot_backend.translate_block(to_spot(group).text, group_names, max_states=max_states, **limits)
-        factors.append(Factor(tuple(position[n] for n in group_names), block.table, block.letter_table, block.letters))
-        accepting.append(block.accepting)
-        initial.append(block.initial)
-    result = minimal_product(factors, accepting, initial, len(names), max_states=max_states,
-                             memory_limit=limits["memory_limit"])
+    memo: dict[str, LetterDFA] = {}
+    parts = [rejecting_empty_word(_boolean_dfa(group, position, max_states, limits, memo)) for group, _ in groups]
+    if len(parts) == 1:
+        dfa = parts[0]
+        sink = (dfa.table == np.arange(dfa.n_states)[:, None]).all(axis=1)
+        return LetterDelta(dfa.table, dfa.global_letters(len(names))), dfa.initial, dfa.accepting, sink
+    factors = [Factor(d.bits, d.table[:, d.letters], d.table, d.letters) for d in parts]
+    result = minimal_product(factors, [d.accepting for d in parts], [d.initial for d in parts], len(names),
+                             max_states=max_states, memory_limit=limits["memory_limit"])
     return result.delta, result.initial, result.accepting, result.sink
+
+
+#: How :func:`_boolean_dfa` combines the operands of each Boolean connective.
+_CONNECTIVES = {And: "and", Or: "or", Implies: "implies", Iff: "iff"}
+
+
+def _leaves(f: Formula) -> list[Formula]:
+    """The maximal sub-formulas of ``f`` under its top Boolean structure (``& | ! -> <->``)."""
+    if isinstance(f, Not):
+        return _leaves(f.arg)
+    if isinstance(f, tuple(_CONNECTIVES)):
+        return [leaf for child in children(f) for leaf in _leaves(child)]
+    return [f]
+
+
+def _boolean_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,
+                 memo: dict[str, LetterDFA]) -> LetterDFA:
+    """The minimal DFA of ``f`` (atoms already named as Spot's), bottom-up over its Boolean
+    structure: each leaf translated by Spot, connectives as products minimized at once,
+    negation by complement, the operands of ``&`` and ``|`` combined smallest first."""
+    if isinstance(f, Not):
+        return _boolean_dfa(f.arg, position, max_states, limits, memo).complement()
+    operator = _CONNECTIVES.get(type(f))
+    if operator is None:
+        return _leaf_dfa(f, position, max_states, limits, memo)
+    operands = [_boolean_dfa(child, position, max_states, limits, memo) for child in children(f)]
+    if not isinstance(f, CHAINS):
+        return boolean_product(*operands, operator, max_states=max_states, memory_limit=limits["memory_limit"])
+    heap = [(d.n_states, k, d) for k, d in enumerate(operands)]
+    heapq.heapify(heap)
+    counter = len(heap)
+    while len(heap) > 1:
+        _, _, a = heapq.heappop(heap)
+        _, _, b = heapq.heappop(heap)
+        both = boolean_product(a, b, operator, max_states=max_states, memory_limit=limits["memory_limit"])
+        heapq.heappush(heap, (both.n_states, counter, both))
+        counter += 1
+    return heap[0][2]
+
+
+def _leaf_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,
+              memo: dict[str, LetterDFA]) -> LetterDFA:
+    if isinstance(f, Const):
+        return LetterDFA((), np.zeros((1, 1), dtype=np.int64), np.zeros(1, dtype=np.int64),
+                         np.array([f.value]), 0)
+    text = to_spot(f).text
+    found = memo.get(text)
+    if found is None:
+        leaf_names = sorted({a.name for a in atoms(f) if isinstance(a, Prop)}, key=position.__getitem__)
+        block = spot_backend.translate_block(text, leaf_names, max_states=max_states, **limits)
+        found = memo[text] = letter_dfa(tuple(position[n] for n in leaf_names), block.letter_table,
+                                        block.letters, block.accepting, block.initial)
+    return found
 
 
 def _groups(f: Formula, name_of: Mapping[Prop | Predicate, str]) -> list[tuple[Formula, tuple[str, ...]]]:
