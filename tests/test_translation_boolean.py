@@ -1,0 +1,124 @@
+"""Compositional translation over shared propositions: Boolean combinations of sub-formulas
+built bottom-up from their minimal DFAs give Spot's minimal DFA of the whole, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from automata import translate, translation
+from automata.product import LetterDFA, boolean_product, letter_dfa, rejecting_empty_word
+from tests.strategies import formulas
+from tlkit import And, AutomatonTooLargeError, Iff, Implies, Not, Or, parse
+
+#: Temporal sub-formulas over three shared propositions: the leaves of the Boolean structure.
+_PARTS = formulas(prop_names=("a", "b", "c"), max_leaves=4)
+
+
+def _boolean(parts: st.SearchStrategy) -> st.SearchStrategy:
+    """Random Boolean structures (&, |, !, ->, <->, nested) over ``parts``."""
+
+    def extend(children):
+        return (st.builds(Not, children)
+                | st.builds(lambda op, f, g: op(f, g), st.sampled_from([And, Or, Implies, Iff]), children, children))
+
+    return st.recursive(parts, extend, max_leaves=5)
+
+
+@settings(max_examples=120, deadline=None)
+@given(_boolean(_PARTS))
+def test_boolean_combinations_give_the_monolithic_automaton(formula):
+    direct = translate(formula, method="monolithic", isolate="never")
+    built = translate(formula, method="compositional", isolate="never")
+    assert built.n_states == direct.n_states
+    assert built.to_json() == direct.to_json()
+
+
+@settings(max_examples=40, deadline=None)
+@given(_boolean(formulas(prop_names=("a", "b", "c", "d", "e"), max_leaves=3)))
+def test_wider_combinations_give_the_monolithic_automaton(formula):
+    assert translate(formula, method="compositional", isolate="never").to_json() \
+        == translate(formula, method="monolithic", isolate="never").to_json()
+
+
+@pytest.mark.parametrize("text", [
+    "(F a & F b) -> G (c | X d)",  # the implication's initial state is final: the empty word is cut off
+    "!(F a & F b) <-> G (c | X d)",
+    "(G (r1 -> F g1) & G (r2 -> F g2)) -> (G !(g1 & g2) & (F a | G b))",
+    "G a | !G a",
+    "F a & !F a",
+])
+def test_known_combinations_give_the_monolithic_automaton(text):
+    assert translate(text, method="compositional").to_json() == translate(text, method="monolithic").to_json()
+
+
+def test_an_assume_guarantee_spec_is_built_from_its_parts(monkeypatch):
+    calls = []
+    real = translation.spot_backend.translate_block
+    monkeypatch.setattr(translation.spot_backend, "translate_block",
+                        lambda text, *a, **k: calls.append(text) or real(text, *a, **k))
+    text = "(G (a -> X b) & F c) -> (G (b -> F d) & G !(c & d) & (a U d))"
+    fsa = translate(text, isolate="never")
+    assert len(calls) == 5  # one Spot call per leaf, none on the whole
+    monkeypatch.setattr(translation.spot_backend, "translate_block", real)
+    assert fsa.to_json() == translate(text, method="monolithic", isolate="never").to_json()
+
+
+def test_leaves_are_the_maximal_sub_formulas_under_the_boolean_structure():
+    f = parse("!(G a & F b) -> (a U b <-> X c) | c")
+    assert [str(leaf) for leaf in translation._leaves(f)] == [
+        str(parse(t)) for t in ("G a", "F b", "a U b", "X c", "c")
+    ]
+
+
+def test_auto_composes_from_two_leaves_and_three_propositions():
+    rename = {parse(n): n for n in ("a", "b", "c")}
+    assert translation._worth_composing(translation._groups(parse("G a -> F (b & c)"), rename), 3)
+    assert not translation._worth_composing(translation._groups(parse("G (a -> F (b & c))"), rename), 3)
+    two = {parse(n): n for n in ("a", "b")}
+    assert not translation._worth_composing(translation._groups(parse("G a -> F b"), two), 2)
+
+
+def _counter(n: int) -> LetterDFA:
+    """A DFA over one proposition whose states count its steps modulo ``n``, final after
+    ``n - 1`` of them: states told apart only by long words (Moore needs ``n`` rounds)."""
+    table = np.stack([np.roll(np.arange(n), -1)] * 2, axis=1)
+    return letter_dfa((0,), table, np.array([0, 1]), np.arange(n) == n - 1, 0)
+
+
+def test_products_are_minimized():
+    both = boolean_product(_counter(8), _counter(4), "and", max_states=1000)
+    # lengths = 0 mod 8 (its last state final after 7 steps) and = 0 mod 4: the 8-counter alone
+    assert both.n_states == 8 and both.bits == ()  # the proposition read by neither side is dropped
+    either = boolean_product(_counter(4), _counter(8).complement(), "or", max_states=1000)
+    assert either.n_states == 1 and either.accepting.all()  # 3 mod 4, or not 7 mod 8: every length
+
+
+def test_the_empty_word_is_rejected_with_a_fresh_initial_state():
+    everything = LetterDFA((), np.zeros((1, 1), dtype=np.int64), np.zeros(1, dtype=np.int64), np.array([True]), 0)
+    fixed = rejecting_empty_word(everything)
+    assert fixed.n_states == 2 and not fixed.accepting[fixed.initial]
+    assert fixed.accepting[fixed.table[fixed.initial, 0]]
+
+
+def test_a_product_over_the_state_limit_is_refused_naming_it():
+    with pytest.raises(AutomatonTooLargeError, match=r"more than 40 reachable states .*8 x max_states"):
+        boolean_product(_counter(7), _counter(9), "iff", max_states=5)
+
+
+def test_a_product_over_the_memory_limit_is_refused_naming_it():
+    with pytest.raises(AutomatonTooLargeError, match=r"over the memory limit of .*\(memory_limit\)"):
+        boolean_product(_counter(7), _counter(9), "and", max_states=1000, memory_limit=1000)
+
+
+def test_a_part_over_max_states_falls_back_to_spot_on_the_whole(monkeypatch):
+    def too_big(*args, **kwargs):
+        raise AutomatonTooLargeError("the product has more than 8 reachable states (limit: 8 x max_states)")
+
+    monkeypatch.setattr(translation, "boolean_product", too_big)
+    text = "(G (a -> X b) & F c) -> G (b -> F a)"
+    assert translate(text).to_json() == translate(text, method="monolithic").to_json()
+    with pytest.raises(AutomatonTooLargeError, match="8 x max_states"):
+        translate(text, method="compositional")
