@@ -19,7 +19,7 @@ is 1 or 2 for typical task formulas (``F a1 & ... & F a12``: 3 rounds).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -266,7 +266,7 @@ class LetterDFA:
 
 
 #: The Boolean operators :func:`boolean_product` combines, as functions of the two sides' finality.
-OPERATORS = {
+OPERATORS: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
     "and": np.logical_and,
     "or": np.logical_or,
     "iff": np.equal,

@@ -257,7 +257,8 @@ def _boolean_dfa(f: Formula, position: Mapping[str, int], max_states: int, limit
         return _leaf_dfa(f, position, max_states, limits, memo)
     operands = [_boolean_dfa(child, position, max_states, limits, memo) for child in children(f)]
     if not isinstance(f, CHAINS):
-        return boolean_product(*operands, operator, max_states=max_states, memory_limit=limits["memory_limit"])
+        left, right = operands
+        return boolean_product(left, right, operator, max_states=max_states, memory_limit=limits["memory_limit"])
     heap = [(d.n_states, k, d) for k, d in enumerate(operands)]
     heapq.heapify(heap)
     counter = len(heap)

@@ -117,6 +117,10 @@ def run_isolated(
         except EOFError:
             child.join()
             raise _death(child.exitcode, memory_limit, what) from None
+        except MemoryError:  # the answer fitted in the child but not beside what this process holds
+            raise AutomatonTooLargeError(
+                f"the answer of {what} does not fit in this process's memory (memory_limit bounds the child)"
+            ) from None
     finally:
         if child.is_alive():
             child.kill()

@@ -20,13 +20,14 @@ the spec is ``(assumptions) -> (guarantees)``. In these files ``X[!]`` is strong
 
 Usage:
     python benchmarks/syntcomp.py PATH... [--sample N] [--seed S] [--time-limit 45] [--memory 4GiB] [--tabulable]
-                                          [--no-spot]
+                                          [--no-spot | --no-tlkit]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import random
 import re
 import resource
@@ -140,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-limit", type=float, default=45.0, help="seconds per formula, each side")
     parser.add_argument("--memory", default="4GiB", help="memory per formula, each side (default 4GiB)")
     parser.add_argument("--no-spot", action="store_true", help="skip Spot's own pipeline")
+    parser.add_argument("--no-tlkit", action="store_true",
+                        help="skip tlkit (Spot's column alone, e.g. run beside a --no-spot run of the same files)")
     parser.add_argument("--tabulable", action="store_true",
                         help="only formulas tlkit can tabulate (at most automata.MAX_PROPOSITIONS propositions), "
                              "the others counted as skipped")
@@ -148,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.spot_worker is not None:
         spot_worker(sys.stdin.read() if args.spot_worker == "-" else args.spot_worker, repeats=1, budget=0.0)
         return 0
+    if args.no_spot and args.no_tlkit:
+        parser.error("--no-spot and --no-tlkit leave nothing to run")
     from tlkit.units import format_bytes, parse_bytes
 
     memory = parse_bytes(args.memory)
@@ -167,6 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     skipped, late, disagree, slowest = 0, 0, [], 0.0
     print(f"{len(files)} files; {args.time_limit:g} s and {format_bytes(memory)} per formula, each side",
           file=sys.stderr)
+    load_before = os.getloadavg()
+    wall = time.perf_counter()
     for path in files:
         try:
             text = read_tlsf(path)
@@ -175,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"skip  {why}", file=sys.stderr)
             continue
         began = time.perf_counter()
-        outcome, detail, states = tlkit_outcome(text, args.time_limit, memory)
+        outcome, detail, states = (("skipped", "", None) if args.no_tlkit
+                                   else tlkit_outcome(text, args.time_limit, memory))
         seconds = time.perf_counter() - began
         slowest = max(slowest, seconds)
         late += seconds > args.time_limit + 5.0  # the limit, plus the fork, the kill and the answer's way back
@@ -188,7 +196,9 @@ def main(argv: list[str] | None = None) -> int:
     read = len(files) - skipped
     answered = ours["translated"] + ours["refused: size"] + ours["refused: time"] + ours["other tlkit error"]
     print(f"\nSYNTCOMP LTLf: {read} formulas read ({skipped} parametric files skipped), "
-          f"{args.time_limit:g} s and {format_bytes(memory)} each\n")
+          f"{args.time_limit:g} s and {format_bytes(memory)} each; {time.perf_counter() - wall:,.0f} s in all, "
+          f"load average {load_before[0]:.1f} at the start and {os.getloadavg()[0]:.1f} at the end on "
+          f"{os.cpu_count()} cores (the limits are wall-clock: under load each formula gets less)\n")
     print("| outcome | tlkit (`automata.translate`) | Spot's pipeline alone |")
     print("|---|---:|---:|")
     print(f"| translated | {ours['translated']} | {theirs['translated']} |")

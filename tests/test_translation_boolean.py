@@ -122,3 +122,38 @@ def test_a_part_over_max_states_falls_back_to_spot_on_the_whole(monkeypatch):
     assert translate(text).to_json() == translate(text, method="monolithic").to_json()
     with pytest.raises(AutomatonTooLargeError, match="8 x max_states"):
         translate(text, method="compositional")
+
+
+SPEC = "(G (a -> X b) & F c) -> (G (b -> F d) & G !(c & d))"
+
+
+def test_running_out_of_memory_in_a_product_is_a_tlkit_error(monkeypatch):
+    def exhausted(*args, **kwargs):
+        raise MemoryError("Unable to allocate 643. MiB for an array with shape (84279296,) and data type int64")
+
+    monkeypatch.setattr(translation, "boolean_product", exhausted)
+    with pytest.raises(AutomatonTooLargeError, match="ran out of memory translating"):
+        translate(SPEC, isolate="never")
+    with pytest.raises(AutomatonTooLargeError, match=r"ran out of memory .*\(memory_limit\)"):
+        translate(SPEC, isolate="always")  # in the child: the child's limit is named
+
+
+def test_the_time_limit_holds_for_the_boolean_products(monkeypatch):
+    import time
+
+    monkeypatch.setattr(translation, "boolean_product", lambda *a, **k: time.sleep(30))
+    began = time.perf_counter()
+    with pytest.raises(AutomatonTooLargeError, match=r"within 0.5 s \(time_limit\)"):
+        translate(SPEC, isolate="always", time_limit=0.5)
+    assert time.perf_counter() - began < 10
+
+
+def test_an_answer_too_big_for_the_caller_is_a_tlkit_error(monkeypatch):
+    from multiprocessing.connection import Connection
+
+    def exhausted(self):
+        raise MemoryError
+
+    monkeypatch.setattr(Connection, "recv", exhausted)
+    with pytest.raises(AutomatonTooLargeError, match="does not fit in this process's memory"):
+        translate(SPEC, isolate="always")
