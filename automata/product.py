@@ -29,7 +29,8 @@ from automata.worker import DEFAULT_MEMORY_LIMIT, available_memory
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.units import format_bytes
 
-__all__ = ["ProductResult", "minimal_product", "CodeOverflow", "LetterDFA", "letter_dfa", "boolean_product", "OPERATORS"]
+__all__ = ["ProductResult", "minimal_product", "CodeOverflow", "LetterDFA", "letter_dfa", "boolean_product", "OPERATORS",
+           "rejecting_empty_word", "with_empty_word", "next_dfa", "until_dfa", "MAX_UNTIL_STATES"]
 
 #: Refuse intermediate level tables larger than this (entries).
 _LEVEL_BUDGET = 1 << 27
@@ -412,18 +413,106 @@ def rejecting_empty_word(dfa: LetterDFA) -> LetterDFA:
     the initial state final. Then the initial state gets a non-final copy (its own row),
     which becomes the initial state, and the result is minimized again.
     """
-    if not dfa.accepting[dfa.initial]:
+    return with_empty_word(dfa, False)
+
+
+def with_empty_word(dfa: LetterDFA, accepted: bool) -> LetterDFA:
+    """The minimal DFA of the same non-empty words, accepting the empty word iff ``accepted``."""
+    if bool(dfa.accepting[dfa.initial]) == accepted:
         return dfa
     n = dfa.n_states
     table = np.concatenate([dfa.table, dfa.table[dfa.initial][None, :]])
-    accepting = np.concatenate([dfa.accepting, [False]])
-    reached = np.zeros(n + 1, dtype=bool)
-    reached[n] = True
-    frontier = np.array([n])
+    accepting = np.concatenate([dfa.accepting, [accepted]])
+    return _trimmed(dfa.bits, table, accepting, n, dfa.letters)
+
+
+def _trimmed(bits: tuple[int, ...], table: np.ndarray, accepting: np.ndarray, initial: int,
+             letters: np.ndarray) -> LetterDFA:
+    """The minimal DFA of the part of a complete DFA reachable from ``initial``."""
+    reached = np.zeros(table.shape[0], dtype=bool)
+    reached[initial] = True
+    frontier = np.array([initial])
     while frontier.size:
         targets = np.unique(table[frontier])
         frontier = targets[~reached[targets]]
         reached[frontier] = True
     kept = np.flatnonzero(reached)
     new_of_old = np.cumsum(reached) - 1
-    return _reduced(dfa.bits, *_minimize(new_of_old[table[kept]], accepting[kept], int(new_of_old[n])), dfa.letters)
+    return _reduced(bits, *_minimize(new_of_old[table[kept]], accepting[kept], int(new_of_old[initial])), letters)
+
+
+# --- Temporal operators over a sub-formula's DFA ------------------------------------------------
+#
+# Words are finite traces; the DFA of ``phi`` read from position ``i`` decides ``w[i:] |= phi``
+# (a non-empty suffix, so its initial state's finality never matters here).
+
+
+def next_dfa(dfa: LetterDFA, *, strong: bool) -> LetterDFA:
+    """``X phi`` (strong: a next step exists and satisfies phi) or ``WX phi`` (weak: or there is none)."""
+    inner = with_empty_word(dfa, not strong)
+    fresh = np.full((1, inner.table.shape[1]), inner.initial, dtype=np.int64)
+    table = np.concatenate([inner.table, fresh])
+    accepting = np.concatenate([inner.accepting, [False]])
+    return _trimmed(inner.bits, table, accepting, inner.n_states, inner.letters)
+
+
+#: The subset construction of :func:`until_dfa` tracks sets of the operand's states as bits of an int64.
+MAX_UNTIL_STATES = 62
+
+
+def until_dfa(hold: np.ndarray, hold_bits: Sequence[int], dfa: LetterDFA, *, max_states: int,
+              memory_limit: int = DEFAULT_MEMORY_LIMIT) -> LetterDFA:
+    """``psi U phi`` for a propositional ``psi``, given by its truth value ``hold`` on each
+    valuation of ``hold_bits``: phi at some step, psi at every step before it.
+
+    Deterministic by a subset construction: a state is whether psi held at every step so far,
+    and the set of phi's states reached by runs started at each step where it did (as bits).
+    Final: some run is in a final state of phi.
+
+    Raises:
+        ValueError: phi's DFA has more than :data:`MAX_UNTIL_STATES` states (the caller asks Spot).
+        AutomatonTooLargeError: more than ``8 * max_states`` subsets.
+    """
+    if dfa.n_states > MAX_UNTIL_STATES:
+        raise ValueError(f"until over {dfa.n_states} states")
+    budget = available_memory(memory_limit)
+    gate = LetterDFA(tuple(hold_bits), np.zeros((1, 2), dtype=np.int64), hold.astype(np.int64),
+                     np.zeros(1, dtype=bool), 0)
+    bits, holds, own, letters = _pair_letters(gate, dfa, budget)
+    step = dfa.table[:, own]  # (states of phi, product letters)
+    start_row = np.int64(1) << step[dfa.initial]
+    rows = np.int64(1) << step  # one run from each state, per letter
+    final_mask = int(np.sum(np.int64(1) << np.flatnonzero(dfa.accepting).astype(np.int64)))
+    index: dict[tuple[bool, int], int] = {(True, 0): 0}
+    queue: list[tuple[bool, int]] = [(True, 0)]
+    table_rows: list[np.ndarray] = []
+    head = 0
+    while head < len(queue):
+        alive, subset = queue[head]
+        head += 1
+        successor = np.zeros(step.shape[1], dtype=np.int64)
+        members = subset
+        while members:
+            low = members & -members
+            successor |= rows[low.bit_length() - 1]
+            members ^= low
+        if alive:
+            successor |= start_row
+        targets = []
+        for flag, mask in zip((holds == 1) & alive, successor.tolist(), strict=True):
+            key = (bool(flag), int(mask))
+            found = index.get(key)
+            if found is None:
+                found = index[key] = len(queue)
+                queue.append(key)
+                if len(queue) > 8 * max_states:
+                    raise AutomatonTooLargeError(
+                        f"an until's subset construction has more than {8 * max_states:,} states "
+                        f"before minimization (limit: 8 x max_states)"
+                    )
+            targets.append(found)
+        table_rows.append(np.array(targets, dtype=np.int64))
+        _check_memory(len(table_rows) * step.shape[1], 0, budget, "for an until's subsets")
+    table = np.stack(table_rows)
+    accepting = np.array([bool(mask & final_mask) for _, mask in queue])
+    return _reduced(bits, *_minimize(table, accepting, 0), letters)

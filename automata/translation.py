@@ -10,6 +10,7 @@ DFA, numbered canonically (:mod:`automata.canonical`), so both ways give the sam
 
 from __future__ import annotations
 
+import functools
 import heapq
 from collections.abc import Mapping, Sequence
 
@@ -19,20 +20,35 @@ from automata import spot_backend
 from automata.canonical import build_fsa
 from automata.delta import Factor, LetterDelta
 from automata.fsa import FSA
-from automata.product import CodeOverflow, LetterDFA, boolean_product, letter_dfa, minimal_product, rejecting_empty_word
+from automata.product import (
+    CodeOverflow,
+    LetterDFA,
+    boolean_product,
+    letter_dfa,
+    minimal_product,
+    next_dfa,
+    rejecting_empty_word,
+    until_dfa,
+)
 from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.formula import (
     CHAINS,
+    Always,
     And,
     Const,
+    Eventually,
     Formula,
     Iff,
     Implies,
+    Next,
     Not,
     Or,
     Predicate,
     Prop,
+    Release,
+    Until,
+    WeakNext,
     atoms,
     children,
     conjoin,
@@ -237,21 +253,47 @@ _CONNECTIVES = {And: "and", Or: "or", Implies: "implies", Iff: "iff"}
 
 
 def _leaves(f: Formula) -> list[Formula]:
-    """The maximal sub-formulas of ``f`` under its top Boolean structure (``& | ! -> <->``)."""
+    """The sub-formulas :func:`_boolean_dfa` asks Spot for: the maximal ones under the Boolean
+    structure (``& | ! -> <->``) and the temporal operators it builds itself (:func:`_temporal`)."""
     if isinstance(f, Not):
         return _leaves(f.arg)
     if isinstance(f, tuple(_CONNECTIVES)):
         return [leaf for child in children(f) for leaf in _leaves(child)]
+    if _temporal(f):
+        return _leaves(children(f)[-1])
     return [f]
+
+
+def _propositional(f: Formula) -> bool:
+    if isinstance(f, (Const, Prop, Predicate)):
+        return True
+    return isinstance(f, (Not, *_CONNECTIVES)) and all(_propositional(c) for c in children(f))
+
+
+def _temporal(f: Formula) -> bool:
+    """Whether :func:`_boolean_dfa` builds ``f`` from its operand's DFA: ``X``, ``WX``, ``F``, ``G``,
+    and ``U``/``R`` with a propositional left side, over an operand that is not propositional
+    (over a propositional one, Spot's translation is as fast and needs no subsets)."""
+    if isinstance(f, (Next, WeakNext, Eventually, Always)):
+        return not _propositional(f.arg)
+    if isinstance(f, (Until, Release)):
+        return _propositional(f.left) and not _propositional(f.right)
+    return False
 
 
 def _boolean_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,
                  memo: dict[str, LetterDFA]) -> LetterDFA:
-    """The minimal DFA of ``f`` (atoms already named as Spot's), bottom-up over its Boolean
-    structure: each leaf translated by Spot, connectives as products minimized at once,
-    negation by complement, the operands of ``&`` and ``|`` combined smallest first."""
+    """The minimal DFA of ``f`` (atoms already named as Spot's), bottom-up: each leaf
+    (:func:`_leaves`) translated by Spot, connectives as products minimized at once, negation
+    by complement, the operands of ``&`` and ``|`` combined smallest first, and the temporal
+    operators of :func:`_temporal` by :func:`automata.product.next_dfa` and
+    :func:`automata.product.until_dfa`."""
     if isinstance(f, Not):
         return _boolean_dfa(f.arg, position, max_states, limits, memo).complement()
+    if _temporal(f):
+        found = _temporal_dfa(f, position, max_states, limits, memo)
+        if found is not None:
+            return found
     operator = _CONNECTIVES.get(type(f))
     if operator is None:
         return _leaf_dfa(f, position, max_states, limits, memo)
@@ -269,6 +311,42 @@ def _boolean_dfa(f: Formula, position: Mapping[str, int], max_states: int, limit
         heapq.heappush(heap, (both.n_states, counter, both))
         counter += 1
     return heap[0][2]
+
+
+def _temporal_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,
+                  memo: dict[str, LetterDFA]) -> LetterDFA | None:
+    """``f`` (see :func:`_temporal`) from its operand's DFA; None where the operand's DFA is
+    too big for the subset construction (then Spot translates ``f`` whole)."""
+    inner = _boolean_dfa(children(f)[-1], position, max_states, limits, memo)
+    if isinstance(f, (Next, WeakNext)):
+        return next_dfa(inner, strong=isinstance(f, Next))
+    hold = f.left if isinstance(f, (Until, Release)) else Const(True)
+    negated = isinstance(f, (Always, Release))  # G phi = !F !phi, psi R phi = !(!psi U !phi)
+    bits = sorted({position[a.name] for a in atoms(hold) if isinstance(a, Prop)})
+    truth = _truth(hold, {bit: k for k, bit in enumerate(bits)}, position, len(bits))
+    try:
+        built = until_dfa(~truth if isinstance(f, Release) else truth, bits, inner.complement() if negated else inner,
+                          max_states=max_states, memory_limit=limits["memory_limit"])
+    except ValueError:
+        return None
+    return built.complement() if negated else built
+
+
+def _truth(f: Formula, local: Mapping[int, int], position: Mapping[str, int], n: int) -> np.ndarray:
+    """The truth value of a propositional ``f`` on each valuation of ``n`` propositions (``local``: bit of each)."""
+    if isinstance(f, Const):
+        return np.full(1 << n, f.value)
+    if isinstance(f, Prop):
+        return ((np.arange(1 << n) >> local[position[f.name]]) & 1).astype(bool)
+    values = [_truth(c, local, position, n) for c in children(f)]
+    if isinstance(f, Not):
+        return ~values[0]
+    if isinstance(f, Implies):
+        return ~values[0] | values[1]
+    if isinstance(f, Iff):
+        return values[0] == values[1]
+    combine = np.logical_and if isinstance(f, And) else np.logical_or
+    return functools.reduce(combine, values)
 
 
 def _leaf_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,

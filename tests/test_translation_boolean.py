@@ -61,7 +61,8 @@ def test_an_assume_guarantee_spec_is_built_from_its_parts(monkeypatch):
                         lambda text, *a, **k: calls.append(text) or real(text, *a, **k))
     text = "(G (a -> X b) & F c) -> (G (b -> F d) & G !(c & d) & (a U d))"
     fsa = translate(text, isolate="never")
-    assert len(calls) == 5  # one Spot call per leaf, none on the whole
+    # one Spot call per leaf, none on the whole: G (a -> X b) and G (b -> F d) are built from theirs
+    assert calls == ['"a"', 'X[!] "b"', 'F "c"', '"b"', 'F "d"', 'G (!"c" | !"d")', '"a" U "d"']
     monkeypatch.setattr(translation.spot_backend, "translate_block", real)
     assert fsa.to_json() == translate(text, method="monolithic", isolate="never").to_json()
 
@@ -76,7 +77,7 @@ def test_leaves_are_the_maximal_sub_formulas_under_the_boolean_structure():
 def test_auto_composes_from_two_leaves_and_three_propositions():
     rename = {parse(n): n for n in ("a", "b", "c")}
     assert translation._worth_composing(translation._groups(parse("G a -> F (b & c)"), rename), 3)
-    assert not translation._worth_composing(translation._groups(parse("G (a -> F (b & c))"), rename), 3)
+    assert not translation._worth_composing(translation._groups(parse("G (a | b | c)"), rename), 3)
     two = {parse(n): n for n in ("a", "b")}
     assert not translation._worth_composing(translation._groups(parse("G a -> F b"), two), 2)
 
@@ -157,3 +158,47 @@ def test_an_answer_too_big_for_the_caller_is_a_tlkit_error(monkeypatch):
     monkeypatch.setattr(Connection, "recv", exhausted)
     with pytest.raises(AutomatonTooLargeError, match="does not fit in this process's memory"):
         translate(SPEC, isolate="always")
+
+
+# -- temporal operators built from their operand's DFA ------------------------------------------
+
+
+@settings(max_examples=150, deadline=None)
+@given(formulas(prop_names=("a", "b", "c"), max_leaves=7))
+def test_any_formula_built_bottom_up_gives_the_monolithic_automaton(formula):
+    """X, WX, F, G, and U/R with a propositional left side are built from their operand's DFA
+    (a subset construction for U); the rest are Spot's leaves."""
+    assert translate(formula, method="compositional", isolate="never").to_json() \
+        == translate(formula, method="monolithic", isolate="never").to_json()
+
+
+@pytest.mark.parametrize("text", [
+    "p1 U (p2 U (p3 U (p4 U p5)))",  # SYNTCOMP's Uright pattern: Spot's time doubles per U
+    "G (r -> X (a U (b & X c)))",
+    "(a | b) R (F c & G d)",
+    "G F (a & X b)",  # unsatisfiable: the last step has no next
+    "X (a U F b) & WX G (a | X b)",
+])
+def test_temporal_operators_over_composite_operands(text):
+    assert translate(text, method="compositional").to_json() == translate(text, method="monolithic").to_json()
+
+
+def test_an_until_over_a_big_operand_is_left_to_spot(monkeypatch):
+    monkeypatch.setattr(translation, "until_dfa", lambda *a, **k: (_ for _ in ()).throw(ValueError("until over 63")))
+    calls = []
+    real = translation.spot_backend.translate_block
+    monkeypatch.setattr(translation.spot_backend, "translate_block",
+                        lambda text, *a, **k: calls.append(text) or real(text, *a, **k))
+    fsa = translate("a U (b U (c & X d))", method="compositional", isolate="never")
+    assert calls[-1] == '"a" U ("b" U ("c" & (X[!] "d")))'
+    monkeypatch.setattr(translation.spot_backend, "translate_block", real)
+    assert fsa.to_json() == translate("a U (b U (c & X d))", method="monolithic").to_json()
+
+
+def test_the_subset_construction_is_refused_past_its_state_limit():
+    from automata.product import MAX_UNTIL_STATES, until_dfa
+
+    with pytest.raises(ValueError, match="until over 63 states"):
+        until_dfa(np.array([True, False]), (1,), _counter(MAX_UNTIL_STATES + 1), max_states=1000)
+    with pytest.raises(AutomatonTooLargeError, match=r"subset construction has more than 16 states .*8 x max_states"):
+        until_dfa(np.array([True, True]), (1,), _counter(20), max_states=2)
