@@ -40,15 +40,25 @@ def bfs_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_pr
     while head < len(queue) and len(queue) < n:
         batch = np.array(queue[head:head + chunk], dtype=np.int64)
         head += batch.size
-        for row in rows(batch)[:, order]:
-            targets, first_seen = np.unique(row, return_index=True)
-            for t in targets[np.argsort(first_seen)].tolist():
-                if not seen[t]:
-                    seen[t] = True
-                    queue.append(t)
-            if len(queue) == n:
-                break
+        found = _first_seen(rows(batch)[:, order])
+        found = found[~seen[found]]
+        seen[found] = True
+        queue.extend(found.tolist())
     return np.array(queue, dtype=np.int64)
+
+
+def _first_seen(block: np.ndarray) -> np.ndarray:
+    """The distinct entries of ``block`` in reading order (row by row, left to right), each
+    once, at its first place: what appending each row's new targets one by one gives."""
+    by_target = np.argsort(block, axis=1, kind="stable")
+    ordered = np.take_along_axis(block, by_target, axis=1)
+    new = np.ones(block.shape, dtype=bool)
+    new[:, 1:] = ordered[:, 1:] != ordered[:, :-1]
+    row, column = np.nonzero(new)
+    place = row * block.shape[1] + by_target[row, column]  # the stable sort keeps each target's first column
+    targets = ordered[row, column]
+    distinct, first = np.unique(targets, return_index=True)
+    return distinct[np.argsort(place[first])]
 
 
 def _letter_view(delta: DenseDelta | LetterDelta | ProductDelta) -> tuple[np.ndarray, Callable]:

@@ -441,6 +441,37 @@ def _trimmed(bits: tuple[int, ...], table: np.ndarray, accepting: np.ndarray, in
     return _reduced(bits, *_minimize(new_of_old[table[kept]], accepting[kept], int(new_of_old[initial])), letters)
 
 
+def _inclusion(dfa: LetterDFA) -> list[int]:
+    """Per state ``s``, the bits of the other states ``t`` whose language strictly contains
+    or equals ``s``'s (``L(s) <= L(t)``, for ``t != s``): a run in ``s`` beside one in ``t`` adds nothing.
+
+    The greatest fixpoint of: ``(s, t)`` holds if ``s`` final implies ``t`` final, and every
+    letter leads to a pair that holds.
+    """
+    n = dfa.n_states
+    holds = ~(dfa.accepting[:, None] & ~dfa.accepting[None, :])
+    while True:
+        refined = holds & holds[dfa.table[:, None, :], dfa.table[None, :, :]].all(axis=2)
+        if np.array_equal(refined, holds):
+            break
+        holds = refined
+    np.fill_diagonal(holds, False)
+    weights = np.int64(1) << np.arange(n, dtype=np.int64)
+    return [int(np.sum(weights[holds[s]])) for s in range(n)]
+
+
+def _maximal(subset: int, covers: list[int]) -> int:
+    """``subset`` without the states whose language another member's contains (minimal DFAs:
+    two states never have equal languages, so no pair removes each other)."""
+    kept, members = subset, subset
+    while members:
+        low = members & -members
+        if covers[low.bit_length() - 1] & subset:
+            kept &= ~low
+        members ^= low
+    return kept
+
+
 # --- Temporal operators over a sub-formula's DFA ------------------------------------------------
 #
 # Words are finite traces; the DFA of ``phi`` read from position ``i`` decides ``w[i:] |= phi``
@@ -456,8 +487,9 @@ def next_dfa(dfa: LetterDFA, *, strong: bool) -> LetterDFA:
     return _trimmed(inner.bits, table, accepting, inner.n_states, inner.letters)
 
 
-#: The subset construction of :func:`until_dfa` tracks sets of the operand's states as bits of an int64.
-MAX_UNTIL_STATES = 62
+#: The subset construction of :func:`until_dfa` tracks sets of the operand's states as bits of an
+#: int64, beside one bit for whether the left side held so far.
+MAX_UNTIL_STATES = 61
 
 
 def until_dfa(hold: np.ndarray, hold_bits: Sequence[int], dfa: LetterDFA, *, max_states: int,
@@ -480,8 +512,15 @@ def until_dfa(hold: np.ndarray, hold_bits: Sequence[int], dfa: LetterDFA, *, max
                      np.zeros(1, dtype=bool), 0)
     bits, holds, own, letters = _pair_letters(gate, dfa, budget)
     step = dfa.table[:, own]  # (states of phi, product letters)
-    start_row = np.int64(1) << step[dfa.initial]
-    rows = np.int64(1) << step  # one run from each state, per letter
+    # runs in the rejecting sink are dropped; a run in the accepting sink accepts for good, so
+    # the subset becomes that sink alone and stops starting runs
+    loops = (dfa.table == np.arange(dfa.n_states)[:, None]).all(axis=1)
+    trap, done = loops & ~dfa.accepting, loops & dfa.accepting
+    rows = np.where(trap[step], 0, np.int64(1) << step)  # one run from each state, per letter
+    start_row = rows[dfa.initial]
+    done_mask = int(np.sum(np.int64(1) << np.flatnonzero(done).astype(np.int64)))
+    done_one = done_mask & -done_mask
+    covers = _inclusion(dfa)
     final_mask = int(np.sum(np.int64(1) << np.flatnonzero(dfa.accepting).astype(np.int64)))
     index: dict[tuple[bool, int], int] = {(True, 0): 0}
     queue: list[tuple[bool, int]] = [(True, 0)]
@@ -491,27 +530,30 @@ def until_dfa(hold: np.ndarray, hold_bits: Sequence[int], dfa: LetterDFA, *, max
         alive, subset = queue[head]
         head += 1
         successor = np.zeros(step.shape[1], dtype=np.int64)
-        members = subset
+        members = subset = _maximal(subset, covers)
         while members:
             low = members & -members
             successor |= rows[low.bit_length() - 1]
             members ^= low
         if alive:
             successor |= start_row
-        targets = []
-        for flag, mask in zip((holds == 1) & alive, successor.tolist(), strict=True):
-            key = (bool(flag), int(mask))
-            found = index.get(key)
-            if found is None:
-                found = index[key] = len(queue)
+        keys = np.where(successor & done_mask, done_one * 2, successor * 2 + ((holds == 1) & alive))
+        distinct, inverse = np.unique(keys, return_inverse=True)  # a few subsets over many letters
+        found = np.empty(distinct.size, dtype=np.int64)
+        for k, code in enumerate(distinct.tolist()):
+            key = (bool(code & 1), code >> 1)
+            where = index.get(key)
+            if where is None:
+                where = index[key] = len(queue)
                 queue.append(key)
                 if len(queue) > 8 * max_states:
                     raise AutomatonTooLargeError(
                         f"an until's subset construction has more than {8 * max_states:,} states "
                         f"before minimization (limit: 8 x max_states)"
                     )
-            targets.append(found)
-        table_rows.append(np.array(targets, dtype=np.int64))
+            found[k] = where
+        targets = found[inverse.reshape(-1)]
+        table_rows.append(targets)
         _check_memory(len(table_rows) * step.shape[1], 0, budget, "for an until's subsets")
     table = np.stack(table_rows)
     accepting = np.array([bool(mask & final_mask) for _, mask in queue])

@@ -67,8 +67,6 @@ DEFAULT_MAX_STATES = 100_000
 MAX_PROPOSITIONS = 20
 #: ``auto`` goes compositional from this many propositions (below, one Spot call is faster).
 _AUTO_MIN_PROPS = 3
-#: ``auto`` builds a group of conjuncts bottom-up from this many Boolean leaves.
-_AUTO_MIN_LEAVES = 2
 METHODS = ("auto", "monolithic", "compositional")
 
 
@@ -211,15 +209,14 @@ def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, m
 
 
 def _worth_composing(groups: list[tuple[Formula, tuple[str, ...]]], n_props: int) -> bool:
-    """``method="auto"``: compositional when there is more than one part to build from.
-
-    Parts are the groups of conjuncts over disjoint propositions and, within a group, the
-    leaves of its Boolean structure (:func:`_leaves`). Below :data:`_AUTO_MIN_PROPS`
-    propositions one Spot call is faster than any composition.
+    """``method="auto"``: compositional when there is something to build, more than one group
+    of conjuncts over disjoint propositions, or a group that is not one leaf for Spot
+    (:func:`_leaves`). Below :data:`_AUTO_MIN_PROPS` propositions one Spot call is faster
+    than any composition.
     """
     if n_props < _AUTO_MIN_PROPS:
         return False
-    return len(groups) > 1 or len(_leaves(groups[0][0])) >= _AUTO_MIN_LEAVES
+    return len(groups) > 1 or _leaves(groups[0][0]) != [groups[0][0]]
 
 
 def _proposition_table(table: Mapping[str, Prop | Predicate]) -> dict[str, str]:

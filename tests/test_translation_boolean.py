@@ -184,7 +184,7 @@ def test_temporal_operators_over_composite_operands(text):
 
 
 def test_an_until_over_a_big_operand_is_left_to_spot(monkeypatch):
-    monkeypatch.setattr(translation, "until_dfa", lambda *a, **k: (_ for _ in ()).throw(ValueError("until over 63")))
+    monkeypatch.setattr(translation, "until_dfa", lambda *a, **k: (_ for _ in ()).throw(ValueError("until over 62")))
     calls = []
     real = translation.spot_backend.translate_block
     monkeypatch.setattr(translation.spot_backend, "translate_block",
@@ -198,7 +198,7 @@ def test_an_until_over_a_big_operand_is_left_to_spot(monkeypatch):
 def test_the_subset_construction_is_refused_past_its_state_limit():
     from automata.product import MAX_UNTIL_STATES, until_dfa
 
-    with pytest.raises(ValueError, match="until over 63 states"):
+    with pytest.raises(ValueError, match="until over 62 states"):
         until_dfa(np.array([True, False]), (1,), _counter(MAX_UNTIL_STATES + 1), max_states=1000)
     with pytest.raises(AutomatonTooLargeError, match=r"subset construction has more than 16 states .*8 x max_states"):
         until_dfa(np.array([True, True]), (1,), _counter(20), max_states=2)
