@@ -15,6 +15,10 @@ the groups), never over all ``2**P`` valuations at once:
 
 Moore's algorithm needs as many rounds as the longest shortest distinguishing word, which
 is 1 or 2 for typical task formulas (``F a1 & ... & F a12``: 3 rounds).
+
+The second half builds sub-formulas' DFAs over *shared* propositions, each kept over its
+letters (:class:`LetterDFA`): :func:`boolean_product` for the Boolean connectives,
+:func:`next_dfa` and :func:`until_dfa` for the temporal operators, each result minimized.
 """
 
 from __future__ import annotations

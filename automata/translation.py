@@ -1,12 +1,14 @@
-"""Formula -> minimal complete DFA, through Spot, compositionally for big conjunctions.
+"""Formula -> minimal complete DFA, through Spot, compositionally where there is something to build.
 
 Spot's monolithic pipeline is exponential in the number of conjuncts in a way the
 result is not: ``F a1 & ... & F a12`` has 4,096 states but takes Spot ~8 s. So the
-top-level conjuncts are grouped by shared propositions, each group is translated by Spot
-on its own, and the groups' DFAs are combined by :mod:`automata.product`, which
-minimizes without ever tabulating all valuations. Either way the result is the minimal
-DFA, numbered canonically (:mod:`automata.canonical`), so both ways give the same FSA.
-"""
+top-level conjuncts are grouped by shared propositions, and the groups' DFAs are combined
+by :mod:`automata.product`, which minimizes without ever tabulating all valuations. Each
+group is built bottom-up (:func:`_boolean_dfa`): Spot translates the leaves, and the
+Boolean connectives and the temporal operators over composite operands are products and
+subset constructions in tlkit's tables, minimized at every step. Either way the result is
+the minimal DFA, numbered canonically (:mod:`automata.canonical`), so all ways give the
+same FSA."""
 
 from __future__ import annotations
 
@@ -88,7 +90,7 @@ def translate(
         formula: formula text or a parsed :class:`tlkit.Formula`.
         max_states: refuse automata with more states (AutomatonTooLargeError).
         method: ``"auto"``, ``"monolithic"`` (one Spot call) or ``"compositional"``
-            (one Spot call per group of conjuncts sharing propositions, then a product).
+            (one Spot call per leaf of each group's structure, then products; see the module).
         memory_limit: bytes the translation may allocate: in its child process when it runs
             in one, and for the product's tables in any case (checked before they are made).
         time_limit: seconds the translation may take when it runs in a child process (Spot's
@@ -202,7 +204,7 @@ def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, m
     except CodeOverflow:  # too many groups to code a tuple in 63 bits
         return _monolithic(spot_formula.text, names, max_states, limits)
     except AutomatonTooLargeError as error:
-        if method != "auto" or "(max_states)" not in str(error) and "max_states)" not in str(error):
+        if method != "auto" or "max_states" not in str(error):
             raise
     # a part's product outgrew max_states where the whole may not: Spot on the whole, in what time is left
     return _monolithic(spot_formula.text, names, max_states, limits)

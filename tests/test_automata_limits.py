@@ -17,6 +17,9 @@ from tlkit.cli import main
 #: One group (the last conjunct links every proposition), so Spot translates it whole:
 #: 2^10 states, a minute or more in Spot (and over 60 MB).
 LINKED = " & ".join(f"F a{i}" for i in range(1, 11)) + " & G(" + " | ".join(f"a{i}" for i in range(1, 11)) + " | b)"
+#: One sub-formula that no composition splits (an until whose left side is temporal) and that Spot
+#: cannot translate in seconds (nested untils: SYNTCOMP's Uright pattern).
+SLOW_FOR_SPOT = "(X b) U (" + " U (".join(f"p{i}" for i in range(1, 14)) + ")" * 13
 
 
 def test_small_formulas_stay_in_process_and_large_ones_are_isolated():
@@ -65,6 +68,6 @@ def test_an_isolated_translation_is_the_same_automaton(f):
 
 
 def test_compile_reports_spot_running_out_of_time_in_one_line(tmp_path, capsys):
-    assert main(["compile", LINKED, "-o", str(tmp_path / "o"), "--spot-time", "1", "--format", "json"]) == 2
+    assert main(["compile", SLOW_FOR_SPOT, "-o", str(tmp_path / "o"), "--spot-time", "1", "--format", "json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "within 1 s" in err[0] and "raise the limit with --spot-time" in err[0]

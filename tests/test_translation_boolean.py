@@ -202,3 +202,17 @@ def test_the_subset_construction_is_refused_past_its_state_limit():
         until_dfa(np.array([True, False]), (1,), _counter(MAX_UNTIL_STATES + 1), max_states=1000)
     with pytest.raises(AutomatonTooLargeError, match=r"subset construction has more than 16 states .*8 x max_states"):
         until_dfa(np.array([True, True]), (1,), _counter(20), max_states=2)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(1, 6), st.integers(1, 9), st.integers(1, 12), st.integers(0, 2**32 - 1))
+def test_a_batch_of_rows_gives_its_new_successors_in_reading_order(rows, width, states, seed):
+    from automata.canonical import _first_seen
+
+    block = np.random.default_rng(seed).integers(0, states, size=(rows, width))
+    expected: list[int] = []
+    for row in block.tolist():  # the order the breadth-first numbering appends them in, one by one
+        for target in row:
+            if target not in expected:
+                expected.append(target)
+    assert _first_seen(block).tolist() == expected
