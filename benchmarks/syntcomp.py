@@ -20,7 +20,7 @@ the spec is ``(assumptions) -> (guarantees)``. In these files ``X[!]`` is strong
 
 Usage:
     python benchmarks/syntcomp.py PATH... [--sample N] [--seed S] [--time-limit 45] [--memory 4GiB] [--tabulable]
-                                          [--no-spot | --no-tlkit]
+                                          [--no-spot | --no-tlkit] [--part K/N]
 """
 
 from __future__ import annotations
@@ -133,6 +133,13 @@ def spot_outcome(text: str, time_limit: float, memory: int) -> tuple[str, int | 
     return "translated", int(json.loads(done.stdout.strip().splitlines()[-1])["states"])
 
 
+def _part(parser: argparse.ArgumentParser, text: str) -> tuple[int, int]:
+    found = re.fullmatch(r"(\d+)/(\d+)", text)
+    if not found or not 1 <= int(found[1]) <= int(found[2]):
+        parser.error(f"--part takes K/N with 1 <= K <= N, found {text!r}")
+    return int(found[1]), int(found[2])
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("paths", nargs="*", type=Path, help="TLSF files or folders (e.g. syntcomp/tlsf-fin)")
@@ -146,6 +153,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tabulable", action="store_true",
                         help="only formulas tlkit can tabulate (at most automata.MAX_PROPOSITIONS propositions), "
                              "the others counted as skipped")
+    parser.add_argument("--part", default="1/1", metavar="K/N",
+                        help="only the K-th of N consecutive slices of the files (after --sample), to run a set "
+                             "as N processes side by side and add their tables (each formula keeps its own limits)")
     parser.add_argument("--spot-worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.spot_worker is not None:
@@ -165,6 +175,8 @@ def main(argv: list[str] | None = None) -> int:
         files = [f for f in files if _propositions(f) <= automata.MAX_PROPOSITIONS]
     if args.sample is not None and args.sample < len(files):
         files = sorted(random.Random(args.seed).sample(files, args.sample))
+    part, parts = _part(parser, args.part)
+    files = files[len(files) * (part - 1) // parts:len(files) * part // parts]
 
     automata.translate("F a")  # imports and Spot's start-up are not part of any row
     ours: Counter[str] = Counter()
