@@ -33,30 +33,9 @@ from automata.product import (
     until_dfa,
 )
 from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
+from tlkit import formula as node
 from tlkit.errors import AutomatonTooLargeError
-from tlkit.formula import (
-    CHAINS,
-    Always,
-    And,
-    Const,
-    Eventually,
-    Formula,
-    Iff,
-    Implies,
-    Next,
-    Not,
-    Or,
-    Predicate,
-    Prop,
-    Release,
-    Until,
-    WeakNext,
-    atoms,
-    children,
-    conjoin,
-    conjuncts,
-    rebuild,
-)
+from tlkit.formula import Const, Formula, Predicate, Prop, atoms, children, conjoin, conjuncts, rebuild
 from tlkit.normal import is_cosafe
 from tlkit.parser import parse
 from tlkit.printer import SpotFormula, predicate_text, to_spot, to_text
@@ -248,13 +227,13 @@ def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str]
 
 
 #: How :func:`_boolean_dfa` combines the operands of each Boolean connective.
-_CONNECTIVES = {And: "and", Or: "or", Implies: "implies", Iff: "iff"}
+_CONNECTIVES = {node.And: "and", node.Or: "or", node.Implies: "implies", node.Iff: "iff"}
 
 
 def _leaves(f: Formula) -> list[Formula]:
     """The sub-formulas :func:`_boolean_dfa` asks Spot for: the maximal ones under the Boolean
     structure (``& | ! -> <->``) and the temporal operators it builds itself (:func:`_temporal`)."""
-    if isinstance(f, Not):
+    if isinstance(f, node.Not):
         return _leaves(f.arg)
     if isinstance(f, tuple(_CONNECTIVES)):
         return [leaf for child in children(f) for leaf in _leaves(child)]
@@ -266,16 +245,16 @@ def _leaves(f: Formula) -> list[Formula]:
 def _propositional(f: Formula) -> bool:
     if isinstance(f, (Const, Prop, Predicate)):
         return True
-    return isinstance(f, (Not, *_CONNECTIVES)) and all(_propositional(c) for c in children(f))
+    return isinstance(f, (node.Not, *_CONNECTIVES)) and all(_propositional(c) for c in children(f))
 
 
 def _temporal(f: Formula) -> bool:
     """Whether :func:`_boolean_dfa` builds ``f`` from its operand's DFA: ``X``, ``WX``, ``F``, ``G``,
     and ``U``/``R`` with a propositional left side, over an operand that is not propositional
     (over a propositional one, Spot's translation is as fast and needs no subsets)."""
-    if isinstance(f, (Next, WeakNext, Eventually, Always)):
+    if isinstance(f, (node.Next, node.WeakNext, node.Eventually, node.Always)):
         return not _propositional(f.arg)
-    if isinstance(f, (Until, Release)):
+    if isinstance(f, (node.Until, node.Release)):
         return _propositional(f.left) and not _propositional(f.right)
     return False
 
@@ -287,7 +266,7 @@ def _boolean_dfa(f: Formula, position: Mapping[str, int], max_states: int, limit
     by complement, the operands of ``&`` and ``|`` combined smallest first, and the temporal
     operators of :func:`_temporal` by :func:`automata.product.next_dfa` and
     :func:`automata.product.until_dfa`."""
-    if isinstance(f, Not):
+    if isinstance(f, node.Not):
         return _boolean_dfa(f.arg, position, max_states, limits, memo).complement()
     if _temporal(f):
         found = _temporal_dfa(f, position, max_states, limits, memo)
@@ -297,7 +276,7 @@ def _boolean_dfa(f: Formula, position: Mapping[str, int], max_states: int, limit
     if operator is None:
         return _leaf_dfa(f, position, max_states, limits, memo)
     operands = [_boolean_dfa(child, position, max_states, limits, memo) for child in children(f)]
-    if not isinstance(f, CHAINS):
+    if not isinstance(f, node.CHAINS):
         left, right = operands
         return boolean_product(left, right, operator, max_states=max_states, memory_limit=limits["memory_limit"])
     heap = [(d.n_states, k, d) for k, d in enumerate(operands)]
@@ -317,14 +296,14 @@ def _temporal_dfa(f: Formula, position: Mapping[str, int], max_states: int, limi
     """``f`` (see :func:`_temporal`) from its operand's DFA; None where the operand's DFA is
     too big for the subset construction (then Spot translates ``f`` whole)."""
     inner = _boolean_dfa(children(f)[-1], position, max_states, limits, memo)
-    if isinstance(f, (Next, WeakNext)):
-        return next_dfa(inner, strong=isinstance(f, Next))
-    hold = f.left if isinstance(f, (Until, Release)) else Const(True)
-    negated = isinstance(f, (Always, Release))  # G phi = !F !phi, psi R phi = !(!psi U !phi)
+    if isinstance(f, (node.Next, node.WeakNext)):
+        return next_dfa(inner, strong=isinstance(f, node.Next))
+    hold = f.left if isinstance(f, (node.Until, node.Release)) else Const(True)
+    negated = isinstance(f, (node.Always, node.Release))  # G phi = !F !phi, psi R phi = !(!psi U !phi)
     bits = sorted({position[a.name] for a in atoms(hold) if isinstance(a, Prop)})
     truth = _truth(hold, {bit: k for k, bit in enumerate(bits)}, position, len(bits))
     try:
-        built = until_dfa(~truth if isinstance(f, Release) else truth, bits, inner.complement() if negated else inner,
+        built = until_dfa(~truth if isinstance(f, node.Release) else truth, bits, inner.complement() if negated else inner,
                           max_states=max_states, memory_limit=limits["memory_limit"])
     except ValueError:
         return None
@@ -338,13 +317,13 @@ def _truth(f: Formula, local: Mapping[int, int], position: Mapping[str, int], n:
     if isinstance(f, Prop):
         return ((np.arange(1 << n) >> local[position[f.name]]) & 1).astype(bool)
     values = [_truth(c, local, position, n) for c in children(f)]
-    if isinstance(f, Not):
+    if isinstance(f, node.Not):
         return ~values[0]
-    if isinstance(f, Implies):
+    if isinstance(f, node.Implies):
         return ~values[0] | values[1]
-    if isinstance(f, Iff):
+    if isinstance(f, node.Iff):
         return values[0] == values[1]
-    combine = np.logical_and if isinstance(f, And) else np.logical_or
+    combine = np.logical_and if isinstance(f, node.And) else np.logical_or
     return functools.reduce(combine, values)
 
 
