@@ -1,15 +1,19 @@
-"""Formula -> minimal complete DFA, through Spot, compositionally for big conjunctions.
+"""Formula -> minimal complete DFA, through Spot, compositionally where there is something to build.
 
 Spot's monolithic pipeline is exponential in the number of conjuncts in a way the
 result is not: ``F a1 & ... & F a12`` has 4,096 states but takes Spot ~8 s. So the
-top-level conjuncts are grouped by shared propositions, each group is translated by Spot
-on its own, and the groups' DFAs are combined by :mod:`automata.product`, which
-minimizes without ever tabulating all valuations. Either way the result is the minimal
-DFA, numbered canonically (:mod:`automata.canonical`), so both ways give the same FSA.
-"""
+top-level conjuncts are grouped by shared propositions, and the groups' DFAs are combined
+by :mod:`automata.product`, which minimizes without ever tabulating all valuations. Each
+group is built bottom-up (:func:`_boolean_dfa`): Spot translates the leaves, and the
+Boolean connectives and the temporal operators over composite operands are products and
+subset constructions in tlkit's tables, minimized at every step. Either way the result is
+the minimal DFA, numbered canonically (:mod:`automata.canonical`), so all ways give the
+same FSA."""
 
 from __future__ import annotations
 
+import functools
+import heapq
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -18,8 +22,18 @@ from automata import spot_backend
 from automata.canonical import build_fsa
 from automata.delta import Factor, LetterDelta
 from automata.fsa import FSA
-from automata.product import CodeOverflow, minimal_product
+from automata.product import (
+    CodeOverflow,
+    LetterDFA,
+    boolean_product,
+    letter_dfa,
+    minimal_product,
+    next_dfa,
+    rejecting_empty_word,
+    until_dfa,
+)
 from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
+from tlkit import formula as node
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.formula import Const, Formula, Predicate, Prop, atoms, children, conjoin, conjuncts, rebuild
 from tlkit.normal import is_cosafe
@@ -55,7 +69,7 @@ def translate(
         formula: formula text or a parsed :class:`tlkit.Formula`.
         max_states: refuse automata with more states (AutomatonTooLargeError).
         method: ``"auto"``, ``"monolithic"`` (one Spot call) or ``"compositional"``
-            (one Spot call per group of conjuncts sharing propositions, then a product).
+            (one Spot call per leaf of each group's structure, then products; see the module).
         memory_limit: bytes the translation may allocate: in its child process when it runs
             in one, and for the product's tables in any case (checked before they are made).
         time_limit: seconds the translation may take when it runs in a child process (Spot's
@@ -154,15 +168,36 @@ def _translate_here(work: tuple, limits: dict) -> FSA:
 
 
 def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, max_states: int, limits: dict):
-    """``(delta, initial, accepting, sink)`` in this process: one Spot call, or the product of the groups'."""
+    """``(delta, initial, accepting, sink)`` in this process: one Spot call, or built from the parts'.
+
+    Compositionally, the top-level conjuncts are first grouped by shared propositions; each
+    group is built bottom-up over its Boolean structure (:func:`_boolean_dfa`), and groups
+    over disjoint propositions are combined by :func:`automata.product.minimal_product`.
+    """
     names = tuple(spot_formula.atoms)
     groups = _groups(parsed, {atom: name for name, atom in spot_formula.atoms.items()})
-    if method == "compositional" or (method == "auto" and len(groups) > 1 and len(names) >= _AUTO_MIN_PROPS):
-        try:
-            return _compose(groups, names, max_states, limits)
-        except CodeOverflow:  # too many groups to code a tuple in 63 bits
-            pass
+    if method == "monolithic" or (method == "auto" and not _worth_composing(groups, len(names))):
+        return _monolithic(spot_formula.text, names, max_states, limits)
+    try:
+        return _compose(groups, names, max_states, limits)
+    except CodeOverflow:  # too many groups to code a tuple in 63 bits
+        return _monolithic(spot_formula.text, names, max_states, limits)
+    except AutomatonTooLargeError as error:
+        if method != "auto" or "max_states" not in str(error):
+            raise
+    # a part's product outgrew max_states where the whole may not: Spot on the whole, in what time is left
     return _monolithic(spot_formula.text, names, max_states, limits)
+
+
+def _worth_composing(groups: list[tuple[Formula, tuple[str, ...]]], n_props: int) -> bool:
+    """``method="auto"``: compositional when there is something to build, more than one group
+    of conjuncts over disjoint propositions, or a group that is not one leaf for Spot
+    (:func:`_leaves`). Below :data:`_AUTO_MIN_PROPS` propositions one Spot call is faster
+    than any composition.
+    """
+    if n_props < _AUTO_MIN_PROPS:
+        return False
+    return len(groups) > 1 or _leaves(groups[0][0]) != [groups[0][0]]
 
 
 def _proposition_table(table: Mapping[str, Prop | Predicate]) -> dict[str, str]:
@@ -179,15 +214,132 @@ def _monolithic(text: str, names: Sequence[str], max_states: int, limits: dict):
 
 def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str], max_states: int, limits: dict):
     position = {name: i for i, name in enumerate(names)}
-    factors, accepting, initial = [], [], []
-    for group, group_names in groups:
-        block = spot_backend.translate_block(to_spot(group).text, group_names, max_states=max_states, **limits)
-        factors.append(Factor(tuple(position[n] for n in group_names), block.table, block.letter_table, block.letters))
-        accepting.append(block.accepting)
-        initial.append(block.initial)
-    result = minimal_product(factors, accepting, initial, len(names), max_states=max_states,
-                             memory_limit=limits["memory_limit"])
+    memo: dict[str, LetterDFA] = {}
+    parts = [rejecting_empty_word(_boolean_dfa(group, position, max_states, limits, memo)) for group, _ in groups]
+    if len(parts) == 1:
+        dfa = parts[0]
+        sink = (dfa.table == np.arange(dfa.n_states)[:, None]).all(axis=1)
+        return LetterDelta(dfa.table, dfa.global_letters(len(names))), dfa.initial, dfa.accepting, sink
+    factors = [Factor(d.bits, d.table[:, d.letters], d.table, d.letters) for d in parts]
+    result = minimal_product(factors, [d.accepting for d in parts], [d.initial for d in parts], len(names),
+                             max_states=max_states, memory_limit=limits["memory_limit"])
     return result.delta, result.initial, result.accepting, result.sink
+
+
+#: How :func:`_boolean_dfa` combines the operands of each Boolean connective.
+_CONNECTIVES = {node.And: "and", node.Or: "or", node.Implies: "implies", node.Iff: "iff"}
+
+
+def _leaves(f: Formula) -> list[Formula]:
+    """The sub-formulas :func:`_boolean_dfa` asks Spot for: the maximal ones under the Boolean
+    structure (``& | ! -> <->``) and the temporal operators it builds itself (:func:`_temporal`)."""
+    if isinstance(f, node.Not):
+        return _leaves(f.arg)
+    if isinstance(f, tuple(_CONNECTIVES)):
+        return [leaf for child in children(f) for leaf in _leaves(child)]
+    if _temporal(f):
+        return _leaves(children(f)[-1])
+    return [f]
+
+
+def _propositional(f: Formula) -> bool:
+    if isinstance(f, (Const, Prop, Predicate)):
+        return True
+    return isinstance(f, (node.Not, *_CONNECTIVES)) and all(_propositional(c) for c in children(f))
+
+
+def _temporal(f: Formula) -> bool:
+    """Whether :func:`_boolean_dfa` builds ``f`` from its operand's DFA: ``X``, ``WX``, ``F``, ``G``,
+    and ``U``/``R`` with a propositional left side, over an operand that is not propositional
+    (over a propositional one, Spot's translation is as fast and needs no subsets)."""
+    if isinstance(f, (node.Next, node.WeakNext, node.Eventually, node.Always)):
+        return not _propositional(f.arg)
+    if isinstance(f, (node.Until, node.Release)):
+        return _propositional(f.left) and not _propositional(f.right)
+    return False
+
+
+def _boolean_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,
+                 memo: dict[str, LetterDFA]) -> LetterDFA:
+    """The minimal DFA of ``f`` (atoms already named as Spot's), bottom-up: each leaf
+    (:func:`_leaves`) translated by Spot, connectives as products minimized at once, negation
+    by complement, the operands of ``&`` and ``|`` combined smallest first, and the temporal
+    operators of :func:`_temporal` by :func:`automata.product.next_dfa` and
+    :func:`automata.product.until_dfa`."""
+    if isinstance(f, node.Not):
+        return _boolean_dfa(f.arg, position, max_states, limits, memo).complement()
+    if _temporal(f):
+        found = _temporal_dfa(f, position, max_states, limits, memo)
+        if found is not None:
+            return found
+    operator = _CONNECTIVES.get(type(f))
+    if operator is None:
+        return _leaf_dfa(f, position, max_states, limits, memo)
+    operands = [_boolean_dfa(child, position, max_states, limits, memo) for child in children(f)]
+    if not isinstance(f, node.CHAINS):
+        left, right = operands
+        return boolean_product(left, right, operator, max_states=max_states, memory_limit=limits["memory_limit"])
+    heap = [(d.n_states, k, d) for k, d in enumerate(operands)]
+    heapq.heapify(heap)
+    counter = len(heap)
+    while len(heap) > 1:
+        _, _, a = heapq.heappop(heap)
+        _, _, b = heapq.heappop(heap)
+        both = boolean_product(a, b, operator, max_states=max_states, memory_limit=limits["memory_limit"])
+        heapq.heappush(heap, (both.n_states, counter, both))
+        counter += 1
+    return heap[0][2]
+
+
+def _temporal_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,
+                  memo: dict[str, LetterDFA]) -> LetterDFA | None:
+    """``f`` (see :func:`_temporal`) from its operand's DFA; None where the operand's DFA is
+    too big for the subset construction (then Spot translates ``f`` whole)."""
+    inner = _boolean_dfa(children(f)[-1], position, max_states, limits, memo)
+    if isinstance(f, (node.Next, node.WeakNext)):
+        return next_dfa(inner, strong=isinstance(f, node.Next))
+    hold = f.left if isinstance(f, (node.Until, node.Release)) else Const(True)
+    negated = isinstance(f, (node.Always, node.Release))  # G phi = !F !phi, psi R phi = !(!psi U !phi)
+    bits = sorted({position[a.name] for a in atoms(hold) if isinstance(a, Prop)})
+    truth = _truth(hold, {bit: k for k, bit in enumerate(bits)}, position, len(bits))
+    try:
+        built = until_dfa(~truth if isinstance(f, node.Release) else truth, bits, inner.complement() if negated else inner,
+                          max_states=max_states, memory_limit=limits["memory_limit"])
+    except ValueError:
+        return None
+    return built.complement() if negated else built
+
+
+def _truth(f: Formula, local: Mapping[int, int], position: Mapping[str, int], n: int) -> np.ndarray:
+    """The truth value of a propositional ``f`` on each valuation of ``n`` propositions (``local``: bit of each)."""
+    if isinstance(f, Const):
+        return np.full(1 << n, f.value)
+    if isinstance(f, Prop):
+        return ((np.arange(1 << n) >> local[position[f.name]]) & 1).astype(bool)
+    values = [_truth(c, local, position, n) for c in children(f)]
+    if isinstance(f, node.Not):
+        return ~values[0]
+    if isinstance(f, node.Implies):
+        return ~values[0] | values[1]
+    if isinstance(f, node.Iff):
+        return values[0] == values[1]
+    combine = np.logical_and if isinstance(f, node.And) else np.logical_or
+    return functools.reduce(combine, values)
+
+
+def _leaf_dfa(f: Formula, position: Mapping[str, int], max_states: int, limits: dict,
+              memo: dict[str, LetterDFA]) -> LetterDFA:
+    if isinstance(f, Const):
+        return LetterDFA((), np.zeros((1, 1), dtype=np.int64), np.zeros(1, dtype=np.int64),
+                         np.array([f.value]), 0)
+    text = to_spot(f).text
+    found = memo.get(text)
+    if found is None:
+        leaf_names = sorted({a.name for a in atoms(f) if isinstance(a, Prop)}, key=position.__getitem__)
+        block = spot_backend.translate_block(text, leaf_names, max_states=max_states, **limits)
+        found = memo[text] = letter_dfa(tuple(position[n] for n in leaf_names), block.letter_table,
+                                        block.letters, block.accepting, block.initial)
+    return found
 
 
 def _groups(f: Formula, name_of: Mapping[Prop | Predicate, str]) -> list[tuple[Formula, tuple[str, ...]]]:
