@@ -14,9 +14,6 @@ from tests.strategies import formulas
 from tlkit import AutomatonTooLargeError
 from tlkit.cli import main
 
-#: One group (the last conjunct links every proposition), so Spot translates it whole:
-#: 2^10 states, a minute or more in Spot (and over 60 MB).
-LINKED = " & ".join(f"F a{i}" for i in range(1, 11)) + " & G(" + " | ".join(f"a{i}" for i in range(1, 11)) + " | b)"
 #: One sub-formula that no composition splits (an until whose left side is temporal) and that Spot
 #: cannot translate in seconds (nested untils: SYNTCOMP's Uright pattern).
 SLOW_FOR_SPOT = "(X b) U (" + " U (".join(f"p{i}" for i in range(1, 14)) + ")" * 13
@@ -47,7 +44,7 @@ def test_an_aborted_child_is_an_error_naming_the_limit_not_a_dead_caller():
 
 def test_out_of_time_in_spot_is_an_error_naming_the_limit():
     with pytest.raises(AutomatonTooLargeError, match=r"did not finish translating .* within 0.2 s \(time_limit\)"):
-        translate(LINKED, time_limit=0.2)
+        translate(SLOW_FOR_SPOT, time_limit=0.2)
 
 
 def test_errors_inside_the_child_come_back_as_themselves():
