@@ -20,7 +20,8 @@ import numpy as np
 
 from automata import hoa_text, spot_backend
 from automata.canonical import build_fsa
-from automata.delta import DenseDelta
+from automata.delta import DenseDelta, LetterDelta
+from automata.tables import compact
 from tlkit.errors import ParseError
 from tlkit.normal import is_cosafe
 from tlkit.parser import parse
@@ -84,19 +85,21 @@ def from_hoa(text: str, *, max_states: int = DEFAULT_MAX_HOA_STATES, marks: str 
     found = hoa_text.read_body(header, body, max_states=max_states, max_entries=MAX_HOA_ENTRIES)
     if found is None:
         parsed = spot_backend.read_hoa(text, max_entries=MAX_HOA_ENTRIES)
-        names, table, accepting = parsed.names, parsed.block.table, parsed.block.accepting
-        initial = parsed.block.initial
+        names, accepting, initial = parsed.names, parsed.block.accepting, parsed.block.initial
+        table, letters = parsed.block.letter_table, parsed.block.letters
     else:
-        (table, accepting), names, initial = found, header.names, header.initial
+        (table, letters, accepting), names, initial = found, header.names, header.initial
     head = text.split("--BODY--", 1)[0]
     table, accepting = _complete(table, accepting)
+    if letters is not None:
+        table, letters = compact(table, letters)
     predicates = {_unescape(n): _unescape(p) for n, p in _PROPOSITION.findall(head)}
     spot_formula, spot_version = _SPOT_FORMULA.search(head), _SPOT_VERSION.search(head)
     formula, cosafe = _formula(header.title)
     table.setflags(write=False)
     sink = (table == np.arange(table.shape[0])[:, None]).all(axis=1)
     return build_fsa(
-        DenseDelta(table),
+        DenseDelta(table) if letters is None else LetterDelta(table, letters),
         initial=initial,
         accepting=accepting,
         sink=sink,

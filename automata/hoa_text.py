@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from automata.guards import Cube, EdgeCubes, guard_columns, int_texts, join_columns
-from automata.tables import fill_table
+from automata.tables import LETTERS_FROM, fill_letters, fill_table
 from tlkit.errors import AutomatonTooLargeError, InvalidAutomatonError
 
 __all__ = ["Header", "write_hoa", "read_header", "read_body", "FINITE_ACCEPTANCE"]
@@ -364,12 +364,15 @@ class _Labels:
 
 
 def read_body(header: Header, body: str, *, max_states: int, max_entries: int):
-    """The body as ``(table, accepting)``, missing transitions as -1; None when the body has a
-    shape this reader leaves to Spot.
+    """The body as ``(table, letters, accepting)``, missing transitions as -1; None when the body
+    has a shape this reader leaves to Spot.
 
     The usual body (``State:`` lines, one ``[label] target`` line per edge, labels of
     literals joined by ``&`` and ``|``, as tlkit and Spot write it) is parsed with array
     operations on its bytes (:func:`_body_arrays`); any other explicit-label body line by line.
+    Over many propositions (:data:`automata.tables.LETTERS_FROM` valuations) the table is
+    given over letters, ``letters`` the letter of each valuation
+    (:func:`automata.tables.fill_letters`); else over valuations, ``letters`` None.
 
     Raises:
         InvalidAutomatonError: nondeterministic, a state with edges of different marks,
@@ -388,20 +391,27 @@ def read_body(header: Header, body: str, *, max_states: int, max_entries: int):
     (sources, targets, masks, values), state_marks, edge_marks, state_lines = found
     n = _count_states(header, state_marks, targets, max_states, max_entries)
     accepting = np.array([_final(q, state_marks, edge_marks) for q in range(n)], dtype=bool)
-    table, clash = fill_table(n, len(header.names), sources, targets, masks, values)
-    if clash is not None:
-        raise InvalidAutomatonError(
-            f"HOA: state {sources[clash.cube]} is not deterministic (edges to {targets[clash.cube]} and "
-            f"{clash.other_target} on valuation {clash.valuation})"
-        )
+    letters = None
+    over_letters = fill_letters(n, len(header.names), sources, targets, masks, values) \
+        if 1 << len(header.names) >= LETTERS_FROM else None
+    if over_letters is not None:
+        table, letters = over_letters
+    else:  # over valuations, or a clash, which this finds
+        table, clash = fill_table(n, len(header.names), sources, targets, masks, values)
+        if clash is not None:
+            raise InvalidAutomatonError(
+                f"HOA: state {sources[clash.cube]} is not deterministic (edges to {targets[clash.cube]} and "
+                f"{clash.other_target} on valuation {clash.valuation})"
+            )
     if header.complete and (table < 0).any():
-        q, v = divmod(int(np.flatnonzero(table.reshape(-1) < 0)[0]), table.shape[1])
+        q = int(np.flatnonzero((table < 0).any(axis=1))[0])
+        v = int(np.flatnonzero((table[q] if letters is None else table[q][letters]) < 0)[0])
         where = f"line {header.body_line + state_lines[q]}" if q in state_lines else f"state {q} has no 'State:' line"
         raise InvalidAutomatonError(
             f"HOA {where}: state {q} has no edge on valuation {v}, but line {header.complete_line} says "
             "'properties: complete' (a truncated or damaged file)"
         )
-    return table, accepting
+    return table, letters, accepting
 
 
 #: Bytes a label of the usual shape holds.

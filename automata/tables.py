@@ -103,3 +103,197 @@ def distinct_columns(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if not np.array_equal(columns[:, letters], table):
         columns, letters = np.unique(table, axis=1, return_inverse=True)
     return columns, letters.reshape(-1).astype(np.int64)
+
+
+# -- letters straight from the cubes, for wide rows --------------------------------------
+#: From this many valuations a reader builds the table over letters from the cubes
+#: (:func:`fill_letters`) instead of writing every valuation of every state; readers keep the
+#: table over letters (:func:`compact`) when there are at most half as many letters.
+LETTERS_FROM = 1 << 14
+
+
+def compact(columns: np.ndarray, letters: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(table, letters)`` to store for a table given over letters: the same when the rows
+    are wide (:data:`LETTERS_FROM`) and the letters at most half the valuations, else the
+    table over valuations and None (one rule for every reader)."""
+    if letters.size >= LETTERS_FROM and 2 * columns.shape[1] <= letters.size:
+        return columns, letters
+    return np.ascontiguousarray(columns[:, letters]), None
+
+
+def fill_letters(
+    n_states: int, n_props: int, source: np.ndarray, target: np.ndarray, mask: np.ndarray, value: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`fill_table`'s table as ``(columns, letters)`` (``columns[:, letters]`` is the
+    table, -1 where no cube holds), found without writing ``n_states * 2**n_props`` entries;
+    None when two cubes of a state with different targets share a valuation (the caller then
+    asks :func:`fill_table` which).
+
+    The valuations are split on one proposition at a time, highest first, each part keeping
+    the cubes that hold somewhere in it, until no cube left tells the valuations of a part
+    apart: the part is then one letter (its column: each of those cubes' source goes to its
+    target), and propositions no cube left constrains are not split on (the part below is
+    repeated). The work is the cubes times the parts they reach, not the table's entries.
+    """
+    from automata.guards import _compiled
+
+    arrays = [np.ascontiguousarray(a, dtype=np.int64) for a in (source, target, mask, value)]
+    arrays[3] = arrays[3] & arrays[2]
+    weights = np.random.default_rng(0).integers(1, 1 << 63, size=max(n_states, 1), dtype=np.uint64)
+    letters, columns, count, clash = _compiled(_fill_letters_python)(n_states, n_props, *arrays, weights)
+    if clash:
+        return None
+    return np.ascontiguousarray(columns[:count].T), letters
+
+
+#: ``_BIT_INDEX[(b * _DE_BRUIJN) >> 58]`` is ``log2(b)`` for a power of two ``b < 2**64``.
+_DE_BRUIJN = np.uint64(0x03F79D71B4CB0A89)
+_BIT_INDEX = np.zeros(64, dtype=np.int64)
+_BIT_INDEX[(((np.uint64(1) << np.arange(64, dtype=np.uint64)) * _DE_BRUIJN) >> np.uint64(58)).astype(np.int64)] = np.arange(64)
+
+
+def _fill_letters_python(n_states, n_props, source, target, mask, value, weights):  # pragma: no cover - numba
+    """:func:`fill_letters`' kernel: ``(letters, columns (letter, state), letter count, clash)``.
+
+    A part is the cube ``(fixed, at)`` of valuations; the cubes kept for it are those that
+    hold somewhere in it. A cube holding on the whole part settles its source there: the
+    source's other cubes are dropped (a clash if one has another target) and the first such
+    cube is kept, for the column. A part where every kept cube settles its source is one
+    letter; any other is split on the proposition most of its unsettled cubes constrain.
+    """
+    width = 1 << n_props
+    every = width - 1
+    n_cubes = source.size
+    letters = np.zeros(width, dtype=np.int64)
+    active = np.empty(max(16, 4 * n_cubes), dtype=np.int64)
+    for c in range(n_cubes):
+        active[c] = c
+    depth = 2 * (n_props + 2)  # depth-first, each split leaves its second half on the stack
+    s_fixed = np.zeros(depth, dtype=np.int64)
+    s_at = np.zeros(depth, dtype=np.int64)
+    s_start = np.zeros(depth, dtype=np.int64)
+    s_end = np.zeros(depth, dtype=np.int64)
+    top = 1
+    s_end[0] = n_cubes
+    n = max(n_states, 1)
+    stamp = np.full(n, -1, dtype=np.int64)
+    settled = np.zeros(n, dtype=np.int64)
+    votes = np.zeros(n_props + 1, dtype=np.int64)
+    columns = np.full((16, n), -1, dtype=np.int64)
+    sizes = np.zeros(16, dtype=np.int64)
+    hashes = np.zeros(16, dtype=np.uint64)
+    slots = np.full(64, -1, dtype=np.int64)
+    count = 0
+    node = 0
+    while top > 0:
+        top -= 1
+        fixed, at, start, end = s_fixed[top], s_at[top], s_start[top], s_end[top]
+        free = every & ~fixed
+        node += 1
+        # the cubes that settle their source in this part, first one per source; then the rest
+        if end + 3 * (end - start) > active.size:
+            grown = np.empty(2 * active.size + 3 * (end - start), dtype=np.int64)
+            grown[:end] = active[:end]
+            active = grown
+        kept = end
+        for k in range(start, end):
+            c = active[k]
+            if mask[c] & free == 0:
+                q = source[c]
+                if stamp[q] != node:
+                    stamp[q] = node
+                    settled[q] = target[c]
+                    active[kept] = c
+                    kept += 1
+                elif settled[q] != target[c]:
+                    return letters, columns, count, True
+        covers = kept
+        for x in range(n_props):
+            votes[x] = 0
+        for k in range(start, end):
+            c = active[k]
+            if mask[c] & free != 0:
+                q = source[c]
+                if stamp[q] == node:
+                    if settled[q] != target[c]:
+                        return letters, columns, count, True
+                    continue
+                active[kept] = c
+                kept += 1
+                bits = mask[c] & free
+                while bits:
+                    low = bits & -bits
+                    votes[_BIT_INDEX[(np.uint64(low) * _DE_BRUIJN) >> np.uint64(58)]] += 1
+                    bits ^= low
+        if kept == covers:  # one letter: each settled source goes to its target
+            signature = np.uint64(0)
+            for k in range(end, covers):
+                c = active[k]
+                signature += weights[source[c]] * np.uint64(target[c] + 2)
+            distinct = covers - end
+            slot = np.int64(signature & np.uint64(slots.size - 1))
+            found = -1
+            while slots[slot] >= 0:
+                letter = slots[slot]
+                if hashes[letter] == signature and sizes[letter] == distinct:
+                    same = True
+                    for k in range(end, covers):
+                        c = active[k]
+                        if columns[letter, source[c]] != target[c]:
+                            same = False
+                            break
+                    if same:
+                        found = letter
+                        break
+                slot = (slot + 1) & (slots.size - 1)
+            if found < 0:
+                if count == columns.shape[0]:
+                    more = np.full((2 * count, n), -1, dtype=np.int64)
+                    more[:count] = columns
+                    columns = more
+                    sizes = np.concatenate((sizes, np.zeros(count, dtype=np.int64)))
+                    hashes = np.concatenate((hashes, np.zeros(count, dtype=np.uint64)))
+                found = count
+                count += 1
+                for k in range(end, covers):
+                    c = active[k]
+                    columns[found, source[c]] = target[c]
+                sizes[found], hashes[found] = distinct, signature
+                slots[slot] = found
+                if 2 * count > slots.size:  # rehash into twice the slots
+                    slots = np.full(2 * slots.size, -1, dtype=np.int64)
+                    for letter in range(count):
+                        slot = np.int64(hashes[letter] & np.uint64(slots.size - 1))
+                        while slots[slot] >= 0:
+                            slot = (slot + 1) & (slots.size - 1)
+                        slots[slot] = letter
+            sub = 0
+            while True:  # every valuation of the part
+                letters[at | sub] = found
+                sub = (sub - free) & free
+                if sub == 0:
+                    break
+            continue
+        split = 0
+        for x in range(1, n_props):
+            if votes[x] > votes[split]:
+                split = x
+        bit = 1 << split
+        # the halves' cubes go after this part's: the settling ones hold on both
+        first = kept
+        for k in range(end, kept):
+            c = active[k]
+            if not mask[c] & bit or value[c] & bit:
+                active[first] = c
+                first += 1
+        second = first
+        for k in range(end, kept):
+            c = active[k]
+            if not mask[c] & bit or not value[c] & bit:
+                active[second] = c
+                second += 1
+        s_fixed[top], s_at[top], s_start[top], s_end[top] = fixed | bit, at | bit, kept, first
+        top += 1
+        s_fixed[top], s_at[top], s_start[top], s_end[top] = fixed | bit, at, first, second
+        top += 1
+    return letters, columns, count, False
