@@ -63,6 +63,12 @@ class DenseDelta:
         return DenseDelta(table)
 
 
+def _occur_once_or_more(letters: np.ndarray, count: int) -> bool:
+    """Whether ``letters`` (non-negative) takes every value ``0..count - 1`` and no other."""
+    found = np.bincount(letters)
+    return found.size == count and bool(found.all())
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class LetterDelta:
     """``table[q, letters[v]]``: the next state of ``q`` on valuation ``v``.
@@ -80,8 +86,7 @@ class LetterDelta:
         width = int(self.letters.size)
         if self.table.ndim != 2 or self.letters.ndim != 1 or width & (width - 1):
             raise ValueError("a letter table is (states, letters) with one letter per valuation of P propositions")
-        if width and (self.letters.min() < 0 or np.bincount(self.letters).size != self.table.shape[1]
-                      or not np.bincount(self.letters).all()):
+        if width and (self.letters.min() < 0 or not _occur_once_or_more(self.letters, self.table.shape[1])):
             raise ValueError(f"letters must map the valuations onto 0..{self.table.shape[1] - 1}")
 
     @property
@@ -205,6 +210,8 @@ class ProductDelta:
         the first factor's varying fastest), or None if a factor has no letters."""
         if any(f.letters is None or f.distinct is None for f in self.factors):
             return None
+        if self.n_props >= COMPILED_LETTER_MAP_FROM:
+            return _letter_map_compiled(self.factors, self.n_props)
         valuations = np.arange(1 << self.n_props, dtype=np.int64)
         out = np.zeros_like(valuations)
         weight = 1
@@ -248,6 +255,47 @@ class ProductDelta:
             self.factors, self.radices, self.codes, state_of_code,
             self.representative[old_of_new], self.n_props, direct,
         )
+
+
+#: From this many propositions, :meth:`ProductDelta.letter_map` runs compiled (numba): one pass
+#: over the valuations instead of numpy's passes per proposition of each factor.
+COMPILED_LETTER_MAP_FROM = 17
+
+
+def _letter_map_compiled(factors: Sequence[Factor], n_props: int) -> np.ndarray:
+    """:meth:`ProductDelta.letter_map` by table lookups: a factor's local valuation is the OR
+    of one lookup per byte of the global one (tables of 256 entries per factor and byte)."""
+    from automata.guards import _compiled
+
+    n_bytes = (n_props + 7) // 8
+    tables = np.zeros((len(factors), n_bytes, 256), dtype=np.int64)
+    byte = np.arange(256, dtype=np.int64)
+    for j, factor in enumerate(factors):
+        for k, bit in enumerate(factor.bits):
+            tables[j, bit // 8] |= ((byte >> (bit % 8)) & 1) << k
+    letters = [f.letters for f in factors]
+    start = np.r_[0, np.cumsum([x.size for x in letters])].astype(np.int64)
+    weights = np.cumprod([1] + [f.distinct.shape[1] for f in factors[:-1]]).astype(np.int64)
+    flat = np.concatenate(letters).astype(np.int64)
+    return _compiled(_letter_map_python)(n_props, tables, flat, start, weights)
+
+
+def _letter_map_python(n_props, tables, letters, start, weights):  # pragma: no cover - compiled by numba
+    out = np.zeros(1 << n_props, dtype=np.int64)
+    n_factors, n_bytes = tables.shape[0], tables.shape[1]
+    high = np.zeros(n_factors, dtype=np.int64)
+    for upper in range(max(1, (1 << n_props) >> 8)):
+        for j in range(n_factors):
+            local = 0
+            for b in range(1, n_bytes):
+                local |= tables[j, b, (upper >> (8 * (b - 1))) & 255]
+            high[j] = local
+        for lower in range(min(256, 1 << n_props)):
+            code = 0
+            for j in range(n_factors):
+                code += letters[start[j] + (high[j] | tables[j, 0, lower])] * weights[j]
+            out[(upper << 8) | lower] = code
+    return out
 
 
 def letter_view(delta: DenseDelta | LetterDelta | ProductDelta):

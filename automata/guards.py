@@ -705,9 +705,9 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
     supports of a row's guards from the letter pairs ``pair_a[p], pair_b[p]`` that
     proposition ``i`` separates (``pair_start[i] <= p < pair_start[i + 1]``), as
     :func:`_supports` finds them; the row's target on the valuations that spread each
-    distinct support (every other proposition false), gathered once per support; each
-    guard's truth table over its support from it (bit ``j`` for the valuation spreading
-    ``j``); then the recursion on the top variable with one frame per level held in arrays,
+    distinct support (every other proposition false), read once per support, which writes the
+    truth tables of all the row's guards of that support at once (bit ``j`` for the valuation
+    spreading ``j``); then the recursion on the top variable with one frame per level held in arrays,
     truth tables as 64-bit words (one word up to 6 variables).
     """
     one = np.uint64(1)
@@ -724,8 +724,10 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
     prefix_mask = np.zeros(top + 1, dtype=np.int64)
     prefix_value = np.zeros(top + 1, dtype=np.int64)
     used = np.zeros(top + 1, dtype=np.int64)
-    gathered = np.zeros(letters.size, dtype=rows.dtype)
     supports = np.zeros(rows.max() + 1, dtype=np.int64)
+    slot_of = np.full(rows.max() + 1, -1, dtype=np.int64)  # a target's guard in the support's group
+    tables = np.zeros((1, 1), dtype=np.uint64)
+    group = 0
     capacity = out_mask.size
     position = first_position
     row_first = first_edge
@@ -746,30 +748,40 @@ def _isops_python(rows, owners, targets, letters, pair_a, pair_b, pair_start, n_
         edge_support = np.zeros(row_end - row_first, dtype=np.int64)
         for x in range(row_first, row_end):
             edge_support[x - row_first] = supports[targets[x]]
-        by_support = np.argsort(edge_support)  # guards of one support share its gathered targets
+        by_support = np.argsort(edge_support)  # guards of one support share one pass over their row
         held = -1
         for y in range(by_support.size):
             e = row_first + by_support[y]
-            target = targets[e]
             support = edge_support[by_support[y]]
             k = 0
             for i in range(n_props):
                 if support >> i & 1:
                     used[k] = i
                     k += 1
-            if support != held:
+            w = (1 if k <= 6 else 1 << (k - 6))
+            if support != held:  # the truth tables of every guard of this support, in one pass
                 held = support
+                group = y
+                group_end = y
+                while group_end < by_support.size and edge_support[by_support[group_end]] == support:
+                    group_end += 1
+                if tables.shape[0] < group_end - group or tables.shape[1] < w:
+                    tables = np.zeros((max(tables.shape[0], group_end - group), max(tables.shape[1], w)),
+                                      dtype=np.uint64)
+                for g in range(group_end - group):
+                    slot_of[targets[row_first + by_support[group + g]]] = g
+                    for x in range(w):
+                        tables[g, x] = 0
                 v = 0
                 for j in range(1 << k):
-                    gathered[j] = rows[current, letters[v]]
+                    g = slot_of[rows[current, letters[v]]]
+                    if g >= 0:
+                        tables[g, j >> 6] |= one << np.uint64(j & 63)
                     v = ((v | ~support) + 1) & support
-            w = (1 if k <= 6 else 1 << (k - 6))
+                for g in range(group_end - group):
+                    slot_of[targets[row_first + by_support[group + g]]] = -1
             for x in range(w):
-                word = np.uint64(0)
-                for b in range(min(64, 1 << k)):
-                    word |= np.uint64(gathered[(x << 6) + b] == target) << np.uint64(b)
-                lower[k, x] = word
-            for x in range(w):
+                lower[k, x] = tables[y - group, x]
                 upper[k, x] = lower[k, x]
             level = k
             prefix_mask[k] = 0

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from automata.guards import Cube, EdgeCubes, guard_columns, int_texts, join_columns
+from automata.guards import Cube, EdgeCubes, cube_texts, guard_columns, int_texts, join_columns
 from automata.tables import LETTERS_FROM, fill_letters, fill_table
 from tlkit.errors import AutomatonTooLargeError, InvalidAutomatonError
 
@@ -93,9 +93,11 @@ def write_hoa(
 
 def _body(edges: EdgeCubes, state_names: Sequence[str], accepting: Sequence[bool], n_props: int) -> str:
     """The body: a ``State:`` line before each state's first edge, then one ``[label] target``
-    line per edge, printed with a few array operations and one ``str.join``."""
+    line per edge, printed with a few array operations and one ``str.join``: a row of pieces
+    per cube (the line's start or ``" | "``, the cube's literals, and after an edge's last
+    cube ``"] target"``), so no step per edge or per cube runs in Python."""
     literals = [str(i) for i in range(n_props)]
-    labels = guard_columns(edges, literals, ["!" + x for x in literals], sep="&", empty="t", either=" | ", none="f")
+    counts = np.diff(edges.start)
     first = np.r_[True, edges.source[1:] != edges.source[:-1]] if edges.n_edges else np.zeros(0, dtype=bool)
     heads = np.full(edges.n_edges, "", dtype=object)
     starts = edges.source[first].tolist()
@@ -104,7 +106,18 @@ def _body(edges: EdgeCubes, state_names: Sequence[str], accepting: Sequence[bool
     listed = set(starts)
     alone = "".join(f"State: {q} {_quote(state_names[q])}{' {0}' if accepting[q] else ''}\n"
                     for q in range(len(state_names)) if q not in listed)  # states without edges (none when complete)
-    return join_columns([heads, *labels, "] ", int_texts(edges.target)], end="\n") + alone
+    ends = "] " + int_texts(edges.target) + "\n"
+    if edges.single() or not (counts > 0).all():
+        labels = guard_columns(edges, literals, ["!" + x for x in literals], sep="&", empty="t", either=" | ",
+                               none="f")
+        return join_columns([heads, *labels, ends]) + alone
+    cubes = cube_texts(edges.mask, edges.value, literals, ["!" + x for x in literals], sep="&", empty="t")
+    edge = edges.cube_edge
+    opening = np.full(edge.size, " | ", dtype=object)
+    opening[edges.start[:-1]] = heads
+    closing = np.full(edge.size, "", dtype=object)
+    closing[edges.start[1:] - 1] = ends
+    return join_columns([opening, *cubes, closing]) + alone
 
 
 @dataclass(frozen=True, slots=True)
