@@ -273,10 +273,11 @@ def _letter_map_compiled(factors: Sequence[Factor], n_props: int) -> np.ndarray:
     for j, factor in enumerate(factors):
         for k, bit in enumerate(factor.bits):
             tables[j, bit // 8] |= ((byte >> (bit % 8)) & 1) << k
-    letters = [f.letters for f in factors]
+    letters = [np.asarray(f.letters, dtype=np.int64) for f in factors]
+    counts = [0 if f.distinct is None else f.distinct.shape[1] for f in factors]
     start = np.r_[0, np.cumsum([x.size for x in letters])].astype(np.int64)
-    weights = np.cumprod([1] + [f.distinct.shape[1] for f in factors[:-1]]).astype(np.int64)
-    flat = np.concatenate(letters).astype(np.int64)
+    weights = np.cumprod(np.array([1, *counts[:-1]], dtype=np.int64))
+    flat = np.concatenate(letters)
     return _compiled(_letter_map_python)(n_props, tables, flat, start, weights)
 
 

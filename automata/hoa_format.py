@@ -82,6 +82,7 @@ def from_hoa(text: str, *, max_states: int = DEFAULT_MAX_HOA_STATES, marks: str 
         AutomatonTooLargeError: more than ``max_states`` states.
     """
     header, body = hoa_text.read_header(text, marks=marks)
+    letters: np.ndarray | None
     found = hoa_text.read_body(header, body, max_states=max_states, max_entries=MAX_HOA_ENTRIES)
     if found is None:
         parsed = spot_backend.read_hoa(text, max_entries=MAX_HOA_ENTRIES)
