@@ -16,7 +16,8 @@ wall-clock seconds of
 and each file's size; the version-1 JSON file (guards spelt out, still read) gets its own
 rows. A second table times ``to_hoa`` / ``from_hoa`` beside Spot on automata whose guards range
 over 18-20 propositions, most of them several cubes (:data:`MANY`): there the write is the
-guards' irredundant sums of products, which Spot takes from its BDDs. One small automaton
+guards' irredundant sums of products, which Spot takes from its BDDs, and the read builds the
+table over letters from the cubes (:func:`automata.tables.fill_letters`). One small automaton
 goes through every call first, untimed (imports, caches, compiled kernels). Every write starts from a freshly translated automaton (the
 translation is not timed), so the edges and the content hash are derived inside the
 timed call. The same run also prints CPU seconds (``time.process_time``) of tlkit's calls,
@@ -118,8 +119,8 @@ def many(formulas: list[str], repeats: int) -> list[str]:
     import spot
 
     rows = ["| formula | states | props | edges | cubes | to_hoa | Spot write | to_hoa CPU | Spot write CPU "
-            "| from_hoa | Spot read |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+            "| from_hoa | Spot read | from_hoa CPU | Spot read CPU |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for formula in formulas:
         reference = automata.translate(formula)
         cubes = int(reference.edge_arrays().start[-1])
@@ -137,11 +138,13 @@ def many(formulas: list[str], repeats: int) -> list[str]:
         if back != reference:
             raise AssertionError(f"{formula}: HOA read back another automaton")
         spot_read, _ = median_time(lambda h=hoa: spot.automaton(h), repeats, budget=1e9)
+        read_cpu = _cpu(lambda h=hoa: automata.from_hoa(h), repeats)
+        spot_read_cpu = _cpu(lambda h=hoa: spot.automaton(h), repeats)
         shown = (formula if len(formula) <= 50 else formula[:47] + "...").replace("|", "\\|")
         rows.append(f"| `{shown}` | {reference.n_states:,} | {len(reference.propositions)} | {reference.n_edges:,} | "
                     f"{cubes:,} | {_seconds(statistics.median(walls))} | {_seconds(spot_write)} | "
                     f"{_seconds(statistics.median(cpus))} | {_seconds(spot_cpu)} | {_seconds(read)} | "
-                    f"{_seconds(spot_read)} |")
+                    f"{_seconds(spot_read)} | {_seconds(read_cpu)} | {_seconds(spot_read_cpu)} |")
     return rows
 
 
@@ -155,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     warm = automata.translate(conjunction(6))  # first calls pay for imports and caches: not timed
     automata.from_json(automata.to_json(warm)), automata.from_hoa(automata.to_hoa(warm)), automata.to_dot(warm)
     automata.from_json(automata.to_json(automata.translate(conjunction(6)), version=1))
-    automata.to_hoa(automata.translate(MANY[0]))  # the compiled ISOP kernel: loaded once per process
+    automata.from_hoa(automata.to_hoa(automata.translate(MANY[0])))  # compiled kernels: loaded once per process
     results = {k: measure(k, args.repeats) for k in args.sizes}
     if not args.sizes:
         print("\n".join(many(MANY, args.repeats)))
