@@ -67,7 +67,7 @@ from automata.guards import (
     parse_sop,
     shown_names,
 )
-from automata.tables import distinct_columns, fill_table
+from automata.tables import LETTERS_FROM, distinct_columns, fill_table, keeps_letters
 from tlkit import __version__ as TLKIT_VERSION
 from tlkit import jsonfile
 from tlkit.errors import AutomatonTooLargeError, InvalidAutomatonError, ParseError
@@ -90,8 +90,6 @@ VERSIONS = (1, 2)
 _HASH_VERSION = 1
 #: Default limit on the states of an FSA file read (``max_states`` of :func:`load`).
 DEFAULT_MAX_FILE_STATES = 1_000_000
-#: Rows of at least this many valuations are kept over letters when that halves them.
-LETTERS_FROM = 1 << 14
 #: Largest table (states x valuations) a file may describe.
 MAX_FILE_ENTRIES = 1 << 26
 _PROVENANCE = ("spot_version", "tlkit_version")
@@ -562,7 +560,7 @@ def _from_json_2(doc: dict[str, Any], verify_hash: bool, max_states: int) -> FSA
     delta: DenseDelta | LetterDelta = DenseDelta(table)
     if table.shape[1] >= LETTERS_FROM:  # wide rows: keep the table over letters, if they are few
         columns, letters = distinct_columns(table)
-        if 2 * columns.shape[1] <= table.shape[1]:
+        if keeps_letters(columns.shape[1], table.shape[1]):
             delta = LetterDelta(columns, letters)
     fsa = FSA(doc["formula"], doc["spot_formula"], propositions, states, cosafe, doc["spot_version"],
               sinks, delta)

@@ -15,7 +15,8 @@ import numpy as np
 
 from automata.guards import cube_valuations, popcount
 
-__all__ = ["Clash", "fill_table", "distinct_columns", "CHUNK_ENTRIES"]
+__all__ = ["Clash", "fill_table", "fill_letters", "distinct_columns", "compact", "keeps_letters", "CHUNK_ENTRIES",
+           "LETTERS_FROM"]
 
 #: Positions expanded at once (bounds temporary memory to a few hundred MB).
 CHUNK_ENTRIES = 1 << 23
@@ -112,11 +113,16 @@ def distinct_columns(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 LETTERS_FROM = 1 << 14
 
 
+def keeps_letters(n_letters: int, width: int) -> bool:
+    """Whether a reader keeps a table over ``n_letters`` letters of ``width`` valuations as such:
+    when the rows are wide (:data:`LETTERS_FROM`) and the letters at most half the valuations."""
+    return width >= LETTERS_FROM and 2 * n_letters <= width
+
+
 def compact(columns: np.ndarray, letters: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-    """``(table, letters)`` to store for a table given over letters: the same when the rows
-    are wide (:data:`LETTERS_FROM`) and the letters at most half the valuations, else the
-    table over valuations and None (one rule for every reader)."""
-    if letters.size >= LETTERS_FROM and 2 * columns.shape[1] <= letters.size:
+    """``(table, letters)`` to store for a table given over letters: the same if
+    :func:`keeps_letters`, else the table over valuations and None."""
+    if keeps_letters(columns.shape[1], letters.size):
         return columns, letters
     return np.ascontiguousarray(columns[:, letters]), None
 
