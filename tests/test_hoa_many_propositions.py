@@ -12,6 +12,7 @@ from automata import from_hoa, guards, hoa_text, tables
 from automata.canonical import build_fsa
 from automata.delta import DenseDelta, Factor, LetterDelta, ProductDelta
 from automata.spot_backend import read_hoa
+from tests.test_hoa_input import rows_over_many_propositions
 from tlkit import InvalidAutomatonError
 
 
@@ -45,23 +46,17 @@ def test_the_letters_from_the_cubes_are_the_table_over_valuations(drawn):
 
 
 @st.composite
-def automata_over_letters(draw, max_props=9):
-    """A random complete automaton over 4-9 propositions whose rows are painted by random cubes
-    (guards of several cubes), as an FSA built through the table over valuations."""
-    n_props = draw(st.integers(4, max_props))
-    n = draw(st.integers(1, 5))
-    v = np.arange(1 << n_props, dtype=np.int64)
-    table = np.zeros((n, v.size), dtype=np.int64)
-    full = (1 << n_props) - 1
-    for q in range(n):
-        table[q] = draw(st.integers(0, n - 1))
-        for _ in range(draw(st.integers(0, 8))):
-            mask = draw(st.integers(0, full))
-            table[q, (v & mask) == (draw(st.integers(0, full)) & mask)] = draw(st.integers(0, n - 1))
+def automata_over_letters(draw):
+    """A random complete automaton over 6-9 propositions whose rows are painted by random cubes
+    (guards of several cubes), built through the table over valuations."""
+    rows = draw(rows_over_many_propositions(max_props=9))
+    n_rows, width = rows.shape
+    n = max(n_rows, int(rows.max()) + 1)
+    table = np.vstack([rows, np.tile(np.arange(n_rows, n)[:, None], (1, width))])  # added states loop
     return build_fsa(DenseDelta(table), initial=0, accepting=np.arange(n) % 2 == 1,
                      sink=(table == np.arange(n)[:, None]).all(axis=1),
-                     propositions={f"p{i}": f"p{i}" for i in range(n_props)}, formula=None, spot_formula=None,
-                     cosafe=None, spot_version=None)
+                     propositions={f"p{i}": f"p{i}" for i in range(width.bit_length() - 1)}, formula=None,
+                     spot_formula=None, cosafe=None, spot_version=None)
 
 
 @settings(max_examples=60, deadline=None)
@@ -164,3 +159,10 @@ def test_every_edge_line_is_its_guard_in_hoa_literals(fsa):
                                 none="f")
     lines = [line for line in fsa.to_hoa().split("--BODY--\n")[1].splitlines() if line.startswith("[")]
     assert lines == [f"[{label}] {t}" for label, t in zip(labels, edges.target.tolist(), strict=True)]
+
+
+def test_a_file_left_to_spot_over_many_propositions_is_kept_over_its_letters_too():
+    plain = _over_many("State: 0\n[0&!13] 1\n[!0 | 13] 0\nState: 1 {0}\n[t] 1\n")
+    aliased = plain.replace("Acceptance:", "Alias: @go 0&!13\nAcceptance:").replace("[0&!13] 1", "[@go] 1")
+    fsa = from_hoa(aliased, marks="final")  # aliases: Spot's parser reads the body
+    assert isinstance(fsa.delta, LetterDelta) and fsa == from_hoa(plain, marks="final")
