@@ -131,41 +131,48 @@ def fill_letters(
     n_states: int, n_props: int, source: np.ndarray, target: np.ndarray, mask: np.ndarray, value: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`fill_table`'s table as ``(columns, letters)`` (``columns[:, letters]`` is the
-    table, -1 where no cube holds), found without writing ``n_states * 2**n_props`` entries;
-    None when two cubes of a state with different targets share a valuation (the caller then
-    asks :func:`fill_table` which).
+    table, -1 where no cube holds; no two columns alike), found without writing
+    ``n_states * 2**n_props`` entries; None when two cubes of a state with different targets
+    share a valuation (the caller then asks :func:`fill_table` which).
 
-    The valuations are split on one proposition at a time, highest first, each part keeping
-    the cubes that hold somewhere in it, until no cube left tells the valuations of a part
-    apart: the part is then one letter (its column: each of those cubes' source goes to its
-    target), and propositions no cube left constrains are not split on (the part below is
-    repeated). The work is the cubes times the parts they reach, not the table's entries.
+    The valuations are split on one proposition at a time (:func:`_fill_letters_python`), each
+    part keeping the cubes that hold somewhere in it, until a cube covers the part for each of
+    their states: the part is then one letter (its column: each state's target there). The
+    work is the cubes times the parts they reach, not the table's entries.
     """
     from automata.guards import _compiled
 
     arrays = [np.ascontiguousarray(a, dtype=np.int64) for a in (source, target, mask, value)]
     arrays[3] = arrays[3] & arrays[2]
     weights = np.random.default_rng(0).integers(1, 1 << 63, size=max(n_states, 1), dtype=np.uint64)
-    letters, columns, count, clash = _compiled(_fill_letters_python)(n_states, n_props, *arrays, weights)
+    changes = (arrays[0][1:] != arrays[0][:-1]) | (arrays[1][1:] != arrays[1][:-1])
+    edge = np.r_[0, np.cumsum(changes)].astype(np.int64)[:arrays[0].size]  # runs of one source and target
+    letters, columns, count, clash = _compiled(_fill_letters_python)(n_states, n_props, *arrays, edge, weights)
     if clash:
         return None
     return np.ascontiguousarray(columns[:count].T), letters
 
 
+#: Runs of at most this many cubes of one edge in a part are checked for cubes inside others.
+_SUBSUMED_RUN = 512
 #: ``_BIT_INDEX[(b * _DE_BRUIJN) >> 58]`` is ``log2(b)`` for a power of two ``b < 2**64``.
 _DE_BRUIJN = np.uint64(0x03F79D71B4CB0A89)
 _BIT_INDEX = np.zeros(64, dtype=np.int64)
 _BIT_INDEX[(((np.uint64(1) << np.arange(64, dtype=np.uint64)) * _DE_BRUIJN) >> np.uint64(58)).astype(np.int64)] = np.arange(64)
 
 
-def _fill_letters_python(n_states, n_props, source, target, mask, value, weights):  # pragma: no cover - numba
-    """:func:`fill_letters`' kernel: ``(letters, columns (letter, state), letter count, clash)``.
+def _fill_letters_python(n_states, n_props, source, target, mask, value, edge, weights):  # pragma: no cover - numba
+    """:func:`fill_letters`' kernel: ``(letters, columns (letter, state), letter count, clash)``;
+    ``edge`` numbers the runs of cubes of one source and target.
 
     A part is the cube ``(fixed, at)`` of valuations; the cubes kept for it are those that
     hold somewhere in it. A cube holding on the whole part settles its source there: the
     source's other cubes are dropped (a clash if one has another target) and the first such
-    cube is kept, for the column. A part where every kept cube settles its source is one
-    letter; any other is split on the proposition most of its unsettled cubes constrain.
+    cube is kept, for the column. Of the others, a cube that holds, in the part, only where
+    another of its edge holds is dropped (it would split the part where the other settles
+    it). A part where every kept cube settles its source is one letter, found by a hash of
+    its column and checked entry by entry; any other is split on the proposition most of its
+    unsettled cubes constrain.
     """
     width = 1 << n_props
     every = width - 1
@@ -226,11 +233,35 @@ def _fill_letters_python(n_states, n_props, source, target, mask, value, weights
                     continue
                 active[kept] = c
                 kept += 1
-                bits = mask[c] & free
-                while bits:
-                    low = bits & -bits
-                    votes[_BIT_INDEX[(np.uint64(low) * _DE_BRUIJN) >> np.uint64(58)]] += 1
-                    bits ^= low
+        # a cube inside another of its edge here is dropped: it settles nothing the other does not
+        run = covers
+        last = covers
+        while run < kept:
+            run_end = run + 1
+            while run_end < kept and edge[active[run_end]] == edge[active[run]]:
+                run_end += 1
+            if run_end - run <= _SUBSUMED_RUN:
+                for i in range(run, run_end):
+                    c = active[i]
+                    if c < 0:
+                        continue
+                    inside = mask[c] & free
+                    for j in range(run, run_end):
+                        d = active[j]
+                        if j != i and d >= 0 and inside & ~mask[d] == 0 and (value[c] ^ value[d]) & inside == 0:
+                            active[j] = -1
+            for i in range(run, run_end):
+                if active[i] >= 0:
+                    active[last] = active[i]
+                    last += 1
+            run = run_end
+        kept = last
+        for k in range(covers, kept):
+            bits = mask[active[k]] & free
+            while bits:
+                low = bits & -bits
+                votes[_BIT_INDEX[(np.uint64(low) * _DE_BRUIJN) >> np.uint64(58)]] += 1
+                bits ^= low
         if kept == covers:  # one letter: each settled source goes to its target
             signature = np.uint64(0)
             for k in range(end, covers):
