@@ -25,7 +25,7 @@ import numpy as np
 
 from learners.model.policy import Policy
 from learners.model.settings import Hyperparameters, check_steps, history_bytes, settled_window
-from learners.qlearning.kernels import kernel_model, seed_states
+from learners.qlearning.kernels import kernel_model, load_or_compile, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.interrupts import call_interruptibly
@@ -313,4 +313,4 @@ def _compile(kernel: Any, args: tuple[Any, ...]) -> None:
     """Compile ``kernel`` for ``args`` (or load it from numba's cache) without running it; a plain
     function (a test's stand-in) is left as it is."""
     if hasattr(kernel, "typeof_pyval") and hasattr(kernel, "compile"):
-        kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))
+        load_or_compile(kernel, tuple(kernel.typeof_pyval(a) for a in args))
