@@ -209,3 +209,43 @@ def test_a_run_without_slip_records_no_satisfaction_probability(tmp_path):
     assert main(["train", "paper", "--algo", "semi", "--seeds", "1", "--episodes", "50", "-o", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["greedy_satisfaction_probability"] is None and summary["max_satisfaction_probability"] is None
+
+
+@pytest.mark.parametrize("mode", ["dense", "sparse", "indicator"])
+def test_without_slip_the_value_iteration_gathers_the_products_a_sparse_matrix_would_sum(mode):
+    """The gather (no slip: one outcome per row) gives the action values of the sparse matrix product, bit for
+    bit."""
+    from scipy import sparse
+
+    from learners.analysis.alignment import _q_values
+
+    model = CentralizedModel.from_product(_product(mode=mode))
+    nxt, prob, _ = model.joint_transitions()
+    assert nxt.shape[2] == 1
+    n_q, n_j, n_a = model.n_states, model.n_joint, nxt.shape[1]
+    nq = model.next_q[:, nxt]
+    weight = np.broadcast_to(prob[None], nq.shape)
+    matrix = sparse.csr_matrix(((weight * ~model.terminal[nq]).ravel(),
+                                (np.arange(n_q * n_j * n_a), (nxt[None] * n_q + nq).ravel())),
+                               shape=(n_q * n_j * n_a, n_j * n_q))
+    reward = (weight * model.reward(0.95)[:, nxt]).sum(axis=3).ravel()
+    v = np.zeros(n_j * n_q)
+    for _ in range(100_000):
+        qv = reward + 0.95 * (matrix @ v)
+        new = qv.reshape(n_q, n_j, n_a).max(axis=2).T.ravel()
+        if np.abs(new - v).max() <= 1e-12:
+            break
+        v = new
+    np.testing.assert_array_equal(_q_values(model, nxt, prob, 0.95), qv.reshape(n_q, n_j, n_a))
+
+
+def test_the_check_without_slip_does_not_import_scipys_sparse_module():
+    import subprocess
+    import sys
+
+    script = ("import sys; from learners import GridGame, Product, load_scenario; "
+              "from learners.analysis.alignment import alignment_for; "
+              "print(alignment_for(Product(GridGame(load_scenario('paper'))), 0.95).aligned, "
+              "'scipy.sparse' in sys.modules)")
+    child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert child.stdout.split() == ["True", "False"]

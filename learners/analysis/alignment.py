@@ -232,30 +232,38 @@ class Alignment:
 
 
 def _operators(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma: float):
-    """Sparse ``(n_q J A) x (J n_q)`` matrix of ``prob`` to the next (cell, q) unless that q is terminal,
-    and the ``(n_q J A,)`` expected immediate reward."""
-    from scipy import sparse
+    """The expected next value of each ``(q, J, A)`` row, as a function of the ``(J n_q,)`` value vector (the
+    probability of each outcome's next (cell, q), 0 where that q is terminal), and the ``(n_q J A,)``
+    expected immediate reward.
 
+    Without slip each row has one outcome, and the function is a gather (``weight * v[column]``, the very
+    products a sparse matrix would add to 0), which spares importing SciPy's sparse module: that takes longer
+    than the whole iteration on the models this check runs on. With slip it is a sparse matrix product (the
+    check then uses verify's exact engine, which imports SciPy's sparse module anyway)."""
     n_q, n_j = model.n_states, model.n_joint
     n_a = nxt.shape[1]
     nq = model.next_q[:, nxt]  # (n_q, J, A, K)
-    rows = np.broadcast_to(np.arange(n_q * n_j * n_a).reshape(n_q, n_j, n_a, 1), nq.shape).ravel()
     cols = (nxt[None] * n_q + nq).ravel()
     weight = np.broadcast_to(prob[None], nq.shape)
-    matrix = sparse.csr_matrix(((weight * ~model.terminal[nq]).ravel(), (rows, cols)),
-                               shape=(n_q * n_j * n_a, n_j * n_q))
     reward = (weight * model.reward(gamma)[:, nxt]).sum(axis=3)
-    return matrix, reward.ravel()
+    data = (weight * ~model.terminal[nq]).ravel()
+    if nq.shape[3] == 1:
+        return (lambda v: data * v.take(cols)), reward.ravel()
+    from scipy import sparse
+
+    rows = np.broadcast_to(np.arange(n_q * n_j * n_a).reshape(n_q, n_j, n_a, 1), nq.shape).ravel()
+    matrix = sparse.csr_matrix((data, (rows, cols)), shape=(n_q * n_j * n_a, n_j * n_q))
+    return matrix.__matmul__, reward.ravel()
 
 
 def _q_values(model: CentralizedModel, nxt: np.ndarray, prob: np.ndarray, gamma: float,
               tol: float = 1e-12, max_iterations: int = 100_000) -> np.ndarray:
     """``(n_q, J, A)`` optimal action values of the discounted return (value iteration)."""
-    matrix, reward = _operators(model, nxt, prob, gamma)
+    expected, reward = _operators(model, nxt, prob, gamma)
     shape = (model.n_states, model.n_joint, nxt.shape[1])
     v = np.zeros(model.n_joint * model.n_states)
     for _ in range(max_iterations):  # contraction: stops once a sweep changes no value by more than tol
-        qv = reward + gamma * (matrix @ v)
+        qv = reward + gamma * expected(v)
         new = qv.reshape(shape).max(axis=2).T.ravel()
         if np.abs(new - v).max() <= tol:
             break

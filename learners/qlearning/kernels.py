@@ -121,11 +121,11 @@ def load_or_compile(kernel, signature: tuple) -> None:
     from numba.core.runtime import rtsys
 
     context = kernel.targetctx
-    calls = []
+    calls = [0]
 
     def refresh() -> None:
-        calls.append(None)
-        if len(calls) == 1:
+        calls[0] += 1
+        if calls[0] == 1:
             rtsys.initialize(context)
         else:
             type(context).refresh(context)
