@@ -7,30 +7,25 @@
 * :mod:`learners.analysis.alignment`: whether the reward design's optimum solves the spec fastest;
 * :mod:`learners.analysis.figures`: the figures of a run (matplotlib, imported when drawing).
 
-The public names of the first five are re-exported here.
+The public names of the first five are re-exported here; they load on first use, so importing one module
+(the figures, in the process that draws them) does not import the others.
 """
 
-from learners.analysis.alignment import (
-    DEFAULT_MAX_ENTRIES,
-    DEFAULT_TOLERANCE,
-    Alignment,
-    CentralizedModel,
-    alignment_for,
-    check_alignment,
-    greedy_satisfaction,
-)
-from learners.analysis.convergence import DEFAULT_CONVERGENCE_K, RULES, first_run_of, run_metrics, stable_from
-from learners.analysis.optimum import DEFAULT_MAX_BFS_STATES, assignment_makespan, optimal_makespan
-from learners.analysis.rollout import Rollout, automaton_trajectory, greedy_rollout
-from learners.analysis.statistics import (
-    RatioEstimate,
-    censored,
-    censored_median,
-    censored_quantiles,
-    censored_summary,
-    curve_bands,
-    median_ratio_interval,
-)
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_HOME = {
+    **dict.fromkeys(("DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE", "Alignment", "CentralizedModel", "alignment_for",
+                     "check_alignment", "greedy_satisfaction"), "learners.analysis.alignment"),
+    **dict.fromkeys(("DEFAULT_CONVERGENCE_K", "RULES", "first_run_of", "run_metrics", "stable_from"),
+                    "learners.analysis.convergence"),
+    **dict.fromkeys(("DEFAULT_MAX_BFS_STATES", "assignment_makespan", "optimal_makespan"), "learners.analysis.optimum"),
+    **dict.fromkeys(("Rollout", "automaton_trajectory", "greedy_rollout"), "learners.analysis.rollout"),
+    **dict.fromkeys(("RatioEstimate", "censored", "censored_median", "censored_quantiles", "censored_summary",
+                     "curve_bands", "median_ratio_interval"), "learners.analysis.statistics"),
+}
 
 __all__ = [
     "optimal_makespan", "assignment_makespan", "DEFAULT_MAX_BFS_STATES",
@@ -41,3 +36,15 @@ __all__ = [
     "CentralizedModel", "Alignment", "check_alignment", "alignment_for", "greedy_satisfaction",
     "DEFAULT_MAX_ENTRIES", "DEFAULT_TOLERANCE",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _HOME:
+        value = getattr(importlib.import_module(_HOME[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'learners.analysis' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -173,16 +173,11 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
     rollout = greedy_rollout(result.policy(0), product)
     trajectory = automaton_trajectory(product, rollout)
 
-    automata.save(product.fsa, folder / "fsa.json")
-    atomic_write(folder / "scenario.json", jsonfile.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
-    save_policy(result, folder / "policy.npz")
-    _write_history(result, folder / "history.npz")
     labels = list(scenario.agent_names) if result.algo == "semi" else ["global"]
     window = max(1, result.episodes // 100)
     bands = curve_bands(result.episode_rewards, window)
-    _write_curves(result, bands, labels, optimal, folder / "curves.csv")
     drawer = drawer or FigureProcess()
-    drawer.draw([
+    drawer.draw([  # first: a child process draws them while this one writes the other files
         ("draw_learning_curves", (bands, labels), {"title": f"{scenario.name}: {result.algo} Q-learning, "
                                                             f"{len(result.seeds)} seeds (moving average over {window})"},
          folder / "curves.png"),
@@ -190,6 +185,11 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
          {"agent_names": scenario.agent_names, "title": f"greedy policy, seed {result.seeds[0]}: {trajectory}"},
          folder / "trajectory.png"),
     ])
+    automata.save(product.fsa, folder / "fsa.json")
+    atomic_write(folder / "scenario.json", jsonfile.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
+    save_policy(result, folder / "policy.npz")
+    _write_history(result, folder / "history.npz")
+    _write_curves(result, bands, labels, optimal, folder / "curves.csv")
     summary = summarize(result, optimal, trajectory, convergence_k)
     summary["optimal_method"] = method
     drawer.wait()
