@@ -65,3 +65,19 @@ def test_an_unknown_option_is_reported_by_its_subcommand(capsys):
         main(["robustness", "F a", "--trace", "t.csv", "--bogus"])
     assert exit_info.value.code == 2
     assert capsys.readouterr().err == "tlkit robustness: error: unrecognized arguments: --bogus\n"
+
+
+def test_the_program_leaves_its_objects_to_the_exit_and_still_runs_atexit_and_flushes(tmp_path):
+    """The console script freezes the objects alive when the command returns (its exit then skips collecting
+    them); atexit functions still run and the output, here more than a pipe holds, is all written."""
+    code = ("import atexit, gc, sys\n"
+            "atexit.register(lambda: print('atexit ran; frozen', gc.get_freeze_count() > 0, file=sys.stderr))\n"
+            "sys.argv = ['tlkit', 'compile', 'F a & F b', '-o', sys.argv[1]]\n"
+            "print('x' * 200_000, end='')\n"
+            "from tlkit.cli import entry\n"
+            "entry()\n")
+    result = subprocess.run([sys.executable, "-c", code, str(tmp_path / "out")], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("x" * 200_000) and len(result.stdout) > 200_000
+    assert result.stderr.strip().splitlines()[-1] == "atexit ran; frozen True"
+    assert (tmp_path / "out" / "fsa.json").is_file()

@@ -158,7 +158,22 @@ def entry() -> None:
         _leave(EXIT_TERMINATED)
     if code == 130:
         _leave(130)
+    _skip_final_collection()
     sys.exit(code)
+
+
+def _skip_final_collection() -> None:
+    """Spare the interpreter's exit its garbage collection of every object the command made.
+
+    On the way out Python clears each module and collects, again and again, the cyclic garbage that
+    leaves: after numba's import and one compiled function that is 0.2-0.8 s, after matplotlib's 0.4 s,
+    longer than many commands' work. Frozen (:func:`gc.freeze`), the objects alive now are left to the
+    process's end; the exit still runs its ``atexit`` functions and flushes the standard streams, and no
+    file of a command is left open for a collection to close (each is written whole and closed by then).
+    """
+    import gc
+
+    gc.freeze()
 
 
 def _flushed(code: int) -> int:

@@ -182,4 +182,8 @@ def _child() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(_child())
+    code = _child()
+    import gc
+
+    gc.freeze()  # the interpreter's exit then skips collecting matplotlib's objects: 0.4 s the parent would wait
+    sys.exit(code)
