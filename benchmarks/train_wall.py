@@ -14,8 +14,14 @@ Usage (the issue's measure, and the start-up of two other commands)::
     .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- --help
     .venv/bin/python benchmarks/train_wall.py --peer /tmp/tree-13b5713 --rounds 7 -- compile "F a & F b" -o {out}.json
 
-``--profile`` runs one ``tlkit train paper --algo semi --seeds 20`` of this tree under cProfile and
-prints where its time goes (imports, numba's cache load, the kernel, the figures, the summary).
+``--profile`` runs ``tlkit train paper --algo semi --seeds 20`` of this tree ``--rounds`` times with a
+timer around each phase (imports, the translation, numba's cache load, the kernel, the figures, the
+files) and prints the median seconds of each; the phases add up to the command's wall time. Drawn in
+the figure process, the figures show as the parent's wait for it.
+
+Each run gets a warm bytecode cache (``PYTHONPYCACHEPREFIX`` in a scratch folder, outside both trees,
+filled by the uncounted first run; ``PYTHONDONTWRITEBYTECODE`` is dropped), as an installed package has;
+``--no-bytecode`` measures without one (every run compiles the trees' modules from source).
 
 ``--learners`` instead times this tree's ``tlkit train paper --algo semi`` beside ``--algo centralized``
 (alternately, 20 seeds) and prints the ratio of their median env steps to optimality (stable and K-rule,
@@ -48,7 +54,7 @@ def run_once(tree: Path, command: list[str], scratch: Path, extra_env: dict[str,
     ``tree``, and the folder ``{out}`` stood for."""
     out = Path(tempfile.mkdtemp(dir=scratch)) / "run"
     argv = [sys.executable, "-P", "-m", "tlkit", *(a.replace("{out}", str(out)) for a in command)]
-    env = {**os.environ, **(extra_env or {}), "PYTHONPATH": str(tree)}
+    env = _with_bytecode({**os.environ, **(extra_env or {}), "PYTHONPATH": str(tree)}, scratch)
     cpu = _children_cpu()
     start = time.perf_counter()
     child = subprocess.run(argv, cwd=tree, env=env, capture_output=True, text=True)
@@ -79,7 +85,8 @@ def compare(trees: dict[str, Path], command: list[str], rounds: int, here_env: d
                 times[name].append(wall)
                 cpus[name].append(cpu)
     print(f"command: tlkit {' '.join(command)}   ({rounds} rounds, alternating; "
-          f"load average {os.getloadavg()[0]:.1f} at the end)")
+          f"load average {os.getloadavg()[0]:.1f} at the end; "
+          f"{'warm' if BYTECODE else 'no'} bytecode cache)")
     if here_env:
         print(f"  this tree with {' '.join(f'{k}={v}' for k, v in here_env.items())}")
     for name, values in times.items():
@@ -150,50 +157,105 @@ def _kernel_seconds(algo: str, env_steps: float) -> float:
     return measured["seconds"]
 
 
-#: The parts of ``tlkit train`` the profile table shows: name -> the function whose cumulative time it is.
+#: The driver of ``--profile``: runs ``tlkit ARGS`` in this process with a timer around each phase's function
+#: and prints the phases' seconds as JSON (to stderr: the command's own output is discarded).
+_PHASES = r"""
+import json, sys, time
+began = time.perf_counter()
+seconds = {}
+
+def timed(owner, name, label):
+    function = getattr(owner, name)
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            seconds[label] = seconds.get(label, 0.0) + time.perf_counter() - start
+    setattr(owner, name, wrapper)
+
+def imported(label, name):
+    start = time.perf_counter()
+    __import__(name)
+    seconds[label] = time.perf_counter() - start
+
+imported("numpy", "numpy")
+imported("numba", "numba")
+imported("project", "learners.runs.rundir")
+import learners.runs.rundir as rundir, learners.qlearning.training as training, learners.runs.train_figures as figures
+from learners.runs.train_figures import FigureProcess
+timed(rundir, "make_game", "game")
+timed(rundir, "known_optimum", "optimum")
+timed(training, "_compile", "load")
+timed(training, "call_interruptibly", "training")
+timed(rundir, "write_run", "write")
+timed(figures, "draw_here", "figures here")
+timed(FigureProcess, "wait", "figures wait")
+timed(rundir, "summarize", "summary")
+from tlkit.cli import main
+start = time.perf_counter()
+main(sys.argv[1:])
+seconds["main"] = time.perf_counter() - start
+seconds["driver"] = time.perf_counter() - began
+print(json.dumps(seconds), file=sys.stderr)
+"""
+
+#: ``--profile`` rows: name -> its seconds, from the driver's timers (exclusive: the rows add up to the wall).
 PHASES = {
-    "the whole command": r"tlkit/cli.py:\d+\(main\)",
-    "imports of learners.runs.rundir": r"learners/runs/rundir.py:1\(<module>\)",
-    "  of which numba": r"numba/__init__.py:1\(<module>\)",
-    "scenario and game (Spot translation)": r"learners/model/game.py:\d+\(make_game\)",
-    "  of which translation": r"automata/translation.py:\d+\(translate\)",
-    "training": r"learners/qlearning/training.py:\d+\(train\)",
-    "  numba's cache load": r"numba/core/caching.py:\d+\(load_overload\)",
-    "    of which SciPy (numba's BLAS check)": r"numba/np/arraymath.py:\d+\(_check_blas\)",
-    "  the kernel": r"learners/qlearning/kernels.py:\d+\(semi_chunk\)",
-    "writing the run directory": r"learners/runs/rundir.py:\d+\(write_run\)",
-    "  figures, drawn here (import, draw, save)": r"learners/runs/train_figures.py:\d+\(draw_here\)",
-    "    of which importing matplotlib": r"matplotlib/figure.py:1\(<module>\)",
-    "  waiting for the figure process": r"learners/runs/train_figures.py:\d+\(wait\)",
-    "  the summary (reward alignment, ...)": r"learners/runs/rundir.py:\d+\(summarize\)",
+    "interpreter start-up (before the first import)": lambda t: t["wall"] - t["driver"],
+    "numpy": lambda t: t["numpy"],
+    "numba (import)": lambda t: t["numba"],
+    "tlkit, learners, automata, verify, Spot (import)": lambda t: t["project"],
+    "scenario and game (Spot's translation)": lambda t: t["game"],
+    "exact optimum": lambda t: t["optimum"],
+    "numba's cache load of the kernel": lambda t: t["load"],
+    "the kernel (training)": lambda t: t["training"] - t["load"],
+    "figures drawn here (matplotlib's import, drawing)": lambda t: t.get("figures here", 0.0),
+    "waiting for the figure process": lambda t: t.get("figures wait", 0.0),
+    "summary (metrics, reward alignment)": lambda t: t["summary"],
+    "the other files (policy, history, curves, ...)": lambda t: t["write"] - t.get("figures here", 0.0)
+    - t.get("figures wait", 0.0) - t["summary"],
+    "the rest (arguments, report, staging)": lambda t: t["driver"] - t["numpy"] - t["numba"] - t["project"]
+    - t["game"] - t["optimum"] - t["training"] - t["write"],
 }
 
 
-def profile(here_env: dict[str, str]) -> None:
-    """One ``tlkit train paper --algo semi --seeds 20`` of this tree under cProfile: where its time goes."""
-    import io
-    import pstats
-    import re
-
+def profile(here_env: dict[str, str], rounds: int) -> None:
+    """``tlkit train paper --algo semi --seeds 20`` of this tree, ``rounds`` times (after one run not counted):
+    the median wall seconds of each phase (timers around its functions; the phases add up to the wall)."""
+    runs = []
     with tempfile.TemporaryDirectory(prefix="train-wall-") as scratch:
-        stats = Path(scratch) / "train.prof"
-        command = [a.replace("{out}", str(Path(scratch) / "run")) for a in TRAIN]
-        subprocess.run([sys.executable, "-P", "-m", "cProfile", "-o", str(stats), "-m", "tlkit", *command], cwd=HERE,
-                       env={**os.environ, **here_env, "PYTHONPATH": str(HERE)}, check=True, capture_output=True)
-        text = io.StringIO()
-        pstats.Stats(str(stats), stream=text).sort_stats("cumulative").print_stats()
-    lines = text.getvalue().splitlines()
-    print(f"tlkit {' '.join(TRAIN)} under cProfile, this tree"
+        env = _with_bytecode({**os.environ, **here_env, "PYTHONPATH": str(HERE)}, Path(scratch))
+        for r in range(rounds + 1):
+            command = [a.replace("{out}", str(Path(scratch) / f"run{r}")) for a in TRAIN]
+            start = time.perf_counter()
+            child = subprocess.run([sys.executable, "-P", "-c", _PHASES, *command], cwd=HERE, env=env,
+                                   capture_output=True, text=True, check=True)
+            wall = time.perf_counter() - start
+            if r:
+                runs.append({**json.loads(child.stderr.strip().splitlines()[-1]), "wall": wall})
+    print(f"tlkit {' '.join(TRAIN)}, this tree"
           + (f" with {' '.join(f'{k}={v}' for k, v in here_env.items())}" if here_env else "")
-          + f" (load average {os.getloadavg()[0]:.1f}; cProfile slows Python code more than compiled code)")
-    total = None
-    for name, pattern in PHASES.items():
-        seconds = next((float(line.split()[3]) for line in lines if re.search(pattern, line)), None)
-        if seconds is None:
-            print(f"  {name:<46}      -")
-            continue
-        total = total or seconds
-        print(f"  {name:<46} {seconds:6.2f} s  {100 * seconds / total:5.1f}%")
+          + f": median of {rounds} runs per phase (load average {os.getloadavg()[0]:.1f} at the end)")
+    wall = statistics.median(t["wall"] for t in runs)
+    for name, part in PHASES.items():
+        seconds = statistics.median(part(t) for t in runs)
+        print(f"  {name:<52} {seconds:6.3f} s  {100 * seconds / wall:5.1f}%")
+    print(f"  {'the whole command (wall)':<52} {wall:6.3f} s")
+
+
+def _with_bytecode(env: dict[str, str], scratch: Path) -> dict[str, str]:
+    """``env`` with a warm Python bytecode cache: ``PYTHONDONTWRITEBYTECODE`` (which makes every run compile
+    the trees' modules from source again) dropped, and the cache kept in ``scratch`` (``PYTHONPYCACHEPREFIX``),
+    outside both trees. The warm-up runs fill it; unless --no-bytecode."""
+    if not BYTECODE:
+        return env
+    env = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, "PYTHONPYCACHEPREFIX": str(scratch / "pycache")}
+
+
+#: Whether the runs get a warm bytecode cache (:func:`_with_bytecode`); --no-bytecode clears it.
+BYTECODE = True
 
 
 def _train(algo: str) -> list[str]:
@@ -210,17 +272,22 @@ def main() -> None:
     parser.add_argument("--peer", metavar="TREE", help="the other checkout (e.g. a worktree of commit 13b5713)")
     parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (default 5)")
     parser.add_argument("--learners", action="store_true", help="semi beside centralized in this tree instead")
-    parser.add_argument("--profile", action="store_true", help="where one train's time goes in this tree instead")
+    parser.add_argument("--profile", action="store_true", help="where a train's time goes in this tree instead")
+    parser.add_argument("--no-bytecode", action="store_true",
+                        help="no bytecode cache: each run compiles the trees' modules again (as with "
+                             "PYTHONDONTWRITEBYTECODE=1)")
     parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
                         help="set in this tree's runs only, e.g. TLKIT_FIGURES=child (repeatable)")
     parser.add_argument("command", nargs="*", help="the tlkit arguments after --, default: " + " ".join(TRAIN))
     args = parser.parse_args()
     here_env = dict(item.split("=", 1) for item in args.env)
+    global BYTECODE
+    BYTECODE = not args.no_bytecode
     if args.learners:
         learners(args.rounds)
         return
     if args.profile:
-        profile(here_env)
+        profile(here_env, args.rounds)
         return
     if not args.peer:
         parser.error("--peer TREE is needed (or --learners)")
