@@ -160,9 +160,9 @@ def _kernel_seconds(algo: str, env_steps: float) -> float:
 #: The driver of ``--profile``: runs ``tlkit ARGS`` in this process with a timer around each phase's function
 #: and prints the phases' seconds as JSON (to stderr: the command's own output is discarded).
 _PHASES = r"""
-import json, sys, time
+import json, os, sys, time
+seconds = {"start-up": time.time() - float(os.environ["TRAIN_WALL_SPAWNED"])}
 began = time.perf_counter()
-seconds = {}
 
 def timed(owner, name, label):
     function = getattr(owner, name)
@@ -198,11 +198,14 @@ main(sys.argv[1:])
 seconds["main"] = time.perf_counter() - start
 seconds["driver"] = time.perf_counter() - began
 print(json.dumps(seconds), file=sys.stderr)
+from tlkit.cli import _skip_final_collection  # what the tlkit program does before it exits
+_skip_final_collection()
 """
 
 #: ``--profile`` rows: name -> its seconds, from the driver's timers (exclusive: the rows add up to the wall).
 PHASES = {
-    "interpreter start-up (before the first import)": lambda t: t["wall"] - t["driver"],
+    "interpreter start-up (before the first import)": lambda t: t["start-up"],
+    "interpreter exit": lambda t: t["wall"] - t["start-up"] - t["driver"],
     "numpy": lambda t: t["numpy"],
     "numba (import)": lambda t: t["numba"],
     "tlkit, learners, automata, verify, Spot (import)": lambda t: t["project"],
@@ -229,8 +232,9 @@ def profile(here_env: dict[str, str], rounds: int) -> None:
         for r in range(rounds + 1):
             command = [a.replace("{out}", str(Path(scratch) / f"run{r}")) for a in TRAIN]
             start = time.perf_counter()
-            child = subprocess.run([sys.executable, "-P", "-c", _PHASES, *command], cwd=HERE, env=env,
-                                   capture_output=True, text=True, check=True)
+            child = subprocess.run([sys.executable, "-P", "-c", _PHASES, *command], cwd=HERE,
+                                   env={**env, "TRAIN_WALL_SPAWNED": repr(time.time())}, capture_output=True,
+                                   text=True, check=True)
             wall = time.perf_counter() - start
             if r:
                 runs.append({**json.loads(child.stderr.strip().splitlines()[-1]), "wall": wall})

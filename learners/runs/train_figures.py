@@ -26,6 +26,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from types import SimpleNamespace
@@ -173,8 +174,14 @@ def _warm_up() -> None:
 def _child() -> int:
     """The child's side: import the drawing now, then draw what arrives on standard input."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to act on
+    # The data is read while the warm-up runs (the read waits without the GIL): it is larger than a pipe
+    # holds, and the parent, blocked writing it until it is read, could not write the other files meanwhile.
+    received: list[bytes] = []
+    reader = threading.Thread(target=lambda: received.append(sys.stdin.buffer.read()), daemon=True)
+    reader.start()
     _warm_up()  # the imports and first-figure costs this process exists to take off the parent's path
-    data = sys.stdin.buffer.read()
+    reader.join()
+    data = received[0] if received else b""
     if not data:  # the parent went away, or drew the figures itself
         return 0
     draw_here(pickle.loads(data))
