@@ -144,3 +144,20 @@ def test_ctrl_c_during_training_still_gets_the_childs_figures(tmp_path, monkeypa
     out = tmp_path / "run"
     assert main(["train", "paper", "--seeds", "2", "-o", str(out)]) == 130
     assert all((out / name).stat().st_size > 0 for name in FIGURES)
+
+
+def test_the_warm_up_draws_each_kind_until_the_data_has_come(monkeypatch):
+    from learners.analysis import figures
+
+    drawn = []
+    for name in ("draw_learning_curves", "draw_trajectory"):
+        real = getattr(figures, name)
+        monkeypatch.setattr(figures, name, lambda *a, _real=real, _name=name, **k: drawn.append(_name) or _real(*a, **k))
+    train_figures._warm_up()
+    assert drawn == ["draw_learning_curves", "draw_trajectory"]
+    drawn.clear()
+    train_figures._warm_up(done=lambda: bool(drawn))  # the data comes during the first warm-up figure
+    assert drawn == ["draw_learning_curves"]
+    drawn.clear()
+    train_figures._warm_up(done=lambda: True)
+    assert drawn == []

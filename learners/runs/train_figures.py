@@ -27,7 +27,7 @@ import signal
 import subprocess
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -160,15 +160,19 @@ class FigureProcess:
         self.close()
 
 
-def _warm_up() -> None:
+def _warm_up(done: Callable[[], bool] = lambda: False) -> None:
     """Import matplotlib and draw one small figure of each kind (fonts, text layout), thrown away: no file is
-    written, so a child killed meanwhile leaves nothing behind."""
+    written, so a child killed meanwhile leaves nothing behind. Once ``done()`` (the real figures' data has
+    come), what is left of it is skipped: the real figures pay those first-figure costs themselves."""
     from learners.analysis import figures
 
-    for ax in (figures.draw_learning_curves(np.zeros((3, 2, 1)), ["warm-up"], title="warm-up"),
-               figures.draw_trajectory(2, 2, np.zeros((2, 1), dtype=np.int64), sites={"a": [1]}, obstacles={"o": [3]},
-                                       agent_names=["A1"], title="warm-up")):
-        ax.figure.savefig(io.BytesIO(), format="png")
+    warm_ups = (lambda: figures.draw_learning_curves(np.zeros((3, 2, 1)), ["warm-up"], title="warm-up"),
+                lambda: figures.draw_trajectory(2, 2, np.zeros((2, 1), dtype=np.int64), sites={"a": [1]},
+                                                obstacles={"o": [3]}, agent_names=["A1"], title="warm-up"))
+    for draw in warm_ups:
+        if done():
+            return
+        draw().figure.savefig(io.BytesIO(), format="png")
 
 
 def _child() -> int:
@@ -179,7 +183,7 @@ def _child() -> int:
     received: list[bytes] = []
     reader = threading.Thread(target=lambda: received.append(sys.stdin.buffer.read()), daemon=True)
     reader.start()
-    _warm_up()  # the imports and first-figure costs this process exists to take off the parent's path
+    _warm_up(done=lambda: not reader.is_alive())  # the costs this process exists to take off the parent's path
     reader.join()
     data = received[0] if received else b""
     if not data:  # the parent went away, or drew the figures itself
