@@ -26,7 +26,8 @@ import pickle
 import signal
 import subprocess
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -159,22 +160,32 @@ class FigureProcess:
         self.close()
 
 
-def _warm_up() -> None:
+def _warm_up(done: Callable[[], bool] = lambda: False) -> None:
     """Import matplotlib and draw one small figure of each kind (fonts, text layout), thrown away: no file is
-    written, so a child killed meanwhile leaves nothing behind."""
+    written, so a child killed meanwhile leaves nothing behind. Once ``done()`` (the real figures' data has
+    come), what is left of it is skipped: the real figures pay those first-figure costs themselves."""
     from learners.analysis import figures
 
-    for ax in (figures.draw_learning_curves(np.zeros((3, 2, 1)), ["warm-up"], title="warm-up"),
-               figures.draw_trajectory(2, 2, np.zeros((2, 1), dtype=np.int64), sites={"a": [1]}, obstacles={"o": [3]},
-                                       agent_names=["A1"], title="warm-up")):
-        ax.figure.savefig(io.BytesIO(), format="png")
+    warm_ups = (lambda: figures.draw_learning_curves(np.zeros((3, 2, 1)), ["warm-up"], title="warm-up"),
+                lambda: figures.draw_trajectory(2, 2, np.zeros((2, 1), dtype=np.int64), sites={"a": [1]},
+                                                obstacles={"o": [3]}, agent_names=["A1"], title="warm-up"))
+    for draw in warm_ups:
+        if done():
+            return
+        draw().figure.savefig(io.BytesIO(), format="png")
 
 
 def _child() -> int:
     """The child's side: import the drawing now, then draw what arrives on standard input."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to act on
-    _warm_up()  # the imports and first-figure costs this process exists to take off the parent's path
-    data = sys.stdin.buffer.read()
+    # The data is read while the warm-up runs (the read waits without the GIL): it is larger than a pipe
+    # holds, and the parent, blocked writing it until it is read, could not write the other files meanwhile.
+    received: list[bytes] = []
+    reader = threading.Thread(target=lambda: received.append(sys.stdin.buffer.read()), daemon=True)
+    reader.start()
+    _warm_up(done=lambda: not reader.is_alive())  # the costs this process exists to take off the parent's path
+    reader.join()
+    data = received[0] if received else b""
     if not data:  # the parent went away, or drew the figures itself
         return 0
     draw_here(pickle.loads(data))
