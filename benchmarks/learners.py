@@ -52,7 +52,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import learners  # noqa: E402
 from learners.analysis.alignment import alignment_for  # noqa: E402
 from learners.analysis.convergence import run_metrics  # noqa: E402
-from learners.analysis.optimum import assignment_makespan, optimal_makespan  # noqa: E402
+from learners.analysis.optimum import known_optimum, optimal_makespan  # noqa: E402
 from learners.analysis.statistics import censored_summary, median_ratio_interval  # noqa: E402
 from learners.model.settings import RewardSettings  # noqa: E402
 from tlkit.errors import BudgetExceededError  # noqa: E402
@@ -228,21 +228,12 @@ def reproduction(quick: bool) -> None:
     print()
 
 
-def exact_optimum(product) -> tuple[int | None, str]:
-    """The optimal makespan and how it was found."""
-    found = optimal_makespan(product, max_states=5_000_000)
-    if found is not None:
-        return found, "BFS"
-    found = assignment_makespan(product)
-    return found, "assignment" if found is not None else "-"
-
-
 def scaling(quick: bool) -> None:
     rows = []
     for name in ("paper", "three-agents", "four-agents", "eight-agents"):
         scenario = learners.load_scenario(name)
         product = learners.Product(learners.GridGame(scenario))
-        optimum, how = exact_optimum(product)
+        optimum, how = known_optimum(product)
         for algo, cls in LEARNERS.items():
             learner = cls(product)
             seeds = list(range(5 if quick else 20))
@@ -263,7 +254,7 @@ def scaling(quick: bool) -> None:
             greedy = [g for g in m["greedy_makespan"] if g is not None]
             spans = ", ".join(f"{v} ({greedy.count(v)})" for v in sorted(set(greedy))) or "-"
             rows.append([name, scenario.n_agents, algo, f"{learner.table_entries:,}",
-                         f"{len(greedy)}/{len(seeds)} satisfied", f"{optimum} ({how})", spans,
+                         f"{len(greedy)}/{len(seeds)} satisfied", f"{optimum} ({how or '-'})", spans,
                          f"{sum(g == optimum for g in greedy)}/{len(seeds)}",
                          _iqr(m["steps_to_satisfy"]), seconds])
     print("## Scaling: table size, greedy makespans beside the exact optimum, and time to a satisfying policy "
