@@ -151,7 +151,7 @@ def test_sigterm_to_a_local_sweep_ends_its_workers_and_leaves_no_partial_cell(tm
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=90)
     assert process.returncode == 143, err
-    assert "Traceback" not in err and "interrupted; run the same command to continue" in err
+    assert "Traceback" not in err and "tlkit sweep: terminated; run the same command to continue" in err
     gone, alive = psutil.wait_procs(workers, timeout=30)
     assert alive == []
     assert assert_only_complete_cells(tmp_path / "study") == []

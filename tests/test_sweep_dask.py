@@ -155,7 +155,7 @@ def test_sigterm_to_a_sweep_ends_its_tasks_on_the_cluster_and_leaves_no_partial_
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=90)
     assert process.returncode == 143, err
-    assert "Traceback" not in err and "interrupted; run the same command to continue" in err
+    assert "Traceback" not in err and "tlkit sweep: terminated; run the same command to continue" in err
     assert assert_only_complete_cells(tmp_path / "study") == []
 
     def held() -> dict:

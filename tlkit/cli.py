@@ -20,7 +20,14 @@ from collections.abc import Sequence
 
 from tlkit import __version__
 from tlkit.errors import TlkitError
-from tlkit.interrupts import Terminated, caused_by_interrupt, end_quiet_start, terminate_as_interrupt, terminated
+from tlkit.interrupts import (
+    Terminated,
+    caused_by_interrupt,
+    end_quiet_start,
+    stopped_by,
+    terminate_as_interrupt,
+    terminated,
+)
 
 __all__ = ["main", "COMMANDS"]
 
@@ -121,7 +128,7 @@ def _run(arguments: list[str], command: str | None) -> int:
 
 
 def _interrupted(prog: str) -> int:
-    print(f"{prog}: {'terminated' if terminated() else 'interrupted'}", file=sys.stderr)
+    print(f"{prog}: {stopped_by()}", file=sys.stderr)
     return 130
 
 

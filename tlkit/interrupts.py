@@ -29,7 +29,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["quiet_start", "end_quiet_start", "deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "caused_by_interrupt",
+__all__ = ["quiet_start", "end_quiet_start", "deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "stopped_by",
+           "caused_by_interrupt",
            "call_interruptibly", "GRACE_SECONDS"]
 
 
@@ -91,6 +92,12 @@ def terminate_as_interrupt() -> None:
 def terminated() -> bool:
     """Whether SIGTERM came since :func:`terminate_as_interrupt`, even if what it raised was handled."""
     return bool(_terminated)
+
+
+def stopped_by() -> str:
+    """What stopped the command, as its one line says it: ``"terminated"`` after SIGTERM (:func:`terminated`),
+    else ``"interrupted"`` (Ctrl-C)."""
+    return "terminated" if _terminated else "interrupted"
 
 
 def caused_by_interrupt(error: BaseException) -> bool:

@@ -4,7 +4,7 @@ SWEEP.toml names the scenarios, learners, seeds and a [grid] of scenario setting
 cell becomes a run directory DIR/runs/<cell-id>/ (id: a hash of its settings), and DIR gets
 results.csv, results.json and report.md with figures. Re-running the same command skips
 complete cells; a changed setting makes a new cell. Ctrl-C stops at once and keeps only
-complete cells (exit 130); run the command again to continue.
+complete cells (exit 130; SIGTERM likewise, exit 143); run the command again to continue.
 
 With a [search] table in place of [grid], Optuna's TPE sampler picks the settings of each
 trial and the median pruner stops trials that fall behind (pip install 'tlkit[optuna]'); the
@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from learners.runs.sweep.study import run_sweep
     from learners.runs.sweep.sweepfile import VerifySettings, load_sweep
     from tlkit.errors import SweepError
+    from tlkit.interrupts import stopped_by
 
     if args.cluster and args.workers:
         raise SweepError("--workers is for local processes; a cluster's workers are its own (drop --workers)")
@@ -66,6 +67,6 @@ def run(args: argparse.Namespace) -> int:
           f"{ran} run {where}) in {outcome.seconds:.1f} s")
     print(f"wrote {args.output}/: results.csv results.json report.md figures/ runs/")
     if outcome.interrupted:
-        print("tlkit sweep: interrupted; run the same command to continue", file=sys.stderr)
+        print(f"tlkit sweep: {stopped_by()}; run the same command to continue", file=sys.stderr)
         return 130
     return 0
