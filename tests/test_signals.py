@@ -155,3 +155,55 @@ def test_sigterm_to_a_local_sweep_ends_its_workers_and_leaves_no_partial_cell(tm
     gone, alive = psutil.wait_procs(workers, timeout=30)
     assert alive == []
     assert assert_only_complete_cells(tmp_path / "study") == []
+
+
+def _frozen_at(marker: str, argv: list[str]) -> tuple[int, str]:
+    """Run ``argv`` with Python's import trace (``PYTHONVERBOSE``) on a stderr pipe kept all but full, SIGINT it
+    once the line containing ``marker`` is read, and return (exit status, stderr without the trace).
+
+    The pipe holds one page and the test fills it first but for 200 bytes, so the child can never be more than
+    200 bytes of trace (a line or two) ahead of the reader: when the marker is read it is blocked writing the
+    next line, at that point of its start, whatever the machine's load."""
+    import fcntl
+
+    read_end, write_end = os.pipe()
+    capacity = fcntl.fcntl(write_end, fcntl.F_SETPIPE_SZ, 4096)
+    os.write(write_end, b"x" * (capacity - 201) + b"\n")
+    environment = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONVERBOSE": "1"}
+    process = subprocess.Popen(argv, cwd=ROOT, env=environment, stdout=subprocess.DEVNULL, stderr=write_end,
+                               preexec_fn=_sigint_default)
+    os.close(write_end)
+    reader = open(read_end, "rb", buffering=0)  # one byte a read: nothing taken from the pipe ahead of the line
+    lines: list[str] = []
+    try:
+        assert reader.readline().startswith(b"x")
+        while True:
+            line = reader.readline()
+            assert line, f"{marker!r} never came: {lines[-5:]}"
+            lines.append(line.decode(errors="replace").rstrip("\n"))
+            if marker in lines[-1]:
+                break
+        process.send_signal(signal.SIGINT)
+        rest = b"".join(iter(lambda: reader.read(65536), b"")).decode(errors="replace").splitlines()
+    finally:
+        reader.close()
+    status = process.wait(timeout=60)
+    return status, "\n".join(line for line in rest if not line.startswith(("#", "import ")))
+
+
+#: Moments of the program's start, each the first import trace line that contains it: the package's first
+#: import (the handler's module), typing (its next, which came before the handler), the errors, argparse, the
+#: command line module. Before them the interpreter's own start (site, the environment's .pth files) runs, which
+#: no package can reach.
+_EARLY = ["import 'tlkit._start'", "import 'typing'", "import 'tlkit.errors'", "import 'argparse'",
+          "import 'tlkit.cli'"]
+
+
+@pytest.mark.parametrize("marker", _EARLY)
+def test_ctrl_c_at_each_early_moment_of_the_console_script_is_one_line_and_130(marker):
+    script = Path(sys.executable).parent / "tlkit"
+    if not script.exists():
+        pytest.skip("the console script is not installed in this environment")
+    status, err = _frozen_at(marker, [str(script), "compile", "F a", "-o", "/nonexistent/never-written.json"])
+    assert status == 130, err
+    assert err.strip() in ("tlkit: interrupted", "tlkit compile: interrupted"), err  # the last: once entry() runs

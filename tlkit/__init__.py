@@ -13,10 +13,12 @@ commands that need no formula do not pay for numpy.
 
 from __future__ import annotations
 
+# before any other import: Ctrl-C or SIGTERM while the tlkit program starts is one line and exit 130 (143)
+from tlkit import _start  # noqa: F401
+
+# isort: split
 import importlib
 from typing import Any
-
-from tlkit import _start  # noqa: F401  (first: Ctrl-C while the tlkit program starts is one line and exit 130)
 
 __version__ = "0.1.0"
 

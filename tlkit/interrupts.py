@@ -23,11 +23,12 @@ from __future__ import annotations
 import os
 import queue
 import signal
-import sys
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
+
+from tlkit import _start
 
 __all__ = ["quiet_start", "end_quiet_start", "deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "stopped_by",
            "caused_by_interrupt",
@@ -38,31 +39,17 @@ def quiet_start() -> None:
     """When this process is the ``tlkit`` program (its console script or ``python -m tlkit``), make a Ctrl-C
     or SIGTERM before its entry point takes over end it at once: one line, exit 130 (143), no traceback.
 
-    Called by ``tlkit/_start.py``, the first import of ``tlkit/__init__.py``, so it covers the imports of the program's start (numpy is
-    among them); :func:`tlkit.cli.entry` then puts the usual handling back. Nothing is written before
-    then, so leaving at once loses nothing. An import of tlkit by any other program changes nothing.
+    Done by ``tlkit/_start.py`` itself, the first import of ``tlkit/__init__.py`` (it imports nothing the
+    interpreter has not loaded, so the handler comes before every other import of the program);
+    :func:`tlkit.cli.entry` then puts the usual handling back (:func:`end_quiet_start`). An import of tlkit
+    by any other program changes nothing.
     """
-    argv, orig = sys.argv, getattr(sys, "orig_argv", [])
-    script = bool(argv) and os.path.basename(argv[0]) == "tlkit"
-    module = argv[:1] == ["-m"] and "-m" in orig and orig[orig.index("-m") + 1:orig.index("-m") + 2] == ["tlkit"]
-    if not (script or module) or threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        return
-    signal.signal(signal.SIGINT, _leave_at_start)
-    signal.signal(signal.SIGTERM, _leave_at_start)
-
-
-def _leave_at_start(number, frame) -> None:
-    os.write(2, b"tlkit: terminated\n" if number == signal.SIGTERM else b"tlkit: interrupted\n")
-    os._exit(128 + number)
+    _start.install()
 
 
 def end_quiet_start() -> None:
     """Python's own Ctrl-C (``KeyboardInterrupt``) back, where :func:`quiet_start` had replaced it."""
-    if signal.getsignal(signal.SIGINT) is _leave_at_start:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    if signal.getsignal(signal.SIGTERM) is _leave_at_start:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _start.end()
 
 
 class Terminated(KeyboardInterrupt):
