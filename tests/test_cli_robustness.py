@@ -186,7 +186,7 @@ def test_missing_and_unreadable_files(run, tmp_path):
         ("run.txt", "x\n1\n", "must end in .csv, .json or .npz, found '.txt'"),
         ("run.csv", "x,y\n1,abc\n", "line 2: 'abc' is not a number"),
         ("run.csv", "x,y\n1,2,3\n", "line 2 has 3 values, expected 2"),
-        ("run.json", "{'x': [1]}", "is not valid JSON"),
+        ("run.json", "{'x': [1]}", "run.json': not JSON: Expecting property name enclosed in double quotes"),
         ("run.json", '{"x": ["one"]}', "signal 'x' in"),
         ("run.npz", b"PK\x03\x04 broken", "is not a readable NPZ file"),
         ("run.npz", b"", "is not a readable NPZ file"),

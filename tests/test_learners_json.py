@@ -87,3 +87,18 @@ def test_numpy_values_tuples_and_keys_become_json():
     value = {1: np.float64("inf"), "a": (np.int64(3), np.bool_(True)), "b": np.array([0.5, np.nan])}
     assert dumps(value, sort_keys=True) == '{"1": null, "a": [3, true], "b": [0.5, null]}'
 
+
+
+def test_loads_with_finite_false_reads_non_finite_numbers_and_keeps_the_other_rules():
+    from tlkit.errors import JSONError
+    from tlkit.jsonfile import loads
+
+    nan, inf, big = loads("[NaN, Infinity, 1e400]", finite=False)
+    assert math.isnan(nan) and inf == big == math.inf
+    for text, message in [("[NaN]", "NaN is not a number in JSON"), ("[1e400]", "the number 1e400 is out of a float's range")]:
+        with pytest.raises(JSONError, match=message):
+            loads(text)  # the default refuses them
+    with pytest.raises(JSONError, match='the key "a" is given twice in one object'):
+        loads('{"a": NaN, "a": 1}', finite=False)
+    with pytest.raises(JSONError, match="nested 100,000 levels deep"):
+        loads("[" * 100_000 + "]" * 100_000, finite=False)

@@ -187,7 +187,7 @@ def test_json_with_a_byte_order_mark(tmp_path):
 @pytest.mark.parametrize(
     ("content", "message"),
     [
-        ('{"a": [1, 2]', r"is not valid JSON: .* at line 1"),
+        ('{"a": [1, 2]', r"'.*run\.json': not JSON: Expecting ',' delimiter at line 1 column 13"),
         ("[1, 2]", r'must hold a JSON object \{"signal": \[values\], \.\.\.\}, found list'),
         ('{"a": [1, "x"]}', r"signal 'a' in .* has a string \(.x.\) at step 1, expected a number"),
         ('{"a": [1, "2"]}', r"has a string \(.2.\) at step 1"),  # numpy would read "2" as 2.0
@@ -198,11 +198,12 @@ def test_json_with_a_byte_order_mark(tmp_path):
         ('{"a": "123"}', r"signal 'a' in .* must be a list of numbers \(or of equal-length lists\), found a string"),
         ('{"a": 3}', r"must be a list of numbers .*, found a single number"),
         ('{"a": {"b": [1]}}', r"must be a list of numbers .*, found an object"),
-        ('{"a": [1], "b": [2], "a": [3]}', r"gives JSON key 'a' more than once"),
-        ('{"a": [1], "b": {"c": [1], "c": [2]}}', r"gives JSON key 'c' more than once"),
+        ('{"a": [1], "b": [2], "a": [3]}', r'not strict JSON: the key "a" is given twice in one object'),
+        ('{"a": [1], "b": {"c": [1], "c": [2]}}', r'not strict JSON: the key "c" is given twice in one object'),
         ('{"a": [[1, 2], [3]]}', r"signal 'a' in .* is not a list of numbers \(or of equal-length lists\)"),
         ('{"a": [1' + "0" * 400 + "]}", r"signal 'a' in .* is not a list of numbers"),
-        ("[" * 100_000 + "]" * 100_000, r"nests JSON lists too deeply"),
+        ("[" * 100_000 + "]" * 100_000, r"not JSON that can be read: lists or objects nested 100,000 levels deep"),
+        ('{"a": [1, {"k": NaN}]}', r"has an object \(\{.k.: null\}\) at step 1"),  # the NaN once failed the message
     ],
 )
 def test_json_errors(tmp_path, content, message):

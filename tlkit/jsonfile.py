@@ -62,15 +62,21 @@ def dumps(value: Any, **options: Any) -> str:
     return json.dumps(jsonable(value), allow_nan=False, **options)
 
 
-def loads(text: str) -> Any:
+def loads(text: str, *, finite: bool = True) -> Any:
     """The value of strict JSON ``text``.
+
+    Args:
+        finite: refuse ``NaN``, ``Infinity`` and numbers out of a float's range (the default). With False
+            they are read as Python's ``json`` reads them (``nan``, ``inf``), for a reader that checks every
+            number itself and names its place (a trace's signals, :mod:`tlkit.trace`); the other rules hold.
 
     Raises:
         JSONError: not JSON (with line and column), ``NaN``/``Infinity``, a number out of a
             float's range, a key twice in one object, or nesting too deep for Python's stack.
     """
+    numbers: dict[str, Any] = {"parse_constant": _constant, "parse_float": _float} if finite else {}
     try:
-        return json.loads(text, parse_constant=_constant, parse_float=_float, object_pairs_hook=_unique)
+        return json.loads(text, object_pairs_hook=_unique, **numbers)
     except json.JSONDecodeError as error:
         raise JSONError(f"not JSON: {error.msg} at line {error.lineno} column {error.colno}") from None
     except RecursionError:

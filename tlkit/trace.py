@@ -8,9 +8,7 @@ same shape, at least one time step, and finite values.
 from __future__ import annotations
 
 import csv
-import functools
 import io
-import json
 import math
 import zipfile
 from collections.abc import Iterable, Mapping
@@ -21,7 +19,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from tlkit.errors import LabellingError, TraceError
+from tlkit import jsonfile
+from tlkit.errors import JSONError, LabellingError, TraceError
 
 __all__ = ["Signals", "as_signals", "load_trace", "signal_number", "short_repr"]
 
@@ -171,11 +170,9 @@ def _npz_member(path: Path, data: np.lib.npyio.NpzFile, name: str) -> np.ndarray
 
 def _load_json(path: Path, text: str) -> dict[str, np.ndarray]:
     try:
-        data = json.loads(text, object_pairs_hook=functools.partial(_unique_keys, path))
-    except json.JSONDecodeError as error:
-        raise TraceError(f"{str(path)!r} is not valid JSON: {error.msg} at line {error.lineno}") from error
-    except RecursionError as error:
-        raise TraceError(f"{str(path)!r} nests JSON lists too deeply to be a trace") from error
+        data = jsonfile.loads(text, finite=False)  # a NaN or inf is refused below, with its signal and step
+    except JSONError as error:
+        raise TraceError(f"{str(path)!r}: {error}") from None
     if not isinstance(data, dict):
         raise TraceError(f'{str(path)!r} must hold a JSON object {{"signal": [values], ...}}, found {type(data).__name__}')
     out = {}
@@ -186,16 +183,6 @@ def _load_json(path: Path, text: str) -> dict[str, np.ndarray]:
         except (TypeError, ValueError, OverflowError) as error:
             raise TraceError(f"signal {name!r} in {str(path)!r} is not a list of numbers (or of equal-length lists)") from error
     return out
-
-
-def _unique_keys(path: Path, pairs: list[tuple[str, object]]) -> dict[str, object]:
-    """``json.loads``'s object hook: a key given twice is an error (json keeps the last)."""
-    result: dict[str, object] = {}
-    for key, value in pairs:
-        if key in result:
-            raise TraceError(f"{str(path)!r} gives JSON key {key!r} more than once; each signal must appear once")
-        result[key] = value
-    return result
 
 
 _JSON_NAMES = {str: "a string", bool: "a boolean", type(None): "null", dict: "an object"}
@@ -214,7 +201,7 @@ def _check_json_numbers(path: Path, name: str, values: object) -> None:
             if type(value) is not float and type(value) is not int and not isinstance(value, list):
                 what = _JSON_NAMES.get(type(value), type(value).__name__)
                 where = f"step {step}" + (f" of trace {row_index}" if rows is not None else "")
-                raise TraceError(f"signal {name!r} in {str(path)!r} has {what} ({json.dumps(value, allow_nan=False)[:40]}) at {where}, "
+                raise TraceError(f"signal {name!r} in {str(path)!r} has {what} ({jsonfile.dumps(value)[:40]}) at {where}, "
                                  "expected a number")
 
 
