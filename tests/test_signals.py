@@ -207,3 +207,63 @@ def test_ctrl_c_at_each_early_moment_of_the_console_script_is_one_line_and_130(m
     status, err = _frozen_at(marker, [str(script), "compile", "F a", "-o", "/nonexistent/never-written.json"])
     assert status == 130, err
     assert err.strip() in ("tlkit: interrupted", "tlkit compile: interrupted"), err  # the last: once entry() runs
+
+
+def test_ctrl_c_during_a_cold_compile_of_verify_s_kernels_ends_within_a_second(tmp_path):
+    # verify --exact compiles its kernels one after another (each a second or more on an empty cache); the
+    # signal goes as soon as the first is in the cache, while the next compiles. Before, the compilation ran on
+    # the main thread and the Ctrl-C waited for it to end (its cache index then written).
+    from tlkit.cli import main
+
+    assert main(["train", "paper", "--algo", "semi", "--seeds", "1", "--episodes", "50", "-o", str(tmp_path / "run")]) == 0
+    cache = tmp_path / "numba-cache"
+    cache.mkdir()
+    process = _start(tmp_path, "verify", "run", "--exact", "--episodes", "100", env={"NUMBA_CACHE_DIR": str(cache)})
+    _wait_for(lambda: bool(list(cache.rglob("*.nbi"))), process)
+    first = {p.name for p in cache.rglob("*.nbi")}
+    sent = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    took = time.monotonic() - sent
+    assert process.returncode == 130, err
+    assert err.strip() == "tlkit verify: interrupted", err
+    assert {p.name for p in cache.rglob("*.nbi")} == first  # no compilation finished after the signal
+    assert took < 1.0, took
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["numba-cache", "run"]
+
+
+_LONG_ITERATION = r"""
+import os, sys, time
+import numpy as np, scipy.sparse as sp
+from verify.reach import bounded_reachability
+# a line of 2,000 states, each moving on with probability 1e-6: the values never settle within the horizon, so
+# the compiled iteration runs all 3,000,000 steps in one call (seconds)
+n, move = 2000, 1e-6
+rows = np.repeat(np.arange(n), 2)[:-1]
+cols = np.concatenate([np.stack([np.arange(n - 1), np.arange(1, n)], axis=1).ravel(), [n - 1]])
+data = np.concatenate([np.tile([1 - move, move], n - 1), [1.0]])
+chain = sp.csr_matrix((data, (rows, cols)), shape=(n, n))
+target = np.zeros(n, dtype=bool)
+target[-1] = True
+bounded_reachability(chain, target, 10, engine="numba")  # compiled (or loaded) first
+print("ready", flush=True)
+try:
+    bounded_reachability(chain, target, 3_000_000, engine="numba")
+    print("finished", flush=True)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+    os._exit(130)
+"""
+
+
+def test_ctrl_c_during_a_long_compiled_iteration_of_verify_returns_within_a_second(tmp_path):
+    # Before, the kernel ran on the main thread without the GIL: the signal was seen when it returned.
+    process = _start(tmp_path, "-c", _LONG_ITERATION, program=[sys.executable])
+    assert process.stdout.readline().strip() == "ready", process.communicate()[1]
+    time.sleep(0.5)  # into the iteration
+    sent = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    took = time.monotonic() - sent
+    assert (process.returncode, out.strip()) == (130, "interrupted"), err
+    assert took < 1.0, took

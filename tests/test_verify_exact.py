@@ -299,3 +299,31 @@ def test_optimum_on_every_core_is_the_same_number(monkeypatch):
     shared = optimal_probability(single)  # one agent: the kernel's unnested sums
     monkeypatch.setattr(verify.optimal, "PARALLEL_ENTRIES", 1 << 24)
     assert optimal_probability(single) == shared > 0
+
+
+def test_kernel_calls_that_may_take_long_go_to_the_work_thread_and_the_others_do_not(monkeypatch):
+    # the first call of a kind of arguments (a compilation), every whole iteration, every call over
+    # WORK_THREAD_ENTRIES entries: on the work thread, where Ctrl-C does not wait for them; the rest directly
+    import verify.reach as reach
+    from verify.chain import _HashIndex
+
+    routed: list[str] = []
+
+    def counted(function, *args, stop):
+        routed.append(function.py_func.__name__)
+        return function(*args)
+
+    monkeypatch.setattr(reach, "call_interruptibly", counted)
+    monkeypatch.setattr(reach, "_KERNELS", {})  # a fresh process's kernels
+    index = _HashIndex()
+    index.add_new(np.array([5, 7, 9]))
+    assert routed == ["_probe_python", "_insert_python"]
+    index.add_new(np.array([9, 11]))
+    assert index.lookup(np.array([11, 5])).tolist() == [3, 0]
+    assert routed == ["_probe_python", "_insert_python"]  # the same kinds again: called directly
+    index.lookup(np.arange(reach.WORK_THREAD_ENTRIES))
+    assert routed[-1] == "_probe_python"
+    chain = sp.csr_matrix(np.array([[0.5, 0.5], [0.0, 1.0]]))
+    for _ in range(2):
+        assert bounded_reachability(chain, np.array([False, True]), 3, engine="numba").probability == 0.875
+    assert routed.count("_iterate_python") == 2

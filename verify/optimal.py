@@ -267,7 +267,7 @@ def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAU
     agents = widths.size
     count = explored.succ.shape[0]
     buffers = (x0.copy(), x0.copy())
-    kernel = compiled(_backup_python, parallel=explored.succ.size >= PARALLEL_ENTRIES)
+    kernel = compiled(_backup_python, parallel=explored.succ.size >= PARALLEL_ENTRIES, iterates=True)
     flat = explored.succ.reshape(-1).view(np.uint32 if explored.succ.dtype == np.int32 else np.uint64)
     total = x0.size  # the states, then the two sinks; only the expanded ones have entries
     width = explored.succ.shape[1]

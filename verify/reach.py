@@ -35,6 +35,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
 from tlkit.errors import DependencyNotInstalled
+from tlkit.interrupts import call_interruptibly
 
 __all__ = ["Reachability", "bounded_reachability", "numba_available"]
 
@@ -157,7 +158,7 @@ def _iterate_scipy(plan: _Plan) -> tuple[np.ndarray, int, np.ndarray]:
     return x, len(plan.rows), plan.start
 
 
-_KERNELS: dict[tuple[str, bool], object] = {}
+_KERNELS: dict[tuple[str, bool], _Kernel] = {}
 
 
 #: Below this many matrix entries an iteration runs on one thread: sharing a few thousand rows
@@ -167,23 +168,69 @@ _KERNELS: dict[tuple[str, bool], object] = {}
 PARALLEL_MIN_ENTRIES = 1 << 18
 
 
-def _compiled(name: str, *, parallel: bool = False):
+def _compiled(name: str, *, parallel: bool = False, iterates: bool = False):
     """The numba version of ``name`` (compiled once per process, cached on disk by numba)."""
-    return compiled(globals()[name], parallel=parallel)
+    return compiled(globals()[name], parallel=parallel, iterates=iterates)
 
 
-def compiled(function, *, parallel: bool = False):
+def compiled(function, *, parallel: bool = False, iterates: bool = False):
     """The numba version of a kernel ``function`` of verify (compiled once per process, cached on disk by numba).
 
     The one place verify's kernels are compiled: the chain's state index (:mod:`verify.chain`),
-    the optimum's value iteration (:mod:`verify.optimal`) and the iterations here.
+    the optimum's value iteration (:mod:`verify.optimal`), the counterexample's step
+    (:mod:`verify.counterexample`) and the iterations here.
+
+    A call that may take long runs on the process's work thread while the main thread waits
+    (:func:`tlkit.interrupts.call_interruptibly`, as the learners' kernels do; these hold no GIL), so
+    Ctrl-C and SIGTERM end the command at once: the first call with each kind of arguments (numba's
+    compilation, seconds on a cold cache), every call of a kernel that ``iterates`` (a whole value
+    iteration in one call, whose time follows the horizon), and any call over
+    :data:`WORK_THREAD_ENTRIES` array entries or more. The others (a pass over fewer entries, milliseconds;
+    a chain's layer or a counterexample's step, called thousands of times) are called directly, sparing
+    the hand-over (about 35 µs). Verify's kernels have no stop flag: the call a signal lands in is
+    abandoned (its output arrays are never read) and runs on in the background, which the command
+    line's exit ends; a program that catches the ``KeyboardInterrupt`` and goes on finds its next call
+    on the work thread waiting for it.
     """
     key = (f"{function.__module__}.{function.__qualname__}", parallel)
     if key not in _KERNELS:
         if _numba is None:
             raise DependencyNotInstalled("exact analysis needs numba: pip install numba")
-        _KERNELS[key] = _numba.njit(cache=True, nogil=True, parallel=parallel)(function)
+        _KERNELS[key] = _Kernel(_numba.njit(cache=True, nogil=True, parallel=parallel)(function), iterates)
     return _KERNELS[key]
+
+
+#: A call of a verify kernel over this many array entries or more runs on the work thread (see :func:`compiled`).
+WORK_THREAD_ENTRIES = 1 << 22
+
+
+def _kind(value) -> object:
+    """What numba's signature of a call depends on, for ``value`` (an array's type, dimensions, layout,
+    writability; another value's Python type), without numba's slower typing."""
+    if isinstance(value, np.ndarray):
+        flags = value.flags
+        return value.dtype.num, value.ndim, flags.c_contiguous, flags.f_contiguous, flags.writeable
+    return type(value)
+
+
+class _Kernel:
+    """A numba dispatcher whose calls that may take long run on the work thread (:func:`compiled`)."""
+
+    __slots__ = ("dispatcher", "iterates", "seen")
+
+    def __init__(self, dispatcher, iterates: bool) -> None:
+        self.dispatcher = dispatcher
+        self.iterates = iterates
+        self.seen: set[tuple] = set()  # kinds of arguments already compiled (or loaded) in this process
+
+    def __call__(self, *args):
+        kinds = tuple(_kind(a) for a in args)
+        if self.iterates or kinds not in self.seen or \
+                sum(a.size for a in args if isinstance(a, np.ndarray)) >= WORK_THREAD_ENTRIES:
+            out = call_interruptibly(self.dispatcher, *args, stop=None)
+            self.seen.add(kinds)
+            return out
+        return self.dispatcher(*args)
 
 
 def _backward_python(indptr, indices, start, target):  # pragma: no cover - compiled by numba
@@ -317,7 +364,7 @@ def _iterate_numba(plan: _Plan) -> tuple[np.ndarray, int, np.ndarray]:
     codes, values = _table(matrix.data)
     buffers = (plan.x0.copy(), plan.x0.copy())
     parallel = matrix.nnz >= PARALLEL_MIN_ENTRIES
-    done, which = _compiled("_iterate_python", parallel=parallel)(indptr, indices, codes, values, start, plan.rows,
+    done, which = _compiled("_iterate_python", parallel=parallel, iterates=True)(indptr, indices, codes, values, start, plan.rows,
                                                                   *buffers)
     return buffers[which], int(done), start
 
