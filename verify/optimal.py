@@ -44,7 +44,7 @@ import numpy as np
 from tlkit.errors import AutomatonTooLargeError
 from verify.chain import _ACCEPT, _SINKS, _Branching, _product
 from verify.model import check_automaton, check_model
-from verify.reach import _NEVER, _backward_python, _prange, _table, compiled
+from verify.reach import _NEVER, _prange, _table, compiled, joins, needed_prefix
 
 __all__ = ["DEFAULT_MAX_ENTRIES", "optimal_probability", "optimal_probabilities", "product_entries"]
 
@@ -257,8 +257,7 @@ def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAU
     x0 = np.concatenate([final[explored.ordered % explored.layout.n_q], [True, False]]).astype(np.float64)
     horizon = int(model.horizon)
     # iteration k (1..H) computes the expanded states at most H - k moves away: a prefix in breadth-first order
-    rows = np.searchsorted(explored.depth, horizon - np.arange(1, horizon + 1), side="right")
-    rows = np.minimum(rows, explored.succ.shape[0]).astype(np.int64)
+    rows = np.minimum(needed_prefix(explored.depth, horizon), explored.succ.shape[0]).astype(np.int64)
     branching = explored.branching
     probs = np.concatenate([p.ravel() for p in branching.probabilities]).astype(np.float64)
     offsets = np.concatenate([[0], np.cumsum([p.size for p in branching.probabilities])[:-1]]).astype(np.int64)
@@ -273,7 +272,7 @@ def optimal_probabilities(model, starts: np.ndarray, *, max_entries: int = DEFAU
     width = explored.succ.shape[1]
     indptr = np.minimum(np.arange(total + 1, dtype=np.uint64), np.uint64(count)) * np.uint64(width)
     expanded = np.where(np.arange(total) < count, 1, _NEVER).astype(np.int32)
-    join = np.maximum(compiled(_backward_python)(indptr, flat, expanded, x0 > 0), 1).astype(np.int32)
+    join = joins(indptr, flat, expanded, x0 > 0)  # the sinks' rows (never computed) get _NEVER
     codes, values = _table(probs)
     _, which = kernel(flat, explored.cells, explored.actions, codes, values, offsets, n_actions, widths, rows, join,
                       *buffers, np.zeros((count, agents)), np.zeros((count, agents), dtype=np.int64),

@@ -137,10 +137,28 @@ def _plan(matrix: sp.csr_matrix, target: np.ndarray, horizon: int, initial: int)
                                               depth[perm])
         initial = int(np.flatnonzero(perm == initial)[0])
         where = np.flatnonzero(live)
-    needed = np.searchsorted(depth[where], horizon - np.arange(1, horizon + 1), side="right")
+    needed = needed_prefix(depth[where], horizon)
     rows = np.where(needed > 0, where[np.maximum(needed - 1, 0)] + 1 if where.size else 0, 0)
     start = np.where(live, 1, _NEVER).astype(np.int32)
     return _Plan(matrix, target.astype(np.float64), start, rows.astype(np.int64), initial)
+
+
+def needed_prefix(depth: np.ndarray, horizon: int) -> np.ndarray:
+    """Per iteration ``j = 1..H``, how many of the states ``depth`` (their moves from the start, in
+    breadth-first order) it computes: those at most ``H - j`` moves away, a prefix that shrinks.
+
+    The rule of both value iterations, the chain's here and the optimum's (:mod:`verify.optimal`)."""
+    return np.searchsorted(depth, horizon - np.arange(1, horizon + 1), side="right")
+
+
+def joins(indptr: np.ndarray, indices: np.ndarray, start: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The first iteration that computes each row: its moves to ``target`` (at least 1), as its value is
+    exactly 0 until then; ``_NEVER`` for a row that cannot reach it or is never computed (``start``).
+
+    One backward breadth-first search over the rows' entries (``indptr``/``indices``, unsigned), shared by
+    the chain's iteration and the optimum's."""
+    moves = _compiled("_backward_python")(indptr, indices, start, target)
+    return np.where(start == _NEVER, _NEVER, np.maximum(moves, 1)).astype(np.int32)
 
 
 def _iterate_scipy(plan: _Plan) -> tuple[np.ndarray, int, np.ndarray]:
@@ -358,9 +376,7 @@ def _iterate_numba(plan: _Plan) -> tuple[np.ndarray, int, np.ndarray]:
     indptr = matrix.indptr.astype(np.uint64)
     # the same bits read as unsigned (indices are never negative): a view, not a copy
     indices = matrix.indices.view(np.uint32 if matrix.indices.dtype == np.int32 else np.uint64)
-    target = plan.x0 > 0
-    start = _compiled("_backward_python")(indptr, indices, plan.start, target)
-    start = np.where(plan.start == _NEVER, _NEVER, np.maximum(start, 1)).astype(np.int32)
+    start = joins(indptr, indices, plan.start, plan.x0 > 0)
     codes, values = _table(matrix.data)
     buffers = (plan.x0.copy(), plan.x0.copy())
     parallel = matrix.nnz >= PARALLEL_MIN_ENTRIES
