@@ -51,21 +51,11 @@ print(f"returned {time.time():.6f} {time.time() - began:.3f} {result.episodes}",
 """
 
 
-#: verify's compiled value iteration, one call of seconds: a line of 2,000 states, each moving on with probability
-#: 1e-6, so the values never settle within the horizon of 3,000,000 steps (tests/test_signals.py runs the same).
-_VERIFY_CHILD = r"""
-import time
-import numpy as np, scipy.sparse as sp
-from verify.reach import bounded_reachability
-n, move = 2000, 1e-6
-rows = np.repeat(np.arange(n), 2)[:-1]
-cols = np.concatenate([np.stack([np.arange(n - 1), np.arange(1, n)], axis=1).ravel(), [n - 1]])
-data = np.concatenate([np.tile([1 - move, move], n - 1), [1.0]])
-chain = sp.csr_matrix((data, (rows, cols)), shape=(n, n))
-target = np.zeros(n, dtype=bool)
-target[-1] = True
-bounded_reachability(chain, target, 10, engine="numba")
-print("ready", flush=True)
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from tests.test_signals import LONG_CHAIN  # noqa: E402  (the test's chain: one compiled iteration of seconds)
+
+#: verify's compiled value iteration, one call of 3,000,000 steps that never settles.
+_VERIFY_CHILD = LONG_CHAIN + r"""
 began = time.time()
 try:
     bounded_reachability(chain, target, 3_000_000, engine="numba")

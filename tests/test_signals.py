@@ -232,12 +232,13 @@ def test_ctrl_c_during_a_cold_compile_of_verify_s_kernels_ends_within_a_second(t
     assert sorted(p.name for p in tmp_path.iterdir()) == ["numba-cache", "run"]
 
 
-_LONG_ITERATION = r"""
+#: A line of 2,000 states, each moving on with probability 1e-6: the values never settle within a horizon of
+#: 3,000,000 steps, so verify's compiled iteration runs them all in one call (seconds). benchmarks/interrupts.py
+#: times the same call.
+LONG_CHAIN = r"""
 import os, sys, time
 import numpy as np, scipy.sparse as sp
 from verify.reach import bounded_reachability
-# a line of 2,000 states, each moving on with probability 1e-6: the values never settle within the horizon, so
-# the compiled iteration runs all 3,000,000 steps in one call (seconds)
 n, move = 2000, 1e-6
 rows = np.repeat(np.arange(n), 2)[:-1]
 cols = np.concatenate([np.stack([np.arange(n - 1), np.arange(1, n)], axis=1).ravel(), [n - 1]])
@@ -247,6 +248,9 @@ target = np.zeros(n, dtype=bool)
 target[-1] = True
 bounded_reachability(chain, target, 10, engine="numba")  # compiled (or loaded) first
 print("ready", flush=True)
+"""
+
+_LONG_ITERATION = LONG_CHAIN + r"""
 try:
     bounded_reachability(chain, target, 3_000_000, engine="numba")
     print("finished", flush=True)
