@@ -157,7 +157,7 @@ def test_sigterm_to_a_local_sweep_ends_its_workers_and_leaves_no_partial_cell(tm
     assert assert_only_complete_cells(tmp_path / "study") == []
 
 
-def _frozen_at(marker: str, argv: list[str]) -> tuple[int, str]:
+def _frozen_at(marker: str, argv: list[str], cwd: Path = ROOT) -> tuple[int, str]:
     """Run ``argv`` with Python's import trace (``PYTHONVERBOSE``) on a stderr pipe kept all but full, SIGINT it
     once the line containing ``marker`` is read, and return (exit status, stderr without the trace).
 
@@ -170,7 +170,7 @@ def _frozen_at(marker: str, argv: list[str]) -> tuple[int, str]:
     capacity = fcntl.fcntl(write_end, fcntl.F_SETPIPE_SZ, 4096)
     os.write(write_end, b"x" * (capacity - 201) + b"\n")
     environment = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONVERBOSE": "1"}
-    process = subprocess.Popen(argv, cwd=ROOT, env=environment, stdout=subprocess.DEVNULL, stderr=write_end,
+    process = subprocess.Popen(argv, cwd=cwd, env=environment, stdout=subprocess.DEVNULL, stderr=write_end,
                                preexec_fn=_sigint_default)
     os.close(write_end)
     reader = open(read_end, "rb", buffering=0)  # one byte a read: nothing taken from the pipe ahead of the line
@@ -249,6 +249,35 @@ target[-1] = True
 bounded_reachability(chain, target, 10, engine="numba")  # compiled (or loaded) first
 print("ready", flush=True)
 """
+
+_DROPPED = r"""
+import os, signal, sys
+from tlkit.interrupts import caused_by_interrupt, signalled, watch_signals
+signal.signal(signal.SIGINT, lambda number, frame: None)  # an extension that swallows the interrupt
+signal.signal(signal.SIGUSR1, lambda number, frame: None)
+print(caused_by_interrupt(ImportError("initialization failed")), signalled())  # nothing watched yet
+watch_signals()
+os.kill(os.getpid(), signal.SIGUSR1)  # other signals do not count
+print(caused_by_interrupt(ImportError("initialization failed")), signalled())
+if os.fork() == 0:  # a forked child's signals are its own, not noted for the parent
+    signal.signal(signal.SIGTERM, lambda number, frame: os._exit(3))
+    os.kill(os.getpid(), signal.SIGTERM)
+    os._exit(0)
+print(os.waitstatus_to_exitcode(os.wait()[1]), signalled())
+os.kill(os.getpid(), signal.SIGINT)
+print(caused_by_interrupt(ImportError('PyCapsule_Import could not import module "datetime"')), signalled())
+"""
+
+
+def test_an_error_after_a_dropped_interrupt_counts_as_the_interrupt():
+    # numpy's first import turns a Ctrl-C in its C initialisation into "ImportError: PyCapsule_Import could not
+    # import module "datetime"" with no trace of the interrupt (the start-up test above then saw a traceback, in
+    # about half its runs): the command line notes signals at the C level (watch_signals) and counts such an error
+    # as the interrupt
+    done = subprocess.run([sys.executable, "-c", _DROPPED], capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.stdout.split() == ["False", "False", "False", "False", "3", "False", "True", "True"], done.stderr
+
 
 _LONG_ITERATION = LONG_CHAIN + r"""
 try:

@@ -27,6 +27,7 @@ from tlkit.interrupts import (
     stopped_by,
     terminate_as_interrupt,
     terminated,
+    watch_signals,
 )
 
 __all__ = ["main", "COMMANDS"]
@@ -152,6 +153,7 @@ def entry() -> None:
     """
     end_quiet_start()
     terminate_as_interrupt()
+    watch_signals()  # an interrupt that an extension's import drops still counts as one (caused_by_interrupt)
     try:
         code = main()
     except SystemExit as leaving:  # argparse's --help, --version and usage errors end this way

@@ -31,7 +31,7 @@ from typing import Any
 from tlkit import _start
 
 __all__ = ["quiet_start", "end_quiet_start", "deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "stopped_by",
-           "caused_by_interrupt",
+           "caused_by_interrupt", "watch_signals", "signalled",
            "call_interruptibly", "GRACE_SECONDS"]
 
 
@@ -92,7 +92,9 @@ def caused_by_interrupt(error: BaseException) -> bool:
 
     Ctrl-C while a C extension initializes (numba's first compilation, an import) can surface
     as another error, e.g. an ``ImportError`` "initialization failed"; such an error is the
-    interrupt it comes from.
+    interrupt it comes from. Where the extension drops the interrupt without a trace (numpy's
+    first import: ``PyCapsule_Import could not import module "datetime"``), an error after a
+    SIGINT or SIGTERM that :func:`watch_signals` saw counts as one too.
     """
     seen: set[int] = set()
     current: BaseException | None = error
@@ -101,7 +103,48 @@ def caused_by_interrupt(error: BaseException) -> bool:
             return True
         seen.add(id(current))
         current = current.__cause__ or current.__context__
-    return False
+    return signalled()
+
+
+_wakeup: list[int] = []  # the read end of the pipe the interpreter writes each signal's number to
+_signalled: list[int] = []
+
+
+def watch_signals() -> None:
+    """From now on the interpreter notes every signal's number in a pipe (``signal.set_wakeup_fd``), at the C
+    level, whatever Python code then makes of the signal; :func:`signalled` reads it. For the command line's
+    main thread only, and only where no wakeup descriptor is set (an event loop's own is left alone); a forked
+    child stops noting (its signals are its own)."""
+    if threading.current_thread() is not threading.main_thread() or _wakeup:
+        return
+    read, write = os.pipe()
+    os.set_blocking(read, False)
+    os.set_blocking(write, False)
+    if signal.set_wakeup_fd(write, warn_on_full_buffer=False) != -1:  # someone else's: put it back
+        signal.set_wakeup_fd(signal.set_wakeup_fd(-1))
+        os.close(read)
+        os.close(write)
+        return
+    _wakeup.append(read)
+    os.register_at_fork(after_in_child=_unwatch)
+
+
+def _unwatch() -> None:
+    try:
+        signal.set_wakeup_fd(-1)
+    except ValueError:  # forked from another thread: the wakeup descriptor is not this thread's to change
+        pass
+
+
+def signalled() -> bool:
+    """Whether SIGINT or SIGTERM has come since :func:`watch_signals`, even if what it raised was lost."""
+    if _wakeup and not _signalled:
+        try:
+            while chunk := os.read(_wakeup[0], 4096):
+                _signalled.extend(number for number in chunk if number in (signal.SIGINT, signal.SIGTERM))
+        except BlockingIOError:
+            pass
+    return bool(_signalled)
 
 
 @contextmanager
