@@ -23,13 +23,15 @@ from __future__ import annotations
 import os
 import queue
 import signal
-import sys
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["quiet_start", "end_quiet_start", "deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "caused_by_interrupt",
+from tlkit import _start
+
+__all__ = ["quiet_start", "end_quiet_start", "deferred_interrupt", "Terminated", "terminate_as_interrupt", "terminated", "stopped_by",
+           "caused_by_interrupt", "watch_signals", "signalled",
            "call_interruptibly", "GRACE_SECONDS"]
 
 
@@ -37,31 +39,17 @@ def quiet_start() -> None:
     """When this process is the ``tlkit`` program (its console script or ``python -m tlkit``), make a Ctrl-C
     or SIGTERM before its entry point takes over end it at once: one line, exit 130 (143), no traceback.
 
-    Called by ``tlkit/_start.py``, the first import of ``tlkit/__init__.py``, so it covers the imports of the program's start (numpy is
-    among them); :func:`tlkit.cli.entry` then puts the usual handling back. Nothing is written before
-    then, so leaving at once loses nothing. An import of tlkit by any other program changes nothing.
+    Done by ``tlkit/_start.py`` itself, the first import of ``tlkit/__init__.py`` (it imports nothing the
+    interpreter has not loaded, so the handler comes before every other import of the program);
+    :func:`tlkit.cli.entry` then puts the usual handling back (:func:`end_quiet_start`). An import of tlkit
+    by any other program changes nothing.
     """
-    argv, orig = sys.argv, getattr(sys, "orig_argv", [])
-    script = bool(argv) and os.path.basename(argv[0]) == "tlkit"
-    module = argv[:1] == ["-m"] and "-m" in orig and orig[orig.index("-m") + 1:orig.index("-m") + 2] == ["tlkit"]
-    if not (script or module) or threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        return
-    signal.signal(signal.SIGINT, _leave_at_start)
-    signal.signal(signal.SIGTERM, _leave_at_start)
-
-
-def _leave_at_start(number, frame) -> None:
-    os.write(2, b"tlkit: terminated\n" if number == signal.SIGTERM else b"tlkit: interrupted\n")
-    os._exit(128 + number)
+    _start.install()
 
 
 def end_quiet_start() -> None:
     """Python's own Ctrl-C (``KeyboardInterrupt``) back, where :func:`quiet_start` had replaced it."""
-    if signal.getsignal(signal.SIGINT) is _leave_at_start:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    if signal.getsignal(signal.SIGTERM) is _leave_at_start:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _start.end()
 
 
 class Terminated(KeyboardInterrupt):
@@ -93,12 +81,20 @@ def terminated() -> bool:
     return bool(_terminated)
 
 
+def stopped_by() -> str:
+    """What stopped the command, as its one line says it: ``"terminated"`` after SIGTERM (:func:`terminated`),
+    else ``"interrupted"`` (Ctrl-C)."""
+    return "terminated" if _terminated else "interrupted"
+
+
 def caused_by_interrupt(error: BaseException) -> bool:
     """Whether ``error`` was raised while handling, or because of, a ``KeyboardInterrupt``.
 
     Ctrl-C while a C extension initializes (numba's first compilation, an import) can surface
     as another error, e.g. an ``ImportError`` "initialization failed"; such an error is the
-    interrupt it comes from.
+    interrupt it comes from. Where the extension drops the interrupt without a trace (numpy's
+    first import: ``PyCapsule_Import could not import module "datetime"``), an error after a
+    SIGINT or SIGTERM that :func:`watch_signals` saw counts as one too.
     """
     seen: set[int] = set()
     current: BaseException | None = error
@@ -107,7 +103,48 @@ def caused_by_interrupt(error: BaseException) -> bool:
             return True
         seen.add(id(current))
         current = current.__cause__ or current.__context__
-    return False
+    return signalled()
+
+
+_wakeup: list[int] = []  # the read end of the pipe the interpreter writes each signal's number to
+_signalled: list[int] = []
+
+
+def watch_signals() -> None:
+    """From now on the interpreter notes every signal's number in a pipe (``signal.set_wakeup_fd``), at the C
+    level, whatever Python code then makes of the signal; :func:`signalled` reads it. For the command line's
+    main thread only, and only where no wakeup descriptor is set (an event loop's own is left alone); a forked
+    child stops noting (its signals are its own)."""
+    if threading.current_thread() is not threading.main_thread() or _wakeup:
+        return
+    read, write = os.pipe()
+    os.set_blocking(read, False)
+    os.set_blocking(write, False)
+    if signal.set_wakeup_fd(write, warn_on_full_buffer=False) != -1:  # someone else's: put it back
+        signal.set_wakeup_fd(signal.set_wakeup_fd(-1))
+        os.close(read)
+        os.close(write)
+        return
+    _wakeup.append(read)
+    os.register_at_fork(after_in_child=_unwatch)
+
+
+def _unwatch() -> None:
+    try:
+        signal.set_wakeup_fd(-1)
+    except ValueError:  # forked from another thread: the wakeup descriptor is not this thread's to change
+        pass
+
+
+def signalled() -> bool:
+    """Whether SIGINT or SIGTERM has come since :func:`watch_signals`, even if what it raised was lost."""
+    if _wakeup and not _signalled:
+        try:
+            while chunk := os.read(_wakeup[0], 4096):
+                _signalled.extend(number for number in chunk if number in (signal.SIGINT, signal.SIGTERM))
+        except BlockingIOError:
+            pass
+    return bool(_signalled)
 
 
 @contextmanager
