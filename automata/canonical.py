@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, LetterDelta, ProductDelta, letter_view
+from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, Factor, LetterDelta, ProductDelta, letter_view
 from automata.fsa import FSA, Edge, State
 from automata.guards import valuation_rank
 
@@ -26,7 +26,16 @@ def bfs_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_pr
     Over letters (classes of valuations), a state's successors come in the order of their
     letters' first valuations, which is the order of the successors' own first valuations;
     so rows over letters serve where there are letters, without rows over all valuations.
+    A minimized product is searched through its factors' successors (:func:`_product_order`),
+    never through its rows over all product letters.
     """
+    if isinstance(delta, ProductDelta):
+        return _product_order(delta, initial, n_props)
+    return _row_order(delta, initial, n_props)
+
+
+def _row_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_props: int) -> np.ndarray:
+    """:func:`bfs_order` by reading states' rows over letters (or valuations) in batches."""
     letters, rows = _letter_view(delta)
     first = np.full(int(letters.max(initial=0)) + 1, np.iinfo(np.int64).max, dtype=np.int64)
     np.minimum.at(first, letters, valuation_rank(n_props))
@@ -59,6 +68,58 @@ def _first_seen(block: np.ndarray) -> np.ndarray:
     targets = ordered[row, column]
     distinct, first = np.unique(targets, return_index=True)
     return distinct[np.argsort(place[first])]
+
+
+def _product_order(delta: ProductDelta, initial: int, n_props: int) -> np.ndarray:
+    """:func:`bfs_order` of a minimized product, from each factor's distinct successors.
+
+    A product state's successor on a valuation is the class of the tuple of its factors'
+    successors, so its targets are the classes of the tuples in the product of the factors'
+    successor sets (a few thousand where its rows have up to 2**P product letters). A
+    tuple's first valuation, the one of least :func:`automata.guards.valuation_rank`
+    leading there, joins each factor's first valuation to its own successor: the rank orders
+    by the number of true propositions (a sum over the factors, least when each factor's
+    is least), then by the propositions' order on the bits that differ, each of which one
+    factor alone decides. So each target comes in the order of its least-ranked tuple,
+    exactly as a search over the rows would find it (compiled: :mod:`automata.order_kernel`).
+    """
+    from automata.order_kernel import product_bfs
+
+    rank = valuation_rank(n_props)
+    lists = [_first_valuations(f, rank) for f in delta.factors]
+    sizes = np.array([f.table.shape[0] for f in delta.factors], dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(sizes + 1)[:-1]]).astype(np.int64)
+    bases = np.concatenate([[0], np.cumsum([offsets[-1] for offsets, _, _ in lists])[:-1]]).astype(np.int64)
+    offsets = np.concatenate([offsets + base for (offsets, _, _), base in zip(lists, bases, strict=True)])
+    direct = np.zeros(0, dtype=np.int64) if delta.direct is None else delta.direct
+    return product_bfs(
+        np.int64(initial), delta.representative, delta.radices.astype(np.int64), sizes, starts, offsets,
+        np.concatenate([s for _, s, _ in lists]), np.concatenate([v for _, _, v in lists]), rank,
+        direct, delta.codes, delta.state_of_code,
+    )
+
+
+def _first_valuations(factor: Factor, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR arrays of each factor state's distinct successors: start offsets, successors, and
+    the global valuation (over the factor's propositions alone) of least rank leading there."""
+    local = np.arange(1 << len(factor.bits), dtype=np.int64)
+    embedded = np.zeros_like(local)
+    for k, bit in enumerate(factor.bits):
+        embedded |= ((local >> k) & 1) << bit
+    table = factor.table if factor.distinct is None else factor.distinct
+    letters = local if factor.letters is None else factor.letters
+    by_rank = np.argsort(rank[embedded])
+    present, where = np.unique(letters[by_rank], return_index=True)
+    best = embedded[by_rank[where]]  # each letter's valuation of least rank, letters in index order
+    if present.size != table.shape[1]:
+        raise AssertionError("a factor letter that no valuation takes")
+    columns = np.argsort(rank[best])
+    n_states = table.shape[0]
+    pair = (np.arange(n_states, dtype=np.int64)[:, None] * n_states + table[:, columns]).reshape(-1)
+    pairs, position = np.unique(pair, return_index=True)  # the first place of each (state, successor)
+    offsets = np.zeros(n_states + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum(np.bincount(pairs // n_states, minlength=n_states))
+    return offsets, pairs % n_states, best[columns[position % table.shape[1]]]
 
 
 def _letter_view(delta: DenseDelta | LetterDelta | ProductDelta) -> tuple[np.ndarray, Callable]:

@@ -216,3 +216,29 @@ def test_a_batch_of_rows_gives_its_new_successors_in_reading_order(rows, width, 
             if target not in expected:
                 expected.append(target)
     assert _first_seen(block).tolist() == expected
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 3), st.integers(1, 6), st.booleans()), min_size=1, max_size=3),
+       st.integers(0, 2**32 - 1))
+def test_a_product_is_numbered_from_its_factors_as_from_its_rows(shapes, seed):
+    from automata.canonical import _product_order, _row_order
+    from automata.delta import Factor
+    from automata.product import minimal_product
+
+    rng = np.random.default_rng(seed)
+    n_props = sum(width for width, _, _ in shapes)
+    owners = rng.permutation(np.repeat(np.arange(len(shapes)), [width for width, _, _ in shapes]))
+    factors, accepting = [], []
+    for j, (width, states, lettered) in enumerate(shapes):
+        bits = tuple(int(b) for b in np.flatnonzero(owners == j))  # interleaved with the other factors' bits
+        table = rng.integers(0, states, size=(states, 1 << width))
+        if lettered:  # the factor's letters given, as the translation gives them
+            distinct, letters = np.unique(table, axis=1, return_inverse=True)
+            factors.append(Factor(bits, table, distinct, letters.reshape(-1)))
+        else:
+            factors.append(Factor(bits, table))
+        accepting.append(rng.random(states) < 0.5)
+    result = minimal_product(factors, accepting, [0] * len(shapes), n_props, max_states=10_000)
+    expected = _row_order(result.delta, result.initial, n_props)
+    assert _product_order(result.delta, result.initial, n_props).tolist() == expected.tolist()

@@ -1,0 +1,88 @@
+"""The compiled breadth-first search of :func:`automata.canonical.bfs_order` over a minimized
+product (numba; imported only when a product is numbered, so ``import automata`` stays free of it).
+
+Each product state is expanded through the tuples of its factors' distinct successors, never
+through its row over all product letters; a test replays it against the search over rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["product_bfs"]
+
+
+@njit(cache=True)
+def _state_of(code, direct, codes, state_of_code):  # pragma: no cover - compiled
+    if direct.size:
+        return direct[code]
+    return state_of_code[np.searchsorted(codes, code)]
+
+
+@njit(cache=True)
+def product_bfs(initial, representative, radices, sizes, starts, offsets, successors, firsts, rank,
+                direct, codes, state_of_code):  # pragma: no cover - compiled; replayed in the tests
+    """Canonical discovery order of the states of a minimized product.
+
+    Factor ``j``'s state ``s`` has its distinct successors at ``offsets[starts[j] + s]`` up to
+    ``offsets[starts[j] + s + 1]`` in ``successors``, each with ``firsts``, its least-ranked
+    (global) valuation over the factor's own propositions. A tuple of successors joins
+    those valuations (OR), and a target's key is the least ``rank`` of its tuples.
+    """
+    n = representative.size
+    m = radices.size
+    queue = np.empty(n, dtype=np.int64)
+    queue[0] = initial
+    seen = np.zeros(n, dtype=np.bool_)
+    seen[initial] = True
+    stamp = np.full(n, -1, dtype=np.int64)
+    best = np.zeros(n, dtype=np.int64)
+    touched = np.empty(n, dtype=np.int64)
+    begin = np.empty(m, dtype=np.int64)
+    end = np.empty(m, dtype=np.int64)
+    position = np.empty(m, dtype=np.int64)
+    head, tail = 0, 1
+    while head < tail and tail < n:
+        code = representative[queue[head]]
+        for j in range(m):
+            row = starts[j] + (code // radices[j]) % sizes[j]
+            begin[j] = offsets[row]
+            end[j] = offsets[row + 1]
+            position[j] = begin[j]
+        found = 0
+        while True:
+            target_code = 0
+            valuation = 0
+            for j in range(m):
+                target_code += successors[position[j]] * radices[j]
+                valuation |= firsts[position[j]]
+            target = _state_of(target_code, direct, codes, state_of_code)
+            if not seen[target]:
+                key = rank[valuation]
+                if stamp[target] != head:
+                    stamp[target] = head
+                    best[target] = key
+                    touched[found] = target
+                    found += 1
+                elif key < best[target]:
+                    best[target] = key
+            j = 0
+            while j < m:
+                position[j] += 1
+                if position[j] < end[j]:
+                    break
+                position[j] = begin[j]
+                j += 1
+            if j == m:
+                break
+        keys = np.empty(found, dtype=np.int64)
+        for k in range(found):
+            keys[k] = best[touched[k]]
+        for k in np.argsort(keys):
+            target = touched[k]
+            seen[target] = True
+            queue[tail] = target
+            tail += 1
+        head += 1
+    return queue[:tail]
