@@ -33,7 +33,7 @@ from automata.worker import DEFAULT_MEMORY_LIMIT, available_memory
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.units import format_bytes
 
-__all__ = ["ProductResult", "minimal_product", "CodeOverflow", "LetterDFA", "letter_dfa", "boolean_product", "OPERATORS",
+__all__ = ["ProductResult", "minimal_product", "CodeOverflow", "MinimalTooLarge", "LetterDFA", "letter_dfa", "boolean_product", "OPERATORS",
            "rejecting_empty_word", "with_empty_word", "next_dfa", "until_dfa", "MAX_UNTIL_STATES"]
 
 #: Refuse intermediate level tables larger than this (entries).
@@ -51,6 +51,11 @@ def _check_memory(entries: int, kept: int, budget: int, what: str) -> None:
             f"the product needs about {format_bytes(needed)} {what}, over the memory limit of "
             f"{format_bytes(budget)} (memory_limit)"
         )
+
+
+class MinimalTooLarge(AutomatonTooLargeError):
+    """The minimal DFA of the whole formula has more states than allowed: no other way of
+    building it can fit, so the caller refuses at once."""
 
 
 class CodeOverflow(Exception):
@@ -90,7 +95,8 @@ def minimal_product(
 
     Raises:
         CodeOverflow: the product of the groups' sizes does not fit in 63 bits.
-        AutomatonTooLargeError: over the limits.
+        MinimalTooLarge: the minimal automaton has more than ``max_states`` states.
+        AutomatonTooLargeError: over the other limits.
     """
     sizes = [f.table.shape[0] for f in factors]
     radices = _radices(sizes)
@@ -105,8 +111,8 @@ def minimal_product(
     children, last = _levels(tuples, tables, radices, budget)
     classes = _refine(final.astype(np.int64), children, last)
     n_classes = int(classes.max()) + 1
-    if n_classes > max_states:
-        raise AutomatonTooLargeError(
+    if n_classes > max_states:  # the quotient of the reachable tuples by Moore's fixpoint: the minimal DFA
+        raise MinimalTooLarge(
             f"the automaton has {n_classes:,} states, over the limit of {max_states:,} (max_states)"
         )
     sink = _sinks(classes, children, last, n_classes)

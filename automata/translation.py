@@ -25,6 +25,7 @@ from automata.fsa import FSA
 from automata.product import (
     CodeOverflow,
     LetterDFA,
+    MinimalTooLarge,
     boolean_product,
     letter_dfa,
     minimal_product,
@@ -182,6 +183,8 @@ def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, m
         return _compose(groups, names, max_states, limits)
     except CodeOverflow:  # too many groups to code a tuple in 63 bits
         return _monolithic(spot_formula.text, names, max_states, limits)
+    except MinimalTooLarge:  # the product of the groups is the whole formula's minimal DFA: Spot's is as large
+        raise
     except AutomatonTooLargeError as error:
         if method != "auto" or "max_states" not in str(error):
             raise

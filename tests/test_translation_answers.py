@@ -88,6 +88,18 @@ def test_the_product_is_refused_by_the_memory_limit_before_it_allocates():
     assert translate(GROUPS, method="compositional", isolate="never").n_states == 256
 
 
+def test_a_product_over_max_states_is_refused_without_asking_spot_for_the_whole(monkeypatch):
+    # the groups' product, minimized, is the formula's minimal DFA: the whole cannot be smaller
+    def whole(*args, **kwargs):
+        raise AssertionError("Spot was asked for the whole formula")
+
+    monkeypatch.setattr(automata.translation, "_monolithic", whole)
+    with pytest.raises(AutomatonTooLargeError, match=r"^the automaton has 256 states, over the limit of 255 "
+                                                     r"\(max_states\)$"):
+        translate(GROUPS, isolate="never", max_states=255)
+    assert translate(GROUPS, isolate="never", max_states=256).n_states == 256
+
+
 def test_running_out_of_memory_in_process_is_a_tlkit_error(monkeypatch):
     def exhausted(*args, **kwargs):
         np.unique(np.zeros(3))
