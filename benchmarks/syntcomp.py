@@ -18,9 +18,15 @@ the spec is ``(assumptions) -> (guarantees)``. In these files ``X[!]`` is strong
 ``X``) and ``X`` weak next (tlkit's ``WX``), as in Spot's LTLf syntax. Parametric files
 (``GLOBAL``: chomp, Scutella) need syfco and are counted as skipped.
 
+``--files-from LIST`` reads the files from a list (one path a line); ``--peer TREE`` runs another
+checkout's tlkit (its own ``.venv``, e.g. ``main``) on each file right after this one, one at a
+time, and prints both times and outcomes side by side::
+
+    python benchmarks/syntcomp.py --files-from slow.txt --no-spot --peer ../main
+
 Usage:
     python benchmarks/syntcomp.py PATH... [--sample N] [--seed S] [--time-limit 45] [--memory 4GiB] [--tabulable]
-                                          [--no-spot | --no-tlkit] [--part K/N]
+                                          [--no-spot | --no-tlkit] [--part K/N] [--files-from LIST] [--peer TREE]
 """
 
 from __future__ import annotations
@@ -133,6 +139,30 @@ def spot_outcome(text: str, time_limit: float, memory: int) -> tuple[str, int | 
     return "translated", int(json.loads(done.stdout.strip().splitlines()[-1])["states"])
 
 
+_ROW = re.compile(r"^\s*([0-9.]+) s  (.+?)\s+spot: ")
+
+
+def peer_outcome(tree: Path, path: Path, time_limit: float, memory: str) -> tuple[float | None, str]:
+    """``(seconds, outcome)`` of another checkout's tlkit on one file: its own benchmark row."""
+    script = tree / "benchmarks" / "syntcomp.py"
+    command = [str(tree / ".venv" / "bin" / "python"), str(script), str(path), "--no-spot",
+               "--time-limit", f"{time_limit:g}", "--memory", memory]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=4 * time_limit + 120)
+    for line in done.stderr.splitlines():
+        found = _ROW.match(line)
+        if found:
+            return float(found[1]), found[2].strip()
+    return None, f"no row (exit {done.returncode})"
+
+
+def _files_from(parser: argparse.ArgumentParser, listing: Path) -> list[Path]:
+    try:
+        lines = listing.read_text(encoding="utf-8").splitlines()
+    except OSError as error:
+        parser.error(f"--files-from: cannot read {listing}: {error.strerror}")
+    return [Path(line.strip()) for line in lines if line.strip() and not line.lstrip().startswith("#")]
+
+
 def _part(parser: argparse.ArgumentParser, text: str) -> tuple[int, int]:
     found = re.fullmatch(r"(\d+)/(\d+)", text)
     if not found or not 1 <= int(found[1]) <= int(found[2]):
@@ -156,6 +186,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--part", default="1/1", metavar="K/N",
                         help="only the K-th of N consecutive slices of the files (after --sample), to run a set "
                              "as N processes side by side and add their tables (each formula keeps its own limits)")
+    parser.add_argument("--files-from", type=Path, metavar="LIST", help="also the files listed in LIST, one a line")
+    parser.add_argument("--peer", type=Path, metavar="TREE",
+                        help="another checkout (with its .venv) whose tlkit runs on each file too, printed beside")
     parser.add_argument("--spot-worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.spot_worker is not None:
@@ -166,7 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     from tlkit.units import format_bytes, parse_bytes
 
     memory = parse_bytes(args.memory)
-    files = formula_files(args.paths)
+    files = formula_files(args.paths) + (_files_from(parser, args.files_from) if args.files_from else [])
+    if args.peer is not None and not (args.peer / ".venv" / "bin" / "python").exists():
+        parser.error(f"--peer: {args.peer} has no .venv/bin/python (run make setup there)")
     if not files:
         parser.error("no .tlsf files under the paths given")
     import automata
@@ -182,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     ours: Counter[str] = Counter()
     theirs: Counter[str] = Counter()
     skipped, late, disagree, slowest = 0, 0, [], 0.0
+    side_by_side: list[tuple[Path, float, str, float | None, str]] = []
     print(f"{len(files)} files; {args.time_limit:g} s and {format_bytes(memory)} per formula, each side",
           file=sys.stderr)
     load_before = os.getloadavg()
@@ -205,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
         if states is not None and spot_states is not None and states != spot_states:
             disagree.append(path)
         print(f"{seconds:7.2f} s  {outcome:<17}  spot: {spot:<18} {path}  {detail}", file=sys.stderr, flush=True)
+        if args.peer is not None:
+            peer_seconds, peer = peer_outcome(args.peer, path, args.time_limit, args.memory)
+            side_by_side.append((path, seconds, outcome, peer_seconds, peer))
     read = len(files) - skipped
     answered = ours["translated"] + ours["refused: size"] + ours["refused: time"] + ours["other tlkit error"]
     print(f"\nSYNTCOMP LTLf: {read} formulas read ({skipped} parametric files skipped), "
@@ -223,6 +262,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nanswered (a DFA or a tlkit error): {answered}/{read}; translated or refused by size: "
           f"{ours['translated'] + ours['refused: size']}/{read}; answers later than the limit + 5 s: {late}; "
           f"slowest {slowest:.1f} s; state counts that differ from Spot's: {len(disagree)}")
+    if side_by_side:
+        print(f"\n| file | peer {args.peer} (s) | peer outcome | this tree (s) | outcome |")
+        print("|---|---:|---|---:|---|")
+        for path, seconds, outcome, peer_seconds, peer in side_by_side:
+            shown = "-" if peer_seconds is None else f"{peer_seconds:.1f}"
+            print(f"| {path} | {shown} | {peer} | {seconds:.1f} | {outcome} |")
     return 1 if disagree or ours["failure"] else 0
 
 
