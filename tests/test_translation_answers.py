@@ -98,6 +98,8 @@ def test_a_product_over_max_states_is_refused_without_asking_spot_for_the_whole(
                                                      r"\(max_states\)$"):
         translate(GROUPS, isolate="never", max_states=255)
     assert translate(GROUPS, isolate="never", max_states=256).n_states == 256
+    with pytest.raises(AutomatonTooLargeError, match=r"^the automaton has 256 states, over the limit of 255 "):
+        translate(GROUPS, isolate="always", max_states=255)  # a child's error crosses as the nearest tlkit class
 
 
 def test_running_out_of_memory_in_process_is_a_tlkit_error(monkeypatch):
