@@ -33,7 +33,7 @@ from automata.worker import DEFAULT_MEMORY_LIMIT, available_memory
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.units import format_bytes
 
-__all__ = ["ProductResult", "minimal_product", "CodeOverflow", "MinimalTooLarge", "LetterDFA", "letter_dfa", "boolean_product", "OPERATORS",
+__all__ = ["ProductResult", "minimal_product", "CodeOverflow", "LetterDFA", "letter_dfa", "boolean_product", "OPERATORS",
            "rejecting_empty_word", "with_empty_word", "next_dfa", "until_dfa", "MAX_UNTIL_STATES"]
 
 #: Refuse intermediate level tables larger than this (entries).
@@ -51,11 +51,6 @@ def _check_memory(entries: int, kept: int, budget: int, what: str) -> None:
             f"the product needs about {format_bytes(needed)} {what}, over the memory limit of "
             f"{format_bytes(budget)} (memory_limit)"
         )
-
-
-class MinimalTooLarge(AutomatonTooLargeError):
-    """The minimal DFA of the whole formula has more states than allowed: no other way of
-    building it can fit, so the caller refuses at once."""
 
 
 class CodeOverflow(Exception):
@@ -81,6 +76,7 @@ def minimal_product(
     *,
     max_states: int,
     memory_limit: int = DEFAULT_MEMORY_LIMIT,
+    refuse_larger: bool = True,
 ) -> ProductResult:
     """Build and minimize the product of complete DFAs over disjoint propositions.
 
@@ -92,11 +88,11 @@ def minimal_product(
         max_states: limit on the minimal automaton (and, times 8, on reachable tuples).
         memory_limit: bytes the product's tables may take (lowered to what the process's own
             address-space limit leaves); each table is checked before it is made.
+        refuse_larger: refuse a minimal automaton over ``max_states`` here (else the caller does).
 
     Raises:
         CodeOverflow: the product of the groups' sizes does not fit in 63 bits.
-        MinimalTooLarge: the minimal automaton has more than ``max_states`` states.
-        AutomatonTooLargeError: over the other limits.
+        AutomatonTooLargeError: over the limits.
     """
     sizes = [f.table.shape[0] for f in factors]
     radices = _radices(sizes)
@@ -111,8 +107,8 @@ def minimal_product(
     children, last = _levels(tuples, tables, radices, budget)
     classes = _refine(final.astype(np.int64), children, last)
     n_classes = int(classes.max()) + 1
-    if n_classes > max_states:  # the quotient of the reachable tuples by Moore's fixpoint: the minimal DFA
-        raise MinimalTooLarge(
+    if n_classes > max_states and refuse_larger:
+        raise AutomatonTooLargeError(
             f"the automaton has {n_classes:,} states, over the limit of {max_states:,} (max_states)"
         )
     sink = _sinks(classes, children, last, n_classes)

@@ -25,7 +25,6 @@ from automata.fsa import FSA
 from automata.product import (
     CodeOverflow,
     LetterDFA,
-    MinimalTooLarge,
     boolean_product,
     letter_dfa,
     minimal_product,
@@ -180,14 +179,18 @@ def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, m
     if method == "monolithic" or (method == "auto" and not _worth_composing(groups, len(names))):
         return _monolithic(spot_formula.text, names, max_states, limits)
     try:
-        return _compose(groups, names, max_states, limits)
+        composed = _compose(groups, names, max_states, limits)
     except CodeOverflow:  # too many groups to code a tuple in 63 bits
         return _monolithic(spot_formula.text, names, max_states, limits)
-    except MinimalTooLarge:  # the product of the groups is the whole formula's minimal DFA: Spot's is as large
-        raise
     except AutomatonTooLargeError as error:
         if method != "auto" or "max_states" not in str(error):
             raise
+    else:  # the whole formula's minimal DFA: Spot's would be as large, so it is refused at once
+        if composed[0].n_states > max_states:
+            raise AutomatonTooLargeError(
+                f"the automaton has {composed[0].n_states:,} states, over the limit of {max_states:,} (max_states)"
+            )
+        return composed
     # a part's product outgrew max_states where the whole may not: Spot on the whole, in what time is left
     return _monolithic(spot_formula.text, names, max_states, limits)
 
@@ -225,7 +228,7 @@ def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str]
         return LetterDelta(dfa.table, dfa.global_letters(len(names))), dfa.initial, dfa.accepting, sink
     factors = [Factor(d.bits, d.table[:, d.letters], d.table, d.letters) for d in parts]
     result = minimal_product(factors, [d.accepting for d in parts], [d.initial for d in parts], len(names),
-                             max_states=max_states, memory_limit=limits["memory_limit"])
+                             max_states=max_states, memory_limit=limits["memory_limit"], refuse_larger=False)
     return result.delta, result.initial, result.accepting, result.sink
 
 

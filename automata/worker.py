@@ -83,9 +83,8 @@ def _child(connection, function: Callable[..., Any], args: tuple, memory_limit: 
         result = ("ok", function(*args))
     except MemoryError:
         result = ("memory", "")
-    except TlkitError as error:  # as the nearest class the parent knows (tlkit.errors)
-        result = (next(c.__name__ for c in type(error).__mro__ if getattr(tlkit.errors, c.__name__, None) is c),
-                  str(error))
+    except TlkitError as error:
+        result = (type(error).__name__, str(error))
     except BaseException as error:  # noqa: BLE001 - a bug in the child is reported as itself, never printed here
         result = ("bug", f"{type(error).__name__}: {error}")
     try:

@@ -99,7 +99,7 @@ def test_a_product_over_max_states_is_refused_without_asking_spot_for_the_whole(
         translate(GROUPS, isolate="never", max_states=255)
     assert translate(GROUPS, isolate="never", max_states=256).n_states == 256
     with pytest.raises(AutomatonTooLargeError, match=r"^the automaton has 256 states, over the limit of 255 "):
-        translate(GROUPS, isolate="always", max_states=255)  # a child's error crosses as the nearest tlkit class
+        translate(GROUPS, isolate="always", max_states=255)  # the same refusal from a child process
 
 
 def test_running_out_of_memory_in_process_is_a_tlkit_error(monkeypatch):
