@@ -213,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     part, parts = _part(parser, args.part)
     files = files[len(files) * (part - 1) // parts:len(files) * part // parts]
 
-    automata.translate("F a")  # imports and Spot's start-up are not part of any row
+    automata.translate("F a & F b & F c")  # imports, Spot's start-up and compiling the product numbering: in no row
     ours: Counter[str] = Counter()
     theirs: Counter[str] = Counter()
     skipped, late, disagree, slowest = 0, 0, [], 0.0
