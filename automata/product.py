@@ -76,6 +76,7 @@ def minimal_product(
     *,
     max_states: int,
     memory_limit: int = DEFAULT_MEMORY_LIMIT,
+    refuse_larger: bool = True,
 ) -> ProductResult:
     """Build and minimize the product of complete DFAs over disjoint propositions.
 
@@ -87,6 +88,7 @@ def minimal_product(
         max_states: limit on the minimal automaton (and, times 8, on reachable tuples).
         memory_limit: bytes the product's tables may take (lowered to what the process's own
             address-space limit leaves); each table is checked before it is made.
+        refuse_larger: refuse a minimal automaton over ``max_states`` here (else the caller does).
 
     Raises:
         CodeOverflow: the product of the groups' sizes does not fit in 63 bits.
@@ -105,7 +107,7 @@ def minimal_product(
     children, last = _levels(tuples, tables, radices, budget)
     classes = _refine(final.astype(np.int64), children, last)
     n_classes = int(classes.max()) + 1
-    if n_classes > max_states:
+    if n_classes > max_states and refuse_larger:
         raise AutomatonTooLargeError(
             f"the automaton has {n_classes:,} states, over the limit of {max_states:,} (max_states)"
         )
