@@ -242,7 +242,18 @@ def test_policy_files_round_trip_and_refuse_bad_input(tmp_path):
     (tmp_path / "policy.json").write_text(json.dumps({**meta, "format": "other"}))
     with pytest.raises(PolicyError, match="not a tlkit policy metadata file"):
         learners.load_policy(tmp_path)
+    for bad, said in (('{"format": 1, "format": 2}', 'the key "format" is given twice'),
+                      ("[" * 100_000 + "]" * 100_000, "nested 100,000 levels deep"),
+                      ('{"version": NaN}', "NaN")):
+        (tmp_path / "policy.json").write_text(bad)
+        with pytest.raises(PolicyError, match="not readable JSON") as refused:
+            learners.load_policy(tmp_path)
+        assert said in str(refused.value) and "\n" not in str(refused.value)
     (tmp_path / "policy.json").write_text(json.dumps(meta))
+    (tmp_path / "scenario.json").write_text('{"name": "a", "name": "b"}')
+    with pytest.raises(PolicyError, match='scenario.json: not readable JSON .*the key "name" is given twice'):
+        learners.load_policy(tmp_path)
+    (tmp_path / "scenario.json").unlink()
     import automata
 
     automata.save(automata.translate("F a"), tmp_path / "fsa.json")

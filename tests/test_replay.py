@@ -145,6 +145,10 @@ def test_bad_input_is_one_line(report, tmp_path, capsys):
     data.pop("format")
     (copy / "report.json").write_text(json.dumps(data))
     _refused(capsys, [copy, "--trace", 0], "format 'tlkit-verify-report' expected, found None")
+    (copy / "report.json").write_text('{"format": "tlkit-verify-report", "format": "x"}')
+    _refused(capsys, [copy, "--trace", 0], "report.json", 'the key "format" is given twice')
+    (copy / "report.json").write_text("[" * 100_000 + "]" * 100_000)
+    _refused(capsys, [copy, "--trace", 0], "report.json", "nested 100,000 levels deep")
 
 
 def test_a_run_report_is_refused(tmp_path, capsys):

@@ -177,6 +177,11 @@ def test_usage_errors(here, capsys):
     _refused(capsys, base + ["--env-arg", "is_slippery=True"], "values are TOML literals; write true")
     _refused(capsys, base + ["--env-arg", "=3"], "--env-arg takes key=value")
     _refused(capsys, base + ["--env-arg", "wings=3"], "refuses the arguments {'wings': 3}")
+    _refused(capsys, base + ["--env-arg", 'desc={"a": 1, "a": 2}'], "--env-arg desc: a list or object",
+             'the key "a" is given twice')
+    _refused(capsys, base + ["--env-arg", "desc=" + "[" * 100_000 + "]" * 100_000], "--env-arg desc",
+             "nested too deep to read")
+    _refused(capsys, base + ["--env-arg", "desc=[abc"], "--env-arg desc: a list or object", "found '[abc'")
     _refused(capsys, ["verify", "--env", "gymnasium:NoSuchEnv-v0"] + base[3:], "gymnasium:NoSuchEnv-v0")
     _refused(capsys, ["verify", "--env", "FrozenLake"] + base[3:], "--env takes gymnasium:ID")
     # simple_spread states its limit (max_cycles, read since); a bare FrozenLakeEnv states none

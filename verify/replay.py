@@ -19,7 +19,6 @@ automaton state and the robustness).
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -29,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from tlkit import jsonfile
 from tlkit.errors import ReplayMismatchError, TlkitError
 from verify.results import REPORT_FORMAT, TraceRecord
 
@@ -87,8 +87,8 @@ def _read_json(path: Path, what: str) -> dict:
         raise TlkitError(f"{path.parent}: no {path.name} (a folder written by tlkit verify --env ... -o DIR is "
                          f"expected)")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        data = jsonfile.loads(path.read_text(encoding="utf-8"))
+    except (jsonfile.JSONError, UnicodeDecodeError) as error:
         raise TlkitError(f"{path}: not a {what} (invalid JSON: {error})") from None
     if not isinstance(data, dict):
         raise TlkitError(f"{path}: not a {what} (a JSON object is expected, found {type(data).__name__})")

@@ -25,7 +25,6 @@ Example:
 from __future__ import annotations
 
 import hashlib
-import json
 import platform
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -282,10 +281,10 @@ def _read_metadata(npz: Path) -> dict[str, Any]:
     if not npz.is_file():
         raise PolicyError(f"no policy file at {str(npz)!r}")
     try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        meta = jsonfile.loads(meta_path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise PolicyError(f"{npz}: its metadata file {meta_path.name} is missing") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+    except (OSError, UnicodeDecodeError, jsonfile.JSONError) as error:
         raise PolicyError(f"{meta_path}: not readable JSON ({error})") from error
     if not isinstance(meta, dict) or meta.get("format") != POLICY_FORMAT:
         raise PolicyError(f"{meta_path}: not a tlkit policy metadata file (format must be {POLICY_FORMAT!r})")
@@ -323,8 +322,8 @@ def _check_run_scenario(meta: Mapping[str, Any], npz: Path) -> None:
     if not path.is_file():
         return
     try:
-        recorded = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        recorded = jsonfile.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, jsonfile.JSONError) as error:
         raise PolicyError(f"{path}: not readable JSON ({error})") from error
     if recorded != meta["scenario"]:
         keys = sorted(set(recorded) | set(meta["scenario"])) if isinstance(recorded, dict) else ["(the whole file)"]

@@ -47,7 +47,6 @@ Anything else is refused in one line (:class:`~tlkit.errors.EnvError`).
 from __future__ import annotations
 
 import inspect
-import json
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -57,7 +56,8 @@ import numpy as np
 
 from learners.model.labelling import LabelTable, load_labels, parse_labels
 from learners.model.team import proposition_robustness
-from tlkit.errors import EnvError, ImportTargetError, LabellingError, SpaceError, TlkitError
+from tlkit import jsonfile
+from tlkit.errors import EnvError, ImportTargetError, JSONError, LabellingError, SpaceError, TlkitError
 from tlkit.formula import Prop
 from tlkit.formula import signals as signals_of
 from tlkit.objects import describe_error, load_object
@@ -74,7 +74,8 @@ def parse_env_arg(text: str) -> tuple[str, Any]:
     """``"map_name=8x8"`` -> ``("map_name", "8x8")``; ``"is_slippery=true"`` -> ``("is_slippery", True)``.
 
     Raises:
-        EnvError: no ``=``, an empty key, or a Python spelling (``True``, ``None``) of a TOML literal.
+        EnvError: no ``=``, an empty key, a Python spelling (``True``, ``None``) of a TOML literal, or a
+            list or object that is neither TOML nor strict JSON (a key twice, nesting too deep to read).
     """
     key, sep, raw = str(text).partition("=")
     key = key.strip()
@@ -88,10 +89,15 @@ def parse_env_arg(text: str) -> tuple[str, Any]:
         return key, tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         pass
-    try:
-        return key, json.loads(raw)
-    except ValueError:
-        return key, raw
+    except RecursionError:
+        raise EnvError(f"--env-arg {key}: a value nested too deep to read") from None
+    try:  # JSON where TOML has no spelling (null, a key with spaces), strict: no key twice
+        return key, jsonfile.loads(raw, finite=False)
+    except JSONError as error:
+        if raw[:1] in ("[", "{"):
+            raise EnvError(f"--env-arg {key}: a list or object is expected as TOML or JSON, found "
+                           f"{short_repr(raw)} ({error})") from None
+        return key, raw  # a bare string: 8x8, FrozenLake-v1
 
 
 @dataclass(frozen=True, slots=True, eq=False)
