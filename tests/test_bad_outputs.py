@@ -211,6 +211,8 @@ def test_sigterm_leaves_the_whole_directory_or_nothing_and_exits_143(tmp_path, m
         assert {p.name for p in out.iterdir()} == FILES
         if marker == "":  # stopped as training began: the run is written with what was learned
             assert json.loads((out / "summary.json").read_text())["interrupted"] == sent
+    else:
+        assert err.strip() == f"tlkit train: terminated before {out} was complete; nothing was written"
 
 
 def test_sigterm_is_held_back_like_ctrl_c_where_it_would_be_dropped():

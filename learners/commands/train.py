@@ -91,12 +91,14 @@ def _train(args: argparse.Namespace, drawer) -> int:
 
 
 def _abandoned(output: str) -> int:
-    """Ctrl-C before the run directory was in place: it was not written; say so in one line."""
+    """Ctrl-C or SIGTERM before the run directory was in place: it was not written; say so in one line."""
     import sys
     from pathlib import Path
 
+    from tlkit.interrupts import stopped_by
+
     kept = " (the existing one is left as it was)" if Path(output).exists() else ""
-    print(f"tlkit train: interrupted before {output} was complete; nothing was written{kept}", file=sys.stderr)
+    print(f"tlkit train: {stopped_by()} before {output} was complete; nothing was written{kept}", file=sys.stderr)
     return 130
 
 
