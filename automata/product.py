@@ -76,7 +76,6 @@ def minimal_product(
     *,
     max_states: int,
     memory_limit: int = DEFAULT_MEMORY_LIMIT,
-    refuse_larger: bool = True,
 ) -> ProductResult:
     """Build and minimize the product of complete DFAs over disjoint propositions.
 
@@ -85,10 +84,10 @@ def minimal_product(
         accepting: each group's final states.
         initial: each group's initial state.
         n_props: number of propositions in all.
-        max_states: limit on the minimal automaton (and, times 8, on reachable tuples).
+        max_states: limit on the minimal automaton, times 8 on reachable tuples (the minimal
+            automaton's own size is the caller's to check: :func:`automata.worker.check_states`).
         memory_limit: bytes the product's tables may take (lowered to what the process's own
             address-space limit leaves); each table is checked before it is made.
-        refuse_larger: refuse a minimal automaton over ``max_states`` here (else the caller does).
 
     Raises:
         CodeOverflow: the product of the groups' sizes does not fit in 63 bits.
@@ -107,10 +106,6 @@ def minimal_product(
     children, last = _levels(tuples, tables, radices, budget)
     classes = _refine(final.astype(np.int64), children, last)
     n_classes = int(classes.max()) + 1
-    if n_classes > max_states and refuse_larger:
-        raise AutomatonTooLargeError(
-            f"the automaton has {n_classes:,} states, over the limit of {max_states:,} (max_states)"
-        )
     sink = _sinks(classes, children, last, n_classes)
     first = np.unique(classes, return_index=True)[1]
     direct = ProductDelta.direct_lookup(tuples, classes, radices, sizes)

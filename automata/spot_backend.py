@@ -20,8 +20,8 @@ import numpy as np
 
 from automata.guards import Cube
 from automata.tables import distinct_columns, fill_table
-from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
-from tlkit.errors import AutomatonTooLargeError, DependencyNotInstalled, InvalidAutomatonError, TranslationError
+from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, check_states, risky, run_isolated
+from tlkit.errors import DependencyNotInstalled, InvalidAutomatonError, TranslationError
 
 __all__ = ["Block", "spot_version", "translate_block", "read_hoa"]
 
@@ -130,10 +130,7 @@ def _translate_here(text: str, names: Sequence[str], max_states: int) -> Block:
             aut = spot.complete(aut)
     except (SyntaxError, RuntimeError, ValueError) as error:
         raise TranslationError(f"Spot could not translate {text!r}: {error}") from error
-    if aut.num_states() > max_states:
-        raise AutomatonTooLargeError(
-            f"the automaton has {aut.num_states():,} states, over the limit of {max_states:,} (max_states)"
-        )
+    check_states(aut.num_states(), max_states)
     return _tabulate(aut, names)
 
 

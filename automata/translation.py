@@ -32,7 +32,7 @@ from automata.product import (
     rejecting_empty_word,
     until_dfa,
 )
-from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, risky, run_isolated
+from automata.worker import DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, ISOLATE, check_states, risky, run_isolated
 from tlkit import formula as node
 from tlkit.errors import AutomatonTooLargeError
 from tlkit.formula import Const, Formula, Predicate, Prop, atoms, children, conjoin, conjuncts, rebuild
@@ -186,10 +186,7 @@ def _minimal_dfa_here(parsed: Formula, spot_formula: SpotFormula, method: str, m
         if method != "auto" or "max_states" not in str(error):
             raise
     else:  # the whole formula's minimal DFA: Spot's would be as large, so it is refused at once
-        if composed[0].n_states > max_states:
-            raise AutomatonTooLargeError(
-                f"the automaton has {composed[0].n_states:,} states, over the limit of {max_states:,} (max_states)"
-            )
+        check_states(composed[0].n_states, max_states)
         return composed
     # a part's product outgrew max_states where the whole may not: Spot on the whole, in what time is left
     return _monolithic(spot_formula.text, names, max_states, limits)
@@ -228,7 +225,7 @@ def _compose(groups: list[tuple[Formula, tuple[str, ...]]], names: Sequence[str]
         return LetterDelta(dfa.table, dfa.global_letters(len(names))), dfa.initial, dfa.accepting, sink
     factors = [Factor(d.bits, d.table[:, d.letters], d.table, d.letters) for d in parts]
     result = minimal_product(factors, [d.accepting for d in parts], [d.initial for d in parts], len(names),
-                             max_states=max_states, memory_limit=limits["memory_limit"], refuse_larger=False)
+                             max_states=max_states, memory_limit=limits["memory_limit"])
     return result.delta, result.initial, result.accepting, result.sink
 
 

@@ -27,7 +27,7 @@ import tlkit.errors
 from tlkit.errors import AutomatonTooLargeError, TlkitError, TranslationError
 
 __all__ = ["DEFAULT_MEMORY_LIMIT", "DEFAULT_TIME_LIMIT", "RISKY_SIZE", "ISOLATE", "risky", "run_isolated",
-           "available_memory"]
+           "available_memory", "check_states"]
 
 #: Bytes Spot may allocate in the child, beyond what the process already holds.
 DEFAULT_MEMORY_LIMIT = 4 << 30
@@ -38,6 +38,14 @@ RISKY_SIZE = 12
 ISOLATE = ("auto", "always", "never")
 _QUOTED = re.compile(r'"(?:[^"\\]|\\.)*"')
 _TEMPORAL = re.compile(r"\b(?:X\[!\]|[FGXURWM])")
+
+
+def check_states(n_states: int, max_states: int) -> None:
+    """Refuse a minimal automaton of more than ``max_states`` states, Spot's or a product's (one message)."""
+    if n_states > max_states:
+        raise AutomatonTooLargeError(
+            f"the automaton has {n_states:,} states, over the limit of {max_states:,} (max_states)"
+        )
 
 
 def risky(text: str, n_props: int) -> bool:
