@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, Factor, LetterDelta, ProductDelta, letter_view
+from automata.delta import ROW_CHUNK_ENTRIES, DenseDelta, Factor, LetterDelta, ProductDelta, letter_view, spread_index
 from automata.fsa import FSA, Edge, State
 from automata.guards import valuation_rank
 
@@ -102,12 +102,9 @@ def _product_order(delta: ProductDelta, initial: int, n_props: int) -> np.ndarra
 def _first_valuations(factor: Factor, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """CSR arrays of each factor state's distinct successors: start offsets, successors, and
     the global valuation (over the factor's propositions alone) of least rank leading there."""
-    local = np.arange(1 << len(factor.bits), dtype=np.int64)
-    embedded = np.zeros_like(local)
-    for k, bit in enumerate(factor.bits):
-        embedded |= ((local >> k) & 1) << bit
+    embedded = spread_index(factor.bits)
     table = factor.table if factor.distinct is None else factor.distinct
-    letters = local if factor.letters is None else factor.letters
+    letters = np.arange(embedded.size, dtype=np.int64) if factor.letters is None else factor.letters
     by_rank = np.argsort(rank[embedded])
     present, where = np.unique(letters[by_rank], return_index=True)
     best = embedded[by_rank[where]]  # each letter's valuation of least rank, letters in index order

@@ -33,6 +33,16 @@ def local_index(valuations: np.ndarray, bits: Sequence[int]) -> np.ndarray:
     return out
 
 
+def spread_index(bits: Sequence[int]) -> np.ndarray:
+    """The inverse of :func:`local_index`: for each of the ``2**len(bits)`` valuations of the
+    propositions ``bits`` (bit k = bits[k]), the global valuation with the others false."""
+    local = np.arange(1 << len(bits), dtype=np.int64)
+    out = np.zeros_like(local)
+    for k, bit in enumerate(bits):
+        out |= ((local >> k) & 1) << bit
+    return out
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class DenseDelta:
     """``table[q, v]``: the next state of ``q`` on valuation ``v`` (read-only int64)."""

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from automata.delta import spread_index
 from tlkit.errors import InvalidAutomatonError
 from tlkit.formula import FALSE, TRUE, And, Const, Formula, Iff, Implies, Not, Or, Prop, conjoin, disjoin, is_identifier
 
@@ -100,11 +101,7 @@ def guard_cubes(member: np.ndarray) -> list[Cube]:
     if member.all():
         return [(0, 0)]
     used = support(member)
-    local = np.arange(1 << len(used), dtype=np.int64)
-    index = np.zeros_like(local)
-    for k, var in enumerate(used):
-        index |= ((local >> k) & 1) << var
-    packed = np.packbits(member[index].astype(np.uint8), bitorder="little")
+    packed = np.packbits(member[spread_index(used)].astype(np.uint8), bitorder="little")
     truth = int.from_bytes(packed.tobytes(), "little")
     cubes, _ = _isop(truth, truth, len(used), {})
     return [(_spread(m, used), _spread(v, used)) for m, v in cubes]
