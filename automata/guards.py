@@ -635,16 +635,12 @@ COMPILED_LETTERS_FROM = 17
 MAX_PAIR_TABLE = 1 << 26
 #: The ISOP kernel's first output arrays (grown fourfold while too short).
 _MIN_CAPACITY, _CUBES_PER_GUARD = 1 << 14, 64
-_KERNELS: dict = {}
-
-
 def _compiled(function):
-    """The numba version of a kernel of this module (compiled once per process, cached on disk)."""
-    if function.__name__ not in _KERNELS:
-        import numba  # only when there is much work: importing numba takes longer than small automata
+    """The numba version of a kernel of this module (:func:`tlkit.jit.compiled`: compiled once per process,
+    cached on disk, numba imported only when there is much work)."""
+    from tlkit.jit import compiled
 
-        _KERNELS[function.__name__] = numba.njit(cache=True, nogil=True)(function)
-    return _KERNELS[function.__name__]
+    return compiled(function)
 
 
 def _compiled_isops():

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from tlkit.jit import Kernel
+
 __all__ = ["product_bfs"]
 
 
@@ -17,12 +19,21 @@ __all__ = ["product_bfs"]
 def _state_of(code, direct, codes, state_of_code):  # pragma: no cover - compiled
     if direct.size:
         return direct[code]
-    return state_of_code[np.searchsorted(codes, code)]
+    # the first place whose code is not below ``code`` (codes sorted, ``code`` among them), written out: numba's
+    # np.searchsorted would make the cached kernel import numba's whole lowering library (tlkit.jit)
+    low, high = 0, codes.size
+    while low < high:
+        middle = (low + high) // 2
+        if codes[middle] < code:
+            low = middle + 1
+        else:
+            high = middle
+    return state_of_code[low]
 
 
 @njit(cache=True)
-def product_bfs(initial, representative, radices, sizes, starts, offsets, successors, firsts, rank,
-                direct, codes, state_of_code):  # pragma: no cover - compiled; replayed in the tests
+def _product_bfs(initial, representative, radices, sizes, starts, offsets, successors, firsts, rank,
+                 direct, codes, state_of_code):  # pragma: no cover - compiled; replayed in the tests
     """Canonical discovery order of the states of a minimized product.
 
     Factor ``j``'s state ``s`` has its distinct successors at ``offsets[starts[j] + s]`` up to
@@ -86,3 +97,7 @@ def product_bfs(initial, representative, radices, sizes, starts, offsets, succes
             tail += 1
         head += 1
     return queue[:tail]
+
+
+#: :func:`_product_bfs`, loaded from numba's cache without its compiler on the first call (:class:`tlkit.jit.Kernel`).
+product_bfs = Kernel(_product_bfs)

@@ -1,4 +1,4 @@
-"""``learners.qlearning.kernels.load_or_compile``: a cached kernel loads without numba's lowering library; a cache
+"""``tlkit.jit.load_or_compile``: a cached kernel loads without numba's lowering library; a cache
 miss compiles and caches as ``Dispatcher.compile`` does; either way the kernel computes what numba compiles.
 
 Each step runs in a new process (numba's cache is read once per process), on a small kernel of its own in a
@@ -26,7 +26,7 @@ LOAD = '''
 import json, sys
 import numpy as np
 from kernel_under_test import fill
-from learners.qlearning.kernels import load_or_compile
+from tlkit.jit import load_or_compile
 
 out = np.zeros(5)
 load_or_compile(fill, (fill.typeof_pyval(out), fill.typeof_pyval(2.0)))
@@ -75,3 +75,28 @@ print(json.dumps({"overloads": len(fill.overloads), "lowering_library": "numba.n
     loaded, compiled = (json.loads(line) for line in child.stdout.splitlines())
     assert loaded["overloads"] == 1 and not loaded["lowering_library"]
     assert compiled["overloads"] == 2 and compiled["lowering_library"]
+
+
+TRAIN = '''
+import json, sys
+from learners.model.game import make_game
+from learners.model.scenario import load_scenario
+from learners.qlearning.semi import SemiDecentralizedQ
+
+game = make_game(load_scenario("paper"))  # its automaton is a minimized product, numbered by a compiled kernel
+result = SemiDecentralizedQ(game).train(seeds=[0], episodes=5)
+print(json.dumps({"episodes": int(result.episode_steps.shape[1]),
+                  "lowering_library": "numba.np.arraymath" in sys.modules, "scipy": "scipy.linalg" in sys.modules}))
+'''
+
+
+def test_the_shipped_kernels_load_from_the_cache_without_numbas_compiler(tmp_path):
+    """Every compiled kernel on ``tlkit train``'s path (the product's numbering, the learner's kernel) loads
+    through :func:`tlkit.jit.load_or_compile` and needs none of numba's implementations of numpy functions:
+    once the shipped kernels' cache is warm (the first process, which compiles if no test did), a process
+    never imports the lowering library nor SciPy's linear algebra."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    runs = [json.loads(subprocess.run([sys.executable, "-P", "-c", TRAIN], cwd=tmp_path, env=env, capture_output=True,
+                                      text=True, check=True).stdout) for _ in range(2)]
+    assert runs[0]["episodes"] == runs[1]["episodes"] == 5
+    assert not runs[1]["lowering_library"] and not runs[1]["scipy"]

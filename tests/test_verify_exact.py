@@ -310,7 +310,7 @@ def test_kernel_calls_that_may_take_long_go_to_the_work_thread_and_the_others_do
     routed: list[str] = []
 
     def counted(function, *args, stop):
-        routed.append(function.py_func.__name__)
+        routed.append(function.__self__.dispatcher.py_func.__name__)  # a kernel's call (tlkit.jit.Kernel)
         return function(*args)
 
     monkeypatch.setattr(reach, "call_interruptibly", counted)

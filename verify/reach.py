@@ -36,6 +36,7 @@ from scipy.sparse.csgraph import breadth_first_order
 
 from tlkit.errors import DependencyNotInstalled
 from tlkit.interrupts import call_interruptibly
+from tlkit.jit import Kernel, kinds_of
 
 __all__ = ["Reachability", "bounded_reachability", "numba_available"]
 
@@ -222,32 +223,19 @@ def compiled(function, *, parallel: bool = False, iterates: bool = False):
 WORK_THREAD_ENTRIES = 1 << 22
 
 
-def _kind(value) -> object:
-    """What numba's signature of a call depends on, for ``value`` (an array's type, dimensions, layout,
-    writability; another value's Python type), without numba's slower typing."""
-    if isinstance(value, np.ndarray):
-        flags = value.flags
-        return value.dtype.num, value.ndim, flags.c_contiguous, flags.f_contiguous, flags.writeable
-    return type(value)
+class _Kernel(Kernel):
+    """A kernel whose calls that may take long run on the work thread (:func:`compiled`)."""
 
-
-class _Kernel:
-    """A numba dispatcher whose calls that may take long run on the work thread (:func:`compiled`)."""
-
-    __slots__ = ("dispatcher", "iterates", "seen")
+    __slots__ = ("iterates",)
 
     def __init__(self, dispatcher, iterates: bool) -> None:
-        self.dispatcher = dispatcher
+        super().__init__(dispatcher)
         self.iterates = iterates
-        self.seen: set[tuple] = set()  # kinds of arguments already compiled (or loaded) in this process
 
     def __call__(self, *args):
-        kinds = tuple(_kind(a) for a in args)
-        if self.iterates or kinds not in self.seen or \
+        if self.iterates or kinds_of(args) not in self.seen or \
                 sum(a.size for a in args if isinstance(a, np.ndarray)) >= WORK_THREAD_ENTRIES:
-            out = call_interruptibly(self.dispatcher, *args, stop=None)
-            self.seen.add(kinds)
-            return out
+            return call_interruptibly(super().__call__, *args, stop=None)  # made ready there too
         return self.dispatcher(*args)
 
 

@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit, prange
 
 __all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centralized_chunk",
-           "greedy_semi", "greedy_centralized", "load_or_compile"]
+           "greedy_semi", "greedy_centralized"]
 
 #: Arrays and scalars the kernels read (built from a :class:`~learners.Product` by :func:`kernel_model`).
 #: ``agents`` is ``(4, n)`` int64: per agent its number of states, of actions, its first global
@@ -103,39 +103,6 @@ UPDATE_CODES = {"plain": _PLAIN, "hysteretic": _HYSTERETIC, "lenient": _LENIENT,
 def seed_states(seeds) -> np.ndarray:
     """``(S,)`` uint64 initial SplitMix64 states, one per seed."""
     return np.array([np.random.SeedSequence(int(s)).generate_state(1, np.uint64)[0] for s in seeds], dtype=np.uint64)
-
-
-def load_or_compile(kernel, signature: tuple) -> None:
-    """Make ``kernel`` (a numba dispatcher) ready for ``signature``: load its machine code from numba's cache,
-    else compile it (and cache it), as ``kernel.compile(signature)`` does, at less cost on a cache hit.
-
-    numba refreshes its CPU target before it even looks in the cache: that imports its whole lowering
-    library (every numpy and CPython implementation it can compile, and SciPy's linear algebra for its BLAS
-    check), 0.3-0.5 s of a ``tlkit train`` that trains in 0.2 s, which only compiling uses. Loading machine
-    code needs only numba's runtime (NRT). So the first refresh of this call initializes just that; a cache
-    miss then compiles, and compiling refreshes again: that second refresh is numba's whole one. The
-    override is set and removed under numba's compiler lock, which every refresh runs under, so no other
-    thread's compilation sees it.
-    """
-    from numba.core.compiler_lock import global_compiler_lock
-    from numba.core.runtime import rtsys
-
-    context = kernel.targetctx
-    calls = [0]
-
-    def refresh() -> None:
-        calls[0] += 1
-        if calls[0] == 1:
-            rtsys.initialize(context)
-        else:
-            type(context).refresh(context)
-
-    with global_compiler_lock:
-        context.refresh = refresh  # an instance attribute: shadows the method for this call only
-        try:
-            kernel.compile(signature)
-        finally:
-            del context.refresh
 
 
 @njit(cache=True, inline="always")

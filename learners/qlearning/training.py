@@ -25,10 +25,11 @@ import numpy as np
 
 from learners.model.policy import Policy
 from learners.model.settings import Hyperparameters, check_steps, history_bytes, settled_window
-from learners.qlearning.kernels import kernel_model, load_or_compile, seed_states
+from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.interrupts import call_interruptibly
+from tlkit.jit import load_or_compile
 from tlkit.units import format_bytes
 
 __all__ = ["TrainingResult", "TabularQ"]
