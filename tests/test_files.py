@@ -73,3 +73,40 @@ def test_ctrl_c_between_the_two_renames_puts_the_old_folder_back(tmp_path, monke
     assert [p.name for p in target.iterdir()] == ["old.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no stage, nothing put aside
     assert calls[2][1] == "run"  # the third rename put the old folder back
+
+
+def test_write_npz_writes_an_archive_that_loads(tmp_path):
+    import numpy as np
+
+    from tlkit.files import write_npz
+
+    path = write_npz(tmp_path / "a.npz", x=np.arange(3), y=np.eye(2))
+    with np.load(path) as data:
+        assert data["x"].tolist() == [0, 1, 2] and data["y"].tolist() == [[1.0, 0.0], [0.0, 1.0]]
+    assert [p.name for p in tmp_path.iterdir()] == ["a.npz"]
+
+
+def test_ctrl_c_in_the_archives_finalizer_is_raised_not_dropped(tmp_path, monkeypatch):
+    # a KeyboardInterrupt raised inside ZipFile.__del__ is printed ("Exception ignored") and dropped by Python;
+    # write_npz holds Ctrl-C back while numpy builds (and drops) the archive, and raises it after: nothing written
+    import os
+    import signal
+    import sys
+    import zipfile
+
+    import numpy as np
+
+    from tlkit.files import write_npz
+
+    ignored: list[object] = []
+    monkeypatch.setattr(sys, "unraisablehook", ignored.append)
+    finalize = zipfile.ZipFile.__del__
+
+    def pressed_while_finalized(self):
+        os.kill(os.getpid(), signal.SIGINT)
+        finalize(self)
+
+    monkeypatch.setattr(zipfile.ZipFile, "__del__", pressed_while_finalized)
+    with pytest.raises(KeyboardInterrupt):
+        write_npz(tmp_path / "a.npz", x=np.arange(3))
+    assert ignored == [] and list(tmp_path.iterdir()) == []

@@ -19,7 +19,7 @@ from pathlib import Path
 from tlkit.errors import OutputExistsError
 from tlkit.interrupts import deferred_interrupt
 
-__all__ = ["atomic_write", "ensure_directory", "staged_directory"]
+__all__ = ["atomic_write", "write_npz", "ensure_directory", "staged_directory"]
 
 
 def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
@@ -53,6 +53,24 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
                 raise _naming(error, Path(temp), target) from None
         raise
     return target
+
+
+def write_npz(path: str | os.PathLike[str], **arrays: object) -> Path:
+    """Write ``arrays`` as a compressed NPZ archive (``numpy.savez_compressed``) to ``path`` atomically.
+
+    Ctrl-C is held back while the archive is built: numpy closes its ``ZipFile`` and the object's
+    finalizer (``ZipFile.__del__``) runs as the call returns, and a ``KeyboardInterrupt`` raised inside
+    a finalizer is printed as "Exception ignored" with a traceback and then dropped, so the program
+    would go on as if nothing had been pressed. Held back, it is raised after the archive is built.
+    """
+    import io
+
+    import numpy as np
+
+    buffer = io.BytesIO()
+    with deferred_interrupt():
+        np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]  # numpy's stubs type the arrays loosely
+    return atomic_write(path, buffer.getvalue())
 
 
 def _naming(error: OSError, staged: Path, target: Path) -> OSError:

@@ -40,7 +40,7 @@ from learners.model.game import scenario_team
 from learners.model.scenario import Scenario, parse_scenario
 from tlkit import jsonfile
 from tlkit.errors import InvalidAutomatonError, PolicyError, ScenarioError, ShapeError
-from tlkit.files import atomic_write
+from tlkit.files import atomic_write, write_npz
 
 __all__ = ["Policy", "save_policy", "load_policy", "tables_digest", "POLICY_FORMAT", "POLICY_VERSION", "AXES"]
 
@@ -144,13 +144,9 @@ def save_policy(result: Any, path: str | Path, *, extra: Mapping[str, Any] | Non
     Returns:
         The ``.npz`` path.
     """
-    import io
-
     path = Path(path)
     tables = np.ascontiguousarray(result.tables, dtype="<f8")
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, tables=tables, seeds=np.asarray(result.seeds, dtype=np.int64))
-    atomic_write(path, buffer.getvalue())
+    write_npz(path, tables=tables, seeds=np.asarray(result.seeds, dtype=np.int64))
     scenario = result.product.game.scenario
     meta = {
         "format": POLICY_FORMAT, "version": POLICY_VERSION, "algo": result.algo, "axes": AXES[result.algo],

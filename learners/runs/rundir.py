@@ -46,7 +46,7 @@ from learners.qlearning.semi import SemiDecentralizedQ
 from learners.qlearning.training import TrainingResult
 from learners.runs.train_figures import FigureProcess, grid_view
 from tlkit import jsonfile
-from tlkit.files import atomic_write, staged_directory
+from tlkit.files import atomic_write, staged_directory, write_npz
 from tlkit.interrupts import caused_by_interrupt  # re-exported: callers of train_run use it
 
 __all__ = ["train_run", "write_run", "summarize", "with_design", "caused_by_interrupt", "LEARNERS"]
@@ -199,10 +199,8 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
 
 
 def _write_history(result: TrainingResult, path: Path) -> None:
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, seeds=np.asarray(result.seeds, dtype=np.int64), episode_rewards=result.episode_rewards,
-                        episode_steps=result.episode_steps, greedy_makespan=result.greedy_makespan)
-    atomic_write(path, buffer.getvalue())
+    write_npz(path, seeds=np.asarray(result.seeds, dtype=np.int64), episode_rewards=result.episode_rewards,
+              episode_steps=result.episode_steps, greedy_makespan=result.greedy_makespan)
 
 
 def _write_curves(result: TrainingResult, bands: np.ndarray, labels: list[str], optimal: int | None,
