@@ -161,3 +161,14 @@ def test_the_warm_up_draws_each_kind_until_the_data_has_come(monkeypatch):
     drawn.clear()
     train_figures._warm_up(done=lambda: True)
     assert drawn == []
+
+
+def test_the_child_is_started_before_numpy_is_imported():
+    # `tlkit train` starts the figure process first, so that its start-up (numpy, matplotlib) runs beside this
+    # process's own imports: importing what starts it imports no numpy
+    import subprocess
+
+    code = ("import sys\nfrom learners.runs.train_figures import FigureProcess\n"
+            "print('numpy' in sys.modules, 'matplotlib' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["False", "False"]

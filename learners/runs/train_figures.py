@@ -32,8 +32,6 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-import numpy as np
-
 from tlkit.errors import OptionError
 
 __all__ = ["FigureProcess", "Figure", "draw_here", "grid_view", "ENV"]
@@ -164,6 +162,8 @@ def _warm_up(done: Callable[[], bool] = lambda: False) -> None:
     """Import matplotlib and draw one small figure of each kind (fonts, text layout), thrown away: no file is
     written, so a child killed meanwhile leaves nothing behind. Once ``done()`` (the real figures' data has
     come), what is left of it is skipped: the real figures pay those first-figure costs themselves."""
+    import numpy as np
+
     from learners.analysis import figures
 
     warm_ups = (lambda: figures.draw_learning_curves(np.zeros((3, 2, 1)), ["warm-up"], title="warm-up"),
