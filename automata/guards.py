@@ -635,6 +635,8 @@ COMPILED_LETTERS_FROM = 17
 MAX_PAIR_TABLE = 1 << 26
 #: The ISOP kernel's first output arrays (grown fourfold while too short).
 _MIN_CAPACITY, _CUBES_PER_GUARD = 1 << 14, 64
+
+
 def _compiled(function):
     """The numba version of a kernel of this module (:func:`tlkit.jit.compiled`: compiled once per process,
     cached on disk, numba imported only when there is much work)."""
