@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Kernel", "compiled", "kinds_of", "load_or_compile"]
+__all__ = ["Kernel", "compiled", "kinds_of", "load_or_compile", "load_or_compile_for"]
 
 
 def load_or_compile(dispatcher: Any, signature: tuple) -> None:
@@ -53,6 +53,11 @@ def load_or_compile(dispatcher: Any, signature: tuple) -> None:
             del context.refresh
 
 
+def load_or_compile_for(dispatcher: Any, args: tuple) -> None:
+    """:func:`load_or_compile` for the signature numba gives a call with ``args``."""
+    load_or_compile(dispatcher, tuple(dispatcher.typeof_pyval(a) for a in args))
+
+
 def _kind(value: object) -> object:
     """What numba's signature of a call depends on, for ``value`` (an array's type, dimensions, layout,
     writability; another value's Python type), without numba's slower typing."""
@@ -80,7 +85,7 @@ class Kernel:
         """Load or compile the machine code for ``args`` unless this process has it already."""
         kinds = kinds_of(args)
         if kinds not in self.seen:
-            load_or_compile(self.dispatcher, tuple(self.dispatcher.typeof_pyval(a) for a in args))
+            load_or_compile_for(self.dispatcher, args)
             self.seen.add(kinds)
 
     def __call__(self, *args: Any) -> Any:

@@ -29,7 +29,7 @@ from learners.qlearning.kernels import kernel_model, seed_states
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.interrupts import call_interruptibly
-from tlkit.jit import load_or_compile
+from tlkit.jit import load_or_compile_for
 from tlkit.units import format_bytes
 
 __all__ = ["TrainingResult", "TabularQ"]
@@ -314,4 +314,4 @@ def _compile(kernel: Any, args: tuple[Any, ...]) -> None:
     """Compile ``kernel`` for ``args`` (or load it from numba's cache) without running it; a plain
     function (a test's stand-in) is left as it is."""
     if hasattr(kernel, "typeof_pyval") and hasattr(kernel, "compile"):
-        load_or_compile(kernel, tuple(kernel.typeof_pyval(a) for a in args))
+        load_or_compile_for(kernel, args)
