@@ -2,6 +2,7 @@
 kernels, their settings refused with the field named, and an example of the miscoordination each one remedies."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -33,10 +34,30 @@ def reference_update(hp: Hyperparameters, old: float, target: float, temperature
     return old
 
 
+def lambda_returns(Q: np.ndarray, path: list[list[tuple]], hp: Hyperparameters, temperature: np.ndarray,
+                   rng: SplitMix) -> None:
+    """``hp.trace_decay`` > 0: an episode's steps, per step one ``(entry, reward, successor's row, terminal)`` per
+    table (agent), updated at the episode's end toward their lambda-returns, last step first
+    (learners/model/settings.py's module docstring)."""
+    lam = hp.trace_decay
+    later = [0.0] * (len(path[0]) if path else 0)
+    for t in range(len(path) - 1, -1, -1):
+        for k, (entry, reward, successor, done) in enumerate(path[t]):
+            if done:
+                later[k] = reward
+            elif t == len(path) - 1:
+                later[k] = reward + hp.gamma * Q[successor].max()
+            else:
+                later[k] = reward + hp.gamma * ((1 - lam) * Q[successor].max() + lam * later[k])
+            Q[entry] = reference_update(hp, Q[entry], later[k], temperature,
+                                        int(np.ravel_multi_index(entry, Q.shape)), rng)
+
+
 def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
                    epsilons: np.ndarray | None = None) -> np.ndarray:
-    """Algorithm 1 with ``hp.update`` in place of its line 13, one step at a time (CRM off); ``epsilons``
-    ``(episodes, n)`` is each agent's exploration rate per episode (default: the schedule's, for every agent)."""
+    """Algorithm 1 with ``hp.update`` in place of its line 13, one step at a time (CRM off), or with the
+    lambda-returns of ``hp.trace_decay`` at each episode's end; ``epsilons`` ``(episodes, n)`` is each agent's
+    exploration rate per episode (default: the schedule's, for every agent)."""
     team = product.team
     n, actions = team.n_agents, team.action_shape
     shape = (n, max(team.state_shape), product.n_states, max(actions))
@@ -47,13 +68,16 @@ def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
         epsilons = np.repeat(hp.epsilons(episodes)[:, None], n, axis=1)
     for eps in epsilons:
         cells, q = team.start.copy(), product.q_start
+        path: list[list[tuple]] = []
         for _ in range(hp.horizon):
             acts = [rng.choose(Q[i, cells[i], q, :actions[i]], eps[i]) for i in range(n)]
             new = rng.move(team, cells, acts)
             r_agents, _ = product.rewards(np.array([q]), cells[None], new[None])
             q2 = int(product.advance(np.array([q]), new[None])[0])
             done = product.terminal_states[q2]
-            for i in range(n):
+            path.append([((i, cells[i], q, acts[i]), r_agents[0, i], (i, new[i], q2, slice(actions[i])), done)
+                         for i in range(n)])
+            for i in range(n if hp.trace_decay == 0 else 0):
                 target = r_agents[0, i] + (0.0 if done else hp.gamma * Q[i, new[i], q2, :actions[i]].max())
                 entry = int(np.ravel_multi_index((i, cells[i], q, acts[i]), shape))
                 Q[i, cells[i], q, acts[i]] = reference_update(hp, Q[i, cells[i], q, acts[i]], target, temperature,
@@ -61,11 +85,13 @@ def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
             cells, q = new, q2
             if done:
                 break
+        if hp.trace_decay > 0:
+            lambda_returns(Q, path, hp, temperature, rng)
     return Q
 
 
 def reference_centralized(product, hp: Hyperparameters, seed: int, episodes: int) -> np.ndarray:
-    """Eq. 4.13 with ``hp.update`` (CRM off)."""
+    """Eq. 4.13 with ``hp.update`` (CRM off), or with the lambda-returns of ``hp.trace_decay``."""
     team = product.team
     shape = (team.n_joint_states, product.n_states, team.n_joint_actions)
     Q = np.full(shape, -np.inf if hp.update == "optimistic" else hp.q_init)
@@ -73,6 +99,7 @@ def reference_centralized(product, hp: Hyperparameters, seed: int, episodes: int
     rng = SplitMix(seed)
     for eps in hp.epsilons(episodes):
         cells, q = team.start.copy(), product.q_start
+        path: list[list[tuple]] = []
         for _ in range(hp.horizon):
             here = np.ravel_multi_index(tuple(cells), team.state_shape)
             joint = rng.choose(Q[here, q], eps)
@@ -81,12 +108,16 @@ def reference_centralized(product, hp: Hyperparameters, seed: int, episodes: int
             q2 = int(product.advance(np.array([q]), new[None])[0])
             done = product.terminal_states[q2]
             there = np.ravel_multi_index(tuple(new), team.state_shape)
-            target = r_global[0] + (0.0 if done else hp.gamma * Q[there, q2].max())
-            entry = int(np.ravel_multi_index((here, q, joint), shape))
-            Q[here, q, joint] = reference_update(hp, Q[here, q, joint], target, temperature, entry, rng)
+            path.append([((here, q, joint), r_global[0], (there, q2), done)])
+            if hp.trace_decay == 0:
+                target = r_global[0] + (0.0 if done else hp.gamma * Q[there, q2].max())
+                entry = int(np.ravel_multi_index((here, q, joint), shape))
+                Q[here, q, joint] = reference_update(hp, Q[here, q, joint], target, temperature, entry, rng)
             cells, q = new, q2
             if done:
                 break
+        if hp.trace_decay > 0:
+            lambda_returns(Q, path, hp, temperature, rng)
     return Q
 
 
@@ -110,6 +141,32 @@ def test_each_update_rule_is_its_reference(rule, keys, algo):
     expected = (reference_semi if algo == "semi" else reference_centralized)(product, hp, 5, episodes)
     assert_allclose(result.tables[0], expected, rtol=0, atol=1e-12)
     assert np.isfinite(expected).sum() > 0
+
+
+@pytest.mark.parametrize(("rule", "keys"), [RULES[1], RULES[3]], ids=["lenient", "plain"])
+@pytest.mark.parametrize("trace_decay", [0.6, 1.0])
+@pytest.mark.parametrize("algo", ["semi", "centralized"])
+def test_lambda_returns_are_their_reference(rule, keys, trace_decay, algo):
+    # slipping moves, and the lenient rule's draws, so the order of the updates at the episode's end matters
+    scenario = load_scenario("paper-slip").with_changes(horizon=40, alpha=0.3, crm=False, update=rule, **keys,
+                                                        trace_decay=trace_decay)
+    product = learners.Product(learners.GridGame(scenario))
+    learner = (learners.SemiDecentralizedQ if algo == "semi" else learners.CentralizedQ)(product)
+    assert learner.hyperparameters.trace_decay == trace_decay
+    result = learner.train(seeds=[3], episodes=12)
+    expected = (reference_semi if algo == "semi" else reference_centralized)(product, learner.hyperparameters, 3, 12)
+    assert_allclose(result.tables[0], expected, rtol=0, atol=1e-12)
+    one_step = (reference_semi if algo == "semi" else reference_centralized)(
+        product, replace(learner.hyperparameters, trace_decay=0.0), 3, 12)
+    assert np.abs(expected - one_step).max() > 1e-3  # the returns are not the one-step targets
+
+
+def test_lambda_target_by_hand():
+    m = kernels.kernel_model(learners.Product(learners.GridGame(load_scenario("paper"))), 10, trace_decay=0.25)
+    # (m, reward, gamma, best value of the successor, the next step's return, step, steps, terminal)
+    assert kernels._lambda_target(m, 1.0, 0.5, 8.0, 4.0, 2, 6, True) == 1.0  # terminal: the reward alone
+    assert kernels._lambda_target(m, 1.0, 0.5, 8.0, 4.0, 5, 6, False) == 5.0  # truncated last step: one-step target
+    assert kernels._lambda_target(m, 1.0, 0.5, 8.0, 4.0, 2, 6, False) == 1.0 + 0.5 * (0.75 * 8.0 + 0.25 * 4.0)
 
 
 def test_lenient_update_draws_only_for_negative_errors_and_cools_the_entry():
@@ -149,6 +206,9 @@ BAD = [
     ({"update": "lenient", "leniency": 0}, r"learning.leniency: must be in \(0.0, inf\], found 0"),
     ({"update": "optimistic", "q_init": 0.5}, r"q_init: the optimistic update starts every entry below every "
                                               r"return \(-inf\), so it takes no q_init"),
+    ({"trace_decay": 1.5}, r"learning.trace_decay: must be in \[0.0, 1.0\], found 1.5"),
+    ({"trace_decay": "full"}, r"learning.trace_decay: a finite number is expected, found 'full'"),
+    ({"semi": {"trace_decay": -0.5}}, r"learning.semi.trace_decay: must be in \[0.0, 1.0\], found -0.5"),
 ]
 
 
@@ -165,6 +225,24 @@ def test_bad_update_settings_in_code_are_refused_too():
         Hyperparameters(alpha_negative=0.01)
     with pytest.raises(ScenarioError, match=r"^update: must be one of plain, hysteretic, lenient, optimistic"):
         Hyperparameters(update="Hysteretic")
+
+
+def test_bad_trace_decay_in_code_is_refused():
+    with pytest.raises(ScenarioError, match=r"^trace_decay: must be a number in \[0, 1\], found 2"):
+        Hyperparameters(trace_decay=2)
+    with pytest.raises(ScenarioError, match=r"^trace_decay: must be a number in \[0, 1\], found nan"):
+        Hyperparameters(trace_decay=float("nan"))
+
+
+def test_trace_decay_is_written_only_when_used_and_read_per_learner():
+    assert "trace_decay" not in Hyperparameters().to_dict()
+    data = load_scenario("paper").to_dict()
+    data["learning"] = {**data["learning"], "semi": {"trace_decay": 1.0, "alpha": 0.05}}
+    scenario = parse_scenario(data)
+    assert scenario.learning.trace_decay == 0.0
+    assert scenario.learning_for("semi").trace_decay == 1.0
+    assert scenario.learning_for("centralized").trace_decay == 0.0
+    assert parse_scenario(scenario.to_dict()) == scenario
 
 
 def test_optimistic_update_is_refused_on_slippery_moves():

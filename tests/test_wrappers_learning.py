@@ -15,7 +15,7 @@ import learners
 from learners import GridEnv, Hyperparameters, SpecEnv, SpecParallelEnv
 from learners.envs.spaces import space_index
 from learners.qlearning.on_env import evaluate_policy, train_centralized, train_q, train_semi
-from tlkit import BudgetExceededError, SpaceError
+from tlkit import BudgetExceededError, ScenarioError, SpaceError
 
 
 def _hp(episodes=2000, **kw):
@@ -156,6 +156,19 @@ def test_a_part_that_cannot_be_indexed_is_named_inside_the_whole():
 def test_an_unwrapped_environment_is_refused():
     with pytest.raises(SpaceError, match="wrap the environment in SpecEnv first, found TimeLimit"):
         train_q(gym.make("FrozenLake-v1"), seed=0)
+
+
+@pytest.mark.parametrize(("train", "change", "named"), [
+    (train_q, {"crm": True}, "crm True"),
+    (train_semi, {"update": "hysteretic"}, "update 'hysteretic'"),
+    (train_semi, {"exploration": "turns"}, "exploration 'turns'"),
+    (train_centralized, {"trace_decay": 0.9, "crm": True}, "crm True, trace_decay 0.9"),
+])
+def test_the_grid_learners_options_are_refused_not_ignored(train, change, named):
+    env = lake() if train is train_q else small_grid()
+    with pytest.raises(ScenarioError, match=rf"^{train.__name__} learns with one-step updates of the plain rule, "
+                                            rf"without CRM, every agent exploring: found {named} \(those options"):
+        train(env, seed=0, hyperparameters=_hp(episodes=5, **change))
 
 
 @given(st.integers(0, 2 * 3 * 4 * 5 - 1))

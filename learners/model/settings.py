@@ -43,6 +43,19 @@ schedule's ``eps_k`` (the centralized learner has one chooser of the joint actio
   >= 1, default 50): in episode ``k`` agent ``(k // turn_episodes) mod n`` explores with ``eps_k`` and the
   others act greedily (epsilon 0), so each agent explores against partners that do not, and a better
   response of one agent to the others' current plan can be found and kept.
+
+Returns (``[learning] trace_decay``, the lambda of the lambda-return, in [0, 1]; either learner):
+
+* ``0`` (the default, Algorithm 1 and eq. 4.13 as written): each step's entry is updated at once toward the
+  one-step target ``r + gamma max_a Q(s', q', a)``;
+* ``> 0``: an episode's own steps are updated at its end, last step first, toward their lambda-returns
+  ``G_t = r_t + gamma ((1 - lambda) max_a Q(s_{t+1}, q_{t+1}, a) + lambda G_{t+1})`` (``G_t = r_t`` at a
+  terminal step, the one-step target at a truncated last step); ``1`` is the Monte Carlo return of the
+  episode. The offline lambda-return algorithm (Sutton & Barto 2018, section 12.1); the returns are those of
+  the actions taken, exploratory ones included, as Sarsa(lambda)'s, which finds good memoryless policies
+  where states are aliased (Loch & Singh 1998): a semi agent's state (own cell, automaton state) does not
+  hold its partners' cells, and one-step targets bootstrap from values estimated while they explored.
+  CRM's counterfactual updates stay one-step and are made during the episode.
 """
 
 from __future__ import annotations
@@ -297,6 +310,8 @@ class Hyperparameters:
         exploration: how the semi learner's agents share ``eps_k`` (one of :data:`EXPLORATIONS`, module
             docstring); ``joint`` is Algorithm 1 as written.
         turn_episodes: ``turns`` only: episodes of one agent's turn, an integer >= 1 (None: 50).
+        trace_decay: the lambda of the lambda-returns, in [0, 1] (module docstring); 0, the default, is the
+            one-step update of Algorithm 1 and eq. 4.13.
 
     Raises:
         ScenarioError: a field out of range, or an epsilon field the schedule does not take or misses.
@@ -322,6 +337,7 @@ class Hyperparameters:
     stop: str = "auto"
     exploration: str = "joint"
     turn_episodes: int | None = None
+    trace_decay: float = 0.0
 
     def __post_init__(self) -> None:
         _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
@@ -344,6 +360,8 @@ class Hyperparameters:
                                     f"{self.turn_episodes!r} (it belongs to the turns exploration)")
             _check(_whole(self.turn_episodes) and self.turn_episodes >= 1, "turn_episodes", "an integer >= 1",
                    self.turn_episodes)
+        _check(_finite(self.trace_decay) and 0 <= self.trace_decay <= 1, "trace_decay", "a number in [0, 1]",
+               self.trace_decay)
 
     def _check_update(self) -> None:
         rule = self.update
@@ -463,6 +481,8 @@ class Hyperparameters:
         for key in ("exploration", "turn_episodes"):  # likewise for the default joint exploration
             if out[key] in (None, "joint"):
                 del out[key]
+        if out["trace_decay"] == 0:  # and for one-step updates
+            del out["trace_decay"]
         eps: dict[str, Any] = {"schedule": self.epsilon_schedule}
         for key in SCHEDULES[self.epsilon_schedule]:
             eps[key] = getattr(self, f"epsilon_{key}")
@@ -507,7 +527,7 @@ ALGOS = ("centralized", "semi")
 #: The update rules' parameters (:data:`UPDATES`).
 UPDATE_KEYS = ("alpha_negative", "leniency", "leniency_decay")
 _LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget",
-                  "crm", "update", "stop", "exploration", "turn_episodes") + UPDATE_KEYS
+                  "crm", "update", "stop", "exploration", "turn_episodes", "trace_decay") + UPDATE_KEYS
 
 
 def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
@@ -573,6 +593,7 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         update=choice(table, "update", tuple(UPDATES), default="plain"),
         stop=choice(table, "stop", STOPS, default="auto"),
         exploration=choice(table, "exploration", tuple(EXPLORATIONS), default="joint"),
+        trace_decay=number(table, "trace_decay", default=0.0, low=0.0, high=1.0),
     )
     if "turn_episodes" in table:
         if fields["exploration"] != "turns":

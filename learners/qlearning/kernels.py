@@ -46,7 +46,7 @@ KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
     "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
     "update", "alpha_negative", "leniency", "leniency_decay", "temperature", "stop_window", "stop_target",
-    "stop_state", "abort",
+    "stop_state", "abort", "trace_decay",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -63,7 +63,8 @@ _PLAIN, _HYSTERETIC, _LENIENT, _OPTIMISTIC = 0, 1, 2, 3
 def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool = False, update: str = "plain",
                  alpha_negative: float = 0.0, leniency: float = 0.0, leniency_decay: float = 1.0,
                  temperature: np.ndarray | None = None, stop_window: int = 0, stop_target: int = -1,
-                 stop_state: np.ndarray | None = None, abort: np.ndarray | None = None) -> KernelModel:
+                 stop_state: np.ndarray | None = None, abort: np.ndarray | None = None,
+                 trace_decay: float = 0.0) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
     The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
@@ -77,7 +78,8 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
     the last greedy makespan and the episode it stopped after (-1: running), updated in place (:func:`_track`).
     ``abort`` is a ``(1,)`` int64 array the kernels read at every step: once another thread sets it
     non-zero they return at their next step, leaving the episode under way unrecorded (its ``steps``
-    stay -1; the tables keep its updates so far).
+    stay -1; the tables keep its updates so far). ``trace_decay`` is the lambda of the lambda-returns
+    (:func:`_semi_returns`; 0: one-step updates, as Algorithm 1).
     """
     g, f = product.guards, product.flat
     design = product.design_at(gamma)
@@ -92,7 +94,7 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
         UPDATE_CODES[update], float(alpha_negative), float(leniency), float(leniency_decay),
         np.ones((1, 1)) if temperature is None else temperature, int(stop_window), int(stop_target),
         np.zeros((1, 3), np.int64) if stop_state is None else stop_state,
-        np.zeros(1, np.int64) if abort is None else abort,
+        np.zeros(1, np.int64) if abort is None else abort, float(trace_decay),
     )
 
 
@@ -288,8 +290,9 @@ def _reward(m, q, cells, rho, stack):
 
 @njit(cache=True, inline="always")
 def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
-    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed, path, path_q, path_r = ws
     n = cells.shape[0]
+    deferred = m.trace_decay > 0.0
     cells[:] = m.agents[_START]
     q = m.q_start
     totals[:] = 0.0
@@ -308,10 +311,16 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         done = m.flags[_TERMINAL, q2]
         for i in range(n):  # eq. 4.17 with the reward of eq. 4.14
             r = m.weights[i] * r_global + (1.0 - m.weights[i]) * loc[i]
-            target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
-            Q[s, i, cells[i], q, act[i]] = _learn(Q[s, i, cells[i], q, act[i]], target, alpha, m,
-                                                  _semi_entry(Q, i, cells[i], q, act[i]), rng, s)
+            if deferred:  # kept for the lambda-returns at the episode's end
+                path[steps, 0, i], path[steps, 1, i], path[steps, 2, i] = cells[i], act[i], new[i]
+                path_r[steps, i] = r
+            else:
+                target = r if done else r + gamma * _rowmax(Q[s, i, new[i], q2], m.agents[_N_ACTIONS, i])
+                Q[s, i, cells[i], q, act[i]] = _learn(Q[s, i, cells[i], q, act[i]], target, alpha, m,
+                                                      _semi_entry(Q, i, cells[i], q, act[i]), rng, s)
             totals[i] += r
+        if deferred:
+            path_q[steps, 0], path_q[steps, 1] = q, q2
         if m.crm:
             _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q)
         cells[:] = new
@@ -319,13 +328,50 @@ def _semi_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         steps += 1
         if done:
             break
+    if deferred and m.abort[0] == 0:
+        _semi_returns(Q, s, rng, m, alpha, gamma, ws, steps)
     return steps
+
+
+@njit(cache=True, inline="always")
+def _lambda_target(m, r, gamma, boot, later, t, steps, done):
+    """The lambda-return of step ``t`` of ``steps`` from its reward ``r``, the best value of its successor
+    ``boot`` and the lambda-return of step ``t + 1`` ``later`` (Sutton & Barto, eq. 12.3, recursively; a
+    max over the successor's row as Q-learning's target): ``r`` at a terminal step, ``r + gamma boot`` at the
+    episode's last (truncated) step, else ``r + gamma ((1 - lambda) boot + lambda later)``."""
+    if done:
+        return r
+    if t == steps - 1:
+        return r + gamma * boot
+    lam = m.trace_decay
+    return r + gamma * ((1.0 - lam) * boot + lam * later)
+
+
+@njit(cache=True, inline="always")
+def _semi_returns(Q, s, rng, m, alpha, gamma, ws, steps):
+    """With ``trace_decay`` > 0: the episode's own steps, kept in ``path`` (own state, action, next own state
+    per agent), ``path_q`` (automaton state before and after) and ``path_r`` (each agent's reward), update
+    each agent's table toward its lambda-return, last step first, so each step's return reads its successors'
+    values as updated (the offline lambda-return algorithm; Sutton & Barto, section 12.1). CRM's
+    counterfactual updates stay one-step and are made during the episode."""
+    path, path_q, path_r = ws[9], ws[10], ws[11]
+    n = path.shape[2]
+    later = ws[4]  # each agent's lambda-return of the step after (the local rewards' array, free once the episode ends)
+    for t in range(steps - 1, -1, -1):
+        q, q2 = path_q[t, 0], path_q[t, 1]
+        done = m.flags[_TERMINAL, q2]
+        for i in range(n):
+            here, a, there = path[t, 0, i], path[t, 1, i], path[t, 2, i]
+            boot = 0.0 if done else _rowmax(Q[s, i, there, q2], m.agents[_N_ACTIONS, i])
+            later[i] = _lambda_target(m, path_r[t, i], gamma, boot, later[i], t, steps, done)
+            Q[s, i, here, q, a] = _learn(Q[s, i, here, q, a], later[i], alpha, m, _semi_entry(Q, i, here, q, a),
+                                         rng, s)
 
 
 @njit(cache=True, inline="always")
 def _semi_counterfactual(Q, s, rng, m, alpha, gamma, ws, q_real):
     """CRM: the step's experience replayed from every other non-terminal automaton state."""
-    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws[:9]
     n = cells.shape[0]
     for j in range(n + 1):  # robustness of each one-agent-moved state (rows 0..n-1) and of the new state (n)
         mixed[:] = cells
@@ -369,7 +415,8 @@ def _decode(joint, m, out):
 
 @njit(cache=True, inline="always")
 def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
-    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed = ws
+    cells, new, mixed, act, loc, rho, stack, rho_mixed, val_mixed, path, path_q, path_r = ws
+    deferred = m.trace_decay > 0.0
     cells[:] = m.agents[_START]
     q = m.q_start
     totals[:] = 0.0
@@ -384,9 +431,14 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         r, q2 = _reward(m, q, new, rho, stack)
         there = _joint_index(new, m)
         done = m.flags[_TERMINAL, q2]
-        target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
-        Q[s, here, q, joint] = _learn(Q[s, here, q, joint], target, alpha, m, (here * Q.shape[2] + q) * Q.shape[3]
-                                      + joint, rng, s)
+        if deferred:  # kept for the lambda-returns at the episode's end
+            path[steps, 0, 0], path[steps, 1, 0], path[steps, 2, 0] = here, joint, there
+            path_q[steps, 0], path_q[steps, 1] = q, q2
+            path_r[steps, 0] = r
+        else:
+            target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
+            Q[s, here, q, joint] = _learn(Q[s, here, q, joint], target, alpha, m,
+                                          (here * Q.shape[2] + q) * Q.shape[3] + joint, rng, s)
         totals[0] += r
         if m.crm:  # CRM: the same step from every other non-terminal automaton state (rho is the new state's)
             valuation = _valuation(rho)
@@ -404,14 +456,35 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         steps += 1
         if done:
             break
+    if deferred and m.abort[0] == 0:
+        _centralized_returns(Q, s, rng, m, alpha, gamma, ws, steps)
     return steps
 
 
 @njit(cache=True, inline="always")
+def _centralized_returns(Q, s, rng, m, alpha, gamma, ws, steps):
+    """As :func:`_semi_returns` for the joint table (``path``'s first column: joint state, joint action, next
+    joint state)."""
+    path, path_q, path_r = ws[9], ws[10], ws[11]
+    later = 0.0
+    for t in range(steps - 1, -1, -1):
+        here, joint, there = path[t, 0, 0], path[t, 1, 0], path[t, 2, 0]
+        q, q2 = path_q[t, 0], path_q[t, 1]
+        done = m.flags[_TERMINAL, q2]
+        boot = 0.0 if done else _rowmax(Q[s, there, q2], Q.shape[3])
+        later = _lambda_target(m, path_r[t, 0], gamma, boot, later, t, steps, done)
+        Q[s, here, q, joint] = _learn(Q[s, here, q, joint], later, alpha, m,
+                                      (here * Q.shape[2] + q) * Q.shape[3] + joint, rng, s)
+
+
+@njit(cache=True, inline="always")
 def _workspace(m, n):
+    # the last three keep an episode's steps for the lambda-returns (one row unless trace_decay > 0)
+    rows = m.horizon if m.trace_decay > 0.0 else 1
     return (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
             np.empty(n, np.float64), np.empty(m.agent_rho.shape[1], np.float64), np.empty(m.depth + 1, np.float64),
-            np.empty((n + 1, m.agent_rho.shape[1]), np.float64), np.empty(n + 1, np.int64))
+            np.empty((n + 1, m.agent_rho.shape[1]), np.float64), np.empty(n + 1, np.int64),
+            np.empty((rows, 3, n), np.int64), np.empty((rows, 2), np.int64), np.empty((rows, n), np.float64))
 
 
 @njit(cache=True, inline="always")

@@ -47,7 +47,7 @@ from learners.envs.spaces import SpaceIndex, space_index
 from learners.envs.spec_env import SpecEnv
 from learners.envs.spec_parallel import SpecParallelEnv
 from learners.model.settings import Hyperparameters
-from tlkit.errors import BudgetExceededError, SpaceError
+from tlkit.errors import BudgetExceededError, ScenarioError, SpaceError
 from tlkit.units import format_bytes
 
 __all__ = ["EnvTrainingResult", "TablePolicy", "Evaluation", "train_q", "train_semi", "train_centralized",
@@ -197,10 +197,17 @@ def _update(table: np.ndarray, s: int, q: int, a: int, reward: float, s2: int, q
     table[s, q, a] += hp.alpha * (target - table[s, q, a])
 
 
-def _check(env: Any, kind: type, name: str) -> None:
+def _check(env: Any, kind: type, name: str, hp: Hyperparameters) -> None:
     if not isinstance(env, kind):
         raise SpaceError(f"{name} learns over (observation, automaton state): wrap the environment in "
                          f"{kind.__name__} first, found {type(env).__name__}")
+    # the grid kernels' options, which these loops do not have: refused rather than ignored
+    found = {"crm": hp.crm, "update": hp.update, "exploration": hp.exploration, "trace_decay": hp.trace_decay}
+    plain = {"crm": False, "update": "plain", "exploration": "joint", "trace_decay": 0.0}
+    other = [f"{key} {value!r}" for key, value in found.items() if value != plain[key]]
+    if other:
+        raise ScenarioError(f"{name} learns with one-step updates of the plain rule, without CRM, every agent "
+                            f"exploring: found {', '.join(other)} (those options are the grid learners')")
 
 
 def train_q(env: SpecEnv, *, seed: int, hyperparameters: Hyperparameters | None = None) -> EnvTrainingResult:
@@ -209,9 +216,11 @@ def train_q(env: SpecEnv, *, seed: int, hyperparameters: Hyperparameters | None 
     Raises:
         SpaceError: the observation or action space cannot index a table.
         BudgetExceededError: the table would exceed ``hyperparameters.memory_budget``.
+        ScenarioError: ``hyperparameters`` asks for CRM, an update rule other than ``plain``, exploration in
+            turns or lambda-returns (the grid learners' options).
     """
-    _check(env, SpecEnv, "train_q")
     hp = hyperparameters or Hyperparameters()
+    _check(env, SpecEnv, "train_q", hp)
     rng = np.random.default_rng(seed)
     obs_index = space_index(_inner_space(env.observation_space))
     act_index = space_index(env.action_space, "action")
@@ -255,9 +264,11 @@ def train_semi(env: SpecParallelEnv, *, seed: int, hyperparameters: Hyperparamet
     Raises:
         SpaceError: an agent's observation or action space cannot index a table.
         BudgetExceededError: the tables would exceed ``hyperparameters.memory_budget``.
+        ScenarioError: ``hyperparameters`` asks for CRM, an update rule other than ``plain``, exploration in
+            turns or lambda-returns (the grid learners' options).
     """
-    _check(env, SpecParallelEnv, "train_semi")
     hp = hyperparameters or Hyperparameters()
+    _check(env, SpecParallelEnv, "train_semi", hp)
     rng = np.random.default_rng(seed)
     agents = tuple(env.possible_agents)
     obs_idx, act_idx = _agent_indices(env)
@@ -304,9 +315,11 @@ def train_centralized(env: SpecParallelEnv, *, seed: int,
     Raises:
         SpaceError: an agent's observation or action space cannot index a table.
         BudgetExceededError: the joint table would exceed ``hyperparameters.memory_budget``.
+        ScenarioError: ``hyperparameters`` asks for CRM, an update rule other than ``plain``, exploration in
+            turns or lambda-returns (the grid learners' options).
     """
-    _check(env, SpecParallelEnv, "train_centralized")
     hp = hyperparameters or Hyperparameters()
+    _check(env, SpecParallelEnv, "train_centralized", hp)
     rng = np.random.default_rng(seed)
     agents = tuple(env.possible_agents)
     obs_idx, act_idx = _agent_indices(env)

@@ -255,7 +255,7 @@ class _RunState:
                                   temperature=temperature, **hp.update_parameters(),
                                   stop_window=0 if stop_target is None else settled_window(episodes),
                                   stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state,
-                                  abort=self.abort)
+                                  abort=self.abort, trace_decay=hp.trace_decay)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.agent_epsilons(learner.team.n_agents, episodes) if learner.algo == "semi"
                                         else hp.epsilons(episodes))
