@@ -23,6 +23,9 @@ Random draws, in order, per step of an episode (the test suite replays them in p
 * centralized: one ``u``, one ``v`` for the joint action (over ``A_0 ... A_{n-1}``), then one
   ``w_i`` per agent.
 
+With ``trace_decay`` > 0 an episode's own steps are updated at its end (:func:`_semi_returns`), so the
+lenient rule's draws for them come after the episode's other draws, last step first, agent by agent.
+
 The greedy policy (lowest-index argmax, nominal moves: no slip) is rolled out after every
 episode; its makespan is the first step at which the automaton is accepting (``-1``: not within
 the step cap). Those rollouts are not counted as environment steps.
