@@ -151,17 +151,17 @@ def entry() -> None:
     one line on stderr and exit code 2 (or the signal's status for a closed pipe, as other
     tools do), never a silent 0.
     """
-    end_quiet_start()
-    terminate_as_interrupt()
-    watch_signals()  # an interrupt that an extension's import drops still counts as one (caused_by_interrupt)
-    try:
+    try:  # set up inside: a Ctrl-C or SIGTERM from the moment the start's handler is gone is caught below
+        terminate_as_interrupt()
+        watch_signals()  # an interrupt that an extension's import drops still counts as one (caused_by_interrupt)
+        end_quiet_start()
         code = main()
     except SystemExit as leaving:  # argparse's --help, --version and usage errors end this way
         code = leaving.code if isinstance(leaving.code, int) else (0 if leaving.code is None else 2)
         if leaving.code is not None and not isinstance(leaving.code, int):
             print(leaving.code, file=sys.stderr)
-    except KeyboardInterrupt:
-        code = 130
+    except KeyboardInterrupt:  # before main() took over (it says which command itself)
+        code = _interrupted("tlkit")
     code = _flushed(code)
     if terminated():
         _leave(EXIT_TERMINATED)
