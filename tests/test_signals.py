@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -188,7 +189,17 @@ def _frozen_at(marker: str, argv: list[str], cwd: Path = ROOT) -> tuple[int, str
     finally:
         reader.close()
     status = process.wait(timeout=60)
-    return status, "\n".join(line for line in rest if not line.startswith(("#", "import ")))
+    return status, "\n".join(_untraced(line) for line in rest if _untraced(line))
+
+
+def _untraced(line: str) -> str:
+    """A stderr line without the import trace: a trace line (``# ...``, ``import '...' # ...``) is dropped, but for
+    a line of the program's own that landed after its text and before its newline (the trace writes the two
+    apart, and the signal's handler can run between them)."""
+    if not line.startswith(("#", "import ")):
+        return line
+    tail = re.search(r"tlkit(?: \w+)?: \w.*$", line)
+    return tail.group(0) if tail else ""
 
 
 #: Moments of the program's start, each the first import trace line that contains it: the package's first
