@@ -1,6 +1,10 @@
-"""Hypothesis profiles: `default` for development, `ci` (selected when CI is set) deterministic; the `here` folder of the `--env` tests."""
+"""Hypothesis profiles: `default` for development, `ci` (selected when CI is set) deterministic; the `here` folder of the
+`--env` tests; the training kernels compiled before a parallel run's workers start."""
 
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +15,33 @@ settings.register_profile(
     "ci", deadline=None, max_examples=100, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.load_profile("ci" if os.environ.get("CI") else os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+#: Trains one learner two episodes on the paper's layout: numba compiles its kernel (and the automaton's) into the
+#: on-disk cache, or loads it from there.
+_WARM = """import sys
+import learners
+from learners.model.scenario import load_scenario
+learner = {"semi": learners.SemiDecentralizedQ, "centralized": learners.CentralizedQ}[sys.argv[1]]
+learner(learners.GridGame(load_scenario("paper"))).train(seeds=[0], episodes=2)
+"""
+
+
+def pytest_sessionstart(session):
+    """With workers (``-n``), before they start: the two learners' kernels compiled, one process each, side by side.
+
+    On an empty cache (a fresh clone) the first test to train in each worker, and every command a test runs in a
+    subprocess meanwhile, would each compile them again (about 46 s and 24 s of a core); this way every process
+    loads them from the cache. On a warm cache it takes about a second."""
+    if os.environ.get("PYTEST_XDIST_WORKER") or not getattr(session.config.option, "numprocesses", None):
+        return
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    warming = [subprocess.Popen([sys.executable, "-c", _WARM, algo], cwd=root, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True) for algo in ("semi", "centralized")]
+    for process in warming:
+        _, err = process.communicate()
+        if process.returncode != 0:  # the tests that train will show why; the run goes on without a warm cache
+            print(f"conftest: compiling a training kernel failed ({process.returncode}):\n{err}", file=sys.stderr)
 
 
 @pytest.fixture
