@@ -3,6 +3,7 @@ kernels, their settings refused with the field named, and an example of the misc
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -269,3 +270,19 @@ def test_lenient_tables_count_their_temperatures_in_the_budget():
     assert learner.table_bytes(3) == 2 * 3 * 8 * learner.table_entries
     assert_array_equal(learners.SemiDecentralizedQ(learners.GridGame(load_scenario("paper"))).table_bytes(3),
                        3 * 8 * learner.table_entries)
+
+
+def test_tlkit_train_names_the_settings_that_depart_from_algorithm_1(tmp_path, capsys):
+    from tlkit.cli import main
+
+    paper = (Path(learners.__file__).parent / "scenarios" / "paper.toml").read_text()
+    path = tmp_path / "departs.toml"
+    path.write_text(paper + '\n[learning.semi]\nupdate = "hysteretic"\nexploration = "turns"\nturn_episodes = 20\n'
+                    'trace_decay = 0.5\n')
+    assert main(["train", str(path), "--algo", "semi", "--seeds", "1", "--episodes", "30", "-o", str(tmp_path / "a")]) == 0
+    settings = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("  settings: "))
+    assert ", CRM on, update hysteretic, exploration in turns of 20 episodes, lambda-returns (lambda 0.5), " \
+           "epsilon " in settings
+    assert main(["train", "paper", "--algo", "semi", "--seeds", "1", "--episodes", "30", "-o", str(tmp_path / "b")]) == 0
+    plain = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("  settings: "))
+    assert "update" not in plain and "turns" not in plain and "lambda" not in plain

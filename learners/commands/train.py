@@ -132,7 +132,7 @@ def _report(s: dict, out: str) -> None:
         + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else ""),
         *_satisfaction(s),
         f"  settings: alpha {hp['alpha']:g}, gamma {hp['gamma']:g}, horizon {hp['horizon']}, reward "
-        f"{_design(s['reward'])}, CRM {'on' if hp.get('crm') else 'off'}, epsilon {s['epsilon_schedule']}",
+        f"{_design(s['reward'])}, CRM {'on' if hp.get('crm') else 'off'}{_options(hp)}, epsilon {s['epsilon_schedule']}",
         *_convergence(s),
         f"  automaton trajectory (seed {s['seeds'][0]}): {s['automaton_trajectory']}",
         f"  reward alignment (exact, centralized product): {_alignment(s['alignment'])}",
@@ -140,6 +140,20 @@ def _report(s: dict, out: str) -> None:
         "curves.png trajectory.png",
     ]
     print("\n".join(lines))
+
+
+def _options(hp: dict) -> str:
+    """The settings that depart from Algorithm 1 and eq. 4.13 as written (absent from ``hp`` when they do not)."""
+    from learners.model.settings import DEFAULT_TURN_EPISODES
+
+    parts = []
+    if hp.get("update", "plain") != "plain":
+        parts.append(f"update {hp['update']}")
+    if hp.get("exploration", "joint") != "joint":
+        parts.append(f"exploration in turns of {hp.get('turn_episodes') or DEFAULT_TURN_EPISODES} episodes")
+    if hp.get("trace_decay"):
+        parts.append(f"lambda-returns (lambda {hp['trace_decay']:g})")
+    return "".join(f", {part}" for part in parts)
 
 
 def _stopped(s: dict) -> str:
