@@ -152,9 +152,11 @@ def test_another_search_on_a_stored_study_is_refused(searched, tmp_path):
     assert "holds a study of another search" in done.stderr and len(done.stderr.strip().splitlines()) == 1
 
 
-def test_the_median_pruner_stops_a_trial_behind_the_median(tmp_path):
+@pytest.mark.parametrize("warmup", [0, 2])
+def test_the_median_pruner_stops_a_trial_behind_the_median(tmp_path, warmup):
     # two trials queued in the stored study: the first learns (600 episodes), the second cannot (2 episodes);
-    # after its first layout the second is below the first's curve there, so the median pruner stops it
+    # after its first layout the second is below the first's curve there, so the median pruner stops it, or
+    # after its second with warmup_scenarios = 2
     layouts = tmp_path / "layouts"
     layouts.mkdir()
     for name in ("layout-0006", "layout-0004", "layout-0007"):
@@ -169,6 +171,7 @@ seeds = 2
 trials = 2
 objective = "optimal_share"
 startup_trials = 1
+warmup_scenarios = {warmup}
 
 [search.space]
 "learning.episodes" = {{ choices = [600, 2] }}
@@ -188,8 +191,10 @@ startup_trials = 1
     first, second = _trials(out)
     assert first.state.name == "COMPLETE" and first.value > 0 and sorted(first.intermediate_values) == [1, 2, 3]
     assert second.state.name == "PRUNED" and second.params["learning.episodes"] == 2
-    assert sorted(second.intermediate_values) == [1] and second.intermediate_values[1] < first.intermediate_values[1]
-    assert len(list((out / "runs").iterdir())) == 3 + 1  # the pruned trial trained its first layout only
+    reported = [1] if warmup == 0 else [1, 2]
+    assert sorted(second.intermediate_values) == reported
+    assert second.intermediate_values[reported[-1]] < first.intermediate_values[reported[-1]]
+    assert len(list((out / "runs").iterdir())) == 3 + len(reported)  # the pruned trial trained these layouts only
     assert "pruned" in (out / "search.md").read_text()
 
 
@@ -215,10 +220,18 @@ startup_trials = 1
      'search.space."learning.alpha".step: an integer >= 1 on an integer range'),
     ({"trials": 2, "objective": "optimal_share", "space": {"learning.alpha": {"low": 0.1, "hi": 1}}},
      'search.space."learning.alpha".hi: unknown key'),
+    ({"trials": 2, "objective": "optimal_share", "warmup_scenarios": -1, "space": {"learning.crm": {"choices": [1]}}},
+     "search.warmup_scenarios: must be >= 0"),
     ({"trials": 2, "objective": "optimal_share", "space": {"learning.crm": {"choices": []}}},
      'search.space."learning.crm".choices: a non-empty list'),
     ({"trials": 2, "objective": "optimal_share", "space": {"seeds": {"choices": [1]}}},
      'search.space."seeds": a dotted scenario key'),
+    ({"trials": 2, "objective": "optimal_share", "space": {"learning.epsilon": {"choices": [{"start": [1]}]}}},
+     'search.space."learning.epsilon".choices: numbers, strings, booleans or tables of them are expected'),
+    ({"trials": 2, "objective": "optimal_share", "space": {"learning.epsilon": {"choices": [{}]}}},
+     'search.space."learning.epsilon".choices: numbers, strings, booleans or tables of them are expected'),
+    ({"trials": 2, "objective": "optimal_share", "space": {"learning.epsilon": {"choices": [{"end": math.inf}]}}},
+     'search.space."learning.epsilon".choices: finite numbers are expected'),
     ({"trials": 2, "objective": "optimal_share", "space": {"learning.alpha": {"low": 0.1, "high": 1}}, "x": 1},
      "search.x: unknown key"),
 ])
@@ -227,6 +240,44 @@ def test_a_malformed_search_table_names_the_key(search, message):
     with pytest.raises(SweepError) as caught:
         parse_sweep(data, source="s.toml")
     assert str(caught.value).startswith("s.toml: ") and message in str(caught.value)
+
+
+def test_a_table_among_the_choices_is_tried_as_that_table(tmp_path):
+    # Optuna's choices are plain values: a table goes to the study as its JSON text and comes back as the table
+    linear = {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 20}
+    exponential = {"schedule": "exponential", "start": 1.0, "end": 0.05, "rate": 0.9}
+    path = tmp_path / "tables.toml"
+    path.write_text(f"""[sweep]
+scenarios = ["{LAYOUTS / 'train' / 'layout-0004.toml'}"]
+algos = ["semi"]
+seeds = 1
+episodes = 40
+
+[search]
+trials = 2
+objective = "optimal_share"
+startup_trials = 2
+
+[search.space]
+"learning.epsilon" = {{ choices = [{{ schedule = "linear", start = 1.0, end = 0.0, decay_episodes = 20 }},
+                                   {{ schedule = "exponential", start = 1.0, end = 0.05, rate = 0.9 }}] }}
+"learning.alpha" = {{ choices = [0.5] }}
+""")
+    out = tmp_path / "out"
+    out.mkdir()
+    study = optuna.create_study(study_name=STUDY_NAME, storage=f"sqlite:///{out / STUDY_FILE}", direction="maximize")
+    for table in (exponential, linear):
+        study.enqueue_trial({"learning.epsilon": json.dumps(table, sort_keys=True), "learning.alpha": 0.5})
+    done = tlkit("sweep", str(path), "-o", str(out), "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    trained = [json.loads(run.joinpath("scenario.json").read_text())["learning"]["epsilon"]
+               for run in sorted((out / "runs").iterdir(), key=lambda run: run.stat().st_mtime)]
+    assert trained == [exponential, linear]
+    document = json.loads((out / "search.json").read_text())
+    assert [row["learning.epsilon"] for row in document["trials"]] == [exponential, linear]
+    sweep = load_sweep(path)
+    (param,) = [p for p in sweep.search.space if p.key == "learning.epsilon"]
+    assert param.decode(param.encode(linear)) == linear and param.decode(0.5) == 0.5
 
 
 def test_grid_and_search_together_are_refused():

@@ -78,13 +78,13 @@ def objective_value(search: Search, algos: Sequence[str], cells: Sequence[Cell],
 
 def trial_cells(sweep: Sweep, params: Mapping[str, Any]) -> list[Cell]:
     """The cells of one trial: the sweep with the trial's settings as a one-value grid."""
-    grid = tuple((p.key, (params[p.key],)) for p in sweep.search.space) if sweep.search else ()
+    grid = tuple((p.key, (p.decode(params[p.key]),)) for p in sweep.search.space) if sweep.search else ()
     return expand(replace(sweep, grid=grid, search=None))
 
 
 def _suggest(trial: Any, param: Param) -> Any:
     if param.choices is not None:
-        return trial.suggest_categorical(param.key, list(param.choices))
+        return param.decode(trial.suggest_categorical(param.key, [param.encode(c) for c in param.choices]))
     assert param.low is not None and param.high is not None  # a range, checked on parsing
     if param.integer:
         return trial.suggest_int(param.key, int(param.low), int(param.high), step=param.step or 1, log=param.log)
@@ -117,7 +117,8 @@ def open_study(sweep: Sweep, folder: Path) -> Any:
     assert search is not None
     storage = optuna.storages.RDBStorage(f"sqlite:///{(folder / STUDY_FILE).resolve()}")
     sampler = optuna.samplers.TPESampler(seed=search.seed, n_startup_trials=search.startup_trials)
-    pruner = optuna.pruners.MedianPruner(n_startup_trials=search.startup_trials, n_warmup_steps=0)
+    # a trial's step is the number of scenarios it has reported on: pruning starts past warmup_scenarios
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=search.startup_trials, n_warmup_steps=search.warmup_scenarios)
     study = optuna.create_study(storage=storage, study_name=STUDY_NAME, sampler=sampler, pruner=pruner,
                                 direction=search.direction, load_if_exists=True)
     mine = _settings_json(sweep)
@@ -217,7 +218,7 @@ def run_search(sweep: Sweep, folder: Path, *, study: Any, runner: Any, store: An
                     break
         except KeyboardInterrupt:
             study.tell(trial, state=optuna.trial.TrialState.FAIL)
-            study.enqueue_trial(params, skip_if_exists=False)
+            study.enqueue_trial({p.key: p.encode(params[p.key]) for p in search.space}, skip_if_exists=False)
             state.interrupted = True
             return state
         if pruned:
@@ -239,7 +240,7 @@ def trial_rows(sweep: Sweep, study: Any) -> list[dict[str, Any]]:
         row: dict[str, Any] = {"trial": trial.number, "state": state,
                                "value": None if trial.value is None or not math.isfinite(trial.value)
                                else trial.value}
-        row.update({p.key: trial.params[p.key] for p in sweep.search.space})
+        row.update({p.key: p.decode(trial.params[p.key]) for p in sweep.search.space})
         steps = sorted(trial.intermediate_values)
         row["scenarios_done"] = steps[-1] if steps else 0
         if REFUSED in trial.user_attrs:
@@ -272,7 +273,7 @@ def write_search(folder: Path, sweep: Sweep, study: Any, cells: Sequence[Cell],
                           else (t.value, t.number))
         chosen = trial_cells(sweep, best_trial.params)
         best = {"trial": best_trial.number, "value": None if not math.isfinite(best_trial.value) else best_trial.value,
-                "params": dict(best_trial.params),
+                "params": {p.key: p.decode(best_trial.params[p.key]) for p in search.space},
                 "across_scenarios": tables.pooled(chosen, summaries, sweep.algos)}
     document = {"format": "tlkit-search", "version": 1, "sweep": sweep.source, "search": search.to_dict(),
                 "study": STUDY_FILE, "trials": rows, "best": best}

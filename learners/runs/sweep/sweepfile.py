@@ -30,6 +30,7 @@ Instead of a grid, a ``[search]`` table asks Optuna for the settings to try
     algo = "semi"                                # the learner of a steps_to_* objective
     seed = 0                                     # the TPE sampler's seed
     startup_trials = 5                           # random trials before TPE, and before pruning
+    warmup_scenarios = 0                         # scenarios a trial completes before it can be pruned
 
     [search.space]                               # dotted scenario keys -> a range or choices
     "learning.alpha" = { low = 0.05, high = 1.0, log = true }
@@ -45,6 +46,7 @@ Example:
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -74,7 +76,7 @@ MAX_CELLS = 100_000
 #: optimality (the first in ``algos`` over the second).
 OBJECTIVES = {"optimal_share": "maximize", "steps_to_optimal": "minimize", "steps_to_optimal_k": "minimize",
               "ratio": "minimize", "ratio_k": "minimize"}
-_SEARCH_KEYS = ("trials", "objective", "direction", "algo", "seed", "startup_trials", "space")
+_SEARCH_KEYS = ("trials", "objective", "direction", "algo", "seed", "startup_trials", "warmup_scenarios", "space")
 #: Scenario keys the grid may change (seeds belong to ``[sweep]``; names identify the scenario).
 _GRID_TOP = ("grid", "sites", "spec", "reward", "learning", "description")
 
@@ -139,7 +141,9 @@ class Param:
         low, high: the range (None for choices); integers when both are integers.
         log: sample the range on a log scale.
         step: integer ranges only: the spacing of the values (None: 1).
-        choices: the values to choose among (None for a range).
+        choices: the values to choose among (None for a range): numbers, strings, booleans, or tables of
+            them (an epsilon schedule, say), which Optuna, whose choices are plain values, is given as their
+            JSON text (:meth:`encode`, :meth:`decode`).
     """
 
     key: str
@@ -153,6 +157,17 @@ class Param:
     def integer(self) -> bool:
         return self.choices is None and all(isinstance(v, int) and not isinstance(v, bool)
                                             for v in (self.low, self.high))
+
+    def encode(self, value: Any) -> Any:
+        """``value`` as Optuna stores it: a table as its JSON text (sorted keys), anything else as it is."""
+        return json.dumps(value, sort_keys=True) if isinstance(value, dict) else value
+
+    def decode(self, value: Any) -> Any:
+        """The choice that Optuna's ``value`` stands for (:meth:`encode`'s inverse); a decoded value as it is."""
+        for choice in self.choices or ():
+            if isinstance(choice, dict) and value == self.encode(choice):
+                return choice
+        return value
 
     def to_dict(self) -> dict[str, Any]:
         if self.choices is not None:
@@ -174,6 +189,8 @@ class Search:
         algo: the learner of a ``steps_to_*`` objective (None: every learner for ``optimal_share``).
         seed: the TPE sampler's seed.
         startup_trials: random trials before TPE starts, and trials before the median pruner prunes.
+        warmup_scenarios: scenarios a trial reports on before the median pruner may stop it (its curve is
+            over scenarios, and the first few of a set can be unlike the rest).
         space: the searched settings, in the file's order.
     """
 
@@ -184,11 +201,15 @@ class Search:
     algo: str | None = None
     seed: int = 0
     startup_trials: int = 5
+    warmup_scenarios: int = 0
 
     def to_dict(self) -> dict[str, Any]:
-        return {"trials": self.trials, "objective": self.objective, "direction": self.direction, "algo": self.algo,
-                "seed": self.seed, "startup_trials": self.startup_trials,
-                "space": {p.key: p.to_dict() for p in self.space}}
+        out = {"trials": self.trials, "objective": self.objective, "direction": self.direction, "algo": self.algo,
+               "seed": self.seed, "startup_trials": self.startup_trials,
+               "space": {p.key: p.to_dict() for p in self.space}}
+        if self.warmup_scenarios:  # absent when 0: a study stored before the key existed is still the same search
+            out["warmup_scenarios"] = self.warmup_scenarios
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -327,7 +348,8 @@ def _search(table: Table, algos: tuple[str, ...]) -> Search:
         raise SweepError(f"{space.prefix}: at least one setting to search is needed, found none")
     return Search(trials=integer(table, "trials", low=1), objective=objective, direction=direction, space=params,
                   algo=algo, seed=integer(table, "seed", default=0, low=0),
-                  startup_trials=integer(table, "startup_trials", default=5, low=0))
+                  startup_trials=integer(table, "startup_trials", default=5, low=0),
+                  warmup_scenarios=integer(table, "warmup_scenarios", default=0, low=0))
 
 
 def _flatten_space(data: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
@@ -355,9 +377,13 @@ def _param(table: Any, key: str) -> Param:
         choices = table["choices"]
         if not (isinstance(choices, list) and choices):
             raise SweepError(f"{where}.choices: a non-empty list of values is expected, found {choices!r}")
-        if any(not isinstance(c, bool | int | float | str) for c in choices):
-            raise SweepError(f"{where}.choices: numbers, strings or booleans are expected, found {choices!r}")
-        if any(isinstance(c, float) and not math.isfinite(c) for c in choices):
+        choices = [dict(c.items()) if isinstance(c, Table) else c for c in choices]
+        scalars = [v for c in choices for v in (c.values() if isinstance(c, dict) else (c,))]
+        if any(not isinstance(v, bool | int | float | str) for v in scalars) or any(isinstance(c, dict) and not c
+                                                                                    for c in choices):
+            raise SweepError(f"{where}.choices: numbers, strings, booleans or tables of them are expected, found "
+                             f"{choices!r}")
+        if any(isinstance(v, float) and not math.isfinite(v) for v in scalars):
             raise SweepError(f"{where}.choices: finite numbers are expected, found {choices!r}")
         if any(choices[i] == choices[j] and type(choices[i]) is type(choices[j])
                for i in range(len(choices)) for j in range(i)):
