@@ -35,6 +35,13 @@ def reference_update(hp: Hyperparameters, old: float, target: float, temperature
     return old
 
 
+def one_step(Q: np.ndarray, step: list[tuple], hp: Hyperparameters, temperature: np.ndarray, rng: SplitMix) -> None:
+    """Each table's entry of one step ``(entry, reward, successor's row, terminal)`` toward its one-step target."""
+    for entry, reward, successor, done in step:
+        target = reward + (0.0 if done else hp.gamma * Q[successor].max())
+        Q[entry] = reference_update(hp, Q[entry], target, temperature, int(np.ravel_multi_index(entry, Q.shape)), rng)
+
+
 def lambda_returns(Q: np.ndarray, path: list[list[tuple]], hp: Hyperparameters, temperature: np.ndarray,
                    rng: SplitMix) -> None:
     """``hp.trace_decay`` > 0: an episode's steps, per step one ``(entry, reward, successor's row, terminal)`` per
@@ -78,11 +85,8 @@ def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
             done = product.terminal_states[q2]
             path.append([((i, cells[i], q, acts[i]), r_agents[0, i], (i, new[i], q2, slice(actions[i])), done)
                          for i in range(n)])
-            for i in range(n if hp.trace_decay == 0 else 0):
-                target = r_agents[0, i] + (0.0 if done else hp.gamma * Q[i, new[i], q2, :actions[i]].max())
-                entry = int(np.ravel_multi_index((i, cells[i], q, acts[i]), shape))
-                Q[i, cells[i], q, acts[i]] = reference_update(hp, Q[i, cells[i], q, acts[i]], target, temperature,
-                                                              entry, rng)
+            if hp.trace_decay == 0:
+                one_step(Q, path[-1], hp, temperature, rng)
             cells, q = new, q2
             if done:
                 break
@@ -111,9 +115,7 @@ def reference_centralized(product, hp: Hyperparameters, seed: int, episodes: int
             there = np.ravel_multi_index(tuple(new), team.state_shape)
             path.append([((here, q, joint), r_global[0], (there, q2), done)])
             if hp.trace_decay == 0:
-                target = r_global[0] + (0.0 if done else hp.gamma * Q[there, q2].max())
-                entry = int(np.ravel_multi_index((here, q, joint), shape))
-                Q[here, q, joint] = reference_update(hp, Q[here, q, joint], target, temperature, entry, rng)
+                one_step(Q, path[-1], hp, temperature, rng)
             cells, q = new, q2
             if done:
                 break
