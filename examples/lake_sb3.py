@@ -19,6 +19,7 @@ import gymnasium
 import numpy as np
 import torch
 from stable_baselines3 import PPO
+from stable_baselines3.common.logger import Logger
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import lake  # noqa: E402
@@ -29,6 +30,7 @@ def train(map_name: str = "4x4", seed: int = 0) -> PPO:
     torch.set_num_threads(1)
     env = gymnasium.make("FrozenLake-v1", map_name=map_name, is_slippery=True)
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", n_steps=256, verbose=0)
+    model.set_logger(Logger(None, []))  # no log files: SB3's default logger makes an empty folder in the temp dir
     model.learn(512)
     table = torch.as_tensor(lake.greedy_policy(env))
     cells = model.policy.obs_to_tensor(np.arange(table.numel()))[0]

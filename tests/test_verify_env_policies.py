@@ -10,6 +10,7 @@ import pytest
 import torch
 from onnx import TensorProto, helper
 from stable_baselines3 import DQN, PPO
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from learners import SpecEnv
@@ -40,6 +41,7 @@ def models(tmp_path_factory):
     env = gymnasium.make("FrozenLake-v1", is_slippery=True)
     ppo = PPO("MlpPolicy", env, n_steps=128, batch_size=64, n_epochs=1, seed=0, device="cpu",
               policy_kwargs={"net_arch": [16]})
+    ppo.set_logger(Logger(None, []))  # SB3's default logger would leave an empty folder in the temp dir
     ppo.learn(256)
     ppo.save(folder / "ppo.zip")
 
@@ -55,6 +57,7 @@ def models(tmp_path_factory):
                       dynamic_axes={"observation": {0: "batch"}}, dynamo=False)
     spec_env = SpecEnv(gymnasium.make("FrozenLake-v1", is_slippery=True), SPEC, lake_labelling, reward="sparse")
     dqn = DQN("MultiInputPolicy", spec_env, learning_starts=50, seed=0, device="cpu", policy_kwargs={"net_arch": [16]})
+    dqn.set_logger(Logger(None, []))
     dqn.learn(300)
     dqn.save(folder / "dqn_spec.zip")
     _table_onnx(folder / "table.onnx", TABLE)
