@@ -57,12 +57,14 @@ def verify_run(path: str | Path, *, scenario: str | None = None, horizon: int | 
     Example (a short run of two seeds, trained here, verified exactly):
         >>> import tempfile, learners, verify
         >>> from learners.runs.rundir import train_run
-        >>> folder = tempfile.mkdtemp() + "/run"
+        >>> scratch = tempfile.TemporaryDirectory()
+        >>> folder = scratch.name + "/run"
         >>> paper = learners.load_scenario("paper")
         >>> _ = train_run(paper, "centralized", folder, seeds=[0, 1], episodes=1500, interruptible=False)
         >>> report = verify.verify_run(folder, settings=verify.Settings(episodes=200), exact=True)
         >>> [(v.label, v.episodes, v.exact_probability) for v in report.verdicts]
         [('seed 0', 200, 1.0), ('seed 1', 200, 1.0)]
+        >>> scratch.cleanup()
     """
     settings = Settings() if settings is None else settings
     settings = replace(settings, exact=bool(exact or settings.exact))
