@@ -23,7 +23,11 @@ optimality times its learner's seconds per env step on that layout (the kernels 
 of a call together, so a seed's own time is not measured apart). Beside the joint optimum, each layout's best own-state plan (``benchmarks/own_state_plans.py``:
 the shortest plan in which each agent's action depends only on its own cell and the automaton
 state, the best a table of Algorithm 1 can hold) and the semi seeds that end at it; "optimal"
-stays the joint optimum. Each learner first trains one
+stays the joint optimum. Beside them, the makespan of a return-maximizing policy of the layout's reward
+design (``rwd``, :func:`learners.analysis.alignment.alignment_for` at the centralized learner's discount:
+"x" when no return-maximizing policy satisfies the spec): where it exceeds the optimum the design is
+misaligned there and no learner that maximizes its return ends optimal; pooled, the layouts where it is
+aligned and the share optimal on those. Each learner first trains one
 episode of the first layout untimed, so the compilation of its kernels is not counted in the
 first layout's seconds.
 """
@@ -40,6 +44,7 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from learners.analysis.alignment import alignment_for  # noqa: E402
 from learners.analysis.convergence import run_metrics  # noqa: E402
 from learners.analysis.optimum import optimal_makespan  # noqa: E402
 from learners.analysis.statistics import (  # noqa: E402
@@ -97,8 +102,12 @@ def train_layout(scenario) -> dict:
     optimal = optimal_makespan(product)
     own = None if optimal is None else best_own_plan(JointGraph(product), optimal, 2_000_000, 4)
     out = {"name": scenario.name, "optimal": optimal, "own": own[0] if own is not None and own[1] else None}
-    for algo in ALGOS:
-        result = LEARNERS[algo](game).train(list(scenario.seeds), optimum=optimal)  # a stop = "converged" target
+    learners = {algo: LEARNERS[algo](game) for algo in ALGOS}
+    alignment = alignment_for(product, learners["centralized"].hyperparameters.gamma)
+    out["aligned"] = alignment.aligned if alignment.checked else None
+    out["reward_best"] = alignment.reward_optimal_makespan
+    for algo, learner in learners.items():
+        result = learner.train(list(scenario.seeds), optimum=optimal)  # a stop = "converged" target
         metrics = run_metrics(result, optimal)
         steps = int(result.episode_steps.sum())
         out[algo] = {"metrics": metrics, "seconds": result.seconds, "per_step": result.seconds / max(steps, 1),
@@ -119,13 +128,20 @@ def _times(entry: dict, key: str) -> list:
     return [None if s is None else s * entry["per_step"] for s in entry["metrics"][key]]
 
 
+def _reward_best(row: dict) -> str:
+    """The makespan of a return-maximizing policy: "x" when none satisfies the spec, "?" when unchecked."""
+    if row["aligned"] is None:
+        return "?"
+    return "x" if row["reward_best"] is None else str(row["reward_best"])
+
+
 def _num(x: float, fmt: str = ",.0f") -> str:
     return "-" if x is None or math.isinf(x) else format(x, fmt)
 
 
 def report(rows: list[dict], seconds: float, seeds: int) -> None:
     print(f"\n{len(rows)} layouts x {seeds} seeds, both learners, {seconds:.0f} s\n")
-    head = (f"{'layout':12} {'opt':>3} {'own':>3} | {'cen opt':>7} {'semi opt':>8} {'at own':>6} | rule   {'cen steps':>9} {'semi steps':>10} "
+    head = (f"{'layout':12} {'opt':>3} {'own':>3} {'rwd':>3} | {'cen opt':>7} {'semi opt':>8} {'at own':>6} | rule   {'cen steps':>9} {'semi steps':>10} "
             f"{'ratio':>6} | {'cen s':>6} {'semi s':>6} {'ratio':>6}")
     print(head)
     print("-" * len(head))
@@ -141,9 +157,9 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
                 ratios[rule]["steps"].append(step_ratio)
             if time_ratio is not None:
                 ratios[rule]["time"].append(time_ratio)
-            lead = (f"{row['name']:12} {row['optimal'] or '-':>3} {row['own'] or '?':>3} | "
+            lead = (f"{row['name']:12} {row['optimal'] or '-':>3} {row['own'] or '?':>3} {_reward_best(row):>3} | "
                     f"{c['optimal']:>4}/{c['seeds']:<2} {s['optimal']:>5}/{s['seeds']:<2} {s['own']:>3}/{s['seeds']:<2}"
-                    ) if i == 0 else " " * 12 + " " * 8 + " | " + " " * 23
+                    ) if i == 0 else " " * 12 + " " * 12 + " | " + " " * 23
             print(f"{lead} | {rule:6} {_num(mc):>9} {_num(ms):>10} {_num(step_ratio, '.2f'):>6} | "
                   f"{_num(tc, '.2f'):>6} {_num(ts, '.2f'):>6} {_num(time_ratio, '.2f'):>6}")
     print("\nPooled over layouts (95% bootstrap intervals; IQM over (layout, seed), never-converged seeds as inf):")
@@ -162,6 +178,17 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
     print(f"  semi at the best own-state plan in {own}/{total} (layout, seed) = {own / max(total, 1):.0%}; own-state "
           f"plans reach the joint optimum on {sum(r['own'] == r['optimal'] for r in rows)}/{len(rows)} layouts"
           + (f" ({unknown} unknown, left out)" if unknown else ""))
+    aligned = [r for r in rows if r["aligned"]]
+    unchecked = sum(r["aligned"] is None for r in rows)
+    line = (f"  reward design aligned with the makespan (exact check) on {len(aligned)}/{len(rows)} layouts"
+            + (f" ({unchecked} too large to check)" if unchecked else ""))
+    if aligned and len(aligned) < len(rows):
+        shares = []
+        for algo in ALGOS:
+            done, total = sum(r[algo]["optimal"] for r in aligned), sum(r[algo]["seeds"] for r in aligned)
+            shares.append(f"{algo} {done}/{total} = {done / total:.0%}")
+        line += "; optimal on those: " + ", ".join(shares)
+    print(line)
     for rule in RULES:
         steps, wall = ratios[rule]["steps"], ratios[rule]["time"]
         left = len(rows) - len(steps)
