@@ -37,6 +37,29 @@ def test_the_sparse_reward_is_aligned_and_the_optimum_matches_breadth_first_sear
     assert result.satisfaction_probability is None  # no slip: no probability to compare
 
 
+#: A random layout (``benchmarks/make_layouts.py``, seed 200) on which the level reward is misaligned.
+EARLY_PROGRESS = {
+    "name": "layout-0200", "seeds": [0],
+    "grid": {"width": 5, "height": 5, "slip": 0.0, "obstacles": {"d": [[0, 4]]}},
+    "sites": {"a": [4, 0], "b": [1, 4], "c": [0, 0]},
+    "agents": [{"name": "A1", "start": [4, 3], "capabilities": ["a", "c"]},
+               {"name": "A2", "start": [3, 0], "capabilities": ["b", "c"]}],
+    "spec": {"formula": "F a & F b & F c"},
+    "reward": {"mode": "sparse", "step_cost": 0.05},
+}
+
+
+def test_the_sparse_reward_pays_early_progress_and_can_prefer_a_longer_plan():
+    # A level paid at step t is worth gamma**t: a plan that passes two levels early and ends a step later
+    # can return more than the shortest one. At gamma 0.99 (or a larger step cost) the makespan wins here.
+    product = Product(GridGame(parse_scenario(EARLY_PROGRESS)))
+    high = alignment_for(product, 0.95)
+    assert (high.aligned, high.reward_optimal_makespan, high.optimal_makespan) == (False, 8, 7)
+    assert alignment_for(product, 0.99).aligned
+    costly = dict(EARLY_PROGRESS, reward={"mode": "sparse", "step_cost": 0.2})
+    assert alignment_for(Product(GridGame(parse_scenario(costly))), 0.95).aligned
+
+
 def test_joint_index_has_agent_0_most_significant():
     product = _product()
     model = CentralizedModel.from_product(product)
