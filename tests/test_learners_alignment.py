@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import tomllib
 from importlib import resources
 
 import numpy as np
@@ -38,15 +39,17 @@ def test_the_sparse_reward_is_aligned_and_the_optimum_matches_breadth_first_sear
 
 
 #: A random layout (``benchmarks/make_layouts.py``, seed 200) on which the level reward is misaligned.
-EARLY_PROGRESS = {
-    "name": "layout-0200", "seeds": [0],
-    "grid": {"width": 5, "height": 5, "slip": 0.0, "obstacles": {"d": [[0, 4]]}},
-    "sites": {"a": [4, 0], "b": [1, 4], "c": [0, 0]},
-    "agents": [{"name": "A1", "start": [4, 3], "capabilities": ["a", "c"]},
-               {"name": "A2", "start": [3, 0], "capabilities": ["b", "c"]}],
-    "spec": {"formula": "F a & F b & F c"},
-    "reward": {"mode": "sparse", "step_cost": 0.05},
-}
+EARLY_PROGRESS_TOML = """
+name = "layout-0200"
+seeds = [0]
+grid = { width = 5, height = 5, slip = 0.0, obstacles = { d = [[0, 4]] } }
+sites = { a = [4, 0], b = [1, 4], c = [0, 0] }
+agents = [{ name = "A1", start = [4, 3], capabilities = ["a", "c"] },
+          { name = "A2", start = [3, 0], capabilities = ["b", "c"] }]
+spec = { formula = "F a & F b & F c" }
+reward = { mode = "sparse", step_cost = 0.05 }
+"""
+EARLY_PROGRESS = tomllib.loads(EARLY_PROGRESS_TOML)
 
 
 def test_the_sparse_reward_pays_early_progress_and_can_prefer_a_longer_plan():
@@ -113,6 +116,42 @@ def test_train_warns_and_records_a_misaligned_reward(tmp_path, capsys):
     assert "reward alignment (exact, centralized product): misaligned" in captured.out
     record = json.loads((out / "summary.json").read_text())["alignment"]
     assert record["checked"] and record["aligned"] is False and record["reward_optimal_makespan"] == 10
+
+
+def test_check_reward_prints_the_verdict_trains_nothing_and_exits_by_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "paper", "--check-reward"]) == 0
+    assert capsys.readouterr().out == (
+        "reward alignment of paper (F a & F b & F c) for the semi learner, exact on the centralized product: aligned: "
+        "a reward-optimal policy reaches the optimal makespan 9 (sparse + step 0.05 reward, gamma 0.95)\n")
+    # the options that change the design change what is checked: the dense reading is misaligned here
+    assert main(["train", "paper", "--algo", "centralized", "--reward", "dense", "--check-reward"]) == 1
+    assert capsys.readouterr().out.endswith(
+        "for the centralized learner, exact on the centralized product: misaligned: reward-optimal makespan 10, "
+        "optimal 9 (dense reward, gamma 0.95)\n")
+    path = tmp_path / "early.toml"
+    path.write_text(EARLY_PROGRESS_TOML)
+    assert main(["train", str(path), "--check-reward"]) == 1
+    assert "misaligned: reward-optimal makespan 8, optimal 7 (sparse + step 0.05 reward" in capsys.readouterr().out
+    assert main(["train", str(path), "--step-cost", "0.2", "--check-reward"]) == 0
+    assert "aligned: a reward-optimal policy reaches the optimal makespan 7 (sparse + step 0.2" in capsys.readouterr().out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["early.toml"]  # nothing written
+
+
+def test_check_reward_of_a_product_too_large_to_check_exits_1(capsys):
+    assert main(["train", "eight-agents", "--check-reward"]) == 1
+    assert capsys.readouterr().out.endswith(
+        "not checked (centralized product larger than 20,000,000 entries)\n")
+
+
+def test_check_reward_and_an_output_folder_are_refused_together_and_one_is_needed(tmp_path, capsys):
+    assert main(["train", "paper", "--check-reward", "-o", str(tmp_path / "run")]) == 2
+    assert capsys.readouterr().err == (
+        f"tlkit train: error: --check-reward trains nothing and writes nothing, found -o {tmp_path / 'run'}\n")
+    assert main(["train", "paper"]) == 2
+    assert capsys.readouterr().err == ("tlkit train: error: -o RUNDIR is required: the run directory to write "
+                                       "(or --check-reward, which writes none)\n")
+    assert not (tmp_path / "run").exists()
 
 
 def test_train_reward_option_overrides_the_scenario(tmp_path, capsys):

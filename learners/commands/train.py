@@ -18,6 +18,7 @@ Example:
   tlkit train paper --algo semi --seeds 20 -o runs/paper-semi
   tlkit train my-scenario.toml --algo centralized --episodes 3000 --memory-budget 2GiB -o runs/mine
   tlkit train paper --episodes 3000 --force -o runs/paper-semi
+  tlkit train my-scenario.toml --reward dense --check-reward   # is the design aligned? (no training)
 """
 
 from __future__ import annotations
@@ -50,8 +51,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="potential-based shaping: none or automaton (overrides [reward] shaping)")
     parser.add_argument("--crm", action=argparse.BooleanOptionalAction, default=None,
                         help="counterfactual updates across automaton states (overrides [learning] crm)")
-    parser.add_argument("-o", "--output", required=True, type=output_path, metavar="RUNDIR",
-                        help="run directory to write (refused if it exists and is not empty, unless --force)")
+    parser.add_argument("-o", "--output", type=output_path, metavar="RUNDIR",
+                        help="run directory to write (refused if it exists and is not empty, unless --force); "
+                             "required unless --check-reward")
+    parser.add_argument("--check-reward", action="store_true",
+                        help="do not train: check exactly whether a policy maximizing the reward design's return "
+                             "(with --reward, --step-cost, --shaping) reaches the spec's optimum, print the verdict "
+                             "and exit 0 when it does, 1 when it does not or the product is too large to check")
     parser.add_argument("--full", action="store_true",
                         help="train every episode (default: each seed stops once its greedy policy has been optimal, "
                              "or satisfying and unchanged, for the settled window, max(200, 5%% of the episodes))")
@@ -61,7 +67,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from learners.runs.train_figures import FigureProcess
+    from tlkit.errors import OptionError
 
+    if args.check_reward:
+        if args.output is not None:
+            raise OptionError(f"--check-reward trains nothing and writes nothing, found -o {args.output}")
+        return _check_reward(args)
+    if args.output is None:
+        raise OptionError("-o RUNDIR is required: the run directory to write (or --check-reward, which writes none)")
     with FigureProcess.start() as drawer:  # matplotlib loads in a child process while this one loads numba
         return _train(args, drawer)
 
@@ -88,6 +101,22 @@ def _train(args: argparse.Namespace, drawer) -> int:
     _report(summary, args.output)
     _warn(summary)
     return 130 if summary["interrupted"] else 0
+
+
+def _check_reward(args: argparse.Namespace) -> int:
+    """The alignment check a run records (``summary.json`` ``alignment``), without the run: 0 aligned, else 1."""
+    from learners.analysis.alignment import alignment_for
+    from learners.model.game import make_game
+    from learners.model.scenario import load_scenario
+    from learners.runs.rundir import LEARNERS
+
+    scenario = _with_options(load_scenario(args.scenario), args)
+    learner = LEARNERS[args.algo](make_game(scenario, memory_budget=args.memory_budget),
+                                  memory_budget=args.memory_budget)
+    alignment = alignment_for(learner.product, learner.hyperparameters.gamma)
+    print(f"reward alignment of {scenario.name} ({scenario.spec}) for the {args.algo} learner, exact on the "
+          f"centralized product: {alignment.text()}")
+    return 0 if alignment.checked and alignment.aligned else 1
 
 
 def _abandoned(output: str) -> int:
