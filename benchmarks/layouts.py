@@ -14,7 +14,8 @@ Per layout and learner: the seeds whose final greedy policy is optimal, and the 
 of env steps and wall time to optimality (never-converged seeds censored: a median is "-" when
 half or more never got there), under both convergence rules ``tlkit train`` reports (stable: the
 policy stays optimal; K: K optimal checks in a row); then the semi / centralized ratio of those
-medians per layout. Pooled: the share of (layout, seed) optimal per learner, the interquartile
+medians per layout. Pooled: the share of (layout, seed) optimal per learner (with a bootstrap interval: layouts, then
+seeds resampled), the interquartile
 mean of env steps to optimality over (layout, seed) with a bootstrap interval (layouts, then seeds
 resampled), and the median over layouts of the per-layout ratios with a bootstrap interval over
 layouts, for steps and for wall time. A layout where neither learner's median is reached has no
@@ -52,6 +53,7 @@ from learners.analysis.statistics import (  # noqa: E402
     iqm_interval,
     median_interval,
     ratio_of_medians,
+    share_interval,
 )
 from learners.model.grid import GridGame  # noqa: E402
 from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
@@ -112,6 +114,7 @@ def train_layout(scenario) -> dict:
         steps = int(result.episode_steps.sum())
         out[algo] = {"metrics": metrics, "seconds": result.seconds, "per_step": result.seconds / max(steps, 1),
                      "optimal": sum(g == optimal for g in metrics["greedy_makespan"]),
+                     "flags": [g == optimal for g in metrics["greedy_makespan"]],
                      "own": sum(g == out["own"] for g in metrics["greedy_makespan"]),
                      "seeds": len(result.seeds)}
     return out
@@ -166,7 +169,9 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
     for algo in ALGOS:
         done = sum(r[algo]["optimal"] for r in rows)
         total = sum(r[algo]["seeds"] for r in rows)
-        line = f"  {algo:12} optimal in {done}/{total} (layout, seed) = {done / total:.0%}"
+        share = share_interval([r[algo]["flags"] for r in rows])
+        line = (f"  {algo:12} optimal in {done}/{total} (layout, seed) = {share.value:.0%} "
+                f"[{share.low:.0%}, {share.high:.0%}]")
         for rule, key in RULES.items():
             steps = iqm_interval([r[algo]["metrics"][key] for r in rows])
             wall = iqm_interval([_times(r[algo], key) for r in rows])

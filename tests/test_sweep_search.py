@@ -367,6 +367,24 @@ def test_iqm_and_its_interval_follow_the_censoring_rule():
     assert median.to_dict()["high"] is None
 
 
+def test_the_share_optimal_and_its_interval_resample_layouts_then_seeds():
+    # two layouts, all optimal on one and none on the other: a draw of layouts holds both (share 0.5), or the
+    # same one twice (0 or 1, a quarter of the draws each), so the 95% interval spans [0, 1]
+    split = statistics.share_interval([[True, True], [False, False]])
+    assert (split.value, split.low, split.high, split.n) == (0.5, 0.0, 1.0, 2)
+    every = statistics.share_interval([[True] * 3] * 4)
+    assert (every.value, every.low, every.high) == (1.0, 1.0, 1.0)
+    # one layout: only the seeds are resampled; 9 of 10 optimal
+    one = statistics.share_interval([[True] * 9 + [False]], resamples=4000)
+    assert one.value == 0.9 and 0.6 <= one.low < 0.9 and one.high == 1.0
+    uneven = statistics.share_interval([[True, False, True], [True]], resamples=500)
+    assert uneven.value == 0.75 and 0 <= uneven.low <= uneven.value <= uneven.high <= 1
+    assert statistics.share_interval([[1, 0]] * 5, seed=3) == statistics.share_interval([[1, 0]] * 5, seed=3)
+    for empty in ([], [[True], []]):
+        with pytest.raises(ValueError, match="a share needs at least one layout"):
+            statistics.share_interval(empty)
+
+
 def test_a_grid_sweep_over_layouts_reports_across_them(tmp_path):
     layouts = _layouts(tmp_path, 2)
     path = tmp_path / "grid.toml"
@@ -385,7 +403,15 @@ def test_a_grid_sweep_over_layouts_reports_across_them(tmp_path):
         lists = [document["per_seed"][c.id]["steps_to_optimal"] for c in mine]
         expected = statistics.iqm([v for values in lists for v in values])
         assert row["steps_to_optimal_iqm"] == (None if math.isinf(expected) else pytest.approx(expected))
-    assert "## Across scenarios" in (tmp_path / "out" / "report.md").read_text()
+        summaries = [json.loads((tmp_path / "out" / "runs" / c.id / "summary.json").read_text()) for c in mine]
+        share = statistics.share_interval([[g == s["optimal_makespan"] for g in s["greedy_makespan"]]
+                                           for s in summaries])
+        assert (row["share_optimal"], row["share_optimal_low"], row["share_optimal_high"]) == (
+            share.value, share.low, share.high)
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## Across scenarios" in report
+    for row in across["learners"]:
+        assert f"{row['share_optimal']:.0%} [{row['share_optimal_low']:.0%}, {row['share_optimal_high']:.0%}])" in report
 
 
 def test_a_combination_the_scenario_refuses_fails_its_trial_and_the_search_goes_on(tmp_path):

@@ -8,7 +8,8 @@ infinite ("not reached").
 
 Across layouts (a study's scenarios), the rule is one too: the interquartile mean (IQM, the mean
 of the middle half, Agarwal et al., NeurIPS 2021) of every (layout, seed) value, with a
-percentile bootstrap that resamples layouts, then seeds within each (:func:`iqm_interval`); and
+percentile bootstrap that resamples layouts, then seeds within each (:func:`iqm_interval`; the share
+of (layout, seed) optimal has the same bootstrap, :func:`share_interval`); and
 the median over layouts of one value per layout (a per-layout ratio), resampling layouts
 (:func:`median_interval`).
 """
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["curve_bands", "censored", "censored_quantiles", "censored_median", "censored_summary",
-           "RatioEstimate", "median_ratio_interval", "ratio_of_medians", "Interval", "iqm", "iqm_interval", "median_interval"]
+           "RatioEstimate", "median_ratio_interval", "ratio_of_medians", "Interval", "iqm", "iqm_interval", "share_interval", "median_interval"]
 
 
 def curve_bands(rewards: np.ndarray, window: int = 1) -> np.ndarray:
@@ -264,6 +265,23 @@ def _percentile_bounds(boot: np.ndarray, confidence: float) -> tuple[float, floa
     return (float(np.quantile(boot, tail, method="lower")), float(np.quantile(boot, 1 - tail, method="higher")))
 
 
+def _two_level(arrays: list[np.ndarray], statistic, resamples: int, seed: int) -> np.ndarray:
+    """``(resamples,)`` ``statistic`` (rows of values -> one value per row) of two-level bootstrap samples:
+    layouts drawn with replacement, then values within each drawn layout."""
+    rng = np.random.default_rng(seed)
+    sizes = {a.size for a in arrays}
+    if len(sizes) == 1:  # the usual case: the same seeds on every layout, vectorized
+        table, n = np.stack(arrays), sizes.pop()
+        layouts = rng.integers(0, len(arrays), (resamples, len(arrays)))
+        seeds = rng.integers(0, n, (resamples, len(arrays), n))
+        return statistic(table[layouts[..., None], seeds].reshape(resamples, -1))
+    boot = np.empty(resamples)
+    for r in range(resamples):
+        picked = [arrays[i] for i in rng.integers(0, len(arrays), len(arrays))]
+        boot[r] = statistic(np.concatenate([a[rng.integers(0, a.size, a.size)] for a in picked])[None])[0]
+    return boot
+
+
 def iqm_interval(groups, *, confidence: float = 0.95, resamples: int = 2000, seed: int = 0) -> Interval:
     """The IQM of every value of every group (one group per layout, one value per seed, None never converged),
     with a two-level percentile bootstrap: layouts drawn with replacement, then seeds within each drawn layout.
@@ -276,19 +294,25 @@ def iqm_interval(groups, *, confidence: float = 0.95, resamples: int = 2000, see
     if not arrays or any(a.size == 0 for a in arrays):
         raise ValueError("the IQM needs at least one layout, each with at least one value")
     value = iqm(np.concatenate(arrays).tolist())
-    rng = np.random.default_rng(seed)
-    boot = np.empty(resamples)
-    sizes = {a.size for a in arrays}
-    if len(sizes) == 1:  # the usual case: the same seeds on every layout, vectorized
-        table, n = np.stack(arrays), sizes.pop()
-        layouts = rng.integers(0, len(arrays), (resamples, len(arrays)))
-        seeds = rng.integers(0, n, (resamples, len(arrays), n))
-        boot = _trimmed_means(table[layouts[..., None], seeds].reshape(resamples, -1))
-    else:
-        for r in range(resamples):
-            picked = [arrays[i] for i in rng.integers(0, len(arrays), len(arrays))]
-            boot[r] = _trimmed_means(np.concatenate([a[rng.integers(0, a.size, a.size)] for a in picked])[None])[0]
-    low, high = _percentile_bounds(boot, confidence)
+    low, high = _percentile_bounds(_two_level(arrays, _trimmed_means, resamples, seed), confidence)
+    return Interval(value, low, high, len(arrays))
+
+
+def share_interval(groups, *, confidence: float = 0.95, resamples: int = 2000, seed: int = 0) -> Interval:
+    """The share of true values over every group (one group per layout, one flag per seed: optimal or not),
+    with the bootstrap of :func:`iqm_interval` (layouts, then seeds within each drawn layout).
+
+    Example:
+        >>> share_interval([[True, True], [False, False]]).text()  # all on one layout, none on the other
+        '0.50 [0.00, 1.00]'
+        >>> share_interval([[True] * 10, [True] * 9 + [False]] * 12).text()
+        '0.95 [0.92, 0.98]'
+    """
+    arrays = [np.asarray(g, dtype=bool).astype(np.float64) for g in groups]
+    if not arrays or any(a.size == 0 for a in arrays):
+        raise ValueError("a share needs at least one layout, each with at least one value")
+    value = float(np.concatenate(arrays).mean())
+    low, high = _percentile_bounds(_two_level(arrays, lambda rows: rows.mean(axis=1), resamples, seed), confidence)
     return Interval(value, low, high, len(arrays))
 
 

@@ -81,13 +81,18 @@ def _bounds(value: Any, low: Any, high: Any) -> str:
     return f"{_num(value)} [{_num(low) if low is not None else '0'}, {_num(high) if high is not None else 'inf'}]"
 
 
+def _share_bounds(row: Mapping[str, Any]) -> str:
+    low, high = row.get("share_optimal_low"), row.get("share_optimal_high")
+    return "" if low is None or high is None else f" [{low:.0%}, {high:.0%}]"
+
+
 def pooled_tables(across: Mapping[str, Sequence[Mapping[str, Any]]], grid_keys: Sequence[str]) -> list[str]:
     """The Markdown tables of :func:`~learners.runs.sweep.results.pooled`: per learner, then the ratios."""
     head = ["learner", *grid_keys, "scenarios", "optimal (scenario, seed)",
             *[f"{k}: IQM [95%]" for k in POOLED_KEYS]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in across["learners"]:
-        share = f"{r['seeds_optimal']}/{r['seeds']} ({r['share_optimal']:.0%})" if r["seeds"] else "-"
+        share = f"{r['seeds_optimal']}/{r['seeds']} ({r['share_optimal']:.0%}{_share_bounds(r)})" if r["seeds"] else "-"
         cells = [r["algo"], *[_show(r.get(k)) for k in grid_keys], r["scenarios"], share,
                  *[_bounds(r.get(f"{k}_iqm"), r.get(f"{k}_iqm_low"), r.get(f"{k}_iqm_high")) for k in POOLED_KEYS]]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
@@ -102,7 +107,8 @@ def pooled_tables(across: Mapping[str, Sequence[Mapping[str, Any]]], grid_keys: 
     return lines
 
 
-_POOLED_TEXT = ("Across scenarios: the share of (scenario, seed) whose final greedy policy is optimal; the "
+_POOLED_TEXT = ("Across scenarios: the share of (scenario, seed) whose final greedy policy is optimal, with a 95% "
+                "bootstrap interval resampling scenarios, then seeds within each; the "
                 "interquartile mean (IQM) of env steps to optimality over (scenario, seed), a never-converged seed "
                 "counted as infinite, with a 95% bootstrap interval resampling scenarios, then seeds within each; "
                 "and the median over scenarios of each scenario's ratio of the learners' median env steps, with a "

@@ -67,14 +67,21 @@ def censored_quantiles(values: Sequence[float | None], quantiles: Sequence[float
     return [None if math.isinf(x) else x for x in statistics.censored_quantiles(values, quantiles)]
 
 
+def _optimal_flags(summary: Mapping[str, Any]) -> list[bool] | None:
+    """Per seed, whether its final greedy policy is optimal (None: the makespans or the optimum unknown)."""
+    greedy, optimal = summary.get("greedy_makespan"), summary.get("optimal_makespan")
+    if not isinstance(greedy, list) or optimal is None:
+        return None
+    return [g == optimal for g in greedy]
+
+
 def _count(summary: Mapping[str, Any]) -> tuple[int | None, int | None]:
     """Seeds whose final greedy policy satisfies the spec, and that are optimal (None: unknown)."""
     greedy = summary.get("greedy_makespan")
-    optimal = summary.get("optimal_makespan")
     if not isinstance(greedy, list):
         return None, None
-    satisfied = sum(1 for g in greedy if g is not None)
-    return satisfied, (sum(1 for g in greedy if g == optimal) if optimal is not None else None)
+    flags = _optimal_flags(summary)
+    return sum(1 for g in greedy if g is not None), (None if flags is None else sum(flags))
 
 
 def cell_row(cell: Cell, summary: Mapping[str, Any], report: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -180,7 +187,9 @@ def pooled(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
     """Each grid combination across the study's scenarios (layouts), from the complete cells.
 
     ``learners``: one row per combination and learner: the scenarios and (scenario, seed) pairs,
-    those whose final greedy policy is optimal and their share, and for each of :data:`POOLED_KEYS`
+    those whose final greedy policy is optimal and their share, with its bootstrap interval
+    (:func:`~learners.analysis.statistics.share_interval`, over the scenarios whose optimum is known),
+    and for each of :data:`POOLED_KEYS`
     the interquartile mean over (scenario, seed) with its bootstrap interval (scenarios, then seeds
     resampled; never-converged seeds as inf, an IQM or bound that is not reached as None).
     ``ratios``: one row per combination, ordered pair of learners and key: the median over scenarios
@@ -202,12 +211,19 @@ def pooled(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
             if not by_scenario:
                 continue
             seeds = optimal = 0
+            flags = []  # per scenario whose optimum is known: each seed optimal or not
             for summary in by_scenario.values():
                 satisfied, good = _count(summary)
                 seeds += len(summary.get("seeds", []))
                 optimal += good or 0
+                mine = _optimal_flags(summary)
+                if mine:
+                    flags.append(mine)
+            share = statistics.share_interval(flags) if intervals and flags else None
             row: dict[str, Any] = {**group["changes"], "algo": algo, "scenarios": len(by_scenario), "seeds": seeds,
-                                   "seeds_optimal": optimal, "share_optimal": optimal / seeds if seeds else None}
+                                   "seeds_optimal": optimal, "share_optimal": optimal / seeds if seeds else None,
+                                   "share_optimal_low": None if share is None else share.low,
+                                   "share_optimal_high": None if share is None else share.high}
             for key in POOLED_KEYS:
                 lists = [summary[key] for summary in by_scenario.values() if _per_seed(summary.get(key), len(
                     summary.get("seeds", []))) and summary[key]]
