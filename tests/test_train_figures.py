@@ -172,3 +172,36 @@ def test_the_child_is_started_before_numpy_is_imported():
             "print('numpy' in sys.modules, 'matplotlib' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.split() == ["False", "False"]
+
+
+def test_runnable_tasks_are_read_from_the_fourth_field_of_loadavg(tmp_path):
+    path = tmp_path / "loadavg"
+    path.write_text("0.52 0.61 0.70 3/412 12345\n")
+    assert train_figures._runnable_now(str(path)) == 3
+    for text in ("", "0.52 0.61 0.70\n", "0.52 0.61 0.70 x/412 1\n"):
+        path.write_text(text)
+        assert train_figures._runnable_now(str(path)) is None
+    assert train_figures._runnable_now(str(tmp_path / "absent")) is None
+
+
+@pytest.mark.parametrize(("cpus", "readings", "free"), [
+    (2, [1], True),                 # this process alone: the other CPU is idle
+    (2, [2, 2, 2, 2, 2], False),    # another task on every reading: busy
+    (2, [2, 2, 1], True),           # a task that only passed by
+    (4, [3], True), (4, [4, 4, 4, 4, 4], False),
+    (1, [1], False),                # one CPU: nothing to run a child on
+])
+def test_a_cpu_is_free_when_fewer_tasks_are_runnable_than_cpus(monkeypatch, cpus, readings, free):
+    calls = iter(readings)
+    monkeypatch.setattr(train_figures.os, "sched_getaffinity", lambda pid: set(range(cpus)))
+    monkeypatch.setattr(train_figures, "_runnable_now", lambda: next(calls))
+    monkeypatch.setattr(train_figures.os, "getloadavg", lambda: pytest.fail("the load average was read"))
+    assert train_figures._a_cpu_is_free() is free
+
+
+@pytest.mark.parametrize(("load", "free"), [(0.4, True), (1.0, True), (1.6, False)])
+def test_without_loadavg_the_one_minute_average_decides(monkeypatch, load, free):
+    monkeypatch.setattr(train_figures.os, "sched_getaffinity", lambda pid: {0, 1})
+    monkeypatch.setattr(train_figures, "_runnable_now", lambda: None)
+    monkeypatch.setattr(train_figures.os, "getloadavg", lambda: (load, load, load))
+    assert train_figures._a_cpu_is_free() is free

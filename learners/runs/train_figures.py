@@ -10,7 +10,7 @@ into the staged run directory while the parent writes the other files. The figur
 
 The child is started only where it can help: when this process has not imported matplotlib yet
 (a study training many runs in one process pays for it once) and a second CPU is free (at least two
-usable, and the one-minute load average at most their number less one). The environment variable
+usable, and fewer tasks runnable now than CPUs, :func:`_a_cpu_is_free`). The environment variable
 ``TLKIT_FIGURES`` overrides that choice: ``here`` draws in this process, ``child`` always starts one.
 If the child fails in any way (it could not start, died, or refused the data), the parent draws
 the figures itself, so an error is the in-process one (e.g. matplotlib missing). The child ignores
@@ -27,6 +27,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import SimpleNamespace
@@ -65,17 +66,47 @@ def grid_view(layout: Any) -> Any:
 
 
 def _a_cpu_is_free() -> bool:
-    """Whether a second CPU is usable and, on average over the last minute, idle (on a busy machine the
-    child's own start-up, about 0.4 CPU seconds, would cost more than it saves)."""
+    """Whether a second CPU is usable and idle now (on a busy machine the child's own start-up, about 0.4 CPU
+    seconds, would cost more than it saves).
+
+    Idle now: the runnable tasks of Linux's ``/proc/loadavg``, this process among them, number fewer
+    than the CPUs in one of :data:`_SAMPLES` readings a millisecond apart. Elsewhere, the one-minute
+    load average at most the CPUs less one. That average lags by a minute: a run started just after
+    other work (one command after another) would read the work that has ended.
+    """
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         cpus = os.cpu_count() or 1
+    if cpus < 2:
+        return False
+    runnable = _runnable_now()
+    if runnable is not None:
+        for _ in range(_SAMPLES - 1):  # the fewest over a few milliseconds: a task that only passes by is not load
+            if runnable < cpus:
+                break
+            time.sleep(0.001)
+            runnable = min(runnable, _runnable_now() or runnable)
+        return runnable < cpus
     try:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):  # not on Unix: no load figure
         load = 0.0
-    return cpus >= 2 and load <= cpus - 1
+    return load <= cpus - 1
+
+
+#: Readings of the runnable tasks before a CPU counts as busy.
+_SAMPLES = 5
+
+
+def _runnable_now(path: str = "/proc/loadavg") -> int | None:
+    """The tasks runnable at this moment, this process among them (the fourth field of Linux's
+    ``/proc/loadavg``, ``running/total``), or None where there is no such file."""
+    try:
+        with open(path, encoding="ascii") as file:
+            return int(file.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 class FigureProcess:
