@@ -1,9 +1,12 @@
 """Hypothesis profiles: `default` for development, `ci` (selected when CI is set) deterministic; the `here` folder of the
-`--env` tests; the training kernels compiled before a parallel run's workers start."""
+`--env` tests; the training kernels compiled before a parallel run's workers start; a temp dir of the session's own,
+which must be empty at its end."""
 
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +27,41 @@ from learners.model.scenario import load_scenario
 learner = {"semi": learners.SemiDecentralizedQ, "centralized": learners.CentralizedQ}[sys.argv[1]]
 learner(learners.GridGame(load_scenario("paper"))).train(seeds=[0], episodes=2)
 """
+
+
+#: What tools keep in the temp dir by design: pytest's own folders, Dask's scratch space (its workers' folders, which
+#: Dask's locks clean), PyTorch's compile cache and ONNX Runtime's telemetry session file.
+_TOOL_FOLDERS = ("pytest-of-", "dask-scratch-space", "torchinductor_", ".ses")
+
+
+def pytest_configure(config):
+    """The session's temp dir: a fresh folder for the tests, their workers and the commands they start (``TMPDIR``).
+
+    Whatever a test or a command leaves in it (a scratch file never removed, a library's log folder) fails the
+    session at its end (:func:`pytest_sessionfinish`): tlkit and its tests leave nothing behind."""
+    if hasattr(config, "workerinput"):
+        return  # an xdist worker: it inherits the controller's TMPDIR
+    folder = tempfile.mkdtemp(prefix="tlkit-tests-")
+    os.environ["TMPDIR"] = folder
+    tempfile.tempdir = None  # read TMPDIR again
+    config.stash[_TEMP] = folder
+
+
+_TEMP = pytest.StashKey[str]()
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the session if anything but the tools' folders is left in its temp dir; then remove the dir."""
+    folder = session.config.stash.get(_TEMP, None)
+    if folder is None:
+        return
+    left = sorted(p.name for p in Path(folder).iterdir() if not p.name.startswith(_TOOL_FOLDERS))
+    shutil.rmtree(folder, ignore_errors=True)
+    if left:
+        print(f"\nconftest: the session left {len(left)} item(s) in its temp dir: {', '.join(left)}", file=sys.stderr)
+        if session.exitstatus == pytest.ExitCode.OK:  # an interrupted or failed run keeps its own status
+            session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_sessionstart(session):
