@@ -9,6 +9,7 @@ on every layout. Prints tables; not a timed test. From the repository root:
     .venv/bin/python benchmarks/layouts.py                        # learners/layouts/train, 3 seeds
     .venv/bin/python benchmarks/layouts.py --layouts learners/layouts/heldout --seeds 5
     .venv/bin/python benchmarks/layouts.py --set learning.crm=true --set learning.q_init=1
+    .venv/bin/python benchmarks/layouts.py --alignment-only --set 'reward.mode="sparse"'   # no training
 
 Per layout and learner: the seeds whose final greedy policy is optimal, and the medians over seeds
 of env steps and wall time to optimality (never-converged seeds censored: a median is "-" when
@@ -75,7 +76,11 @@ def parse_changes(items: list[str]) -> list[tuple[str, object]]:
     out = []
     for item in items:
         key, _, text = item.partition("=")
-        out.append((key.strip(), _value(text)))
+        try:
+            out.append((key.strip(), _value(text)))
+        except tomllib.TOMLDecodeError as error:
+            sys.exit(f"--set {item}: expected KEY=VALUE with a TOML value (a string in quotes: "
+                     f"'reward.mode=\"sparse\"'), found {text!r} ({error})")
     return out
 
 
@@ -118,6 +123,18 @@ def train_layout(scenario) -> dict:
                      "own": sum(g == out["own"] for g in metrics["greedy_makespan"]),
                      "seeds": len(result.seeds)}
     return out
+
+
+def alignment_report(scenarios) -> None:
+    """Each layout's alignment at the centralized learner's discount, and the layouts misaligned."""
+    misaligned = []
+    for scenario in scenarios:
+        game = GridGame(scenario)
+        alignment = alignment_for(Product(game), LEARNERS["centralized"](game).hyperparameters.gamma)
+        print(f"{scenario.name:12} {alignment.text()}")
+        if alignment.checked and not alignment.aligned:
+            misaligned.append(scenario.name)
+    print(f"\nmisaligned on {len(misaligned)}/{len(scenarios)} layouts" + (f": {' '.join(misaligned)}" if misaligned else ""))
 
 
 def warm_up(scenario) -> None:
@@ -211,10 +228,15 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a dotted scenario key and a TOML value applied to every layout, e.g. learning.crm=true")
     parser.add_argument("--limit", type=int, default=None, help="only the first N layouts")
+    parser.add_argument("--alignment-only", action="store_true",
+                        help="train nothing: each layout's reward alignment (exact check) and the count misaligned")
     args = parser.parse_args()
     scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, parse_changes(args.set))[:args.limit]
     if not scenarios:
         sys.exit(f"benchmarks/layouts.py: no *.toml layout in {args.layouts}")
+    if args.alignment_only:
+        alignment_report(scenarios)
+        return
     warm_up(scenarios[0])
     began = time.perf_counter()
     rows = []
