@@ -73,6 +73,19 @@ def test_a_row_has_settings_counts_convergence_and_verification():
     assert table[0]["episodes_to_optimal_median"] == "" and table[0]["verify_holds"] == "false"
 
 
+def test_a_row_says_whether_the_reward_design_was_aligned():
+    cell = expand(parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": 4}}))[0]
+    aligned = {"checked": True, "aligned": True, "reward_optimal_makespan": 9, "optimal_makespan": 9}
+    misaligned = {"checked": True, "aligned": False, "reward_optimal_makespan": 10, "optimal_makespan": 9}
+    unchecked = {"checked": False, "aligned": None, "reason": "centralized product larger than 1,000 entries"}
+    assert cell_row(cell, _summary(alignment=aligned), None)["reward_aligned"] is True
+    assert cell_row(cell, _summary(alignment=misaligned), None)["reward_aligned"] is False
+    assert cell_row(cell, _summary(alignment=unchecked), None)["reward_aligned"] is None
+    assert cell_row(cell, _summary(), None)["reward_aligned"] is None  # a summary written without the check
+    table = list(csv.DictReader(io.StringIO(write_csv([cell_row(cell, _summary(alignment=misaligned), None)]))))
+    assert table[0]["reward_aligned"] == "false"
+
+
 def test_a_summary_without_some_keys_still_makes_a_row():
     cell = expand(parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": 2}}))[0]
     row = cell_row(cell, {"seeds": [0, 1]}, None)

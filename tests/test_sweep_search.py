@@ -408,10 +408,15 @@ def test_a_grid_sweep_over_layouts_reports_across_them(tmp_path):
                                            for s in summaries])
         assert (row["share_optimal"], row["share_optimal_low"], row["share_optimal_high"]) == (
             share.value, share.low, share.high)
+        aligned = [s["alignment"]["aligned"] for s in summaries if s["alignment"]["checked"]]
+        assert (row["scenarios_aligned"], row["scenarios_checked"]) == (sum(aligned), len(aligned)) == (
+            row["scenarios_aligned"], 2)
     report = (tmp_path / "out" / "report.md").read_text()
     assert "## Across scenarios" in report
     for row in across["learners"]:
-        assert f"{row['share_optimal']:.0%} [{row['share_optimal_low']:.0%}, {row['share_optimal_high']:.0%}])" in report
+        assert f"| {row['scenarios_aligned']}/2 | {row['seeds_optimal']}/4 ({row['share_optimal']:.0%} " \
+               f"[{row['share_optimal_low']:.0%}, {row['share_optimal_high']:.0%}]) |" in report
+    assert "| optimal | satisfied | reward aligned |" in report
 
 
 def test_a_combination_the_scenario_refuses_fails_its_trial_and_the_search_goes_on(tmp_path):

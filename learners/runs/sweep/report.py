@@ -48,15 +48,16 @@ def _show(value: Any) -> str:
 
 def _cells_table(rows: Sequence[Mapping[str, Any]], grid_keys: Sequence[str], keys: Sequence[str]) -> list[str]:
     verified = any("verify_probability" in r for r in rows)
-    head = ["cell", "scenario", "algo", *grid_keys, "optimal", "satisfied",
+    head = ["cell", "scenario", "algo", *grid_keys, "optimal", "satisfied", "reward aligned",
             *[f"{k}: median [IQR] (reached)" for k in keys], *(["verify: P [CI]"] if verified else [])]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         n = r["seeds"]
         optimal = "-" if r.get("seeds_optimal") is None else f"{r['seeds_optimal']}/{n}"
         satisfied = "-" if r.get("seeds_satisfied") is None else f"{r['seeds_satisfied']}/{n}"
+        aligned = {True: "yes", False: "no", None: "-"}[r.get("reward_aligned")]
         cells = [f"`{r['cell']}`", r["scenario"], r["algo"], *[_show(r.get(k)) for k in grid_keys], optimal,
-                 satisfied, *[_convergence(r, k) for k in keys], *([_verify(r)] if verified else [])]
+                 satisfied, aligned, *[_convergence(r, k) for k in keys], *([_verify(r)] if verified else [])]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return lines
 
@@ -88,12 +89,14 @@ def _share_bounds(row: Mapping[str, Any]) -> str:
 
 def pooled_tables(across: Mapping[str, Sequence[Mapping[str, Any]]], grid_keys: Sequence[str]) -> list[str]:
     """The Markdown tables of :func:`~learners.runs.sweep.results.pooled`: per learner, then the ratios."""
-    head = ["learner", *grid_keys, "scenarios", "optimal (scenario, seed)",
+    head = ["learner", *grid_keys, "scenarios", "reward aligned", "optimal (scenario, seed)",
             *[f"{k}: IQM [95%]" for k in POOLED_KEYS]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in across["learners"]:
         share = f"{r['seeds_optimal']}/{r['seeds']} ({r['share_optimal']:.0%}{_share_bounds(r)})" if r["seeds"] else "-"
-        cells = [r["algo"], *[_show(r.get(k)) for k in grid_keys], r["scenarios"], share,
+        checked = r.get("scenarios_checked") or 0
+        aligned = f"{r['scenarios_aligned']}/{checked}" if checked else "-"
+        cells = [r["algo"], *[_show(r.get(k)) for k in grid_keys], r["scenarios"], aligned, share,
                  *[_bounds(r.get(f"{k}_iqm"), r.get(f"{k}_iqm_low"), r.get(f"{k}_iqm_high")) for k in POOLED_KEYS]]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     if across["ratios"]:
@@ -107,7 +110,9 @@ def pooled_tables(across: Mapping[str, Sequence[Mapping[str, Any]]], grid_keys: 
     return lines
 
 
-_POOLED_TEXT = ("Across scenarios: the share of (scenario, seed) whose final greedy policy is optimal, with a 95% "
+_POOLED_TEXT = ("Across scenarios: the scenarios whose reward design is aligned with the spec (`tlkit train`'s exact "
+                "check: a return-maximizing policy reaches the optimum; of those checked); the share of (scenario, "
+                "seed) whose final greedy policy is optimal, with a 95% "
                 "bootstrap interval resampling scenarios, then seeds within each; the "
                 "interquartile mean (IQM) of env steps to optimality over (scenario, seed), a never-converged seed "
                 "counted as infinite, with a 95% bootstrap interval resampling scenarios, then seeds within each; "

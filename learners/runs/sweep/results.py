@@ -84,6 +84,14 @@ def _count(summary: Mapping[str, Any]) -> tuple[int | None, int | None]:
     return sum(1 for g in greedy if g is not None), (None if flags is None else sum(flags))
 
 
+def _aligned(summary: Mapping[str, Any]) -> bool | None:
+    """Whether the run's reward design is aligned with the spec (``summary.json`` ``alignment``; None: unchecked)."""
+    record = summary.get("alignment")
+    if not isinstance(record, Mapping) or not record.get("checked"):
+        return None
+    return bool(record.get("aligned"))
+
+
 def cell_row(cell: Cell, summary: Mapping[str, Any], report: Mapping[str, Any] | None) -> dict[str, Any]:
     """The results row of a cell: settings, seeds satisfied / optimal, convergence, verification."""
     satisfied, optimal = _count(summary)
@@ -92,7 +100,7 @@ def cell_row(cell: Cell, summary: Mapping[str, Any], report: Mapping[str, Any] |
     row.update({key: value for key, value in cell.changes})
     row.update({"seeds": len(summary.get("seeds", [])), "episodes": summary.get("episodes"),
                 "optimal_makespan": summary.get("optimal_makespan"), "seeds_satisfied": satisfied,
-                "seeds_optimal": optimal})
+                "seeds_optimal": optimal, "reward_aligned": _aligned(summary)})
     for key in convergence_keys(summary):
         values = flat[key]
         q25, q50, q75 = censored_quantiles(values, (0.25, 0.5, 0.75))
@@ -187,6 +195,7 @@ def pooled(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
     """Each grid combination across the study's scenarios (layouts), from the complete cells.
 
     ``learners``: one row per combination and learner: the scenarios and (scenario, seed) pairs,
+    the scenarios whose reward design the alignment check found aligned (of those it checked),
     those whose final greedy policy is optimal and their share, with its bootstrap interval
     (:func:`~learners.analysis.statistics.share_interval`, over the scenarios whose optimum is known),
     and for each of :data:`POOLED_KEYS`
@@ -220,7 +229,10 @@ def pooled(cells: Sequence[Cell], summaries: Mapping[str, Mapping[str, Any]], al
                 if mine:
                     flags.append(mine)
             share = statistics.share_interval(flags) if intervals and flags else None
+            verdicts = [_aligned(summary) for summary in by_scenario.values()]
             row: dict[str, Any] = {**group["changes"], "algo": algo, "scenarios": len(by_scenario), "seeds": seeds,
+                                   "scenarios_aligned": sum(v is True for v in verdicts),
+                                   "scenarios_checked": sum(v is not None for v in verdicts),
                                    "seeds_optimal": optimal, "share_optimal": optimal / seeds if seeds else None,
                                    "share_optimal_low": None if share is None else share.low,
                                    "share_optimal_high": None if share is None else share.high}
