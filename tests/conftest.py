@@ -64,6 +64,13 @@ def pytest_sessionfinish(session, exitstatus):
             session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
+def pytest_unconfigure(config):
+    """Remove the session's temp dir where no session ran to its end (``--help``, an error before collection)."""
+    folder = config.stash.get(_TEMP, None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def pytest_sessionstart(session):
     """With workers (``-n``), before they start: the two learners' kernels compiled, one process each, side by side.
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -54,3 +55,13 @@ def test_pytest_folders_tool_caches_and_removed_scratch_pass_and_the_dir_is_remo
     assert "left" not in done.stderr
     inner = Path((tmp_path / "inner-temp-dir.txt").read_text())
     assert inner.name.startswith("tlkit-tests-") and not inner.exists()
+
+
+def test_a_run_that_starts_no_session_removes_its_temp_dir_too(tmp_path):
+    shutil.copy(CONFTEST, tmp_path / "conftest.py")
+    outer = tmp_path / "temp"
+    outer.mkdir()
+    done = subprocess.run([sys.executable, "-m", "pytest", "--help"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "TMPDIR": str(outer)})
+    assert done.returncode == 0, done.stderr
+    assert list(outer.iterdir()) == []
