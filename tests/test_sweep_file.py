@@ -133,6 +133,17 @@ def test_load_sweep_errors(tmp_path):
         load_sweep(tmp_path / "bad.toml")
 
 
+@pytest.mark.parametrize("name", sorted(p.name for p in (Path(__file__).resolve().parents[1] / "learners" / "studies")
+                                         .glob("*.toml")))
+def test_every_shipped_study_loads_and_its_cells_build_their_scenarios(name):
+    sweep = load_sweep(Path(__file__).resolve().parents[1] / "learners" / "studies" / name)
+    cells = expand(sweep)
+    assert cells
+    for cell in (cells[0], cells[-1]):
+        scenario = cell.build_scenario()
+        assert scenario.learning_for(cell.algo).episodes >= 1
+
+
 def test_the_shipped_ablation_study_is_valid():
     path = Path(__file__).resolve().parents[1] / "learners" / "studies" / "ablation.toml"
     cells = expand(load_sweep(path))
