@@ -110,7 +110,7 @@ def train_layout(scenario) -> dict:
     own = None if optimal is None else best_own_plan(JointGraph(product), optimal, 2_000_000, 4)
     out = {"name": scenario.name, "optimal": optimal, "own": own[0] if own is not None and own[1] else None}
     learners = {algo: LEARNERS[algo](game) for algo in ALGOS}
-    alignment = alignment_for(product, learners["centralized"].hyperparameters.gamma)
+    alignment = _alignment(product, learners["centralized"])
     out["aligned"] = alignment.aligned if alignment.checked else None
     out["reward_best"] = alignment.reward_optimal_makespan
     for algo, learner in learners.items():
@@ -125,12 +125,17 @@ def train_layout(scenario) -> dict:
     return out
 
 
+def _alignment(product, centralized):
+    """The layout's reward alignment, at the centralized learner's discount (as ``tlkit train`` checks it)."""
+    return alignment_for(product, centralized.hyperparameters.gamma)
+
+
 def alignment_report(scenarios) -> None:
     """Each layout's alignment at the centralized learner's discount, and the layouts misaligned."""
     misaligned = []
     for scenario in scenarios:
         game = GridGame(scenario)
-        alignment = alignment_for(Product(game), LEARNERS["centralized"](game).hyperparameters.gamma)
+        alignment = _alignment(Product(game), LEARNERS["centralized"](game))
         print(f"{scenario.name:12} {alignment.text()}")
         if alignment.checked and not alignment.aligned:
             misaligned.append(scenario.name)
