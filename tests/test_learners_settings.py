@@ -127,3 +127,13 @@ def test_schedule_keys_in_toml():
 def test_schedule_errors_name_the_key(epsilon, message):
     with pytest.raises(ScenarioError, match=message):
         _parse(epsilon)
+
+
+def test_a_scenario_without_learning_or_reward_tables_has_the_dataclasses_defaults():
+    # the parser's defaults are the dataclasses' own: one place for each
+    data = {k: v for k, v in copy.deepcopy(PAPER).items() if k not in ("learning", "reward")}
+    scenario = parse_scenario(data)
+    assert scenario.learning == Hyperparameters()
+    assert scenario.learning_by_algo == {}
+    assert scenario.reward == RewardSettings()
+    assert parse_scenario({**data, "learning": {}, "reward": {}}).learning == Hyperparameters()

@@ -515,10 +515,10 @@ def parse_reward(table: Table) -> RewardSettings:
     check_keys(table, ("mode", "rho_max", "step_cost", "shaping") + LEGACY_REWARD_KEYS, required=())
     rho_max = number(table, "rho_max", low=0.0, low_open=True) if "rho_max" in table else None
     return RewardSettings(
-        mode=choice(table, "mode", REWARD_MODES, default="dense"),
+        mode=choice(table, "mode", REWARD_MODES, default=_DEFAULT_REWARD.mode),
         rho_max=rho_max,
-        step_cost=number(table, "step_cost", default=0.0, low=0.0),
-        shaping=choice(table, "shaping", SHAPINGS, default="none"),
+        step_cost=number(table, "step_cost", default=_DEFAULT_REWARD.step_cost, low=0.0),
+        shaping=choice(table, "shaping", SHAPINGS, default=_DEFAULT_REWARD.shaping),
     )
 
 
@@ -575,25 +575,30 @@ def _epsilon(table: Table) -> dict[str, Any]:
     return out
 
 
+#: The defaults a scenario file's missing keys take: the dataclasses' own (one place for each default).
+_DEFAULT = Hyperparameters()
+_DEFAULT_REWARD = RewardSettings()
+
+
 def _hyperparameters(table: Table) -> Hyperparameters:
-    budget = table.data.get("memory_budget", DEFAULT_MEMORY_BUDGET)
+    budget = table.data.get("memory_budget", _DEFAULT.memory_budget)
     try:
         budget_bytes = parse_bytes(budget)
     except ValueError as error:
         raise ScenarioError(f"{table.path('memory_budget')}: {error}") from None
     fields: dict[str, Any] = dict(
-        alpha=number(table, "alpha", default=0.1, low=0.0, high=1.0, low_open=True),
-        gamma=number(table, "gamma", default=0.95, low=0.0, high=1.0, low_open=True, high_open=True),
-        episodes=integer(table, "episodes", default=2000, low=1),
-        horizon=integer(table, "horizon", default=50, low=1),
-        q_init=number(table, "q_init", default=0.0),
-        q_init_noise=number(table, "q_init_noise", default=0.0, low=0.0),
+        alpha=number(table, "alpha", default=_DEFAULT.alpha, low=0.0, high=1.0, low_open=True),
+        gamma=number(table, "gamma", default=_DEFAULT.gamma, low=0.0, high=1.0, low_open=True, high_open=True),
+        episodes=integer(table, "episodes", default=_DEFAULT.episodes, low=1),
+        horizon=integer(table, "horizon", default=_DEFAULT.horizon, low=1),
+        q_init=number(table, "q_init", default=_DEFAULT.q_init),
+        q_init_noise=number(table, "q_init_noise", default=_DEFAULT.q_init_noise, low=0.0),
         memory_budget=budget_bytes,
-        crm=flag(table, "crm"),
-        update=choice(table, "update", tuple(UPDATES), default="plain"),
-        stop=choice(table, "stop", STOPS, default="auto"),
-        exploration=choice(table, "exploration", tuple(EXPLORATIONS), default="joint"),
-        trace_decay=number(table, "trace_decay", default=0.0, low=0.0, high=1.0),
+        crm=flag(table, "crm", default=_DEFAULT.crm),
+        update=choice(table, "update", tuple(UPDATES), default=_DEFAULT.update),
+        stop=choice(table, "stop", STOPS, default=_DEFAULT.stop),
+        exploration=choice(table, "exploration", tuple(EXPLORATIONS), default=_DEFAULT.exploration),
+        trace_decay=number(table, "trace_decay", default=_DEFAULT.trace_decay, low=0.0, high=1.0),
     )
     if "turn_episodes" in table:
         if fields["exploration"] != "turns":
