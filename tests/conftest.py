@@ -77,7 +77,7 @@ def pytest_sessionstart(session):
     On an empty cache (a fresh clone) the first test to train in each worker, and every command a test runs in a
     subprocess meanwhile, would each compile them again (about 46 s and 24 s of a core); this way every process
     loads them from the cache. On a warm cache it takes about a second."""
-    if os.environ.get("PYTEST_XDIST_WORKER") or not getattr(session.config.option, "numprocesses", None):
+    if hasattr(session.config, "workerinput") or not getattr(session.config.option, "numprocesses", None):
         return
     root = Path(__file__).resolve().parent.parent
     env = {**os.environ, "PYTHONPATH": str(root)}

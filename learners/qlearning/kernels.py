@@ -205,6 +205,12 @@ def _semi_entry(Q, i, state, q, action):
 
 
 @njit(cache=True, inline="always")
+def _centralized_entry(Q, joint_state, q, joint_action):
+    """Flat index of ``Q[s, joint_state, q, joint_action]`` in run ``s``'s table."""
+    return (joint_state * Q.shape[2] + q) * Q.shape[3] + joint_action
+
+
+@njit(cache=True, inline="always")
 def _row(m, i, state, action):
     return m.agents[_ROW_OFFSET, i] + state * m.agents[_N_ACTIONS, i] + action
 
@@ -441,7 +447,7 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
         else:
             target = r if done else r + gamma * _rowmax(Q[s, there, q2], Q.shape[3])
             Q[s, here, q, joint] = _learn(Q[s, here, q, joint], target, alpha, m,
-                                          (here * Q.shape[2] + q) * Q.shape[3] + joint, rng, s)
+                                          _centralized_entry(Q, here, q, joint), rng, s)
         totals[0] += r
         if m.crm:  # CRM: the same step from every other non-terminal automaton state (rho is the new state's)
             valuation = _valuation(rho)
@@ -452,7 +458,7 @@ def _centralized_episode(Q, s, rng, eps, m, alpha, gamma, ws, totals):
                 rc, qc2 = _reward_at(m, qc, rho, valuation, stack)
                 tc = rc if m.flags[_TERMINAL, qc2] else rc + gamma * _rowmax(Q[s, there, qc2], Q.shape[3])
                 Q[s, here, qc, joint] = _learn(Q[s, here, qc, joint], tc, alpha, m,
-                                               (here * Q.shape[2] + qc) * Q.shape[3] + joint, rng, s)
+                                               _centralized_entry(Q, here, qc, joint), rng, s)
         cells[:] = new
         here = there
         q = q2
@@ -477,7 +483,7 @@ def _centralized_returns(Q, s, rng, m, alpha, gamma, ws, steps):
         boot = 0.0 if done else _rowmax(Q[s, there, q2], Q.shape[3])
         later = _lambda_target(m, path_r[t, 0], gamma, boot, later, t, steps, done)
         Q[s, here, q, joint] = _learn(Q[s, here, q, joint], later, alpha, m,
-                                      (here * Q.shape[2] + q) * Q.shape[3] + joint, rng, s)
+                                      _centralized_entry(Q, here, q, joint), rng, s)
 
 
 @njit(cache=True, inline="always")
