@@ -36,6 +36,7 @@ class _Result:
         self.episode_steps = np.ones_like(self.greedy_makespan)
         self.seeds = tuple(range(self.greedy_makespan.shape[0]))
         self.episodes_planned = planned
+        self.final_makespan = self.greedy_makespan[:, -1]
 
 
 def test_run_metrics_censor_a_seed_that_fails_in_the_window():

@@ -2,6 +2,7 @@
 kernels, their settings refused with the field named, and an example of the miscoordination each one remedies."""
 
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -280,11 +281,15 @@ def test_tlkit_train_names_the_settings_that_depart_from_algorithm_1(tmp_path, c
     paper = (Path(learners.__file__).parent / "scenarios" / "paper.toml").read_text()
     path = tmp_path / "departs.toml"
     path.write_text(paper + '\n[learning.semi]\nupdate = "hysteretic"\nexploration = "turns"\nturn_episodes = 20\n'
-                    'trace_decay = 0.5\n')
+                    'trace_decay = 0.5\nkeep = "best"\n')
     assert main(["train", str(path), "--algo", "semi", "--seeds", "1", "--episodes", "30", "-o", str(tmp_path / "a")]) == 0
-    settings = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("  settings: "))
+    out = capsys.readouterr().out.splitlines()
+    settings = next(line for line in out if line.startswith("  settings: "))
     assert ", CRM on, update hysteretic, exploration in turns of 20 episodes, lambda-returns (lambda 0.5), " \
-           "epsilon " in settings
+           "the best greedy policy kept, epsilon " in settings
+    greedy = next(line for line in out if line.startswith("  greedy makespan: "))
+    assert re.search(r"optimal in \d/1 \([01]/1 seeds return an earlier episode's policy, shorter than their last\)$",
+                     greedy), greedy
     assert main(["train", "paper", "--algo", "semi", "--seeds", "1", "--episodes", "30", "-o", str(tmp_path / "b")]) == 0
     plain = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("  settings: "))
-    assert "update" not in plain and "turns" not in plain and "lambda" not in plain
+    assert "update" not in plain and "turns" not in plain and "lambda" not in plain and "kept" not in plain

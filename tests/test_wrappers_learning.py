@@ -163,11 +163,13 @@ def test_an_unwrapped_environment_is_refused():
     (train_semi, {"update": "hysteretic"}, "update 'hysteretic'"),
     (train_semi, {"exploration": "turns"}, "exploration 'turns'"),
     (train_centralized, {"trace_decay": 0.9, "crm": True}, "crm True, trace_decay 0.9"),
+    (train_q, {"keep": "best"}, "keep 'best'"),
 ])
 def test_the_grid_learners_options_are_refused_not_ignored(train, change, named):
     env = lake() if train is train_q else small_grid()
     with pytest.raises(ScenarioError, match=rf"^{train.__name__} learns with one-step updates of the plain rule, "
-                                            rf"without CRM, every agent exploring: found {named} \(those options"):
+                                            rf"without CRM, every agent exploring, and returns its last table: "
+                                            rf"found {named} \(those options"):
         train(env, seed=0, hyperparameters=_hp(episodes=5, **change))
 
 

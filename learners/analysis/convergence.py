@@ -69,7 +69,8 @@ RULES = {"": "stable to the end (every later greedy check succeeds, the last max
 
 
 def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> dict[str, Any]:
-    """Per seed: final greedy makespan, and episodes / env steps to satisfaction and optimality under both rules.
+    """Per seed: the greedy makespan of the returned tables (``final_makespan``: the last episode's, or under
+    ``keep = "best"`` the best's), and episodes / env steps to satisfaction and optimality under both rules.
 
     The greedy policy is checked after every episode (:class:`~learners.TrainingResult` ``greedy_makespan``).
     Keys ``episodes_to_X`` / ``steps_to_X`` (X = ``satisfy``, ``optimal``) use the stable rule: the
@@ -91,8 +92,9 @@ def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> 
         return episodes, steps
 
     window = settled_window(result.episodes_planned)
-    out: dict[str, Any] = {"greedy_makespan": [None if greedy.shape[1] == 0 or greedy[s, -1] < 0
-                                               else int(greedy[s, -1]) for s in range(n)],
+    final = result.final_makespan  # the returned tables' (keep = "best" may return an earlier episode's)
+    out: dict[str, Any] = {"greedy_makespan": [None if greedy.shape[1] == 0 or final[s] < 0 else int(final[s])
+                                               for s in range(n)],
                            "convergence_k": int(k), "settled_window": window}
     checks = {"satisfy": greedy >= 0, "optimal": None if optimal is None else greedy == optimal}
     for what, flags in checks.items():

@@ -158,7 +158,7 @@ def _report(s: dict, out: str) -> None:
         f"  optimal makespan{' without slip' if s.get('greedy_satisfaction_probability') else ''}: {_optimum(s)}",
         f"  greedy makespan{' without slip' if s.get('greedy_satisfaction_probability') else ''}: "
         f"{_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
-        + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else ""),
+        + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else "") + _kept(s),
         *_satisfaction(s),
         f"  settings: alpha {hp['alpha']:g}, gamma {hp['gamma']:g}, horizon {hp['horizon']}, reward "
         f"{_design(s['reward'])}, CRM {'on' if hp.get('crm') else 'off'}{_options(hp)}, epsilon {s['epsilon_schedule']}",
@@ -182,7 +182,17 @@ def _options(hp: dict) -> str:
         parts.append(f"exploration in turns of {hp.get('turn_episodes') or DEFAULT_TURN_EPISODES} episodes")
     if hp.get("trace_decay"):
         parts.append(f"lambda-returns (lambda {hp['trace_decay']:g})")
+    if hp.get("keep", "last") != "last":
+        parts.append("the best greedy policy kept")
     return "".join(f", {part}" for part in parts)
+
+
+def _kept(s: dict) -> str:
+    """Under ``keep = "best"``: how many seeds return an earlier episode's tables than their last."""
+    kept = [e for e in s.get("kept_after", []) if e is not None]
+    if "kept_after" not in s:
+        return ""
+    return f" ({len(kept)}/{len(s['seeds'])} seeds return an earlier episode's policy, shorter than their last)"
 
 
 def _stopped(s: dict) -> str:

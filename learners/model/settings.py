@@ -56,6 +56,12 @@ Returns (``[learning] trace_decay``, the lambda of the lambda-return, in [0, 1];
   where states are aliased (Loch & Singh 1998): a semi agent's state (own cell, automaton state) does not
   hold its partners' cells, and one-step targets bootstrap from values estimated while they explored.
   CRM's counterfactual updates stay one-step and are made during the episode.
+
+The tables returned (``[learning] keep``; either learner): ``last`` (the default, Algorithm 1 as written) returns
+each seed's tables after its last episode; ``best`` returns those of the shortest satisfying greedy makespan the
+check after each episode found (the first episode that found it; the last tables where they are as short). The
+check rolls the greedy policy out on nominal moves, so on slipping moves ``best`` picks by the nominal makespan.
+Training is the same either way; ``best`` keeps a second copy of each seed's tables.
 """
 
 from __future__ import annotations
@@ -72,7 +78,7 @@ from tlkit.units import format_bytes, parse_bytes
 
 __all__ = ["MAX_STEPS", "history_bytes", "check_steps", "check_seed_count", "SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
            "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "EXPLORATIONS", "STOPS",
-           "settled_window", "MIN_SETTLED_WINDOW", "SETTLED_SHARE", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
+           "settled_window", "KEEPS", "MIN_SETTLED_WINDOW", "SETTLED_SHARE", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
 #: shortest path around obstacles.
@@ -92,6 +98,8 @@ UPDATES = {"plain": (), "hysteretic": ("alpha_negative",), "lenient": ("leniency
            "optimistic": ()}
 #: When a seed's training stops (:attr:`Hyperparameters.stop`).
 STOPS = ("auto", "never", "converged")
+#: Which of a seed's greedy policies its training returns (:attr:`Hyperparameters.keep`).
+KEEPS = ("last", "best")
 #: The settled window of the stable rule: at least this many episodes ...
 MIN_SETTLED_WINDOW = 200
 #: ... or this share of the episodes planned, whichever is more.
@@ -312,6 +320,10 @@ class Hyperparameters:
         turn_episodes: ``turns`` only: episodes of one agent's turn, an integer >= 1 (None: 50).
         trace_decay: the lambda of the lambda-returns, in [0, 1] (module docstring); 0, the default, is the
             one-step update of Algorithm 1 and eq. 4.13.
+        keep: which tables a seed's training returns (one of :data:`KEEPS`): ``last``, the default, those
+            after its last episode (Algorithm 1 as written); ``best``, those of the shortest satisfying greedy
+            makespan the checks after each episode found, its first episode (the last tables where they are
+            as short). Learning is the same either way: only the tables returned differ.
 
     Raises:
         ScenarioError: a field out of range, or an epsilon field the schedule does not take or misses.
@@ -338,6 +350,7 @@ class Hyperparameters:
     exploration: str = "joint"
     turn_episodes: int | None = None
     trace_decay: float = 0.0
+    keep: str = "last"
 
     def __post_init__(self) -> None:
         _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
@@ -362,6 +375,7 @@ class Hyperparameters:
                    self.turn_episodes)
         _check(_finite(self.trace_decay) and 0 <= self.trace_decay <= 1, "trace_decay", "a number in [0, 1]",
                self.trace_decay)
+        _check(self.keep in KEEPS, "keep", f"one of {', '.join(KEEPS)}", self.keep)
 
     def _check_update(self) -> None:
         rule = self.update
@@ -483,6 +497,8 @@ class Hyperparameters:
                 del out[key]
         if out["trace_decay"] == 0:  # and for one-step updates
             del out["trace_decay"]
+        if out["keep"] == "last":  # and for the last tables
+            del out["keep"]
         eps: dict[str, Any] = {"schedule": self.epsilon_schedule}
         for key in SCHEDULES[self.epsilon_schedule]:
             eps[key] = getattr(self, f"epsilon_{key}")
@@ -527,7 +543,7 @@ ALGOS = ("centralized", "semi")
 #: The update rules' parameters (:data:`UPDATES`).
 UPDATE_KEYS = ("alpha_negative", "leniency", "leniency_decay")
 _LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", "q_init_noise", "memory_budget",
-                  "crm", "update", "stop", "exploration", "turn_episodes", "trace_decay") + UPDATE_KEYS
+                  "crm", "update", "stop", "exploration", "turn_episodes", "trace_decay", "keep") + UPDATE_KEYS
 
 
 def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
@@ -599,6 +615,7 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         stop=choice(table, "stop", STOPS, default=_DEFAULT.stop),
         exploration=choice(table, "exploration", tuple(EXPLORATIONS), default=_DEFAULT.exploration),
         trace_decay=number(table, "trace_decay", default=_DEFAULT.trace_decay, low=0.0, high=1.0),
+        keep=choice(table, "keep", KEEPS, default=_DEFAULT.keep),
     )
     if "turn_episodes" in table:
         if fields["exploration"] != "turns":

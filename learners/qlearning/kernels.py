@@ -49,7 +49,7 @@ KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
     "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
     "update", "alpha_negative", "leniency", "leniency_decay", "temperature", "stop_window", "stop_target",
-    "stop_state", "abort", "trace_decay",
+    "stop_state", "abort", "trace_decay", "keep", "best", "best_state",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -67,7 +67,8 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
                  alpha_negative: float = 0.0, leniency: float = 0.0, leniency_decay: float = 1.0,
                  temperature: np.ndarray | None = None, stop_window: int = 0, stop_target: int = -1,
                  stop_state: np.ndarray | None = None, abort: np.ndarray | None = None,
-                 trace_decay: float = 0.0) -> KernelModel:
+                 trace_decay: float = 0.0, best: np.ndarray | None = None,
+                 best_state: np.ndarray | None = None) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
     The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
@@ -82,7 +83,10 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
     ``abort`` is a ``(1,)`` int64 array the kernels read at every step: once another thread sets it
     non-zero they return at their next step, leaving the episode under way unrecorded (its ``steps``
     stay -1; the tables keep its updates so far). ``trace_decay`` is the lambda of the lambda-returns
-    (:func:`_semi_returns`; 0: one-step updates, as Algorithm 1).
+    (:func:`_semi_returns`; 0: one-step updates, as Algorithm 1). With ``best`` (``(runs, table entries)``,
+    updated in place) each run copies its table there whenever its greedy makespan is shorter than any
+    before (:func:`_keep_best`); ``best_state`` is ``(runs, 2)`` int64: that makespan (-1: none yet) and
+    the episode after which it was found.
     """
     g, f = product.guards, product.flat
     design = product.design_at(gamma)
@@ -97,7 +101,9 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
         UPDATE_CODES[update], float(alpha_negative), float(leniency), float(leniency_decay),
         np.ones((1, 1)) if temperature is None else temperature, int(stop_window), int(stop_target),
         np.zeros((1, 3), np.int64) if stop_state is None else stop_state,
-        np.zeros(1, np.int64) if abort is None else abort, float(trace_decay),
+        np.zeros(1, np.int64) if abort is None else abort, float(trace_decay), best is not None,
+        np.zeros((1, 1)) if best is None else best,
+        np.full((1, 2), -1, np.int64) if best_state is None else best_state,
     )
 
 
@@ -569,6 +575,17 @@ def _stopped(m, s, e, rewards, steps, greedy):
     return True
 
 
+@njit(cache=True)
+def _keep_best(Q, s, m, makespan, e):
+    """Copy run ``s``'s table into ``m.best`` if ``makespan`` (after episode ``e``) is the shortest satisfying
+    one so far. (Called, not inlined, as :func:`_stopped`.)"""
+    if makespan < 0 or (0 <= m.best_state[s, 0] <= makespan):
+        return
+    m.best[s, :] = Q[s].reshape(m.best.shape[1])
+    m.best_state[s, 0] = makespan
+    m.best_state[s, 1] = e
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
     """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``,
@@ -590,6 +607,8 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
             steps[s, e] = taken
             rewards[s, e, :] = totals
             greedy[s, e] = makespan
+            if m.keep:
+                _keep_best(Q, s, m, makespan, e)
             if m.stop_window > 0:
                 _track(m, s, greedy[s, e], e)
 
@@ -614,5 +633,7 @@ def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, gree
             steps[s, e] = taken
             rewards[s, e, :] = totals
             greedy[s, e] = makespan
+            if m.keep:
+                _keep_best(Q, s, m, makespan, e)
             if m.stop_window > 0:
                 _track(m, s, greedy[s, e], e)

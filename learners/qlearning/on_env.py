@@ -202,12 +202,14 @@ def _check(env: Any, kind: type, name: str, hp: Hyperparameters) -> None:
         raise SpaceError(f"{name} learns over (observation, automaton state): wrap the environment in "
                          f"{kind.__name__} first, found {type(env).__name__}")
     # the grid kernels' options, which these loops do not have: refused rather than ignored
-    found = {"crm": hp.crm, "update": hp.update, "exploration": hp.exploration, "trace_decay": hp.trace_decay}
-    plain = {"crm": False, "update": "plain", "exploration": "joint", "trace_decay": 0.0}
+    found = {"crm": hp.crm, "update": hp.update, "exploration": hp.exploration, "trace_decay": hp.trace_decay,
+             "keep": hp.keep}
+    plain = {"crm": False, "update": "plain", "exploration": "joint", "trace_decay": 0.0, "keep": "last"}
     other = [f"{key} {value!r}" for key, value in found.items() if value != plain[key]]
     if other:
         raise ScenarioError(f"{name} learns with one-step updates of the plain rule, without CRM, every agent "
-                            f"exploring: found {', '.join(other)} (those options are the grid learners')")
+                            f"exploring, and returns its last table: found {', '.join(other)} (those options are "
+                            f"the grid learners')")
 
 
 def train_q(env: SpecEnv, *, seed: int, hyperparameters: Hyperparameters | None = None) -> EnvTrainingResult:
@@ -217,7 +219,7 @@ def train_q(env: SpecEnv, *, seed: int, hyperparameters: Hyperparameters | None 
         SpaceError: the observation or action space cannot index a table.
         BudgetExceededError: the table would exceed ``hyperparameters.memory_budget``.
         ScenarioError: ``hyperparameters`` asks for CRM, an update rule other than ``plain``, exploration in
-            turns or lambda-returns (the grid learners' options).
+            turns, lambda-returns or the best tables kept (the grid learners' options).
     """
     hp = hyperparameters or Hyperparameters()
     _check(env, SpecEnv, "train_q", hp)
@@ -265,7 +267,7 @@ def train_semi(env: SpecParallelEnv, *, seed: int, hyperparameters: Hyperparamet
         SpaceError: an agent's observation or action space cannot index a table.
         BudgetExceededError: the tables would exceed ``hyperparameters.memory_budget``.
         ScenarioError: ``hyperparameters`` asks for CRM, an update rule other than ``plain``, exploration in
-            turns or lambda-returns (the grid learners' options).
+            turns, lambda-returns or the best tables kept (the grid learners' options).
     """
     hp = hyperparameters or Hyperparameters()
     _check(env, SpecParallelEnv, "train_semi", hp)
@@ -316,7 +318,7 @@ def train_centralized(env: SpecParallelEnv, *, seed: int,
         SpaceError: an agent's observation or action space cannot index a table.
         BudgetExceededError: the joint table would exceed ``hyperparameters.memory_budget``.
         ScenarioError: ``hyperparameters`` asks for CRM, an update rule other than ``plain``, exploration in
-            turns or lambda-returns (the grid learners' options).
+            turns, lambda-returns or the best tables kept (the grid learners' options).
     """
     hp = hyperparameters or Hyperparameters()
     _check(env, SpecParallelEnv, "train_centralized", hp)

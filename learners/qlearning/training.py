@@ -59,6 +59,8 @@ class TrainingResult:
             steps, NaN rewards and its frozen greedy makespan; the arrays end when every seed has stopped.
         stop_target: the makespan a seed had to hold to stop (the optimum), -1: any satisfying one
             unchanged, None: no stopping.
+        kept_after: per seed, under ``keep = "best"``, the episode after which its returned tables were
+            checked (1-based) when they are not the last episode's, else None; empty under ``keep = "last"``.
     """
 
     algo: str
@@ -74,6 +76,21 @@ class TrainingResult:
     interrupted: bool
     stopped_after: tuple[int | None, ...] = ()
     stop_target: int | None = None
+    kept_after: tuple[int | None, ...] = ()
+
+    @property
+    def final_makespan(self) -> np.ndarray:
+        """``(n_seeds,)`` the greedy makespan of each seed's returned tables (-1: unsatisfying, or no episode).
+
+        The last episode's check, or under ``keep = "best"`` the check of the episode the tables were kept after.
+        """
+        if self.greedy_makespan.shape[1] == 0:
+            return np.full(len(self.seeds), -1, np.int64)
+        last = self.greedy_makespan[:, -1].copy()
+        for s, kept in enumerate(self.kept_after):
+            if kept is not None:
+                last[s] = self.greedy_makespan[s, kept - 1]
+        return last
 
     @property
     def team(self) -> Any:
@@ -131,8 +148,10 @@ class TabularQ:
         return math.prod(self.table_shape)
 
     def table_bytes(self, n_seeds: int = 1) -> int:
-        """Bytes of ``n_seeds`` tables, and under the lenient update their entries' temperatures as many again."""
-        return self.table_entries * 8 * int(n_seeds) * (2 if self.hyperparameters.update == "lenient" else 1)
+        """Bytes of ``n_seeds`` tables, and as many again for each of: the lenient update's temperatures, the best
+        tables kept (``keep = "best"``)."""
+        hp = self.hyperparameters
+        return self.table_entries * 8 * int(n_seeds) * (1 + (hp.update == "lenient") + (hp.keep == "best"))
 
     @property
     def history_width(self) -> int:
@@ -163,6 +182,7 @@ class TabularQ:
                 f"{self.algo} Q-tables need {need:,} bytes ({format_bytes(need)}: {self.table_entries:,} float64 "
                 f"entries x {n_seeds} seed(s)"
                 f"{', x 2 for the lenient update temperatures' if self.hyperparameters.update == 'lenient' else ''}"
+                f"{', x 2 for the best tables kept' if self.hyperparameters.keep == 'best' else ''}"
                 f") beside the model's {model:,}, over the memory budget of "
                 f"{budget:,} bytes ({format_bytes(budget)}); use fewer seeds, the "
                 f"semi-decentralized learner, or a larger budget (--memory-budget, learning.memory_budget)")
@@ -251,11 +271,14 @@ class _RunState:
         self.stop_state = np.zeros((len(seeds), 3), dtype=np.int64)
         self.stop_state[:, 1:] = -1
         self.abort = np.zeros(1, dtype=np.int64)  # set by an interrupt: the kernel returns at its next step
+        self.best = np.empty((len(seeds), learner.table_entries)) if hp.keep == "best" else None
+        self.best_state = np.full((len(seeds), 2), -1, dtype=np.int64)
         self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm,
                                   temperature=temperature, **hp.update_parameters(),
                                   stop_window=0 if stop_target is None else settled_window(episodes),
                                   stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state,
-                                  abort=self.abort, trace_decay=hp.trace_decay)
+                                  abort=self.abort, trace_decay=hp.trace_decay, best=self.best,
+                                  best_state=self.best_state)
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.agent_epsilons(learner.team.n_agents, episodes) if learner.algo == "semi"
                                         else hp.epsilons(episodes))
@@ -300,14 +323,28 @@ class _RunState:
         stopped = self.stop_state[:, 2]
         if self.stop_target is not None and (stopped >= 0).all():
             done = min(done, int(stopped.max()) + 1)
+        kept: tuple[int | None, ...] = ()
+        if self.best is not None:
+            kept = tuple(self._keep(s, done) for s in range(len(self.seeds)))
         return TrainingResult(
             algo=self.learner.algo, product=self.learner.product, seeds=self.seeds, tables=self.tables,
             episode_rewards=self.rewards[:, :done], episode_steps=self.steps[:, :done],
             greedy_makespan=self.greedy[:, :done], hyperparameters=self.learner.hyperparameters,
             episodes_planned=self.episodes, seconds=seconds, interrupted=interrupted,
             stopped_after=tuple(int(e) + 1 if e >= 0 and self.stop_target is not None else None for e in stopped),
-            stop_target=self.stop_target,
+            stop_target=self.stop_target, kept_after=kept,
         )
+
+    def _keep(self, s: int, done: int) -> int | None:
+        """Put run ``s``'s best tables in place of its last ones if they are shorter; the episode they were kept
+        after (1-based), or None: the last tables stay."""
+        assert self.best is not None
+        best, episode = (int(v) for v in self.best_state[s])
+        last = int(self.greedy[s, done - 1]) if done > 0 else -1
+        if best < 0 or episode >= done or (0 <= last <= best):
+            return None
+        self.tables[s] = self.best[s].reshape(self.tables.shape[1:])
+        return episode + 1
 
 
 def _compile(kernel: Any, args: tuple[Any, ...]) -> None:
