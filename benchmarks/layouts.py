@@ -4,11 +4,12 @@ The layouts are random two-agent grids drawn from one distribution (``learners/l
 ``benchmarks/make_layouts.py``, a copy of the generator in ``../shared/layouts/``: 5-7 x 5-7 grids, 1-4 obstacle cells, sites a/b/c, A1 serves a
 and c, A2 b and c). Their files carry no ``[learning]`` or ``[reward]`` table, so by default this
 measures tlkit's defaults; ``--set KEY=VALUE`` (a dotted scenario key, TOML value) changes a setting
-on every layout. Prints tables; not a timed test. From the repository root:
+on every layout, as if the file said it (``--set 'defaults="algorithm-1"'``: the dataclasses' defaults, Algorithm
+1 as written, for the keys not set). Prints tables; not a timed test. From the repository root:
 
     .venv/bin/python benchmarks/layouts.py                        # learners/layouts/train, 3 seeds
     .venv/bin/python benchmarks/layouts.py --layouts learners/layouts/heldout --seeds 5
-    .venv/bin/python benchmarks/layouts.py --set learning.crm=true --set learning.q_init=1
+    .venv/bin/python benchmarks/layouts.py --set 'defaults="algorithm-1"' --set learning.crm=true
     .venv/bin/python benchmarks/layouts.py --alignment-only --set 'reward.mode="sparse"'   # no training
 
 Per layout and learner: the seeds whose final greedy policy is optimal, and the medians over seeds
@@ -57,7 +58,7 @@ from learners.analysis.statistics import (  # noqa: E402
     share_interval,
 )
 from learners.model.grid import GridGame  # noqa: E402
-from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
+from learners.model.scenario import parse_scenario, scenario_document  # noqa: E402
 from learners.runs.rundir import LEARNERS  # noqa: E402
 from learners.runs.sweep.cells import _set  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
@@ -88,8 +89,7 @@ def layout_scenarios(folder: Path, seeds: int, episodes: int | None, changes: li
     """Each layout of ``folder`` as a scenario with ``seeds`` seeds (and ``episodes``, the changes applied)."""
     out = []
     for path in sorted(folder.glob("*.toml")):
-        scenario = load_scenario(path)
-        data = scenario.to_dict()
+        data = scenario_document(path).data  # a change means what the same key in the file means
         for key, value in changes:
             _set(data, key, value, "--set")
         scenario = parse_scenario(data, source=str(path), base=path.parent)

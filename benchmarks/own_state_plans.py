@@ -38,7 +38,7 @@ from benchmarks.layouts import parse_changes  # noqa: E402
 from learners.analysis.optimum import assignment_plan, known_optimum  # noqa: E402
 from learners.model.game import make_game  # noqa: E402
 from learners.model.grid import GridGame  # noqa: E402
-from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
+from learners.model.scenario import load_scenario, parse_scenario, scenario_document  # noqa: E402
 from learners.runs.sweep.cells import _set  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
 
@@ -181,7 +181,7 @@ def main() -> None:
         return
     reachable = unreachable = unknown = 0
     for path in sorted(args.layouts.glob("*.toml"))[:args.limit]:
-        data = load_scenario(path).to_dict()
+        data = scenario_document(path).data  # a change means what the same key in the file means
         for key, value in parse_changes(args.set):
             _set(data, key, value, "--set")
         graph = JointGraph(Product(GridGame(parse_scenario(data, source=str(path), base=path.parent))))

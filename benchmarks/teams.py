@@ -30,7 +30,7 @@ from learners.analysis.alignment import greedy_satisfaction  # noqa: E402
 from learners.analysis.optimum import known_optimum  # noqa: E402
 from learners.model.game import make_game  # noqa: E402
 from learners.model.policy import Policy  # noqa: E402
-from learners.model.scenario import load_scenario, parse_scenario  # noqa: E402
+from learners.model.scenario import parse_scenario, scenario_document  # noqa: E402
 from learners.runs.rundir import LEARNERS  # noqa: E402
 from learners.runs.sweep.cells import _set  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
@@ -39,11 +39,11 @@ TEAMS = ("three-agents", "four-agents", "eight-agents", "frozenlake-two")
 
 
 def measure(name: str, seeds: range, changes: list[tuple[str, object]], algo: str = "semi") -> str:
-    scenario = load_scenario(name)
-    data = scenario.to_dict()
+    document = scenario_document(name)  # a change means what the same key in the file means
+    data = document.data
     for key, value in changes:
         _set(data, key, value, "--set")
-    scenario = parse_scenario(data, source=scenario.source)
+    scenario = parse_scenario(data, source=document.source, base=document.base)
     product = Product(make_game(scenario))
     optimum, method = known_optimum(product)
     began = time.perf_counter()

@@ -20,7 +20,7 @@ from tlkit.errors import ScenarioError
 def _corridor(stay=None, slip=0.0):
     """A 1 x 3 corridor, b to be reached after a (``F (a & F b)``), both agents at the far end from a."""
     grid = {"width": 3, "height": 1, "slip": slip, **({} if stay is None else {"stay": stay})}
-    return {"name": "corridor", "grid": grid, "sites": {"a": [0, 0], "b": [0, 2]},
+    return {"name": "corridor", "defaults": "algorithm-1", "grid": grid, "sites": {"a": [0, 0], "b": [0, 2]},
             "agents": [{"name": "A1", "start": [0, 2], "capabilities": ["a"]},
                        {"name": "A2", "start": [0, 2], "capabilities": ["b"]}],
             "spec": {"formula": "F (a & F b)"}, "seeds": [0]}

@@ -54,7 +54,7 @@ def test_toml_file_and_spec_file(tmp_path):
         '[[agents]]\nname = "R"\nstart = [0, 0]\ncapabilities = ["a", "b"]\n[spec]\nfile = "spec.json"\n')
     s = load_scenario(tmp_path / "s.toml")
     assert s.spec == "F a & F b" and s.spec_file == str((tmp_path / "spec.json").resolve())
-    assert s.sites["b"] == (3, 4) and s.seeds == (5, 7) and s.reward.mode == "dense"
+    assert s.sites["b"] == (3, 4) and s.seeds == (5, 7) and s.reward.mode == "sparse"  # tlkit's defaults
 
 
 def _with(change):

@@ -114,7 +114,7 @@ def test_schedule_keys_in_toml():
 
 
 @pytest.mark.parametrize(("epsilon", "message"), [
-    ({"start": 1.0, "end": 0.0, "rate": 0.9}, "learning.epsilon.schedule: missing"),
+    ({"decay_episodes": 5}, "learning.epsilon.decay_episodes: unknown key"),  # merged into the exponential default
     ({"schedule": "exponential", "start": 1.0, "end": 0.0}, "learning.epsilon.rate: missing"),
     ({"schedule": "exponential", "start": 1.0, "end": 0.1, "rate": 0.9, "decay_episodes": 5},
      "learning.epsilon.decay_episodes: unknown key"),
@@ -130,8 +130,10 @@ def test_schedule_errors_name_the_key(epsilon, message):
 
 
 def test_a_scenario_without_learning_or_reward_tables_has_the_dataclasses_defaults():
-    # the parser's defaults are the dataclasses' own: one place for each
+    # under defaults = "algorithm-1" (which paper.toml says) the parser's defaults are the
+    # dataclasses' own: one place for each
     data = {k: v for k, v in copy.deepcopy(PAPER).items() if k not in ("learning", "reward")}
+    assert data["defaults"] == "algorithm-1"
     scenario = parse_scenario(data)
     assert scenario.learning == Hyperparameters()
     assert scenario.learning_by_algo == {}

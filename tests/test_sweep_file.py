@@ -92,7 +92,7 @@ def test_a_seed_list_is_kept_as_given():
     (_sweep({"reward.mode": "dense"}), 'grid."reward.mode": a non-empty list of values is expected, found \'dense\''),
     (_sweep({"reward.mode": []}), 'grid."reward.mode": a non-empty list of values is expected'),
     (_sweep({"learning.alpha": [0.1, 0.1]}), 'grid."learning.alpha": each value must appear once'),
-    (_sweep({"seeds": [1, 2]}), 'grid."seeds": a dotted scenario key starting with one of grid, sites'),
+    (_sweep({"seeds": [1, 2]}), 'grid."seeds": a dotted scenario key starting with one of defaults, grid, sites'),
     (_sweep({"name": ["x"]}), 'grid."name": a dotted scenario key'),
     (_sweep({"reward..mode": ["dense"]}), 'grid."reward..mode": a dotted scenario key'),
 ])
@@ -197,15 +197,17 @@ def test_seed_groups_cover_each_seed_once_in_order(seeds, workers, per_task, n_c
 
 
 def test_a_shared_learning_key_reaches_learners_that_inherit_it_not_those_that_override_it():
-    # paper.toml: [learning] alpha = 0.1, gamma = 0.95; [learning.centralized] alpha = 1.0
+    # paper.toml: [learning] alpha = 0.1, gamma = 0.95, epsilon = {..., end = 0.0, decay_episodes = 200};
+    # [learning.centralized] alpha = 1.0, epsilon = {schedule = "linear", ..., end = 0.0, decay_episodes = 600}
     cells = expand(parse_sweep(_sweep({"learning.gamma": [0.8], "learning.alpha": [0.3],
                                        "learning.epsilon.end": [0.2]}, algos=["centralized", "semi"])))
     for cell in cells:
         scenario = cell.build_scenario()
         assert scenario.learning_for("centralized").gamma == scenario.learning_for("semi").gamma == 0.8
-        assert scenario.learning_for("centralized").epsilon_end == 0.2
-        assert scenario.learning_for("semi").alpha == 0.3
-        assert scenario.learning_for("centralized").alpha == 1.0  # its own choice stays
+        assert scenario.learning_for("semi").epsilon_end == 0.2 and scenario.learning_for("semi").alpha == 0.3
+        # its own choices stay, as they would with the same keys written in [learning] of the file
+        assert scenario.learning_for("centralized").alpha == 1.0
+        assert scenario.learning_for("centralized").epsilon_end == 0.0
     gammas = [expand(parse_sweep(_sweep({"learning.gamma": [g]}, algos=["centralized"])))[0] for g in (0.8, 0.95)]
     assert gammas[0].id != gammas[1].id
     assert gammas[0].settings["scenario"]["learning"]["centralized"]["gamma"] == 0.8

@@ -174,6 +174,7 @@ startup_trials = 1
 warmup_scenarios = {warmup}
 
 [search.space]
+"defaults" = {{ choices = ["algorithm-1"] }}
 "learning.episodes" = {{ choices = [600, 2] }}
 "learning.alpha" = {{ choices = [1.0] }}
 "learning.crm" = {{ choices = [true] }}
@@ -183,7 +184,8 @@ warmup_scenarios = {warmup}
     out = tmp_path / "out"
     out.mkdir()
     study = optuna.create_study(study_name=STUDY_NAME, storage=f"sqlite:///{out / STUDY_FILE}", direction="maximize")
-    fixed = {"learning.alpha": 1.0, "learning.crm": True, "learning.epsilon.rate": 0.99, "reward.mode": "sparse"}
+    fixed = {"defaults": "algorithm-1", "learning.alpha": 1.0, "learning.crm": True, "learning.epsilon.rate": 0.99,
+             "reward.mode": "sparse"}
     study.enqueue_trial({"learning.episodes": 600, **fixed})
     study.enqueue_trial({"learning.episodes": 2, **fixed})
     done = tlkit("sweep", str(path), "-o", str(out), "--workers", "1")
@@ -422,7 +424,7 @@ def test_a_grid_sweep_over_layouts_reports_across_them(tmp_path):
 def test_a_combination_the_scenario_refuses_fails_its_trial_and_the_search_goes_on(tmp_path):
     # each value alone is valid; together they are not (the optimistic update takes no initial value)
     path = tmp_path / "s.toml"
-    layout = LAYOUTS / "train" / "layout-0004.toml"  # no [learning] table: q_init 0 unless searched
+    layout = LAYOUTS / "train" / "layout-0004.toml"  # no [learning] table: tlkit's q_init is not taken under optimistic
     path.write_text(f'[sweep]\nscenarios = ["{layout}"]\nalgos = ["semi"]\nseeds = 1\nepisodes = 5\n[search]\n'
                     'trials = 2\nobjective = "optimal_share"\nstartup_trials = 1\n[search.space]\n'
                     '"learning.update" = { choices = ["optimistic"] }\n"learning.q_init" = { low = 0.5, high = 1.0 }\n')

@@ -37,7 +37,7 @@ import numpy as np
 import automata
 import tlkit
 from learners.model.game import scenario_team
-from learners.model.scenario import Scenario, parse_scenario
+from learners.model.scenario import Scenario, parse_stored_scenario
 from tlkit import jsonfile
 from tlkit.errors import InvalidAutomatonError, PolicyError, ScenarioError, ShapeError
 from tlkit.files import atomic_write, write_npz
@@ -307,7 +307,7 @@ def _scenario(meta: Mapping[str, Any], npz: Path) -> Scenario:
         spec["file"] = str(npz.parent / "fsa.json")  # the automaton copied into the run directory
         data["spec"] = spec
     try:
-        return parse_scenario(data, source=f"{npz.with_suffix('.json')}:scenario")
+        return parse_stored_scenario(data, source=f"{npz.with_suffix('.json')}:scenario")
     except ScenarioError as error:
         raise PolicyError(str(error)) from error
 

@@ -15,6 +15,13 @@ On a grid, ``[grid] threshold`` and ``metric`` say what a site proposition means
 ``threshold - distance``, :class:`~learners.model.settings.SiteRobustness`); files written before
 they moved there give them in ``[reward]``, which is still read with the same result.
 
+A key a file leaves out takes a default, as its top-level ``defaults`` says: ``"tlkit"`` (when absent) the
+settings chosen on random layouts (:data:`~learners.model.settings.TLKIT_REWARD`,
+:data:`~learners.model.settings.TLKIT_LEARNING`: the level reward with a step cost, CRM, each learner's own
+step and exploration, the semi learner's lambda-returns, the best greedy policy kept), ``"algorithm-1"`` the
+dataclasses' own: the paper's Algorithm 1 and eq. 4.13 as written, with the dense reward. A key given always
+wins. Files tlkit writes (:meth:`Scenario.to_dict`) give every setting and say ``"algorithm-1"``.
+
 Built-in scenarios ship as TOML files in ``learners/scenarios`` (:func:`builtin_names`).
 
 Example:
@@ -35,6 +42,7 @@ from typing import Any
 
 import automata
 from learners.model.settings import (
+    DEFAULTS,
     Hyperparameters,
     RewardSettings,
     SiteRobustness,
@@ -44,16 +52,17 @@ from learners.model.settings import (
     parse_site_robustness,
 )
 from learners.model.sites import proposition_servers
-from learners.model.tomlcheck import Table, check_keys, flag, integer, number, text
+from learners.model.tomlcheck import Table, check_keys, choice, flag, integer, number, text
 from tlkit.errors import BudgetExceededError, InvalidAutomatonError, ParseError, ScenarioError
 from tlkit.formula import Predicate, Prop, atoms
 from tlkit.parser import parse
 
-__all__ = ["Agent", "EnvSettings", "Scenario", "load_scenario", "parse_scenario", "builtin_names",
+__all__ = ["Agent", "EnvSettings", "Scenario", "load_scenario", "parse_scenario", "parse_stored_scenario", "ScenarioDocument",
+           "scenario_document", "builtin_names",
            "spec_propositions"]
 
-_TOP_KEYS = ("name", "description", "seeds", "grid", "sites", "env", "labels", "agents", "spec", "reward",
-             "learning")
+_TOP_KEYS = ("name", "description", "defaults", "seeds", "grid", "sites", "env", "labels", "agents", "spec",
+             "reward", "learning")
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,12 +191,17 @@ class Scenario:
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """The scenario in the TOML file's structure (JSON-able); :func:`parse_scenario` reads it back."""
+        """The scenario in the TOML file's structure (JSON-able); :func:`parse_scenario` reads it back.
+
+        It gives every setting that differs from the dataclasses' defaults, so it says ``defaults =
+        "algorithm-1"``: read back, a key it leaves out takes the value it had.
+        """
         spec: dict[str, Any] = {"file": self.spec_file} if self.spec_file else {"formula": self.spec}
         if self.env is not None:
             agents = [{"name": a.name, "weight": a.weight, **({} if a.start is None else {"start": a.start})}
                       for a in self.agents]
-            return {"name": self.name, "description": self.description, "seeds": list(self.seeds),
+            return {"name": self.name, "description": self.description, "defaults": "algorithm-1",
+                    "seeds": list(self.seeds),
                     "env": {"id": self.env.id, "args": dict(self.env.args)}, "labels": _plain(self.labels),
                     "agents": agents, "spec": spec, "reward": self.reward.to_dict(),
                     "learning": self._learning_dict()}
@@ -198,7 +212,7 @@ class Scenario:
             return list(cell(a.start))
 
         return {
-            "name": self.name, "description": self.description, "seeds": list(self.seeds),
+            "name": self.name, "description": self.description, "defaults": "algorithm-1", "seeds": list(self.seeds),
             "grid": {"width": self.width, "height": self.height, "slip": self.slip, **({"stay": True} if self.stay else {}),
                      "obstacles": {k: [list(cell(c)) for c in v] for k, v in self.obstacles.items()},
                      **self.site_robustness.to_dict()},
@@ -229,10 +243,31 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     Raises:
         ScenarioError: unknown name, unreadable file, bad TOML, or a key with a wrong value.
     """
+    document = scenario_document(name_or_path)
+    return parse_scenario(document.data, source=document.source, base=document.base)
+
+
+@dataclass(frozen=True, slots=True)
+class ScenarioDocument:
+    """A scenario file as written (its parsed TOML, before any default is filled in), where it came from and the
+    folder a relative ``spec.file`` is resolved against: what a change to a key (``--set``, a sweep's grid) is
+    applied to, so that it means what the same key written in the file means."""
+
+    data: dict[str, Any]
+    source: str
+    base: Path | None
+
+
+def scenario_document(name_or_path: str | Path) -> ScenarioDocument:
+    """The document of a built-in scenario by name or of a scenario TOML file by path (:func:`load_scenario`).
+
+    Raises:
+        ScenarioError: unknown name, unreadable file, or bad TOML.
+    """
     text_name = str(name_or_path)
     if text_name in builtin_names() and not Path(text_name).exists():
         resource = resources.files("learners") / "scenarios" / f"{text_name}.toml"
-        return _from_text(resource.read_text(encoding="utf-8"), f"builtin:{text_name}", None)
+        return _document(resource.read_text(encoding="utf-8"), f"builtin:{text_name}", None)
     path = Path(name_or_path)
     if not path.is_file():
         known = ", ".join(builtin_names())
@@ -241,15 +276,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         body = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot read the scenario file: {error}") from error
-    return _from_text(body, str(path), path.parent)
+    return _document(body, str(path), path.parent)
 
 
-def _from_text(body: str, source: str, base: Path | None) -> Scenario:
+def _document(body: str, source: str, base: Path | None) -> ScenarioDocument:
     try:
         data = tomllib.loads(body)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{source}: not valid TOML: {error}") from error
-    return parse_scenario(data, source=source, base=base)
+    return ScenarioDocument(data, source, base)
 
 
 def parse_scenario(data: Mapping[str, Any], *, source: str = "<dict>", base: Path | None = None) -> Scenario:
@@ -267,6 +302,20 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<dict>", base: Pat
         return _build(Table(data, ""), source, base)
     except ScenarioError as error:
         raise ScenarioError(f"{source}: {error}") from None
+
+
+def parse_stored_scenario(data: Mapping[str, Any], *, source: str = "<dict>", base: Path | None = None) -> Scenario:
+    """A scenario that tlkit wrote (:meth:`Scenario.to_dict`: a run's ``scenario.json``, ``policy.json``, a sweep
+    cell's settings), read as :func:`parse_scenario` does. Those files give every setting that differs from
+    the dataclasses' defaults; one written before the top-level ``defaults`` key existed does not say so, and is
+    read with ``defaults = "algorithm-1"``, as it was meant.
+
+    Raises:
+        ScenarioError: as :func:`parse_scenario`.
+    """
+    if isinstance(data, Mapping) and "defaults" not in data:
+        data = {**data, "defaults": "algorithm-1"}
+    return parse_scenario(data, source=source, base=base)
 
 
 def _build(top: Table, source: str, base: Path | None) -> Scenario:
@@ -290,9 +339,10 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
     agents = _agents(top, width, height, blocked, sites)
     spec, spec_file = _spec(top.table("spec"), base)
     reward_table = top.sub("reward") if "reward" in top else Table({}, "reward")
-    reward = parse_reward(reward_table)
+    defaults = choice(top, "defaults", DEFAULTS, default="tlkit")
+    reward = parse_reward(reward_table, defaults)
     site_robustness = parse_site_robustness(grid, reward_table)
-    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"))
+    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"), defaults)
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=width, height=height,
         obstacles=MappingProxyType(obstacles), sites=MappingProxyType(sites), agents=agents, slip=slip,
@@ -326,11 +376,12 @@ def _build_env(top: Table, source: str, base: Path | None) -> Scenario:
         raise ScenarioError("agents: at least one agent is needed")
     spec, spec_file = _spec(top.table("spec"), base)
     reward_table = top.sub("reward") if "reward" in top else Table({}, "reward")
-    reward = parse_reward(reward_table)
+    defaults = choice(top, "defaults", DEFAULTS, default="tlkit")
+    reward = parse_reward(reward_table, defaults)
     legacy = parse_site_robustness(Table({}, "grid"), reward_table)  # without a grid, threshold only sets rho_max
     if "threshold" in reward_table and reward.rho_max is None:
         reward = replace(reward, rho_max=legacy.threshold)
-    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"))
+    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"), defaults)
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=0, height=0,
         obstacles=MappingProxyType({}), sites=MappingProxyType({}), agents=tuple(agents), slip=0.0, spec=spec,

@@ -77,7 +77,7 @@ from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.units import format_bytes, parse_bytes
 
 __all__ = ["MAX_STEPS", "history_bytes", "check_steps", "check_seed_count", "SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
-           "parse_learning", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "EXPLORATIONS", "STOPS",
+           "parse_learning", "DEFAULTS", "TLKIT_REWARD", "TLKIT_LEARNING", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "EXPLORATIONS", "STOPS",
            "settled_window", "KEEPS", "MIN_SETTLED_WINDOW", "SETTLED_SHARE", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
@@ -526,9 +526,12 @@ def parse_site_robustness(grid: Table, reward: Table) -> SiteRobustness:
         metric=choice(where["metric"], "metric", METRICS, default="manhattan"))
 
 
-def parse_reward(table: Table) -> RewardSettings:
-    """``[reward]``: the design's keys (``threshold`` and ``metric`` are :func:`parse_site_robustness`'s)."""
+def parse_reward(table: Table, defaults: str = "algorithm-1") -> RewardSettings:
+    """``[reward]``: the design's keys (``threshold`` and ``metric`` are :func:`parse_site_robustness`'s); a
+    missing key takes :data:`TLKIT_REWARD`'s value under ``defaults`` ``tlkit``, else the dataclass's."""
     check_keys(table, ("mode", "rho_max", "step_cost", "shaping") + LEGACY_REWARD_KEYS, required=())
+    if defaults == "tlkit":
+        table = Table({**TLKIT_REWARD, **table.data}, table.prefix)
     rho_max = number(table, "rho_max", low=0.0, low_open=True) if "rho_max" in table else None
     return RewardSettings(
         mode=choice(table, "mode", REWARD_MODES, default=_DEFAULT_REWARD.mode),
@@ -546,28 +549,46 @@ _LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", 
                   "crm", "update", "stop", "exploration", "turn_episodes", "trace_decay", "keep") + UPDATE_KEYS
 
 
-def parse_learning(table: Table) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
+def parse_learning(table: Table, defaults: str = "algorithm-1") -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
     """The shared ``[learning]`` settings and, per learner, those with its ``[learning.ALGO]`` overrides.
 
     ``horizon`` (the step cap) belongs to the scenario and cannot be overridden per learner. An
     override's ``epsilon`` table replaces the shared one when it names a ``schedule``, else it
-    updates the shared table's keys.
+    updates the shared table's keys. A missing key takes the dataclass's default, or under ``defaults``
+    ``tlkit`` :data:`TLKIT_LEARNING`'s (then every learner has its own settings).
     """
     check_keys(table, _LEARNING_KEYS + ALGOS, required=())
-    base = {k: v for k, v in table.items() if k not in ALGOS}
-    shared = _hyperparameters(Table(base, table.prefix))
+    given = {k: v for k, v in table.items() if k not in ALGOS}
+    tlkit = defaults == "tlkit"
+    shared = _hyperparameters(Table(_layers(given, {}, TLKIT_LEARNING["shared"] if tlkit else {}), table.prefix))
     per_algo: dict[str, Hyperparameters] = {}
     for algo in ALGOS:
-        if algo not in table:
+        if algo not in table and not tlkit:
             continue
-        override = table.table(algo)
+        override = table.table(algo) if algo in table else Table({}, table.path(algo))
         check_keys(override, tuple(k for k in _LEARNING_KEYS if k != "horizon"), required=())
-        merged = {**base, **dict(override.items())}
-        mine = override.data.get("epsilon")
-        if isinstance(base.get("epsilon"), dict) and isinstance(mine, dict) and "schedule" not in mine:
-            merged["epsilon"] = {**base["epsilon"], **mine}
-        per_algo[algo] = _hyperparameters(Table(merged, override.prefix))
+        preset = {**TLKIT_LEARNING["shared"], **TLKIT_LEARNING[algo]} if tlkit else {}
+        per_algo[algo] = _hyperparameters(Table(_layers(given, dict(override.items()), preset), override.prefix))
     return shared, per_algo
+
+
+def _layers(given: dict[str, Any], override: dict[str, Any], preset: dict[str, Any]) -> dict[str, Any]:
+    """A learner's keys, weakest first: ``preset`` (tlkit's defaults, or none), the file's ``[learning]``, its
+    ``[learning.ALGO]``. An ``epsilon`` table without a ``schedule`` updates the keys of the schedule below it (at
+    the bottom, the dataclass's). tlkit's ``q_init`` is not taken under the optimistic update, which starts every
+    entry at -inf."""
+    merged = {**preset, **given}
+    theirs = given.get("epsilon")
+    if isinstance(theirs, dict) and "schedule" not in theirs:
+        below = preset.get("epsilon", _DEFAULT.to_dict()["epsilon"])
+        merged["epsilon"] = {**below, **theirs}
+    mine = override.get("epsilon")
+    if isinstance(merged.get("epsilon"), dict) and isinstance(mine, dict) and "schedule" not in mine:
+        override = {**override, "epsilon": {**merged["epsilon"], **mine}}
+    merged.update(override)
+    if merged.get("update") == "optimistic" and "q_init" not in given and "q_init" not in override:
+        merged.pop("q_init", None)
+    return merged
 
 
 def _epsilon(table: Table) -> dict[str, Any]:
@@ -591,9 +612,26 @@ def _epsilon(table: Table) -> dict[str, Any]:
     return out
 
 
-#: The defaults a scenario file's missing keys take: the dataclasses' own (one place for each default).
+#: The defaults of the dataclasses: Algorithm 1 and eq. 4.13 as written, the dense reward (one place for each).
 _DEFAULT = Hyperparameters()
 _DEFAULT_REWARD = RewardSettings()
+
+#: What a scenario file's missing keys take (its top-level ``defaults``): ``tlkit``, the settings chosen on the
+#: random layouts (:data:`TLKIT_REWARD`, :data:`TLKIT_LEARNING`), or ``algorithm-1``, the dataclasses' own.
+DEFAULTS = ("tlkit", "algorithm-1")
+#: ``defaults = "tlkit"``: the reward keys a file leaves out (over :class:`RewardSettings`' own). The level
+#: reward with a step cost is aligned with the makespan on 93 of 96 random layouts where the dense reward is on
+#: 54 (docs/studies.md, "The defaults").
+TLKIT_REWARD: dict[str, Any] = {"mode": "sparse", "step_cost": 0.05}
+#: ``defaults = "tlkit"``: the learning keys a file leaves out, in ``[learning]``'s structure: ``shared`` for both
+#: learners, then each learner's own (over :class:`Hyperparameters`' own; a key the file gives in ``[learning]``
+#: wins over both). Chosen on the 24 train layouts, checked on held-out ones (docs/studies.md, "The defaults").
+TLKIT_LEARNING: dict[str, dict[str, Any]] = {
+    "shared": {"alpha": 1.0, "episodes": 3000, "q_init": 0.5, "crm": True, "keep": "best",
+               "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 1500}},
+    "centralized": {"epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 3000}},
+    "semi": {"alpha": 0.05, "trace_decay": 1.0},
+}
 
 
 def _hyperparameters(table: Table) -> Hyperparameters:

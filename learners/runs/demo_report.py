@@ -13,7 +13,7 @@ from learners.analysis.alignment import Alignment
 from learners.analysis.optimum import assignment_makespan
 from learners.analysis.statistics import censored_summary, median_ratio_interval
 from learners.model.grid import GridGame
-from learners.model.scenario import parse_scenario
+from learners.model.scenario import parse_stored_scenario
 from learners.runs.demo import CRM, DESIGNS, SCALING, ablation_cells
 from learners.spec.product import Product
 from tlkit import __version__
@@ -257,7 +257,7 @@ def _optimum(folder: Path, run: Mapping[str, Any]) -> tuple[int | None, str]:
     if run["optimal_makespan"] is not None:  # summary.json names its method (runs written before it: BFS only)
         return run["optimal_makespan"], "assignment search" if run.get("optimal_method") == "assignment" else "BFS"
 
-    scenario = parse_scenario(_json(folder / "scenario.json"), source=str(folder / "scenario.json"))
+    scenario = parse_stored_scenario(_json(folder / "scenario.json"), source=str(folder / "scenario.json"))
     found = assignment_makespan(Product(GridGame(scenario)))
     return found, "assignment search" if found is not None else "not computed"
 

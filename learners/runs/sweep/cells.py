@@ -26,8 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from learners.model.scenario import Scenario, load_scenario, parse_scenario
-from learners.model.settings import ALGOS
+from learners.model.scenario import Scenario, parse_scenario, parse_stored_scenario, scenario_document
 from learners.runs.sweep.sweepfile import Sweep
 from tlkit import __version__, jsonfile
 from tlkit.errors import ScenarioError, SweepError
@@ -72,7 +71,7 @@ class Cell:
 
     def build_scenario(self) -> Scenario:
         """The cell's scenario, validated again from its settings (as a worker does)."""
-        return parse_scenario(self.settings["scenario"], source=f"cell {self.id}")
+        return parse_stored_scenario(self.settings["scenario"], source=f"cell {self.id}")
 
 
 def _show(value: Any) -> str:
@@ -98,9 +97,13 @@ def expand(sweep: Sweep) -> list[Cell]:
     keys = sweep.grid_keys
     for reference in sweep.scenarios:
         base = _base(sweep, reference)
-        for key, values in sweep.grid:  # each value alone first, so an error names exactly one
+        # each value alone first, so an error names exactly one; beside a single "defaults", which says what the
+        # keys left out take (a schedule's key means something only beside the schedule it changes)
+        fixed = tuple((key, values[0]) for key, values in sweep.grid if key == "defaults" and len(values) == 1)
+        for key, values in sweep.grid:
+            context = tuple(change for change in fixed if change[0] != key)
             for value in values:
-                _scenario(sweep, base, ((key, value),))
+                _scenario(sweep, base, context + ((key, value),), named=1)
         for algo in sweep.algos:
             for combination in itertools.product(*(values for _, values in sweep.grid)):
                 changes = tuple(zip(keys, combination, strict=True))
@@ -115,59 +118,48 @@ def expand(sweep: Sweep) -> list[Cell]:
 
 
 def _base(sweep: Sweep, reference: str) -> dict[str, Any]:
+    """The scenario file's document as written (a grid change is applied to it, so it means what the same key
+    in the file means), checked as it is and with the sweep's episodes and seeds."""
     try:
-        scenario = load_scenario(reference)
+        document = scenario_document(reference)
+        scenario = parse_scenario(document.data, source=document.source, base=document.base)
     except ScenarioError as error:
         raise SweepError(f"{sweep.source}: sweep.scenarios: {error}") from None
     try:
-        if sweep.episodes is not None:
-            scenario = scenario.with_changes(episodes=sweep.episodes)
-        if sweep.seeds is not None:  # a count is checked against the scenario's budgets before it is listed
-            scenario = scenario.with_changes(seeds=sweep.seeds)
+        _sized(sweep, scenario)
     except ScenarioError as error:
         raise SweepError(f"{sweep.source}: sweep.{error} (scenario {reference})") from None
-    return {"data": scenario.to_dict(), "source": scenario.source,
-            "base": Path(reference).parent if scenario.source != f"builtin:{reference}" else None}
+    return {"data": document.data, "source": document.source, "base": document.base}
 
 
-def _scenario(sweep: Sweep, base: dict[str, Any], changes: tuple[tuple[str, Any], ...]) -> Scenario:
+def _sized(sweep: Sweep, scenario: Scenario) -> Scenario:
+    """``scenario`` with the sweep's episodes and seeds (a count is checked against its budgets before it is
+    listed)."""
+    if sweep.episodes is not None:
+        scenario = scenario.with_changes(episodes=sweep.episodes)
+    if sweep.seeds is not None:
+        scenario = scenario.with_changes(seeds=sweep.seeds)
+    return scenario
+
+
+def _scenario(sweep: Sweep, base: dict[str, Any], changes: tuple[tuple[str, Any], ...], named: int = 0) -> Scenario:
+    """The base scenario with ``changes``; an error names the last ``named`` of them (0: all)."""
     data = copy.deepcopy(base["data"])
     for key, value in changes:
         _set(data, key, value, sweep.source)
     try:
-        scenario = parse_scenario(data, source=base["source"], base=base["base"])
+        # the sweep's episodes and seeds override the scenario's, whatever the grid set for learning.episodes
+        return _sized(sweep, parse_scenario(data, source=base["source"], base=base["base"]))
     except ScenarioError as error:
-        where = ", ".join(f'grid."{k}" = {_show(v)}' for k, v in changes)
+        where = ", ".join(f'grid."{k}" = {_show(v)}' for k, v in changes[-named:])
         raise SweepError(f"{sweep.source}: {where}: {error}") from None
-    # the sweep's episodes override the scenario's, whatever the grid set for learning.episodes
-    return scenario.with_changes(episodes=sweep.episodes) if sweep.episodes is not None else scenario
-
-
-_MISSING = object()
-
-
-def _get(data: Any, path: list[str]) -> Any:
-    for part in path:
-        if not isinstance(data, dict) or part not in data:
-            return _MISSING
-        data = data[part]
-    return data
 
 
 def _set(data: dict[str, Any], key: str, value: Any, source: str) -> None:
-    """Set the dotted ``key``; a shared ``learning.X`` reaches each ``[learning.ALGO]`` that did not override X.
-
-    ``Scenario.to_dict`` writes a learner's override table in full, so an X it shows with the
-    shared value was inherited, not chosen: it follows the grid; one with its own value stays.
-    """
-    parts = key.split(".")
-    if parts[0] == "learning" and len(parts) > 1 and parts[1] not in ALGOS:
-        shared = _get(data, parts)
-        for algo in ALGOS:
-            inherited = _get(data, ["learning", algo, *parts[1:]])  # absent: the parser merges the shared one in
-            if inherited is not _MISSING and inherited == shared:
-                _put(data, ["learning", algo, *parts[1:]], value, key, source)
-    _put(data, parts, value, key, source)
+    """Set the dotted ``key`` in a scenario document as written (:class:`~learners.model.scenario.ScenarioDocument`):
+    the parser then fills in every default and merges ``[learning]`` into each ``[learning.ALGO]``, as for the
+    file with that key."""
+    _put(data, key.split("."), value, key, source)
 
 
 def _put(data: dict[str, Any], parts: list[str], value: Any, key: str, source: str) -> None:

@@ -173,9 +173,11 @@ def _batches(cells: list[Cell], workers: int, n_algos: int) -> list[list[Cell]]:
 def check_space(sweep: Sweep) -> None:
     """Refuse, before anything runs, a range end or choice the (first) scenario refuses (the error names it)."""
     assert sweep.search is not None
+    fixed = tuple((p.key, tuple(p.choices)) for p in sweep.search.space  # as expand's check, beside one "defaults"
+                  if p.key == "defaults" and p.choices is not None and len(p.choices) == 1)
     for param in sweep.search.space:
         values = param.choices if param.choices is not None else (param.low, param.high)
-        grid = ((param.key, tuple(values)),)
+        grid = tuple(entry for entry in fixed if entry[0] != param.key) + ((param.key, tuple(values)),)
         expand(replace(sweep, scenarios=sweep.scenarios[:1], algos=sweep.algos[:1], grid=grid, search=None))
 
 

@@ -78,7 +78,7 @@ OBJECTIVES = {"optimal_share": "maximize", "steps_to_optimal": "minimize", "step
               "ratio": "minimize", "ratio_k": "minimize"}
 _SEARCH_KEYS = ("trials", "objective", "direction", "algo", "seed", "startup_trials", "warmup_scenarios", "space")
 #: Scenario keys the grid may change (seeds belong to ``[sweep]``; names identify the scenario).
-_GRID_TOP = ("grid", "sites", "spec", "reward", "learning", "description")
+_GRID_TOP = ("defaults", "grid", "sites", "spec", "reward", "learning", "description")
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,132 @@
+"""What a scenario file's missing keys take: tlkit's defaults (``defaults = "tlkit"``, when the key is absent) or the
+dataclasses' own (``defaults = "algorithm-1"``), and how files tlkit wrote before the key existed are read."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+import learners
+from learners.model.policy import load_policy
+from learners.model.scenario import builtin_names, load_scenario, parse_scenario, parse_stored_scenario
+from learners.model.settings import TLKIT_LEARNING, TLKIT_REWARD, Hyperparameters, RewardSettings
+from learners.runs.rundir import train_run
+from tlkit.errors import ScenarioError
+
+LAYOUT = Path(learners.__file__).parent / "layouts" / "train" / "layout-0000.toml"
+
+
+def _layout(**top) -> dict:
+    """The layout's document as written (no [learning] or [reward] table), with ``top`` added."""
+    import tomllib
+
+    return {**tomllib.loads(LAYOUT.read_text()), **top}
+
+
+def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_learner():
+    scenario = load_scenario(LAYOUT)
+    assert "learning" not in _layout() and "reward" not in _layout()
+    assert scenario.reward == RewardSettings(mode="sparse", step_cost=0.05)
+    semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
+    for hp in (semi, cen):
+        assert (hp.episodes, hp.q_init, hp.crm, hp.keep, hp.gamma, hp.horizon) == (3000, 0.5, True, "best", 0.95, 50)
+        assert (hp.epsilon_schedule, hp.epsilon_start, hp.epsilon_end) == ("linear", 1.0, 0.0)
+        assert hp.update == "plain" and hp.exploration == "joint"
+    assert (semi.alpha, semi.trace_decay, semi.epsilon_decay_episodes) == (0.05, 1.0, 1500)
+    assert (cen.alpha, cen.trace_decay, cen.epsilon_decay_episodes) == (1.0, 0.0, 3000)
+    # the values come from the one table that states them
+    assert TLKIT_REWARD == {"mode": "sparse", "step_cost": 0.05}
+    assert semi.alpha == TLKIT_LEARNING["semi"]["alpha"] and cen.alpha == TLKIT_LEARNING["shared"]["alpha"]
+
+
+def test_defaults_algorithm_1_gives_the_dataclasses_defaults():
+    scenario = parse_scenario(_layout(defaults="algorithm-1"))
+    assert scenario.reward == RewardSettings() and scenario.reward.mode == "dense"
+    assert scenario.learning == Hyperparameters() and scenario.learning_by_algo == {}
+    assert scenario.learning_for("semi") == scenario.learning_for("centralized") == Hyperparameters()
+
+
+def test_a_key_the_file_gives_wins_over_both_learners_defaults():
+    data = _layout(learning={"alpha": 0.2, "epsilon": {"decay_episodes": 500}, "semi": {"crm": False}},
+                   reward={"step_cost": 0.0})
+    scenario = parse_scenario(data)
+    semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
+    assert semi.alpha == cen.alpha == 0.2  # [learning] is for both learners, over each one's own default
+    # an epsilon table without a schedule changes the keys of the schedule it would have had
+    assert semi.epsilon_decay_episodes == cen.epsilon_decay_episodes == 500
+    assert semi.epsilon_schedule == cen.epsilon_schedule == "linear"
+    assert semi.crm is False and cen.crm is True
+    assert semi.trace_decay == 1.0  # a default the file did not touch
+    assert scenario.reward == RewardSettings(mode="sparse", step_cost=0.0)
+
+
+def test_the_optimistic_update_does_not_take_tlkits_initial_value_but_refuses_a_given_one():
+    scenario = parse_scenario(_layout(learning={"update": "optimistic"}))
+    assert scenario.learning_for("semi").q_init == scenario.learning_for("centralized").q_init == 0.0
+    with pytest.raises(ScenarioError, match=r"q_init: the optimistic update .* found q_init 0\.5"):
+        parse_scenario(_layout(learning={"update": "optimistic", "q_init": 0.5}))
+
+
+@pytest.mark.parametrize("value", ["paper", 1, ""])
+def test_an_unknown_defaults_is_refused_naming_the_key(value):
+    with pytest.raises(ScenarioError, match=r"^<dict>: defaults: "):
+        parse_scenario(_layout(defaults=value))
+
+
+def test_the_command_line_refuses_an_unknown_defaults_in_one_line(tmp_path, capsys):
+    from tlkit.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text('defaults = "paper"\n' + LAYOUT.read_text())
+    assert main(["train", str(path), "-o", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith("defaults: must be one of tlkit, algorithm-1, found 'paper'"), err
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_written_scenario_says_algorithm_1_and_reads_back_the_same():
+    scenario = load_scenario(LAYOUT)
+    data = scenario.to_dict()
+    assert data["defaults"] == "algorithm-1"
+    assert set(data["learning"]) >= {"semi", "centralized"}  # each learner's settings written out
+    again = parse_scenario(json.loads(json.dumps(data)))
+    assert again.reward == scenario.reward and again.learning == scenario.learning
+    assert dict(again.learning_by_algo) == dict(scenario.learning_by_algo)
+    assert again.to_dict() == data
+
+
+def test_a_scenario_written_before_the_key_existed_is_read_with_the_dataclasses_defaults():
+    # written by the previous to_dict: every setting that differs from the dataclasses', and no "defaults"
+    old = parse_scenario(_layout(defaults="algorithm-1"))
+    data = old.to_dict()
+    del data["defaults"]
+    assert "step_cost" not in data["reward"] and "trace_decay" not in data["learning"]
+    stored = parse_stored_scenario(copy.deepcopy(data))
+    assert stored.reward == old.reward and stored.learning_for("semi") == old.learning_for("semi")
+    as_written = parse_scenario(copy.deepcopy(data))  # read as a file a person wrote: tlkit's defaults
+    assert as_written.reward.step_cost == 0.05 and as_written.learning_for("semi").trace_decay == 1.0
+
+
+def test_a_run_directory_written_before_the_key_existed_still_loads(tmp_path):
+    old = parse_scenario(_layout(defaults="algorithm-1", seeds=[0])).with_changes(episodes=20)
+    run = tmp_path / "run"
+    train_run(old, "semi", run)
+    for name in ("scenario.json", "policy.json"):  # as the previous version wrote them
+        document = json.loads((run / name).read_text())
+        (document if name == "scenario.json" else document["scenario"]).pop("defaults")
+        (run / name).write_text(json.dumps(document))
+    policy = load_policy(run / "policy.npz")
+    assert policy.scenario.learning_for("semi") == old.learning_for("semi")
+    assert policy.scenario.reward == old.reward and policy.scenario.reward.step_cost == 0.0
+
+
+def test_every_shipped_scenario_keeps_the_settings_its_results_were_measured_with():
+    for name in builtin_names():
+        data = __import__("tomllib").loads((Path(learners.__file__).parent / "scenarios" / f"{name}.toml").read_text())
+        assert data["defaults"] == "algorithm-1", name
+    four = load_scenario("four-agents")
+    assert four.reward == RewardSettings(mode="sparse") and four.learning_for("semi").q_init == 0.0
+    assert four.learning_for("semi").trace_decay == 0.0 and four.learning_for("semi").keep == "last"
