@@ -166,8 +166,14 @@ def test_train_reward_option_overrides_the_scenario(tmp_path, capsys):
     assert "--shaping: must be one of none, automaton, found 'bogus'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["train", "paper", "--step-cost", "-1", "-o", str(tmp_path / "x")])
-    assert "argument --step-cost: expected a step cost > 0" in capsys.readouterr().err
+    assert "argument --step-cost: expected a step cost >= 0 and at most 1e+06, found '-1'" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+    # 0 turns off the step cost of a scenario (tlkit's defaults have one)
+    layout = resources.files("learners") / "layouts" / "train" / "layout-0000.toml"
+    free = tmp_path / "no-step-cost"
+    assert main(["train", str(layout), "--step-cost", "0", "--seeds", "1", "--episodes", "5", "-o", str(free)]) == 0
+    reward = json.loads((free / "summary.json").read_text())["reward"]
+    assert reward["mode"] == "sparse" and "step_cost" not in reward
 
 
 def test_train_reward_option_is_a_whole_design(tmp_path):

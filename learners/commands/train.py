@@ -45,8 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reward", metavar="MODE",
                         help="reward design, replacing the scenario's [reward] mode, step cost and shaping: dense (the "
                              "guard's robustness, eq. 3.10), sparse (the automaton's level drop) or indicator")
-    parser.add_argument("--step-cost", type=FloatRange(0.0, 1e6, "a step cost"), metavar="C",
-                        help="cost subtracted from the reward on every step (overrides [reward] step_cost)")
+    parser.add_argument("--step-cost", type=FloatRange(0.0, 1e6, "a step cost", open_low=False), metavar="C",
+                        help="cost subtracted from the reward on every step (overrides [reward] step_cost; 0: none)")
     parser.add_argument("--shaping", metavar="KIND",
                         help="potential-based shaping: none or automaton (overrides [reward] shaping)")
     parser.add_argument("--crm", action=argparse.BooleanOptionalAction, default=None,
