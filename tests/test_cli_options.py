@@ -61,9 +61,10 @@ def test_no_option_takes_a_bare_int_or_float(command):
 def test_bad_numbers_exit_2_with_one_line_naming_the_option(capsys, command, action):
     option = action.option_strings[-1]
     refused = [value for value in BAD if not _valid(action, value)]
-    # 0 is a seed, and the first trace (tlkit replay --trace, numbered as traces.csv numbers them);
-    # 10^30 is a finite scale (--rho-max); nothing takes NaN, an infinity or a negative
-    assert set(refused) >= {"nan", "inf", "-inf", "-1", "1e999"} and ("0" in refused) == (option not in ("--seed", "--trace"))
+    # 0 is a seed, the first trace (tlkit replay --trace, numbered as traces.csv numbers them) and no step cost
+    # (tlkit train --step-cost); 10^30 is a finite scale (--rho-max); nothing takes NaN, an infinity or a negative
+    takes_0 = ("--seed", "--trace", "--step-cost")
+    assert set(refused) >= {"nan", "inf", "-inf", "-1", "1e999"} and ("0" in refused) == (option not in takes_0)
     assert "9" * 30 in refused or action.type is arguments.positive_float
     for value in refused:
         with pytest.raises(SystemExit) as exit_:
