@@ -130,3 +130,22 @@ def test_every_shipped_scenario_keeps_the_settings_its_results_were_measured_wit
     four = load_scenario("four-agents")
     assert four.reward == RewardSettings(mode="sparse") and four.learning_for("semi").q_init == 0.0
     assert four.learning_for("semi").trace_decay == 0.0 and four.learning_for("semi").keep == "last"
+
+
+def test_an_epsilon_table_without_a_schedule_changes_the_schedule_below_it():
+    # under the dataclasses' defaults: the exponential schedule, in [learning] or in a learner's own table
+    data = _layout(defaults="algorithm-1", learning={"semi": {"epsilon": {"rate": 0.99}}})
+    semi = parse_scenario(data).learning_for("semi")
+    assert (semi.epsilon_schedule, semi.epsilon_start, semi.epsilon_end, semi.epsilon_rate) == \
+        ("exponential", 1.0, 0.05, 0.99)
+    # under tlkit's: each learner's own schedule, then [learning]'s keys, then its own table's
+    data = _layout(learning={"epsilon": {"end": 0.1}, "centralized": {"epsilon": {"start": 0.5}}})
+    scenario = parse_scenario(data)
+    semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
+    assert (semi.epsilon_schedule, semi.epsilon_start, semi.epsilon_end, semi.epsilon_decay_episodes) == \
+        ("linear", 1.0, 0.1, 1500)
+    assert (cen.epsilon_schedule, cen.epsilon_start, cen.epsilon_end, cen.epsilon_decay_episodes) == \
+        ("linear", 0.5, 0.1, 3000)
+    # a key of another schedule is refused, naming it
+    with pytest.raises(ScenarioError, match=r"learning\.semi\.epsilon\.rate: unknown key"):
+        parse_scenario(_layout(learning={"semi": {"epsilon": {"rate": 0.99}}}))

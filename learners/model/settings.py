@@ -577,15 +577,13 @@ def _layers(given: dict[str, Any], override: dict[str, Any], preset: dict[str, A
     ``[learning.ALGO]``. An ``epsilon`` table without a ``schedule`` updates the keys of the schedule below it (at
     the bottom, the dataclass's). tlkit's ``q_init`` is not taken under the optimistic update, which starts every
     entry at -inf."""
-    merged = {**preset, **given}
-    theirs = given.get("epsilon")
-    if isinstance(theirs, dict) and "schedule" not in theirs:
-        below = preset.get("epsilon", _DEFAULT.to_dict()["epsilon"])
-        merged["epsilon"] = {**below, **theirs}
-    mine = override.get("epsilon")
-    if isinstance(merged.get("epsilon"), dict) and isinstance(mine, dict) and "schedule" not in mine:
-        override = {**override, "epsilon": {**merged["epsilon"], **mine}}
-    merged.update(override)
+    merged = dict(preset)
+    for layer in (given, override):
+        mine = layer.get("epsilon")
+        below = merged.get("epsilon", _DEFAULT.to_dict()["epsilon"])
+        merged.update(layer)
+        if isinstance(mine, dict) and "schedule" not in mine and isinstance(below, dict):
+            merged["epsilon"] = {**below, **mine}
     if merged.get("update") == "optimistic" and "q_init" not in given and "q_init" not in override:
         merged.pop("q_init", None)
     return merged
