@@ -203,6 +203,20 @@ def test_with_slip_the_probability_decides_not_the_makespan_without_slip():
                                                        f"probability {result.satisfaction_probability:.4f}")
 
 
+@pytest.mark.parametrize("step_cost", [0.05, 0.2])
+def test_a_step_cost_does_not_make_falling_into_a_hole_pay(step_cost):
+    # The holes end the episode in the trap. Were the step cost to end with it, the reward-optimal policy
+    # would jump in (it satisfied the spec with probability 0.0041 at 0.05); the step into the trap pays the
+    # cost for ever, so at tlkit's default design the reward-optimal policy is among the safest.
+    from learners.model.game import make_game
+
+    scenario = load_scenario("frozenlake-two").with_changes(reward=RewardSettings("sparse", step_cost=step_cost),
+                                                            gamma=0.95, horizon=50)
+    result = alignment_for(Product(make_game(scenario)), 0.95)
+    assert result.criterion == "probability" and result.aligned
+    assert result.satisfaction_probability > 0.29 and result.max_satisfaction_probability == pytest.approx(0.298, abs=1e-3)
+
+
 def test_the_largest_satisfaction_probability_matches_verify_value_iteration():
     from verify.optimal import optimal_probability
     from verify.sources import scenario_model

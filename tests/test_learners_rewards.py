@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from learners import GridGame, Product, load_scenario
 from learners.model.settings import RewardSettings
@@ -77,3 +79,40 @@ def test_the_trap_pays_nothing_and_has_the_lowest_potential():
     assert _reward(RewardSettings("sparse"), q0, [A, FAR], product=product) == 1.0
     shaped = RewardSettings("sparse", shaping="automaton")
     assert _reward(shaped, q0, [FAR, B], gamma=0.5, product=product) == pytest.approx(0.5 * -2 + 1)
+
+
+def test_the_step_into_the_trap_pays_its_cost_for_ever():
+    product = _product("!b U a")
+    q0 = product.q_start
+    cost = RewardSettings("sparse", step_cost=0.05)
+    # 0 (the trap's base) - 0.05 (this step) - 0.05 * 0.9 / (1 - 0.9) (every step after it, discounted)
+    assert _reward(cost, q0, [FAR, B], product=product) == pytest.approx(-0.05 - 0.45)
+    assert _reward(cost, q0, [FAR, FAR], product=product) == pytest.approx(-0.05)   # elsewhere the step alone
+    assert _reward(cost, q0, [A, FAR], product=product) == pytest.approx(0.95)
+    dense = RewardSettings("dense", step_cost=0.1)
+    into = _reward(dense, q0, [FAR, B], gamma=0.5, product=product)
+    assert into == pytest.approx(_reward(RewardSettings("dense"), q0, [FAR, B], gamma=0.5, product=product) - 0.2)
+    assert _reward(RewardSettings("sparse"), q0, [FAR, B], product=product) == 0.0   # no step cost: nothing
+
+
+@settings(max_examples=60, deadline=None)
+@given(gamma=st.floats(0.05, 0.99), cost=st.floats(0.001, 1.0), t=st.integers(0, 40))
+def test_failing_at_any_step_is_worth_never_finishing(gamma, cost, t):
+    # t steps without an advance, then the step into the trap: the discounted return of paying the step
+    # cost for ever, whenever the trap comes, so no policy gains by ending its episode there.
+    product = _product("!b U a")
+    table = transition_table(product, RewardSettings("sparse", step_cost=cost), gamma)
+    q0, trap = product.q_start, int(np.flatnonzero(product.trap)[0])
+    ret = sum(gamma ** k * table[q0, q0] for k in range(t)) + gamma ** t * table[q0, trap]
+    assert ret == pytest.approx(-cost / (1 - gamma), rel=1e-9)
+
+
+def test_a_monitor_without_a_discount_adds_no_cost_for_ever():
+    from learners.spec.monitor import SpecMonitor
+
+    undiscounted = SpecMonitor.of("!b U a", reward="sparse", step_cost=0.05)   # gamma 1: unbounded, none added
+    discounted = SpecMonitor.of("!b U a", reward="sparse", step_cost=0.05, gamma=0.8)
+    trap = int(np.flatnonzero(undiscounted.trap)[0])
+    start = undiscounted.fsa.initial
+    assert undiscounted.design.table[start, trap] == pytest.approx(-0.05)
+    assert discounted.design.table[start, trap] == pytest.approx(-0.05 - 0.2)

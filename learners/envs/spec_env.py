@@ -105,7 +105,8 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         rho_max: robustness of ``true`` in a progress guard.
         step_cost: ``c >= 0`` subtracted from the spec's reward on every step.
         shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).
-        gamma: your learner's discount, used by the shaping term ``gamma Phi(q') - Phi(q)``.
+        gamma: your learner's discount, used by the shaping term ``gamma Phi(q') - Phi(q)`` and, below 1,
+            by the step cost's share on the step into the trap, ``step_cost gamma / (1 - gamma)``.
         observation: ``dict`` or ``tuple`` (see the module docstring).
 
     Raises:

@@ -242,7 +242,8 @@ class RewardSettings:
         rho_max: robustness of ``true`` in a guard; None means the site threshold ``c``
             (:class:`SiteRobustness`; the largest value a site proposition can reach, 0.5 in a scenario
             without a grid), which keeps a ``true`` guard's reward on the scale of a site visit.
-        step_cost: ``c`` >= 0 subtracted from the global reward on every step.
+        step_cost: ``c`` >= 0 subtracted from the global reward on every step (and ``c gamma / (1 - gamma)``
+            more on the step into the trap, the cost of staying there; :mod:`learners.spec.rewards`).
         shaping: ``none``, or ``automaton``: add ``gamma Phi(q') - Phi(q)`` with ``Phi = -V`` (Ng et al. 1999);
             ``gamma`` is the learner's discount (:attr:`Hyperparameters.gamma`).
 

@@ -143,7 +143,8 @@ class SpecMonitor:
         rho_max: robustness of ``true`` in a guard.
         step_cost: ``c >= 0`` subtracted from the reward on every step.
         shaping: ``none`` or ``automaton`` (potential-based, Ng, Harada & Russell 1999).
-        gamma: the discount of the learner, in the shaping term ``gamma Phi(q') - Phi(q)`` (in (0, 1]).
+        gamma: the discount of the learner, in the shaping term ``gamma Phi(q') - Phi(q)`` and, below 1, in
+            the step cost's share on the step into the trap, ``step_cost gamma / (1 - gamma)`` (in (0, 1]).
         design: the reward design these make on the automaton (:class:`~learners.spec.rewards.RewardDesign`).
         atoms: one per proposition, in the automaton's bit order.
         signals: every signal the atoms read, in order of first use.

@@ -1,7 +1,10 @@
 """Reward designs: the global reward of a step from ``(s, q)`` to ``s'`` (automaton ``q -> q'``).
 
 Every design is ``r = base + shaping - c``, with ``c`` the per-step cost (``[reward] step_cost``,
-paid on every step, 0 by default):
+paid on every step, 0 by default). The trap ends an episode but does not end the cost: a step into
+it also pays ``c gamma / (1 - gamma)``, the discounted cost of staying there for ever, so that no
+policy escapes the step cost by failing (at ``gamma = 1``, only in the wrappers' monitors, that
+cost is unbounded and none is added). The bases:
 
 * ``dense`` base (the paper's eq. 3.10 read as a value): ``rho(s', D_phi^q)``, the robustness of
   the progress guard of ``q`` at the new joint state.
@@ -92,7 +95,7 @@ def potential(automaton: Any) -> np.ndarray:
 
 def transition_table(automaton: Any, settings: RewardSettings, gamma: float) -> np.ndarray:
     """``(n_q, n_q)`` the part of the reward that depends on ``(q, q')`` only: sparse or indicator base,
-    shaping (at discount ``gamma``), step cost."""
+    shaping (at discount ``gamma``), step cost (and, into the trap, its cost for ever at ``gamma``)."""
     return _table(automaton_levels(automaton), potential(automaton), np.asarray(automaton.trap), settings, gamma)
 
 
@@ -100,6 +103,8 @@ def _table(v: np.ndarray, phi: np.ndarray, trap: np.ndarray, settings: RewardSet
     """:func:`transition_table` from the levels ``v``, the potential ``phi`` and the trap mask."""
     n_q = v.shape[0]
     table = np.full((n_q, n_q), -float(settings.step_cost))
+    if settings.step_cost and gamma < 1:  # the trap is absorbing: its cost for ever, paid on the step into it
+        table[~trap[:, None] & trap[None, :]] -= settings.step_cost * gamma / (1.0 - gamma)
     if settings.mode == "indicator":
         moved = np.arange(n_q)[:, None] != np.arange(n_q)[None, :]
         table += (moved & ~trap[None, :]).astype(np.float64)
