@@ -272,3 +272,27 @@ def test_the_wrapper_pays_the_step_cost_on_every_move():
     rewards = [env.step(action)[1] for action in (1, 1, 2, 1, 2)]  # down, down, right, down, right: cell 14
     assert rewards == [-0.25] * 5
     assert env.step(2)[1] == pytest.approx(1.0 - 0.25)  # onto the goal: one level, minus the cost
+
+
+# -- the step cost owed by an episode that ends unsatisfied ------------------------------------
+@pytest.mark.parametrize(("spec", "gamma", "owed"), [
+    ("F goal & G !hole", 0.9, 0.9),    # the hole is the automaton's trap: the design's table charges it
+    ("F goal", 0.9, 0.9),              # the spec ignores holes; FrozenLake ends the episode there itself
+    ("F goal", 1.0, 0.0),              # no discount: the cost for ever is unbounded, none is charged
+])
+def test_an_episode_ended_in_a_hole_still_owes_its_step_cost(spec, gamma, owed):
+    env = lake(spec, reward="sparse", step_cost=0.1, gamma=gamma)
+    env.reset(seed=0)
+    _, reward, terminated, _, _ = env.step(2)                 # right, onto the ice of cell 1
+    assert (reward, terminated) == (pytest.approx(-0.1), False)
+    _, reward, terminated, _, _ = env.step(1)                 # down, into the hole of cell 5
+    assert terminated and reward == pytest.approx(-0.1 - owed)
+
+
+def test_an_episode_the_environment_ends_at_acceptance_owes_nothing():
+    env = lake("F goal", reward="sparse", step_cost=0.1, gamma=0.9)
+    env.reset(seed=0)
+    rewards = [env.step(a)[1] for a in (1, 1, 2, 1, 2)]       # down, down, right, down, right: 0 4 8 9 13 14
+    _, reward, terminated, _, info = env.step(2)              # right, onto the goal: FrozenLake ends the episode
+    assert rewards == [pytest.approx(-0.1)] * 5 and terminated and info["accepting"]
+    assert reward == pytest.approx(1.0 - 0.1)                 # the level passed, the step's cost, nothing owed

@@ -159,3 +159,26 @@ def test_a_per_agent_labelling_error_names_the_agent():
                           lambda agent, o, i: {"a": "far"}, per_agent=True)
     with pytest.raises(LabellingError, match="^the labelling of 'A1' gave signal 'a' as str 'far'"):
         env.reset(seed=0)
+
+
+# -- the step cost owed by an episode that ends unsatisfied ------------------------------------
+def _corridor_end(spec):
+    """One robot in a 3-cell corridor whose own task, F a, ends the grid's episode on its first step right;
+    the wrapper's ``spec`` reads a = cell 2, b = cell 0."""
+    scenario = learners.parse_scenario({
+        "name": "corridor", "seeds": [0], "grid": {"width": 3, "height": 1}, "sites": {"a": [0, 2]},
+        "agents": [{"name": "R", "start": [0, 1], "capabilities": ["a"]}], "spec": {"formula": "F a"},
+        "reward": {"mode": "sparse"}, "learning": {"horizon": 5}})
+    env = SpecParallelEnv(GridEnv(scenario, observation="local"), spec,
+                          lambda o, i: {"a": 1.0 if o["R"][0] == 2 else -1.0, "b": 1.0 if o["R"][0] == 0 else -1.0},
+                          reward="sparse", step_cost=0.1, gamma=0.8)
+    env.reset(seed=0)
+    return env.step({"R": 3})  # right, onto cell 2: the grid's episode is over
+
+
+def test_a_team_episode_the_environment_ends_unsatisfied_owes_the_step_cost_for_ever():
+    _, rewards, terms, _, infos = _corridor_end("F a & F b")         # a is done, b never will be
+    assert terms == {"R": True} and not infos["R"]["accepting"]
+    assert rewards["R"] == pytest.approx(1.0 - 0.1 - 0.1 * 0.8 / 0.2)
+    _, rewards, terms, _, infos = _corridor_end("F a")                # satisfied as the grid ends: nothing owed
+    assert terms == {"R": True} and infos["R"]["accepting"] and rewards["R"] == pytest.approx(1.0 - 0.1)

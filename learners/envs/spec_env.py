@@ -103,7 +103,8 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             must give every signal the spec reads (others are ignored).
         reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.model.settings.REWARD_MODES`).
         rho_max: robustness of ``true`` in a progress guard.
-        step_cost: ``c >= 0`` subtracted from the spec's reward on every step.
+        step_cost: ``c >= 0`` subtracted from the spec's reward on every step; a step into the trap, or one
+            the environment ends before acceptance, also pays ``c gamma / (1 - gamma)``.
         shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).
         gamma: your learner's discount, used by the shaping term ``gamma Phi(q') - Phi(q)`` and, below 1,
             by the step cost's share on the step into the trap, ``step_cost gamma / (1 - gamma)``.
@@ -153,5 +154,7 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         q = self._q
         reward, self._q = self.monitor.transition(q, rho, holds)
         info = {**info, **spec_info(self.monitor, q, self._q, rho, holds), "env_reward": float(env_reward)}
+        if terminated and not (self.monitor.is_terminal(self._q) or self.monitor.accepting[self._q]):
+            reward -= self.monitor.design.cost_for_ever  # ended unsatisfied by the environment, as in the trap
         terminated = bool(terminated) or self.monitor.is_terminal(self._q)
         return spec_observation(observation, self._q, self.observation_kind), reward, terminated, bool(truncated), info

@@ -161,6 +161,9 @@ class SpecParallelEnv(ParallelEnv):
             out_infos[a] = {**infos.get(a, {}), **extra, "env_reward": float(env_rewards.get(a, 0.0))}
             if a in local:
                 out_infos[a]["local_reward"] = r_local
+        if agents and not (over or self.monitor.accepting[self._q]) and all(terminations.get(a, False) for a in agents):
+            owed = self.design.cost_for_ever  # the environment ended the team's episode unsatisfied, as the trap would
+            rewards = {a: r - owed for a, r in rewards.items()}
         terms = {a: over or bool(terminations.get(a, False)) for a in agents}
         truncs = {a: bool(truncations.get(a, False)) for a in agents}
         self.agents = [] if over else [a for a in agents if not (terms[a] or truncs[a]) and a in self.env.agents]

@@ -2,9 +2,10 @@
 
 Every design is ``r = base + shaping - c``, with ``c`` the per-step cost (``[reward] step_cost``,
 paid on every step, 0 by default). The trap ends an episode but does not end the cost: a step into
-it also pays ``c gamma / (1 - gamma)``, the discounted cost of staying there for ever, so that no
-policy escapes the step cost by failing (at ``gamma = 1``, only in the wrappers' monitors, that
-cost is unbounded and none is added). The bases:
+it also pays ``c gamma / (1 - gamma)``, the discounted cost of staying there for ever
+(:func:`cost_for_ever`), so that no policy escapes the step cost by failing; the wrappers charge it
+too on a step whose environment ends the episode before acceptance (at ``gamma = 1``, which only
+the wrappers' monitors allow, that cost is unbounded and none is added). The bases:
 
 * ``dense`` base (the paper's eq. 3.10 read as a value): ``rho(s', D_phi^q)``, the robustness of
   the progress guard of ``q`` at the new joint state.
@@ -62,7 +63,7 @@ import numpy as np
 from learners.model.settings import REWARD_MODES, SHAPINGS, RewardSettings
 
 __all__ = ["RewardDesign", "REWARD_MODES", "SHAPINGS", "automaton_levels", "potential", "transition_table",
-           "global_reward", "one_moved", "mixed_reward"]
+           "cost_for_ever", "global_reward", "one_moved", "mixed_reward"]
 
 
 def automaton_levels(automaton: Any) -> np.ndarray:
@@ -103,8 +104,7 @@ def _table(v: np.ndarray, phi: np.ndarray, trap: np.ndarray, settings: RewardSet
     """:func:`transition_table` from the levels ``v``, the potential ``phi`` and the trap mask."""
     n_q = v.shape[0]
     table = np.full((n_q, n_q), -float(settings.step_cost))
-    if settings.step_cost and gamma < 1:  # the trap is absorbing: its cost for ever, paid on the step into it
-        table[~trap[:, None] & trap[None, :]] -= settings.step_cost * gamma / (1.0 - gamma)
+    table[~trap[:, None] & trap[None, :]] -= cost_for_ever(settings.step_cost, gamma)  # the trap is absorbing
     if settings.mode == "indicator":
         moved = np.arange(n_q)[:, None] != np.arange(n_q)[None, :]
         table += (moved & ~trap[None, :]).astype(np.float64)
@@ -115,6 +115,13 @@ def _table(v: np.ndarray, phi: np.ndarray, trap: np.ndarray, settings: RewardSet
     if settings.shaping == "automaton":
         table += gamma * phi[None, :] - phi[:, None]
     return np.ascontiguousarray(table, dtype=np.float64)
+
+
+def cost_for_ever(step_cost: float, gamma: float) -> float:
+    """``c gamma / (1 - gamma)``: the step cost ``c`` of every step after this one, discounted, which an
+    episode that ends without acceptance (in the trap, or by its environment) still owes; 0 when
+    ``c = 0`` or ``gamma = 1`` (unbounded there: none is charged)."""
+    return float(step_cost) * gamma / (1.0 - gamma) if step_cost and gamma < 1 else 0.0
 
 
 def one_moved(before: np.ndarray, after: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -185,6 +192,12 @@ class RewardDesign:
     @property
     def name(self) -> str:
         return self.settings.name()
+
+    @property
+    def cost_for_ever(self) -> float:
+        """What an episode ending without acceptance owes besides its last step (:func:`cost_for_ever`): the
+        table charges it on the step into the trap; a wrapper, on a step its environment ends."""
+        return cost_for_ever(self.settings.step_cost, self.gamma)
 
     def with_gamma(self, gamma: float) -> RewardDesign:
         """The same design at another discount (itself when equal)."""
