@@ -107,7 +107,7 @@ class SpecEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             the environment ends before acceptance, also pays ``c gamma / (1 - gamma)``.
         shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).
         gamma: your learner's discount, used by the shaping term ``gamma Phi(q') - Phi(q)`` and, below 1,
-            by the step cost's share on the step into the trap, ``step_cost gamma / (1 - gamma)``.
+            by what an episode that ends unsatisfied owes, ``step_cost gamma / (1 - gamma)``.
         observation: ``dict`` or ``tuple`` (see the module docstring).
 
     Raises:

@@ -68,10 +68,11 @@ class SpecParallelEnv(ParallelEnv):
         weights: ``w_i`` of eq. 4.14, one number for all agents or agent -> number, each in [0, 1].
         reward: ``dense``, ``sparse`` or ``indicator`` (eq. 3.10; :data:`learners.model.settings.REWARD_MODES`).
         rho_max: robustness of ``true`` in a progress guard.
-        step_cost: ``c >= 0`` subtracted from the spec's reward on every step.
+        step_cost: ``c >= 0`` subtracted from the spec's reward on every step; a step into the trap, or one
+            that ends every agent's episode before acceptance, also pays ``c gamma / (1 - gamma)``.
         shaping: ``none`` or ``automaton`` (potential-based shaping over the automaton state).
         gamma: your learner's discount, used by the shaping term ``gamma Phi(q') - Phi(q)`` and, below 1,
-            by the step cost's share on the step into the trap, ``step_cost gamma / (1 - gamma)``.
+            by what an episode that ends unsatisfied owes, ``step_cost gamma / (1 - gamma)``.
         observation: ``dict`` or ``tuple``.
 
     Raises:
