@@ -95,12 +95,15 @@ def test_the_step_into_the_trap_pays_its_cost_for_ever():
     assert _reward(RewardSettings("sparse"), q0, [FAR, B], product=product) == 0.0   # no step cost: nothing
 
 
+TRAPPED = _product("!b U a")
+
+
 @settings(max_examples=60, deadline=None)
 @given(gamma=st.floats(0.05, 0.99), cost=st.floats(0.001, 1.0), t=st.integers(0, 40))
 def test_failing_at_any_step_is_worth_never_finishing(gamma, cost, t):
     # t steps without an advance, then the step into the trap: the discounted return of paying the step
     # cost for ever, whenever the trap comes, so no policy gains by ending its episode there.
-    product = _product("!b U a")
+    product = TRAPPED
     table = transition_table(product, RewardSettings("sparse", step_cost=cost), gamma)
     q0, trap = product.q_start, int(np.flatnonzero(product.trap)[0])
     ret = sum(gamma ** k * table[q0, q0] for k in range(t)) + gamma ** t * table[q0, trap]
