@@ -32,11 +32,11 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
     assert scenario.reward == RewardSettings(mode="sparse", step_cost=0.05)
     semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
     for hp in (semi, cen):
-        assert (hp.episodes, hp.q_init, hp.crm, hp.keep, hp.gamma, hp.horizon) == (3000, 0.5, True, "best", 0.95, 50)
+        assert (hp.q_init, hp.crm, hp.keep, hp.gamma, hp.horizon) == (0.5, True, "best", 0.95, 50)
         assert (hp.epsilon_schedule, hp.epsilon_start, hp.epsilon_end) == ("linear", 1.0, 0.0)
         assert hp.update == "plain" and hp.exploration == "joint"
-    assert (semi.alpha, semi.trace_decay, semi.epsilon_decay_episodes) == (0.05, 1.0, 1500)
-    assert (cen.alpha, cen.trace_decay, cen.epsilon_decay_episodes) == (1.0, 0.0, 3000)
+    assert (semi.alpha, semi.trace_decay, semi.episodes, semi.epsilon_decay_episodes) == (0.05, 1.0, 3000, 1500)
+    assert (cen.alpha, cen.trace_decay, cen.episodes, cen.epsilon_decay_episodes) == (1.0, 0.0, 6000, 6000)
     # the values come from the one table that states them
     assert TLKIT_REWARD == {"mode": "sparse", "step_cost": 0.05}
     assert semi.alpha == TLKIT_LEARNING["semi"]["alpha"] and cen.alpha == TLKIT_LEARNING["shared"]["alpha"]
@@ -145,7 +145,7 @@ def test_an_epsilon_table_without_a_schedule_changes_the_schedule_below_it():
     assert (semi.epsilon_schedule, semi.epsilon_start, semi.epsilon_end, semi.epsilon_decay_episodes) == \
         ("linear", 1.0, 0.1, 1500)
     assert (cen.epsilon_schedule, cen.epsilon_start, cen.epsilon_end, cen.epsilon_decay_episodes) == \
-        ("linear", 0.5, 0.1, 3000)
+        ("linear", 0.5, 0.1, 6000)
     # a key of another schedule is refused, naming it
     with pytest.raises(ScenarioError, match=r"learning\.semi\.epsilon\.rate: unknown key"):
         parse_scenario(_layout(learning={"semi": {"epsilon": {"rate": 0.99}}}))

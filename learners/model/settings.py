@@ -624,11 +624,13 @@ DEFAULTS = ("tlkit", "algorithm-1")
 TLKIT_REWARD: dict[str, Any] = {"mode": "sparse", "step_cost": 0.05}
 #: ``defaults = "tlkit"``: the learning keys a file leaves out, in ``[learning]``'s structure: ``shared`` for both
 #: learners, then each learner's own (over :class:`Hyperparameters`' own; a key the file gives in ``[learning]``
-#: wins over both). Chosen on the 24 train layouts, checked on held-out ones (docs/studies.md, "The defaults").
+#: wins over both). Chosen on the 24 train layouts, checked on held-out ones; the centralized learner's 6,000
+#: episodes after three more sets, checked on a fifth (docs/studies.md, "The defaults").
 TLKIT_LEARNING: dict[str, dict[str, Any]] = {
     "shared": {"alpha": 1.0, "episodes": 3000, "q_init": 0.5, "crm": True, "keep": "best",
                "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 1500}},
-    "centralized": {"epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 3000}},
+    "centralized": {"episodes": 6000,
+                    "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 6000}},
     "semi": {"alpha": 0.05, "trace_decay": 1.0},
 }
 
