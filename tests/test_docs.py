@@ -1,4 +1,5 @@
-"""README.md and docs/*.md: their Python examples run and print what they show, and every link resolves."""
+"""README.md, CHANGELOG.md and docs/*.md: their Python examples run and print what they show, and every link
+resolves; the changelog's newest entry is the package's version."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-DOCUMENTS = (README, *sorted((ROOT / "docs").glob("*.md")))
+CHANGELOG = ROOT / "CHANGELOG.md"
+DOCUMENTS = (README, CHANGELOG, *sorted((ROOT / "docs").glob("*.md")))
 #: The manual's pages, each linked from the front page.
 MANUAL = ("language", "automata", "learning", "verify", "environments", "studies", "formats", "performance",
           "architecture")
@@ -51,6 +53,14 @@ def test_the_readme_is_a_front_page_that_links_every_page_of_the_manual():
     text = README.read_text(encoding="utf-8")
     assert len(text.splitlines()) <= 250
     assert {f"docs/{page}.md" for page in MANUAL} <= {target.split("#")[0] for target in _links(text)}
+
+
+def test_the_changelog_starts_with_this_version_and_the_readme_links_it():
+    import tlkit
+
+    versions = re.findall(r"^## (\d+\.\d+\.\d+) ", CHANGELOG.read_text(encoding="utf-8"), flags=re.M)
+    assert versions[:1] == [tlkit.__version__]
+    assert "CHANGELOG.md" in _links(README.read_text(encoding="utf-8"))
 
 
 # Links ---------------------------------------------------------------------------------------

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 
 import automata
+import tlkit
 from automata import from_json, load, translate
 from tests.strategies import formulas
 from tlkit import InvalidAutomatonError
@@ -44,7 +45,10 @@ def test_a_committed_version_1_file_still_reads_and_writes_back_byte_for_byte():
     old = load(VERSION_1)
     fresh = translate(json.loads(text)["formula"])
     assert old == fresh and old.content_hash == json.loads(text)["content_hash"] == fresh.content_hash
-    assert automata.to_json(old, version=1) == text == automata.to_json(fresh, version=1)
+    # the same bytes but for the provenance field naming the writer's version, which is this one's now
+    written = text.replace('"tlkit_version": "0.1.0"', f'"tlkit_version": "{tlkit.__version__}"')
+    assert written.count(tlkit.__version__) == 1 and '"tlkit_version": "0.1.0"' in text
+    assert automata.to_json(old, version=1) == written == automata.to_json(fresh, version=1)
     assert from_json(old.to_json()) == fresh and json.loads(old.to_json())["version"] == 2
     assert [e.text for e in old.edges] == [e.text for e in fresh.edges]
 
