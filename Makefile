@@ -62,10 +62,11 @@ mona:
 	    echo "MONA is missing: run 'sudo apt-get install -y mona'" >&2; exit 1; \
 	  fi; }
 
-# Both cores (pytest-xdist), one file per worker at a time so a module fixture (the demo run) runs once;
-# `-n 0` in PYTEST_ARGS runs in one process.
+# Both cores (pytest-xdist): each test to whichever worker is free, but the tests of a file that builds a
+# fixture once (the demo's run, a Dask cluster) on one worker (tests/conftest.py); `-n 0` in PYTEST_ARGS runs
+# in one process.
 test: setup setup-sb3
-	$(PY) -m pytest -n auto --dist loadfile $(PYTEST_ARGS)
+	$(PY) -m pytest -n auto --dist loadgroup $(PYTEST_ARGS)
 
 # tlkit demo refuses an existing non-empty folder; make demo replaces its own output whole.
 demo: setup

@@ -1,6 +1,6 @@
 """Hypothesis profiles: `default` for development, `ci` (selected when CI is set) deterministic; the `here` folder of the
 `--env` tests; the training kernels compiled before a parallel run's workers start; a temp dir of the session's own,
-which must be empty at its end."""
+which must be empty at its end; the tests of a file that builds a fixture once kept on one worker."""
 
 import os
 import shutil
@@ -87,6 +87,18 @@ def pytest_sessionstart(session):
         _, err = process.communicate()
         if process.returncode != 0:  # the tests that train will show why; the run goes on without a warm cache
             print(f"conftest: compiling a training kernel failed ({process.returncode}):\n{err}", file=sys.stderr)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under ``--dist loadgroup`` (``make test``): a test that uses a fixture its own file builds once (module, class or
+    session scope: the demo's run, a Dask cluster, a trained model) joins its file's group, so that one worker builds
+    it; every other test goes to whichever worker is free, one at a time, so no long file holds the run up."""
+    for item in items:
+        module = item.nodeid.split("::")[0]
+        info = getattr(item, "_fixtureinfo", None)
+        definitions = [] if info is None else [d for defs in info.name2fixturedefs.values() for d in defs]
+        if any(d.scope != "function" and d.baseid == module for d in definitions):
+            item.add_marker(pytest.mark.xdist_group(module))
 
 
 @pytest.fixture
