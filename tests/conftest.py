@@ -92,7 +92,7 @@ def pytest_sessionstart(session):
 def pytest_collection_modifyitems(config, items):
     """Under ``--dist loadgroup`` (``make test``): a test that uses a fixture its own file builds once (module, class or
     session scope: the demo's run, a Dask cluster, a trained model) joins its file's group, so that one worker builds
-    it; every other test goes to whichever worker is free, one at a time, so no long file holds the run up."""
+    it; every other test goes to whichever worker is free, so no long file holds the run up."""
     for item in items:
         module = item.nodeid.split("::")[0]
         info = getattr(item, "_fixtureinfo", None)
