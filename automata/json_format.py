@@ -14,7 +14,7 @@ Layout (version 2; keys sorted, UTF-8)::
       "spot_formula": "(F \\"a\\") & (F \\"b\\")",   # as sent to Spot (null if unknown)
       "spot_version": "2.13",          # provenance
       "states": ["q0", "q1", "q2", "qf"],   # names, by id
-      "tlkit_version": "0.3.0",        # provenance
+      "tlkit_version": "0.4.0",        # provenance
       "transitions": [                 # one line per state: (target, mask, value) triples
         [0,3,0,1,3,1,2,3,2,3,3,3],
         ...

@@ -33,10 +33,13 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
     semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
     for hp in (semi, cen):
         assert (hp.q_init, hp.crm, hp.keep, hp.gamma, hp.horizon) == (0.5, True, "best", 0.95, 50)
-        assert (hp.epsilon_schedule, hp.epsilon_start, hp.epsilon_end) == ("linear", 1.0, 0.0)
+        assert (hp.epsilon_schedule, hp.epsilon_end) == ("linear", 0.0)
         assert hp.update == "plain" and hp.exploration == "joint"
-    assert (semi.alpha, semi.trace_decay, semi.episodes, semi.epsilon_decay_episodes) == (0.05, 1.0, 3000, 1500)
-    assert (cen.alpha, cen.trace_decay, cen.episodes, cen.epsilon_decay_episodes) == (1.0, 0.0, 6000, 6000)
+    # the semi learner explores less and for fewer episodes: from 0.5 over 1,000 of its 3,000
+    assert (semi.alpha, semi.trace_decay, semi.episodes) == (0.15, 1.0, 3000)
+    assert (semi.epsilon_start, semi.epsilon_decay_episodes) == (0.5, 1000)
+    assert (cen.alpha, cen.trace_decay, cen.episodes) == (1.0, 0.0, 6000)
+    assert (cen.epsilon_start, cen.epsilon_decay_episodes) == (1.0, 6000)
     # the values come from the one table that states them
     assert TLKIT_REWARD == {"mode": "sparse", "step_cost": 0.05}
     assert semi.alpha == TLKIT_LEARNING["semi"]["alpha"] and cen.alpha == TLKIT_LEARNING["shared"]["alpha"]
@@ -143,7 +146,7 @@ def test_an_epsilon_table_without_a_schedule_changes_the_schedule_below_it():
     scenario = parse_scenario(data)
     semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
     assert (semi.epsilon_schedule, semi.epsilon_start, semi.epsilon_end, semi.epsilon_decay_episodes) == \
-        ("linear", 1.0, 0.1, 1500)
+        ("linear", 0.5, 0.1, 1000)
     assert (cen.epsilon_schedule, cen.epsilon_start, cen.epsilon_end, cen.epsilon_decay_episodes) == \
         ("linear", 0.5, 0.1, 6000)
     # a key of another schedule is refused, naming it

@@ -20,7 +20,7 @@ from tlkit import _start  # noqa: F401
 import importlib
 from typing import Any
 
-__version__ = "0.3.0"  # CHANGELOG.md; pyproject.toml reads it from here
+__version__ = "0.4.0"  # CHANGELOG.md; pyproject.toml reads it from here
 
 from tlkit.errors import (
     AutomatonTooLargeError,
