@@ -7,6 +7,7 @@ import copy
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import learners
@@ -152,3 +153,26 @@ def test_an_epsilon_table_without_a_schedule_changes_the_schedule_below_it():
     # a key of another schedule is refused, naming it
     with pytest.raises(ScenarioError, match=r"learning\.semi\.epsilon\.rate: unknown key"):
         parse_scenario(_layout(learning={"semi": {"epsilon": {"rate": 0.99}}}))
+
+
+def test_with_tlkits_defaults_both_learners_end_optimal_and_semi_needs_under_a_third_of_the_steps_to_the_k_rule():
+    """Three train layouts, three seeds: the defaults' claim in small (docs/studies.md, "The semi learner's
+    exploration"). Under 0.3.0's semi settings (alpha 0.05, epsilon from 1 over 1,500) the ratio is 0.71."""
+    from learners.analysis.convergence import run_metrics
+    from learners.analysis.optimum import optimal_makespan
+    from learners.model.grid import GridGame
+    from learners.runs.rundir import LEARNERS
+    from learners.spec.product import Product
+
+    ratios = []
+    for name in ("layout-0001", "layout-0002", "layout-0005"):
+        scenario = load_scenario(LAYOUT.with_name(f"{name}.toml")).with_changes(seeds=(0, 1, 2))
+        game = GridGame(scenario)
+        optimum = optimal_makespan(Product(game))
+        median_steps = {}
+        for algo in ("centralized", "semi"):
+            metrics = run_metrics(LEARNERS[algo](game).train(list(scenario.seeds), optimum=optimum), optimum)
+            assert metrics["greedy_makespan"] == [optimum] * 3, (name, algo)
+            median_steps[algo] = float(np.median(metrics["steps_to_optimal_k"]))
+        ratios.append(median_steps["semi"] / median_steps["centralized"])
+    assert float(np.median(ratios)) <= 1 / 3, ratios
