@@ -16,8 +16,7 @@ Usage (the issue's measure, and the start-up of two other commands)::
 
 ``--profile`` runs ``tlkit train paper --algo semi --seeds 20`` of this tree ``--rounds`` times with a
 timer around each phase (imports, the translation, numba's cache load, the kernel, the figures, the
-files) and prints the median seconds of each; the phases add up to the command's wall time. Drawn in
-the figure process, the figures show as the parent's wait for it.
+files) and prints the median seconds of each; the phases add up to the command's wall time.
 
 Each run gets a warm bytecode cache (``PYTHONPYCACHEPREFIX`` in a scratch folder, outside both trees,
 filled by the uncounted first run; ``PYTHONDONTWRITEBYTECODE`` is dropped), as an installed package has;
@@ -182,15 +181,15 @@ def imported(label, name):
 imported("numpy", "numpy")
 imported("numba", "numba")
 imported("project", "learners.runs.rundir")
-import learners.runs.rundir as rundir, learners.qlearning.training as training, learners.runs.train_figures as figures
-from learners.runs.train_figures import FigureProcess
+import learners.runs.rundir as rundir, learners.qlearning.training as training, learners.analysis.figures as figures
 timed(rundir, "make_game", "game")
 timed(rundir, "known_optimum", "optimum")
 timed(training, "_compile", "load")
 timed(training, "call_interruptibly", "training")
 timed(rundir, "write_run", "write")
-timed(figures, "draw_here", "figures here")
-timed(FigureProcess, "wait", "figures wait")
+timed(figures, "save_figure", "figures")
+timed(figures, "draw_learning_curves", "figures")
+timed(figures, "draw_rollout", "figures")
 timed(rundir, "summarize", "summary")
 from tlkit.cli import main
 start = time.perf_counter()
@@ -213,11 +212,9 @@ PHASES = {
     "exact optimum": lambda t: t["optimum"],
     "numba's cache load of the kernel": lambda t: t["load"],
     "the kernel (training)": lambda t: t["training"] - t["load"],
-    "figures drawn here (matplotlib's import, drawing)": lambda t: t.get("figures here", 0.0),
-    "waiting for the figure process": lambda t: t.get("figures wait", 0.0),
+    "figures (curves.svg, trajectory.svg)": lambda t: t.get("figures", 0.0),
     "summary (metrics, reward alignment)": lambda t: t["summary"],
-    "the other files (policy, history, curves, ...)": lambda t: t["write"] - t.get("figures here", 0.0)
-    - t.get("figures wait", 0.0) - t["summary"],
+    "the other files (policy, history, curves, ...)": lambda t: t["write"] - t.get("figures", 0.0) - t["summary"],
     "the rest (arguments, report, staging)": lambda t: t["driver"] - t["numpy"] - t["numba"] - t["project"]
     - t["game"] - t["optimum"] - t["training"] - t["write"],
 }
@@ -281,7 +278,7 @@ def main() -> None:
                         help="no bytecode cache: each run compiles the trees' modules again (as with "
                              "PYTHONDONTWRITEBYTECODE=1)")
     parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
-                        help="set in this tree's runs only, e.g. TLKIT_FIGURES=child (repeatable)")
+                        help="set in this tree's runs only, e.g. NUMBA_DEBUG_CACHE=1 (repeatable)")
     parser.add_argument("command", nargs="*", help="the tlkit arguments after --, default: " + " ".join(TRAIN))
     args = parser.parse_args()
     here_env = dict(item.split("=", 1) for item in args.env)

@@ -54,8 +54,8 @@ def test_demo_succeeds_and_writes_every_file(demo):
     assert code == 0
     for relative in [
         "report.md", "automata/paper/fsa.json", "automata/paper/fsa.png", "automata/example3/fsa.svg",
-        "runs/centralized/summary.json", "runs/semi/policy.npz", "runs/semi/curves.png",
-        "runs/centralized/trajectory.png", "verify/semi-paper-slip/report.json",
+        "runs/centralized/summary.json", "runs/semi/policy.npz", "runs/semi/curves.svg",
+        "runs/centralized/trajectory.svg", "verify/semi-paper-slip/report.json",
         "runs/ablation/dense-crm-off-centralized/summary.json", "runs/ablation/sparse-crm-on-semi/summary.json",
         "runs/three-agents-semi/summary.json", "runs/four-agents-semi/summary.json",
     ]:

@@ -14,7 +14,7 @@ SUMMARY_KEYS = {"algo", "scenario", "table_entries", "optimal_makespan", "seeds"
                 "episodes_to_satisfy_k", "steps_to_satisfy_k", "episodes_to_optimal_k", "steps_to_optimal_k",
                 "convergence_k", "epsilon_schedule", "reward"}
 FILES = {"summary.json", "policy.npz", "policy.json", "fsa.json", "scenario.json", "history.npz", "curves.csv",
-         "curves.png", "trajectory.png"}
+         "curves.svg", "trajectory.svg"}
 
 
 def test_train_writes_a_complete_run_directory(tmp_path, capsys):
@@ -38,7 +38,7 @@ def test_train_writes_a_complete_run_directory(tmp_path, capsys):
     header = (out / "curves.csv").read_text().splitlines()[0].split(",")
     assert header[:3] == ["episode", "env_steps_median", "A1_median"] and "share_optimal" in header
     assert len((out / "curves.csv").read_text().splitlines()) == 6001
-    assert (out / "curves.png").read_bytes()[:4] == b"\x89PNG"
+    assert (out / "curves.svg").read_text().startswith("<svg ")
     assert learners.load_policy(out, seed_index=2).seed == 2
 
 

@@ -232,17 +232,3 @@ def test_env_scenario_errors_name_the_key(case):
     ENV_ERRORS[case][0](data)
     with pytest.raises(ScenarioError, match=ENV_ERRORS[case][1]):
         parse_scenario(data)
-
-
-def test_rollout_figure_follows_the_layout():
-    from learners.analysis import figures
-
-    states = np.array([[0, 0], [4, 1], [8, 2]])
-    grid = learners.GridGame(load_scenario("paper")).team.layout
-    ax = figures.draw_rollout(grid, states, agent_names=["A1", "A2"], title="t")
-    assert ax.get_xlabel() == "column" and len(ax.patches) == 4  # d, a, b, c
-    env = make_game(load_scenario("frozenlake-two")).team.layout
-    ax = figures.draw_rollout(env, states, agent_names=["a", "b"])
-    assert ax.get_xlabel() == "step" and [t.get_text() for t in ax.get_legend().get_texts()] == \
-        ["a (2 steps)", "b (2 steps)"]
-    ax.figure.clear()  # the object API: no global figure to close

@@ -17,7 +17,7 @@ from tlkit.cli import main
 from tlkit.errors import BudgetExceededError, OutputExistsError, ScenarioError
 
 FILES = {"summary.json", "policy.npz", "policy.json", "fsa.json", "scenario.json", "history.npz", "curves.csv",
-         "curves.png", "trajectory.png"}
+         "curves.svg", "trajectory.svg"}
 SMALL = ["train", "paper", "--seeds", "2", "--episodes", "40"]
 
 

@@ -249,11 +249,15 @@ def test_figure_of_a_trace_is_drawn_headless():
 
     model = corridor(slip=0.0)
     verdict = verify_policy(model, Right(), np.random.default_rng(0), Settings(episodes=5))
-    ax = draw_trace(verdict.worst, model.layout.width, model.layout.height, sites=model.layout.sites)
-    assert ax.get_xlabel() == "column" and ax.get_ylabel() == "row"
-    assert [t.get_text() for t in ax.texts] == ["a"]
-    assert "accepted" in ax.get_title()
-    assert ax.lines[0].get_xdata().tolist() == [0, 1, 2]
+    from learners.model.drawing import CELL
+    from tests.test_svg import NS, parsed, points, texts
+
+    root = parsed(draw_trace(verdict.worst, model.layout.width, model.layout.height, sites=model.layout.sites))
+    shown = texts(root)
+    assert {"column", "row", "a"} <= set(shown)
+    assert "accepted" in shown[0]  # the title
+    path = points(next(root.iter(f"{NS}polyline")))
+    assert np.diff(path[:, 0]) == pytest.approx([CELL, CELL], abs=0.11)  # columns 0, 1, 2
 
 
 @settings(max_examples=150, deadline=None)

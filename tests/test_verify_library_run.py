@@ -109,7 +109,7 @@ def test_seed_streams_match_verify_policy(run):
 def test_write_report_draws_the_figure_from_the_reports_model(run, tmp_path):
     report = verify.verify_run(run, scenario="paper-slip", horizon=12, settings=Settings(episodes=50))
     paths = verify.write_report(report, tmp_path / "report")
-    assert (tmp_path / "report" / "worst.png") in paths and all(p.exists() for p in paths)
+    assert (tmp_path / "report" / "worst.svg") in paths and all(p.exists() for p in paths)
 
 
 def test_no_run_there(tmp_path):

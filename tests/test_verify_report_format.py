@@ -113,7 +113,7 @@ def test_the_most_probable_violating_path_is_the_one_found_by_hand(tmp_path):
     write_report(report, tmp_path / "out")
     text = (tmp_path / "out" / "report.md").read_text()
     assert "## Most probable violating path" in text and f"Probability {probability:.6g}" in text
-    assert (tmp_path / "out" / "worst.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "out" / "worst.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # its robustness, step by step
 
 
 def test_no_violating_path_when_none_violates():

@@ -150,9 +150,9 @@ def test_export_and_report(run, tmp_path, capsys):
         prop = stormpy.parse_properties('P=? [ F<=12 "accept" ]')[0]
         value = stormpy.model_checking(model, prop, environment=environment()).get_value(0)
         assert abs(value - seed["exact_probability"]) <= 1e-9
-    assert (out / "worst.png").read_bytes()[:4] == b"\x89PNG"
+    assert (out / "worst.svg").read_text().startswith("<svg ")
     text = (out / "report.md").read_text()
-    assert "![worst trace](worst.png)" in text
+    assert "![worst trace](worst.svg)" in text
     # Grid positions read as (row, col); every trace starts at the agents' start cells (paper.toml).
     assert "| step | position (row, col) |" in text
     assert "| 0 | (4, 0) (0, 4) |" in text

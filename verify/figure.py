@@ -1,9 +1,10 @@
 """Figures of a trace: on the grid (:func:`learners.model.drawing.draw_grid_paths`, the renderer of
-learners' trajectory figures too), its robustness step by step, and a replayed episode's frames
-beside the automaton state and the robustness. matplotlib's object API (``Figure`` and the Agg
-canvas), no pyplot, imported when drawing; the GIF is written by Pillow, which matplotlib needs.
+learners' trajectory figures too: SVG), its robustness step by step, and a replayed episode's frames
+beside the automaton state and the robustness. The last two use matplotlib's object API (``Figure``
+and the Agg canvas), no pyplot, imported when drawing; the GIF is written by Pillow, which matplotlib needs.
 
-``draw_trace`` and ``draw_robustness`` are pure renderers: data in, an ``Axes`` out, nothing shown or saved.
+``draw_trace`` (an SVG document out) and ``draw_robustness`` (an ``Axes`` out) are pure renderers:
+data in, nothing shown or saved.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from learners.model.drawing import draw_grid_paths, save_figure
+from learners.model.drawing import draw_grid_paths, save_figure, save_svg
 from tlkit.errors import DependencyNotInstalled
 from tlkit.files import atomic_write, staged_directory
 from verify.results import TraceRecord
@@ -23,7 +24,7 @@ __all__ = ["draw_trace", "save_trace_figure", "draw_robustness", "save_robustnes
 
 
 def draw_trace(record: TraceRecord, width: int, height: int, *, sites: Mapping[str, object] | None = None,
-               obstacles: Iterable[int] = (), ax=None):
+               obstacles: Iterable[int] = ()) -> str:
     """Draw ``record``'s positions on a ``width x height`` grid (row 0 at the top).
 
     Args:
@@ -32,30 +33,27 @@ def draw_trace(record: TraceRecord, width: int, height: int, *, sites: Mapping[s
         height: grid rows.
         sites: proposition -> cell or cells, drawn as labelled squares.
         obstacles: cells drawn dark.
-        ax: the Axes to draw on (a new Figure's when None).
 
     Returns:
-        The Axes.
-
-    Raises:
-        DependencyNotInstalled: matplotlib is not installed.
+        The SVG text.
     """
     positions = np.asarray(record.positions)
     verdict = "accepted" if record.accepted else "rejected"
-    return draw_grid_paths(width, height, positions, sites=sites, obstacles=list(obstacles), ax=ax,
+    return draw_grid_paths(width, height, positions, sites=sites, obstacles=list(obstacles),
                            labels=[f"agent {agent + 1}" for agent in range(positions.shape[1])],
                            title=f"trace {record.index}: {verdict}, rho = {record.robustness:.3g}, "
                                  f"{len(record.states)} steps")
 
 
 def save_trace_figure(record: TraceRecord, layout, path: str | Path) -> Path:
-    """Render ``record`` on a grid ``layout`` (``width``, ``height``, ``sites``, ``obstacles``) to PNG."""
+    """Render ``record`` on a grid ``layout`` (``width``, ``height``, ``sites``, ``obstacles``) to SVG
+    (``path`` ends in ``.svg``)."""
     obstacles = getattr(layout, "obstacles", ())
     if isinstance(obstacles, Mapping):  # name -> cells, as learners.model.grid.GridLayout holds them
         obstacles = [cell for cells in obstacles.values() for cell in cells]
-    ax = draw_trace(record, int(layout.width), int(layout.height), sites=getattr(layout, "sites", None),
-                    obstacles=obstacles)
-    return save_figure(ax, path, dpi=100)
+    document = draw_trace(record, int(layout.width), int(layout.height), sites=getattr(layout, "sites", None),
+                          obstacles=obstacles)
+    return save_svg(document, path)
 
 
 def _figure(width: float, height: float):

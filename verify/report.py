@@ -2,8 +2,9 @@
 
 ``write_report(report, folder)`` writes ``report.md``, ``report.json``, ``failures.json``
 (every recorded failing trace, step by step), ``traces.csv`` (every trace's verdict, robustness
-and length) and ``worst.png`` (the worst trace: on the grid when the model is one, its robustness
-step by step in a user's environment; a trace file's report has none), as one folder that appears whole (built aside, then moved into place).
+and length) and the worst trace's figure (``worst.svg`` on the grid when the model is one, ``worst.png``
+its robustness step by step in a user's environment; a trace file's report has none), as one folder
+that appears whole (built aside, then moved into place).
 The JSON files are strict JSON: a non-finite robustness is ``null``.
 """
 
@@ -201,7 +202,7 @@ def write_report(report: Report, folder: str | Path, model=None, *, force: bool 
     an interruption leaves the complete folder or none, never a folder with some of the files.
 
     Args:
-        model: the model (its grid layout draws ``worst.png``); default ``report.model``.
+        model: the model (its grid layout draws ``worst.svg``); default ``report.model``.
         force: replace an existing non-empty ``folder`` as a whole (no file of an earlier report survives).
 
     Raises:
@@ -224,8 +225,8 @@ def _write_files(report: Report, folder: Path, model) -> list[Path]:
     layout = getattr(model, "layout", None) if model is not None else None
     grid = layout is not None and hasattr(layout, "width") and hasattr(layout, "height")
     if worst is not None and worst.positions is not None and grid:
-        written.append(save_trace_figure(worst, layout, folder / "worst.png"))
-        figure = "worst.png"
+        written.append(save_trace_figure(worst, layout, folder / "worst.svg"))
+        figure = "worst.svg"
     elif worst is not None and "env" in report.settings:  # a user's environment: its robustness step by step
         written.append(save_robustness_figure(worst, folder / "worst.png"))
         figure = "worst.png"

@@ -5,7 +5,7 @@
 * :mod:`learners.analysis.convergence`: when a seed's greedy policy satisfies the spec for good (two rules);
 * :mod:`learners.analysis.statistics`: statistics over seeds, never-converged seeds censored (one rule);
 * :mod:`learners.analysis.alignment`: whether the reward design's optimum solves the spec fastest;
-* :mod:`learners.analysis.figures`: the figures of a run (matplotlib, imported when drawing).
+* :mod:`learners.analysis.figures`: the figures of a run (SVG, written without matplotlib).
 
 The public names of the first five are re-exported here; they load on first use, so importing one module
 (the figures, in the process that draws them) does not import the others.

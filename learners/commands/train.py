@@ -6,7 +6,7 @@ a team read from its explicit model). Every seed is an independent run; all of t
 one compiled computation.
 
 RUNDIR receives summary.json, policy.npz + policy.json, fsa.json, scenario.json,
-history.npz, curves.csv, curves.png and trajectory.png. It is built aside and appears whole
+history.npz, curves.csv, curves.svg and trajectory.svg. It is built aside and appears whole
 when every file is written. An existing non-empty RUNDIR is refused before training starts;
 --force replaces it whole (the old one stays until the new one is complete).
 
@@ -66,7 +66,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from learners.runs.train_figures import FigureProcess
     from tlkit.errors import OptionError
 
     if args.check_reward:
@@ -75,11 +74,10 @@ def run(args: argparse.Namespace) -> int:
         return _check_reward(args)
     if args.output is None:
         raise OptionError("-o RUNDIR is required: the run directory to write (or --check-reward, which writes none)")
-    with FigureProcess.start() as drawer:  # matplotlib loads in a child process while this one loads numba
-        return _train(args, drawer)
+    return _train(args)
 
 
-def _train(args: argparse.Namespace, drawer) -> int:
+def _train(args: argparse.Namespace) -> int:
     from learners.model.scenario import load_scenario
     from learners.runs.rundir import caused_by_interrupt, train_run
     from tlkit.progress import Progress
@@ -91,7 +89,7 @@ def _train(args: argparse.Namespace, drawer) -> int:
     try:
         summary = train_run(scenario, args.algo, args.output, seeds=seeds, episodes=args.episodes,
                             memory_budget=budget, progress=Progress, convergence_k=args.convergence_k,
-                            force=args.force, full=args.full, drawer=drawer)
+                            force=args.force, full=args.full)
     except KeyboardInterrupt:  # outside the training loop (in it, the learner stops and the run is written)
         return _abandoned(args.output)
     except Exception as error:  # e.g. an ImportError "initialization failed" of a C extension Ctrl-C hit
@@ -166,7 +164,7 @@ def _report(s: dict, out: str) -> None:
         f"  automaton trajectory (seed {s['seeds'][0]}): {s['automaton_trajectory']}",
         f"  reward alignment (exact, centralized product): {_alignment(s['alignment'])}",
         f"  wrote {out}/: summary.json policy.npz policy.json fsa.json scenario.json history.npz curves.csv "
-        "curves.png trajectory.png",
+        "curves.svg trajectory.svg",
     ]
     print("\n".join(lines))
 

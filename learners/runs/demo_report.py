@@ -173,8 +173,8 @@ def _learning(runs: Mapping[str, dict]) -> str:
         lines.append(f"- {algo}: `{json.dumps(run['hyperparameters'], sort_keys=True)}`")
     for algo, title in (("centralized", "centralized Q-learning (Figs. 3b, 5)"),
                         ("semi", "semi-decentralized Q-learning (Figs. 3c, 6)")):
-        lines += ["", f"![Greedy trajectories, {title}](runs/{algo}/trajectory.png)",
-                  "", f"![Episode reward, {title}](runs/{algo}/curves.png)"]
+        lines += ["", f"![Greedy trajectories, {title}](runs/{algo}/trajectory.svg)",
+                  "", f"![Episode reward, {title}](runs/{algo}/curves.svg)"]
     return "\n".join(lines)
 
 

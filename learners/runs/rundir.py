@@ -13,8 +13,8 @@ is written, so a reader finds the complete directory or none):
 ``scenario.json``   the scenario, in its TOML structure
 ``history.npz``     per seed and episode: ``episode_rewards``, ``episode_steps``, ``greedy_makespan``
 ``curves.csv``      per episode: median / quartiles over seeds of each reward curve, share satisfied / optimal
-``curves.png``      the learning curves (paper Figs. 5, 6)
-``trajectory.png``  the greedy trajectory of the first seed on the grid (Figs. 3b, 3c), or its states by step
+``curves.svg``      the learning curves (paper Figs. 5, 6)
+``trajectory.svg``  the greedy trajectory of the first seed on the grid (Figs. 3b, 3c), or its states by step
 ==================  ==================================================================
 
 The JSON files are strict JSON (:mod:`tlkit.jsonfile`): a number that is not finite is
@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 import automata
+from learners.analysis import figures
 from learners.analysis.alignment import alignment_for, greedy_satisfaction
 from learners.analysis.convergence import DEFAULT_CONVERGENCE_K, run_metrics
 from learners.analysis.optimum import known_optimum
@@ -44,7 +45,6 @@ from learners.model.scenario import Scenario
 from learners.qlearning.centralized import CentralizedQ
 from learners.qlearning.semi import SemiDecentralizedQ
 from learners.qlearning.training import TrainingResult
-from learners.runs.train_figures import FigureProcess, grid_view
 from tlkit import jsonfile
 from tlkit.files import atomic_write, staged_directory, write_npz
 from tlkit.interrupts import caused_by_interrupt  # re-exported: callers of train_run use it
@@ -57,7 +57,7 @@ LEARNERS = {"centralized": CentralizedQ, "semi": SemiDecentralizedQ}
 def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequence[int] | None = None,
               episodes: int | None = None, memory_budget: int | None = None, progress: Any = None,
               interruptible: bool = True, convergence_k: int = DEFAULT_CONVERGENCE_K,
-              force: bool = False, full: bool = False, drawer: FigureProcess | None = None) -> dict[str, Any]:
+              force: bool = False, full: bool = False) -> dict[str, Any]:
     """Train ``algo`` on ``scenario`` and write the run directory ``out_dir``; return the summary.
 
     Before training starts, the memory budget is checked (the tables, the per-episode history
@@ -77,9 +77,6 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequ
     scenario's ``[learning] stop = "never"``: that changes none of the summary's convergence figures under the
     settled-window rule, only the curves end where the last seed stopped (``summary["stopped_after"]``).
 
-    The figures are drawn by ``drawer`` (:class:`learners.runs.train_figures.FigureProcess`), by default one
-    started here: a child process that imports matplotlib while this one trains, where that can save time.
-
     Raises:
         BudgetExceededError: the tables and the history would exceed the memory budget.
         OutputExistsError: ``out_dir`` exists and is not empty, and ``force`` is false.
@@ -92,7 +89,7 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequ
         scenario = scenario.with_changes(seeds=seeds)
     stop = "never" if full or learner.hyperparameters.stop == "never" else "converged"
     optimum = known_optimum(learner.product)
-    with staged_directory(out_dir, force=force) as stage, drawer or FigureProcess.start() as drawer:
+    with staged_directory(out_dir, force=force) as stage:
         bar = progress(learner.hyperparameters.episodes, f"train {algo} ({len(scenario.seeds)} seeds)") \
             if callable(progress) else None
         if bar is not None:
@@ -101,7 +98,7 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequ
                                        optimum=optimum[0])
         else:
             result = learner.train(scenario.seeds, interruptible=interruptible, stop=stop, optimum=optimum[0])
-        summary = write_run(result, stage, convergence_k=convergence_k, optimum=optimum, drawer=drawer)
+        summary = write_run(result, stage, convergence_k=convergence_k, optimum=optimum)
     return summary
 
 
@@ -162,11 +159,9 @@ def _share(values: list, keep) -> float:
 
 
 def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFAULT_CONVERGENCE_K,
-              optimum: tuple[int | None, str | None] | None = None,
-              drawer: FigureProcess | None = None) -> dict[str, Any]:
+              optimum: tuple[int | None, str | None] | None = None) -> dict[str, Any]:
     """Write every file of the run directory for ``result``; return the summary. ``optimum``: the optimal
-    makespan and its method (:func:`known_optimum`), if already found; ``drawer``: where the figures are
-    drawn (:class:`learners.runs.train_figures.FigureProcess`; default: in this process)."""
+    makespan and its method (:func:`known_optimum`), if already found."""
     began = time.perf_counter()
     product = result.product
     scenario = product.game.scenario
@@ -177,15 +172,12 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
     labels = list(scenario.agent_names) if result.algo == "semi" else ["global"]
     window = max(1, result.episodes // 100)
     bands = curve_bands(result.episode_rewards, window)
-    drawer = drawer or FigureProcess()
-    drawer.draw([  # first: a child process draws them while this one writes the other files
-        ("draw_learning_curves", (bands, labels), {"title": f"{scenario.name}: {result.algo} Q-learning, "
-                                                            f"{len(result.seeds)} seeds (moving average over {window})"},
-         folder / "curves.png"),
-        ("draw_rollout", (grid_view(product.team.layout), rollout.cells),
-         {"agent_names": scenario.agent_names, "title": f"greedy policy, seed {result.seeds[0]}: {trajectory}"},
-         folder / "trajectory.png"),
-    ])
+    figures.save_figure(figures.draw_learning_curves(
+        bands, labels, title=f"{scenario.name}: {result.algo} Q-learning, {len(result.seeds)} seeds "
+                             f"(moving average over {window})"), folder / "curves.svg")
+    figures.save_figure(figures.draw_rollout(
+        product.team.layout, rollout.cells, agent_names=scenario.agent_names,
+        title=f"greedy policy, seed {result.seeds[0]}: {trajectory}"), folder / "trajectory.svg")
     automata.save(product.fsa, folder / "fsa.json")
     atomic_write(folder / "scenario.json", jsonfile.dumps(scenario.to_dict(), indent=2, sort_keys=True) + "\n")
     save_policy(result, folder / "policy.npz")
@@ -193,7 +185,6 @@ def write_run(result: TrainingResult, folder: Path, *, convergence_k: int = DEFA
     _write_curves(result, bands, labels, optimal, folder / "curves.csv")
     summary = summarize(result, optimal, trajectory, convergence_k)
     summary["optimal_method"] = method
-    drawer.wait()
     summary["write_seconds"] = round(time.perf_counter() - began, 3)
     atomic_write(folder / "summary.json", jsonfile.dumps(summary, indent=2) + "\n")
     return summary

@@ -23,7 +23,7 @@ A request over a limit is refused with its size and the option that raises the l
 Output folders: -o DIR and --export-prism DIR are each built aside and moved into place in
 one step, so an interruption leaves the complete folder or none. A folder that exists and is
 not empty is refused before any work starts; --force replaces it whole (nothing of an earlier
-report, such as its worst.png, survives). With several seeds --export-prism writes one
+report, such as its worst figure, survives). With several seeds --export-prism writes one
 sub-folder per seed (DIR/seed-0/, DIR/seed-1/, ...). JSON output is strict JSON: a value
 that is not finite is null.
 
@@ -86,7 +86,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exact", action="store_true", help="exact and optimal probability on the induced chain")
     parser.add_argument("--export-prism", type=output_path, metavar="DIR", help="write the induced chain (PRISM explicit and DRN) to DIR")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("-o", "--output", type=output_path, metavar="DIR", help="write report.md, report.json, failures.json, worst.png")
+    parser.add_argument("-o", "--output", type=output_path, metavar="DIR", help="write report.md, report.json, failures.json, traces.csv and the worst trace's figure")
     parser.add_argument("--max-steps", type=positive_int, metavar="N", help="limit of simulated agent-steps "
                         "(episodes x seeds x horizon x agents; default 10^10, with --env 10^8)")
     parser.add_argument("--max-states", type=positive_int, metavar="N", help="limit of the induced chain's states "
