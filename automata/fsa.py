@@ -20,7 +20,6 @@ import numpy.typing as npt
 
 from automata.delta import DenseDelta, LetterDelta, ProductDelta, letter_view
 from automata.dot_format import to_dot
-from automata.figures import mimebundle, svg_text
 from automata.guards import (
     Cube,
     EdgeCubes,
@@ -542,9 +541,13 @@ class FSA:
 
     def _repr_mimebundle_(self, include: Any = None, exclude: Any = None) -> dict[str, str]:
         """Jupyter's display: the figure as SVG (through the ``graphviz`` package) and the repr."""
+        from automata.figures import mimebundle  # here: drawing (and its subprocess module) only when displayed
+
         return mimebundle(self)
 
     def _repr_svg_(self) -> str | None:
+        from automata.figures import svg_text
+
         return svg_text(self)
 
     def to_networkx(self) -> Any:

@@ -15,7 +15,6 @@ Spot's own time is at least tens of milliseconds and the fork is lost in it.
 from __future__ import annotations
 
 import faulthandler
-import multiprocessing
 import os
 import re
 import resource
@@ -112,6 +111,8 @@ def run_isolated(
         TranslationError: the child crashed otherwise.
         TlkitError: whatever tlkit error ``function`` raised, by class and message.
     """
+    import multiprocessing  # here: a translation run in-process (the usual one) need not import it
+
     context = multiprocessing.get_context("fork")
     receiver, sender = context.Pipe(duplex=False)
     child = context.Process(target=_child, args=(sender, function, args, memory_limit), daemon=True)
