@@ -81,3 +81,43 @@ def test_the_program_leaves_its_objects_to_the_exit_and_still_runs_atexit_and_fl
     assert result.stdout.startswith("x" * 200_000) and len(result.stdout) > 200_000
     assert result.stderr.strip().splitlines()[-1] == "atexit ran; frozen True"
     assert (tmp_path / "out" / "fsa.json").is_file()
+
+
+def test_the_program_loads_a_commands_modules_with_the_collector_off_then_freezes_them(tmp_path):
+    """``tlkit train`` (the program) imports its modules in its ``load()`` with the cyclic collector off; what
+    they built is frozen out of the collector's view, which is on again for the command's own work."""
+    code = ("import gc, sys\n"
+            "import learners.commands.train as train\n"
+            "seen = {}\n"
+            "original = train.load\n"
+            "def load():\n"
+            "    seen['loading'] = gc.isenabled()\n"
+            "    original()\n"
+            "train.load = load\n"
+            "run = train.run\n"
+            "def watched(args):\n"
+            "    seen['running'] = gc.isenabled()\n"
+            "    seen['frozen'] = gc.get_freeze_count() > 0\n"
+            "    seen['numba'] = 'numba' in sys.modules\n"
+            "    return run(args)\n"
+            "train.run = watched\n"
+            "import atexit\n"
+            "atexit.register(lambda: print(sorted(seen.items()), file=sys.stderr))\n"
+            "sys.argv = ['tlkit', 'train', 'paper', '--seeds', '2', '--episodes', '20', '-o', sys.argv[1]]\n"
+            "from tlkit.cli import entry\n"
+            "entry()\n")
+    result = subprocess.run([sys.executable, "-c", code, str(tmp_path / "run")], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.strip().splitlines()[-1] == \
+        "[('frozen', True), ('loading', False), ('numba', True), ('running', True)]"
+    assert (tmp_path / "run" / "summary.json").is_file()
+
+
+def test_main_called_as_a_library_leaves_the_collector_alone(tmp_path, capsys):
+    import gc
+
+    (tmp_path / "run.csv").write_text("x\n1\n3\n")
+    frozen = gc.get_freeze_count()
+    assert main(["robustness", "F(x >= 2)", "--trace", str(tmp_path / "run.csv")]) == 0
+    assert capsys.readouterr().out == "1  (satisfied)\n"  # rho = max(1 - 2, 3 - 2)
+    assert gc.isenabled() and gc.get_freeze_count() == frozen

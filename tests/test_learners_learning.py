@@ -118,6 +118,23 @@ def test_same_seed_same_tables_whatever_else_runs_beside_it():
         assert not np.array_equal(both.tables[0], both.tables[1])
 
 
+def test_the_number_of_threads_does_not_change_a_run():
+    """Each thread works in its own scratch rows (kernels.workspace): one thread or two, the same tables."""
+    import numba
+
+    game = learners.GridGame(load_scenario("paper-slip"))
+    for cls in (learners.SemiDecentralizedQ, learners.CentralizedQ):
+        threads = cls(game).train(seeds=[0, 1, 2, 3, 4], episodes=60)
+        numba.set_num_threads(1)
+        try:
+            one = cls(game).train(seeds=[0, 1, 2, 3, 4], episodes=60)
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        assert_array_equal(threads.tables, one.tables)
+        assert_array_equal(threads.episode_rewards, one.episode_rewards)
+        assert_array_equal(threads.greedy_makespan, one.greedy_makespan)
+
+
 def test_chunking_does_not_change_a_run():
     learner = learners.SemiDecentralizedQ(learners.GridGame(load_scenario("paper-slip")))
     state_a = learners.qlearning.training._RunState(learner, learner.initial_tables([4]), (4,), 30)
@@ -125,10 +142,10 @@ def test_chunking_does_not_change_a_run():
     hp = learner.hyperparameters
     args = (state_a.model, hp.alpha, hp.gamma)
     kernels.semi_chunk(state_a.tables, state_a.rng, state_a.eps, 0, 30, *args, state_a.rewards, state_a.steps,
-                       state_a.greedy)
+                       state_a.greedy, state_a.scratch)
     for lo, hi in ((0, 7), (7, 8), (8, 30)):
         kernels.semi_chunk(state_b.tables, state_b.rng, state_b.eps, lo, hi, *args, state_b.rewards, state_b.steps,
-                           state_b.greedy)
+                           state_b.greedy, state_b.scratch)
     assert_array_equal(state_a.tables, state_b.tables)
     assert_array_equal(state_a.greedy, state_b.greedy)
 

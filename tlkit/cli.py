@@ -1,8 +1,8 @@
 """The ``tlkit`` command line: the front door to every package.
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
-``run(args) -> int``; those modules import their heavy dependencies inside ``run``, so
-``tlkit --help`` stays fast. Every :class:`~tlkit.errors.TlkitError`, every file-system
+``run(args) -> int``; those modules import their heavy dependencies inside ``run`` (or an optional
+``load()``, called first, see :func:`_load`), so ``tlkit --help`` stays fast. Every :class:`~tlkit.errors.TlkitError`, every file-system
 error and running out of memory becomes one message on stderr and exit code 2, here and
 nowhere else. Exit codes: 0 done, 1 a verification that does not hold, 2 bad input or an
 error, 130 Ctrl-C, 143 SIGTERM (taken as Ctrl-C).
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import gc
 import importlib
 import os
 import signal
@@ -90,11 +91,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     Ctrl-C at any point, while the command's modules are imported included, is exit code 130
     and one line (an error that a Ctrl-C caused inside an extension's import counts as one).
     """
-    arguments = list(sys.argv[1:] if argv is None else argv)
+    return _main(list(sys.argv[1:] if argv is None else argv), program=False)
+
+
+def _main(arguments: list[str], *, program: bool) -> int:
+    """:func:`main`; ``program``: this process is the ``tlkit`` program (:func:`entry`), which ends with the
+    command (so what the command's imports built may be frozen out of the collector's view, :func:`_load`)."""
     command = next((word for word in arguments if not word.startswith("-")), None)
     prog = f"tlkit {command}" if command in COMMANDS else "tlkit"
     try:
-        return _run(arguments, command)
+        return _run(arguments, command, program=program)
     except TlkitError as error:
         _report(prog, str(error))
     except KeyboardInterrupt as error:
@@ -117,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 2
 
 
-def _run(arguments: list[str], command: str | None) -> int:
+def _run(arguments: list[str], command: str | None, *, program: bool = False) -> int:
     parser = build_parser(command if command in COMMANDS else None)
     args, unknown = parser.parse_known_args(arguments)
     if unknown:  # reported by the subcommand, whose usage line is the one that helps
@@ -125,7 +131,28 @@ def _run(arguments: list[str], command: str | None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
+    if program:
+        _load(args._module)
     return int(args._module.run(args))
+
+
+def _load(module) -> None:
+    """Import the command's modules (its ``load()``, if it has one) with Python's cyclic garbage collector
+    off, then freeze what they built out of its view (:func:`gc.freeze`) and turn it back on.
+
+    Only for the program, which ends with the command: numba's import alone builds some 400,000 objects
+    that live as long as the process, and the collector, left on, traverses them again and again while
+    they are built (about 140 small collections and one full one, 50-60 ms of ``tlkit train paper``'s
+    0.7 s). Frozen, later collections skip them; anything the command makes afterwards is collected as usual.
+    """
+    load = getattr(module, "load", None)
+    gc.disable()
+    try:
+        if load is not None:
+            load()
+    finally:
+        gc.freeze()
+        gc.enable()
 
 
 def _interrupted(prog: str) -> int:
@@ -155,7 +182,7 @@ def entry() -> None:
         terminate_as_interrupt()
         watch_signals()  # an interrupt that an extension's import drops still counts as one (caused_by_interrupt)
         end_quiet_start()
-        code = main()
+        code = _main(sys.argv[1:], program=True)
     except SystemExit as leaving:  # argparse's --help, --version and usage errors end this way
         code = leaving.code if isinstance(leaving.code, int) else (0 if leaving.code is None else 2)
         if leaving.code is not None and not isinstance(leaving.code, int):

@@ -64,6 +64,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="replace an existing RUNDIR whole, once the new one is complete")
 
 
+def load() -> None:
+    """Import what training needs (numba and the kernels among it; :func:`tlkit.cli._load` calls this first)."""
+    import learners.model.scenario  # noqa: F401
+    import learners.runs.rundir  # noqa: F401
+
+
 def run(args: argparse.Namespace) -> int:
     from tlkit.errors import OptionError
 

@@ -29,6 +29,10 @@ lenient rule's draws for them come after the episode's other draws, last step fi
 The greedy policy (lowest-index argmax, nominal moves: no slip) is rolled out after every
 episode; its makespan is the first step at which the automaton is accepting (``-1``: not within
 the step cap). Those rollouts are not counted as environment steps.
+
+The kernels allocate nothing: each thread works in its own rows of the scratch arrays the caller
+passes (:func:`workspace`). An array made inside a compiled kernel (``np.empty``, ``copy``, ``reshape``)
+makes numba's cache load of it import its whole array implementation, about 50 ms of every command.
 """
 
 from __future__ import annotations
@@ -36,9 +40,9 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 
-__all__ = ["KernelModel", "kernel_model", "seed_states", "semi_chunk", "centralized_chunk",
+__all__ = ["KernelModel", "kernel_model", "seed_states", "workspace", "semi_chunk", "centralized_chunk",
            "greedy_semi", "greedy_centralized"]
 
 #: Arrays and scalars the kernels read (built from a :class:`~learners.Product` by :func:`kernel_model`).
@@ -492,22 +496,41 @@ def _centralized_returns(Q, s, rng, m, alpha, gamma, ws, steps):
                                       _centralized_entry(Q, here, q, joint), rng, s)
 
 
-@njit(cache=True, inline="always")
-def _workspace(m, n):
-    # the last three keep an episode's steps for the lambda-returns (one row unless trace_decay > 0)
+def workspace(m: KernelModel, threads: int | None = None) -> tuple[np.ndarray, ...]:
+    """The scratch arrays of :func:`semi_chunk` and :func:`centralized_chunk` for model ``m``, one row per
+    thread (``threads``: numba's most, ``NUMBA_NUM_THREADS``, by default): an episode's cells, next cells,
+    mixed cells, actions, local rewards, proposition robustness, the guard evaluation's stack, the
+    robustness and valuations of the one-agent-moved states, the episode's steps for the lambda-returns
+    (one row unless ``trace_decay`` > 0) and the episode's reward totals. Nothing in them is read before
+    the kernel writes it."""
+    if threads is None:
+        from numba import config
+
+        threads = int(config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]  # set when numba reads its config
+    n, props = m.agents.shape[1], m.agent_rho.shape[1]
     rows = m.horizon if m.trace_decay > 0.0 else 1
-    return (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
-            np.empty(n, np.float64), np.empty(m.agent_rho.shape[1], np.float64), np.empty(m.depth + 1, np.float64),
-            np.empty((n + 1, m.agent_rho.shape[1]), np.float64), np.empty(n + 1, np.int64),
-            np.empty((rows, 3, n), np.int64), np.empty((rows, 2), np.int64), np.empty((rows, n), np.float64))
+    t = max(1, threads)
+    return (np.empty((t, n), np.int64), np.empty((t, n), np.int64), np.empty((t, n), np.int64),
+            np.empty((t, n), np.int64), np.empty((t, n), np.float64), np.empty((t, props), np.float64),
+            np.empty((t, m.depth + 1), np.float64), np.empty((t, n + 1, props), np.float64),
+            np.empty((t, n + 1), np.int64), np.empty((t, rows, 3, n), np.int64), np.empty((t, rows, 2), np.int64),
+            np.empty((t, rows, n), np.float64), np.empty((t, max(n, 1)), np.float64))
 
 
 @njit(cache=True, inline="always")
-def greedy_semi(Q, s, m):
-    """Makespan of run ``s``'s greedy joint policy on nominal moves (-1: no acceptance within the cap)."""
+def _rows_of(scratch, t):
+    """Thread ``t``'s rows of :func:`workspace`'s arrays: the episode's workspace (the first twelve)."""
+    return (scratch[0][t], scratch[1][t], scratch[2][t], scratch[3][t], scratch[4][t], scratch[5][t],
+            scratch[6][t], scratch[7][t], scratch[8][t], scratch[9][t], scratch[10][t], scratch[11][t])
+
+
+@njit(cache=True, inline="always")
+def greedy_semi(Q, s, m, ws):
+    """Makespan of run ``s``'s greedy joint policy on nominal moves (-1: no acceptance within the cap), in the
+    episode workspace ``ws`` (its cells and robustness, free between episodes)."""
     n = m.agents.shape[1]
-    cells = m.agents[_START].copy()
-    rho = np.empty(m.agent_rho.shape[1])
+    cells, rho = ws[0], ws[5]
+    cells[:] = m.agents[_START]
     q = m.q_start
     for t in range(1, m.horizon + 1):
         if m.abort[0] != 0:
@@ -524,12 +547,11 @@ def greedy_semi(Q, s, m):
 
 
 @njit(cache=True, inline="always")
-def greedy_centralized(Q, s, m):
+def greedy_centralized(Q, s, m, ws):
     """As :func:`greedy_semi` for a centralized table."""
     n = m.agents.shape[1]
-    cells = m.agents[_START].copy()
-    act = np.empty(n, np.int64)
-    rho = np.empty(m.agent_rho.shape[1])
+    cells, act, rho = ws[0], ws[3], ws[5]
+    cells[:] = m.agents[_START]
     q = m.q_start
     for t in range(1, m.horizon + 1):
         if m.abort[0] != 0:
@@ -581,27 +603,31 @@ def _keep_best(Q, s, m, makespan, e):
     one so far. (Called, not inlined, as :func:`_stopped`.)"""
     if makespan < 0 or (0 <= m.best_state[s, 0] <= makespan):
         return
-    m.best[s, :] = Q[s].reshape(m.best.shape[1])
+    k = 0
+    for value in Q[s].flat:  # the table in C order, as a reshape would give it (which would allocate)
+        m.best[s, k] = value
+        k += 1
     m.best_state[s, 0] = makespan
     m.best_state[s, 1] = e
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
+def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy, scratch):
     """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``,
-    ``eps`` ``(episodes, n)``: each agent's epsilon per episode. Without the GIL: another thread may
-    stop it through ``m.abort``."""
+    ``eps`` ``(episodes, n)``: each agent's epsilon per episode; ``scratch`` from :func:`workspace`. Without
+    the GIL: another thread may stop it through ``m.abort``."""
     n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
-        ws = _workspace(m, n)
-        totals = np.empty(n)
+        t = get_thread_id()
+        ws = _rows_of(scratch, t)
+        totals = scratch[12][t, :n]
         for e in range(e0, e1):
             if m.abort[0] != 0:
                 break
             if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
                 continue
             taken = _semi_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
-            makespan = greedy_semi(Q, s, m)
+            makespan = greedy_semi(Q, s, m, ws)
             if m.abort[0] != 0:  # stopped inside the episode or its greedy rollout: not recorded
                 break
             steps[s, e] = taken
@@ -614,20 +640,20 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy):
+def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy, scratch):
     """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``.
     Without the GIL, stopped through ``m.abort`` as :func:`semi_chunk`."""
-    n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
-        ws = _workspace(m, n)
-        totals = np.empty(1)
+        t = get_thread_id()
+        ws = _rows_of(scratch, t)
+        totals = scratch[12][t, :1]
         for e in range(e0, e1):
             if m.abort[0] != 0:
                 break
             if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
                 continue
             taken = _centralized_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
-            makespan = greedy_centralized(Q, s, m)
+            makespan = greedy_centralized(Q, s, m, ws)
             if m.abort[0] != 0:  # stopped inside the episode or its greedy rollout: not recorded
                 break
             steps[s, e] = taken

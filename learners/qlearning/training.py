@@ -25,7 +25,7 @@ import numpy as np
 
 from learners.model.policy import Policy
 from learners.model.settings import Hyperparameters, check_steps, history_bytes, settled_window
-from learners.qlearning.kernels import kernel_model, seed_states
+from learners.qlearning.kernels import kernel_model, seed_states, workspace
 from learners.spec.product import Product
 from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.interrupts import call_interruptibly
@@ -279,6 +279,7 @@ class _RunState:
                                   stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state,
                                   abort=self.abort, trace_decay=hp.trace_decay, best=self.best,
                                   best_state=self.best_state)
+        self.scratch = workspace(self.model)  # the kernels' scratch rows, one per thread
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.agent_epsilons(learner.team.n_agents, episodes) if learner.algo == "semi"
                                         else hp.epsilons(episodes))
@@ -296,7 +297,8 @@ class _RunState:
         # numba compiles (or loads from its cache) on the first call, seconds on a cold cache: done first, on
         # the work thread, so Ctrl-C then ends training at once (the compilation finishes in the background)
         call_interruptibly(_compile, self.learner._kernel, (self.tables, self.rng, self.eps, 0, 0, self.model,
-                                                            hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy),
+                                                            hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy,
+                                                            self.scratch),
                            stop=None)
         while done < self.episodes:
             stop = min(self.episodes, done + chunk)
@@ -304,7 +306,8 @@ class _RunState:
             # On the work thread, so Ctrl-C is seen at once: a chunk that ends within the grace keeps its
             # episodes, else the kernel stops at its next step.
             call_interruptibly(self.learner._kernel, self.tables, self.rng, self.eps, done, stop, self.model,
-                               hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy, stop=self._abort)
+                               hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy, self.scratch,
+                               stop=self._abort)
             elapsed = time.perf_counter() - began
             if progress is not None:
                 progress.advance(stop - done)
