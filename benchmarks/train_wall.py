@@ -178,9 +178,14 @@ def imported(label, name):
     __import__(name)
     seconds[label] = time.perf_counter() - start
 
+import gc
+gc.disable()  # as the program loads a command's modules (tlkit.cli._load), with the collector off
 imported("numpy", "numpy")
 imported("numba", "numba")
 imported("project", "learners.runs.rundir")
+imported("command", "learners.commands.train")
+gc.freeze()
+gc.enable()
 import learners.runs.rundir as rundir, learners.qlearning.training as training, learners.analysis.figures as figures
 timed(rundir, "make_game", "game")
 timed(rundir, "known_optimum", "optimum")
@@ -191,9 +196,9 @@ timed(figures, "save_figure", "figures")
 timed(figures, "draw_learning_curves", "figures")
 timed(figures, "draw_rollout", "figures")
 timed(rundir, "summarize", "summary")
-from tlkit.cli import main
+from tlkit.cli import _main
 start = time.perf_counter()
-main(sys.argv[1:])
+_main(sys.argv[1:], program=True)
 seconds["main"] = time.perf_counter() - start
 seconds["driver"] = time.perf_counter() - began
 print(json.dumps(seconds), file=sys.stderr)
@@ -207,7 +212,7 @@ PHASES = {
     "interpreter exit": lambda t: t["wall"] - t["start-up"] - t["driver"],
     "numpy": lambda t: t["numpy"],
     "numba (import)": lambda t: t["numba"],
-    "tlkit, learners, automata, verify, Spot (import)": lambda t: t["project"],
+    "tlkit, learners, automata, verify, Spot (import)": lambda t: t["project"] + t["command"],
     "scenario and game (Spot's translation)": lambda t: t["game"],
     "exact optimum": lambda t: t["optimum"],
     "numba's cache load of the kernel": lambda t: t["load"],
@@ -216,6 +221,7 @@ PHASES = {
     "summary (metrics, reward alignment)": lambda t: t["summary"],
     "the other files (policy, history, curves, ...)": lambda t: t["write"] - t.get("figures", 0.0) - t["summary"],
     "the rest (arguments, report, staging)": lambda t: t["driver"] - t["numpy"] - t["numba"] - t["project"]
+    - t["command"]
     - t["game"] - t["optimum"] - t["training"] - t["write"],
 }
 

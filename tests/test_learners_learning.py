@@ -135,6 +135,19 @@ def test_the_number_of_threads_does_not_change_a_run():
         assert_array_equal(threads.greedy_makespan, one.greedy_makespan)
 
 
+def test_each_threads_scratch_rows_end_a_cache_line_before_the_next_threads():
+    """Two threads writing small rows of one array would share cache lines (a third of the throughput)."""
+    learner = learners.SemiDecentralizedQ(learners.GridGame(load_scenario("paper")))
+    model = learners.qlearning.training._RunState(learner, learner.initial_tables([0]), (0,), 5).model
+    n, props, rows = model.agents.shape[1], model.agent_rho.shape[1], kernels._steps_kept(model)
+    used = [n, n, n, n, n, props, model.depth + 1, (n + 1) * props, n + 1, 3 * n * rows, 2 * rows, n * rows, n]
+    arrays = kernels.workspace(model, threads=2)
+    assert len(arrays) == len(used)
+    for array, elements in zip(arrays, used, strict=True):
+        assert array.shape[0] == 2 and array.flags.c_contiguous
+        assert array.strides[0] >= elements * array.itemsize + 64
+
+
 def test_chunking_does_not_change_a_run():
     learner = learners.SemiDecentralizedQ(learners.GridGame(load_scenario("paper-slip")))
     state_a = learners.qlearning.training._RunState(learner, learner.initial_tables([4]), (4,), 30)

@@ -508,20 +508,37 @@ def workspace(m: KernelModel, threads: int | None = None) -> tuple[np.ndarray, .
 
         threads = int(config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]  # set when numba reads its config
     n, props = m.agents.shape[1], m.agent_rho.shape[1]
-    rows = m.horizon if m.trace_decay > 0.0 else 1
-    t = max(1, threads)
-    return (np.empty((t, n), np.int64), np.empty((t, n), np.int64), np.empty((t, n), np.int64),
-            np.empty((t, n), np.int64), np.empty((t, n), np.float64), np.empty((t, props), np.float64),
-            np.empty((t, m.depth + 1), np.float64), np.empty((t, n + 1, props), np.float64),
-            np.empty((t, n + 1), np.int64), np.empty((t, rows, 3, n), np.int64), np.empty((t, rows, 2), np.int64),
-            np.empty((t, rows, n), np.float64), np.empty((t, max(n, 1)), np.float64))
+    rows = _steps_kept(m)
+    t, pad = max(1, threads), _PAD
+    return (np.empty((t, n + pad), np.int64), np.empty((t, n + pad), np.int64), np.empty((t, n + pad), np.int64),
+            np.empty((t, n + pad), np.int64), np.empty((t, n + pad), np.float64), np.empty((t, props + pad), np.float64),
+            np.empty((t, m.depth + 1 + pad), np.float64), np.empty((t, n + 1 + pad, props), np.float64),
+            np.empty((t, n + 1 + pad), np.int64), np.empty((t, rows + pad, 3, n), np.int64),
+            np.empty((t, rows + pad, 2), np.int64), np.empty((t, rows + pad, n), np.float64),
+            np.empty((t, n + pad), np.float64))
+
+
+#: Elements of slack after each thread's rows in :func:`workspace` (64 bytes of int64 or float64 at least): two
+#: threads writing their own small rows must not share a cache line, which costs a third of the throughput.
+_PAD = 8
+
+
+def _steps_kept(m):
+    """Rows of an episode's steps kept for the lambda-returns (one unless ``trace_decay`` > 0)."""
+    return m.horizon if m.trace_decay > 0.0 else 1
+
+
+_rows = njit(cache=True, inline="always")(_steps_kept)  # the same rule, for the kernels
 
 
 @njit(cache=True, inline="always")
-def _rows_of(scratch, t):
-    """Thread ``t``'s rows of :func:`workspace`'s arrays: the episode's workspace (the first twelve)."""
-    return (scratch[0][t], scratch[1][t], scratch[2][t], scratch[3][t], scratch[4][t], scratch[5][t],
-            scratch[6][t], scratch[7][t], scratch[8][t], scratch[9][t], scratch[10][t], scratch[11][t])
+def _rows_of(scratch, t, m):
+    """Thread ``t``'s rows of :func:`workspace`'s arrays, without their slack: the episode's workspace (the
+    first twelve)."""
+    n, props, rows = m.agents.shape[1], m.agent_rho.shape[1], _rows(m)
+    return (scratch[0][t, :n], scratch[1][t, :n], scratch[2][t, :n], scratch[3][t, :n], scratch[4][t, :n],
+            scratch[5][t, :props], scratch[6][t, :m.depth + 1], scratch[7][t, :n + 1], scratch[8][t, :n + 1],
+            scratch[9][t, :rows], scratch[10][t, :rows], scratch[11][t, :rows])
 
 
 @njit(cache=True, inline="always")
@@ -619,7 +636,7 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy, scr
     n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
         t = get_thread_id()
-        ws = _rows_of(scratch, t)
+        ws = _rows_of(scratch, t, m)
         totals = scratch[12][t, :n]
         for e in range(e0, e1):
             if m.abort[0] != 0:
@@ -645,7 +662,7 @@ def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, gree
     Without the GIL, stopped through ``m.abort`` as :func:`semi_chunk`."""
     for s in prange(Q.shape[0]):
         t = get_thread_id()
-        ws = _rows_of(scratch, t)
+        ws = _rows_of(scratch, t, m)
         totals = scratch[12][t, :1]
         for e in range(e0, e1):
             if m.abort[0] != 0:
