@@ -67,6 +67,13 @@ def test_an_unknown_option_is_reported_by_its_subcommand(capsys):
     assert capsys.readouterr().err == "tlkit robustness: error: unrecognized arguments: --bogus\n"
 
 
+def _program(code: str, *args: str) -> subprocess.CompletedProcess:
+    """``code`` (which ends by calling the program's entry) in a new interpreter; it must exit 0."""
+    result = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    return result
+
+
 def test_the_program_leaves_its_objects_to_the_exit_and_still_runs_atexit_and_flushes(tmp_path):
     """The console script freezes the objects alive when the command returns (its exit then skips collecting
     them); atexit functions still run and the output, here more than a pipe holds, is all written."""
@@ -76,8 +83,7 @@ def test_the_program_leaves_its_objects_to_the_exit_and_still_runs_atexit_and_fl
             "print('x' * 200_000, end='')\n"
             "from tlkit.cli import entry\n"
             "entry()\n")
-    result = subprocess.run([sys.executable, "-c", code, str(tmp_path / "out")], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
+    result = _program(code, str(tmp_path / "out"))
     assert result.stdout.startswith("x" * 200_000) and len(result.stdout) > 200_000
     assert result.stderr.strip().splitlines()[-1] == "atexit ran; frozen True"
     assert (tmp_path / "out" / "fsa.json").is_file()
@@ -106,8 +112,7 @@ def test_the_program_loads_a_commands_modules_with_the_collector_off_then_freeze
             "sys.argv = ['tlkit', 'train', 'paper', '--seeds', '2', '--episodes', '20', '-o', sys.argv[1]]\n"
             "from tlkit.cli import entry\n"
             "entry()\n")
-    result = subprocess.run([sys.executable, "-c", code, str(tmp_path / "run")], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
+    result = _program(code, str(tmp_path / "run"))
     assert result.stderr.strip().splitlines()[-1] == \
         "[('frozen', True), ('loading', False), ('numba', True), ('running', True)]"
     assert (tmp_path / "run" / "summary.json").is_file()
