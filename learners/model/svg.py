@@ -98,7 +98,6 @@ class Line:
     marker_size: float = 2.5
     label: str | None = None
     step: bool = False
-    dash: str | None = None
 
 
 @dataclass(frozen=True)
@@ -173,11 +172,11 @@ def _runs(mask: np.ndarray) -> list[slice]:
 
 
 def _text(x: float, y: float, text: str, size: float, *, anchor: str = "start", color: str = "black",
-          bold: bool = False, baseline: str = "central", rotate: bool = False) -> str:
+          bold: bool = False, rotate: bool = False) -> str:
     extra = ' font-weight="bold"' if bold else ""
     turn = f' transform="rotate(-90 {x:.1f} {y:.1f})"' if rotate else ""
     return (f'<text x="{x:.1f}" y="{y:.1f}" font-size="{size:g}" text-anchor="{anchor}" '
-            f'dominant-baseline="{baseline}" fill={quoteattr(color)}{extra}{turn}>{escape(text)}</text>')
+            f'dominant-baseline="central" fill={quoteattr(color)}{extra}{turn}>{escape(text)}</text>')
 
 
 def _width(text: str, size: float) -> float:
@@ -187,14 +186,13 @@ def _width(text: str, size: float) -> float:
 def _line(frame: _Frame, line: Line) -> list[str]:
     xs, ys = np.asarray(line.xs, dtype=np.float64), np.asarray(line.ys, dtype=np.float64)
     out = []
-    dash = f' stroke-dasharray="{line.dash}"' if line.dash else ""
     for run in _runs(np.isfinite(xs) & np.isfinite(ys)):
         px, py = frame.px(xs[run]), frame.py(ys[run])
         if line.step and len(px) > 1:
             px, py = np.repeat(px, 2)[1:], np.repeat(py, 2)[:-1]
         if line.width > 0 and len(px) > 1:
             out.append(f'<polyline points="{_points(px, py)}" fill="none" stroke="{line.color}" '
-                       f'stroke-width="{line.width:g}" stroke-linejoin="round"{dash}/>')
+                       f'stroke-width="{line.width:g}" stroke-linejoin="round"/>')
         if line.marker:
             out.extend(_marker(line.marker, x, y, line.marker_size, line.color)
                        for x, y in zip(frame.px(xs[run]).tolist(), frame.py(ys[run]).tolist(), strict=True))
@@ -233,14 +231,10 @@ def _label(frame: _Frame, label: Label) -> list[str]:
     return [_text(x + label.dx, y + label.dy, label.text, label.size, color=label.color, bold=label.bold)]
 
 
-def _legend(entries: Sequence[Line | Band], x: float, y: float) -> list[str]:
+def _legend(entries: Sequence[Line], x: float, y: float) -> list[str]:
     out = []
     for k, entry in enumerate(entries):
         row = y + 8 + 16 * k
-        if isinstance(entry, Band):
-            out.append(f'<rect x="{x:.1f}" y="{row - 5:.1f}" width="22" height="10" fill="{entry.color}" '
-                       f'fill-opacity="{entry.opacity:g}"/>')
-            continue
         out.append(f'<line x1="{x:.1f}" y1="{row:.1f}" x2="{x + 22:.1f}" y2="{row:.1f}" stroke="{entry.color}" '
                    f'stroke-width="{max(entry.width, 1):g}"/>')
         if entry.marker:
@@ -250,7 +244,7 @@ def _legend(entries: Sequence[Line | Band], x: float, y: float) -> list[str]:
 
 
 def render(x: Axis, y: Axis, layers: Sequence[Layer], *, width: float = 560.0, height: float = 340.0,
-           title: str = "", legend: str | None = "outside", grid: bool = True) -> str:
+           title: str = "", legend: str | None = "outside") -> str:
     """The SVG document of a chart whose plot area is ``width x height`` pixels.
 
     Args:
@@ -259,7 +253,6 @@ def render(x: Axis, y: Axis, layers: Sequence[Layer], *, width: float = 560.0, h
         title: written above the plot area.
         legend: ``outside`` (right of the plot area), ``inside`` (its lower right corner) or None; its
             entries are the lines with a label, in order.
-        grid: light lines at the ticks.
 
     Returns:
         The document, a UTF-8 string.
@@ -285,11 +278,11 @@ def render(x: Axis, y: Axis, layers: Sequence[Layer], *, width: float = 560.0, h
     if title:
         centre = total_width / 2 if _width(title, _TITLE) > width else left + width / 2
         out.append(_text(centre, 12 + _TITLE / 2, title, _TITLE, anchor="middle"))
-    if grid:
-        out.extend(f'<line x1="{px:.1f}" y1="{top:.1f}" x2="{px:.1f}" y2="{top + height:.1f}" stroke="black" '
-                   f'stroke-opacity="0.12"/>' for px in frame.px(np.array(xticks)).tolist())
-        out.extend(f'<line x1="{left:.1f}" y1="{py:.1f}" x2="{left + width:.1f}" y2="{py:.1f}" stroke="black" '
-                   f'stroke-opacity="0.12"/>' for py in frame.py(np.array(yticks)).tolist())
+    # light grid lines at the ticks
+    out.extend(f'<line x1="{px:.1f}" y1="{top:.1f}" x2="{px:.1f}" y2="{top + height:.1f}" stroke="black" '
+               f'stroke-opacity="0.12"/>' for px in frame.px(np.array(xticks)).tolist())
+    out.extend(f'<line x1="{left:.1f}" y1="{py:.1f}" x2="{left + width:.1f}" y2="{py:.1f}" stroke="black" '
+               f'stroke-opacity="0.12"/>' for py in frame.py(np.array(yticks)).tolist())
     out.append('<g clip-path="url(#plot)">')
     labels = []
     for layer in layers:
