@@ -159,3 +159,13 @@ def test_drawing_a_run_figure_imports_no_matplotlib():
             "print('matplotlib' in sys.modules)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("bands", [np.zeros((3, 0, 2)), np.full((3, 5, 2), np.nan), np.ones((3, 1, 2))],
+                         ids=["no episodes", "every seed stopped (NaN rewards)", "one episode"])
+def test_learning_curves_of_degenerate_runs_are_still_documents(bands):
+    from learners.analysis import figures
+
+    root = parsed(figures.draw_learning_curves(bands, ["A1", "A2"]))
+    assert {"A1 (median, IQR band)", "A2 (median, IQR band)"} <= set(texts(root))
+    assert all(np.isfinite(points(p)).all() for p in root.iter(f"{NS}polyline"))
