@@ -27,17 +27,11 @@ def bfs_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_pr
     letters' first valuations, which is the order of the successors' own first valuations;
     so rows over letters serve where there are letters, without rows over all valuations.
     A minimized product is searched through its factors' successors (:func:`_product_order`),
-    not through its rows over all product letters, unless those are few (at most
-    :data:`SMALL_PRODUCT` entries, as the paper's formulas have): then the rows are read at once,
-    which spares loading the compiled search (about 50 ms) for what takes a millisecond.
+    never through its rows over all product letters.
     """
-    if isinstance(delta, ProductDelta) and delta.n_states << n_props > SMALL_PRODUCT:
+    if isinstance(delta, ProductDelta):
         return _product_order(delta, initial, n_props)
     return _row_order(delta, initial, n_props)
-
-
-#: The most entries (states x valuations) of a product's rows that :func:`bfs_order` reads whole.
-SMALL_PRODUCT = 1 << 16
 
 
 def _row_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_props: int) -> np.ndarray:

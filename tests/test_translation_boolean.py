@@ -242,35 +242,3 @@ def test_a_product_is_numbered_from_its_factors_as_from_its_rows(shapes, seed):
     result = minimal_product(factors, accepting, [0] * len(shapes), n_props, max_states=10_000)
     expected = _row_order(result.delta, result.initial, n_props)
     assert _product_order(result.delta, result.initial, n_props).tolist() == expected.tolist()
-
-
-def _random_product(widths: list[int], states: int, seed: int):
-    from automata.delta import Factor
-    from automata.product import minimal_product
-
-    rng = np.random.default_rng(seed)
-    n_props = sum(widths)
-    factors, accepting, start = [], [], 0
-    for width in widths:
-        factors.append(Factor(tuple(range(start, start + width)), rng.integers(0, states, size=(states, 1 << width))))
-        accepting.append(rng.random(states) < 0.5)
-        start += width
-    return minimal_product(factors, accepting, [0] * len(widths), n_props, max_states=10_000), n_props
-
-
-def test_a_small_product_is_numbered_from_its_rows_and_a_large_one_by_the_compiled_search(monkeypatch):
-    import automata.canonical as canonical
-
-    calls = []
-    searched = canonical._product_order
-    monkeypatch.setattr(canonical, "_product_order", lambda *a: calls.append(a) or searched(*a))
-    small, n_small = _random_product([1, 2, 1], 3, 0)
-    assert small.delta.n_states << n_small <= canonical.SMALL_PRODUCT
-    assert canonical.bfs_order(small.delta, small.initial, n_small).tolist() == \
-        searched(small.delta, small.initial, n_small).tolist()
-    assert calls == []
-    large, n_large = _random_product([6, 6, 6], 3, 1)
-    assert large.delta.n_states << n_large > canonical.SMALL_PRODUCT
-    assert canonical.bfs_order(large.delta, large.initial, n_large).tolist() == \
-        canonical._row_order(large.delta, large.initial, n_large).tolist()
-    assert len(calls) == 1
