@@ -32,27 +32,65 @@ def _state_of(code, direct, codes, state_of_code):  # pragma: no cover - compile
 
 
 @njit(cache=True)
-def _product_bfs(initial, representative, radices, sizes, starts, offsets, successors, firsts, rank,
-                 direct, codes, state_of_code):  # pragma: no cover - compiled; replayed in the tests
-    """Canonical discovery order of the states of a minimized product.
+def _sift(items, keys, root, count):  # pragma: no cover - compiled
+    """Move ``items[root]`` down the max-heap ``items[:count]`` (ordered by ``keys[item]``)."""
+    item = items[root]
+    while True:
+        child = 2 * root + 1
+        if child >= count:
+            break
+        if child + 1 < count and keys[items[child + 1]] > keys[items[child]]:
+            child += 1
+        if keys[items[child]] <= keys[item]:
+            break
+        items[root] = items[child]
+        root = child
+    items[root] = item
+
+
+@njit(cache=True)
+def _sort_by(items, keys, count):  # pragma: no cover - compiled
+    """Sort ``items[:count]`` in place by ``keys[item]`` (heapsort: numba's np.argsort allocates, and an
+    allocation makes the cached kernel import numba's array implementation, about 50 ms; the keys are
+    distinct, so any correct sort gives the one order)."""
+    for root in range(count // 2 - 1, -1, -1):
+        _sift(items, keys, root, count)
+    for last in range(count - 1, 0, -1):
+        items[0], items[last] = items[last], items[0]
+        _sift(items, keys, 0, last)
+
+
+def product_bfs(initial, representative, radices, sizes, starts, offsets, successors, firsts, rank,
+                direct, codes, state_of_code):
+    """Canonical discovery order of the states of a minimized product (old ids), by the compiled search.
 
     Factor ``j``'s state ``s`` has its distinct successors at ``offsets[starts[j] + s]`` up to
     ``offsets[starts[j] + s + 1]`` in ``successors``, each with ``firsts``, its least-ranked
     (global) valuation over the factor's own propositions. A tuple of successors joins
-    those valuations (OR), and a target's key is the least ``rank`` of its tuples.
+    those valuations (OR), and a target's key is the least ``rank`` of its tuples. The search's
+    arrays are made here, so the compiled code allocates nothing.
     """
+    n, m = representative.size, radices.size
+    queue = np.empty(n, dtype=np.int64)
+    scratch = (queue, np.zeros(n, dtype=np.bool_), np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=np.int64),
+               np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64),
+               np.empty(m, dtype=np.int64))
+    tail = _KERNEL(initial, representative, radices, sizes, starts, offsets, successors, firsts, rank,
+                   direct, codes, state_of_code, *scratch)
+    return queue[:tail]
+
+
+@njit(cache=True)
+def _product_bfs(initial, representative, radices, sizes, starts, offsets, successors, firsts, rank,
+                 direct, codes, state_of_code, queue, seen, stamp, best, touched, begin, end,
+                 position):  # pragma: no cover - compiled; replayed in the tests
+    """:func:`product_bfs` in the arrays it makes: the queue of states (its length is returned), the
+    states seen, each target's last source (``stamp``, all -1) and least key (``best``), the targets
+    of the state expanded (``touched``), and each factor's range of successors and place in it."""
     n = representative.size
     m = radices.size
-    queue = np.empty(n, dtype=np.int64)
     queue[0] = initial
-    seen = np.zeros(n, dtype=np.bool_)
     seen[initial] = True
-    stamp = np.full(n, -1, dtype=np.int64)
-    best = np.zeros(n, dtype=np.int64)
-    touched = np.empty(n, dtype=np.int64)
-    begin = np.empty(m, dtype=np.int64)
-    end = np.empty(m, dtype=np.int64)
-    position = np.empty(m, dtype=np.int64)
     head, tail = 0, 1
     while head < tail and tail < n:
         code = representative[queue[head]]
@@ -87,17 +125,15 @@ def _product_bfs(initial, representative, radices, sizes, starts, offsets, succe
                 j += 1
             if j == m:
                 break
-        keys = np.empty(found, dtype=np.int64)
+        _sort_by(touched, best, found)
         for k in range(found):
-            keys[k] = best[touched[k]]
-        for k in np.argsort(keys):
             target = touched[k]
             seen[target] = True
             queue[tail] = target
             tail += 1
         head += 1
-    return queue[:tail]
+    return tail
 
 
 #: :func:`_product_bfs`, loaded from numba's cache without its compiler on the first call (:class:`tlkit.jit.Kernel`).
-product_bfs = Kernel(_product_bfs)
+_KERNEL = Kernel(_product_bfs)

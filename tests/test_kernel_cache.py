@@ -86,7 +86,8 @@ from learners.qlearning.semi import SemiDecentralizedQ
 game = make_game(load_scenario("paper"))  # its automaton is a minimized product, numbered by a compiled kernel
 result = SemiDecentralizedQ(game).train(seeds=[0], episodes=5)
 print(json.dumps({"episodes": int(result.episode_steps.shape[1]),
-                  "lowering_library": "numba.np.arraymath" in sys.modules, "scipy": "scipy.linalg" in sys.modules}))
+                  "lowering_library": "numba.np.arraymath" in sys.modules, "scipy": "scipy.linalg" in sys.modules,
+                  "array_implementation": "numba.np.arrayobj" in sys.modules}))
 '''
 
 
@@ -94,9 +95,11 @@ def test_the_shipped_kernels_load_from_the_cache_without_numbas_compiler(tmp_pat
     """Every compiled kernel on ``tlkit train``'s path (the product's numbering, the learner's kernel) loads
     through :func:`tlkit.jit.load_or_compile` and needs none of numba's implementations of numpy functions:
     once the shipped kernels' cache is warm (the first process, which compiles if no test did), a process
-    never imports the lowering library nor SciPy's linear algebra."""
+    never imports the lowering library nor SciPy's linear algebra, nor numba's array implementation (the
+    kernels allocate nothing: :func:`automata.order_kernel.product_bfs` and
+    :func:`learners.qlearning.kernels.workspace` make their arrays)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     runs = [json.loads(subprocess.run([sys.executable, "-P", "-c", TRAIN], cwd=tmp_path, env=env, capture_output=True,
                                       text=True, check=True).stdout) for _ in range(2)]
     assert runs[0]["episodes"] == runs[1]["episodes"] == 5
-    assert not runs[1]["lowering_library"] and not runs[1]["scipy"]
+    assert not runs[1]["lowering_library"] and not runs[1]["scipy"] and not runs[1]["array_implementation"]

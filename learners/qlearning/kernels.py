@@ -32,8 +32,7 @@ the step cap). Those rollouts are not counted as environment steps.
 
 The kernels allocate nothing: each thread works in its own rows of the scratch arrays the caller
 passes (:func:`workspace`). An array made inside a compiled kernel (``np.empty``, ``copy``, ``reshape``)
-makes numba's cache load of it import its whole array implementation (about 50 ms), unless another
-kernel on the command's path (the product numbering of :mod:`automata.order_kernel`) already has.
+makes numba's cache load of it import its whole array implementation, about 50 ms of every command.
 """
 
 from __future__ import annotations
