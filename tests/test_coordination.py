@@ -19,32 +19,35 @@ from tlkit.errors import ScenarioError
 
 
 def reference_update(hp: Hyperparameters, old: float, target: float, temperature: np.ndarray, entry: int,
-                     rng: SplitMix) -> float:
-    """One entry's update under ``hp.update`` (learners/model/settings.py's module docstring), in plain Python."""
+                     rng: SplitMix, alpha: float) -> float:
+    """One entry's update under ``hp.update`` (learners/model/settings.py's module docstring) at the episode's
+    learning rate ``alpha``, in plain Python."""
     p = hp.update_parameters()
     if hp.update == "plain":
-        return old + hp.alpha * (target - old)
+        return old + alpha * (target - old)
     if hp.update == "optimistic":
         return max(old, target)
     delta = target - old
     if hp.update == "hysteretic":
-        return old + (hp.alpha if delta >= 0 else p["alpha_negative"]) * delta
+        return old + (alpha if delta >= 0 else min(p["alpha_negative"], alpha)) * delta
     t = temperature[entry]
     temperature[entry] = t * p["leniency_decay"]
     if delta >= 0 or rng.uniform() >= 1.0 - math.exp(-p["leniency"] * t):
-        return old + hp.alpha * delta
+        return old + alpha * delta
     return old
 
 
-def one_step(Q: np.ndarray, step: list[tuple], hp: Hyperparameters, temperature: np.ndarray, rng: SplitMix) -> None:
+def one_step(Q: np.ndarray, step: list[tuple], hp: Hyperparameters, temperature: np.ndarray, rng: SplitMix,
+             alpha: float) -> None:
     """Each table's entry of one step ``(entry, reward, successor's row, terminal)`` toward its one-step target."""
     for entry, reward, successor, done in step:
         target = reward + (0.0 if done else hp.gamma * Q[successor].max())
-        Q[entry] = reference_update(hp, Q[entry], target, temperature, int(np.ravel_multi_index(entry, Q.shape)), rng)
+        Q[entry] = reference_update(hp, Q[entry], target, temperature, int(np.ravel_multi_index(entry, Q.shape)), rng,
+                                    alpha)
 
 
 def lambda_returns(Q: np.ndarray, path: list[list[tuple]], hp: Hyperparameters, temperature: np.ndarray,
-                   rng: SplitMix) -> None:
+                   rng: SplitMix, alpha: float) -> None:
     """``hp.trace_decay`` > 0: an episode's steps, per step one ``(entry, reward, successor's row, terminal)`` per
     table (agent), updated at the episode's end toward their lambda-returns, last step first
     (learners/model/settings.py's module docstring)."""
@@ -59,7 +62,7 @@ def lambda_returns(Q: np.ndarray, path: list[list[tuple]], hp: Hyperparameters, 
             else:
                 later[k] = reward + hp.gamma * ((1 - lam) * Q[successor].max() + lam * later[k])
             Q[entry] = reference_update(hp, Q[entry], later[k], temperature,
-                                        int(np.ravel_multi_index(entry, Q.shape)), rng)
+                                        int(np.ravel_multi_index(entry, Q.shape)), rng, alpha)
 
 
 def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
@@ -75,7 +78,7 @@ def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
     rng = SplitMix(seed)
     if epsilons is None:
         epsilons = np.repeat(hp.epsilons(episodes)[:, None], n, axis=1)
-    for eps in epsilons:
+    for eps, alpha in zip(epsilons, hp.alphas(len(epsilons)), strict=True):
         cells, q = team.start.copy(), product.q_start
         path: list[list[tuple]] = []
         for _ in range(hp.horizon):
@@ -87,12 +90,12 @@ def reference_semi(product, hp: Hyperparameters, seed: int, episodes: int,
             path.append([((i, cells[i], q, acts[i]), r_agents[0, i], (i, new[i], q2, slice(actions[i])), done)
                          for i in range(n)])
             if hp.trace_decay == 0:
-                one_step(Q, path[-1], hp, temperature, rng)
+                one_step(Q, path[-1], hp, temperature, rng, alpha)
             cells, q = new, q2
             if done:
                 break
         if hp.trace_decay > 0:
-            lambda_returns(Q, path, hp, temperature, rng)
+            lambda_returns(Q, path, hp, temperature, rng, alpha)
     return Q
 
 
@@ -103,7 +106,7 @@ def reference_centralized(product, hp: Hyperparameters, seed: int, episodes: int
     Q = np.full(shape, -np.inf if hp.update == "optimistic" else hp.q_init)
     temperature = np.ones(Q.size)
     rng = SplitMix(seed)
-    for eps in hp.epsilons(episodes):
+    for eps, alpha in zip(hp.epsilons(episodes), hp.alphas(episodes), strict=True):
         cells, q = team.start.copy(), product.q_start
         path: list[list[tuple]] = []
         for _ in range(hp.horizon):
@@ -116,12 +119,12 @@ def reference_centralized(product, hp: Hyperparameters, seed: int, episodes: int
             there = np.ravel_multi_index(tuple(new), team.state_shape)
             path.append([((here, q, joint), r_global[0], (there, q2), done)])
             if hp.trace_decay == 0:
-                one_step(Q, path[-1], hp, temperature, rng)
+                one_step(Q, path[-1], hp, temperature, rng, alpha)
             cells, q = new, q2
             if done:
                 break
         if hp.trace_decay > 0:
-            lambda_returns(Q, path, hp, temperature, rng)
+            lambda_returns(Q, path, hp, temperature, rng, alpha)
     return Q
 
 
@@ -165,6 +168,44 @@ def test_lambda_returns_are_their_reference(rule, keys, trace_decay, algo):
     assert np.abs(expected - one_step).max() > 1e-3  # the returns are not the one-step targets
 
 
+#: A learning rate falling from 0.5 to 0.05 over 8 episodes: below the hysteretic rule's alpha_negative (0.2) late on.
+ALPHA_SCHEDULE = {"alpha": 0.5, "alpha_schedule": "linear", "alpha_end": 0.05, "alpha_decay_episodes": 8}
+
+
+@pytest.mark.parametrize(("rule", "keys"), [("hysteretic", {"alpha_negative": 0.2}), RULES[3]],
+                         ids=["hysteretic", "plain"])
+@pytest.mark.parametrize("trace_decay", [0.0, 1.0])
+@pytest.mark.parametrize("algo", ["semi", "centralized"])
+def test_a_schedule_of_alpha_is_its_reference(rule, keys, trace_decay, algo):
+    # each episode learns at its own rate; the hysteretic rule's negative rate never above the episode's alpha
+    scenario = load_scenario("paper-slip").with_changes(horizon=40, crm=False, update=rule, **keys,
+                                                        trace_decay=trace_decay, **ALPHA_SCHEDULE)
+    product = learners.Product(learners.GridGame(scenario))
+    learner = (learners.SemiDecentralizedQ if algo == "semi" else learners.CentralizedQ)(product)
+    hp = learner.hyperparameters
+    assert hp.alphas(12)[0] == 0.5 and hp.alphas(12)[-1] == pytest.approx(0.05)
+    result = learner.train(seeds=[2], episodes=12)
+    reference = reference_semi if algo == "semi" else reference_centralized
+    expected = reference(product, hp, 2, 12)
+    assert_allclose(result.tables[0], expected, rtol=0, atol=1e-12)
+    constant = reference(product, replace(hp, alpha_schedule="constant", alpha_end=None, alpha_decay_episodes=None),
+                         2, 12)
+    assert np.abs(expected - constant).max() > 1e-3  # the schedule is not alpha throughout
+
+
+@pytest.mark.parametrize("algo", ["semi", "centralized"])
+def test_a_learning_rate_that_falls_to_zero_freezes_the_tables(algo):
+    # alpha 0.5 in episode 0, then 0: whatever the later episodes explore, the tables stay as episode 0 left them
+    scenario = load_scenario("paper").with_changes(alpha=0.5, alpha_schedule="linear", alpha_end=0.0,
+                                                   alpha_decay_episodes=1, crm=False, trace_decay=0.0)
+    make = learners.SemiDecentralizedQ if algo == "semi" else learners.CentralizedQ
+    one = make(learners.GridGame(scenario)).train(seeds=[7], episodes=1)
+    many = make(learners.GridGame(scenario)).train(seeds=[7], episodes=40)
+    assert_array_equal(one.tables[0], many.tables[0])
+    assert int(many.episode_steps.sum()) > int(one.episode_steps.sum())  # the later episodes did run
+    assert np.abs(one.tables[0]).max() > 0  # and the first one learned
+
+
 def test_lambda_target_by_hand():
     m = kernels.kernel_model(learners.Product(learners.GridGame(load_scenario("paper"))), 10, trace_decay=0.25)
     # (m, reward, gamma, best value of the successor, the next step's return, step, steps, terminal)
@@ -194,6 +235,7 @@ def test_hysteretic_and_optimistic_updates_by_hand():
     rng = kernels.seed_states([1])
     assert kernels._learn(1.0, 2.0, 0.5, m, 0, rng, 0) == 1.5
     assert kernels._learn(1.0, 0.0, 0.5, m, 0, rng, 0) == 0.99
+    assert kernels._learn(1.0, 0.0, 0.005, m, 0, rng, 0) == 0.995  # alpha below alpha_negative: alpha both ways
     m = kernels.kernel_model(learners.Product(learners.GridGame(load_scenario("paper"))), 10, update="optimistic")
     assert kernels._learn(1.0, 0.0, 0.5, m, 0, rng, 0) == 1.0
     assert kernels._learn(-np.inf, -3.0, 0.5, m, 0, rng, 0) == -3.0

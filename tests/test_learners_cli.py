@@ -79,6 +79,38 @@ def test_bad_scenario_file_names_the_key(tmp_path, capsys):
     assert "agents[0].capabilities: 'q' names no site" in capsys.readouterr().err
 
 
+def test_a_schedule_of_alpha_is_printed_kept_in_the_run_and_read_back(tmp_path, capsys):
+    from importlib import resources
+
+    from learners.model.scenario import parse_scenario
+
+    text = (resources.files("learners") / "scenarios" / "paper.toml").read_text()
+    path = tmp_path / "falling.toml"
+    path.write_text(text.replace("\nalpha = 0.1\n", '\nalpha = { schedule = "linear", start = 0.2, end = 0.0, '
+                                                     'decay_episodes = 50 }\n', 1))
+    out = tmp_path / "run"
+    assert main(["train", str(path), "--algo", "semi", "--seeds", "2", "--episodes", "80", "-o", str(out)]) == 0
+    assert "settings: alpha linear 0.2 -> 0 over 50 episodes, gamma 0.95" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["hyperparameters"]["alpha"] == {"schedule": "linear", "start": 0.2, "end": 0.0,
+                                                   "decay_episodes": 50}
+    again = parse_scenario(json.loads((out / "scenario.json").read_text()), source="scenario.json").learning_for("semi")
+    assert (again.alpha, again.alpha_schedule, again.alpha_end, again.alpha_decay_episodes) == (0.2, "linear", 0.0, 50)
+
+
+def test_a_bad_schedule_of_alpha_is_one_line_naming_the_key(tmp_path, capsys):
+    from importlib import resources
+
+    text = (resources.files("learners") / "scenarios" / "paper.toml").read_text()
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace("\nalpha = 0.1\n", '\nalpha = { schedule = "linear", start = 0.2 }\n', 1))
+    out = tmp_path / "run"
+    assert main(["train", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "learning.alpha.end: missing" in err and "Traceback" not in err
+    assert not out.exists()  # nothing written
+
+
 def test_ctrl_c_leaves_a_valid_run_directory(tmp_path, monkeypatch, capsys):
     calls = []
     real = SemiDecentralizedQ._kernel

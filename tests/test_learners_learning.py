@@ -153,7 +153,7 @@ def test_chunking_does_not_change_a_run():
     state_a = learners.qlearning.training._RunState(learner, learner.initial_tables([4]), (4,), 30)
     state_b = learners.qlearning.training._RunState(learner, learner.initial_tables([4]), (4,), 30)
     hp = learner.hyperparameters
-    args = (state_a.model, hp.alpha, hp.gamma)
+    args = (state_a.model, state_a.alphas, hp.gamma)
     kernels.semi_chunk(state_a.tables, state_a.rng, state_a.eps, 0, 30, *args, state_a.rewards, state_a.steps,
                        state_a.greedy, state_a.scratch)
     for lo, hi in ((0, 7), (7, 8), (8, 30)):

@@ -139,3 +139,69 @@ def test_a_scenario_without_learning_or_reward_tables_has_the_dataclasses_defaul
     assert scenario.learning_by_algo == {}
     assert scenario.reward == RewardSettings()
     assert parse_scenario({**data, "learning": {}, "reward": {}}).learning == Hyperparameters()
+
+
+def _parse_alpha(alpha, semi_alpha=None, defaults=None):
+    data = copy.deepcopy(PAPER)
+    data["learning"]["alpha"] = alpha
+    data["learning"]["centralized"].pop("alpha", None)
+    data["learning"].setdefault("semi", {}).pop("alpha", None)
+    if semi_alpha is not None:
+        data["learning"]["semi"]["alpha"] = semi_alpha
+    if defaults is not None:
+        data["defaults"] = defaults
+    return parse_scenario(data, source="t.toml")
+
+
+def test_alpha_is_a_number_or_a_schedule_table():
+    hp = _parse_alpha({"schedule": "linear", "start": 0.4, "end": 0.0, "decay_episodes": 4}).learning
+    assert (hp.alpha, hp.alpha_schedule, hp.alpha_end, hp.alpha_decay_episodes) == (0.4, "linear", 0.0, 4)
+    np.testing.assert_allclose(hp.alphas(6), [0.4, 0.3, 0.2, 0.1, 0.0, 0.0])
+    assert hp.to_dict()["alpha"] == {"schedule": "linear", "start": 0.4, "end": 0.0, "decay_episodes": 4}
+    assert hp.alpha_text() == "linear: alpha_k = 0.4 + (0 - 0.4) min(k / 4, 1)"
+    again = parse_scenario({**copy.deepcopy(PAPER), "learning": hp.to_dict()}, source="t.toml").learning
+    assert again == hp  # the file's structure reads back to the same settings
+    exp = _parse_alpha({"schedule": "exponential", "start": 0.5, "end": 0.1, "rate": 0.5}).learning
+    assert exp.alphas(4).tolist() == [0.5, 0.25, 0.125, 0.1]
+    constant = _parse_alpha(0.3).learning
+    assert constant.to_dict()["alpha"] == 0.3 and constant.alphas(3).tolist() == [0.3] * 3  # a number, as before
+    assert constant.alpha_text() == "constant: alpha_k = 0.3"
+
+
+def test_a_learners_alpha_table_without_a_schedule_updates_the_one_below():
+    scenario = _parse_alpha({"schedule": "linear", "start": 0.4, "end": 0.0, "decay_episodes": 4},
+                            semi_alpha={"end": 0.1})
+    semi = scenario.learning_for("semi")
+    assert (semi.alpha, semi.alpha_end, semi.alpha_decay_episodes) == (0.4, 0.1, 4)
+    number = _parse_alpha({"schedule": "linear", "start": 0.4, "end": 0.0, "decay_episodes": 4}, semi_alpha=0.2)
+    assert number.learning_for("semi").alpha_schedule == "constant"  # a number replaces the schedule
+    assert number.learning_for("semi").alpha == 0.2
+
+
+@pytest.mark.parametrize(("alpha", "message"), [
+    ({"start": 0.5}, r"learning.alpha.schedule: missing \(one of constant, linear, exponential\)"),
+    ({"schedule": "cosine", "start": 0.5}, "learning.alpha.schedule: must be one of"),
+    ({"schedule": "linear", "start": 0.0, "end": 0.0, "decay_episodes": 4}, "learning.alpha.start: must be in"),
+    ({"schedule": "linear", "start": 0.5, "end": 1.5, "decay_episodes": 4}, "learning.alpha.end: must be in"),
+    ({"schedule": "linear", "start": 0.5, "end": 0.1}, "learning.alpha.decay_episodes: missing"),
+    ({"schedule": "linear", "start": 0.5, "end": 0.1, "decay_episodes": 0}, "learning.alpha.decay_episodes: must be"),
+    ({"schedule": "linear", "start": 0.5, "end": 0.1, "decay_episodes": 4, "rate": 0.9},
+     "learning.alpha.rate: unknown key"),
+    ({"schedule": "exponential", "start": 0.5, "end": 0.1, "rate": 0.0}, "learning.alpha.rate: must be in"),
+    ("fast", r"learning.alpha: a number in \(0, 1\] or a table of a schedule \(constant, linear, exponential\) is expected, found .fast."),
+    (True, "learning.alpha: a number in"),
+])
+def test_alpha_schedule_errors_name_the_key(alpha, message):
+    with pytest.raises(ScenarioError, match=message):
+        _parse_alpha(alpha)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"alpha_schedule": "cosine"}, "alpha_schedule"), ({"alpha_end": 0.1}, "alpha_end"),
+    ({"alpha_schedule": "linear", "alpha_end": 0.1}, "alpha_decay_episodes"),
+    ({"alpha_schedule": "linear", "alpha_end": -0.1, "alpha_decay_episodes": 3}, "alpha_end"),
+    ({"alpha_schedule": "exponential", "alpha_end": 0.1, "alpha_rate": 1.5}, "alpha_rate"),
+])
+def test_hyperparameters_refuse_bad_alpha_schedules_by_name(kwargs, field):
+    with pytest.raises(ScenarioError, match=f"^{field}: "):
+        Hyperparameters(**kwargs)

@@ -163,7 +163,7 @@ def _report(s: dict, out: str) -> None:
         f"{_counts(greedy)}; satisfied in {len(greedy)}/{n} seeds"
         + (f", optimal in {sum(g == optimal for g in greedy)}/{n}" if optimal is not None else "") + _kept(s),
         *_satisfaction(s),
-        f"  settings: alpha {hp['alpha']:g}, gamma {hp['gamma']:g}, horizon {hp['horizon']}, reward "
+        f"  settings: alpha {_alpha(hp['alpha'])}, gamma {hp['gamma']:g}, horizon {hp['horizon']}, reward "
         f"{_design(s['reward'])}, CRM {'on' if hp.get('crm') else 'off'}{_options(hp)}, epsilon {s['epsilon_schedule']}",
         *_convergence(s),
         f"  automaton trajectory (seed {s['seeds'][0]}): {s['automaton_trajectory']}",
@@ -172,6 +172,17 @@ def _report(s: dict, out: str) -> None:
         "curves.svg trajectory.svg",
     ]
     print("\n".join(lines))
+
+
+def _alpha(alpha: float | dict) -> str:
+    """The learning rate as the summary holds it: a number, or its schedule (``linear 0.15 -> 0 over 700
+    episodes``, ``exponential 0.5 -> 0.01 at 0.99 per episode``)."""
+    if not isinstance(alpha, dict):
+        return f"{alpha:g}"
+    if alpha["schedule"] == "constant":
+        return f"{alpha['start']:g}"
+    span = f"over {alpha['decay_episodes']:,} episodes" if "decay_episodes" in alpha else f"at {alpha['rate']:g} per episode"
+    return f"{alpha['schedule']} {alpha['start']:g} -> {alpha['end']:g} {span}"
 
 
 def _options(hp: dict) -> str:

@@ -18,6 +18,9 @@ Exploration schedules (``[learning] epsilon = {...}``), episode ``k`` counted fr
   ``rate``).
 
 Each schedule takes exactly its keys: a missing one or one of another schedule is an error naming it.
+The learning rate takes the same schedules (``[learning] alpha = {schedule = "linear", start = 0.15, end =
+0.0, decay_episodes = 700}``, ``alpha_k`` in place of ``eps_k``); a number is a constant rate, as in
+Algorithm 1 (the learning-rate decay of stochastic approximation: a falling rate lets estimates settle).
 
 Update rules (``[learning] update``), for a table entry holding ``Q`` and a step's TD target ``y``
 (``delta = y - Q``); the others are remedies for the miscoordination of independent learners in
@@ -25,7 +28,8 @@ cooperative games, and apply to either learner:
 
 * ``plain`` (the default): ``Q += alpha delta``, Algorithm 1 and eq. 4.13 as written;
 * ``hysteretic`` (Matignon, Laurent & Le Fort-Piat 2007): ``alpha_negative`` in place of ``alpha`` when
-  ``delta < 0`` (key ``alpha_negative``, in (0, alpha]; default ``alpha / 10``);
+  ``delta < 0`` (key ``alpha_negative``, in (0, alpha]; default ``alpha / 10``; never above the episode's
+  learning rate when ``alpha`` has a schedule);
 * ``lenient`` (Wei & Luke 2016): a negative ``delta`` is ignored with probability
   ``1 - exp(-leniency T)``, where the entry's temperature ``T`` starts at 1 and is multiplied by
   ``leniency_decay`` after each of its updates (keys ``leniency`` > 0, default 5, and ``leniency_decay``
@@ -289,7 +293,7 @@ class Hyperparameters:
     """Tabular Q-learning settings (paper eqs. 4.13, 4.17; Algorithm 1's inputs).
 
     Attributes:
-        alpha: learning rate in (0, 1].
+        alpha: learning rate in (0, 1]; with a schedule, its start (episode 0).
         gamma: discount factor in (0, 1).
         episodes: training episodes ``n_E``.
         horizon: step cap of an episode ``n_s`` (an episode is truncated there, not terminated).
@@ -321,6 +325,12 @@ class Hyperparameters:
         turn_episodes: ``turns`` only: episodes of one agent's turn, an integer >= 1 (None: 50).
         trace_decay: the lambda of the lambda-returns, in [0, 1] (module docstring); 0, the default, is the
             one-step update of Algorithm 1 and eq. 4.13.
+        alpha_schedule: ``constant`` (the default: ``alpha`` throughout, Algorithm 1 as written), ``linear`` or
+            ``exponential``: the learning rate of episode ``k`` follows the schedule from ``alpha``, as epsilon's
+            does (module docstring; :meth:`alphas`), e.g. falling to 0 so that a policy stops drifting with its
+            partners' exploration.
+        alpha_end, alpha_decay_episodes, alpha_rate: the schedule's keys, in [0, 1], >= 1 and (0, 1], each
+            given exactly when its schedule takes it.
         keep: which tables a seed's training returns (one of :data:`KEEPS`): ``last``, the default, those
             after its last episode (Algorithm 1 as written); ``best``, those of the shortest satisfying greedy
             makespan the checks after each episode found, its first episode (the last tables where they are
@@ -352,6 +362,10 @@ class Hyperparameters:
     turn_episodes: int | None = None
     trace_decay: float = 0.0
     keep: str = "last"
+    alpha_schedule: str = "constant"
+    alpha_end: float | None = None
+    alpha_decay_episodes: int | None = None
+    alpha_rate: float | None = None
 
     def __post_init__(self) -> None:
         _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
@@ -364,7 +378,8 @@ class Hyperparameters:
                self.q_init_noise)
         _check(_whole(self.memory_budget) and self.memory_budget > 0, "memory_budget", "an integer > 0 (bytes)",
                self.memory_budget)
-        self._check_schedule()
+        self._check_schedule("epsilon")
+        self._check_schedule("alpha")
         self._check_update()
         _check(self.stop in STOPS, "stop", f"one of {', '.join(STOPS)}", self.stop)
         _check(self.exploration in EXPLORATIONS, "exploration", f"one of {', '.join(EXPLORATIONS)}", self.exploration)
@@ -409,28 +424,30 @@ class Hyperparameters:
                 "leniency_decay": (0.995 if self.leniency_decay is None else self.leniency_decay)
                 if self.update == "lenient" else 1.0}
 
-    def _check_schedule(self) -> None:
-        schedule = self.epsilon_schedule
-        _check(schedule in SCHEDULES, "epsilon_schedule", f"one of {', '.join(SCHEDULES)}", schedule)
-        _check(_finite(self.epsilon_start) and 0 <= self.epsilon_start <= 1, "epsilon_start", "a number in [0, 1]",
-               self.epsilon_start)
-        values = {"end": self.epsilon_end, "decay_episodes": self.epsilon_decay_episodes, "rate": self.epsilon_rate}
+    def _check_schedule(self, name: str) -> None:
+        """The fields of schedule ``name`` (``epsilon`` or ``alpha``): each key its schedule takes, none other."""
+        schedule = getattr(self, f"{name}_schedule")
+        _check(schedule in SCHEDULES, f"{name}_schedule", f"one of {', '.join(SCHEDULES)}", schedule)
+        if name == "epsilon":
+            _check(_finite(self.epsilon_start) and 0 <= self.epsilon_start <= 1, "epsilon_start",
+                   "a number in [0, 1]", self.epsilon_start)
+        values = {key: getattr(self, f"{name}_{key}") for key in ("end", "decay_episodes", "rate")}
         for key, value in values.items():
             wanted = key in SCHEDULES[schedule]
             if wanted and value is None:
-                raise ScenarioError(f"epsilon_{key}: the {schedule} schedule needs it, found None")
+                raise ScenarioError(f"{name}_{key}: the {schedule} schedule needs it, found None")
             if not wanted and value is not None:
-                raise ScenarioError(f"epsilon_{key}: the {schedule} schedule does not take it, found {value!r} "
+                raise ScenarioError(f"{name}_{key}: the {schedule} schedule does not take it, found {value!r} "
                                     f"(its keys: {', '.join(SCHEDULES[schedule])})")
-        if self.epsilon_end is not None:
-            _check(_finite(self.epsilon_end) and 0 <= self.epsilon_end <= 1, "epsilon_end", "a number in [0, 1]",
-                   self.epsilon_end)
-        if self.epsilon_decay_episodes is not None:
-            _check(_whole(self.epsilon_decay_episodes) and self.epsilon_decay_episodes >= 1,
-                   "epsilon_decay_episodes", "an integer >= 1", self.epsilon_decay_episodes)
-        if self.epsilon_rate is not None:
-            _check(_finite(self.epsilon_rate) and 0 < self.epsilon_rate <= 1, "epsilon_rate", "a number in (0, 1]",
-                   self.epsilon_rate)
+        if values["end"] is not None:
+            _check(_finite(values["end"]) and 0 <= values["end"] <= 1, f"{name}_end", "a number in [0, 1]",
+                   values["end"])
+        if values["decay_episodes"] is not None:
+            _check(_whole(values["decay_episodes"]) and values["decay_episodes"] >= 1, f"{name}_decay_episodes",
+                   "an integer >= 1", values["decay_episodes"])
+        if values["rate"] is not None:
+            _check(_finite(values["rate"]) and 0 < values["rate"] <= 1, f"{name}_rate", "a number in (0, 1]",
+                   values["rate"])
 
     def epsilons(self, episodes: int | None = None) -> np.ndarray:
         """Exploration rate of each episode, shape ``(episodes,)``.
@@ -442,17 +459,21 @@ class Hyperparameters:
             >>> Hyperparameters(epsilon_start=1.0, epsilon_end=0.2, epsilon_rate=0.5).epsilons(4).tolist()
             [1.0, 0.5, 0.25, 0.2]
         """
-        n = self.episodes if episodes is None else int(episodes)
-        k = np.arange(n, dtype=np.float64)
-        start = self.epsilon_start
-        if self.epsilon_schedule == "constant":
-            return np.full(n, start)
-        end, span, rate = self.epsilon_end, self.epsilon_decay_episodes, self.epsilon_rate
-        if self.epsilon_schedule == "linear":
-            assert end is not None and span is not None  # the linear schedule's keys, checked on construction
-            return start + (end - start) * np.minimum(k / span, 1.0)
-        assert end is not None and rate is not None  # the exponential schedule's keys, checked on construction
-        return np.maximum(end, start * rate ** k)
+        return schedule_values(self.epsilon_schedule, self.epsilon_start, self.epsilon_end,
+                               self.epsilon_decay_episodes, self.epsilon_rate,
+                               self.episodes if episodes is None else int(episodes))
+
+    def alphas(self, episodes: int | None = None) -> np.ndarray:
+        """Learning rate of each episode, shape ``(episodes,)``: ``alpha`` throughout, or its schedule's
+        values (the schedules of epsilon, from ``alpha``).
+
+        Example:
+            >>> Hyperparameters(alpha=0.2, alpha_schedule="linear", alpha_end=0.0,
+            ...                 alpha_decay_episodes=4).alphas(6).round(3).tolist()
+            [0.2, 0.15, 0.1, 0.05, 0.0, 0.0]
+        """
+        return schedule_values(self.alpha_schedule, self.alpha, self.alpha_end, self.alpha_decay_episodes,
+                               self.alpha_rate, self.episodes if episodes is None else int(episodes))
 
     def agent_epsilons(self, n_agents: int, episodes: int | None = None) -> np.ndarray:
         """Each agent's exploration rate in each episode, shape ``(episodes, n_agents)``: the schedule's
@@ -478,16 +499,23 @@ class Hyperparameters:
             >>> Hyperparameters(epsilon_start=1.0, epsilon_end=0.0, epsilon_rate=0.99).epsilon_text()
             'exponential: eps_k = max(0, 1 * 0.99^k)'
         """
-        start, end = f"{self.epsilon_start:g}", f"{self.epsilon_end:g}" if self.epsilon_end is not None else ""
-        if self.epsilon_schedule == "constant":
-            return f"constant: eps_k = {start}"
-        if self.epsilon_schedule == "linear":
-            return (f"linear: eps_k = {start} + ({end} - {start}) min(k / {self.epsilon_decay_episodes}, 1)")
-        return f"exponential: eps_k = max({end}, {start} * {self.epsilon_rate:g}^k)"
+        return schedule_text("eps_k", self.epsilon_schedule, self.epsilon_start, self.epsilon_end,
+                             self.epsilon_decay_episodes, self.epsilon_rate)
+
+    def alpha_text(self) -> str:
+        """The learning rate's schedule as its equation (:meth:`epsilon_text`'s form).
+
+        Example:
+            >>> Hyperparameters(alpha=0.15, alpha_schedule="linear", alpha_end=0.0, alpha_decay_episodes=700).alpha_text()
+            'linear: alpha_k = 0.15 + (0 - 0.15) min(k / 700, 1)'
+        """
+        return schedule_text("alpha_k", self.alpha_schedule, self.alpha, self.alpha_end, self.alpha_decay_episodes,
+                             self.alpha_rate)
 
     def to_dict(self) -> dict[str, Any]:
-        """The settings in the TOML file's structure (``epsilon`` a table of the schedule's keys)."""
-        out = {k: v for k, v in asdict(self).items() if not k.startswith("epsilon_")}
+        """The settings in the TOML file's structure (``epsilon`` a table of the schedule's keys; ``alpha`` a
+        number when constant, as files and hashes of runs before schedules of alpha have it, else such a table)."""
+        out = {k: v for k, v in asdict(self).items() if not k.startswith("epsilon_") and k not in _ALPHA_FIELDS}
         if out["stop"] == "auto":
             del out["stop"]
         for key in ("update",) + UPDATE_KEYS:  # absent when unused: files and hashes of plain runs stay as they were
@@ -504,7 +532,48 @@ class Hyperparameters:
         for key in SCHEDULES[self.epsilon_schedule]:
             eps[key] = getattr(self, f"epsilon_{key}")
         out["epsilon"] = eps
+        if self.alpha_schedule != "constant":
+            rate: dict[str, Any] = {"schedule": self.alpha_schedule, "start": self.alpha}
+            for key in SCHEDULES[self.alpha_schedule][1:]:
+                rate[key] = getattr(self, f"alpha_{key}")
+            out["alpha"] = rate
         return out
+
+
+#: The fields of :class:`Hyperparameters` that hold alpha's schedule beside ``alpha`` (its start).
+_ALPHA_FIELDS = ("alpha_schedule", "alpha_end", "alpha_decay_episodes", "alpha_rate")
+
+
+def schedule_values(schedule: str, start: float, end: float | None, span: int | None, rate: float | None,
+                    n: int) -> np.ndarray:
+    """Values of a schedule (:data:`SCHEDULES`) over episodes ``0 .. n - 1``: ``start`` throughout (constant),
+    ``start`` to ``end`` in ``span`` episodes then ``end`` (linear), or ``max(end, start * rate**k)`` (exponential).
+
+    Example:
+        >>> schedule_values("linear", 1.0, 0.0, 4, None, 6).tolist()
+        [1.0, 0.75, 0.5, 0.25, 0.0, 0.0]
+        >>> schedule_values("exponential", 1.0, 0.2, None, 0.5, 4).tolist()
+        [1.0, 0.5, 0.25, 0.2]
+    """
+    k = np.arange(int(n), dtype=np.float64)
+    if schedule == "constant":
+        return np.full(int(n), start)
+    if schedule == "linear":
+        assert end is not None and span is not None  # the linear schedule's keys, checked on construction
+        return start + (end - start) * np.minimum(k / span, 1.0)
+    assert end is not None and rate is not None  # the exponential schedule's keys, checked on construction
+    return np.maximum(end, start * rate ** k)
+
+
+def schedule_text(symbol: str, schedule: str, start: float, end: float | None, span: int | None,
+                  rate: float | None) -> str:
+    """A schedule as its equation with the values filled in (:func:`schedule_values`)."""
+    first, last = f"{start:g}", f"{end:g}" if end is not None else ""
+    if schedule == "constant":
+        return f"constant: {symbol} = {first}"
+    if schedule == "linear":
+        return f"linear: {symbol} = {first} + ({last} - {first}) min(k / {span}, 1)"
+    return f"exponential: {symbol} = max({last}, {first} * {rate:g}^k)"
 
 
 #: Keys of ``[reward]`` that belong to :class:`SiteRobustness`, still read there from files written before
@@ -580,11 +649,12 @@ def _layers(given: dict[str, Any], override: dict[str, Any], preset: dict[str, A
     entry at -inf."""
     merged = dict(preset)
     for layer in (given, override):
-        mine = layer.get("epsilon")
-        below = merged.get("epsilon", _DEFAULT.to_dict()["epsilon"])
+        below = {key: merged.get(key, _DEFAULT.to_dict()[key]) for key in ("epsilon", "alpha")}
         merged.update(layer)
-        if isinstance(mine, dict) and "schedule" not in mine and isinstance(below, dict):
-            merged["epsilon"] = {**below, **mine}
+        for key in ("epsilon", "alpha"):
+            mine = layer.get(key)
+            if isinstance(mine, dict) and "schedule" not in mine and isinstance(below[key], dict):
+                merged[key] = {**below[key], **mine}
     if merged.get("update") == "optimistic" and "q_init" not in given and "q_init" not in override:
         merged.pop("q_init", None)
     return merged
@@ -594,20 +664,41 @@ def _epsilon(table: Table) -> dict[str, Any]:
     """The ``epsilon`` table's fields; without one, the dataclass defaults (exponential, 1 -> 0.05, rate 0.999)."""
     if "epsilon" not in table:
         return {}
-    eps = table.table("epsilon")
-    if "schedule" not in eps:
-        raise ScenarioError(f"{eps.path('schedule')}: missing (one of {', '.join(SCHEDULES)})")
-    schedule = choice(eps, "schedule", tuple(SCHEDULES), default="")
+    return _schedule(table.table("epsilon"), "epsilon", low_open=False)
+
+
+def _alpha(table: Table) -> dict[str, Any]:
+    """``alpha``'s fields: a number (constant), or a table of a schedule (:data:`SCHEDULES`) whose ``start`` is
+    ``alpha``; without it, the dataclass default (constant 0.1)."""
+    if "alpha" not in table:
+        return {}
+    value = table.data["alpha"]
+    if not isinstance(value, dict):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"{table.path('alpha')}: a number in (0, 1] or a table of a schedule "
+                                f"({', '.join(SCHEDULES)}) is expected, found {value!r}")
+        return {"alpha": number(table, "alpha", low=0.0, high=1.0, low_open=True)}
+    fields = _schedule(table.table("alpha"), "alpha", low_open=True)
+    fields["alpha"] = fields.pop("alpha_start")
+    return fields
+
+
+def _schedule(sub: Table, name: str, low_open: bool) -> dict[str, Any]:
+    """The fields ``{name}_schedule``, ``{name}_start`` and the schedule's own of the table ``sub``: ``schedule``
+    (one of :data:`SCHEDULES`) and exactly its keys, the values in [0, 1] (``start`` above 0 if ``low_open``)."""
+    if "schedule" not in sub:
+        raise ScenarioError(f"{sub.path('schedule')}: missing (one of {', '.join(SCHEDULES)})")
+    schedule = choice(sub, "schedule", tuple(SCHEDULES), default="")
     keys = SCHEDULES[schedule]
-    check_keys(eps, ("schedule",) + keys, required=keys)
-    out: dict[str, Any] = {"epsilon_schedule": schedule, "epsilon_end": None, "epsilon_rate": None,
-                           "epsilon_start": number(eps, "start", low=0.0, high=1.0)}
+    check_keys(sub, ("schedule",) + keys, required=keys)
+    out: dict[str, Any] = {f"{name}_schedule": schedule, f"{name}_end": None, f"{name}_rate": None,
+                           f"{name}_start": number(sub, "start", low=0.0, high=1.0, low_open=low_open)}
     if "end" in keys:
-        out["epsilon_end"] = number(eps, "end", low=0.0, high=1.0)
+        out[f"{name}_end"] = number(sub, "end", low=0.0, high=1.0)
     if "decay_episodes" in keys:
-        out["epsilon_decay_episodes"] = integer(eps, "decay_episodes", low=1)
+        out[f"{name}_decay_episodes"] = integer(sub, "decay_episodes", low=1)
     if "rate" in keys:
-        out["epsilon_rate"] = number(eps, "rate", low=0.0, high=1.0, low_open=True)
+        out[f"{name}_rate"] = number(sub, "rate", low=0.0, high=1.0, low_open=True)
     return out
 
 
@@ -645,7 +736,7 @@ def _hyperparameters(table: Table) -> Hyperparameters:
     except ValueError as error:
         raise ScenarioError(f"{table.path('memory_budget')}: {error}") from None
     fields: dict[str, Any] = dict(
-        alpha=number(table, "alpha", default=_DEFAULT.alpha, low=0.0, high=1.0, low_open=True),
+        alpha=_DEFAULT.alpha,
         gamma=number(table, "gamma", default=_DEFAULT.gamma, low=0.0, high=1.0, low_open=True, high_open=True),
         episodes=integer(table, "episodes", default=_DEFAULT.episodes, low=1),
         horizon=integer(table, "horizon", default=_DEFAULT.horizon, low=1),
@@ -659,6 +750,7 @@ def _hyperparameters(table: Table) -> Hyperparameters:
         trace_decay=number(table, "trace_decay", default=_DEFAULT.trace_decay, low=0.0, high=1.0),
         keep=choice(table, "keep", KEEPS, default=_DEFAULT.keep),
     )
+    fields.update(_alpha(table))
     if "turn_episodes" in table:
         if fields["exploration"] != "turns":
             raise ScenarioError(f"{table.path('turn_episodes')}: a parameter of the turns exploration, but "

@@ -177,7 +177,8 @@ def _learn(old, target, alpha, m, entry, rng, s):
     """The new value of a table entry holding ``old`` after a step whose TD target is ``target``.
 
     ``plain`` (Algorithm 1, eq. 4.17): ``old + alpha (target - old)``. ``hysteretic`` (Matignon et al.
-    2007): the same with ``alpha_negative`` when the TD error is negative. ``lenient`` (Wei & Luke 2016):
+    2007): the same with ``alpha_negative`` when the TD error is negative (at most ``alpha``, which a
+    schedule may take below it). ``lenient`` (Wei & Luke 2016):
     a negative TD error is ignored with probability ``1 - exp(-leniency T)``, one uniform drawn for it
     (only then), where the entry's temperature ``T`` starts at 1 and is multiplied by ``leniency_decay``
     after each of its updates; ``entry`` is its flat index in the run's table. ``optimistic``
@@ -188,7 +189,7 @@ def _learn(old, target, alpha, m, entry, rng, s):
         return old + alpha * (target - old)
     delta = target - old
     if rule == _HYSTERETIC:
-        return old + (alpha if delta >= 0.0 else m.alpha_negative) * delta
+        return old + (alpha if delta >= 0.0 else min(m.alpha_negative, alpha)) * delta
     if rule == _OPTIMISTIC:
         return target if target > old else old
     return _lenient(old, delta, alpha, m, entry, rng, s)
@@ -631,7 +632,8 @@ def _keep_best(Q, s, m, makespan, e):
 @njit(cache=True, parallel=True, nogil=True)
 def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy, scratch):
     """Episodes ``[e0, e1)`` of Algorithm 1 for every run; ``Q`` is ``(runs, n, max S_i, |Q|, max A_i)``,
-    ``eps`` ``(episodes, n)``: each agent's epsilon per episode; ``scratch`` from :func:`workspace`. Without
+    ``eps`` ``(episodes, n)``: each agent's epsilon per episode; ``alpha`` ``(episodes,)``: the learning rate
+    per episode; ``scratch`` from :func:`workspace`. Without
     the GIL: another thread may stop it through ``m.abort``."""
     n = m.agents.shape[1]
     for s in prange(Q.shape[0]):
@@ -643,7 +645,7 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy, scr
                 break
             if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
                 continue
-            taken = _semi_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            taken = _semi_episode(Q, s, rng, eps[e], m, alpha[e], gamma, ws, totals)
             makespan = greedy_semi(Q, s, m, ws)
             if m.abort[0] != 0:  # stopped inside the episode or its greedy rollout: not recorded
                 break
@@ -658,7 +660,8 @@ def semi_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy, scr
 
 @njit(cache=True, parallel=True, nogil=True)
 def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, greedy, scratch):
-    """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``.
+    """Episodes ``[e0, e1)`` of centralized Q-learning (4.13); ``Q`` is ``(runs, prod S_i, |Q|, prod A_i)``,
+    ``eps`` and ``alpha`` ``(episodes,)``.
     Without the GIL, stopped through ``m.abort`` as :func:`semi_chunk`."""
     for s in prange(Q.shape[0]):
         t = get_thread_id()
@@ -669,7 +672,7 @@ def centralized_chunk(Q, rng, eps, e0, e1, m, alpha, gamma, rewards, steps, gree
                 break
             if m.stop_window > 0 and _stopped(m, s, e, rewards, steps, greedy):
                 continue
-            taken = _centralized_episode(Q, s, rng, eps[e], m, alpha, gamma, ws, totals)
+            taken = _centralized_episode(Q, s, rng, eps[e], m, alpha[e], gamma, ws, totals)
             makespan = greedy_centralized(Q, s, m, ws)
             if m.abort[0] != 0:  # stopped inside the episode or its greedy rollout: not recorded
                 break

@@ -192,9 +192,9 @@ def _choose(row: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
 
 
 def _update(table: np.ndarray, s: int, q: int, a: int, reward: float, s2: int, q2: int, done: bool,
-            hp: Hyperparameters) -> None:
-    target = reward if done else reward + hp.gamma * max(table[s2, q2].tolist())
-    table[s, q, a] += hp.alpha * (target - table[s, q, a])
+            gamma: float, alpha: float) -> None:
+    target = reward if done else reward + gamma * max(table[s2, q2].tolist())
+    table[s, q, a] += alpha * (target - table[s, q, a])
 
 
 def _check(env: Any, kind: type, name: str, hp: Hyperparameters) -> None:
@@ -230,7 +230,7 @@ def train_q(env: SpecEnv, *, seed: int, hyperparameters: Hyperparameters | None 
     returns, steps, accepted = np.zeros((hp.episodes, 1)), np.zeros(hp.episodes, dtype=np.int64), np.zeros(
         hp.episodes, dtype=bool)
     started = time.perf_counter()
-    for episode, epsilon in enumerate(hp.epsilons()):
+    for episode, (epsilon, alpha) in enumerate(zip(hp.epsilons().tolist(), hp.alphas().tolist(), strict=True)):
         observation, info = env.reset(seed=seed if episode == 0 else None)
         obs, q = _split(observation)
         s = obs_index.index(obs)
@@ -240,7 +240,7 @@ def train_q(env: SpecEnv, *, seed: int, hyperparameters: Hyperparameters | None 
             observation, reward, terminated, truncated, info = env.step(act_index.value(a))
             obs, q2 = _split(observation)
             s2 = obs_index.index(obs)
-            _update(table, s, q, a, reward, s2, q2, terminated, hp)
+            _update(table, s, q, a, reward, s2, q2, terminated, hp.gamma, alpha)
             returns[episode, 0] += reward
             s, q = s2, q2
             if terminated or truncated:
@@ -280,7 +280,7 @@ def train_semi(env: SpecParallelEnv, *, seed: int, hyperparameters: Hyperparamet
     returns = np.zeros((hp.episodes, len(agents)))
     steps, accepted = np.zeros(hp.episodes, dtype=np.int64), np.zeros(hp.episodes, dtype=bool)
     started = time.perf_counter()
-    for episode, epsilon in enumerate(hp.epsilons()):
+    for episode, (epsilon, alpha) in enumerate(zip(hp.epsilons().tolist(), hp.alphas().tolist(), strict=True)):
         observations, infos = env.reset(seed=seed if episode == 0 else None)
         states = {a: _split(o) for a, o in observations.items()}
         info = next(iter(infos.values()))
@@ -296,7 +296,7 @@ def train_semi(env: SpecParallelEnv, *, seed: int, hyperparameters: Hyperparamet
                     continue
                 obs, q2 = _split(observations[a])
                 s, q = obs_idx[i].index(states[a][0]), states[a][1]
-                _update(tables[i], s, q, k, rewards[a], obs_idx[i].index(obs), q2, terminations[a], hp)
+                _update(tables[i], s, q, k, rewards[a], obs_idx[i].index(obs), q2, terminations[a], hp.gamma, alpha)
                 returns[episode, i] += rewards[a]
                 states[a] = (obs, q2)
                 info = infos[a]
@@ -331,7 +331,7 @@ def train_centralized(env: SpecParallelEnv, *, seed: int,
     returns = np.zeros((hp.episodes, 1))
     steps, accepted = np.zeros(hp.episodes, dtype=np.int64), np.zeros(hp.episodes, dtype=bool)
     started = time.perf_counter()
-    for episode, epsilon in enumerate(hp.epsilons()):
+    for episode, (epsilon, alpha) in enumerate(zip(hp.epsilons().tolist(), hp.alphas().tolist(), strict=True)):
         observations, infos = env.reset(seed=seed if episode == 0 else None)
         s, q = _joint_index(obs_idx, agents, observations)
         info = next(iter(infos.values()))
@@ -344,7 +344,7 @@ def train_centralized(env: SpecParallelEnv, *, seed: int,
             whole = set(observations) == set(agents)
             s2, q2 = _joint_index(obs_idx, agents, observations) if whole else (s, info[AUTOMATON])
             done = any(terminations.values()) or not whole
-            _update(table, s, q, a, info["global_reward"], s2, q2, done, hp)
+            _update(table, s, q, a, info["global_reward"], s2, q2, done, hp.gamma, alpha)
             returns[episode, 0] += info["global_reward"]
             s, q = s2, q2
             if done or not env.agents or len(env.agents) < len(agents):

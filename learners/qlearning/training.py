@@ -286,6 +286,7 @@ class _RunState:
         width = learner.history_width
         self.rewards = np.zeros((len(seeds), episodes, width))
         self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
+        self.alphas = np.ascontiguousarray(hp.alphas(episodes))
         self.greedy = np.full((len(seeds), episodes), -1, dtype=np.int64)
 
     def _abort(self) -> None:
@@ -297,7 +298,7 @@ class _RunState:
         # numba compiles (or loads from its cache) on the first call, seconds on a cold cache: done first, on
         # the work thread, so Ctrl-C then ends training at once (the compilation finishes in the background)
         call_interruptibly(_compile, self.learner._kernel, (self.tables, self.rng, self.eps, 0, 0, self.model,
-                                                            hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy,
+                                                            self.alphas, hp.gamma, self.rewards, self.steps, self.greedy,
                                                             self.scratch),
                            stop=None)
         while done < self.episodes:
@@ -306,7 +307,7 @@ class _RunState:
             # On the work thread, so Ctrl-C is seen at once: a chunk that ends within the grace keeps its
             # episodes, else the kernel stops at its next step.
             call_interruptibly(self.learner._kernel, self.tables, self.rng, self.eps, done, stop, self.model,
-                               hp.alpha, hp.gamma, self.rewards, self.steps, self.greedy, self.scratch,
+                               self.alphas, hp.gamma, self.rewards, self.steps, self.greedy, self.scratch,
                                stop=self._abort)
             elapsed = time.perf_counter() - began
             if progress is not None:
