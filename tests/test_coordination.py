@@ -11,6 +11,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import learners
+from learners.analysis.convergence import run_metrics
 from learners.model.scenario import load_scenario, parse_scenario
 from learners.model.settings import Hyperparameters
 from learners.qlearning import kernels
@@ -335,3 +336,31 @@ def test_tlkit_train_names_the_settings_that_depart_from_algorithm_1(tmp_path, c
     assert main(["train", "paper", "--algo", "semi", "--seeds", "1", "--episodes", "30", "-o", str(tmp_path / "b")]) == 0
     plain = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("  settings: "))
     assert "update" not in plain and "turns" not in plain and "lambda" not in plain and "kept" not in plain
+
+
+@pytest.mark.parametrize("algo", ["semi", "centralized"])
+def test_a_seed_stops_where_no_later_episode_learns_with_the_full_runs_tables(algo):
+    # alpha 0 from episode 60 on: with stop="converged" each seed stops there (no 200-episode window fits before),
+    # and its tables and greedy checks are those of the run that trains all 400 episodes
+    scenario = load_scenario("paper").with_changes(alpha=0.5, alpha_schedule="linear", alpha_end=0.0,
+                                                   alpha_decay_episodes=60)
+    learner = (learners.SemiDecentralizedQ if algo == "semi" else learners.CentralizedQ)(learners.GridGame(scenario))
+    assert learner.hyperparameters.learning_until(400) == 60
+    stopped = learner.train([3, 4], episodes=400, stop="converged")
+    full = learner.train([3, 4], episodes=400, stop="never")
+    assert stopped.stopped_after == (60, 60) and full.stopped_after == (None, None)
+    assert_array_equal(stopped.tables, full.tables)
+    assert_array_equal(stopped.greedy_makespan, full.greedy_makespan[:, :60])  # the history ends where all stopped
+    assert (full.greedy_makespan[:, 60:] == full.greedy_makespan[:, 59:60]).all()  # the full run's checks, frozen
+    assert stopped.env_steps == int(full.episode_steps[:, :60].sum()) < full.env_steps
+    assert run_metrics(stopped, 9) == run_metrics(full, 9)  # what the summary reports of convergence
+
+
+def test_no_stop_for_a_learning_rate_at_zero_under_the_optimistic_update_or_a_constant_rate():
+    falling = Hyperparameters(alpha=0.5, alpha_schedule="linear", alpha_end=0.0, alpha_decay_episodes=60,
+                              episodes=400)
+    assert falling.learning_until() == 60
+    assert replace(falling, update="optimistic").learning_until() == -1  # max(Q, target): no rate to freeze it
+    assert replace(falling, alpha_decay_episodes=399).learning_until() == 399  # only the last one does not
+    assert replace(falling, alpha_decay_episodes=400).learning_until() == -1  # the last episode learns
+    assert Hyperparameters().learning_until() == -1

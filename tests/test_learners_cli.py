@@ -90,8 +90,12 @@ def test_a_schedule_of_alpha_is_printed_kept_in_the_run_and_read_back(tmp_path, 
                                                      'decay_episodes = 50 }\n', 1))
     out = tmp_path / "run"
     assert main(["train", str(path), "--algo", "semi", "--seeds", "2", "--episodes", "80", "-o", str(out)]) == 0
-    assert "settings: alpha linear 0.2 -> 0 over 50 episodes, gamma 0.95" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "settings: alpha linear 0.2 -> 0 over 50 episodes, gamma 0.95" in printed
+    # no 200-episode window fits in 80 episodes; from episode 50 on nothing is learnt, so both seeds stop there
+    assert "2 seeds x 50 episodes; 2/2 seeds stopped once their learning rate reached 0 (episode 50)" in printed
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["stopped_after"] == [50, 50] and summary["learning_until"] == 50
     assert summary["hyperparameters"]["alpha"] == {"schedule": "linear", "start": 0.2, "end": 0.0,
                                                    "decay_episodes": 50}
     again = parse_scenario(json.loads((out / "scenario.json").read_text()), source="scenario.json").learning_for("semi")

@@ -76,14 +76,17 @@ def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> 
     Keys ``episodes_to_X`` / ``steps_to_X`` (X = ``satisfy``, ``optimal``) use the stable rule: the
     first episode from which every later check succeeds, which must include the settled window (the
     last :func:`settled_window` of the episodes planned, ``settled_window`` in the result; a seed
-    trained for fewer episodes than the window, or failing within it, gets None). Keys ``episodes_to_X_k`` / ``steps_to_X_k``
+    trained for fewer episodes than the window, or failing within it, gets None; when every seed stopped,
+    each one's later checks are its last, since its tables no longer change: :func:`_frozen_to_the_end`). Keys ``episodes_to_X_k`` / ``steps_to_X_k``
     use the K-rule: the first episode of K (``convergence_k``) consecutive successful checks.
     Episodes are counted 1-based (the number of training episodes after which the check ran);
     steps are that seed's environment steps up to and including that episode. None: never (within
     the episodes trained); with ``optimal`` None every optimality entry is None.
     """
-    greedy = result.greedy_makespan
+    greedy = _frozen_to_the_end(result)
     cumulative = np.cumsum(result.episode_steps, axis=1)
+    if cumulative.shape[1] < greedy.shape[1]:  # no steps in the episodes a stopped seed did not train
+        cumulative = np.pad(cumulative, ((0, 0), (0, greedy.shape[1] - cumulative.shape[1])), mode="edge")
     n = len(result.seeds)
 
     def at(starts: list[int | None]) -> tuple[list, list]:
@@ -102,3 +105,16 @@ def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> 
             episodes, steps = at(rule(flags)) if flags is not None else ([None] * n, [None] * n)
             out[f"episodes_to_{what}{suffix}"], out[f"steps_to_{what}{suffix}"] = episodes, steps
     return out
+
+
+def _frozen_to_the_end(result) -> np.ndarray:
+    """The greedy checks of ``result``, each seed's last one repeated to the episodes planned when every seed
+    stopped (``stopped_after``; the history then ends where the last one stopped): a stopped seed trains no
+    more, so its later checks would all be its last one, as in a run that trained every episode on tables that
+    can no longer change. Otherwise (a seed still training, or an interrupted run) the checks as they are."""
+    greedy = result.greedy_makespan
+    stopped = getattr(result, "stopped_after", ())
+    missing = int(result.episodes_planned) - greedy.shape[1]
+    if not stopped or any(e is None for e in stopped) or missing <= 0 or greedy.shape[1] == 0:
+        return greedy
+    return np.pad(greedy, ((0, 0), (0, missing)), mode="edge")

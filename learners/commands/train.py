@@ -214,8 +214,16 @@ def _stopped(s: dict) -> str:
     after = [e for e in s.get("stopped_after", []) if e is not None]
     if not after:
         return ""
-    return (f"; {len(after)}/{len(s['seeds'])} seeds stopped once settled ({s['settled_window']} episodes in a row), "
-            f"after {int(_median(after)):,} episodes (median) of {s['episodes_planned']:,} (--full: all)")
+    until = s.get("learning_until")
+    frozen = sum(1 for e in after if e == until)
+    settled = len(after) - frozen
+    n = len(s["seeds"])
+    parts = [f"{settled}/{n} seeds stopped once settled ({s['settled_window']} episodes in a row)"] if settled else []
+    if frozen:
+        parts.append(f"{frozen}/{n}{'' if settled else ' seeds stopped'} once their learning rate reached 0 "
+                     f"(episode {until:,})")
+    return (f"; {', '.join(parts)}, after {int(_median(after)):,} episodes (median) of {s['episodes_planned']:,} "
+            "(--full: all)")
 
 
 def _optimum(s: dict) -> str:

@@ -317,7 +317,8 @@ class Hyperparameters:
         leniency_decay: lenient only: per-update factor of an entry's temperature, in (0, 1) (None: 0.995).
         stop: when a seed stops (one of :data:`STOPS`): ``never`` trains every episode; ``converged`` stops a
             seed once its greedy policy has been optimal (the optimum known), else satisfying with the same
-            makespan, for the settled window (:func:`learners.analysis.convergence.settled_window`) in a row;
+            makespan, for the settled window (:func:`learners.analysis.convergence.settled_window`) in a row,
+            or once no later episode learns (a schedule of ``alpha`` at 0: :meth:`learning_until`);
             ``auto``, the default: ``tlkit train`` stops at convergence (``--full`` trains every episode), the
             library's ``train`` calls train every episode unless told otherwise.
         exploration: how the semi learner's agents share ``eps_k`` (one of :data:`EXPLORATIONS`, module
@@ -474,6 +475,24 @@ class Hyperparameters:
         """
         return schedule_values(self.alpha_schedule, self.alpha, self.alpha_end, self.alpha_decay_episodes,
                                self.alpha_rate, self.episodes if episodes is None else int(episodes))
+
+    def learning_until(self, episodes: int | None = None) -> int:
+        """The first episode from which no episode learns (every later learning rate 0): from there a seed's
+        tables are final. -1 if the last episode learns, and always under the optimistic update, which takes
+        no learning rate.
+
+        Example:
+            >>> Hyperparameters(alpha=0.2, alpha_schedule="linear", alpha_end=0.0, alpha_decay_episodes=4,
+            ...                 episodes=10).learning_until()
+            4
+            >>> Hyperparameters().learning_until()
+            -1
+        """
+        alphas = self.alphas(episodes)
+        learning = np.flatnonzero(alphas > 0)
+        if self.update == "optimistic" or not learning.size or learning[-1] == alphas.size - 1:
+            return -1
+        return int(learning[-1]) + 1
 
     def agent_epsilons(self, n_agents: int, episodes: int | None = None) -> np.ndarray:
         """Each agent's exploration rate in each episode, shape ``(episodes, n_agents)``: the schedule's

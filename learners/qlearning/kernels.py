@@ -53,7 +53,7 @@ KernelModel = namedtuple("KernelModel", [
     "agents", "indptr", "successors", "cumulative", "nominal", "agent_rho", "delta", "ops", "args", "offsets",
     "depth", "flags", "weights", "q_start", "rho_max", "dense", "horizon", "deterministic", "table", "crm", "live",
     "update", "alpha_negative", "leniency", "leniency_decay", "temperature", "stop_window", "stop_target",
-    "stop_state", "abort", "trace_decay", "keep", "best", "best_state",
+    "stop_state", "abort", "trace_decay", "keep", "best", "best_state", "learning_until",
 ])
 _N_STATES, _N_ACTIONS, _ROW_OFFSET, _START = 0, 1, 2, 3
 _TERMINAL, _ACCEPTING, _TRAP = 0, 1, 2
@@ -72,7 +72,7 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
                  temperature: np.ndarray | None = None, stop_window: int = 0, stop_target: int = -1,
                  stop_state: np.ndarray | None = None, abort: np.ndarray | None = None,
                  trace_decay: float = 0.0, best: np.ndarray | None = None,
-                 best_state: np.ndarray | None = None) -> KernelModel:
+                 best_state: np.ndarray | None = None, learning_until: int = -1) -> KernelModel:
     """Bundle a product's arrays (its team's flat arrays, the automaton's tables) for the kernels.
 
     The reward arrays (``table``, ``weights``, ``rho_max``, ``dense``) are those of the product's
@@ -82,8 +82,10 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
     its parameters; ``temperature`` is the lenient rule's ``(runs, table entries)`` per-entry temperatures
     (updated in place; unused by the other rules). With ``stop_window`` > 0 a run stops once its greedy
     makespan has been ``stop_target`` (the optimum; -1: any satisfying makespan, the same one) after
-    ``stop_window`` consecutive episodes; ``stop_state`` is ``(runs, 3)`` int64 per run: the current streak,
-    the last greedy makespan and the episode it stopped after (-1: running), updated in place (:func:`_track`).
+    ``stop_window`` consecutive episodes, or (``learning_until`` >= 0) once no later episode learns: from episode
+    ``learning_until`` on the learning rate is 0 and the tables cannot change; ``stop_state`` is ``(runs, 3)``
+    int64 per run: the current streak, the last greedy makespan and the episode it stopped after (-1: running),
+    updated in place (:func:`_track`).
     ``abort`` is a ``(1,)`` int64 array the kernels read at every step: once another thread sets it
     non-zero they return at their next step, leaving the episode under way unrecorded (its ``steps``
     stay -1; the tables keep its updates so far). ``trace_decay`` is the lambda of the lambda-returns
@@ -107,7 +109,7 @@ def kernel_model(product, horizon: int, *, gamma: float | None = None, crm: bool
         np.zeros((1, 3), np.int64) if stop_state is None else stop_state,
         np.zeros(1, np.int64) if abort is None else abort, float(trace_decay), best is not None,
         np.zeros((1, 1)) if best is None else best,
-        np.full((1, 2), -1, np.int64) if best_state is None else best_state,
+        np.full((1, 2), -1, np.int64) if best_state is None else best_state, int(learning_until),
     )
 
 
@@ -598,7 +600,7 @@ def _track(m, s, makespan, e):
     else:
         st[s, 0] = 0
     st[s, 1] = makespan
-    if st[s, 0] >= m.stop_window:
+    if st[s, 0] >= m.stop_window or 0 <= m.learning_until <= e + 1:  # settled, or its tables can no longer change
         st[s, 2] = e
 
 

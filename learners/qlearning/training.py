@@ -273,12 +273,14 @@ class _RunState:
         self.abort = np.zeros(1, dtype=np.int64)  # set by an interrupt: the kernel returns at its next step
         self.best = np.empty((len(seeds), learner.table_entries)) if hp.keep == "best" else None
         self.best_state = np.full((len(seeds), 2), -1, dtype=np.int64)
+        self.alphas = np.ascontiguousarray(hp.alphas(episodes))
         self.model = kernel_model(learner.product, hp.horizon, gamma=hp.gamma, crm=hp.crm,
                                   temperature=temperature, **hp.update_parameters(),
                                   stop_window=0 if stop_target is None else settled_window(episodes),
                                   stop_target=-1 if stop_target is None else stop_target, stop_state=self.stop_state,
                                   abort=self.abort, trace_decay=hp.trace_decay, best=self.best,
-                                  best_state=self.best_state)
+                                  best_state=self.best_state,
+                                  learning_until=-1 if stop_target is None else hp.learning_until(episodes))
         self.scratch = workspace(self.model)  # the kernels' scratch rows, one per thread
         self.rng = seed_states(seeds)
         self.eps = np.ascontiguousarray(hp.agent_epsilons(learner.team.n_agents, episodes) if learner.algo == "semi"
@@ -286,7 +288,6 @@ class _RunState:
         width = learner.history_width
         self.rewards = np.zeros((len(seeds), episodes, width))
         self.steps = np.full((len(seeds), episodes), -1, dtype=np.int64)
-        self.alphas = np.ascontiguousarray(hp.alphas(episodes))
         self.greedy = np.full((len(seeds), episodes), -1, dtype=np.int64)
 
     def _abort(self) -> None:

@@ -73,7 +73,8 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequ
     (:func:`learners.analysis.convergence.run_metrics`).
 
     Each seed stops once its greedy policy has been optimal (the optimum known, :func:`known_optimum`), else
-    satisfying with an unchanged makespan, for the settled window in a row, unless ``full`` or the
+    satisfying with an unchanged makespan, for the settled window in a row (or once no later episode learns,
+    ``summary["learning_until"]``: its tables are final), unless ``full`` or the
     scenario's ``[learning] stop = "never"``: that changes none of the summary's convergence figures under the
     settled-window rule, only the curves end where the last seed stopped (``summary["stopped_after"]``).
 
@@ -144,6 +145,7 @@ def summarize(result: TrainingResult, optimal: int | None, trajectory: str,
         "interrupted": result.interrupted, "env_steps": result.env_steps,
         "stop": "never" if result.stop_target is None else "converged",
         "stopped_after": list(result.stopped_after) if result.stopped_after else [None] * len(result.seeds),
+        **_learning_until(result),
         **({"kept_after": list(result.kept_after)} if result.kept_after else {}),
         "env_steps_per_seed": [int(x) for x in result.episode_steps.sum(axis=1)],
         "env_steps_per_second": round(result.env_steps_per_second, 1), "train_seconds": round(result.seconds, 3),
@@ -152,6 +154,13 @@ def summarize(result: TrainingResult, optimal: int | None, trajectory: str,
         "epsilon_schedule": result.hyperparameters.epsilon_text(), "reward": scenario.reward.to_dict(),
         "versions": versions(),
     }
+
+
+def _learning_until(result: TrainingResult) -> dict[str, int]:
+    """``learning_until``, when a seed's training stops where no later episode learns (a schedule of alpha at 0,
+    :meth:`~learners.model.settings.Hyperparameters.learning_until`); nothing otherwise."""
+    until = result.hyperparameters.learning_until(result.episodes_planned)
+    return {"learning_until": until} if result.stop_target is not None and until >= 0 else {}
 
 
 def _share(values: list, keep) -> float:
