@@ -242,3 +242,18 @@ def test_a_product_is_numbered_from_its_factors_as_from_its_rows(shapes, seed):
     result = minimal_product(factors, accepting, [0] * len(shapes), n_props, max_states=10_000)
     expected = _row_order(result.delta, result.initial, n_props)
     assert _product_order(result.delta, result.initial, n_props).tolist() == expected.tolist()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 40), st.integers(0, 2**32 - 1))
+def test_the_numbering_kernels_heapsort_orders_a_states_targets_by_their_keys(count, seed):
+    # the compiled search sorts a state's new targets in place by their (distinct) keys, without np.argsort
+    from automata.order_kernel import _sort_by
+
+    rng = np.random.default_rng(seed)
+    keys = rng.permutation(1000)[:50].astype(np.int64)  # distinct, as valuation ranks are
+    items = np.append(rng.permutation(50)[:count], [-7, -7]).astype(np.int64)  # past count: left alone
+    before = items.copy()
+    _sort_by(items, keys, count)
+    assert items[:count].tolist() == sorted(before[:count].tolist(), key=lambda i: keys[i])
+    assert items[count:].tolist() == before[count:].tolist()
