@@ -12,6 +12,9 @@ on every layout, as if the file said it (``--set 'defaults="algorithm-1"'``: the
     .venv/bin/python benchmarks/layouts.py --set 'defaults="algorithm-1"' --set learning.crm=true
     .venv/bin/python benchmarks/layouts.py --alignment-only --set 'reward.mode="sparse"'   # no training
 
+Each seed stops as ``tlkit train``'s do, once its greedy policy has been optimal for the settled window
+in a row (``--set 'learning.stop="never"'`` trains every episode, as the figures in docs/studies.md
+before "Exploration that starts again" were measured).
 Per layout and learner: the seeds whose final greedy policy is optimal, and the medians over seeds
 of env steps and wall time to optimality (never-converged seeds censored: a median is "-" when
 half or more never got there), under both convergence rules ``tlkit train`` reports (stable: the
@@ -114,7 +117,7 @@ def train_layout(scenario) -> dict:
     out["aligned"] = alignment.aligned if alignment.checked else None
     out["reward_best"] = alignment.reward_optimal_makespan
     for algo, learner in learners.items():
-        result = learner.train(list(scenario.seeds), optimum=optimal)  # a stop = "converged" target
+        result = learner.train(list(scenario.seeds), stop=learner.hyperparameters.command_stop(), optimum=optimal)
         metrics = run_metrics(result, optimal)
         steps = int(result.episode_steps.sum())
         out[algo] = {"metrics": metrics, "seconds": result.seconds, "per_step": result.seconds / max(steps, 1),

@@ -2,8 +2,8 @@
 optimum. Not a timed test.
 
 Per scenario: the optimum and how it was found (:func:`learners.analysis.optimum.known_optimum`), the
-final greedy makespans of seeds ``--first`` .. ``--first + --seeds - 1`` trained every episode with the
-scenario's own settings (``--set KEY=VALUE``, a dotted scenario key with a TOML value, changes one), and
+greedy makespans of the tables that seeds ``--first`` .. ``--first + --seeds - 1`` return, each stopping as
+``tlkit train``'s do (``--set 'learning.stop="never"'``: every episode), with the scenario's own settings (``--set KEY=VALUE``, a dotted scenario key with a TOML value, changes one), and
 how many are within 1.1x of the optimum. Where the team slips, the optimum is a probability: the exact
 probability that each greedy policy satisfies the spec within the step cap, beside the best any policy
 reaches. From the repository root:
@@ -47,9 +47,10 @@ def measure(name: str, seeds: range, changes: list[tuple[str, object]], algo: st
     product = Product(make_game(scenario))
     optimum, method = known_optimum(product)
     began = time.perf_counter()
-    result = LEARNERS[algo](product).train(seeds=seeds, stop="never")
+    learner = LEARNERS[algo](product)
+    result = learner.train(seeds=seeds, stop=learner.hyperparameters.command_stop(), optimum=optimum)
     seconds = time.perf_counter() - began
-    spans = [int(g) for g in result.greedy_makespan[:, -1]]
+    spans = [int(g) for g in result.final_makespan]
     counts = ", ".join(f"{'none' if g < 0 else g} ({n})" for g, n in sorted(Counter(spans).items()))
     within = sum(0 < g <= 1.1 * optimum for g in spans) if optimum is not None else 0
     line = (f"{name} ({algo}): optimum {optimum} ({method}); greedy makespans {counts}; within 1.1x {within}/{len(spans)}; "

@@ -195,6 +195,24 @@ def test_a_schedule_of_alpha_is_its_reference(rule, keys, trace_decay, algo):
 
 
 @pytest.mark.parametrize("algo", ["semi", "centralized"])
+def test_a_restarting_exploration_is_its_reference(algo):
+    # epsilon from 1 to 0 over 3 episodes, again every 4: the kernels explore again after each restart
+    scenario = load_scenario("paper-slip").with_changes(
+        horizon=40, alpha=0.3, crm=False, epsilon_schedule="linear", epsilon_start=1.0, epsilon_end=0.0,
+        epsilon_decay_episodes=3, epsilon_rate=None, epsilon_restart_episodes=4)
+    product = learners.Product(learners.GridGame(scenario))
+    learner = (learners.SemiDecentralizedQ if algo == "semi" else learners.CentralizedQ)(product)
+    hp = learner.hyperparameters
+    assert hp.epsilons(12)[[3, 4, 8]].tolist() == [0.0, 1.0, 1.0]
+    result = learner.train(seeds=[5], episodes=12)
+    reference = reference_semi if algo == "semi" else reference_centralized
+    expected = reference(product, hp, 5, 12)
+    assert_allclose(result.tables[0], expected, rtol=0, atol=1e-12)
+    once = reference(product, replace(hp, epsilon_restart_episodes=None), 5, 12)
+    assert np.abs(expected - once).max() > 1e-3  # the restarts explored
+
+
+@pytest.mark.parametrize("algo", ["semi", "centralized"])
 def test_a_learning_rate_that_falls_to_zero_freezes_the_tables(algo):
     # alpha 0.5 in episode 0, then 0: whatever the later episodes explore, the tables stay as episode 0 left them
     scenario = load_scenario("paper").with_changes(alpha=0.5, alpha_schedule="linear", alpha_end=0.0,

@@ -205,3 +205,73 @@ def test_alpha_schedule_errors_name_the_key(alpha, message):
 def test_hyperparameters_refuse_bad_alpha_schedules_by_name(kwargs, field):
     with pytest.raises(ScenarioError, match=f"^{field}: "):
         Hyperparameters(**kwargs)
+
+
+def test_a_schedule_with_restarts_starts_again_every_restart_episodes():
+    hp = _parse({"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 2, "restart_episodes": 3}).learning
+    assert hp.epsilons(9).tolist() == [0.5, 0.25, 0.0, 0.5, 0.25, 0.0, 0.5, 0.25, 0.0]
+    # no restart within the last 3 episodes of a run: the last fall is whole, its end holds to the end
+    assert hp.epsilons(11).tolist() == [0.5, 0.25, 0.0, 0.5, 0.25, 0.0, 0.5, 0.25, 0.0, 0.0, 0.0]
+    assert hp.epsilons(2).tolist() == [0.5, 0.25]
+    assert hp.epsilon_text() == ("linear: eps_k = 0.5 + (0 - 0.5) min(k / 2, 1), k from the last restart "
+                                 "(every 3 episodes)")
+    twice = _parse({"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 2, "restart_episodes": 3,
+                    "restarts": 1}).learning
+    assert twice.epsilons(11).tolist() == [0.5, 0.25, 0.0, 0.5, 0.25] + [0.0] * 6  # one restart, then its end
+    assert twice.to_dict()["epsilon"]["restarts"] == 1 and twice.epsilon_text().endswith("episodes, at most 1)")
+    assert hp.to_dict()["epsilon"]["restart_episodes"] == 3
+    again = parse_scenario({**copy.deepcopy(PAPER), "learning": hp.to_dict()}, source="t.toml").learning
+    assert again == hp
+    exp = Hyperparameters(epsilon_start=0.8, epsilon_end=0.1, epsilon_rate=0.5, epsilon_restart_episodes=2)
+    assert exp.epsilons(6).tolist() == [0.8, 0.4, 0.8, 0.4, 0.8, 0.4]
+    # without the key nothing changes, and the file's table has no such key (hashes of older runs stay)
+    assert "restart_episodes" not in Hyperparameters().to_dict()["epsilon"]
+
+
+def test_a_learners_epsilon_table_may_add_restarts_to_the_one_below():
+    cen = _parse({"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 4},
+                 {"restart_episodes": 6}).learning_for("centralized")
+    assert (cen.epsilon_decay_episodes, cen.epsilon_restart_episodes) == (4, 6)
+    assert cen.epsilons(12).tolist() == [1.0, 0.75, 0.5, 0.25, 0.0, 0.0, 1.0, 0.75, 0.5, 0.25, 0.0, 0.0]
+
+
+def test_a_restarting_rate_learns_again_so_its_seeds_stop_only_after_the_last_fall():
+    hp = _parse_alpha({"schedule": "linear", "start": 0.4, "end": 0.0, "decay_episodes": 2,
+                       "restart_episodes": 4}).learning
+    assert hp.alphas(10).tolist() == pytest.approx([0.4, 0.2, 0.0, 0.0, 0.4, 0.2, 0.0, 0.0, 0.0, 0.0])
+    assert hp.alphas(13).tolist() == pytest.approx([0.4, 0.2, 0.0, 0.0] * 3 + [0.0])
+    assert hp.to_dict()["alpha"]["restart_episodes"] == 4
+    assert hp.learning_until(10) == 6 and hp.learning_until(13) == 10 and hp.learning_until(3) == 2
+    assert hp.alpha_text().endswith(", k from the last restart (every 4 episodes)")
+
+
+@pytest.mark.parametrize(("epsilon", "message"), [
+    ({"schedule": "constant", "start": 0.5, "restart_episodes": 4},
+     "learning.epsilon.restart_episodes: unknown key"),
+    ({"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 4, "restart_episodes": 0},
+     "learning.epsilon.restart_episodes: must be >= 1, found 0"),
+    ({"schedule": "exponential", "start": 0.5, "end": 0.0, "rate": 0.9, "restart_episodes": 2.5},
+     "learning.epsilon.restart_episodes: an integer is expected, found 2.5"),
+    ({"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 4, "restarts": 2},
+     "learning.epsilon.restarts: counts restarts, so it needs restart_episodes beside it"),
+    ({"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 4, "restart_episodes": 5, "restarts": 0},
+     "learning.epsilon.restarts: must be >= 1, found 0"),
+])
+def test_bad_restarts_name_the_key(epsilon, message):
+    with pytest.raises(ScenarioError, match=message):
+        _parse(epsilon)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"epsilon_schedule": "constant", "epsilon_end": None, "epsilon_rate": None, "epsilon_restart_episodes": 3},
+     "epsilon_restart_episodes"),
+    ({"epsilon_restart_episodes": 0}, "epsilon_restart_episodes"),
+    ({"alpha_schedule": "linear", "alpha_end": 0.0, "alpha_decay_episodes": 3, "alpha_restart_episodes": 1.5},
+     "alpha_restart_episodes"),
+    ({"alpha_restart_episodes": 3}, "alpha_restart_episodes"),  # alpha is constant by default
+    ({"epsilon_restarts": 2}, "epsilon_restarts"),  # without its period
+    ({"epsilon_restart_episodes": 5, "epsilon_restarts": -1}, "epsilon_restarts"),
+])
+def test_hyperparameters_refuse_bad_restarts_by_name(kwargs, field):
+    with pytest.raises(ScenarioError, match=f"^{field}: "):
+        Hyperparameters(**kwargs)

@@ -176,13 +176,15 @@ def _report(s: dict, out: str) -> None:
 
 def _alpha(alpha: float | dict) -> str:
     """The learning rate as the summary holds it: a number, or its schedule (``linear 0.15 -> 0 over 700
-    episodes``, ``exponential 0.5 -> 0.01 at 0.99 per episode``)."""
+    episodes``, ``exponential 0.5 -> 0.01 at 0.99 per episode``, ``..., again every 1,200 episodes``)."""
     if not isinstance(alpha, dict):
         return f"{alpha:g}"
     if alpha["schedule"] == "constant":
         return f"{alpha['start']:g}"
     span = f"over {alpha['decay_episodes']:,} episodes" if "decay_episodes" in alpha else f"at {alpha['rate']:g} per episode"
-    return f"{alpha['schedule']} {alpha['start']:g} -> {alpha['end']:g} {span}"
+    most = f" (at most {alpha['restarts']} times)" if "restarts" in alpha else ""
+    again = f", again every {alpha['restart_episodes']:,} episodes{most}" if "restart_episodes" in alpha else ""
+    return f"{alpha['schedule']} {alpha['start']:g} -> {alpha['end']:g} {span}{again}"
 
 
 def _options(hp: dict) -> str:

@@ -18,6 +18,11 @@ Exploration schedules (``[learning] epsilon = {...}``), episode ``k`` counted fr
   ``rate``).
 
 Each schedule takes exactly its keys: a missing one or one of another schedule is an error naming it.
+A linear or exponential schedule may also start again every ``restart_episodes`` episodes (warm restarts:
+``k`` above counts from the last restart), at most ``restarts`` times if given, so that a seed that has not
+settled when its exploration ends explores again; a seed that has, stops before the restart under ``stop =
+"converged"``, ``tlkit train``'s default. No restart starts within the last ``restart_episodes`` episodes of
+the run: the last fall is whole, and its end holds to the end of the run, however many episodes it has.
 The learning rate takes the same schedules (``[learning] alpha = {schedule = "linear", start = 0.15, end =
 0.0, decay_episodes = 700}``, ``alpha_k`` in place of ``eps_k``); a number is a constant rate, as in
 Algorithm 1 (the learning-rate decay of stochastic approximation: a falling rate lets estimates settle).
@@ -81,7 +86,7 @@ from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.units import format_bytes, parse_bytes
 
 __all__ = ["MAX_STEPS", "history_bytes", "check_steps", "check_seed_count", "SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
-           "parse_learning", "DEFAULTS", "TLKIT_REWARD", "TLKIT_LEARNING", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "UPDATES", "EXPLORATIONS", "STOPS",
+           "parse_learning", "DEFAULTS", "TLKIT_REWARD", "TLKIT_LEARNING", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "RESTART_KEYS", "UPDATES", "EXPLORATIONS", "STOPS",
            "settled_window", "KEEPS", "MIN_SETTLED_WINDOW", "SETTLED_SHARE", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
@@ -97,6 +102,9 @@ SHAPINGS = ("none", "automaton")
 #: Exploration schedules and the keys of ``[learning] epsilon`` each one takes.
 SCHEDULES = {"constant": ("start",), "linear": ("start", "end", "decay_episodes"),
              "exponential": ("start", "end", "rate")}
+#: The keys a linear or exponential schedule may add: the period of its restarts, in episodes, and (with it) how
+#: many restarts at most (without it, as many as the run holds).
+RESTART_KEYS = ("restart_episodes", "restarts")
 #: Update rules of a table entry (module docstring) and the keys each one takes.
 UPDATES = {"plain": (), "hysteretic": ("alpha_negative",), "lenient": ("leniency", "leniency_decay"),
            "optimistic": ()}
@@ -350,6 +358,8 @@ class Hyperparameters:
     epsilon_end: float | None = 0.05
     epsilon_decay_episodes: int | None = None
     epsilon_rate: float | None = 0.999
+    epsilon_restart_episodes: int | None = None
+    epsilon_restarts: int | None = None
     q_init: float = 0.0
     q_init_noise: float = 0.0
     memory_budget: int = DEFAULT_MEMORY_BUDGET
@@ -367,6 +377,8 @@ class Hyperparameters:
     alpha_end: float | None = None
     alpha_decay_episodes: int | None = None
     alpha_rate: float | None = None
+    alpha_restart_episodes: int | None = None
+    alpha_restarts: int | None = None
 
     def __post_init__(self) -> None:
         _check(isinstance(self.crm, bool), "crm", "true or false", self.crm)
@@ -449,6 +461,16 @@ class Hyperparameters:
         if values["rate"] is not None:
             _check(_finite(values["rate"]) and 0 < values["rate"] <= 1, f"{name}_rate", "a number in (0, 1]",
                    values["rate"])
+        for key in RESTART_KEYS:
+            value = getattr(self, f"{name}_{key}")
+            if value is None:
+                continue
+            if schedule == "constant":
+                raise ScenarioError(f"{name}_{key}: the constant schedule does not take it, found {value!r} "
+                                    f"(its keys: {', '.join(SCHEDULES[schedule])})")
+            _check(_whole(value) and value >= 1, f"{name}_{key}", "an integer >= 1", value)
+        if getattr(self, f"{name}_restarts") is not None and getattr(self, f"{name}_restart_episodes") is None:
+            raise ScenarioError(f"{name}_restarts: counts restarts, so it needs {name}_restart_episodes, found None")
 
     def epsilons(self, episodes: int | None = None) -> np.ndarray:
         """Exploration rate of each episode, shape ``(episodes,)``.
@@ -462,7 +484,8 @@ class Hyperparameters:
         """
         return schedule_values(self.epsilon_schedule, self.epsilon_start, self.epsilon_end,
                                self.epsilon_decay_episodes, self.epsilon_rate,
-                               self.episodes if episodes is None else int(episodes))
+                               self.episodes if episodes is None else int(episodes), self.epsilon_restart_episodes,
+                               self.epsilon_restarts)
 
     def alphas(self, episodes: int | None = None) -> np.ndarray:
         """Learning rate of each episode, shape ``(episodes,)``: ``alpha`` throughout, or its schedule's
@@ -474,7 +497,8 @@ class Hyperparameters:
             [0.2, 0.15, 0.1, 0.05, 0.0, 0.0]
         """
         return schedule_values(self.alpha_schedule, self.alpha, self.alpha_end, self.alpha_decay_episodes,
-                               self.alpha_rate, self.episodes if episodes is None else int(episodes))
+                               self.alpha_rate, self.episodes if episodes is None else int(episodes),
+                               self.alpha_restart_episodes, self.alpha_restarts)
 
     def learning_until(self, episodes: int | None = None) -> int:
         """The first episode from which no episode learns (every later learning rate 0): from there a seed's
@@ -493,6 +517,16 @@ class Hyperparameters:
         if self.update == "optimistic" or not learning.size or learning[-1] == alphas.size - 1:
             return -1
         return int(learning[-1]) + 1
+
+    def command_stop(self, full: bool = False) -> str:
+        """The stop rule ``tlkit train`` uses (and the benchmarks that measure what it does): ``never`` with
+        ``--full`` (``full``) or ``stop = "never"``, else ``converged`` (``auto`` included).
+
+        Example:
+            >>> Hyperparameters().command_stop(), Hyperparameters().command_stop(full=True)
+            ('converged', 'never')
+        """
+        return "never" if full or self.stop == "never" else "converged"
 
     def agent_epsilons(self, n_agents: int, episodes: int | None = None) -> np.ndarray:
         """Each agent's exploration rate in each episode, shape ``(episodes, n_agents)``: the schedule's
@@ -519,7 +553,8 @@ class Hyperparameters:
             'exponential: eps_k = max(0, 1 * 0.99^k)'
         """
         return schedule_text("eps_k", self.epsilon_schedule, self.epsilon_start, self.epsilon_end,
-                             self.epsilon_decay_episodes, self.epsilon_rate)
+                             self.epsilon_decay_episodes, self.epsilon_rate, self.epsilon_restart_episodes,
+                             self.epsilon_restarts)
 
     def alpha_text(self) -> str:
         """The learning rate's schedule as its equation (:meth:`epsilon_text`'s form).
@@ -529,7 +564,7 @@ class Hyperparameters:
             'linear: alpha_k = 0.15 + (0 - 0.15) min(k / 700, 1)'
         """
         return schedule_text("alpha_k", self.alpha_schedule, self.alpha, self.alpha_end, self.alpha_decay_episodes,
-                             self.alpha_rate)
+                             self.alpha_rate, self.alpha_restart_episodes, self.alpha_restarts)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings in the TOML file's structure (``epsilon`` a table of the schedule's keys; ``alpha`` a
@@ -550,31 +585,49 @@ class Hyperparameters:
         eps: dict[str, Any] = {"schedule": self.epsilon_schedule}
         for key in SCHEDULES[self.epsilon_schedule]:
             eps[key] = getattr(self, f"epsilon_{key}")
+        for key in RESTART_KEYS:  # absent without restarts: files and hashes stay as they were
+            if getattr(self, f"epsilon_{key}") is not None:
+                eps[key] = getattr(self, f"epsilon_{key}")
         out["epsilon"] = eps
         if self.alpha_schedule != "constant":
             rate: dict[str, Any] = {"schedule": self.alpha_schedule, "start": self.alpha}
             for key in SCHEDULES[self.alpha_schedule][1:]:
                 rate[key] = getattr(self, f"alpha_{key}")
+            for key in RESTART_KEYS:
+                if getattr(self, f"alpha_{key}") is not None:
+                    rate[key] = getattr(self, f"alpha_{key}")
             out["alpha"] = rate
         return out
 
 
 #: The fields of :class:`Hyperparameters` that hold alpha's schedule beside ``alpha`` (its start).
-_ALPHA_FIELDS = ("alpha_schedule", "alpha_end", "alpha_decay_episodes", "alpha_rate")
+_ALPHA_FIELDS = ("alpha_schedule", "alpha_end", "alpha_decay_episodes", "alpha_rate", "alpha_restart_episodes",
+                 "alpha_restarts")
 
 
 def schedule_values(schedule: str, start: float, end: float | None, span: int | None, rate: float | None,
-                    n: int) -> np.ndarray:
+                    n: int, restart: int | None = None, restarts: int | None = None) -> np.ndarray:
     """Values of a schedule (:data:`SCHEDULES`) over episodes ``0 .. n - 1``: ``start`` throughout (constant),
-    ``start`` to ``end`` in ``span`` episodes then ``end`` (linear), or ``max(end, start * rate**k)`` (exponential).
+    ``start`` to ``end`` in ``span`` episodes then ``end`` (linear), or ``max(end, start * rate**k)`` (exponential);
+    with ``restart``, ``k`` counts from the last restart: the schedule starts again every ``restart`` episodes, at
+    most ``restarts`` times if given, and never within the last ``restart`` episodes of the ``n`` (the last fall is
+    whole, then its end holds to the end of the run).
 
     Example:
         >>> schedule_values("linear", 1.0, 0.0, 4, None, 6).tolist()
         [1.0, 0.75, 0.5, 0.25, 0.0, 0.0]
         >>> schedule_values("exponential", 1.0, 0.2, None, 0.5, 4).tolist()
         [1.0, 0.5, 0.25, 0.2]
+        >>> schedule_values("linear", 1.0, 0.0, 2, None, 8, restart=3).tolist()
+        [1.0, 0.5, 0.0, 1.0, 0.5, 0.0, 0.0, 0.0]
+        >>> schedule_values("linear", 1.0, 0.0, 2, None, 10, restart=3, restarts=1).tolist()
+        [1.0, 0.5, 0.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]
     """
     k = np.arange(int(n), dtype=np.float64)
+    if restart is not None:
+        period = int(restart)
+        fit = max(int(n) // period - 1, 0)
+        k -= period * np.minimum(k // period, fit if restarts is None else min(fit, int(restarts)))
     if schedule == "constant":
         return np.full(int(n), start)
     if schedule == "linear":
@@ -585,14 +638,21 @@ def schedule_values(schedule: str, start: float, end: float | None, span: int | 
 
 
 def schedule_text(symbol: str, schedule: str, start: float, end: float | None, span: int | None,
-                  rate: float | None) -> str:
-    """A schedule as its equation with the values filled in (:func:`schedule_values`)."""
+                  rate: float | None, restart: int | None = None, restarts: int | None = None) -> str:
+    """A schedule as its equation with the values filled in (:func:`schedule_values`).
+
+    Example:
+        >>> schedule_text("eps_k", "linear", 0.5, 0.0, 1000, None, restart=1200, restarts=2)
+        'linear: eps_k = 0.5 + (0 - 0.5) min(k / 1000, 1), k from the last restart (every 1200 episodes, at most 2)'
+    """
     first, last = f"{start:g}", f"{end:g}" if end is not None else ""
     if schedule == "constant":
         return f"constant: {symbol} = {first}"
+    most = "" if restarts is None else f", at most {restarts}"
+    again = "" if restart is None else f", k from the last restart (every {restart} episodes{most})"
     if schedule == "linear":
-        return f"linear: {symbol} = {first} + ({last} - {first}) min(k / {span}, 1)"
-    return f"exponential: {symbol} = max({last}, {first} * {rate:g}^k)"
+        return f"linear: {symbol} = {first} + ({last} - {first}) min(k / {span}, 1){again}"
+    return f"exponential: {symbol} = max({last}, {first} * {rate:g}^k){again}"
 
 
 #: Keys of ``[reward]`` that belong to :class:`SiteRobustness`, still read there from files written before
@@ -704,12 +764,13 @@ def _alpha(table: Table) -> dict[str, Any]:
 
 def _schedule(sub: Table, name: str, low_open: bool) -> dict[str, Any]:
     """The fields ``{name}_schedule``, ``{name}_start`` and the schedule's own of the table ``sub``: ``schedule``
-    (one of :data:`SCHEDULES`) and exactly its keys, the values in [0, 1] (``start`` above 0 if ``low_open``)."""
+    (one of :data:`SCHEDULES`) and exactly its keys, the values in [0, 1] (``start`` above 0 if ``low_open``), and
+    for a linear or exponential schedule, if given, ``restart_episodes`` and ``restarts`` (:data:`RESTART_KEYS`)."""
     if "schedule" not in sub:
         raise ScenarioError(f"{sub.path('schedule')}: missing (one of {', '.join(SCHEDULES)})")
     schedule = choice(sub, "schedule", tuple(SCHEDULES), default="")
     keys = SCHEDULES[schedule]
-    check_keys(sub, ("schedule",) + keys, required=keys)
+    check_keys(sub, ("schedule",) + keys + (() if schedule == "constant" else RESTART_KEYS), required=keys)
     out: dict[str, Any] = {f"{name}_schedule": schedule, f"{name}_end": None, f"{name}_rate": None,
                            f"{name}_start": number(sub, "start", low=0.0, high=1.0, low_open=low_open)}
     if "end" in keys:
@@ -718,6 +779,10 @@ def _schedule(sub: Table, name: str, low_open: bool) -> dict[str, Any]:
         out[f"{name}_decay_episodes"] = integer(sub, "decay_episodes", low=1)
     if "rate" in keys:
         out[f"{name}_rate"] = number(sub, "rate", low=0.0, high=1.0, low_open=True)
+    for key in RESTART_KEYS:
+        out[f"{name}_{key}"] = integer(sub, key, low=1) if key in sub else None
+    if RESTART_KEYS[1] in sub and RESTART_KEYS[0] not in sub:
+        raise ScenarioError(f"{sub.path('restarts')}: counts restarts, so it needs restart_episodes beside it")
     return out
 
 

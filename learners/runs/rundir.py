@@ -75,8 +75,11 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequ
     Each seed stops once its greedy policy has been optimal (the optimum known, :func:`known_optimum`), else
     satisfying with an unchanged makespan, for the settled window in a row (or once no later episode learns,
     ``summary["learning_until"]``: its tables are final), unless ``full`` or the
-    scenario's ``[learning] stop = "never"``: that changes none of the summary's convergence figures under the
-    settled-window rule, only the curves end where the last seed stopped (``summary["stopped_after"]``).
+    scenario's ``[learning] stop = "never"``
+    (:meth:`~learners.model.settings.Hyperparameters.command_stop`). A stopped seed's tables are frozen at that
+    optimum, so its later checks all succeed: where a seed trained on would have drifted off it again, its
+    figures under the settled-window rule are earlier than a full run's; the K-rule's are the same. The curves
+    end where the last seed stopped (``summary["stopped_after"]``).
 
     Raises:
         BudgetExceededError: the tables and the history would exceed the memory budget.
@@ -88,7 +91,7 @@ def train_run(scenario: Scenario, algo: str, out_dir: str | Path, *, seeds: Sequ
     learner.check_budget(len(scenario.seeds if seeds is None else seeds))  # before a billion seeds are listed
     if seeds is not None:
         scenario = scenario.with_changes(seeds=seeds)
-    stop = "never" if full or learner.hyperparameters.stop == "never" else "converged"
+    stop = learner.hyperparameters.command_stop(full)
     optimum = known_optimum(learner.product)
     with staged_directory(out_dir, force=force) as stage:
         bar = progress(learner.hyperparameters.episodes, f"train {algo} ({len(scenario.seeds)} seeds)") \
