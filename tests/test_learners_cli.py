@@ -102,6 +102,41 @@ def test_a_schedule_of_alpha_is_printed_kept_in_the_run_and_read_back(tmp_path, 
     assert (again.alpha, again.alpha_schedule, again.alpha_end, again.alpha_decay_episodes) == (0.2, "linear", 0.0, 50)
 
 
+def test_the_semi_learners_restarting_exploration_is_printed_kept_and_read_back(tmp_path, capsys):
+    from importlib import resources
+
+    from learners.model.scenario import parse_scenario
+
+    layout = resources.files("learners") / "layouts" / "train" / "layout-0003.toml"  # no [learning] table
+    out = tmp_path / "run"
+    assert main(["train", str(layout), "--algo", "semi", "--seeds", "2", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert ("epsilon linear: eps_k = 0.5 + (0 - 0.5) min(k / 1000, 1), k from the last restart "
+            "(every 1200 episodes, at most 2)") in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["hyperparameters"]["epsilon"] == {"schedule": "linear", "start": 0.5, "end": 0.0,
+                                                     "decay_episodes": 1000, "restart_episodes": 1200, "restarts": 2}
+    assert summary["hyperparameters"]["episodes"] == 3600 and summary["stop"] == "converged"
+    again = parse_scenario(json.loads((out / "scenario.json").read_text()), source="scenario.json").learning_for("semi")
+    assert (again.epsilon_restart_episodes, again.epsilon_restarts) == (1200, 2)
+
+
+def test_a_bad_restart_is_one_line_naming_the_key(tmp_path, capsys):
+    from importlib import resources
+
+    text = (resources.files("learners") / "scenarios" / "paper.toml").read_text()
+    line = 'epsilon = { start = 1.0, end = 0.0, schedule = "linear", decay_episodes = 200 }'
+    assert line in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(line, line[:-2] + ", restarts = 2 }", 1))
+    out = tmp_path / "run"
+    assert main(["train", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "epsilon.restarts: counts restarts, so it needs restart_episodes beside it" in err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
 def test_a_bad_schedule_of_alpha_is_one_line_naming_the_key(tmp_path, capsys):
     from importlib import resources
 

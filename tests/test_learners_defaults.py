@@ -36,11 +36,15 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
         assert (hp.q_init, hp.crm, hp.keep, hp.gamma, hp.horizon) == (0.5, True, "best", 0.95, 50)
         assert (hp.epsilon_schedule, hp.epsilon_end) == ("linear", 0.0)
         assert hp.update == "plain" and hp.exploration == "joint"
-    # the semi learner explores less and for fewer episodes: from 0.5 over 1,000 of its 3,000
-    assert (semi.alpha, semi.trace_decay, semi.episodes) == (0.15, 1.0, 3000)
-    assert (semi.epsilon_start, semi.epsilon_decay_episodes) == (0.5, 1000)
+    # the semi learner explores less and for fewer episodes: from 0.5 over 1,000 of every 1,200 of its 3,600
+    assert (semi.alpha, semi.trace_decay, semi.episodes) == (0.15, 1.0, 3600)
+    assert (semi.epsilon_start, semi.epsilon_decay_episodes, semi.epsilon_restart_episodes, semi.epsilon_restarts) \
+        == (0.5, 1000, 1200, 2)
+    assert semi.epsilons()[[0, 999, 1000, 1199, 1200, 2400, 3599]].tolist() == pytest.approx(
+        [0.5, 0.0005, 0.0, 0.0, 0.5, 0.5, 0.0])
+    assert semi.epsilons(30_000)[3_400:].max() == 0.0  # a longer run explores no more after its third fall
     assert (cen.alpha, cen.trace_decay, cen.episodes) == (1.0, 0.0, 6000)
-    assert (cen.epsilon_start, cen.epsilon_decay_episodes) == (1.0, 6000)
+    assert (cen.epsilon_start, cen.epsilon_decay_episodes, cen.epsilon_restart_episodes) == (1.0, 6000, None)
     # the values come from the one table that states them
     assert TLKIT_REWARD == {"mode": "sparse", "step_cost": 0.05}
     assert semi.alpha == TLKIT_LEARNING["semi"]["alpha"] and cen.alpha == TLKIT_LEARNING["shared"]["alpha"]

@@ -801,15 +801,17 @@ TLKIT_REWARD: dict[str, Any] = {"mode": "sparse", "step_cost": 0.05}
 #: learners, then each learner's own (over :class:`Hyperparameters`' own; a key the file gives in ``[learning]``
 #: wins over both). Chosen on the 24 train layouts, checked on held-out ones; the centralized learner's 6,000
 #: episodes after three more sets, checked on a fifth; the semi learner's exploration (from 0.5 over 1,000
-#: episodes, alpha 0.15) on the train layouts and the teams, checked on five more sets (docs/studies.md, "The
-#: defaults" and "The semi learner's exploration").
+#: episodes, alpha 0.15) on the train layouts and the teams, checked on five more sets, and its restarts on all
+#: seven and the teams (docs/studies.md, "The defaults", "The semi learner's exploration" and "Exploration that
+#: starts again").
 TLKIT_LEARNING: dict[str, dict[str, Any]] = {
     "shared": {"alpha": 1.0, "episodes": 3000, "q_init": 0.5, "crm": True, "keep": "best",
                "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 1500}},
     "centralized": {"episodes": 6000,
                     "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 6000}},
-    "semi": {"alpha": 0.15, "trace_decay": 1.0,
-             "epsilon": {"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 1000}},
+    "semi": {"alpha": 0.15, "trace_decay": 1.0, "episodes": 3600,
+             "epsilon": {"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 1000,
+                         "restart_episodes": 1200, "restarts": 2}},
 }
 
 
