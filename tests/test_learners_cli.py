@@ -111,14 +111,14 @@ def test_the_semi_learners_restarting_exploration_is_printed_kept_and_read_back(
     out = tmp_path / "run"
     assert main(["train", str(layout), "--algo", "semi", "--seeds", "2", "-o", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert ("epsilon linear: eps_k = 0.5 + (0 - 0.5) min(k / 1000, 1), k from the last restart "
-            "(every 1200 episodes, at most 2)") in printed
+    assert ("epsilon linear: eps_k = 0.5 + (0 - 0.5) min(k / 200, 1), k from the last restart "
+            "(every 400 episodes, at most 8)") in printed
     summary = json.loads((out / "summary.json").read_text())
     assert summary["hyperparameters"]["epsilon"] == {"schedule": "linear", "start": 0.5, "end": 0.0,
-                                                     "decay_episodes": 1000, "restart_episodes": 1200, "restarts": 2}
+                                                     "decay_episodes": 200, "restart_episodes": 400, "restarts": 8}
     assert summary["hyperparameters"]["episodes"] == 3600 and summary["stop"] == "converged"
     again = parse_scenario(json.loads((out / "scenario.json").read_text()), source="scenario.json").learning_for("semi")
-    assert (again.epsilon_restart_episodes, again.epsilon_restarts) == (1200, 2)
+    assert (again.epsilon_restart_episodes, again.epsilon_restarts) == (400, 8)
 
 
 def test_a_bad_restart_is_one_line_naming_the_key(tmp_path, capsys):

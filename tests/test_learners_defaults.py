@@ -36,13 +36,13 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
         assert (hp.q_init, hp.crm, hp.keep, hp.gamma, hp.horizon) == (0.5, True, "best", 0.95, 50)
         assert (hp.epsilon_schedule, hp.epsilon_end) == ("linear", 0.0)
         assert hp.update == "plain" and hp.exploration == "joint"
-    # the semi learner explores less and for fewer episodes: from 0.5 over 1,000 of every 1,200 of its 3,600
+    # the semi learner explores in short falls: from 0.5 over 200 of every 400 episodes, nine times in its 3,600
     assert (semi.alpha, semi.trace_decay, semi.episodes) == (0.15, 1.0, 3600)
     assert (semi.epsilon_start, semi.epsilon_decay_episodes, semi.epsilon_restart_episodes, semi.epsilon_restarts) \
-        == (0.5, 1000, 1200, 2)
-    assert semi.epsilons()[[0, 999, 1000, 1199, 1200, 2400, 3599]].tolist() == pytest.approx(
-        [0.5, 0.0005, 0.0, 0.0, 0.5, 0.5, 0.0])
-    assert semi.epsilons(30_000)[3_400:].max() == 0.0  # a longer run explores no more after its third fall
+        == (0.5, 200, 400, 8)
+    assert semi.epsilons()[[0, 199, 200, 399, 400, 3200, 3399, 3599]].tolist() == pytest.approx(
+        [0.5, 0.0025, 0.0, 0.0, 0.5, 0.5, 0.0025, 0.0])
+    assert semi.epsilons(30_000)[3_400:].max() == 0.0  # a longer run explores no more after its ninth fall
     assert (cen.alpha, cen.trace_decay, cen.episodes) == (1.0, 0.0, 6000)
     assert (cen.epsilon_start, cen.epsilon_decay_episodes, cen.epsilon_restart_episodes) == (1.0, 6000, None)
     # the values come from the one table that states them
@@ -150,8 +150,8 @@ def test_an_epsilon_table_without_a_schedule_changes_the_schedule_below_it():
     data = _layout(learning={"epsilon": {"end": 0.1}, "centralized": {"epsilon": {"start": 0.5}}})
     scenario = parse_scenario(data)
     semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
-    assert (semi.epsilon_schedule, semi.epsilon_start, semi.epsilon_end, semi.epsilon_decay_episodes) == \
-        ("linear", 0.5, 0.1, 1000)
+    assert (semi.epsilon_schedule, semi.epsilon_start, semi.epsilon_end, semi.epsilon_decay_episodes,
+            semi.epsilon_restart_episodes) == ("linear", 0.5, 0.1, 200, 400)
     assert (cen.epsilon_schedule, cen.epsilon_start, cen.epsilon_end, cen.epsilon_decay_episodes) == \
         ("linear", 0.5, 0.1, 6000)
     # a key of another schedule is refused, naming it
@@ -159,24 +159,29 @@ def test_an_epsilon_table_without_a_schedule_changes_the_schedule_below_it():
         parse_scenario(_layout(learning={"semi": {"epsilon": {"rate": 0.99}}}))
 
 
-def test_with_tlkits_defaults_both_learners_end_optimal_and_semi_needs_under_a_third_of_the_steps_to_the_k_rule():
-    """Three train layouts, three seeds: the defaults' claim in small (docs/studies.md, "The semi learner's
-    exploration"). Under 0.3.0's semi settings (alpha 0.05, epsilon from 1 over 1,500) the ratio is 0.71."""
+def test_with_tlkits_defaults_both_learners_end_optimal_and_semi_needs_under_a_third_of_the_steps_under_both_rules():
+    """Three train layouts, three seeds, each stopping as ``tlkit train``'s do: the defaults' claim in small
+    (docs/studies.md, "Exploration that starts again"). Under 0.4.0's semi exploration (one fall over 1,000 of
+    3,000 episodes) the stable rule's ratio here is 0.57."""
     from learners.analysis.convergence import run_metrics
     from learners.analysis.optimum import optimal_makespan
     from learners.model.grid import GridGame
     from learners.runs.rundir import LEARNERS
     from learners.spec.product import Product
 
-    ratios = []
+    ratios: dict[str, list[float]] = {"steps_to_optimal": [], "steps_to_optimal_k": []}
     for name in ("layout-0001", "layout-0002", "layout-0005"):
         scenario = load_scenario(LAYOUT.with_name(f"{name}.toml")).with_changes(seeds=(0, 1, 2))
         game = GridGame(scenario)
         optimum = optimal_makespan(Product(game))
-        median_steps = {}
+        medians: dict[str, dict[str, float]] = {}
         for algo in ("centralized", "semi"):
-            metrics = run_metrics(LEARNERS[algo](game).train(list(scenario.seeds), optimum=optimum), optimum)
+            learner = LEARNERS[algo](game)
+            result = learner.train(list(scenario.seeds), stop=learner.hyperparameters.command_stop(), optimum=optimum)
+            metrics = run_metrics(result, optimum)
             assert metrics["greedy_makespan"] == [optimum] * 3, (name, algo)
-            median_steps[algo] = float(np.median(metrics["steps_to_optimal_k"]))
-        ratios.append(median_steps["semi"] / median_steps["centralized"])
-    assert float(np.median(ratios)) <= 1 / 3, ratios
+            medians[algo] = {key: float(np.median(metrics[key])) for key in ratios}
+        for key in ratios:
+            ratios[key].append(medians["semi"][key] / medians["centralized"][key])
+    for key, values in ratios.items():
+        assert float(np.median(values)) <= 1 / 3, (key, values)

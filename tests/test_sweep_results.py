@@ -129,6 +129,28 @@ def test_seed_groups_merge_to_the_tables_of_training_them_together():
     assert merged.episode_steps.shape == (3, 30) and merged.product is product
 
 
+def test_seed_groups_that_stop_at_convergence_merge_to_training_them_together():
+    # each part's history ends where its last seed stopped; merged, the shorter one is filled as the kernels fill
+    # a stopped seed's episodes, and the per-seed tuples follow their seeds
+    from learners.runs.rundir import known_optimum
+
+    cell = expand(parse_sweep({"sweep": {"scenarios": ["paper"], "algos": ["semi"], "seeds": [4, 1, 16],
+                                         "episodes": 1500}, "grid": {"learning.stop": ["converged"]}}))[0]
+    product = Product(GridGame(cell.build_scenario()))
+    parts = [train_seeds(cell, [4]), train_seeds(cell, [1, 16])]
+    assert parts[0].episode_steps.shape[1] != parts[1].episode_steps.shape[1]  # they stopped at different episodes
+    merged = merge(parts, product)
+    learner = SemiDecentralizedQ(GridGame(cell.build_scenario()))
+    together = learner.train([4, 1, 16], optimum=known_optimum(learner.product)[0])
+    assert merged.seeds == (4, 1, 16) and merged.stopped_after == together.stopped_after
+    assert merged.stopped_after[0] == parts[0].episode_steps.shape[1] < 1500  # seed 4 stopped, its part ended
+    assert merged.kept_after == together.kept_after
+    np.testing.assert_array_equal(merged.tables, together.tables)
+    np.testing.assert_array_equal(merged.greedy_makespan, together.greedy_makespan)
+    np.testing.assert_array_equal(merged.episode_steps, together.episode_steps)
+    np.testing.assert_array_equal(merged.episode_rewards, together.episode_rewards)  # NaN where stopped, in both
+
+
 def test_a_worker_of_another_tlkit_version_refuses_the_cell():
     import dataclasses
     import json

@@ -810,8 +810,8 @@ TLKIT_LEARNING: dict[str, dict[str, Any]] = {
     "centralized": {"episodes": 6000,
                     "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 6000}},
     "semi": {"alpha": 0.15, "trace_decay": 1.0, "episodes": 3600,
-             "epsilon": {"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 1000,
-                         "restart_episodes": 1200, "restarts": 2}},
+             "epsilon": {"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 200,
+                         "restart_episodes": 400, "restarts": 8}},
 }
 
 

@@ -67,13 +67,18 @@ def check_version(cell: Cell) -> None:
 
 
 def train_seeds(cell: Cell, seeds: Sequence[int]):
-    """Train ``seeds`` of ``cell``; the :class:`~learners.TrainingResult` without its product (rebuilt on merge)."""
-    from learners.runs.rundir import LEARNERS
+    """Train ``seeds`` of ``cell``; the :class:`~learners.TrainingResult` without its product (rebuilt on merge).
+
+    A cell trains every episode, so its curves are whole, unless its scenario says ``[learning] stop =
+    "converged"``: then each seed stops as ``tlkit train``'s do, once optimal (the optimum known,
+    :func:`~learners.runs.rundir.known_optimum`) for the settled window."""
+    from learners.runs.rundir import LEARNERS, known_optimum
 
     check_version(cell)
     learner = LEARNERS[cell.algo](GridGame(cell.build_scenario()))
+    optimum = known_optimum(learner.product)[0] if learner.hyperparameters.stop == "converged" else None
     # the product is rebuilt on merge, so it is not shipped back from the worker
-    return dataclasses.replace(learner.train(list(seeds), on_chunk=_cancellation()),
+    return dataclasses.replace(learner.train(list(seeds), optimum=optimum, on_chunk=_cancellation()),
                                product=None)  # type: ignore[arg-type]
 
 
@@ -101,24 +106,52 @@ def _cancellation():
     return check
 
 
+#: The per-episode histories of a :class:`~learners.TrainingResult` and what fills the episodes a part did not
+#: train because all its seeds had stopped (as the kernels fill a stopped seed's: no steps, no reward, the greedy
+#: makespan of its frozen tables).
+_HISTORY_FILL = {"episode_steps": 0, "episode_rewards": np.nan, "greedy_makespan": "edge"}
+
+
 def merge(parts: Sequence[Any], product) -> Any:
     """One :class:`~learners.TrainingResult` from results over disjoint seeds, in the order given.
 
-    Every per-seed array (first axis: the part's seeds) is concatenated; training seconds add up.
+    Every per-seed array (first axis: the part's seeds) and per-seed tuple (``stopped_after``, ``kept_after``)
+    is concatenated; training seconds add up. A part whose seeds all stopped earlier than another's has its
+    histories filled to the longest, as one training of all the seeds would have them.
     """
     first = parts[0]
     changes: dict[str, Any] = {"product": product, "seeds": tuple(s for p in parts for s in p.seeds),
                                "seconds": float(sum(p.seconds for p in parts)),
                                "interrupted": any(p.interrupted for p in parts)}
+    length = max(p.episode_steps.shape[1] for p in parts)
     for field in dataclasses.fields(first):
         values = [getattr(p, field.name) for p in parts]
-        if field.name in changes or not isinstance(values[0], np.ndarray):
+        if field.name in changes:
             continue
+        if isinstance(values[0], tuple) and all(len(v) == len(p.seeds) for v, p in zip(values, parts, strict=True)):
+            changes[field.name] = tuple(x for v in values for x in v)
+            continue
+        if not isinstance(values[0], np.ndarray):
+            continue
+        if field.name in _HISTORY_FILL:
+            values = [_filled(v, length, _HISTORY_FILL[field.name]) for v in values]
         if all(v.ndim >= 1 and v.shape[0] == len(p.seeds) for v, p in zip(values, parts, strict=True)):
             changes[field.name] = np.concatenate(values, axis=0)
         elif not all(np.array_equal(v, values[0]) for v in values):
             raise ValueError(f"TrainingResult.{field.name}: neither per seed nor the same in every part")
     return dataclasses.replace(first, **changes)
+
+
+def _filled(history: np.ndarray, length: int, fill: Any) -> np.ndarray:
+    """``history`` (seeds, episodes, ...) continued to ``length`` episodes with ``fill`` (or its last episode's
+    values, ``"edge"``)."""
+    missing = length - history.shape[1]
+    if missing <= 0 or history.shape[1] == 0:
+        return history
+    pad = [(0, 0), (0, missing)] + [(0, 0)] * (history.ndim - 2)
+    if fill == "edge":
+        return np.pad(history, pad, mode="edge")
+    return np.pad(history, pad, constant_values=fill)
 
 
 def finish_cell(cell: Cell, parts: Sequence[Any] | None = None) -> CellOutput:
