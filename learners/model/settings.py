@@ -310,6 +310,9 @@ class Hyperparameters:
         epsilon_end: the floor (linear: the value reached after ``epsilon_decay_episodes``); None for constant.
         epsilon_decay_episodes: linear only: episodes from start to end.
         epsilon_rate: exponential only: per-episode factor in (0, 1].
+        epsilon_restart_episodes, epsilon_restarts: linear or exponential only, optional (None): the schedule
+            starts again every ``epsilon_restart_episodes`` episodes, at most ``epsilon_restarts`` times, never
+            within the last ``epsilon_restart_episodes`` of the run (:func:`schedule_values`); integers >= 1.
         q_init: initial value of every table entry.
         q_init_noise: if > 0, add uniform noise in [0, q_init_noise) drawn from the run's seed
             (Algorithm 1, line 2: "randomly initialized").
@@ -340,6 +343,7 @@ class Hyperparameters:
             partners' exploration.
         alpha_end, alpha_decay_episodes, alpha_rate: the schedule's keys, in [0, 1], >= 1 and (0, 1], each
             given exactly when its schedule takes it.
+        alpha_restart_episodes, alpha_restarts: restarts of alpha's schedule, as epsilon's.
         keep: which tables a seed's training returns (one of :data:`KEEPS`): ``last``, the default, those
             after its last episode (Algorithm 1 as written); ``best``, those of the shortest satisfying greedy
             makespan the checks after each episode found, its first episode (the last tables where they are
