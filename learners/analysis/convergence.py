@@ -83,10 +83,9 @@ def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> 
     steps are that seed's environment steps up to and including that episode. None: never (within
     the episodes trained); with ``optimal`` None every optimality entry is None.
     """
-    greedy = _frozen_to_the_end(result)
-    cumulative = np.cumsum(result.episode_steps, axis=1)
-    if cumulative.shape[1] < greedy.shape[1]:  # no steps in the episodes a stopped seed did not train
-        cumulative = np.pad(cumulative, ((0, 0), (0, greedy.shape[1] - cumulative.shape[1])), mode="edge")
+    frozen = _frozen_to_the_end(result)
+    greedy = frozen.greedy_makespan
+    cumulative = np.cumsum(frozen.episode_steps, axis=1)
     n = len(result.seeds)
 
     def at(starts: list[int | None]) -> tuple[list, list]:
@@ -107,14 +106,13 @@ def run_metrics(result, optimal: int | None, k: int = DEFAULT_CONVERGENCE_K) -> 
     return out
 
 
-def _frozen_to_the_end(result) -> np.ndarray:
-    """The greedy checks of ``result``, each seed's last one repeated to the episodes planned when every seed
-    stopped (``stopped_after``; the history then ends where the last one stopped): a stopped seed trains no
-    more, so its later checks would all be its last one, as in a run that trained every episode on tables that
-    can no longer change. Otherwise (a seed still training, or an interrupted run) the checks as they are."""
-    greedy = result.greedy_makespan
+def _frozen_to_the_end(result):
+    """``result`` with its histories continued to the episodes planned when every seed stopped
+    (``stopped_after``; the history then ends where the last one stopped, :meth:`TrainingResult.extended`): a
+    stopped seed trains no more, so its later checks would all be its last one, as in a run that trained every
+    episode on tables that can no longer change. Otherwise (a seed still training, or an interrupted run) as it
+    is."""
     stopped = getattr(result, "stopped_after", ())
-    missing = int(result.episodes_planned) - greedy.shape[1]
-    if not stopped or any(e is None for e in stopped) or missing <= 0 or greedy.shape[1] == 0:
-        return greedy
-    return np.pad(greedy, ((0, 0), (0, missing)), mode="edge")
+    if not stopped or any(e is None for e in stopped):
+        return result
+    return result.extended(result.episodes_planned)

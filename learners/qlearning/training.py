@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -91,6 +91,26 @@ class TrainingResult:
             if kept is not None:
                 last[s] = self.greedy_makespan[s, kept - 1]
         return last
+
+    def extended(self, episodes: int) -> TrainingResult:
+        """This result with its histories continued to ``episodes`` episodes as the kernels fill a stopped seed's
+        (:attr:`stopped_after`): no steps, NaN rewards, the greedy makespan of its frozen tables (its last check).
+        Itself if they are that long already (or hold no episode).
+
+        Example:
+            >>> r = TrainingResult("semi", None, (0,), np.zeros((1, 1)), np.ones((1, 2, 1)), np.ones((1, 2), np.int64),
+            ...                    np.array([[9, 7]]), Hyperparameters(), 4, 0.0, False, (2,), 7)
+            >>> e = r.extended(4)
+            >>> e.episode_steps.tolist(), e.greedy_makespan.tolist(), e.episode_rewards[0, :, 0].tolist()
+            ([[1, 1, 0, 0]], [[9, 7, 7, 7]], [1.0, 1.0, nan, nan])
+        """
+        missing = int(episodes) - self.episode_steps.shape[1]
+        if missing <= 0 or self.episode_steps.shape[1] == 0:
+            return self
+        pad = ((0, 0), (0, missing))
+        return replace(self, episode_steps=np.pad(self.episode_steps, pad),
+                       episode_rewards=np.pad(self.episode_rewards, (*pad, (0, 0)), constant_values=np.nan),
+                       greedy_makespan=np.pad(self.greedy_makespan, pad, mode="edge"))
 
     @property
     def team(self) -> Any:

@@ -106,12 +106,6 @@ def _cancellation():
     return check
 
 
-#: The per-episode histories of a :class:`~learners.TrainingResult` and what fills the episodes a part did not
-#: train because all its seeds had stopped (as the kernels fill a stopped seed's: no steps, no reward, the greedy
-#: makespan of its frozen tables).
-_HISTORY_FILL = {"episode_steps": 0, "episode_rewards": np.nan, "greedy_makespan": "edge"}
-
-
 def merge(parts: Sequence[Any], product) -> Any:
     """One :class:`~learners.TrainingResult` from results over disjoint seeds, in the order given.
 
@@ -119,11 +113,12 @@ def merge(parts: Sequence[Any], product) -> Any:
     is concatenated; training seconds add up. A part whose seeds all stopped earlier than another's has its
     histories filled to the longest, as one training of all the seeds would have them.
     """
+    length = max(p.episode_steps.shape[1] for p in parts)
+    parts = [p.extended(length) for p in parts]  # a part whose seeds all stopped sooner, filled as the kernels do
     first = parts[0]
     changes: dict[str, Any] = {"product": product, "seeds": tuple(s for p in parts for s in p.seeds),
                                "seconds": float(sum(p.seconds for p in parts)),
                                "interrupted": any(p.interrupted for p in parts)}
-    length = max(p.episode_steps.shape[1] for p in parts)
     for field in dataclasses.fields(first):
         values = [getattr(p, field.name) for p in parts]
         if field.name in changes:
@@ -133,25 +128,11 @@ def merge(parts: Sequence[Any], product) -> Any:
             continue
         if not isinstance(values[0], np.ndarray):
             continue
-        if field.name in _HISTORY_FILL:
-            values = [_filled(v, length, _HISTORY_FILL[field.name]) for v in values]
         if all(v.ndim >= 1 and v.shape[0] == len(p.seeds) for v, p in zip(values, parts, strict=True)):
             changes[field.name] = np.concatenate(values, axis=0)
         elif not all(np.array_equal(v, values[0]) for v in values):
             raise ValueError(f"TrainingResult.{field.name}: neither per seed nor the same in every part")
     return dataclasses.replace(first, **changes)
-
-
-def _filled(history: np.ndarray, length: int, fill: Any) -> np.ndarray:
-    """``history`` (seeds, episodes, ...) continued to ``length`` episodes with ``fill`` (or its last episode's
-    values, ``"edge"``)."""
-    missing = length - history.shape[1]
-    if missing <= 0 or history.shape[1] == 0:
-        return history
-    pad = [(0, 0), (0, missing)] + [(0, 0)] * (history.ndim - 2)
-    if fill == "edge":
-        return np.pad(history, pad, mode="edge")
-    return np.pad(history, pad, constant_values=fill)
 
 
 def finish_cell(cell: Cell, parts: Sequence[Any] | None = None) -> CellOutput:
