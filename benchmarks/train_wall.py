@@ -202,8 +202,8 @@ _main(sys.argv[1:], program=True)
 seconds["main"] = time.perf_counter() - start
 seconds["driver"] = time.perf_counter() - began
 print(json.dumps(seconds), file=sys.stderr)
-from tlkit.cli import _skip_final_collection  # what the tlkit program does before it exits
-_skip_final_collection()
+from tlkit.cli import _end  # how the tlkit program exits
+_end(0)
 """
 
 #: ``--profile`` rows: name -> its seconds, from the driver's timers (exclusive: the rows add up to the wall).

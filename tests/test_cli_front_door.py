@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -87,6 +88,34 @@ def test_the_program_leaves_its_objects_to_the_exit_and_still_runs_atexit_and_fl
     assert result.stdout.startswith("x" * 200_000) and len(result.stdout) > 200_000
     assert result.stderr.strip().splitlines()[-1] == "atexit ran; frozen True"
     assert (tmp_path / "out" / "fsa.json").is_file()
+
+
+#: A program with an ``atexit`` function, a daemon thread that never ends and, given "thread", a thread (not a
+#: daemon) still working when the command returns.
+_EXITING = ("import atexit, sys, threading, time\n"
+            "atexit.register(lambda: print('atexit ran', file=sys.stderr))\n"
+            "def work():\n"
+            "    time.sleep(0.5)\n"
+            "    print('thread done', file=sys.stderr)\n"
+            "if sys.argv[2] == 'thread':\n"
+            "    threading.Thread(target=work).start()\n"
+            "threading.Thread(target=time.sleep, args=(60,), daemon=True).start()\n"
+            "sys.argv = ['tlkit', 'compile', 'F a', '-o', sys.argv[1]]\n"
+            "from tlkit.cli import entry\n"
+            "entry()\n")
+
+
+def test_the_programs_exit_runs_the_atexit_functions_once_and_never_waits_for_a_daemon_thread(tmp_path):
+    start = time.perf_counter()
+    result = _program(_EXITING, str(tmp_path / "out"), "alone")
+    assert time.perf_counter() - start < 30
+    assert result.stderr.splitlines() == ["atexit ran"] and (tmp_path / "out" / "fsa.json").is_file()
+
+
+def test_the_program_waits_for_a_thread_still_working_then_runs_the_atexit_functions(tmp_path):
+    """As Python's own exit does: a thread (not a daemon) still working when the command returns is waited for."""
+    result = _program(_EXITING, str(tmp_path / "out"), "thread")
+    assert result.stderr.splitlines() == ["thread done", "atexit ran"]
 
 
 def test_the_program_loads_a_commands_modules_with_the_collector_off_then_freezes_them(tmp_path):

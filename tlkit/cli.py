@@ -194,22 +194,29 @@ def entry() -> None:
         _leave(EXIT_TERMINATED)
     if code == 130:
         _leave(130)
-    _skip_final_collection()
-    sys.exit(code)
+    _end(code)
 
 
-def _skip_final_collection() -> None:
-    """Spare the interpreter's exit its garbage collection of every object the command made.
+def _end(code: int) -> None:
+    """Exit with ``code`` as the interpreter's own exit would, without its teardown of the modules.
 
-    On the way out Python clears each module and collects, again and again, the cyclic garbage that
-    leaves: after numba's import and one compiled function that is 0.2-0.8 s, after matplotlib's 0.4 s,
-    longer than many commands' work. Frozen (:func:`gc.freeze`), the objects alive now are left to the
-    process's end; the exit still runs its ``atexit`` functions and flushes the standard streams, and no
-    file of a command is left open for a collection to close (each is written whole and closed by then).
+    Python's exit waits for the program's threads, runs its ``atexit`` functions and flushes the
+    standard streams; then it clears each module and collects, again and again, the cyclic garbage
+    that leaves: after numba's import and one compiled function that is 0.2-0.8 s unless the objects
+    alive are frozen (:func:`gc.freeze`), and 30-40 ms even then, a twentieth of ``tlkit train
+    paper``. A command leaves nothing for that teardown to do (each of its files is written whole and
+    closed by then), so once no thread but daemon ones is alive the ``atexit`` functions run here and
+    the process ends at once (:func:`os._exit`). A thread still alive (a pool a library left running)
+    gets the interpreter's whole exit, which waits for it, with the objects alive now frozen.
     """
-    import gc
+    import atexit
+    import threading
 
     gc.freeze()
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    _leave(code)
 
 
 def _flushed(code: int) -> int:
