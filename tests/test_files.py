@@ -86,9 +86,40 @@ def test_write_npz_writes_an_archive_that_loads(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["a.npz"]
 
 
+def test_write_npz_deflates_each_array_as_numpys_savez_compressed_does(tmp_path):
+    import io
+    import zipfile
+
+    import numpy as np
+
+    from tlkit.files import write_npz
+
+    arrays = {"steps": np.repeat(np.arange(50), 200), "rewards": np.full((20, 300), -0.05)}
+    path = write_npz(tmp_path / "a.npz", **arrays)
+    with zipfile.ZipFile(path) as archive:
+        infos = archive.infolist()
+    assert [i.filename for i in infos] == ["steps.npy", "rewards.npy"]
+    assert all(i.compress_type == zipfile.ZIP_DEFLATED and i.compress_size < i.file_size / 10 for i in infos)
+    reference = io.BytesIO()
+    np.savez_compressed(reference, **arrays)
+    with np.load(path) as ours, np.load(io.BytesIO(reference.getvalue())) as numpys:
+        assert sorted(ours.files) == sorted(numpys.files)
+        assert all(ours[k].dtype == numpys[k].dtype and np.array_equal(ours[k], numpys[k]) for k in numpys.files)
+
+
+def test_write_npz_refuses_an_array_of_objects_and_writes_nothing(tmp_path):
+    import numpy as np
+
+    from tlkit.files import write_npz
+
+    with pytest.raises(ValueError, match="[Oo]bject arrays cannot be saved"):
+        write_npz(tmp_path / "a.npz", x=np.arange(3), y=np.array([{"a": 1}], dtype=object))
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_ctrl_c_in_the_archives_finalizer_is_raised_not_dropped(tmp_path, monkeypatch):
     # a KeyboardInterrupt raised inside ZipFile.__del__ is printed ("Exception ignored") and dropped by Python;
-    # write_npz holds Ctrl-C back while numpy builds (and drops) the archive, and raises it after: nothing written
+    # write_npz holds Ctrl-C back while it builds (and drops) the archive, and raises it after: nothing written
     import os
     import signal
     import sys
