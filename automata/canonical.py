@@ -27,11 +27,18 @@ def bfs_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_pr
     letters' first valuations, which is the order of the successors' own first valuations;
     so rows over letters serve where there are letters, without rows over all valuations.
     A minimized product is searched through its factors' successors (:func:`_product_order`),
-    never through its rows over all product letters.
+    never through its rows over all product letters, unless those rows are few
+    (:data:`SMALL_PRODUCT_ENTRIES`): both searches give the one order.
     """
-    if isinstance(delta, ProductDelta):
+    if isinstance(delta, ProductDelta) and delta.n_states << n_props > SMALL_PRODUCT_ENTRIES:
         return _product_order(delta, initial, n_props)
     return _row_order(delta, initial, n_props)
+
+
+#: A product with at most this many (state, valuation) entries is numbered by reading its rows
+#: (:func:`_row_order`, under a millisecond at this size) instead of by the compiled search, whose
+#: first call in a process loads it from numba's cache (20-30 ms, a tenth of ``tlkit train paper``).
+SMALL_PRODUCT_ENTRIES = 1 << 20
 
 
 def _row_order(delta: DenseDelta | LetterDelta | ProductDelta, initial: int, n_props: int) -> np.ndarray:

@@ -79,13 +79,18 @@ print(json.dumps({"overloads": len(fill.overloads), "lowering_library": "numba.n
 
 TRAIN = '''
 import json, sys
+from automata.translation import translate
 from learners.model.game import make_game
 from learners.model.scenario import load_scenario
 from learners.qlearning.semi import SemiDecentralizedQ
 
-game = make_game(load_scenario("paper"))  # its automaton is a minimized product, numbered by a compiled kernel
+# a minimized product of 2,048 states over 11 propositions, numbered by the compiled search (a small one,
+# as paper's, is numbered from its rows)
+large = translate(" & ".join(f"F p{i}" for i in range(11)), isolate="never")
+game = make_game(load_scenario("paper"))
 result = SemiDecentralizedQ(game).train(seeds=[0], episodes=5)
-print(json.dumps({"episodes": int(result.episode_steps.shape[1]),
+print(json.dumps({"episodes": int(result.episode_steps.shape[1]), "states": len(large.states),
+                  "numbered_by_the_kernel": "automata.order_kernel" in sys.modules,
                   "lowering_library": "numba.np.arraymath" in sys.modules, "scipy": "scipy.linalg" in sys.modules,
                   "array_implementation": "numba.np.arrayobj" in sys.modules}))
 '''
@@ -102,4 +107,5 @@ def test_the_shipped_kernels_load_from_the_cache_without_numbas_compiler(tmp_pat
     runs = [json.loads(subprocess.run([sys.executable, "-P", "-c", TRAIN], cwd=tmp_path, env=env, capture_output=True,
                                       text=True, check=True).stdout) for _ in range(2)]
     assert runs[0]["episodes"] == runs[1]["episodes"] == 5
+    assert runs[1]["states"] == 2048 and runs[1]["numbered_by_the_kernel"]
     assert not runs[1]["lowering_library"] and not runs[1]["scipy"] and not runs[1]["array_implementation"]

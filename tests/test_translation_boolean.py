@@ -244,6 +244,23 @@ def test_a_product_is_numbered_from_its_factors_as_from_its_rows(shapes, seed):
     assert _product_order(result.delta, result.initial, n_props).tolist() == expected.tolist()
 
 
+def test_a_small_product_is_numbered_from_its_rows_without_loading_the_compiled_search():
+    """Below ``SMALL_PRODUCT_ENTRIES`` (state, valuation) entries the rows are read (the property test above:
+    the one order either way), so a translation such as ``paper``'s never loads numba at all."""
+    import subprocess
+    import sys
+
+    from automata.canonical import SMALL_PRODUCT_ENTRIES
+
+    code = ("import sys\n"
+            "from automata.translation import translate\n"
+            "fsa = translate('F a & F b & F c & F d & F e')\n"
+            "print(len(fsa.states), 'automata.order_kernel' in sys.modules, 'numba' in sys.modules)\n")
+    assert 32 << 5 <= SMALL_PRODUCT_ENTRIES
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.split() == ["32", "False", "False"]
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 40), st.integers(0, 2**32 - 1))
 def test_the_numbering_kernels_heapsort_orders_a_states_targets_by_their_keys(count, seed):
