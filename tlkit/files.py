@@ -58,7 +58,7 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
 def write_npz(path: str | os.PathLike[str], **arrays: object) -> Path:
     """Write ``arrays`` as a compressed NPZ archive to ``path`` atomically: what
     ``numpy.savez_compressed`` writes (one ``NAME.npy`` member per array, deflated; ``numpy.load``
-    reads it), at zlib's fastest level, a third of the time of numpy's default level for a run's
+    reads it), at zlib's fastest level: half the time of numpy's default level for a run's
     histories at 1.7 times the size (a learner's float tables hardly compress at any level).
 
     Ctrl-C is held back while the archive is built and dropped: a ``KeyboardInterrupt`` raised inside
