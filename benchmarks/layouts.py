@@ -9,6 +9,7 @@ on every layout, as if the file said it (``--set 'defaults="algorithm-1"'``: the
 
     .venv/bin/python benchmarks/layouts.py                        # learners/layouts/train, 3 seeds
     .venv/bin/python benchmarks/layouts.py --layouts learners/layouts/heldout --seeds 5
+    .venv/bin/python benchmarks/layouts.py --seeds 10 --layouts learners/layouts/train learners/layouts/heldout  # pooled
     .venv/bin/python benchmarks/layouts.py --set 'defaults="algorithm-1"' --set learning.crm=true
     .venv/bin/python benchmarks/layouts.py --alignment-only --set 'reward.mode="sparse"'   # no training
 
@@ -229,8 +230,9 @@ def report(rows: list[dict], seconds: float, seeds: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--layouts", type=Path, default=ROOT / "learners" / "layouts" / "train",
-                        help="a folder of layout scenario files (default: learners/layouts/train)")
+    parser.add_argument("--layouts", type=Path, nargs="+", default=[ROOT / "learners" / "layouts" / "train"],
+                        metavar="DIR", help="folders of layout scenario files, pooled together "
+                                            "(default: learners/layouts/train)")
     parser.add_argument("--seeds", type=int, default=3, help="seeds per layout and learner (default 3)")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the scenarios')")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -239,9 +241,18 @@ def main() -> None:
     parser.add_argument("--alignment-only", action="store_true",
                         help="train nothing: each layout's reward alignment (exact check) and the count misaligned")
     args = parser.parse_args()
-    scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, parse_changes(args.set))[:args.limit]
-    if not scenarios:
-        sys.exit(f"benchmarks/layouts.py: no *.toml layout in {args.layouts}")
+    changes = parse_changes(args.set)
+    scenarios = []
+    for folder in args.layouts:
+        found = layout_scenarios(folder, args.seeds, args.episodes, changes)
+        if not found:
+            sys.exit(f"benchmarks/layouts.py: no *.toml layout in {folder}")
+        scenarios.extend(found)
+    names = [s.name for s in scenarios]
+    if len(set(names)) != len(names):
+        sys.exit("benchmarks/layouts.py: a layout name occurs in two folders: "
+                 f"{sorted({n for n in names if names.count(n) > 1})[0]}")
+    scenarios = scenarios[:args.limit]
     if args.alignment_only:
         alignment_report(scenarios)
         return
