@@ -46,7 +46,6 @@ import math
 import os
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -62,41 +61,21 @@ from learners.analysis.statistics import (  # noqa: E402
     share_interval,
 )
 from learners.model.grid import GridGame  # noqa: E402
-from learners.model.scenario import parse_scenario, scenario_document  # noqa: E402
+from learners.model.scenario import load_scenario  # noqa: E402
 from learners.runs.rundir import LEARNERS  # noqa: E402
-from learners.runs.sweep.cells import _set  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
+from tlkit.commands.arguments import setting  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 ALGOS = ("centralized", "semi")
 RULES = {"stable": "steps_to_optimal", "K": "steps_to_optimal_k"}
 
 
-def _value(text: str):
-    return tomllib.loads(f"v = {text}")["v"]
-
-
-def parse_changes(items: list[str]) -> list[tuple[str, object]]:
-    """``--set KEY=VALUE`` arguments as (dotted key, TOML value) pairs."""
-    out = []
-    for item in items:
-        key, _, text = item.partition("=")
-        try:
-            out.append((key.strip(), _value(text)))
-        except tomllib.TOMLDecodeError as error:
-            sys.exit(f"--set {item}: expected KEY=VALUE with a TOML value (a string in quotes: "
-                     f"'reward.mode=\"sparse\"'), found {text!r} ({error})")
-    return out
-
-
 def layout_scenarios(folder: Path, seeds: int, episodes: int | None, changes: list[tuple[str, object]]):
     """Each layout of ``folder`` as a scenario with ``seeds`` seeds (and ``episodes``, the changes applied)."""
     out = []
     for path in sorted(folder.glob("*.toml")):
-        data = scenario_document(path).data  # a change means what the same key in the file means
-        for key, value in changes:
-            _set(data, key, value, "--set")
-        scenario = parse_scenario(data, source=str(path), base=path.parent)
+        scenario = load_scenario(path, changes)  # a change means what the same key in the file means
         scenario = scenario.with_changes(seeds=tuple(range(seeds)))
         if episodes is not None:
             scenario = scenario.with_changes(episodes=episodes)
@@ -235,13 +214,13 @@ def main() -> None:
                                             "(default: learners/layouts/train)")
     parser.add_argument("--seeds", type=int, default=3, help="seeds per layout and learner (default 3)")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the scenarios')")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+    parser.add_argument("--set", action="append", default=[], type=setting, metavar="KEY=VALUE",
                         help="a dotted scenario key and a TOML value applied to every layout, e.g. learning.crm=true")
     parser.add_argument("--limit", type=int, default=None, help="only the first N layouts")
     parser.add_argument("--alignment-only", action="store_true",
                         help="train nothing: each layout's reward alignment (exact check) and the count misaligned")
     args = parser.parse_args()
-    changes = parse_changes(args.set)
+    changes = args.set
     scenarios = []
     for folder in args.layouts:
         found = layout_scenarios(folder, args.seeds, args.episodes, changes)

@@ -34,13 +34,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from benchmarks.layouts import parse_changes  # noqa: E402
 from learners.analysis.optimum import assignment_plan, known_optimum  # noqa: E402
 from learners.model.game import make_game  # noqa: E402
 from learners.model.grid import GridGame  # noqa: E402
-from learners.model.scenario import load_scenario, parse_scenario, scenario_document  # noqa: E402
-from learners.runs.sweep.cells import _set  # noqa: E402
+from learners.model.scenario import load_scenario  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
+from tlkit.commands.arguments import setting  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -171,7 +170,7 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=None, help="only the first N layouts")
     parser.add_argument("--nodes", type=int, default=2_000_000, help="search nodes per depth (default 2,000,000)")
     parser.add_argument("--slack", type=int, default=4, help="steps over the optimum searched (default 4)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+    parser.add_argument("--set", action="append", default=[], type=setting, metavar="KEY=VALUE",
                         help="a dotted scenario key and a TOML value applied to every layout, e.g. grid.stay=true")
     parser.add_argument("--scenarios", nargs="+", metavar="NAME",
                         help="scenarios (built-in names or TOML files) judged on their assignment plan instead")
@@ -181,10 +180,8 @@ def main() -> None:
         return
     reachable = unreachable = unknown = 0
     for path in sorted(args.layouts.glob("*.toml"))[:args.limit]:
-        data = scenario_document(path).data  # a change means what the same key in the file means
-        for key, value in parse_changes(args.set):
-            _set(data, key, value, "--set")
-        graph = JointGraph(Product(GridGame(parse_scenario(data, source=str(path), base=path.parent))))
+        scenario = load_scenario(path, args.set)  # a change means what the same key in the file means
+        graph = JointGraph(Product(GridGame(scenario)))
         if np.isinf(graph.dist[graph.start]):
             print(f"{path.stem:12} no optimum")
             continue

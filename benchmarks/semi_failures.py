@@ -24,11 +24,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from benchmarks.layouts import ROOT, layout_scenarios, parse_changes  # noqa: E402
+from benchmarks.layouts import ROOT, layout_scenarios  # noqa: E402
 from learners.analysis.optimum import fewest_steps, optimal_makespan  # noqa: E402
 from learners.model.grid import GridGame  # noqa: E402
 from learners.runs.rundir import LEARNERS  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
+from tlkit.commands.arguments import setting  # noqa: E402
 
 
 def best_responses(product: Product, table: np.ndarray) -> list[int | None]:
@@ -54,11 +55,11 @@ def main() -> None:
     parser.add_argument("--layouts", type=Path, default=ROOT / "learners" / "layouts" / "train")
     parser.add_argument("--seeds", type=int, default=10, help="seeds per layout (default 10)")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the scenarios')")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+    parser.add_argument("--set", action="append", default=[], type=setting, metavar="KEY=VALUE",
                         help="a dotted scenario key and a TOML value applied to every layout")
     parser.add_argument("--limit", type=int, default=None, help="only the first N layouts")
     args = parser.parse_args()
-    scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, parse_changes(args.set))[:args.limit]
+    scenarios = layout_scenarios(args.layouts, args.seeds, args.episodes, args.set)[:args.limit]
     counts = {"optimal": 0, "unilateral improvement": 0, "equilibrium": 0}
     for scenario in scenarios:
         game = GridGame(scenario)

@@ -21,7 +21,6 @@ import os
 import statistics
 import sys
 import time
-import tomllib
 from collections import Counter
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -30,20 +29,16 @@ from learners.analysis.alignment import greedy_satisfaction  # noqa: E402
 from learners.analysis.optimum import known_optimum  # noqa: E402
 from learners.model.game import make_game  # noqa: E402
 from learners.model.policy import Policy  # noqa: E402
-from learners.model.scenario import parse_scenario, scenario_document  # noqa: E402
+from learners.model.scenario import load_scenario  # noqa: E402
 from learners.runs.rundir import LEARNERS  # noqa: E402
-from learners.runs.sweep.cells import _set  # noqa: E402
 from learners.spec.product import Product  # noqa: E402
+from tlkit.commands.arguments import setting  # noqa: E402
 
 TEAMS = ("three-agents", "four-agents", "eight-agents", "frozenlake-two")
 
 
 def measure(name: str, seeds: range, changes: list[tuple[str, object]], algo: str = "semi") -> str:
-    document = scenario_document(name)  # a change means what the same key in the file means
-    data = document.data
-    for key, value in changes:
-        _set(data, key, value, "--set")
-    scenario = parse_scenario(data, source=document.source, base=document.base)
+    scenario = load_scenario(name, changes)  # a change means what the same key in the file means
     product = Product(make_game(scenario))
     optimum, method = known_optimum(product)
     began = time.perf_counter()
@@ -70,13 +65,10 @@ def main() -> None:
     parser.add_argument("--algo", choices=sorted(LEARNERS), default="semi")
     parser.add_argument("--first", type=int, default=0, help="first seed (default 0)")
     parser.add_argument("--seeds", type=int, default=20, help="number of seeds (default 20)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+    parser.add_argument("--set", action="append", default=[], type=setting, metavar="KEY=VALUE",
                         help="change a scenario setting, e.g. learning.crm=false (repeatable)")
     args = parser.parse_args()
-    changes = []
-    for item in args.set:
-        key, _, text = item.partition("=")
-        changes.append((key, tomllib.loads(f"v = {text}")["v"]))
+    changes = args.set
     for name in args.scenarios:
         print(measure(name, range(args.first, args.first + args.seeds), changes, args.algo), flush=True)
 

@@ -108,3 +108,19 @@ def test_refusals_say_what_was_expected_and_found(kind, text, message):
 
 def test_the_maximum_count_fits_int64_arithmetic():
     assert arguments.MAX_COUNT * 10**6 < 2**63 and math.isfinite(arguments.seconds.high)
+
+
+@pytest.mark.parametrize(("text", "pair"), [
+    ("learning.semi.alpha=0.2", ("learning.semi.alpha", 0.2)),
+    (" learning.crm = true", ("learning.crm", True)),
+    ('reward.mode="sparse"', ("reward.mode", "sparse")),
+    ("learning.epsilon={start = 0.5, decay_episodes = 200}", ("learning.epsilon", {"start": 0.5, "decay_episodes": 200})),
+    ("grid.obstacles.d=[[0, 2], [1, 2]]", ("grid.obstacles.d", [[0, 2], [1, 2]])),
+    ("name=a=b", None),  # a value is TOML: a bare a=b is not one
+])
+def test_a_setting_is_a_dotted_key_and_a_toml_value(text, pair):
+    if pair is None:
+        with pytest.raises(argparse.ArgumentTypeError, match="expected a TOML value after name="):
+            arguments.setting(text)
+    else:
+        assert arguments.setting(text) == pair

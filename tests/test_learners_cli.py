@@ -150,6 +150,55 @@ def test_a_bad_schedule_of_alpha_is_one_line_naming_the_key(tmp_path, capsys):
     assert not out.exists()  # nothing written
 
 
+def test_set_changes_a_setting_as_the_file_would_and_the_options_apply_after(tmp_path, capsys):
+    from importlib import resources
+
+    from learners.model.scenario import parse_scenario
+
+    layout = resources.files("learners") / "layouts" / "train" / "layout-0003.toml"  # no [learning] table
+    out = tmp_path / "run"
+    assert main(["train", str(layout), "--seeds", "1", "--episodes", "60", "--set", "learning.semi.alpha=0.3",
+                 "--set", "learning.semi.epsilon={start = 0.7}", "--set", 'reward.mode="dense"',
+                 "--reward", "sparse", "-o", str(out)]) == 0
+    assert "settings: alpha 0.3, gamma 0.95" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["hyperparameters"]["alpha"] == 0.3
+    # an epsilon table without a schedule changes the keys of the one the learner has (tlkit's restarting fall)
+    assert summary["hyperparameters"]["epsilon"] == {"schedule": "linear", "start": 0.7, "end": 0.0,
+                                                     "decay_episodes": 200, "restart_episodes": 400, "restarts": 8}
+    assert summary["reward"]["mode"] == "sparse"  # --reward after --set
+    again = parse_scenario(json.loads((out / "scenario.json").read_text()), source="scenario.json").learning_for("semi")
+    assert (again.alpha, again.epsilon_start, again.epsilon_restarts) == (0.3, 0.7, 8)
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ("grid.width.cells=3", '--set "grid.width.cells": grid.width is not a table in the scenario, found 5'),
+    ("learning.semi.alpha=-1", "learning.semi.alpha: must be in (0.0, 1.0], found -1"),
+    ("bogus.key=1", "bogus: unknown key (expected one of: name, description, defaults"),
+])
+def test_a_bad_set_is_one_line_naming_the_key_and_writes_nothing(tmp_path, capsys, change, message):
+    out = tmp_path / "run"
+    assert main(["train", "paper", "--seeds", "1", "--set", change, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ("reward.mode=sparse", "argument --set: expected a TOML value after reward.mode= (a string in quotes: "
+                           "reward.mode=\"sparse\"), found 'sparse' (invalid value)"),
+    ("learning.alpha", "argument --set: expected KEY=VALUE, a dotted key of the scenario file"),
+    ("learning..alpha=1", "argument --set: expected KEY=VALUE"),
+    ("=1", "argument --set: expected KEY=VALUE"),
+])
+def test_a_set_that_is_not_key_equals_toml_is_a_usage_error(tmp_path, capsys, change, message):
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "paper", "--set", change, "-o", str(out)])
+    assert exit_.value.code == 2 and message in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_ctrl_c_leaves_a_valid_run_directory(tmp_path, monkeypatch, capsys):
     calls = []
     real = SemiDecentralizedQ._kernel

@@ -18,6 +18,7 @@ Example:
   tlkit train paper --algo semi --seeds 20 -o runs/paper-semi
   tlkit train my-scenario.toml --algo centralized --episodes 3000 --memory-budget 2GiB -o runs/mine
   tlkit train paper --episodes 3000 --force -o runs/paper-semi
+  tlkit train paper-slip --set learning.semi.alpha=0.2 --set 'learning.stop="never"' -o runs/slip-alpha
   tlkit train my-scenario.toml --reward dense --check-reward   # is the design aligned? (no training)
 """
 
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import argparse
 
-from tlkit.commands.arguments import FloatRange, byte_size, output_path, positive_int
+from tlkit.commands.arguments import FloatRange, byte_size, output_path, positive_int, setting
 
 __all__ = ["add_arguments", "run"]
 
@@ -41,6 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--convergence-k", type=positive_int, default=20, metavar="K",
                         help="K of the K-rule: converged at the first of K consecutive successful greedy checks "
                              "(default 20)")
+    parser.add_argument("--set", action="append", default=[], type=setting, metavar="KEY=VALUE", dest="changes",
+                        help="change a setting as if the scenario file said so: a dotted key and a TOML value, e.g. "
+                             "learning.semi.alpha=0.2 or 'reward.mode=\"sparse\"' (repeatable; the options below "
+                             "apply after it)")
     parser.add_argument("--reward", metavar="MODE",
                         help="reward design, replacing the scenario's [reward] mode, step cost and shaping: dense (the "
                              "guard's robustness, eq. 3.10), sparse (the automaton's level drop) or indicator")
@@ -83,12 +88,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from learners.model.scenario import load_scenario
     from learners.runs.rundir import caused_by_interrupt, train_run
     from tlkit.progress import Progress
 
-    scenario = load_scenario(args.scenario)
-    scenario = _with_options(scenario, args)
+    scenario = _with_options(_load(args), args)
     budget = args.memory_budget  # bytes already: the option's type (tlkit.commands.arguments.byte_size)
     seeds = range(args.seeds) if args.seeds is not None else None  # listed once the budget allows them
     try:
@@ -110,10 +113,9 @@ def _check_reward(args: argparse.Namespace) -> int:
     """The alignment check a run records (``summary.json`` ``alignment``), without the run: 0 aligned, else 1."""
     from learners.analysis.alignment import alignment_for
     from learners.model.game import make_game
-    from learners.model.scenario import load_scenario
     from learners.runs.rundir import LEARNERS
 
-    scenario = _with_options(load_scenario(args.scenario), args)
+    scenario = _with_options(_load(args), args)
     learner = LEARNERS[args.algo](make_game(scenario, memory_budget=args.memory_budget),
                                   memory_budget=args.memory_budget)
     alignment = alignment_for(learner.product, learner.hyperparameters.gamma)
@@ -132,6 +134,19 @@ def _abandoned(output: str) -> int:
     kept = " (the existing one is left as it was)" if Path(output).exists() else ""
     print(f"tlkit train: {stopped_by()} before {output} was complete; nothing was written{kept}", file=sys.stderr)
     return 130
+
+
+def _load(args: argparse.Namespace):
+    """The scenario file or built-in with the --set changes applied to it as written."""
+    from learners.model.scenario import parse_scenario, scenario_document
+    from tlkit.errors import ScenarioError
+
+    document = scenario_document(args.scenario)
+    try:
+        document = document.changed(args.changes)
+    except ScenarioError as error:
+        raise ScenarioError(f"--set {error}") from None
+    return parse_scenario(document.data, source=document.source, base=document.base)
 
 
 def _with_options(scenario, args: argparse.Namespace):

@@ -32,8 +32,9 @@ Example:
 
 from __future__ import annotations
 
+import copy
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -237,13 +238,15 @@ def builtin_names() -> tuple[str, ...]:
     return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml")))
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a built-in scenario by name or a scenario TOML file by path.
+def load_scenario(name_or_path: str | Path, changes: Iterable[tuple[str, Any]] = ()) -> Scenario:
+    """Load a built-in scenario by name or a scenario TOML file by path, with ``changes`` (dotted key, value:
+    :meth:`ScenarioDocument.changed`) applied to the file as written.
 
     Raises:
-        ScenarioError: unknown name, unreadable file, bad TOML, or a key with a wrong value.
+        ScenarioError: unknown name, unreadable file, bad TOML, a change into a key that is not a table, or a key
+            with a wrong value.
     """
-    document = scenario_document(name_or_path)
+    document = scenario_document(name_or_path).changed(changes)
     return parse_scenario(document.data, source=document.source, base=document.base)
 
 
@@ -256,6 +259,34 @@ class ScenarioDocument:
     data: dict[str, Any]
     source: str
     base: Path | None
+
+    def changed(self, changes: Iterable[tuple[str, Any]]) -> ScenarioDocument:
+        """The document with each (dotted key, value) of ``changes`` set, in order, as if the file said so
+        (``learning.semi.alpha``: ``alpha`` in its ``[learning.semi]`` table, created if absent); this one stays
+        as it was. The parser then fills in every default and merges ``[learning]`` into each
+        ``[learning.ALGO]``, as for the file with that key.
+
+        Raises:
+            ScenarioError: a key's prefix names a value that is not a table (``grid.width.cells``).
+
+        Example:
+            >>> doc = ScenarioDocument({"grid": {"width": 5}}, "x.toml", None)
+            >>> doc.changed([("grid.width", 6), ("learning.semi.alpha", 0.2)]).data
+            {'grid': {'width': 6}, 'learning': {'semi': {'alpha': 0.2}}}
+            >>> doc.data
+            {'grid': {'width': 5}}
+        """
+        data = copy.deepcopy(self.data)
+        for key, value in changes:
+            *path, last = key.split(".")
+            node = data
+            for depth, part in enumerate(path):
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    inside = ".".join(path[:depth + 1])
+                    raise ScenarioError(f'"{key}": {inside} is not a table in the scenario, found {node!r}')
+            node[last] = copy.deepcopy(value)
+        return ScenarioDocument(data, self.source, self.base)
 
 
 def scenario_document(name_or_path: str | Path) -> ScenarioDocument:

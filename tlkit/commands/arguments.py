@@ -29,6 +29,7 @@ __all__ = [
     "half_width",
     "byte_size",
     "output_path",
+    "setting",
 ]
 
 #: The largest count any option takes by default: past it, int64 arithmetic on it (episodes
@@ -118,3 +119,28 @@ def output_path(text: str) -> str:
     if not text:
         raise argparse.ArgumentTypeError("expected a path, found '' (an empty value: is a shell variable unset?)")
     return text
+
+
+def setting(text: str) -> tuple[str, object]:
+    """A scenario setting to change (``--set KEY=VALUE``): a dotted key of the scenario file and a TOML value,
+    ``learning.semi.alpha=0.2``, ``reward.mode="sparse"``, ``'learning.epsilon={start=0.5, decay_episodes=200}'``.
+
+    Example:
+        >>> setting('learning.semi.alpha=0.2')
+        ('learning.semi.alpha', 0.2)
+        >>> setting('reward.mode="sparse"')
+        ('reward.mode', 'sparse')
+    """
+    import tomllib
+
+    key, equals, value = text.partition("=")
+    key = key.strip()
+    parts = key.split(".")
+    if not equals or not all(part.strip() and part == part.strip() for part in parts):
+        raise _fail("KEY=VALUE, a dotted key of the scenario file (learning.semi.alpha=0.2)", text)
+    try:
+        return key, tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError as error:
+        reason = str(error).split(" (at ")[0]  # its position counts from "v = ", not from the value
+        raise argparse.ArgumentTypeError(f"expected a TOML value after {key}= (a string in quotes: "
+                                         f"reward.mode=\"sparse\"), found {value!r} ({reason.lower()})") from None

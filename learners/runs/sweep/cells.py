@@ -18,7 +18,6 @@ Example:
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import itertools
 import json
@@ -26,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from learners.model.scenario import Scenario, parse_scenario, parse_stored_scenario, scenario_document
+from learners.model.scenario import Scenario, ScenarioDocument, parse_scenario, parse_stored_scenario, scenario_document
 from learners.runs.sweep.sweepfile import Sweep
 from tlkit import __version__, jsonfile
 from tlkit.errors import ScenarioError, SweepError
@@ -117,7 +116,7 @@ def expand(sweep: Sweep) -> list[Cell]:
     return cells
 
 
-def _base(sweep: Sweep, reference: str) -> dict[str, Any]:
+def _base(sweep: Sweep, reference: str) -> ScenarioDocument:
     """The scenario file's document as written (a grid change is applied to it, so it means what the same key
     in the file means), checked as it is and with the sweep's episodes and seeds."""
     try:
@@ -129,7 +128,7 @@ def _base(sweep: Sweep, reference: str) -> dict[str, Any]:
         _sized(sweep, scenario)
     except ScenarioError as error:
         raise SweepError(f"{sweep.source}: sweep.{error} (scenario {reference})") from None
-    return {"data": document.data, "source": document.source, "base": document.base}
+    return document
 
 
 def _sized(sweep: Sweep, scenario: Scenario) -> Scenario:
@@ -142,33 +141,17 @@ def _sized(sweep: Sweep, scenario: Scenario) -> Scenario:
     return scenario
 
 
-def _scenario(sweep: Sweep, base: dict[str, Any], changes: tuple[tuple[str, Any], ...], named: int = 0) -> Scenario:
+def _scenario(sweep: Sweep, base: ScenarioDocument, changes: tuple[tuple[str, Any], ...], named: int = 0) -> Scenario:
     """The base scenario with ``changes``; an error names the last ``named`` of them (0: all)."""
-    data = copy.deepcopy(base["data"])
-    for key, value in changes:
-        _set(data, key, value, sweep.source)
+    try:
+        document = base.changed(changes)
+    except ScenarioError as error:
+        raise SweepError(f'{sweep.source}: grid.{error}') from None
     try:
         # the sweep's episodes and seeds override the scenario's, whatever the grid set for learning.episodes
-        return _sized(sweep, parse_scenario(data, source=base["source"], base=base["base"]))
+        return _sized(sweep, parse_scenario(document.data, source=document.source, base=document.base))
     except ScenarioError as error:
         where = ", ".join(f'grid."{k}" = {_show(v)}' for k, v in changes[-named:])
         raise SweepError(f"{sweep.source}: {where}: {error}") from None
 
 
-def _set(data: dict[str, Any], key: str, value: Any, source: str) -> None:
-    """Set the dotted ``key`` in a scenario document as written (:class:`~learners.model.scenario.ScenarioDocument`):
-    the parser then fills in every default and merges ``[learning]`` into each ``[learning.ALGO]``, as for the
-    file with that key."""
-    _put(data, key.split("."), value, key, source)
-
-
-def _put(data: dict[str, Any], parts: list[str], value: Any, key: str, source: str) -> None:
-    *path, last = parts
-    node = data
-    for depth, part in enumerate(path):
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            inside = ".".join(path[:depth + 1])
-            raise SweepError(f'{source}: grid."{key}": {inside} is not a table in the scenario, found {child!r}')
-        node = child
-    node[last] = copy.deepcopy(value)
