@@ -1,8 +1,9 @@
 """Why the semi-decentralized learner's failing seeds fail: a wrong equilibrium, or one agent's stale values? Not a
 timed test.
 
-Trains the semi learner on every layout of a folder (``benchmarks/layouts.py``'s scenarios, ``--set`` as there)
-and, for each seed whose final greedy joint plan is not optimal, computes each agent's best response to the
+Trains the semi learner on every layout of a folder (``benchmarks/layouts.py``'s scenarios, ``--set`` as there;
+each seed stops as ``tlkit train``'s do) and, for each seed whose returned tables' greedy joint plan is not
+optimal, computes each agent's best response to the
 others' greedy policies: the fewest steps to acceptance when the others follow their tables' greedy actions and
 the agent may take any action in any joint state (:func:`learners.analysis.optimum.fewest_steps` with the
 others' actions fixed). If some agent's best response is shorter than the plan, a unilateral improvement exists:
@@ -65,9 +66,10 @@ def main() -> None:
         game = GridGame(scenario)
         product = Product(game)
         optimum = optimal_makespan(product)
-        result = LEARNERS["semi"](game).train(list(scenario.seeds))
+        learner = LEARNERS["semi"](game)
+        result = learner.train(list(scenario.seeds), stop=learner.hyperparameters.command_stop(), optimum=optimum)
         for k, seed in enumerate(result.seeds):
-            plan = int(result.greedy_makespan[k, -1])
+            plan = int(result.final_makespan[k])  # the greedy plan of the tables the seed returns
             if plan == optimum:
                 counts["optimal"] += 1
                 continue
