@@ -13,7 +13,13 @@ import pytest
 import learners
 from learners.model.policy import load_policy
 from learners.model.scenario import builtin_names, load_scenario, parse_scenario, parse_stored_scenario
-from learners.model.settings import TLKIT_LEARNING, TLKIT_REWARD, Hyperparameters, RewardSettings
+from learners.model.settings import (
+    TLKIT_LEARNING,
+    TLKIT_NEVER_SLIPS,
+    TLKIT_REWARD,
+    Hyperparameters,
+    RewardSettings,
+)
 from learners.runs.rundir import train_run
 from tlkit.errors import ScenarioError
 
@@ -38,6 +44,8 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
         assert hp.update == "plain" and hp.exploration == "joint"
     # the semi learner explores in short falls: from 0.5 over 200 of every 400 episodes, nine times in its 3,600
     assert (semi.alpha, semi.trace_decay, semi.episodes) == (0.15, 1.0, 3600)
+    # and, its moves never slipping, takes larger steps in the later falls: 0.15 rising to 0.6 over 1,600 episodes
+    assert semi.alphas()[[0, 800, 1600, 3599]].tolist() == pytest.approx([0.15, 0.375, 0.6, 0.6])
     assert (semi.epsilon_start, semi.epsilon_decay_episodes, semi.epsilon_restart_episodes, semi.epsilon_restarts) \
         == (0.5, 200, 400, 8)
     assert semi.epsilons()[[0, 199, 200, 399, 400, 3200, 3399, 3599]].tolist() == pytest.approx(
@@ -48,6 +56,41 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
     # the values come from the one table that states them
     assert TLKIT_REWARD == {"mode": "sparse", "step_cost": 0.05}
     assert semi.alpha == TLKIT_LEARNING["semi"]["alpha"] and cen.alpha == TLKIT_LEARNING["shared"]["alpha"]
+    assert (semi.alpha_schedule, semi.alpha_end, semi.alpha_decay_episodes) == tuple(
+        TLKIT_NEVER_SLIPS["semi"]["alpha"][key] for key in ("schedule", "end", "decay_episodes"))
+    assert (cen.alpha_schedule, cen.alphas(10).tolist()) == ("constant", [1.0] * 10)
+
+
+def test_where_moves_slip_the_semi_learners_rate_stays_constant():
+    semi = parse_scenario(_layout(grid={**_layout()["grid"], "slip": 0.1})).learning_for("semi")
+    assert (semi.alpha, semi.alpha_schedule) == (0.15, "constant")
+    assert semi.alphas(3600).max() == 0.15
+    # everything else as without slip
+    plain = load_scenario(LAYOUT).learning_for("semi")
+    assert (semi.trace_decay, semi.episodes, semi.epsilon_restarts) == (plain.trace_decay, plain.episodes, 8)
+
+
+def test_a_gymnasium_environments_moves_count_as_slipping_for_the_defaults():
+    import tomllib
+
+    data = tomllib.loads((Path(learners.__file__).parent / "scenarios" / "frozenlake-two.toml").read_text())
+    data = {key: value for key, value in data.items() if key not in ("defaults", "learning", "reward")}
+    data["env"]["args"] = {**data["env"]["args"], "is_slippery": False}  # not read before its team is built
+    semi = parse_scenario(data).learning_for("semi")
+    assert (semi.alpha, semi.alpha_schedule, semi.trace_decay) == (0.15, "constant", 1.0)
+
+
+def test_a_rate_the_file_gives_wins_over_the_rising_one():
+    semi = parse_scenario(_layout(learning={"semi": {"alpha": 0.3}})).learning_for("semi")
+    assert (semi.alpha, semi.alpha_schedule) == (0.3, "constant")
+    shared = parse_scenario(_layout(learning={"alpha": 0.4})).learning_for("semi")
+    assert (shared.alpha, shared.alpha_schedule) == (0.4, "constant")
+    # a table without a schedule changes the rising rate's keys
+    later = parse_scenario(_layout(learning={"semi": {"alpha": {"end": 0.8}}})).learning_for("semi")
+    assert (later.alpha_schedule, later.alpha, later.alpha_end, later.alpha_decay_episodes) == \
+        ("linear", 0.15, 0.8, 1600)
+    # the dataclasses' defaults know no rising rate
+    assert parse_scenario(_layout(defaults="algorithm-1")).learning_for("semi").alpha_schedule == "constant"
 
 
 def test_defaults_algorithm_1_gives_the_dataclasses_defaults():

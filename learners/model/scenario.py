@@ -18,7 +18,8 @@ they moved there give them in ``[reward]``, which is still read with the same re
 A key a file leaves out takes a default, as its top-level ``defaults`` says: ``"tlkit"`` (when absent) the
 settings chosen on random layouts (:data:`~learners.model.settings.TLKIT_REWARD`,
 :data:`~learners.model.settings.TLKIT_LEARNING`: the level reward with a step cost, CRM, each learner's own
-step and exploration, the semi learner's lambda-returns, the best greedy policy kept), ``"algorithm-1"`` the
+step and exploration, the semi learner's lambda-returns, the best greedy policy kept; on a grid without slip
+:data:`~learners.model.settings.TLKIT_NEVER_SLIPS`' rising rate for the semi learner), ``"algorithm-1"`` the
 dataclasses' own: the paper's Algorithm 1 and eq. 4.13 as written, with the dense reward. A key given always
 wins. Files tlkit writes (:meth:`Scenario.to_dict`) give every setting and say ``"algorithm-1"``.
 
@@ -373,7 +374,8 @@ def _build(top: Table, source: str, base: Path | None) -> Scenario:
     defaults = choice(top, "defaults", DEFAULTS, default="tlkit")
     reward = parse_reward(reward_table, defaults)
     site_robustness = parse_site_robustness(grid, reward_table)
-    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"), defaults)
+    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"), defaults,
+                                       never_slips=slip == 0)
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=width, height=height,
         obstacles=MappingProxyType(obstacles), sites=MappingProxyType(sites), agents=agents, slip=slip,
@@ -412,7 +414,9 @@ def _build_env(top: Table, source: str, base: Path | None) -> Scenario:
     legacy = parse_site_robustness(Table({}, "grid"), reward_table)  # without a grid, threshold only sets rho_max
     if "threshold" in reward_table and reward.rho_max is None:
         reward = replace(reward, rho_max=legacy.threshold)
-    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"), defaults)
+    # the environment's moves are read only when its team is built, so tlkit's defaults take them as slipping
+    learning, by_algo = parse_learning(top.sub("learning") if "learning" in top else Table({}, "learning"), defaults,
+                                       never_slips=False)
     scenario = Scenario(
         name=text(top, "name"), description=text(top, "description", default=""), width=0, height=0,
         obstacles=MappingProxyType({}), sites=MappingProxyType({}), agents=tuple(agents), slip=0.0, spec=spec,

@@ -86,7 +86,7 @@ from tlkit.errors import BudgetExceededError, ScenarioError
 from tlkit.units import format_bytes, parse_bytes
 
 __all__ = ["MAX_STEPS", "history_bytes", "check_steps", "check_seed_count", "SiteRobustness", "RewardSettings", "Hyperparameters", "parse_site_robustness", "parse_reward",
-           "parse_learning", "DEFAULTS", "TLKIT_REWARD", "TLKIT_LEARNING", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "RESTART_KEYS", "UPDATES", "EXPLORATIONS", "STOPS",
+           "parse_learning", "DEFAULTS", "TLKIT_REWARD", "TLKIT_LEARNING", "TLKIT_NEVER_SLIPS", "METRICS", "REWARD_MODES", "SHAPINGS", "SCHEDULES", "RESTART_KEYS", "UPDATES", "EXPLORATIONS", "STOPS",
            "settled_window", "KEEPS", "MIN_SETTLED_WINDOW", "SETTLED_SHARE", "DEFAULT_MEMORY_BUDGET", "ALGOS"]
 
 #: Distance metrics between a cell and a site: grid (L1), straight line (L2), king moves (L-inf), and the
@@ -702,13 +702,16 @@ _LEARNING_KEYS = ("alpha", "gamma", "episodes", "horizon", "epsilon", "q_init", 
                   "crm", "update", "stop", "exploration", "turn_episodes", "trace_decay", "keep") + UPDATE_KEYS
 
 
-def parse_learning(table: Table, defaults: str = "algorithm-1") -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
+def parse_learning(table: Table, defaults: str = "algorithm-1", *,
+                   never_slips: bool = False) -> tuple[Hyperparameters, dict[str, Hyperparameters]]:
     """The shared ``[learning]`` settings and, per learner, those with its ``[learning.ALGO]`` overrides.
 
     ``horizon`` (the step cap) belongs to the scenario and cannot be overridden per learner. An
     override's ``epsilon`` table replaces the shared one when it names a ``schedule``, else it
     updates the shared table's keys. A missing key takes the dataclass's default, or under ``defaults``
-    ``tlkit`` :data:`TLKIT_LEARNING`'s (then every learner has its own settings).
+    ``tlkit`` :data:`TLKIT_LEARNING`'s (then every learner has its own settings), with
+    :data:`TLKIT_NEVER_SLIPS` over them where ``never_slips`` (the scenario's moves are known to go where they are
+    chosen to).
     """
     check_keys(table, _LEARNING_KEYS + ALGOS, required=())
     given = {k: v for k, v in table.items() if k not in ALGOS}
@@ -720,7 +723,8 @@ def parse_learning(table: Table, defaults: str = "algorithm-1") -> tuple[Hyperpa
             continue
         override = table.table(algo) if algo in table else Table({}, table.path(algo))
         check_keys(override, tuple(k for k in _LEARNING_KEYS if k != "horizon"), required=())
-        preset = {**TLKIT_LEARNING["shared"], **TLKIT_LEARNING[algo]} if tlkit else {}
+        preset = {**TLKIT_LEARNING["shared"], **TLKIT_LEARNING[algo],
+                  **(TLKIT_NEVER_SLIPS.get(algo, {}) if never_slips else {})} if tlkit else {}
         per_algo[algo] = _hyperparameters(Table(_layers(given, dict(override.items()), preset), override.prefix))
     return shared, per_algo
 
@@ -807,7 +811,7 @@ TLKIT_REWARD: dict[str, Any] = {"mode": "sparse", "step_cost": 0.05}
 #: episodes after three more sets, checked on a fifth; the semi learner's exploration (from 0.5 over 1,000
 #: episodes, alpha 0.15) on the train layouts and the teams, checked on five more sets, and its restarts on all
 #: seven and the teams (docs/studies.md, "The defaults", "The semi learner's exploration" and "Exploration that
-#: starts again").
+#: starts again"). Where the moves never slip, :data:`TLKIT_NEVER_SLIPS` goes over it.
 TLKIT_LEARNING: dict[str, dict[str, Any]] = {
     "shared": {"alpha": 1.0, "episodes": 3000, "q_init": 0.5, "crm": True, "keep": "best",
                "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 1500}},
@@ -816,6 +820,16 @@ TLKIT_LEARNING: dict[str, dict[str, Any]] = {
     "semi": {"alpha": 0.15, "trace_decay": 1.0, "episodes": 3600,
              "epsilon": {"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 200,
                          "restart_episodes": 400, "restarts": 8}},
+}
+#: ``defaults = "tlkit"`` where the moves never slip (a grid scenario's ``slip`` is 0), over
+#: :data:`TLKIT_LEARNING`: the semi learner's rate rises from 0.15 to 0.6 over 1,600 episodes, so the seeds a
+#: restart of its exploration reaches (those not settled yet) learn with larger steps. On the eleven sets of
+#: random layouts 4,555 of 4,800 (layout, seed) end optimal against 4,474 at a constant 0.15, and on three sets
+#: drawn after it was chosen 1,363 of 1,440 against 1,349; where moves slip a step of 0.4-0.6 follows each slip's
+#: outcome (`paper-slip`'s exact probability falls to 0.86 in a seed of ten), so there the rate stays 0.15
+#: (docs/studies.md, "A learning rate that rises").
+TLKIT_NEVER_SLIPS: dict[str, dict[str, Any]] = {
+    "semi": {"alpha": {"schedule": "linear", "start": 0.15, "end": 0.6, "decay_episodes": 1600}},
 }
 
 
