@@ -112,13 +112,13 @@ def test_the_semi_learners_restarting_exploration_is_printed_kept_and_read_back(
     assert main(["train", str(layout), "--algo", "semi", "--seeds", "2", "-o", str(out)]) == 0
     printed = capsys.readouterr().out
     assert ("epsilon linear: eps_k = 0.5 + (0 - 0.5) min(k / 200, 1), k from the last restart "
-            "(every 400 episodes, at most 8)") in printed
+            "(every 600 episodes, at most 11)") in printed
     summary = json.loads((out / "summary.json").read_text())
     assert summary["hyperparameters"]["epsilon"] == {"schedule": "linear", "start": 0.5, "end": 0.0,
-                                                     "decay_episodes": 200, "restart_episodes": 400, "restarts": 8}
-    assert summary["hyperparameters"]["episodes"] == 3600 and summary["stop"] == "converged"
+                                                     "decay_episodes": 200, "restart_episodes": 600, "restarts": 11}
+    assert summary["hyperparameters"]["episodes"] == 7200 and summary["stop"] == "converged"
     again = parse_scenario(json.loads((out / "scenario.json").read_text()), source="scenario.json").learning_for("semi")
-    assert (again.epsilon_restart_episodes, again.epsilon_restarts) == (400, 8)
+    assert (again.epsilon_restart_episodes, again.epsilon_restarts) == (600, 11)
 
 
 def test_a_bad_restart_is_one_line_naming_the_key(tmp_path, capsys):
@@ -165,10 +165,10 @@ def test_set_changes_a_setting_as_the_file_would_and_the_options_apply_after(tmp
     assert summary["hyperparameters"]["alpha"] == 0.3
     # an epsilon table without a schedule changes the keys of the one the learner has (tlkit's restarting fall)
     assert summary["hyperparameters"]["epsilon"] == {"schedule": "linear", "start": 0.7, "end": 0.0,
-                                                     "decay_episodes": 200, "restart_episodes": 400, "restarts": 8}
+                                                     "decay_episodes": 200, "restart_episodes": 600, "restarts": 11}
     assert summary["reward"]["mode"] == "sparse"  # --reward after --set
     again = parse_scenario(json.loads((out / "scenario.json").read_text()), source="scenario.json").learning_for("semi")
-    assert (again.alpha, again.epsilon_start, again.epsilon_restarts) == (0.3, 0.7, 8)
+    assert (again.alpha, again.epsilon_start, again.epsilon_restarts) == (0.3, 0.7, 11)
 
 
 @pytest.mark.parametrize(("change", "message"), [

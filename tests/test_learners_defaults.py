@@ -42,15 +42,15 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
         assert (hp.q_init, hp.crm, hp.keep, hp.gamma, hp.horizon) == (0.5, True, "best", 0.95, 50)
         assert (hp.epsilon_schedule, hp.epsilon_end) == ("linear", 0.0)
         assert hp.update == "plain" and hp.exploration == "joint"
-    # the semi learner explores in short falls: from 0.5 over 200 of every 400 episodes, nine times in its 3,600
-    assert (semi.alpha, semi.trace_decay, semi.episodes) == (0.15, 1.0, 3600)
+    # the semi learner explores in short falls: from 0.5 over 200 of every 600 episodes, twelve times in its 7,200
+    assert (semi.alpha, semi.trace_decay, semi.episodes) == (0.15, 1.0, 7200)
     # and, its moves never slipping, takes larger steps in the later falls: 0.15 rising to 0.6 over 1,600 episodes
-    assert semi.alphas()[[0, 800, 1600, 3599]].tolist() == pytest.approx([0.15, 0.375, 0.6, 0.6])
+    assert semi.alphas()[[0, 800, 1600, 7199]].tolist() == pytest.approx([0.15, 0.375, 0.6, 0.6])
     assert (semi.epsilon_start, semi.epsilon_decay_episodes, semi.epsilon_restart_episodes, semi.epsilon_restarts) \
-        == (0.5, 200, 400, 8)
-    assert semi.epsilons()[[0, 199, 200, 399, 400, 3200, 3399, 3599]].tolist() == pytest.approx(
+        == (0.5, 200, 600, 11)
+    assert semi.epsilons()[[0, 199, 200, 599, 600, 6600, 6799, 7199]].tolist() == pytest.approx(
         [0.5, 0.0025, 0.0, 0.0, 0.5, 0.5, 0.0025, 0.0])
-    assert semi.epsilons(30_000)[3_400:].max() == 0.0  # a longer run explores no more after its ninth fall
+    assert semi.epsilons(30_000)[6_800:].max() == 0.0  # a longer run explores no more after its twelfth fall
     assert (cen.alpha, cen.trace_decay, cen.episodes) == (1.0, 0.0, 6000)
     assert (cen.epsilon_start, cen.epsilon_decay_episodes, cen.epsilon_restart_episodes) == (1.0, 6000, None)
     # the values come from the one table that states them
@@ -64,10 +64,10 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
 def test_where_moves_slip_the_semi_learners_rate_stays_constant():
     semi = parse_scenario(_layout(grid={**_layout()["grid"], "slip": 0.1})).learning_for("semi")
     assert (semi.alpha, semi.alpha_schedule) == (0.15, "constant")
-    assert semi.alphas(3600).max() == 0.15
+    assert semi.alphas(7200).max() == 0.15
     # everything else as without slip
     plain = load_scenario(LAYOUT).learning_for("semi")
-    assert (semi.trace_decay, semi.episodes, semi.epsilon_restarts) == (plain.trace_decay, plain.episodes, 8)
+    assert (semi.trace_decay, semi.episodes, semi.epsilon_restarts) == (plain.trace_decay, plain.episodes, 11)
 
 
 def test_a_gymnasium_environments_moves_count_as_slipping_for_the_defaults():
@@ -194,7 +194,7 @@ def test_an_epsilon_table_without_a_schedule_changes_the_schedule_below_it():
     scenario = parse_scenario(data)
     semi, cen = scenario.learning_for("semi"), scenario.learning_for("centralized")
     assert (semi.epsilon_schedule, semi.epsilon_start, semi.epsilon_end, semi.epsilon_decay_episodes,
-            semi.epsilon_restart_episodes) == ("linear", 0.5, 0.1, 200, 400)
+            semi.epsilon_restart_episodes) == ("linear", 0.5, 0.1, 200, 600)
     assert (cen.epsilon_schedule, cen.epsilon_start, cen.epsilon_end, cen.epsilon_decay_episodes) == \
         ("linear", 0.5, 0.1, 6000)
     # a key of another schedule is refused, naming it

@@ -811,20 +811,24 @@ TLKIT_REWARD: dict[str, Any] = {"mode": "sparse", "step_cost": 0.05}
 #: episodes after three more sets, checked on a fifth; the semi learner's exploration (from 0.5 over 1,000
 #: episodes, alpha 0.15) on the train layouts and the teams, checked on five more sets, and its restarts on all
 #: seven and the teams (docs/studies.md, "The defaults", "The semi learner's exploration" and "Exploration that
-#: starts again"). Where the moves never slip, :data:`TLKIT_NEVER_SLIPS` goes over it.
+#: starts again"); its falls every 600 episodes, twelve in 7,200 (every 400, nine in 3,600 before), on seventeen
+#: sets: 7,321 of 7,680 (layout, seed) optimal against 7,295, no set losing more than one, the step ratios as
+#: before. The settled window (5% of 7,200 episodes, 360) still fits between two falls (docs/studies.md, "Falls
+#: every 600 episodes, and three more sets"). Where the moves never slip, :data:`TLKIT_NEVER_SLIPS` goes over it.
 TLKIT_LEARNING: dict[str, dict[str, Any]] = {
     "shared": {"alpha": 1.0, "episodes": 3000, "q_init": 0.5, "crm": True, "keep": "best",
                "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 1500}},
     "centralized": {"episodes": 6000,
                     "epsilon": {"schedule": "linear", "start": 1.0, "end": 0.0, "decay_episodes": 6000}},
-    "semi": {"alpha": 0.15, "trace_decay": 1.0, "episodes": 3600,
+    "semi": {"alpha": 0.15, "trace_decay": 1.0, "episodes": 7200,
              "epsilon": {"schedule": "linear", "start": 0.5, "end": 0.0, "decay_episodes": 200,
-                         "restart_episodes": 400, "restarts": 8}},
+                         "restart_episodes": 600, "restarts": 11}},
 }
 #: ``defaults = "tlkit"`` where the moves never slip (a grid scenario's ``slip`` is 0), over
 #: :data:`TLKIT_LEARNING`: the semi learner's rate rises from 0.15 to 0.6 over 1,600 episodes, so the seeds a
 #: restart of its exploration reaches (those not settled yet) learn with larger steps. On the eleven sets of
-#: random layouts 4,555 of 4,800 (layout, seed) end optimal against 4,474 at a constant 0.15, and on three sets
+#: random layouts (falls every 400 episodes then) 4,555 of 4,800 (layout, seed) end optimal against 4,474 at a
+#: constant 0.15, and on three sets
 #: drawn after it was chosen 1,363 of 1,440 against 1,349; where moves slip a step of 0.4-0.6 follows each slip's
 #: outcome (`paper-slip`'s exact probability falls to 0.86 in one of ten seeds), so there the rate stays 0.15
 #: (docs/studies.md, "A learning rate that rises").
