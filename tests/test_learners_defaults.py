@@ -19,6 +19,7 @@ from learners.model.settings import (
     TLKIT_REWARD,
     Hyperparameters,
     RewardSettings,
+    settled_window,
 )
 from learners.runs.rundir import train_run
 from tlkit.errors import ScenarioError
@@ -51,6 +52,8 @@ def test_a_file_without_learning_or_reward_tables_takes_tlkits_defaults_per_lear
     assert semi.epsilons()[[0, 199, 200, 599, 600, 6600, 6799, 7199]].tolist() == pytest.approx(
         [0.5, 0.0025, 0.0, 0.0, 0.5, 0.5, 0.0025, 0.0])
     assert semi.epsilons(30_000)[6_800:].max() == 0.0  # a longer run explores no more after its twelfth fall
+    # the settled window fits in the greedy episodes between two falls, so a seed that holds there stops first
+    assert settled_window(semi.episodes) == 360 <= semi.epsilon_restart_episodes - semi.epsilon_decay_episodes
     assert (cen.alpha, cen.trace_decay, cen.episodes) == (1.0, 0.0, 6000)
     assert (cen.epsilon_start, cen.epsilon_decay_episodes, cen.epsilon_restart_episodes) == (1.0, 6000, None)
     # the values come from the one table that states them

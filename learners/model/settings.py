@@ -828,10 +828,9 @@ TLKIT_LEARNING: dict[str, dict[str, Any]] = {
 #: :data:`TLKIT_LEARNING`: the semi learner's rate rises from 0.15 to 0.6 over 1,600 episodes, so the seeds a
 #: restart of its exploration reaches (those not settled yet) learn with larger steps. On the eleven sets of
 #: random layouts (falls every 400 episodes then) 4,555 of 4,800 (layout, seed) end optimal against 4,474 at a
-#: constant 0.15, and on three sets
-#: drawn after it was chosen 1,363 of 1,440 against 1,349; where moves slip a step of 0.4-0.6 follows each slip's
-#: outcome (`paper-slip`'s exact probability falls to 0.86 in one of ten seeds), so there the rate stays 0.15
-#: (docs/studies.md, "A learning rate that rises").
+#: constant 0.15, and on three sets drawn after it was chosen 1,363 of 1,440 against 1,349; where moves slip a
+#: step of 0.4-0.6 follows each slip's outcome (`paper-slip`'s exact probability falls to 0.86 in one of ten
+#: seeds), so there the rate stays 0.15 (docs/studies.md, "A learning rate that rises").
 TLKIT_NEVER_SLIPS: dict[str, dict[str, Any]] = {
     "semi": {"alpha": {"schedule": "linear", "start": 0.15, "end": 0.6, "decay_episodes": 1600}},
 }
